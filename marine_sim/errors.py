@@ -1,0 +1,25 @@
+"""Exceptions raised by marine_sim; each names where the problem is and how to fix it."""
+from __future__ import annotations
+
+
+class MarineSimError(Exception):
+    """Base class of all marine_sim errors."""
+
+
+class VehicleFileError(MarineSimError, ValueError):
+    """A vehicle file is malformed.
+
+    The message always names the file, the dotted key and what is wrong, e.g.
+    ``config/uris.yaml: rigid_body.mass: must be > 0, got -30.0``.
+    """
+
+    def __init__(self, source: str, key: str, problem: str):
+        self.source = str(source)
+        self.key = key
+        self.problem = problem
+        where = f"{self.source}: {key}" if key else self.source
+        super().__init__(f"{where}: {problem}")
+
+
+class NonFiniteStateError(MarineSimError, FloatingPointError):
+    """The integrated state became NaN/Inf; names vehicle, time and the offending term."""

@@ -1,0 +1,119 @@
+"""Small validators for vehicle-file sections.
+
+Every function takes the file (``source``) and the dotted key it is checking, and raises
+:class:`~marine_sim.errors.VehicleFileError` naming both plus what is wrong and how to fix it.
+Used by :mod:`marine_sim.vehicle_file` and by the actuator/sensor section parsers.
+"""
+from __future__ import annotations
+
+import difflib
+import math
+from typing import Any, Iterable, Mapping
+
+import numpy as np
+
+from marine_sim.errors import VehicleFileError
+
+
+def closest(name: str, valid: Iterable[str]) -> str:
+    """' (did you mean `x`?)' for the closest valid name, or '' when none is close."""
+    match = difflib.get_close_matches(name, list(valid), n=1, cutoff=0.5)
+    return f" (did you mean `{match[0]}`?)" if match else ""
+
+
+def check_keys(section: Any, key: str, source: str, *, required: Iterable[str] = (),
+               optional: Iterable[str] = ()) -> Mapping[str, Any]:
+    """Check that ``section`` is a mapping with all ``required`` keys and no unknown keys."""
+    required, optional = list(required), list(optional)
+    if not isinstance(section, Mapping):
+        raise VehicleFileError(source, key or "<top level>",
+                               f"must be a mapping of keys to values, got {type(section).__name__}")
+    valid = required + optional
+    for k in section:
+        if k not in valid:
+            raise VehicleFileError(source, join(key, str(k)),
+                                   f"unknown key{closest(str(k), valid)}; valid keys here: "
+                                   + ", ".join(valid))
+    for k in required:
+        if k not in section:
+            raise VehicleFileError(source, join(key, k), "missing required key; add it "
+                                   f"under `{key or 'the top level'}`")
+    return section
+
+
+def join(prefix: str, key: str) -> str:
+    return f"{prefix}.{key}" if prefix else key
+
+
+def number(value: Any, key: str, source: str, *, minimum: float | None = None,
+           maximum: float | None = None, strictly_positive: bool = False) -> float:
+    """A finite float, optionally bounded."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise VehicleFileError(source, key, f"must be a number, got {value!r}")
+    v = float(value)
+    if not math.isfinite(v):
+        raise VehicleFileError(source, key, f"must be finite, got {value!r}")
+    if strictly_positive and v <= 0.0:
+        raise VehicleFileError(source, key, f"must be > 0, got {v!r}")
+    if minimum is not None and v < minimum:
+        raise VehicleFileError(source, key, f"must be >= {minimum}, got {v!r}")
+    if maximum is not None and v > maximum:
+        raise VehicleFileError(source, key, f"must be <= {maximum}, got {v!r}")
+    return v
+
+
+def vector(value: Any, n: int, key: str, source: str, *, nonnegative: bool = False) -> np.ndarray:
+    """A finite float vector of length ``n``."""
+    arr = _array(value, key, source)
+    if arr.shape != (n,):
+        raise VehicleFileError(source, key, f"must be a list of {n} numbers, got shape "
+                               f"{list(arr.shape)}")
+    if nonnegative and np.any(arr < 0):
+        raise VehicleFileError(source, key, "coefficients are positive magnitudes; got a "
+                               f"negative entry in {arr.tolist()} (drop the SNAME minus sign)")
+    return arr
+
+
+def diag_or_matrix(value: Any, n: int, key: str, source: str, *,
+                   nonnegative_diagonal: bool = True) -> np.ndarray:
+    """An ``n``-vector (the diagonal) or an ``n``×``n`` matrix, returned as ``n``×``n``."""
+    arr = _array(value, key, source)
+    if arr.shape == (n,):
+        mat = np.diag(arr)
+    elif arr.shape == (n, n):
+        mat = arr
+    else:
+        raise VehicleFileError(source, key, f"must be {n} values (the diagonal) or a {n}x{n} "
+                               f"matrix, got shape {list(arr.shape)}")
+    if nonnegative_diagonal and np.any(np.diag(mat) < 0):
+        raise VehicleFileError(source, key, "coefficients are positive magnitudes; got a "
+                               f"negative diagonal entry {np.diag(mat).tolist()} "
+                               "(drop the SNAME minus sign)")
+    return mat
+
+
+def _array(value: Any, key: str, source: str) -> np.ndarray:
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise VehicleFileError(source, key, f"must be numbers, got {value!r}") from None
+    if arr.dtype == object or not np.all(np.isfinite(arr)):
+        raise VehicleFileError(source, key, f"must be finite numbers, got {value!r}")
+    return arr
+
+
+def string(value: Any, key: str, source: str, *, choices: Iterable[str] | None = None) -> str:
+    if not isinstance(value, str) or not value:
+        raise VehicleFileError(source, key, f"must be a non-empty string, got {value!r}")
+    if choices is not None:
+        choices = list(choices)
+        if value not in choices:
+            raise VehicleFileError(source, key, f"must be one of {', '.join(choices)}; got "
+                                   f"{value!r}{closest(value, choices)}")
+    return value
+
+
+def boolean(value: Any, key: str, source: str) -> bool:
+    if not isinstance(value, bool):
+        raise VehicleFileError(source, key, f"must be true or false, got {value!r}")
+    return value
