@@ -1,0 +1,159 @@
+"""THE one frame-conversion module between the NED/FRD core and ROS (REP-103 / REP-145).
+
+The core works in a North-East-Down world frame and a Forward-Right-Down body frame, with
+quaternions ``(w, x, y, z)`` rotating body FRD vectors into world NED.  ROS users expect, by
+default (REP-103/105), a world frame ``odom`` that is East-North-Up and a body frame
+``base_link`` that is Forward-Left-Up.  ``frame_convention: ned`` publishes the core's own
+frames under the REP-103 ``_ned`` suffix naming instead (``odom_ned`` / ``base_link_frd``).
+
+The two constant rotations (both proper, det = +1, and both their own inverse):
+
+* ``T_ENU_NED`` = [[0,1,0],[1,0,0],[0,0,-1]]: a NED vector -> ENU (x_e = y_n (east),
+  y_e = x_n (north), z_e = -z_n (up)); a rotation by pi about (1, 1, 0)/sqrt(2), quaternion
+  ``Q_ENU_NED`` = (0, 1/sqrt2, 1/sqrt2, 0).  (Not a roll by pi: that would put x on East.)
+* ``T_FRD_FLU`` = diag(1, -1, -1): a rotation by pi about body x, quaternion (0, 1, 0, 0).
+
+Orientation: R_enu_flu = T_ENU_NED @ R_ned_frd @ T_FRD_FLU, i.e.
+q_enu_flu = Q_ENU_NED (x) q_ned_frd (x) Q_FRD_FLU.
+
+Nothing outside this module converts frames or tests frame names.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from marine_sim.sensors._quat import (canonical as _canonical, euler_from_quat,  # noqa: F401
+                                     quat_from_euler_zyx, quat_multiply, quat_to_matrix)
+
+T_ENU_NED = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
+T_FRD_FLU = np.diag([1.0, -1.0, -1.0])
+_S = 1.0 / math.sqrt(2.0)
+Q_ENU_NED = np.array([0.0, _S, _S, 0.0])
+Q_FRD_FLU = np.array([0.0, 1.0, 0.0, 0.0])
+
+CONVENTIONS = ("enu", "ned")
+
+
+# --------------------------------------------------------------------------- conversions
+def ned_to_enu(v) -> np.ndarray:
+    """A world vector (position, velocity, force) NED -> ENU.  Its own inverse."""
+    v = np.asarray(v, dtype=float)
+    return np.array([v[1], v[0], -v[2]])
+
+
+enu_to_ned = ned_to_enu
+
+
+def frd_to_flu(v) -> np.ndarray:
+    """A body vector (velocity, rate, force, moment, specific force) FRD -> FLU.  Its own inverse."""
+    v = np.asarray(v, dtype=float)
+    return np.array([v[0], -v[1], -v[2]])
+
+
+flu_to_frd = frd_to_flu
+
+
+def quat_ned_frd_to_enu_flu(q) -> np.ndarray:
+    """Orientation of body FRD in NED -> orientation of body FLU in ENU (w, x, y, z)."""
+    return _canonical(quat_multiply(quat_multiply(Q_ENU_NED, np.asarray(q, dtype=float)),
+                                    Q_FRD_FLU))
+
+
+def quat_enu_flu_to_ned_frd(q) -> np.ndarray:
+    """Inverse of :func:`quat_ned_frd_to_enu_flu` (both constant rotations are involutions)."""
+    return quat_ned_frd_to_enu_flu(q)
+
+
+def wrench_frd_to_flu(tau6) -> np.ndarray:
+    """Body wrench [X, Y, Z, K, M, N] FRD -> [Fx, Fy, Fz, Tx, Ty, Tz] FLU.  Its own inverse."""
+    t = np.asarray(tau6, dtype=float)
+    return np.array([t[0], -t[1], -t[2], t[3], -t[4], -t[5]])
+
+
+wrench_flu_to_frd = wrench_frd_to_flu
+
+
+# --------------------------------------------------------------------------- frame sets
+@dataclass(frozen=True)
+class FrameSet:
+    """Frame ids and converters for one ``frame_convention``.
+
+    ``world``/``body`` are the published frame ids; ``imu`` the IMU sensor frame id.
+    Every ``*_out`` method converts a core (NED/FRD) quantity to the published convention and
+    every ``*_in`` method converts a received quantity to the core convention.
+    """
+
+    convention: str
+    world: str
+    body: str
+    imu: str
+    depth: str
+
+    @property
+    def enu(self) -> bool:
+        return self.convention == "enu"
+
+    # world vectors
+    def world_vec_out(self, v_ned) -> np.ndarray:
+        return ned_to_enu(v_ned) if self.enu else np.asarray(v_ned, dtype=float).copy()
+
+    def world_vec_in(self, v) -> np.ndarray:
+        return enu_to_ned(v) if self.enu else np.asarray(v, dtype=float).copy()
+
+    # body vectors
+    def body_vec_out(self, v_frd) -> np.ndarray:
+        return frd_to_flu(v_frd) if self.enu else np.asarray(v_frd, dtype=float).copy()
+
+    def body_vec_in(self, v) -> np.ndarray:
+        return flu_to_frd(v) if self.enu else np.asarray(v, dtype=float).copy()
+
+    # orientation
+    def quat_out(self, q_ned_frd) -> np.ndarray:
+        return (quat_ned_frd_to_enu_flu(q_ned_frd) if self.enu
+                else _canonical(np.asarray(q_ned_frd, dtype=float)))
+
+    def quat_in(self, q) -> np.ndarray:
+        return (quat_enu_flu_to_ned_frd(q) if self.enu
+                else _canonical(np.asarray(q, dtype=float)))
+
+    def wrench_in(self, force, torque, frame_id: str) -> np.ndarray:
+        """A body wrench received in ``frame_id`` -> FRD [X, Y, Z, K, M, N].
+
+        Accepted frames, matched exactly (never by substring): '' (= this convention's body
+        frame), the FLU body frame ``<prefix>base_link`` and the FRD body frame
+        ``<prefix>base_link_frd`` -- whichever convention is published.  Raises ValueError
+        for any other frame id.
+        """
+        f = np.asarray(force, dtype=float)
+        t = np.asarray(torque, dtype=float)
+        flu_name, frd_name = body_frame_names(self.body)
+        if frame_id == "":
+            frame_id = self.body
+        if frame_id == flu_name:
+            return np.concatenate([flu_to_frd(f), flu_to_frd(t)])
+        if frame_id == frd_name:
+            return np.concatenate([f, t])
+        raise ValueError(f"unsupported wrench frame_id {frame_id!r}; use '' or "
+                         f"{flu_name!r} (FLU) or {frd_name!r} (FRD)")
+
+
+def body_frame_names(body: str) -> tuple[str, str]:
+    """(FLU name, FRD name) of the body frame pair that ``body`` belongs to."""
+    if body.endswith("_frd"):
+        return body[: -len("_frd")], body
+    return body, body + "_frd"
+
+
+def frame_set(convention: str, prefix: str = "") -> FrameSet:
+    """The frame ids of a convention: enu -> odom/base_link/imu_link; ned -> *_ned/*_frd."""
+    if convention == "enu":
+        return FrameSet("enu", prefix + "odom", prefix + "base_link", prefix + "imu_link",
+                        prefix + "depth_link")
+    if convention == "ned":
+        return FrameSet("ned", prefix + "odom_ned", prefix + "base_link_frd",
+                        prefix + "imu_link_frd", prefix + "depth_link_frd")
+    raise ValueError(f"frame_convention must be one of {', '.join(CONVENTIONS)}; got "
+                     f"{convention!r}")

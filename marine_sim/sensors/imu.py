@@ -1,0 +1,98 @@
+"""Strap-down IMU model: specific force and angular rate at an offset, rotated sensor.
+
+Kinematics (Fossen 2021, §2.5 / eq. 3.8 lever arm; body FRD, world NED, flat Earth):
+
+    a_o   = v_dot + omega x v                       inertial acceleration of the body origin,
+                                                     expressed in body axes
+    a_s   = a_o + omega_dot x r + omega x (omega x r)  at the sensor position r (tangential and
+                                                     centripetal terms)
+    f_b   = a_s - R^T g_n,  g_n = (0, 0, g)          specific force (what an accelerometer reads)
+    f_s   = R_bs^T f_b,  omega_s = R_bs^T omega      in the sensor axes (R_bs: sensor -> body)
+
+At rest and level f_b = (0, 0, -g) in FRD, i.e. +g on the up axis of an FLU IMU (REP-145).
+The orientation output is the sensor frame w.r.t. NED: q_ns = q_nb (x) q_bs.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from marine_sim.sensors._quat import (canonical, quat_from_euler_zyx, quat_from_rotvec,  # noqa: F401
+                                      quat_multiply, quat_to_matrix)
+from marine_sim.sensors.config import Mount
+from marine_sim.sensors.noise import NoiseProcess, NoiseSpec
+
+
+@dataclass(frozen=True)
+class ImuSample:
+    """One IMU output in the sensor frame (FRD-type axes of the mounted sensor).
+
+    specific_force [m/s^2], angular_velocity [rad/s], quaternion (w, x, y, z) sensor -> NED,
+    and the per-axis variances [u^2] to report in covariances.
+    """
+
+    specific_force: np.ndarray
+    angular_velocity: np.ndarray
+    quaternion: np.ndarray
+    accel_variance: float
+    gyro_variance: float
+    orientation_variance: float
+
+
+def specific_force_body(quaternion, nu, nu_dot, r_sensor, gravity: float) -> np.ndarray:
+    """True specific force [m/s^2] at body position ``r_sensor`` (m, FRD), in body FRD axes.
+
+    quaternion: body FRD -> NED (w, x, y, z); nu = [u v w p q r] (m/s, rad/s, FRD);
+    nu_dot its time derivative; gravity [m/s^2] along +z NED.
+    """
+    nu = np.asarray(nu, dtype=float)
+    nu_dot = np.asarray(nu_dot, dtype=float)
+    v, w = nu[:3], nu[3:]
+    r = np.asarray(r_sensor, dtype=float)
+    a = nu_dot[:3] + np.cross(w, v) + np.cross(nu_dot[3:], r) + np.cross(w, np.cross(w, r))
+    g_body = quat_to_matrix(quaternion).T @ np.array([0.0, 0.0, gravity])
+    return a - g_body
+
+
+class ImuModel:
+    """Seeded IMU: true kinematics + :class:`NoiseProcess` per accelerometer/gyro triad.
+
+    ``accel`` / ``gyro`` are :class:`NoiseSpec`; ``orientation_noise`` [rad] is the per-axis std
+    of a small random rotation applied to the true orientation; ``dt`` the sample period [s].
+    """
+
+    def __init__(self, mount: Mount, accel: NoiseSpec, gyro: NoiseSpec,
+                 orientation_noise: float, dt: float, rngs, gravity: float = 9.81):
+        self.mount = mount
+        self.gravity = float(gravity)
+        self.dt = float(dt)
+        self._R_bs = quat_to_matrix(mount.quaternion)
+        self._accel = NoiseProcess(accel, dt, 3, rngs[0])
+        self._gyro = NoiseProcess(gyro, dt, 3, rngs[1])
+        self._orng = rngs[2]
+        self.orientation_noise = float(orientation_noise)
+        self.accel_variance = accel.sample_variance(dt)
+        self.gyro_variance = gyro.sample_variance(dt)
+        self.orientation_variance = self.orientation_noise ** 2
+
+    def reset(self) -> None:
+        self._accel.reset()
+        self._gyro.reset()
+
+    def true_outputs(self, quaternion, nu, nu_dot):
+        """Noise-free (specific force, angular velocity, orientation) in the sensor frame."""
+        f_b = specific_force_body(quaternion, nu, nu_dot, self.mount.position, self.gravity)
+        w_b = np.asarray(nu, dtype=float)[3:]
+        q_ns = canonical(quat_multiply(np.asarray(quaternion, dtype=float), self.mount.quaternion))
+        return self._R_bs.T @ f_b, self._R_bs.T @ w_b, q_ns
+
+    def sample(self, quaternion, nu, nu_dot) -> ImuSample:
+        f, w, q = self.true_outputs(quaternion, nu, nu_dot)
+        f = self._accel.apply(f)
+        w = self._gyro.apply(w)
+        if self.orientation_noise > 0:
+            dq = quat_from_rotvec(self._orng.normal(0.0, self.orientation_noise, 3))
+            q = canonical(quat_multiply(q, dq))
+        return ImuSample(f, w, q, self.accel_variance, self.gyro_variance,
+                         self.orientation_variance)
