@@ -1,0 +1,103 @@
+"""Kinematics: skew matrices, unit quaternions and the transformation J(eta).
+
+Frames: world NED, body FRD. A quaternion q = (w, x, y, z) rotates body vectors into the world:
+``v_ned = R(q) v_frd``. Euler angles are the ZYX (yaw-pitch-roll) convention of the seeds
+(seed 001, "6-DOF pose and J(eta)"): R = Rz(psi) Ry(theta) Rx(phi).
+The attitude is integrated as a quaternion (q_dot = 1/2 q x [0, omega]), which has no
+singularity at pitch +-90 deg, unlike the Euler-angle rate matrix T(Theta).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from marine_sim.core._jit import jit
+
+
+@jit
+def skew(a):
+    """S(a) with S(a) b = a x b."""
+    s = np.zeros((3, 3))
+    s[0, 1] = -a[2]
+    s[0, 2] = a[1]
+    s[1, 0] = a[2]
+    s[1, 2] = -a[0]
+    s[2, 0] = -a[1]
+    s[2, 1] = a[0]
+    return s
+
+
+@jit
+def rotation_matrix(q):
+    """R(q) (3x3) body FRD -> world NED for a unit quaternion q = (w, x, y, z)."""
+    w, x, y, z = q[0], q[1], q[2], q[3]
+    r = np.empty((3, 3))
+    r[0, 0] = 1.0 - 2.0 * (y * y + z * z)
+    r[0, 1] = 2.0 * (x * y - w * z)
+    r[0, 2] = 2.0 * (x * z + w * y)
+    r[1, 0] = 2.0 * (x * y + w * z)
+    r[1, 1] = 1.0 - 2.0 * (x * x + z * z)
+    r[1, 2] = 2.0 * (y * z - w * x)
+    r[2, 0] = 2.0 * (x * z - w * y)
+    r[2, 1] = 2.0 * (y * z + w * x)
+    r[2, 2] = 1.0 - 2.0 * (x * x + y * y)
+    return r
+
+
+@jit
+def quaternion_rate(q, omega, out):
+    """q_dot = 1/2 q x (0, omega), omega = (p, q, r) body rates [rad/s]; written into out (4,)."""
+    p, qq, r = omega[0], omega[1], omega[2]
+    w, x, y, z = q[0], q[1], q[2], q[3]
+    out[0] = 0.5 * (-x * p - y * qq - z * r)
+    out[1] = 0.5 * (w * p + y * r - z * qq)
+    out[2] = 0.5 * (w * qq + z * p - x * r)
+    out[3] = 0.5 * (w * r + x * qq - y * p)
+
+
+@jit
+def euler_to_quaternion(roll, pitch, yaw):
+    """Unit quaternion (w, x, y, z) of ZYX Euler angles [rad]."""
+    cr, sr = math.cos(0.5 * roll), math.sin(0.5 * roll)
+    cp, sp = math.cos(0.5 * pitch), math.sin(0.5 * pitch)
+    cy, sy = math.cos(0.5 * yaw), math.sin(0.5 * yaw)
+    q = np.empty(4)
+    q[0] = cr * cp * cy + sr * sp * sy
+    q[1] = sr * cp * cy - cr * sp * sy
+    q[2] = cr * sp * cy + sr * cp * sy
+    q[3] = cr * cp * sy - sr * sp * cy
+    return q
+
+
+@jit
+def quaternion_to_euler(q):
+    """ZYX Euler angles (roll, pitch, yaw) [rad] of a unit quaternion; yaw in (-pi, pi]."""
+    w, x, y, z = q[0], q[1], q[2], q[3]
+    out = np.empty(3)
+    out[0] = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
+    s = 2.0 * (w * y - z * x)
+    if s > 1.0:
+        s = 1.0
+    elif s < -1.0:
+        s = -1.0
+    out[1] = math.asin(s)
+    out[2] = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+    return out
+
+
+def euler_rate_matrix(roll: float, pitch: float) -> np.ndarray:
+    """T(Theta): Euler-angle rates = T(Theta) (p, q, r). Singular at pitch = +-90 deg."""
+    sr, cr = math.sin(roll), math.cos(roll)
+    tp, cp = math.tan(pitch), math.cos(pitch)
+    return np.array([[1.0, sr * tp, cr * tp],
+                     [0.0, cr, -sr],
+                     [0.0, sr / cp, cr / cp]])
+
+
+def transformation_matrix(eta: np.ndarray) -> np.ndarray:
+    """J(eta) (6x6) of seed 001: eta_dot = J(eta) nu, eta = (x, y, z, roll, pitch, yaw)."""
+    j = np.zeros((6, 6))
+    j[:3, :3] = rotation_matrix(euler_to_quaternion(eta[3], eta[4], eta[5]))
+    j[3:, 3:] = euler_rate_matrix(eta[3], eta[4])
+    return j

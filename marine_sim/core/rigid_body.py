@@ -1,0 +1,71 @@
+"""Rigid-body mass and Coriolis-centripetal terms (seed 001, "M_RB and C_RB"; Fossen 2011 §3.3).
+
+Body origin CO (any point fixed in the body), CG at r_g (FRD, m). The inertia tensor I_g is
+given about the CG; about CO it is I_o = I_g - m S(r_g)^2 (parallel-axis theorem).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from marine_sim.core._jit import jit
+from marine_sim.core.kinematics import skew
+
+
+def rigid_body_mass_matrix(mass: float, r_g: np.ndarray, inertia_cg: np.ndarray) -> np.ndarray:
+    """M_RB (6x6) about CO: [[m I3, -m S(r_g)], [m S(r_g), I_g - m S(r_g)^2]] [kg, kg m, kg m^2]."""
+    s = np.asarray(skew(np.asarray(r_g, dtype=float)))
+    m_rb = np.zeros((6, 6))
+    m_rb[:3, :3] = mass * np.eye(3)
+    m_rb[:3, 3:] = -mass * s
+    m_rb[3:, :3] = mass * s
+    m_rb[3:, 3:] = np.asarray(inertia_cg, dtype=float) - mass * s @ s
+    return m_rb
+
+
+@jit
+def coriolis_force(m, nu, out):
+    """C(nu) nu for the skew-symmetric parametrisation of a symmetric 6x6 mass matrix m.
+
+    C(nu) = [[0, -S(M11 nu1 + M12 nu2)], [-S(M11 nu1 + M12 nu2), -S(M21 nu1 + M22 nu2)]]
+    (Fossen 2011, Thm 3.2), so C(nu) nu = [omega x a1 ; v x a1 + omega x a2] with
+    a1 = M11 v + M12 omega, a2 = M21 v + M22 omega. nu^T C(nu) nu = 0, so this term neither
+    adds nor removes kinetic energy. Used for C_RB (m = M_RB, nu) and C_A (m = M_A, nu_r).
+    Writes the 6-vector [N, N m] into out.
+    """
+    a1 = np.zeros(3)
+    a2 = np.zeros(3)
+    for i in range(3):
+        s1 = 0.0
+        s2 = 0.0
+        for j in range(6):
+            s1 += m[i, j] * nu[j]
+            s2 += m[i + 3, j] * nu[j]
+        a1[i] = s1
+        a2[i] = s2
+    u, v, w, p, q, r = nu[0], nu[1], nu[2], nu[3], nu[4], nu[5]
+    out[0] = q * a1[2] - r * a1[1]
+    out[1] = r * a1[0] - p * a1[2]
+    out[2] = p * a1[1] - q * a1[0]
+    out[3] = v * a1[2] - w * a1[1] + q * a2[2] - r * a2[1]
+    out[4] = w * a1[0] - u * a1[2] + r * a2[0] - p * a2[2]
+    out[5] = u * a1[1] - v * a1[0] + p * a2[1] - q * a2[0]
+
+
+@jit
+def coriolis_matrix(m, nu):
+    """C(nu) (6x6) of :func:`coriolis_force` as a matrix (for masked added-mass terms, tests)."""
+    a1 = np.zeros(3)
+    a2 = np.zeros(3)
+    for i in range(3):
+        for j in range(6):
+            a1[i] += m[i, j] * nu[j]
+            a2[i] += m[i + 3, j] * nu[j]
+    c = np.zeros((6, 6))
+    s1 = skew(a1)
+    s2 = skew(a2)
+    for i in range(3):
+        for j in range(3):
+            c[i, j + 3] = -s1[i, j]
+            c[i + 3, j] = -s1[i, j]
+            c[i + 3, j + 3] = -s2[i, j]
+    return c

@@ -1,0 +1,216 @@
+"""The stateful wrapper around the pure dynamics: ``reset`` / ``set_*`` / ``step`` / ``state``.
+
+The caller's step ``dt`` and the integration step ``h`` are independent: each ``step(dt)`` runs
+ceil(dt / h) equal RK4 sub-steps. Commands are held constant over a ``step`` call (zero-order
+hold), which is what a controller running at a fixed rate does.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from marine_sim.actuators.kernel import thruster_outputs
+from marine_sim.core.dynamics import (N_RIGID, N_WRENCH, TERMS, derivative, generalized_forces,
+                                      rk4_steps)
+from marine_sim.core.environment import Environment, gauss_markov_update
+from marine_sim.core.kinematics import euler_to_quaternion, quaternion_to_euler, rotation_matrix
+from marine_sim.core.model import EV_CURRENT, pack_environment, pack_hull
+from marine_sim.errors import NonFiniteStateError
+
+
+@dataclass(frozen=True)
+class VehicleState:
+    """A snapshot of the vehicle (copies; NED world, FRD body, SI).
+
+    t [s]; position (3) NED [m]; quaternion (4) w,x,y,z body->NED; euler (3) ZYX roll, pitch,
+    yaw [rad]; nu (6) body velocities u,v,w [m/s], p,q,r [rad/s]; nu_dot (6) d(nu)/dt at this
+    state and the current command; propeller_speed (m) [rev/s]; thrust (m) [N];
+    fin_angle (k) [rad]; current_ned (3) [m/s] the current the vehicle is in.
+    """
+
+    t: float
+    position: np.ndarray
+    quaternion: np.ndarray
+    euler: np.ndarray
+    nu: np.ndarray
+    nu_dot: np.ndarray
+    propeller_speed: np.ndarray
+    thrust: np.ndarray
+    fin_angle: np.ndarray
+    current_ned: np.ndarray
+
+    @property
+    def rotation(self) -> np.ndarray:
+        """R (3x3) body FRD -> world NED."""
+        return np.asarray(rotation_matrix(self.quaternion))
+
+
+class Simulator:
+    """Steps one vehicle in an environment with fixed-step RK4."""
+
+    def __init__(self, vehicle, environment: Environment | None = None,
+                 integration_step: float = 1e-3, seed: int | None = None):
+        if not (math.isfinite(integration_step) and integration_step > 0):
+            raise ValueError(f"integration_step must be > 0 s, got {integration_step}")
+        self.vehicle = vehicle
+        self.environment = environment or Environment()
+        self.integration_step = float(integration_step)
+        self._rng = np.random.default_rng(seed)
+        self._mats, self._hv = pack_hull(vehicle.hull, self.environment)
+        act = vehicle.actuators
+        self._thr = np.ascontiguousarray(act.thr_table, dtype=float)
+        self._fin = np.ascontiguousarray(act.fin_table, dtype=float)
+        self._m, self._k = act.n_thrusters, act.n_fins
+        self._modes = np.zeros(self._m, dtype=np.int64)
+        if self._m:
+            self._modes[:] = act.mode_code(act.default_mode)
+        self._u = np.zeros(N_WRENCH + self._m + self._k)
+        self._x = np.zeros(N_RIGID + self._m + self._k)
+        self._initial = None
+        self.reset()
+
+    # ----------------------------------------------------------------------------- set-up
+    @property
+    def thruster_names(self) -> tuple:
+        return tuple(self.vehicle.actuators.thruster_names)
+
+    @property
+    def fin_names(self) -> tuple:
+        return tuple(self.vehicle.actuators.fin_names)
+
+    @property
+    def time(self) -> float:
+        return self._t
+
+    def reset(self, position=None, euler=None, nu=None, actuator_state=None) -> VehicleState:
+        """Back to t = 0 at the given pose/velocity (NED/FRD; default: at rest at the origin,
+        level, heading north) with actuators at rest and all commands zero."""
+        x = np.zeros_like(self._x)
+        x[0:3] = _vec(position, 3, "position")
+        e = _vec(euler, 3, "euler")
+        x[3:7] = euler_to_quaternion(e[0], e[1], e[2])
+        x[7:13] = _vec(nu, 6, "nu")
+        if actuator_state is not None:
+            x[N_RIGID:] = _vec(actuator_state, self._m + self._k, "actuator_state")
+        self._x = x
+        self._u[:] = 0.0
+        self._t = 0.0
+        self._current = self.environment.current.copy()
+        self._ev = pack_environment(self.environment, self._current)
+        return self.state
+
+    def set_body_wrench(self, tau) -> None:
+        """Constant body-frame wrench [X, Y, Z, K, M, N] (FRD; N, N m) added to the actuators'."""
+        self._u[:N_WRENCH] = _vec(tau, 6, "body wrench")
+
+    def set_thruster_commands(self, values, mode: str | None = None) -> None:
+        """One command per thruster (vehicle-file order) in the unit of ``mode``
+        (thrust N | rpm rev/min | voltage V | pwm us); ``mode`` None keeps the current one."""
+        vals = _vec(values, self._m, "thruster commands")
+        if mode is not None:
+            self._modes[:] = self.vehicle.actuators.mode_code(mode)
+        self._u[N_WRENCH:N_WRENCH + self._m] = vals
+
+    def set_fin_commands(self, values) -> None:
+        """One deflection command [rad] per fin (vehicle-file order)."""
+        self._u[N_WRENCH + self._m:] = _vec(values, self._k, "fin commands")
+
+    # ----------------------------------------------------------------------------- running
+    def step(self, dt: float) -> VehicleState:
+        """Advance the simulation by dt seconds (ceil(dt/h) RK4 sub-steps)."""
+        self.advance(dt)
+        return self.state
+
+    def advance(self, dt: float) -> None:
+        """As :meth:`step` without building the state snapshot (the fast path)."""
+        if not (dt > 0 and math.isfinite(dt)):
+            raise ValueError(f"step dt must be > 0 s, got {dt}")
+        n = max(1, math.ceil(dt / self.integration_step - 1e-9))
+        before = self._x.copy()
+        if not rk4_steps(self._x, self._u, self._mats, self._hv, self._ev, self._thr,
+                         self._fin, self._modes, dt / n, n):
+            self._raise_non_finite(before, dt)
+        self._t += dt
+        gm = self.environment.current_gauss_markov
+        if gm is not None:
+            self._current = gauss_markov_update(self._current, self.environment.current, gm,
+                                                dt, self._rng)
+            self._ev[EV_CURRENT:EV_CURRENT + 3] = self._current
+
+    @property
+    def state(self) -> VehicleState:
+        x = self._x
+        xdot = np.empty_like(x)
+        derivative(x, self._u, self._mats, self._hv, self._ev, self._thr, self._fin,
+                   self._modes, xdot)
+        thrust = np.zeros(self._m)
+        torque = np.zeros(self._m)
+        if self._m:
+            thruster_outputs(self._thr, self._modes, x[N_RIGID:], self._u[N_WRENCH:],
+                             self._relative_velocity(), self._ev[0], thrust, torque)
+        q = x[3:7].copy()
+        return VehicleState(t=self._t, position=x[0:3].copy(), quaternion=q,
+                            euler=np.asarray(quaternion_to_euler(q)), nu=x[7:13].copy(),
+                            nu_dot=xdot[7:13].copy(),
+                            propeller_speed=x[N_RIGID:N_RIGID + self._m].copy(),
+                            thrust=thrust, fin_angle=x[N_RIGID + self._m:].copy(),
+                            current_ned=self._current.copy())
+
+    @property
+    def state_vector(self) -> np.ndarray:
+        """A copy of the kernel state x (see :mod:`marine_sim.core.dynamics`)."""
+        return self._x.copy()
+
+    def force_terms(self) -> dict:
+        """Each generalised-force term at the current state, body FRD [N, N m] (diagnostics)."""
+        terms = np.zeros((len(TERMS), 6))
+        act_dot = np.zeros(self._m + self._k)
+        generalized_forces(self._x, self._u, self._mats, self._hv, self._ev, self._thr,
+                           self._fin, self._modes, terms, act_dot)
+        return {name: terms[i].copy() for i, name in enumerate(TERMS)}
+
+    def kinetic_energy(self) -> float:
+        """1/2 nu^T (M_RB + M_A) nu [J] (relative to the water when there is no current)."""
+        nu = self._x[7:13]
+        return 0.5 * float(nu @ self.vehicle.hull.mass_matrix @ nu)
+
+    # ----------------------------------------------------------------------------- internals
+    def _relative_velocity(self) -> np.ndarray:
+        rot = np.asarray(rotation_matrix(self._x[3:7]))
+        nu_r = self._x[7:13].copy()
+        nu_r[:3] -= rot.T @ self._current
+        return nu_r
+
+    def _raise_non_finite(self, last_finite: np.ndarray, dt: float) -> None:
+        bad = self._x
+        self._x = last_finite
+        terms = self.force_terms()
+        culprit = None
+        for name, value in terms.items():
+            if not np.all(np.isfinite(value)):
+                culprit = f"`{name}` is not finite"
+                break
+        if culprit is None:
+            name, value = max(terms.items(), key=lambda kv: float(np.max(np.abs(kv[1]))))
+            culprit = (f"largest term `{name}` = {np.array2string(value, precision=3)} "
+                       "at the last finite state (likely too large an integration step, or a "
+                       "coefficient with a wrong sign or unit)")
+        labels = ["x", "y", "z", "qw", "qx", "qy", "qz", "u", "v", "w", "p", "q", "r"]
+        labels += [f"n_{n}" for n in self.thruster_names] + [f"fin_{n}" for n in self.fin_names]
+        bad_entries = [labels[i] for i in np.flatnonzero(~np.isfinite(bad))][:6]
+        raise NonFiniteStateError(
+            f"vehicle `{self.vehicle.name}`: state became non-finite ({', '.join(bad_entries)}) "
+            f"between t = {self._t:.6f} s and t = {self._t + dt:.6f} s; {culprit}")
+
+
+def _vec(value, n: int, what: str) -> np.ndarray:
+    if value is None:
+        return np.zeros(n)
+    arr = np.asarray(value, dtype=float).reshape(-1)
+    if arr.shape != (n,):
+        raise ValueError(f"{what} must have {n} values, got {arr.size}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{what} must be finite, got {arr.tolist()}")
+    return arr

@@ -1,0 +1,280 @@
+"""Vehicle files: YAML -> validated, immutable :class:`Vehicle` (a vehicle is data, not code).
+
+Load by shipped name (``config/<name>.yaml``, e.g. ``uris``) or by path. Everything is
+validated once, here; a problem raises :class:`VehicleFileError` naming the file, the dotted key,
+what is wrong and the fix. Units SI, body frame FRD (x forward, y starboard, z down) with the
+body origin where the file says; coefficients are positive magnitudes (SNAME derivatives
+without their minus sign: ``added_mass: [X_udot, ...]`` means M_A = diag(|X_udot|, ...)).
+
+Sections (see README "Vehicle files"): ``name``, ``type`` (submerged | surface),
+``description``, ``rigid_body``, ``hydrostatics``, ``added_mass``, ``damping``, optional
+``cross_flow_drag``, ``lift_drag``, ``added_mass_coriolis``, and ``thrusters``, ``fins``
+(parsed by :mod:`marine_sim.actuators`), ``sensors`` (read by the ROS node).
+"""
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Mapping
+
+import numpy as np
+import yaml
+
+from marine_sim import schema
+from marine_sim.actuators import ActuatorSet, parse_actuators
+from marine_sim.core.hydrodynamics import hoerner_drag_coefficient, wing_lift_slope
+from marine_sim.core.model import CrossFlowDrag, HullLiftDrag, HullParams, SurfaceHydrostatics
+from marine_sim.errors import VehicleFileError
+
+TOP_LEVEL_KEYS = ("name", "type", "description", "rigid_body", "hydrostatics", "added_mass",
+                  "damping", "cross_flow_drag", "lift_drag", "added_mass_coriolis",
+                  "thrusters", "fins", "sensors")
+DOF_NAMES = ("surge", "sway", "heave", "roll", "pitch", "yaw")
+
+
+def config_dir() -> Path:
+    """Directory of the shipped vehicle files (source tree, or the ROS share directory)."""
+    env = os.environ.get("MARINE_SIM_CONFIG_DIR")
+    if env:
+        return Path(env)
+    here = Path(__file__).resolve().parent
+    candidates = [here.parent / "config"]
+    try:  # installed by colcon: share/marine_sim/config
+        from ament_index_python.packages import get_package_share_directory
+
+        candidates.append(Path(get_package_share_directory("marine_sim")) / "config")
+    except Exception:  # noqa: BLE001 - ament index absent or package not registered
+        pass
+    import sys
+
+    candidates.append(Path(sys.prefix) / "share" / "marine_sim" / "config")
+    for c in candidates:
+        if c.is_dir():
+            return c
+    return candidates[0]
+
+
+def shipped_vehicles() -> list[str]:
+    """Names of the vehicle files shipped in ``config/``."""
+    return sorted(p.stem for p in config_dir().glob("*.yaml"))
+
+
+@dataclass(frozen=True)
+class Vehicle:
+    """A validated vehicle: hull parameters, actuators, sensor mounting and the raw file."""
+
+    name: str
+    source: Path
+    hull: HullParams
+    actuators: ActuatorSet
+    sensors: Mapping[str, Any] = field(default_factory=dict)
+    raw: Mapping[str, Any] = field(default_factory=dict)
+    description: str = ""
+
+    @property
+    def surface(self) -> bool:
+        return self.hull.surface is not None
+
+
+def resolve_vehicle_path(name_or_path: str | os.PathLike) -> Path:
+    text = str(name_or_path)
+    path = Path(text).expanduser()
+    if path.suffix in (".yaml", ".yml") or os.sep in text or path.exists():
+        if not path.is_file():
+            raise VehicleFileError(text, "", "no such vehicle file; give a path to a YAML "
+                                   f"file or one of the shipped names: {', '.join(shipped_vehicles())}")
+        return path
+    candidate = config_dir() / f"{text}.yaml"
+    if not candidate.is_file():
+        names = shipped_vehicles()
+        raise VehicleFileError(text, "", f"unknown vehicle{schema.closest(text, names)}; "
+                               f"shipped vehicles: {', '.join(names)} (or give a path)")
+    return candidate
+
+
+def load_vehicle(name_or_path: str | os.PathLike) -> Vehicle:
+    """Load and validate a vehicle by shipped name or by path to a YAML file."""
+    path = resolve_vehicle_path(name_or_path)
+    source = str(path)
+    try:
+        raw = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f"line {mark.line + 1}, column {mark.column + 1}" if mark else "?"
+        raise VehicleFileError(source, "", f"not valid YAML ({where}): "
+                               f"{getattr(exc, 'problem', exc)}") from None
+    return parse_vehicle(raw, source, path)
+
+
+def parse_vehicle(raw: Any, source: str, path: Path | None = None) -> Vehicle:
+    """Validate an already-parsed YAML mapping (``source`` names it in error messages)."""
+    schema.check_keys(raw, "", source, required=("name", "rigid_body", "hydrostatics",
+                                                   "added_mass", "damping"),
+                      optional=[k for k in TOP_LEVEL_KEYS if k not in
+                                ("name", "rigid_body", "hydrostatics", "added_mass", "damping")])
+    name = schema.string(raw["name"], "name", source)
+    kind = schema.string(raw.get("type", "submerged"), "type", source,
+                         choices=("submerged", "surface"))
+    description = raw.get("description", "")
+    if not isinstance(description, str):
+        raise VehicleFileError(source, "description", "must be a string")
+    hull = _parse_hull(raw, source, surface=(kind == "surface"))
+    actuators = parse_actuators(raw, source)
+    sensors = raw.get("sensors") or {}
+    if not isinstance(sensors, Mapping):
+        raise VehicleFileError(source, "sensors", "must be a mapping of sensor name to settings")
+    return Vehicle(name=name, source=Path(path) if path else Path(source), hull=hull,
+                   actuators=actuators, sensors=sensors, raw=raw, description=description)
+
+
+def _parse_hull(raw: Mapping[str, Any], source: str, *, surface: bool) -> HullParams:
+    rb = schema.check_keys(raw["rigid_body"], "rigid_body", source,
+                           required=("mass", "inertia"), optional=("center_of_gravity",))
+    mass = schema.number(rb["mass"], "rigid_body.mass", source, strictly_positive=True)
+    inertia = _inertia(rb["inertia"], "rigid_body.inertia", source)
+    r_g = schema.vector(rb.get("center_of_gravity", [0, 0, 0]), 3,
+                        "rigid_body.center_of_gravity", source)
+
+    hs_optional = ("weight", "buoyancy", "displaced_volume", "center_of_buoyancy",
+                   "water_density")
+    if surface:
+        hs = schema.check_keys(raw["hydrostatics"], "hydrostatics", source,
+                               required=("waterplane_area", "gm_t", "gm_l"),
+                               optional=hs_optional + ("center_of_flotation_x",))
+    else:
+        hs = schema.check_keys(raw["hydrostatics"], "hydrostatics", source,
+                               optional=hs_optional)
+    weight = None
+    if "weight" in hs:
+        weight = schema.number(hs["weight"], "hydrostatics.weight", source,
+                               strictly_positive=True)
+    if "buoyancy" in hs and "displaced_volume" in hs:
+        raise VehicleFileError(source, "hydrostatics.displaced_volume",
+                               "give either `buoyancy` [N] or `displaced_volume` [m^3], not both")
+    buoyancy = None
+    if "buoyancy" in hs:
+        buoyancy = schema.number(hs["buoyancy"], "hydrostatics.buoyancy", source, minimum=0.0)
+    elif "displaced_volume" in hs:
+        volume = schema.number(hs["displaced_volume"], "hydrostatics.displaced_volume", source,
+                               strictly_positive=True)
+        rho = schema.number(hs.get("water_density", 1025.0), "hydrostatics.water_density",
+                            source, strictly_positive=True)
+        buoyancy = rho * 9.81 * volume
+    r_b = schema.vector(hs.get("center_of_buoyancy", [0, 0, 0]), 3,
+                        "hydrostatics.center_of_buoyancy", source)
+    surface_hs = None
+    if surface:
+        surface_hs = SurfaceHydrostatics(
+            waterplane_area=schema.number(hs["waterplane_area"], "hydrostatics.waterplane_area",
+                                          source, strictly_positive=True),
+            gm_t=schema.number(hs["gm_t"], "hydrostatics.gm_t", source, strictly_positive=True),
+            gm_l=schema.number(hs["gm_l"], "hydrostatics.gm_l", source, strictly_positive=True),
+            center_of_flotation_x=schema.number(hs.get("center_of_flotation_x", 0.0),
+                                                "hydrostatics.center_of_flotation_x", source))
+
+    added = schema.diag_or_matrix(raw["added_mass"], 6, "added_mass", source)
+    if not np.allclose(added, added.T, rtol=1e-9, atol=1e-9):
+        raise VehicleFileError(source, "added_mass", "the 6x6 added-mass matrix must be "
+                               "symmetric (M_A = M_A^T for an ideal fluid); fix the off-diagonal "
+                               "entries")
+
+    dmp = schema.check_keys(raw["damping"], "damping", source, required=("linear",),
+                            optional=("quadratic", "speed_schedule"))
+    d_lin = schema.diag_or_matrix(dmp["linear"], 6, "damping.linear", source)
+    d_quad = schema.diag_or_matrix(dmp.get("quadratic", [0] * 6), 6, "damping.quadratic",
+                                   source)
+    schedule = np.zeros(6)
+    if "speed_schedule" in dmp:
+        schedule = schema.vector(dmp["speed_schedule"], 6, "damping.speed_schedule", source,
+                                 nonnegative=True)
+
+    mask = np.ones((6, 6))
+    if "added_mass_coriolis" in raw:
+        amc = schema.check_keys(raw["added_mass_coriolis"], "added_mass_coriolis", source,
+                                optional=("zeroed_entries",))
+        entries = amc.get("zeroed_entries", [])
+        if not isinstance(entries, list):
+            raise VehicleFileError(source, "added_mass_coriolis.zeroed_entries",
+                                   "must be a list of [row, column] pairs, 1-based")
+        for idx, pair in enumerate(entries):
+            key = f"added_mass_coriolis.zeroed_entries[{idx}]"
+            if (not isinstance(pair, list) or len(pair) != 2
+                    or not all(isinstance(v, int) and 1 <= v <= 6 for v in pair)):
+                raise VehicleFileError(source, key, f"must be [row, column] with 1 <= row, "
+                                       f"column <= 6 (1-based), got {pair!r}")
+            mask[pair[0] - 1, pair[1] - 1] = 0.0
+
+    cross_flow = None
+    if "cross_flow_drag" in raw:
+        cf = schema.check_keys(raw["cross_flow_drag"], "cross_flow_drag", source,
+                               required=("length", "draft"),
+                               optional=("beam", "drag_coefficient", "strips"))
+        length = schema.number(cf["length"], "cross_flow_drag.length", source,
+                               strictly_positive=True)
+        draft = schema.number(cf["draft"], "cross_flow_drag.draft", source,
+                              strictly_positive=True)
+        if ("beam" in cf) == ("drag_coefficient" in cf):
+            raise VehicleFileError(source, "cross_flow_drag", "give exactly one of `beam` [m] "
+                                   "(C_D from Hoerner's curve at B/2T) or `drag_coefficient`")
+        if "beam" in cf:
+            cd = hoerner_drag_coefficient(
+                schema.number(cf["beam"], "cross_flow_drag.beam", source,
+                              strictly_positive=True), draft)
+        else:
+            cd = schema.number(cf["drag_coefficient"], "cross_flow_drag.drag_coefficient",
+                               source, minimum=0.0)
+        strips = cf.get("strips", 20)
+        if not isinstance(strips, int) or isinstance(strips, bool) or strips < 1:
+            raise VehicleFileError(source, "cross_flow_drag.strips",
+                                   f"must be an integer >= 1, got {strips!r}")
+        cross_flow = CrossFlowDrag(length, draft, cd, strips)
+
+    lift_drag = None
+    if "lift_drag" in raw:
+        ld = schema.check_keys(raw["lift_drag"], "lift_drag", source,
+                               required=("span", "area", "cd0"),
+                               optional=("lift_slope", "oswald"))
+        span = schema.number(ld["span"], "lift_drag.span", source, strictly_positive=True)
+        area = schema.number(ld["area"], "lift_drag.area", source, strictly_positive=True)
+        slope = (schema.number(ld["lift_slope"], "lift_drag.lift_slope", source, minimum=0.0)
+                 if "lift_slope" in ld else wing_lift_slope(span, area))
+        lift_drag = HullLiftDrag(span, area,
+                                 schema.number(ld["cd0"], "lift_drag.cd0", source, minimum=0.0),
+                                 slope,
+                                 schema.number(ld.get("oswald", 0.7), "lift_drag.oswald",
+                                               source, strictly_positive=True, maximum=1.0))
+
+    hull = HullParams(mass=mass, inertia=inertia, center_of_gravity=r_g,
+                      center_of_buoyancy=r_b, weight=weight, buoyancy=buoyancy,
+                      added_mass=added, linear_damping=d_lin, quadratic_damping=d_quad,
+                      damping_speed_schedule=schedule, added_mass_coriolis_mask=mask,
+                      surface=surface_hs, cross_flow=cross_flow, lift_drag=lift_drag)
+    _check_mass_matrix(hull, source)
+    for arr in (inertia, r_g, r_b, added, d_lin, d_quad, schedule, mask):
+        arr.setflags(write=False)
+    return hull
+
+
+def _inertia(value: Any, key: str, source: str) -> np.ndarray:
+    arr = schema.diag_or_matrix(value, 3, key, source)
+    if not np.allclose(arr, arr.T, rtol=1e-9, atol=1e-12):
+        raise VehicleFileError(source, key, "the inertia tensor must be symmetric; fix the "
+                               "products of inertia")
+    eig = np.linalg.eigvalsh(arr)
+    if eig.min() <= 0:
+        raise VehicleFileError(source, key, f"the inertia tensor must be positive definite "
+                               f"(principal moments {eig.round(6).tolist()}); check signs and units "
+                               "(kg m^2, about the centre of gravity)")
+    return arr
+
+
+def _check_mass_matrix(hull: HullParams, source: str) -> None:
+    m = hull.mass_matrix
+    if not np.allclose(m, m.T, rtol=1e-9, atol=1e-9):
+        raise VehicleFileError(source, "added_mass", "M_RB + M_A is not symmetric")
+    eig = np.linalg.eigvalsh(0.5 * (m + m.T))
+    if eig.min() <= 1e-12 * max(1.0, eig.max()):
+        raise VehicleFileError(source, "added_mass", "M_RB + M_A is not positive definite "
+                               f"(eigenvalues {eig.round(6).tolist()}); check the signs of the "
+                               "added mass (positive magnitudes) and the inertia")
