@@ -136,8 +136,7 @@ def _parse_hull(raw: Mapping[str, Any], source: str, *, surface: bool) -> HullPa
     r_g = schema.vector(rb.get("center_of_gravity", [0, 0, 0]), 3,
                         "rigid_body.center_of_gravity", source)
 
-    hs_optional = ("weight", "buoyancy", "displaced_volume", "center_of_buoyancy",
-                   "water_density")
+    hs_optional = ("weight", "buoyancy", "displaced_volume", "center_of_buoyancy")
     if surface:
         hs = schema.check_keys(raw["hydrostatics"], "hydrostatics", source,
                                required=("waterplane_area", "gm_t", "gm_l"),
@@ -152,15 +151,12 @@ def _parse_hull(raw: Mapping[str, Any], source: str, *, surface: bool) -> HullPa
     if "buoyancy" in hs and "displaced_volume" in hs:
         raise VehicleFileError(source, "hydrostatics.displaced_volume",
                                "give either `buoyancy` [N] or `displaced_volume` [m^3], not both")
-    buoyancy = None
+    buoyancy = volume = None
     if "buoyancy" in hs:
         buoyancy = schema.number(hs["buoyancy"], "hydrostatics.buoyancy", source, minimum=0.0)
     elif "displaced_volume" in hs:
         volume = schema.number(hs["displaced_volume"], "hydrostatics.displaced_volume", source,
                                strictly_positive=True)
-        rho = schema.number(hs.get("water_density", 1025.0), "hydrostatics.water_density",
-                            source, strictly_positive=True)
-        buoyancy = rho * 9.81 * volume
     r_b = schema.vector(hs.get("center_of_buoyancy", [0, 0, 0]), 3,
                         "hydrostatics.center_of_buoyancy", source)
     surface_hs = None
@@ -247,6 +243,7 @@ def _parse_hull(raw: Mapping[str, Any], source: str, *, surface: bool) -> HullPa
 
     hull = HullParams(mass=mass, inertia=inertia, center_of_gravity=r_g,
                       center_of_buoyancy=r_b, weight=weight, buoyancy=buoyancy,
+                      displaced_volume=volume,
                       added_mass=added, linear_damping=d_lin, quadratic_damping=d_quad,
                       damping_speed_schedule=schedule, added_mass_coriolis_mask=mask,
                       surface=surface_hs, cross_flow=cross_flow, lift_drag=lift_drag)

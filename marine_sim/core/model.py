@@ -65,6 +65,7 @@ class HullParams:
     center_of_buoyancy: np.ndarray
     weight: float | None
     buoyancy: float | None
+    displaced_volume: float | None
     added_mass: np.ndarray
     linear_damping: np.ndarray
     quadratic_damping: np.ndarray
@@ -84,9 +85,15 @@ class HullParams:
         """M = M_RB + M_A (6x6)."""
         return self.rigid_body_mass + self.added_mass
 
-    def weight_and_buoyancy(self, gravity: float) -> tuple[float, float]:
+    def weight_and_buoyancy(self, gravity: float, rho: float) -> tuple[float, float]:
+        """(W, B) [N]: W = m g unless given; B given, or rho g V, or = W (neutral)."""
         w = self.mass * gravity if self.weight is None else self.weight
-        b = w if self.buoyancy is None else self.buoyancy
+        if self.buoyancy is not None:
+            b = self.buoyancy
+        elif self.displaced_volume is not None:
+            b = rho * gravity * self.displaced_volume
+        else:
+            b = w
         return w, b
 
 
@@ -107,7 +114,7 @@ def surface_restoring_matrix(hull: HullParams, rho: float, gravity: float) -> np
     s = hull.surface
     if s is None:
         return g
-    volume = hull.weight_and_buoyancy(gravity)[0] / (rho * gravity)
+    volume = hull.weight_and_buoyancy(gravity, rho)[0] / (rho * gravity)
     g33 = rho * gravity * s.waterplane_area
     xf = s.center_of_flotation_x
     g[2, 2] = g33
@@ -129,7 +136,7 @@ def pack_hull(hull: HullParams, env: Environment) -> tuple[np.ndarray, np.ndarra
     mats[MAT_G] = surface_restoring_matrix(hull, env.water_density, env.gravity)
     mats[MAT_MASK] = hull.added_mass_coriolis_mask
     hv = np.zeros(HV_SIZE)
-    w, b = hull.weight_and_buoyancy(env.gravity)
+    w, b = hull.weight_and_buoyancy(env.gravity, env.water_density)
     hv[HV_WEIGHT], hv[HV_BUOYANCY] = w, b
     hv[HV_RG:HV_RG + 3] = hull.center_of_gravity
     hv[HV_RB:HV_RB + 3] = hull.center_of_buoyancy

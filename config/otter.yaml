@@ -1,0 +1,46 @@
+# Maritime Robotics Otter USV (2.0 m catamaran) as modelled in Fossen's Python Vehicle
+# Simulator (PVS @ c717e07, vehicles/otter.py; transcribed in reference/vehicles.md §3), with
+# the 25 kg payload treated as mass (combined CG and inertia, equilibrium at the loaded draft)
+# instead of PVS's payload force, which makes PVS's Otter creep forward with zero thrust
+# (reference/vehicles.md §4 quirk 14). Hydrostatics are PVS's: waterplane area of the two
+# pontoons, GM_T, GM_L and the centre of flotation 0.2 m aft.
+#
+# Units SI; body frame FRD, origin midships on the centreline at the (loaded) equilibrium
+# waterline, so z = 0 is floating at rest. Coefficients are POSITIVE MAGNITUDES.
+name: otter
+type: surface
+description: Otter USV (Maritime Robotics), 2 propellers, PVS model without the payload creep.
+
+rigid_body:
+  mass: 80.0                        # hull 55 kg + payload 25 kg [kg]
+  # About the combined CG: hull 55 kg with radii of gyration (0.4 B, 0.25 L, 0.25 L) about its
+  # CG (0.2, 0, -0.2) plus the payload as a point mass at (0.05, 0, -0.35), moved to the
+  # combined CG by the parallel-axis theorem [kg m^2]
+  inertia:
+    - [10.65104, 0.0, -0.38672]
+    - [0.0, 14.52344, 0.0]
+    - [-0.38672, 0.0, 14.13672]
+  center_of_gravity: [0.153125, 0.0, -0.246875]   # combined CG [m]
+
+hydrostatics:
+  waterplane_area: 0.75             # 2 pontoons x C_w B_pont L = 2 x 0.375 [m^2]
+  gm_t: 1.2325                      # transverse metacentric height [m]
+  gm_l: 3.1113                      # longitudinal metacentric height [m]
+  center_of_flotation_x: -0.2       # LCF [m]
+  # weight = buoyancy = m g at the equilibrium draft (0.195 m)
+
+# -X_udot = 0.1 m, -Y_vdot = 1.5 m, -Z_wdot = m (m = hull 55 kg), 0.2, 0.8, 1.7 x PVS's
+# inertia diagonal  [kg, kg m^2]
+added_mass: [5.5, 82.5, 55.0, 3.3358, 17.213, 25.674]
+
+damping:
+  # X_u = 24.4 g / U_max (U_max = 6 kn), Y_v = M22 / 1 s, Z_w = 2 0.3 w3 M33,
+  # K_p = 2 0.2 w4 M44, M_q = 2 0.4 w5 M55, N_r = M66 / 1 s  [N s/m, N m s/rad]
+  linear: [77.554, 162.5, 605.40, 62.065, 266.60, 42.651]
+  quadratic: [0, 0, 0, 0, 0, 426.51]   # PVS's extra yaw term 10 |N_r| |r| r [N m s^2/rad^2]
+
+cross_flow_drag:                    # sway/yaw strip theory over one pontoon, as PVS
+  length: 2.0
+  draft: 0.19512                    # T = V / (2 C_b B_pont L) [m]
+  beam: 0.25                        # pontoon beam: Hoerner C_D(B/2T = 0.64) = 1.004
+  strips: 20
