@@ -1,32 +1,19 @@
-"""PLACEHOLDER by the lead (empty actuator set); the actuators helper replaces this module."""
-from dataclasses import dataclass, field
+"""Actuators: thrusters (motor, ESC, propeller) and fins, forward and inverse, and allocation.
 
-import numpy as np
-
-
-@dataclass(frozen=True)
-class ActuatorSet:
-    thruster_names: tuple = ()
-    fin_names: tuple = ()
-    thr_table: np.ndarray = field(default_factory=lambda: np.zeros((0, 1)))
-    fin_table: np.ndarray = field(default_factory=lambda: np.zeros((0, 1)))
-    default_mode: str = "thrust"
-
-    @property
-    def n_thrusters(self):
-        return len(self.thruster_names)
-
-    @property
-    def n_fins(self):
-        return len(self.fin_names)
-
-    @property
-    def configuration_matrix(self):
-        return np.zeros((6, 0))
-
-    def mode_code(self, mode):
-        return 0
+* :func:`parse_actuators` reads a vehicle file's ``thrusters:`` / ``fins:`` (schema in
+  :mod:`marine_sim.actuators.config`) into an immutable :class:`ActuatorSet`;
+* :mod:`marine_sim.actuators.kernel`: the compiled forward chain the core's RK4 calls;
+* :mod:`marine_sim.actuators.inverse`: thrust -> n -> voltage / rpm / pwm (exact inverses);
+* :func:`allocate`: wanted body wrench -> per-thruster thrust, speed and command (+ fins).
+"""
+from marine_sim.actuators import kernel  # noqa: F401  (first: config uses its constants)
+from marine_sim.actuators.config import (MODES, ActuatorSet, FinInfo, ThrusterInfo,  # noqa: F401
+                                         configuration_matrix, parse_actuators)
 
 
-def parse_actuators(raw, source):
-    return ActuatorSet()
+def __getattr__(name):  # lazy: allocation pulls in more numpy code than the loader needs
+    if name in ("allocate", "Allocation"):
+        from marine_sim.actuators import allocation
+
+        return getattr(allocation, name)
+    raise AttributeError(name)

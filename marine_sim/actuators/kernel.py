@@ -1,19 +1,421 @@
-"""PLACEHOLDER by the lead so the core can run before the actuators helper lands its kernels.
+"""Actuator kernels (numba nopython subset): thrusters (motor + ESC + propeller) and fins.
 
-The actuators helper owns this file and replaces it with the real kernels (same signatures).
+Called by the core inside every RK4 stage (:func:`actuator_derivative`) and for the state
+snapshot (:func:`thruster_outputs`). The inverse chain (:mod:`marine_sim.actuators.inverse`)
+calls the scalar helpers below, so the forward and the backward direction share one
+implementation and cannot disagree.
+
+Thruster model, per thruster i (seed 000 pp. 33-34; seed 001 "Propulsion"):
+
+* advance speed  Va = (1 - w) (v_r + omega x r_i) . d_i   [m/s], w the wake fraction,
+  v_r the body velocity relative to the water, d_i the unit thrust direction (FRD);
+* propeller      T = rho D^4 K_T(J0) n|n|,  Q = rho D^5 K_Q(J0) n|n|,  J0 = Va / (n D),
+  K_T = a + b J0 and K_Q = a_q + b_q J0 with one (a, b) pair for n >= 0 and one for n < 0
+  (forward/reverse asymmetry).  Multiplying out, with no division by n:
+      T = rho (D^4 a) n|n| + rho (D^3 b) |n| Va          (the bilinear form of seed 000 p. 34:
+                                                           T_n|n| = rho D^4 a, T_|n|Va = -rho D^3 b)
+  and the same for Q.  All four (n, Va) quadrants use these expressions.
+* force on the hull  (1 - t) T along d_i (t the thrust deduction); moment r_i x force; the
+  propeller reaction torque  -react Q d_i  (react = spin * reaction_torque_scale).
+* motor (state n [rev/s]):
+    dc:     J 2pi dn/dt = K i - b 2pi n - Q(n, Va),  i = sat_imax((V - K 2pi n) / R)
+            (quasi-static armature, no inductance); dn/dt gated to 0 beyond +-n_max.
+    lag:    dn/dt = (n_target - n) / T_n,  n_target = kv V (voltage) or the rpm command.
+    static: n = kv V instantly (thrust = C_t V|V|, seed 000 ROMEO); the state follows with
+            T_n for reporting only.
+  rpm mode with a dc motor is a speed loop modelled as the first-order lag T_n.
+  thrust mode is ideal: the commanded force (clamped to what +-n_max gives at this Va) acts at
+  once; the state n follows the speed that produces it (time constant T_n) for reporting.
+* voltage chain:  V -> clamp +-V_max -> dead zone (|V| <= dz gives 0, else V - dz sign V).
+* ESC (pwm mode): pwm clamped to [pwm_min, pwm_max]; u = 0 inside neutral +- deadband, else
+  (pwm - neutral -+ deadband) / (half range - deadband) in [-1, 1]; output u V_supply [V]
+  (into the voltage chain) or u n_max (speed command).
+
+Fin model, per fin j (seed 000 pp. 28-29, 35): the water velocity relative to the fin,
+-(v_r + omega x r_j), is projected onto the plane normal to the fin's rotation axis a_j; U is its
+magnitude. With the chord c(delta) = cos(delta) c0 + sin(delta) (a x c0) and the normal
+n(delta) = a x c(delta), the effective angle of attack is alpha = atan2(w.n, w.c) folded into
+(-pi/2, pi/2] (flow from behind acts on the reversed section). Lift and drag
+    L = 1/2 rho U^2 S C_L(alpha) along a x e_D,  D = 1/2 rho U^2 S C_D(alpha) along e_D = w / U,
+C_L = C_L_alpha alpha up to the stall angle, then C_L_alpha alpha_s sin(2 alpha)/sin(2 alpha_s)
+(continuous, zero at 90 deg); C_D = C_D0 + k C_L^2. Servo: d(delta)/dt =
+sat_rate((sat_max(delta_cmd) - delta) / T_servo).
+
+Table layouts (columns T_* of thr_table, F_* of fin_table) are private to this package; build
+them with :func:`marine_sim.actuators.parse_actuators`.
 """
+from __future__ import annotations
+
+import math
+
 from marine_sim.core._jit import jit
+
+# ----------------------------------------------------------------------------- thruster table
+T_DIR = 0          # 0..2 unit direction d (FRD)
+T_POS = 3          # 3..5 position r [m] (FRD)
+T_REACT = 6        # spin (+-1, 0 = none) * reaction_torque_scale
+T_CT_F = 7         # D^4 a  (n >= 0)  [m^4]: T/rho = CT n|n| + CTV |n| Va
+T_CTV_F = 8        # D^3 b  (n >= 0)  [m^3]
+T_CT_R = 9         # n < 0
+T_CTV_R = 10
+T_CQ_F = 11        # D^5 a_q [m^5]: Q/rho = CQ n|n| + CQV |n| Va
+T_CQV_F = 12       # D^4 b_q [m^4]
+T_CQ_R = 13
+T_CQV_R = 14
+T_WAKE = 15        # w
+T_DEDUCT = 16      # t
+T_MOTOR = 17       # MOTOR_* code
+T_R = 18           # armature resistance [ohm]
+T_K = 19           # back-EMF = torque constant [V s/rad] = [N m/A]
+T_J = 20           # rotor + propeller inertia [kg m^2]
+T_B = 21           # viscous friction [N m s/rad]
+T_TC = 22          # time constant [s] (lag / speed loop / reporting)
+T_KV_F = 23        # speed per volt [rev/s/V] (lag, static; 0 = none), V >= 0
+T_KV_R = 24        # V < 0
+T_VMAX = 25        # [V] (inf = none)
+T_IMAX = 26        # [A] (inf = none)
+T_NMAX_F = 27      # forward speed limit [rev/s]
+T_NMAX_R = 28      # reverse speed limit magnitude [rev/s]
+T_DEADZONE = 29    # [V]
+T_PWM_MIN = 30     # [us]
+T_PWM_MAX = 31
+T_PWM_NEUTRAL = 32
+T_PWM_DEADBAND = 33
+T_ESC_OUT = 34     # ESC_* code
+T_ESC_SUPPLY = 35  # [V]
+T_WEIGHT = 36      # allocation weight (not used by the kernels)
+NT = 37
+
+MOTOR_STATIC, MOTOR_LAG, MOTOR_DC = 0, 1, 2
+ESC_VOLTAGE, ESC_SPEED = 0, 1
+MODE_THRUST, MODE_RPM, MODE_VOLTAGE, MODE_PWM = 0, 1, 2, 3
+
+# ----------------------------------------------------------------------------- fin table
+F_POS = 0          # 0..2 position (centre of pressure) [m] FRD
+F_AXIS = 3         # 3..5 rotation axis a (unit); positive deflection right-handed about it
+F_CHORD = 6        # 6..8 chord c0 (leading -> trailing edge) at zero deflection, unit, _|_ a
+F_NORMAL = 9       # 9..11 a x c0
+F_AREA = 12        # S [m^2]
+F_CLA = 13         # C_L_alpha [1/rad]
+F_STALL = 14       # stall angle [rad]
+F_CD0 = 15         # C_D0
+F_KIND = 16        # induced-drag factor k: C_D = C_D0 + k C_L^2
+F_DMAX = 17        # max deflection [rad]
+F_RATE = 18        # max rate [rad/s]
+F_TSERVO = 19      # servo time constant [s]
+NF = 20
+
+TWO_PI = 2.0 * math.pi
+
+
+# ----------------------------------------------------------------------------- propeller
+@jit
+def propeller_thrust(tab, i, n, va, rho):
+    """Propeller thrust T [N] at speed n [rev/s] and advance speed va [m/s] (before the thrust
+    deduction): rho D^4 K_T(J0) n|n| written as rho (CT n|n| + CTV |n| Va); any quadrant."""
+    an = abs(n)
+    if n >= 0.0:
+        return rho * (tab[i, T_CT_F] * n * an + tab[i, T_CTV_F] * an * va)
+    return rho * (tab[i, T_CT_R] * n * an + tab[i, T_CTV_R] * an * va)
 
 
 @jit
+def propeller_torque(tab, i, n, va, rho):
+    """Propeller shaft torque Q [N m] = rho D^5 K_Q(J0) n|n| (signed like n|n| where K_Q > 0)."""
+    an = abs(n)
+    if n >= 0.0:
+        return rho * (tab[i, T_CQ_F] * n * an + tab[i, T_CQV_F] * an * va)
+    return rho * (tab[i, T_CQ_R] * n * an + tab[i, T_CQV_R] * an * va)
+
+
+@jit
+def speed_for_thrust(tab, i, thrust, va, rho):
+    """Inverse propeller: the n [rev/s] with sign(n) = sign(thrust) giving propeller thrust
+    ``thrust`` [N] at advance speed va. Solves the quadratic of :func:`propeller_thrust`; the
+    root is unique on that branch. Returns 0 for thrust 0 (or the zero-thrust windmill speed
+    when approached from thrust > 0 is wanted: call with a tiny positive thrust)."""
+    if thrust > 0.0:
+        a = tab[i, T_CT_F]
+        b = tab[i, T_CTV_F] * va
+        c = thrust / rho
+        if a <= 0.0:
+            if b > 0.0:
+                return c / b
+            return 0.0
+        # a n^2 + b n - c = 0, n > 0 (numerically stable form)
+        disc = math.sqrt(b * b + 4.0 * a * c)
+        if b >= 0.0:
+            return 2.0 * c / (b + disc)
+        return (-b + disc) / (2.0 * a)
+    if thrust < 0.0:
+        a = tab[i, T_CT_R]
+        b = tab[i, T_CTV_R] * va
+        c = -thrust / rho
+        # thrust = rho(-a m^2 + b m) with m = |n|:  a m^2 - b m - c = 0, m > 0
+        if a <= 0.0:
+            if b < 0.0:
+                return c / b
+            return 0.0
+        disc = math.sqrt(b * b + 4.0 * a * c)
+        if b <= 0.0:
+            return -2.0 * c / (-b + disc)
+        return -(b + disc) / (2.0 * a)
+    return 0.0
+
+
+# ----------------------------------------------------------------------------- motor / ESC
+@jit
+def apply_dead_zone(v, dz):
+    """Dead zone [V]: 0 for |v| <= dz, else v - dz sign(v) (continuous, invertible)."""
+    if v > dz:
+        return v - dz
+    if v < -dz:
+        return v + dz
+    return 0.0
+
+
+@jit
+def esc_unit(tab, i, pwm):
+    """ESC map: PWM [us] -> normalised output u in [-1, 1] (neutral +- deadband gives 0)."""
+    p = min(max(pwm, tab[i, T_PWM_MIN]), tab[i, T_PWM_MAX])
+    d = p - tab[i, T_PWM_NEUTRAL]
+    db = tab[i, T_PWM_DEADBAND]
+    if d > db:
+        return (d - db) / (tab[i, T_PWM_MAX] - tab[i, T_PWM_NEUTRAL] - db)
+    if d < -db:
+        return (d + db) / (tab[i, T_PWM_NEUTRAL] - tab[i, T_PWM_MIN] - db)
+    return 0.0
+
+
+@jit
+def clamp_speed(tab, i, n):
+    """n limited to [-n_max_reverse, n_max_forward] [rev/s]."""
+    if n > tab[i, T_NMAX_F]:
+        return tab[i, T_NMAX_F]
+    if n < -tab[i, T_NMAX_R]:
+        return -tab[i, T_NMAX_R]
+    return n
+
+
+@jit
+def speed_per_volt(tab, i, v):
+    if v >= 0.0:
+        return tab[i, T_KV_F]
+    return tab[i, T_KV_R]
+
+
+@jit
+def dc_motor_current(tab, i, v, n):
+    """Armature current [A] = sat_imax((V - K omega) / R), omega = 2 pi n."""
+    cur = (v - tab[i, T_K] * TWO_PI * n) / tab[i, T_R]
+    imax = tab[i, T_IMAX]
+    if cur > imax:
+        return imax
+    if cur < -imax:
+        return -imax
+    return cur
+
+
+@jit
+def dc_motor_acceleration(tab, i, v, n, va, rho):
+    """dn/dt [rev/s^2] of the dc motor at terminal voltage v (after limits and dead zone)."""
+    cur = dc_motor_current(tab, i, v, n)
+    torque = tab[i, T_K] * cur - tab[i, T_B] * TWO_PI * n - propeller_torque(tab, i, n, va, rho)
+    ndot = torque / (TWO_PI * tab[i, T_J])
+    if n >= tab[i, T_NMAX_F] and ndot > 0.0:
+        return 0.0
+    if n <= -tab[i, T_NMAX_R] and ndot < 0.0:
+        return 0.0
+    return ndot
+
+
+@jit
+def thrust_limits(tab, i, va, rho):
+    """(lowest, highest) force on the hull [N] reachable with n in [-n_max_r, n_max_f] at va
+    (evaluated at the two speed limits; the end points of the monotone branches)."""
+    k = 1.0 - tab[i, T_DEDUCT]
+    lo = k * propeller_thrust(tab, i, -tab[i, T_NMAX_R], va, rho)
+    hi = k * propeller_thrust(tab, i, tab[i, T_NMAX_F], va, rho)
+    if lo > 0.0:
+        lo = 0.0
+    if hi < 0.0:
+        hi = 0.0
+    return lo, hi
+
+
+@jit
+def thruster_point(tab, i, n, mode, cmd, va, rho):
+    """One thruster: (force on the hull along d [N], shaft torque Q [N m], dn/dt [rev/s^2])
+    for state n [rev/s], command ``cmd`` in the unit of ``mode`` and advance speed va."""
+    model = int(tab[i, T_MOTOR])
+    tc = tab[i, T_TC]
+    k = 1.0 - tab[i, T_DEDUCT]
+    if mode == MODE_THRUST:
+        lo, hi = thrust_limits(tab, i, va, rho)
+        f = min(max(cmd, lo), hi)
+        nt = speed_for_thrust(tab, i, f / k, va, rho)
+        return f, propeller_torque(tab, i, nt, va, rho), (nt - n) / tc
+    use_voltage = False
+    v = 0.0
+    nt = 0.0
+    if mode == MODE_RPM:
+        nt = cmd / 60.0
+    elif mode == MODE_VOLTAGE:
+        v = cmd
+        use_voltage = True
+    elif mode == MODE_PWM:
+        u = esc_unit(tab, i, cmd)
+        if int(tab[i, T_ESC_OUT]) == ESC_SPEED:
+            if u >= 0.0:
+                nt = u * tab[i, T_NMAX_F]
+            else:
+                nt = u * tab[i, T_NMAX_R]
+        else:
+            v = u * tab[i, T_ESC_SUPPLY]
+            use_voltage = True
+    if use_voltage:
+        vmax = tab[i, T_VMAX]
+        v = apply_dead_zone(min(max(v, -vmax), vmax), tab[i, T_DEADZONE])
+        if model == MOTOR_DC:
+            ndot = dc_motor_acceleration(tab, i, v, n, va, rho)
+            return (k * propeller_thrust(tab, i, n, va, rho),
+                    propeller_torque(tab, i, n, va, rho), ndot)
+        nt = speed_per_volt(tab, i, v) * v
+    nt = clamp_speed(tab, i, nt)
+    ne = n
+    if model == MOTOR_STATIC:
+        ne = nt
+    return (k * propeller_thrust(tab, i, ne, va, rho), propeller_torque(tab, i, ne, va, rho),
+            (nt - n) / tc)
+
+
+@jit
+def advance_speed(tab, i, nu_r):
+    """Va [m/s] = (1 - w) (v_r + omega x r) . d at thruster i."""
+    rx = tab[i, T_POS]
+    ry = tab[i, T_POS + 1]
+    rz = tab[i, T_POS + 2]
+    vx = nu_r[0] + nu_r[4] * rz - nu_r[5] * ry
+    vy = nu_r[1] + nu_r[5] * rx - nu_r[3] * rz
+    vz = nu_r[2] + nu_r[3] * ry - nu_r[4] * rx
+    return (1.0 - tab[i, T_WAKE]) * (vx * tab[i, T_DIR] + vy * tab[i, T_DIR + 1]
+                                     + vz * tab[i, T_DIR + 2])
+
+
+# ----------------------------------------------------------------------------- fins
+@jit
+def lift_coefficient(cla, stall, alpha):
+    """C_L(alpha), alpha in (-pi/2, pi/2]: linear to the stall angle, then decaying to 0 at
+    90 deg (C_L_alpha alpha_s sin(2 alpha) / sin(2 alpha_s))."""
+    if abs(alpha) <= stall:
+        return cla * alpha
+    return cla * stall * math.sin(2.0 * alpha) / math.sin(2.0 * stall)
+
+
+@jit
+def fin_force(ftab, j, delta, nu_r, rho, out6):
+    """Adds fin j's lift + drag wrench (FRD) at deflection delta [rad] into out6."""
+    rx = ftab[j, F_POS]
+    ry = ftab[j, F_POS + 1]
+    rz = ftab[j, F_POS + 2]
+    # water velocity relative to the fin
+    wx = -(nu_r[0] + nu_r[4] * rz - nu_r[5] * ry)
+    wy = -(nu_r[1] + nu_r[5] * rx - nu_r[3] * rz)
+    wz = -(nu_r[2] + nu_r[3] * ry - nu_r[4] * rx)
+    ax = ftab[j, F_AXIS]
+    ay = ftab[j, F_AXIS + 1]
+    az = ftab[j, F_AXIS + 2]
+    wa = wx * ax + wy * ay + wz * az
+    wx -= wa * ax
+    wy -= wa * ay
+    wz -= wa * az
+    u2 = wx * wx + wy * wy + wz * wz
+    if u2 <= 1e-18:
+        return
+    cd_ = math.cos(delta)
+    sd_ = math.sin(delta)
+    cx = cd_ * ftab[j, F_CHORD] + sd_ * ftab[j, F_NORMAL]
+    cy = cd_ * ftab[j, F_CHORD + 1] + sd_ * ftab[j, F_NORMAL + 1]
+    cz = cd_ * ftab[j, F_CHORD + 2] + sd_ * ftab[j, F_NORMAL + 2]
+    nx = ay * cz - az * cy
+    ny = az * cx - ax * cz
+    nz = ax * cy - ay * cx
+    alpha = math.atan2(wx * nx + wy * ny + wz * nz, wx * cx + wy * cy + wz * cz)
+    if alpha > 0.5 * math.pi:
+        alpha -= math.pi
+    elif alpha <= -0.5 * math.pi:
+        alpha += math.pi
+    cl = lift_coefficient(ftab[j, F_CLA], ftab[j, F_STALL], alpha)
+    cdr = ftab[j, F_CD0] + ftab[j, F_KIND] * cl * cl
+    u = math.sqrt(u2)
+    ex = wx / u
+    ey = wy / u
+    ez = wz / u
+    lx = ay * ez - az * ey
+    ly = az * ex - ax * ez
+    lz = ax * ey - ay * ex
+    q = 0.5 * rho * u2 * ftab[j, F_AREA]
+    fx = q * (cl * lx + cdr * ex)
+    fy = q * (cl * ly + cdr * ey)
+    fz = q * (cl * lz + cdr * ez)
+    out6[0] += fx
+    out6[1] += fy
+    out6[2] += fz
+    out6[3] += ry * fz - rz * fy
+    out6[4] += rz * fx - rx * fz
+    out6[5] += rx * fy - ry * fx
+
+
+@jit
+def fin_rate(ftab, j, delta, cmd):
+    """Servo: d(delta)/dt [rad/s] toward the deflection command (limited) at the max rate."""
+    dmax = ftab[j, F_DMAX]
+    target = min(max(cmd, -dmax), dmax)
+    rate = (target - delta) / ftab[j, F_TSERVO]
+    rmax = ftab[j, F_RATE]
+    return min(max(rate, -rmax), rmax)
+
+
+# ----------------------------------------------------------------------------- contract API
+@jit
 def actuator_derivative(thr_table, fin_table, modes, act_state, command, nu_r, rho,
                         tau_out, act_dot_out):
-    for i in range(act_dot_out.shape[0]):
-        act_dot_out[i] = 0.0
+    """Adds the actuators' body wrench [X,Y,Z,K,M,N] (FRD, N and N m) into tau_out (6,) and
+    writes d(act_state)/dt into act_dot_out (m+k,). thr_table (m, NT) and fin_table (k, NF) are
+    float64 parameter tables (layout: T_* / F_* above), modes (m,) int64 MODE_* codes,
+    act_state (m+k,) = [n_i rev/s..., delta_j rad...], command (m+k,) in each thruster's mode
+    units (N | rev/min | V | us) then fin angles in rad, nu_r (6,) body velocity relative to the
+    water (FRD), rho [kg/m^3]. Loop-based, allocation-free."""
+    m = thr_table.shape[0]
+    for i in range(m):
+        va = advance_speed(thr_table, i, nu_r)
+        f, q, ndot = thruster_point(thr_table, i, act_state[i], modes[i], command[i], va, rho)
+        act_dot_out[i] = ndot
+        dx = thr_table[i, T_DIR]
+        dy = thr_table[i, T_DIR + 1]
+        dz = thr_table[i, T_DIR + 2]
+        rx = thr_table[i, T_POS]
+        ry = thr_table[i, T_POS + 1]
+        rz = thr_table[i, T_POS + 2]
+        rq = -thr_table[i, T_REACT] * q
+        tau_out[0] += f * dx
+        tau_out[1] += f * dy
+        tau_out[2] += f * dz
+        tau_out[3] += f * (ry * dz - rz * dy) + rq * dx
+        tau_out[4] += f * (rz * dx - rx * dz) + rq * dy
+        tau_out[5] += f * (rx * dy - ry * dx) + rq * dz
+    for j in range(fin_table.shape[0]):
+        delta = act_state[m + j]
+        act_dot_out[m + j] = fin_rate(fin_table, j, delta, command[m + j])
+        fin_force(fin_table, j, delta, nu_r, rho, tau_out)
 
 
 @jit
 def thruster_outputs(thr_table, modes, act_state, command, nu_r, rho, thrust_out, torque_out):
-    for i in range(thrust_out.shape[0]):
-        thrust_out[i] = 0.0
-        torque_out[i] = 0.0
+    """Per thruster: the force on the hull along its direction, (1 - t) T [N], into thrust_out
+    (m,) and the propeller shaft torque Q [N m] into torque_out (m,), at this state/command."""
+    for i in range(thr_table.shape[0]):
+        va = advance_speed(thr_table, i, nu_r)
+        f, q, ndot = thruster_point(thr_table, i, act_state[i], modes[i], command[i], va, rho)
+        thrust_out[i] = f
+        torque_out[i] = q
