@@ -20,7 +20,7 @@ import numpy as np
 from marine_sim.actuators.kernel import actuator_derivative
 from marine_sim.core._jit import jit, prange
 from marine_sim.core.hydrodynamics import cross_flow_drag, damping_force, hull_lift_drag
-from marine_sim.core.kinematics import quaternion_rate, quaternion_to_euler, rotation_matrix
+from marine_sim.core.kinematics import quaternion_rate, rotation_matrix_into
 from marine_sim.core.model import (EV_CURRENT, EV_DISTURBANCE, EV_RHO, HV_BUOYANCY, HV_CF,
                                    HV_CF_CD, HV_CF_DRAFT, HV_CF_LENGTH, HV_CF_STRIPS, HV_LD,
                                    HV_LD_AREA, HV_LD_CD0, HV_LD_CLA, HV_LD_E, HV_LD_SPAN,
@@ -39,25 +39,31 @@ TERMS = ("input_wrench", "disturbance", "coriolis_rigid_body", "coriolis_added_m
          "actuators")
 
 
+# Workspace layout (floats) shared by the kernels, so the hot path allocates nothing.
+W_ROT, W_VC, W_NUR, W_TMP, W_TAU, W_TERMS = 0, 9, 12, 18, 24, 30
+WORK_SIZE = W_TERMS + 6 * len(TERMS)
+
+
 @jit
-def generalized_forces(x, u, mats, hv, ev, thr, fin, modes, terms, act_dot):
+def generalized_forces(x, u, mats, hv, ev, thr, fin, modes, work, act_dot):
     """Each term of the right-hand side M nu_dot = sum(terms), body FRD [N, N m].
 
-    Writes terms (len(TERMS), 6) and the actuator-state derivative act_dot (m + k,).
+    Fills work[W_TERMS:] viewed as (len(TERMS), 6), the rotation R(q) at work[W_ROT:W_ROT+9]
+    and writes the actuator-state derivative act_dot (m + k,).
     """
-    for i in range(terms.shape[0]):
-        for j in range(6):
-            terms[i, j] = 0.0
-    rot = rotation_matrix(x[3:7])
+    terms = work[W_TERMS:W_TERMS + 60].reshape((10, 6))
+    terms[:, :] = 0.0
+    rot = work[W_ROT:W_ROT + 9].reshape((3, 3))
+    rotation_matrix_into(x[3:7], rot)
     nu = x[7:13]
     # current seen in the body frame; nu_r = nu - (R^T v_c, 0)
-    vc = np.zeros(3)
+    vc = work[W_VC:W_VC + 3]
+    nu_r = work[W_NUR:W_NUR + 6]
     for i in range(3):
         vc[i] = rot[0, i] * ev[EV_CURRENT] + rot[1, i] * ev[EV_CURRENT + 1] + \
             rot[2, i] * ev[EV_CURRENT + 2]
-    nu_r = nu.copy()
-    for i in range(3):
-        nu_r[i] -= vc[i]
+    for i in range(6):
+        nu_r[i] = nu[i] - vc[i] if i < 3 else nu[i]
     for j in range(6):
         terms[0, j] = u[j]
     for i in range(3):  # NED force and moment rotated into the body
@@ -65,7 +71,7 @@ def generalized_forces(x, u, mats, hv, ev, thr, fin, modes, terms, act_dot):
             rot[2, i] * ev[EV_DISTURBANCE + 2]
         terms[1, i + 3] = rot[0, i] * ev[EV_DISTURBANCE + 3] + \
             rot[1, i] * ev[EV_DISTURBANCE + 4] + rot[2, i] * ev[EV_DISTURBANCE + 5]
-    c = np.zeros(6)
+    c = work[W_TMP:W_TMP + 6]
     coriolis_force(mats[MAT_MRB], nu, c)
     for j in range(6):
         terms[2, j] = -c[j]
@@ -81,15 +87,12 @@ def generalized_forces(x, u, mats, hv, ev, thr, fin, modes, terms, act_dot):
         for j in range(6):
             terms[3, j] = -c[j]
     if vc[0] != 0.0 or vc[1] != 0.0 or vc[2] != 0.0:
-        wx = np.zeros(6)
-        wx[0] = nu[4] * vc[2] - nu[5] * vc[1]
-        wx[1] = nu[5] * vc[0] - nu[3] * vc[2]
-        wx[2] = nu[3] * vc[1] - nu[4] * vc[0]
+        w0 = nu[4] * vc[2] - nu[5] * vc[1]
+        w1 = nu[5] * vc[0] - nu[3] * vc[2]
+        w2 = nu[3] * vc[1] - nu[4] * vc[0]
         for i in range(6):
-            s = 0.0
-            for j in range(3):
-                s += mats[MAT_MA, i, j] * wx[j]
-            terms[4, i] = -s
+            terms[4, i] = -(mats[MAT_MA, i, 0] * w0 + mats[MAT_MA, i, 1] * w1 +
+                            mats[MAT_MA, i, 2] * w2)
     damping_force(mats[MAT_DLIN], mats[MAT_DQUAD], hv[HV_SCHEDULE:HV_SCHEDULE + 6], nu_r,
                   terms[5])
     if hv[HV_CF] != 0.0:
@@ -99,33 +102,39 @@ def generalized_forces(x, u, mats, hv, ev, thr, fin, modes, terms, act_dot):
         hull_lift_drag(hv[HV_LD_SPAN], hv[HV_LD_AREA], hv[HV_LD_CD0], hv[HV_LD_CLA],
                        hv[HV_LD_E], ev[EV_RHO], nu_r, terms[7])
     if hv[HV_SURFACE] != 0.0:
-        e = quaternion_to_euler(x[3:7])
-        restoring_surface(mats[MAT_G], x[2], e[0], e[1], terms[8])
+        roll = math.atan2(rot[2, 1], rot[2, 2])
+        s = -rot[2, 0]
+        pitch = math.asin(1.0 if s > 1.0 else (-1.0 if s < -1.0 else s))
+        restoring_surface(mats[MAT_G], x[2], roll, pitch, terms[8])
     else:
         restoring_submerged(hv[HV_WEIGHT], hv[HV_BUOYANCY], hv[HV_RG:HV_RG + 3],
                             hv[HV_RB:HV_RB + 3], rot, terms[8])
     if act_dot.shape[0] > 0:
         actuator_derivative(thr, fin, modes, x[N_RIGID:], u[N_WRENCH:], nu_r, ev[EV_RHO],
                             terms[9], act_dot)
-    return rot
 
 
 @jit
-def derivative(x, u, mats, hv, ev, thr, fin, modes, xdot):
-    """x_dot = f(x, u): writes the state derivative into xdot (same length as x)."""
-    terms = np.empty((10, 6))
-    act_dot = xdot[N_RIGID:]
-    rot = generalized_forces(x, u, mats, hv, ev, thr, fin, modes, terms, act_dot)
-    tau = np.zeros(6)
-    for i in range(10):
-        for j in range(6):
-            tau[j] += terms[i, j]
+def derivative(x, u, mats, hv, ev, thr, fin, modes, xdot, work):
+    """x_dot = f(x, u): writes the state derivative into xdot (same length as x).
+
+    work is a scratch array of WORK_SIZE floats (no allocation in the hot path).
+    """
+    generalized_forces(x, u, mats, hv, ev, thr, fin, modes, work, xdot[N_RIGID:])
+    terms = work[W_TERMS:W_TERMS + 60].reshape((10, 6))
+    tau = work[W_TAU:W_TAU + 6]
+    for j in range(6):
+        s = 0.0
+        for i in range(10):
+            s += terms[i, j]
+        tau[j] = s
     minv = mats[MAT_MINV]
     for i in range(6):
         s = 0.0
         for j in range(6):
             s += minv[i, j] * tau[j]
         xdot[7 + i] = s
+    rot = work[W_ROT:W_ROT + 9].reshape((3, 3))
     for i in range(3):
         xdot[i] = rot[i, 0] * x[7] + rot[i, 1] * x[8] + rot[i, 2] * x[9]
     quaternion_rate(x[3:7], x[10:13], xdot[3:7])
@@ -141,17 +150,18 @@ def rk4_steps(x, u, mats, hv, ev, thr, fin, modes, h, nsteps):
     k3 = np.empty(n)
     k4 = np.empty(n)
     xt = np.empty(n)
+    work = np.empty(WORK_SIZE)
     for _ in range(nsteps):
-        derivative(x, u, mats, hv, ev, thr, fin, modes, k1)
+        derivative(x, u, mats, hv, ev, thr, fin, modes, k1, work)
         for i in range(n):
             xt[i] = x[i] + 0.5 * h * k1[i]
-        derivative(xt, u, mats, hv, ev, thr, fin, modes, k2)
+        derivative(xt, u, mats, hv, ev, thr, fin, modes, k2, work)
         for i in range(n):
             xt[i] = x[i] + 0.5 * h * k2[i]
-        derivative(xt, u, mats, hv, ev, thr, fin, modes, k3)
+        derivative(xt, u, mats, hv, ev, thr, fin, modes, k3, work)
         for i in range(n):
             xt[i] = x[i] + h * k3[i]
-        derivative(xt, u, mats, hv, ev, thr, fin, modes, k4)
+        derivative(xt, u, mats, hv, ev, thr, fin, modes, k4, work)
         finite = True
         for i in range(n):
             x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])

@@ -31,8 +31,15 @@ def skew(a):
 @jit
 def rotation_matrix(q):
     """R(q) (3x3) body FRD -> world NED for a unit quaternion q = (w, x, y, z)."""
-    w, x, y, z = q[0], q[1], q[2], q[3]
     r = np.empty((3, 3))
+    rotation_matrix_into(q, r)
+    return r
+
+
+@jit
+def rotation_matrix_into(q, r):
+    """As :func:`rotation_matrix`, written into the 3x3 array r (no allocation)."""
+    w, x, y, z = q[0], q[1], q[2], q[3]
     r[0, 0] = 1.0 - 2.0 * (y * y + z * z)
     r[0, 1] = 2.0 * (x * y - w * z)
     r[0, 2] = 2.0 * (x * z + w * y)
@@ -42,7 +49,6 @@ def rotation_matrix(q):
     r[2, 0] = 2.0 * (x * z - w * y)
     r[2, 1] = 2.0 * (y * z + w * x)
     r[2, 2] = 1.0 - 2.0 * (x * x + y * y)
-    return r
 
 
 @jit

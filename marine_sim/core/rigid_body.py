@@ -32,23 +32,27 @@ def coriolis_force(m, nu, out):
     adds nor removes kinetic energy. Used for C_RB (m = M_RB, nu) and C_A (m = M_A, nu_r).
     Writes the 6-vector [N, N m] into out.
     """
-    a1 = np.zeros(3)
-    a2 = np.zeros(3)
-    for i in range(3):
-        s1 = 0.0
-        s2 = 0.0
-        for j in range(6):
-            s1 += m[i, j] * nu[j]
-            s2 += m[i + 3, j] * nu[j]
-        a1[i] = s1
-        a2[i] = s2
+    m0 = m[0]
+    m1 = m[1]
+    m2 = m[2]
+    m3 = m[3]
+    m4 = m[4]
+    m5 = m[5]
+    a10 = a11 = a12 = a20 = a21 = a22 = 0.0
+    for j in range(6):
+        a10 += m0[j] * nu[j]
+        a11 += m1[j] * nu[j]
+        a12 += m2[j] * nu[j]
+        a20 += m3[j] * nu[j]
+        a21 += m4[j] * nu[j]
+        a22 += m5[j] * nu[j]
     u, v, w, p, q, r = nu[0], nu[1], nu[2], nu[3], nu[4], nu[5]
-    out[0] = q * a1[2] - r * a1[1]
-    out[1] = r * a1[0] - p * a1[2]
-    out[2] = p * a1[1] - q * a1[0]
-    out[3] = v * a1[2] - w * a1[1] + q * a2[2] - r * a2[1]
-    out[4] = w * a1[0] - u * a1[2] + r * a2[0] - p * a2[2]
-    out[5] = u * a1[1] - v * a1[0] + p * a2[1] - q * a2[0]
+    out[0] = q * a12 - r * a11
+    out[1] = r * a10 - p * a12
+    out[2] = p * a11 - q * a10
+    out[3] = v * a12 - w * a11 + q * a22 - r * a21
+    out[4] = w * a10 - u * a12 + r * a20 - p * a22
+    out[5] = u * a11 - v * a10 + p * a21 - q * a20
 
 
 @jit

@@ -12,8 +12,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from marine_sim.actuators.kernel import thruster_outputs
-from marine_sim.core.dynamics import (N_RIGID, N_WRENCH, TERMS, derivative, generalized_forces,
-                                      rk4_steps)
+from marine_sim.core.dynamics import (N_RIGID, N_WRENCH, TERMS, W_TERMS, WORK_SIZE, derivative,
+                                      generalized_forces, rk4_steps)
 from marine_sim.core.environment import Environment, gauss_markov_update
 from marine_sim.core.kinematics import euler_to_quaternion, quaternion_to_euler, rotation_matrix
 from marine_sim.core.model import EV_CURRENT, pack_environment, pack_hull
@@ -144,7 +144,7 @@ class Simulator:
         x = self._x
         xdot = np.empty_like(x)
         derivative(x, self._u, self._mats, self._hv, self._ev, self._thr, self._fin,
-                   self._modes, xdot)
+                   self._modes, xdot, np.empty(WORK_SIZE))
         thrust = np.zeros(self._m)
         torque = np.zeros(self._m)
         if self._m:
@@ -165,10 +165,11 @@ class Simulator:
 
     def force_terms(self) -> dict:
         """Each generalised-force term at the current state, body FRD [N, N m] (diagnostics)."""
-        terms = np.zeros((len(TERMS), 6))
+        work = np.zeros(WORK_SIZE)
         act_dot = np.zeros(self._m + self._k)
         generalized_forces(self._x, self._u, self._mats, self._hv, self._ev, self._thr,
-                           self._fin, self._modes, terms, act_dot)
+                           self._fin, self._modes, work, act_dot)
+        terms = work[W_TERMS:].reshape(len(TERMS), 6)
         return {name: terms[i].copy() for i, name in enumerate(TERMS)}
 
     def kinetic_energy(self) -> float:

@@ -1,0 +1,135 @@
+"""``marine-sim bench``: RK4 steps per second, compiled core vs a straightforward numpy baseline.
+
+The baseline implements the same equations the textbook way -- Euler angles and J(eta), the
+6x6 matrices M, C_RB(nu), C_A(nu_r), D(nu_r) rebuilt on every call and ``np.linalg.solve`` --
+so the comparison shows what the closed-form, compiled kernel buys. Both run in this process.
+"""
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from marine_sim.core._jit import JIT_ENABLED
+from marine_sim.core.dynamics import rk4_steps_batch
+from marine_sim.core.simulator import Simulator
+from marine_sim.vehicle_file import load_vehicle, shipped_vehicles
+
+
+def _skew(a):
+    return np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
+
+
+def _coriolis_matrix(m, nu):
+    a1 = m[:3, :3] @ nu[:3] + m[:3, 3:] @ nu[3:]
+    a2 = m[3:, :3] @ nu[:3] + m[3:, 3:] @ nu[3:]
+    c = np.zeros((6, 6))
+    c[:3, 3:] = -_skew(a1)
+    c[3:, :3] = -_skew(a1)
+    c[3:, 3:] = -_skew(a2)
+    return c
+
+
+def _rotation(phi, theta, psi):
+    cf, sf, ct, st, cp, sp = (math.cos(phi), math.sin(phi), math.cos(theta), math.sin(theta),
+                              math.cos(psi), math.sin(psi))
+    return np.array([[cp * ct, -sp * cf + cp * st * sf, sp * sf + cp * cf * st],
+                     [sp * ct, cp * cf + sf * st * sp, -cp * sf + st * sp * cf],
+                     [-st, ct * sf, ct * cf]])
+
+
+def baseline_derivative(hull, x, tau, gravity=9.81, rho=1025.0):
+    """Textbook numpy f(x, tau) for a submerged hull with no optional terms and no current.
+
+    x = [x, y, z, roll, pitch, yaw, u, v, w, p, q, r] (Euler angles, NED/FRD).
+    """
+    eta, nu = x[:6], x[6:]
+    m, r_g, i_g = hull.mass, hull.center_of_gravity, hull.inertia
+    s = _skew(r_g)
+    m_rb = np.block([[m * np.eye(3), -m * s], [m * s, i_g - m * s @ s]])
+    m_total = m_rb + hull.added_mass
+    c = _coriolis_matrix(m_rb, nu) + _coriolis_matrix(hull.added_mass, nu)
+    d = hull.linear_damping + hull.quadratic_damping @ np.diag(np.abs(nu))
+    w, b = hull.weight_and_buoyancy(gravity, rho)
+    r = _rotation(*eta[3:])
+    f_g = r.T @ np.array([0.0, 0.0, w])
+    f_b = r.T @ np.array([0.0, 0.0, -b])
+    g = -np.concatenate([f_g + f_b, np.cross(r_g, f_g) + np.cross(hull.center_of_buoyancy, f_b)])
+    nu_dot = np.linalg.solve(m_total, tau - c @ nu - d @ nu - g)
+    phi, theta = eta[3], eta[4]
+    t = np.array([[1.0, math.sin(phi) * math.tan(theta), math.cos(phi) * math.tan(theta)],
+                  [0.0, math.cos(phi), -math.sin(phi)],
+                  [0.0, math.sin(phi) / math.cos(theta), math.cos(phi) / math.cos(theta)]])
+    j = np.zeros((6, 6))
+    j[:3, :3] = r
+    j[3:, 3:] = t
+    return np.concatenate([j @ nu, nu_dot])
+
+
+def baseline_rk4_step(hull, x, tau, h):
+    k1 = baseline_derivative(hull, x, tau)
+    k2 = baseline_derivative(hull, x + 0.5 * h * k1, tau)
+    k3 = baseline_derivative(hull, x + 0.5 * h * k2, tau)
+    k4 = baseline_derivative(hull, x + h * k3, tau)
+    return x + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+
+
+def _rate(fn, seconds: float) -> float:
+    fn(10)  # warm-up (JIT compile, caches)
+    n, elapsed = 100, 0.0
+    while True:
+        t0 = time.perf_counter()
+        fn(n)
+        elapsed = time.perf_counter() - t0
+        if elapsed > seconds or n > 50_000_000:
+            return n / elapsed
+        n = int(n * max(2.0, 1.2 * seconds / max(elapsed, 1e-6)))
+
+
+def run(seconds: float = 1.0, batch: int = 1000) -> dict:
+    h = 1e-3
+    results = {}
+    print(f"marine-sim bench: RK4 steps/s, h = {h} s, numba JIT "
+          f"{'on' if JIT_ENABLED else 'OFF (pure Python fallback)'}")
+    print(f"{'vehicle':16s} {'states':>6s} {'core steps/s':>14s} {'baseline steps/s':>17s} "
+          f"{'speed-up':>9s}")
+    for name in shipped_vehicles():
+        veh = load_vehicle(name)
+        sim = Simulator(veh, integration_step=h)
+        sim.reset(nu=(0.5, 0.1, 0.05, 0.01, 0.02, 0.05))
+        if veh.actuators.n_thrusters:
+            sim.set_thruster_commands(np.full(veh.actuators.n_thrusters, 1.0), "thrust")
+
+        def core(n, sim=sim):
+            for _ in range(n):
+                sim.advance(h)
+        core_rate = _rate(core, seconds)
+        x = np.array([0, 0, 0, 0.0, 0.0, 0.0, 0.5, 0.1, 0.05, 0.01, 0.02, 0.05])
+        tau = np.zeros(6)
+
+        def base(n, x=x, hull=veh.hull):
+            y = x
+            for _ in range(n):
+                y = baseline_rk4_step(hull, y, tau, h)
+        base_rate = _rate(base, seconds / 2)
+        results[name] = (core_rate, base_rate)
+        print(f"{name:16s} {sim.state_vector.size:6d} {core_rate:14,.0f} {base_rate:17,.0f} "
+              f"{core_rate / base_rate:8.1f}x")
+
+    veh = load_vehicle("uris")
+    sim = Simulator(veh, integration_step=h)
+    xs = np.tile(sim.state_vector, (batch, 1))
+    xs[:, 7] = np.linspace(0.0, 1.0, batch)
+    us = np.zeros((batch, 6 + veh.actuators.n_thrusters + veh.actuators.n_fins))
+    us[:, 0] = 10.0
+    ok = np.ones(batch, dtype=np.bool_)
+    args = (sim._mats, sim._hv, sim._ev, sim._thr, sim._fin, sim._modes)
+
+    def batched(n):
+        rk4_steps_batch(xs, us, *args, h, max(1, n // batch), ok)
+    rate = _rate(lambda n: batched(n * batch), seconds) * batch
+    results["batch"] = rate
+    print(f"batched URIS, N = {batch}: {rate:,.0f} vehicle-steps/s "
+          f"({'all finite' if ok.all() else 'NON-FINITE rows'})")
+    return results

@@ -1,0 +1,216 @@
+"""``marine-sim``: the headless command line (simulate, allocate, identify, bench).
+
+Thin adapter: parses options, builds a :class:`Simulator` from a vehicle file and writes CSV.
+"""
+from __future__ import annotations
+
+import argparse
+import csv
+import math
+import sys
+import time
+
+import numpy as np
+
+from marine_sim.errors import MarineSimError
+
+CSV_HEADER = ["t", "x", "y", "z", "roll", "pitch", "yaw", "u", "v", "w", "p", "q", "r"]
+
+
+def _floats(n: int | None, what: str):
+    def parse(text: str) -> np.ndarray:
+        try:
+            values = np.array([float(v) for v in text.split(",") if v.strip() != ""])
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{what}: expected comma-separated numbers, got "
+                                             f"{text!r}") from None
+        if n is not None and values.size != n:
+            raise argparse.ArgumentTypeError(f"{what}: expected {n} comma-separated numbers, "
+                                             f"got {values.size}")
+        if not np.all(np.isfinite(values)):
+            raise argparse.ArgumentTypeError(f"{what}: values must be finite")
+        return values
+    return parse
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="marine-sim",
+        description="6-DOF marine vehicle simulator (Fossen's model). World frame NED, body "
+                    "frame FRD (x forward, y starboard, z down); SI units; angles in rad.")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    sub.required = True
+    _register_simulate(sub)
+    _register_vehicles(sub)
+    _register_bench(sub)
+    for module in ("marine_sim.actuators.cli", "marine_sim.identification.cli"):
+        _register_optional(sub, module)
+    return parser
+
+
+def _register_optional(sub, module: str) -> None:
+    import importlib
+
+    try:
+        mod = importlib.import_module(module)
+    except ModuleNotFoundError as exc:
+        if exc.name != module:
+            raise
+        return
+    mod.register(sub)
+
+
+def _register_simulate(sub) -> None:
+    p = sub.add_parser(
+        "simulate", help="run a vehicle headless and write its trajectory as CSV",
+        description="Simulate a vehicle with constant inputs; CSV columns "
+                    "t,x,y,z,roll,pitch,yaw,u,v,w,p,q,r (NED/FRD; s, m, rad, m/s, rad/s), then "
+                    "n_<thruster> [rev/s], thrust_<thruster> [N], fin_<fin> [rad].")
+    p.add_argument("vehicle", help="shipped vehicle name (see `marine-sim vehicles`) or path "
+                   "to a vehicle YAML file")
+    p.add_argument("--duration", type=float, default=20.0, help="simulated time [s] (default 20)")
+    p.add_argument("--dt", type=float, default=0.1, help="output step [s] (default 0.1)")
+    p.add_argument("--integration-step", type=float, default=1e-3,
+                   help="RK4 step [s] (default 0.001); each output step is split into equal "
+                        "sub-steps no longer than this")
+    p.add_argument("--wrench", type=_floats(6, "--wrench"), default=None,
+                   metavar="X,Y,Z,K,M,N",
+                   help="constant body-frame (FRD) generalised force [N, N m]")
+    p.add_argument("--current", type=_floats(3, "--current"), default=None, metavar="N,E,D",
+                   help="constant ocean current in NED [m/s]")
+    p.add_argument("--initial", type=_floats(12, "--initial"), default=None,
+                   metavar="x,y,z,roll,pitch,yaw,u,v,w,p,q,r",
+                   help="initial pose (NED m, ZYX rad) and body velocity (m/s, rad/s)")
+    p.add_argument("--thrusters", type=_floats(None, "--thrusters"), default=None,
+                   metavar="c1,c2,...", help="constant thruster commands, one per thruster in "
+                   "vehicle-file order, in the unit of --mode")
+    p.add_argument("--mode", default=None, choices=("voltage", "rpm", "thrust", "pwm"),
+                   help="thruster command mode: voltage [V], rpm [rev/min], thrust [N], "
+                        "pwm [us] (default: the vehicle's)")
+    p.add_argument("--fins", type=_floats(None, "--fins"), default=None, metavar="a1,a2,...",
+                   help="constant fin deflection commands [rad], vehicle-file order")
+    p.add_argument("--initial-actuators", type=_floats(None, "--initial-actuators"),
+                   default=None, metavar="n1,...,d1,...",
+                   help="initial propeller speeds [rev/s] then fin angles [rad] "
+                        "(default: at rest)")
+    p.add_argument("--out", default=None, help="CSV file to write (default: stdout)")
+    p.add_argument("--plot", default=None, help="PNG with track, depth, attitude, velocities")
+    p.add_argument("--water-density", type=float, default=1025.0, help="[kg/m^3] (default 1025)")
+    p.set_defaults(func=run_simulate)
+
+
+def _register_vehicles(sub) -> None:
+    p = sub.add_parser("vehicles", help="list the shipped vehicle files",
+                       description="List the vehicles shipped in config/ with their source.")
+    p.set_defaults(func=run_vehicles)
+
+
+def _register_bench(sub) -> None:
+    p = sub.add_parser("bench", help="measure RK4 steps per second against a numpy baseline",
+                       description="Prints RK4 steps/s per shipped vehicle (one step per call "
+                       "from Python), the same for a straightforward numpy implementation "
+                       "(matrices rebuilt each call) as the baseline, and the batched path "
+                       "(N vehicles stepped together).")
+    p.add_argument("--seconds", type=float, default=1.0,
+                   help="wall time per measurement [s] (default 1)")
+    p.add_argument("--batch", type=int, default=1000, help="vehicles in the batched run")
+    p.set_defaults(func=run_bench)
+
+
+def run_vehicles(args) -> int:
+    from marine_sim.vehicle_file import load_vehicle, shipped_vehicles
+
+    for name in shipped_vehicles():
+        veh = load_vehicle(name)
+        act = veh.actuators
+        print(f"{name:16s} {act.n_thrusters} thrusters, {act.n_fins} fins  {veh.description}")
+    return 0
+
+
+def run_bench(args) -> int:
+    from marine_sim.benchmark import run
+
+    run(seconds=args.seconds, batch=args.batch)
+    return 0
+
+
+def run_simulate(args) -> int:
+    from marine_sim.core.environment import Environment
+    from marine_sim.core.simulator import Simulator
+    from marine_sim.vehicle_file import load_vehicle
+
+    if not (args.duration > 0 and math.isfinite(args.duration)):
+        raise MarineSimError(f"--duration must be > 0 s, got {args.duration}")
+    if not (args.dt > 0 and math.isfinite(args.dt)):
+        raise MarineSimError(f"--dt must be > 0 s, got {args.dt}")
+    veh = load_vehicle(args.vehicle)
+    env = Environment(water_density=args.water_density,
+                      current_ned=tuple(args.current) if args.current is not None else (0, 0, 0))
+    sim = Simulator(veh, environment=env, integration_step=args.integration_step)
+    m, k = veh.actuators.n_thrusters, veh.actuators.n_fins
+    init = args.initial if args.initial is not None else np.zeros(12)
+    try:
+        sim.reset(position=init[0:3], euler=init[3:6], nu=init[6:12],
+                  actuator_state=args.initial_actuators)
+        if args.wrench is not None:
+            sim.set_body_wrench(args.wrench)
+        if args.thrusters is not None:
+            sim.set_thruster_commands(args.thrusters, args.mode)
+        elif args.mode is not None and m:
+            sim.set_thruster_commands(np.zeros(m), args.mode)
+        if args.fins is not None:
+            sim.set_fin_commands(args.fins)
+    except ValueError as exc:  # wrong number of thruster/fin values, etc.
+        raise MarineSimError(f"{veh.source}: {exc} (vehicle `{veh.name}` has {m} thrusters "
+                             f"{list(sim.thruster_names)} and {k} fins {list(sim.fin_names)})")
+
+    header = CSV_HEADER + [f"n_{n}" for n in sim.thruster_names] + \
+        [f"thrust_{n}" for n in sim.thruster_names] + [f"fin_{n}" for n in sim.fin_names]
+    steps = int(round(args.duration / args.dt))
+    rows = np.empty((steps + 1, len(header)))
+    rows[0] = _row(sim.state)
+    wall0 = last = time.monotonic()
+    for i in range(1, steps + 1):
+        sim.advance(args.dt)
+        rows[i] = _row(sim.state)
+        rows[i, 0] = round(i * args.dt, 9)  # exact output times, not the accumulated sum
+        now = time.monotonic()
+        if now - last > 2.0:
+            last = now
+            print(f"simulate: t = {sim.time:.1f} / {args.duration:.1f} s "
+                  f"({100.0 * i / steps:.0f} %, {now - wall0:.0f} s wall)", file=sys.stderr)
+    out = open(args.out, "w", newline="") if args.out else sys.stdout
+    try:
+        writer = csv.writer(out)
+        writer.writerow(header)
+        for row in rows:
+            writer.writerow([repr(float(v)) for v in row])
+    finally:
+        if args.out:
+            out.close()
+    if args.plot:
+        from marine_sim.plotting import plot_run
+
+        plot_run(rows, header, args.plot, title=f"{veh.name}: {args.duration:g} s")
+    return 0
+
+
+def _row(st) -> np.ndarray:
+    return np.concatenate(([st.t], st.position, st.euler, st.nu, st.propeller_speed,
+                           st.thrust, st.fin_angle))
+
+
+def main(argv=None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except MarineSimError as exc:
+        print(f"marine-sim {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except BrokenPipeError:  # e.g. `marine-sim simulate uris | head`
+        return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
