@@ -1,0 +1,281 @@
+"""Parameters of the ``simulator`` node: one table, declared up front, validated once.
+
+Every parameter has a description (with units) and, where numeric, a range; :func:`declare`
+registers them on an rclpy node (read-only except those marked ``runtime``) and :func:`validate`
+turns the values into a :class:`NodeConfig` or raises :class:`ParameterError` naming every bad
+parameter and how to fix it.  The validation is ROS-free so it is tested without DDS.
+
+Integers are accepted where a float is expected (``-p rate:=500``), since users type them.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, Mapping
+
+from marine_sim.sensors.config import SENSOR_FIELDS
+
+COMMAND_MODES = ("thrust", "rpm", "voltage", "pwm")
+BACKENDS = ("sim",)
+CONVENTIONS = ("enu", "ned")
+
+
+class ParameterError(ValueError):
+    """One or more invalid parameters; ``problems`` lists one message per parameter."""
+
+    def __init__(self, problems: list[str]):
+        self.problems = list(problems)
+        super().__init__("invalid parameter" + ("s" if len(problems) > 1 else "") + ":\n  "
+                         + "\n  ".join(problems))
+
+
+@dataclass(frozen=True)
+class Spec:
+    name: str
+    default: Any
+    description: str
+    minimum: float | None = None
+    maximum: float | None = None
+    choices: tuple | None = None
+    length: int | None = None          # for double arrays
+    runtime: bool = False              # may be changed while running (validated by callback)
+
+
+def _core_specs() -> list[Spec]:
+    return [
+        Spec("vehicle", "uris", "vehicle file: a shipped name (config/<name>.yaml) or a path"),
+        Spec("rate", 500.0, "physics step rate [Hz] on sim time", 1.0, 20000.0),
+        Spec("integration_step", 0.0, "RK4 step h [s]; 0 = one RK4 step per physics step "
+             "(1/rate); rounded down so that 1/rate is a whole number of steps", 0.0, 1.0),
+        Spec("real_time_factor", 1.0, "sim seconds per wall second: 1 = wall clock, >1 faster, "
+             "0 = as fast as possible (/clock keeps use_sim_time subscribers in step)", 0.0,
+             1000.0, runtime=True),
+        Spec("command_mode", "thrust", "unit of thrusters/cmd: thrust [N] | rpm [rev/min] | "
+             "voltage [V] | pwm [us]", choices=COMMAND_MODES),
+        Spec("command_timeout", 0.5, "commands older than this [s, sim time] decay to zero/"
+             "neutral; 0 = never time out", 0.0, 3600.0, runtime=True),
+        Spec("frame_convention", "enu", "enu: REP-103 frames odom (ENU) / base_link (FLU); "
+             "ned: odom_ned (NED) / base_link_frd (FRD)", choices=CONVENTIONS),
+        Spec("frame_prefix", "", "prefix of every published frame id (e.g. 'uris/')"),
+        Spec("current", [0.0, 0.0, 0.0], "constant water current (north, east, down) [m/s]",
+             -20.0, 20.0, length=3),
+        Spec("initial_pose", [0.0] * 6, "initial pose in NED/FRD: north, east, down [m], roll, "
+             "pitch, yaw [rad] (whatever frame_convention)", -1e6, 1e6, length=6),
+        Spec("water_density", 1025.0, "water density [kg/m^3]", 900.0, 1100.0),
+        Spec("gravity", 9.81, "gravitational acceleration [m/s^2]", 9.7, 9.9),
+        Spec("seed", -1, "noise seed (>= 0: deterministic sensor noise; -1: random)", -1,
+             2 ** 31 - 1),
+        Spec("backend", "sim", "where thruster commands go: sim (this node's physics); CAN/"
+             "MAVLink backends come from marine_sim.backends", choices=BACKENDS),
+        Spec("record", "", "path of an MCAP file recording every published and received topic "
+             "(ros2 profile); empty = off"),
+        Spec("publish_clock", True, "publish /clock (rosgraph_msgs/Clock) from sim time"),
+        Spec("clock_rate", 100.0, "/clock publication rate [Hz, sim time]; an integer divisor "
+             "of rate", 0.1, 20000.0),
+        Spec("diagnostics_rate", 1.0, "/diagnostics publication rate [Hz, sim time]", 0.01,
+             100.0),
+        Spec("lockstep", False, "after each lockstep period wait (bounded) for a new command "
+             "(deterministic SIL); free-runs until the first command arrives"),
+        Spec("lockstep_rate", 50.0, "lockstep control rate [Hz, sim time]; an integer divisor "
+             "of rate", 0.1, 20000.0),
+        Spec("lockstep_timeout", 1.0, "longest wall-clock wait for a command in lockstep [s]",
+             0.0, 60.0),
+    ]
+
+
+def sensor_specs(defaults: Mapping[str, Mapping[str, float]] | None = None) -> list[Spec]:
+    """One parameter per sensor field, ``<sensor>.<key>``; defaults from the vehicle file."""
+    out = []
+    for sensor, fields in SENSOR_FIELDS.items():
+        for f in fields:
+            d = defaults[sensor][f.key] if defaults else f.default
+            out.append(Spec(f"{sensor}.{f.key}", float(d), f"{f.description} [{f.unit}]",
+                            f.minimum, f.maximum))
+    return out
+
+
+def all_specs(sensor_defaults=None) -> list[Spec]:
+    return _core_specs() + sensor_specs(sensor_defaults)
+
+
+@dataclass(frozen=True)
+class NodeConfig:
+    vehicle: str
+    rate: float
+    integration_step: float
+    substeps: int
+    real_time_factor: float
+    command_mode: str
+    command_timeout: float
+    frame_convention: str
+    frame_prefix: str
+    current: tuple
+    initial_pose: tuple
+    water_density: float
+    gravity: float
+    seed: int
+    backend: str
+    record: str
+    publish_clock: bool
+    clock_every: int
+    diagnostics_every: int
+    lockstep: bool
+    lockstep_every: int
+    lockstep_timeout: float
+    sensors: Mapping[str, Mapping[str, float]] = field(default_factory=dict)
+    sensor_every: Mapping[str, int] = field(default_factory=dict)
+
+    @property
+    def dt(self) -> float:
+        return 1.0 / self.rate
+
+
+def _as_float(spec: Spec, v: Any, problems: list[str]) -> float | None:
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        problems.append(f"`{spec.name}` must be a number ({spec.description}); got {v!r}")
+        return None
+    v = float(v)
+    if not math.isfinite(v):
+        problems.append(f"`{spec.name}` must be finite; got {v!r}")
+        return None
+    return v
+
+
+def check_value(spec: Spec, v: Any) -> tuple[Any, list[str]]:
+    """Coerce and range-check one value; returns (value, problems)."""
+    problems: list[str] = []
+    d = spec.default
+    if isinstance(d, bool):
+        if not isinstance(v, bool):
+            problems.append(f"`{spec.name}` must be true or false; got {v!r}")
+        return v, problems
+    if isinstance(d, str):
+        if not isinstance(v, str):
+            problems.append(f"`{spec.name}` must be a string ({spec.description}); got {v!r}")
+        elif spec.choices and v not in spec.choices:
+            problems.append(f"`{spec.name}` must be one of {', '.join(spec.choices)}; got {v!r}")
+        return v, problems
+    if isinstance(d, list):
+        if not isinstance(v, (list, tuple)) or len(v) != spec.length:
+            problems.append(f"`{spec.name}` must be a list of {spec.length} numbers "
+                            f"({spec.description}); got {v!r}")
+            return v, problems
+        out = []
+        for x in v:
+            x = _as_float(spec, x, problems)
+            if x is None:
+                return v, problems
+            if not spec.minimum <= x <= spec.maximum:
+                problems.append(f"`{spec.name}` entries must be in [{spec.minimum:g}, "
+                                f"{spec.maximum:g}]; got {list(v)}")
+                return v, problems
+            out.append(x)
+        return tuple(out), problems
+    if isinstance(d, int):
+        if isinstance(v, bool) or not isinstance(v, int):
+            problems.append(f"`{spec.name}` must be an integer ({spec.description}); got {v!r}")
+            return v, problems
+    else:
+        v = _as_float(spec, v, problems)
+        if v is None:
+            return v, problems
+    if spec.minimum is not None and not spec.minimum <= v <= spec.maximum:
+        problems.append(f"`{spec.name}` must be in [{spec.minimum:g}, {spec.maximum:g}] "
+                        f"({spec.description}); got {v!r}")
+    return v, problems
+
+
+def _divisor(name: str, rate: float, r: float, problems: list[str]) -> int:
+    k = rate / r
+    n = max(1, round(k))
+    if abs(k - n) > 1e-6 * k or r > rate:
+        ok = [rate / i for i in range(1, 11) if abs(rate / i - round(rate / i)) < 1e-9]
+        problems.append(f"`{name}` = {r:g} Hz must be the physics `rate` ({rate:g} Hz) divided "
+                        f"by a whole number, e.g. {', '.join(f'{x:g}' for x in ok[:6])} Hz")
+    return n
+
+
+def validate(values: Mapping[str, Any], specs: list[Spec] | None = None) -> NodeConfig:
+    """All parameter values -> NodeConfig, or ParameterError listing every problem."""
+    specs = specs or all_specs()
+    problems: list[str] = []
+    v: dict[str, Any] = {}
+    for s in specs:
+        val, p = check_value(s, values.get(s.name, s.default))
+        problems += p
+        v[s.name] = val
+    if problems:
+        raise ParameterError(problems)
+    rate = v["rate"]
+    dt = 1.0 / rate
+    h = v["integration_step"] or dt
+    if h > dt * (1 + 1e-9):
+        problems.append(f"`integration_step` = {h:g} s must be <= 1/rate = {dt:g} s (or 0)")
+    substeps = max(1, math.ceil(dt / h - 1e-9))
+    every = {}
+    for sensor in SENSOR_FIELDS:
+        every[sensor] = _divisor(f"{sensor}.rate", rate, v[f"{sensor}.rate"], problems)
+    clock_every = _divisor("clock_rate", rate, v["clock_rate"], problems)
+    lock_every = _divisor("lockstep_rate", rate, v["lockstep_rate"], problems) \
+        if v["lockstep"] else 1
+    diag_every = max(1, round(rate / v["diagnostics_rate"]))
+    if v["seed"] < -1:
+        problems.append("`seed` must be >= 0 (deterministic) or -1 (random)")
+    if problems:
+        raise ParameterError(problems)
+    sensors = {sensor: {f.key: v[f"{sensor}.{f.key}"] for f in fields}
+               for sensor, fields in SENSOR_FIELDS.items()}
+    return NodeConfig(
+        vehicle=v["vehicle"], rate=rate, integration_step=dt / substeps, substeps=substeps,
+        real_time_factor=v["real_time_factor"], command_mode=v["command_mode"],
+        command_timeout=v["command_timeout"], frame_convention=v["frame_convention"],
+        frame_prefix=v["frame_prefix"], current=v["current"], initial_pose=v["initial_pose"],
+        water_density=v["water_density"], gravity=v["gravity"], seed=v["seed"],
+        backend=v["backend"], record=v["record"], publish_clock=v["publish_clock"],
+        clock_every=clock_every, diagnostics_every=diag_every, lockstep=v["lockstep"],
+        lockstep_every=lock_every, lockstep_timeout=v["lockstep_timeout"], sensors=sensors,
+        sensor_every=every)
+
+
+# ------------------------------------------------------------------------------- rclpy side
+def declare(node, specs: list[Spec]) -> dict[str, Any]:
+    """Declare every spec on ``node`` (descriptions, ranges, read-only); return the values.
+
+    Declared with dynamic typing so that a wrong type reaches :func:`validate` (one clear
+    message) instead of an rclpy type exception.
+    """
+    from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
+                                    ParameterType)
+
+    overrides = getattr(node, "_parameter_overrides", {}) or {}
+    problems = []
+    for s in specs:
+        if s.name in overrides:
+            val = overrides[s.name].value
+            if hasattr(val, "tolist"):
+                val = val.tolist()
+            problems += check_value(s, list(val) if isinstance(val, tuple) else val)[1]
+    if problems:
+        raise ParameterError(problems)
+    values = {}
+    for s in specs:
+        desc = ParameterDescriptor(description=s.description, read_only=not s.runtime,
+                                   dynamic_typing=True)
+        if s.choices:
+            desc.additional_constraints = "one of: " + ", ".join(s.choices)
+        d = s.default
+        if isinstance(d, float) and s.minimum is not None:
+            desc.floating_point_range = [FloatingPointRange(from_value=float(s.minimum),
+                                                            to_value=float(s.maximum))]
+        elif isinstance(d, int) and not isinstance(d, bool) and s.minimum is not None:
+            desc.integer_range = [IntegerRange(from_value=int(s.minimum),
+                                               to_value=int(s.maximum), step=1)]
+        desc.type = {bool: ParameterType.PARAMETER_BOOL, str: ParameterType.PARAMETER_STRING,
+                     int: ParameterType.PARAMETER_INTEGER, float: ParameterType.PARAMETER_DOUBLE,
+                     list: ParameterType.PARAMETER_DOUBLE_ARRAY}[type(d)]
+        p = node.declare_parameter(s.name, d, desc)
+        val = p.value
+        if isinstance(val, (list, tuple)) or hasattr(val, "tolist"):
+            val = list(val.tolist() if hasattr(val, "tolist") else val)
+        values[s.name] = val
+    return values
