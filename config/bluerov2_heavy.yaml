@@ -28,3 +28,106 @@ added_mass: [6.36, 7.12, 18.68, 0.189, 0.135, 0.222]
 damping:
   linear: [13.7, 0.0, 33.0, 0.0, 0.8, 0.0]        # X_u, Y_v, Z_w, K_p, M_q, N_r [N s/m, N m s/rad]
   quadratic: [141.0, 217.0, 190.0, 1.19, 0.47, 1.5]  # X_u|u| ... N_r|r| [N s^2/m^2, N m s^2/rad^2]
+
+# ----------------------------------------------------------------------------- actuators
+# (section owned by the actuators module; schema: marine_sim/actuators/config.py)
+# Geometry: reference/vehicles.md §5.2 (clydemcqueen/bluerov2_gz model.sdf, in FRD); numbering
+# = ArduSub motor numbers M1..M8 of the Vectored_6DOF frame (FRAME_CONFIG 2). "direction" is
+# where a positive (PWM > 1500) command pushes the vehicle; signs of B reproduce the ArduSub
+# factors of §5.1 (checked in test/test_actuators_vehicles.py).
+# spin: CW prop -> +1, CCW prop -> -1 (right/left-handed about the thrust direction): OUR
+# reading of the "CW/CCW" labels (not stated in the sources); it only sets the sign of the
+# small reaction torques, which cancel in pairs.
+# Blue Robotics T200, fitted to "T200-Public-Performance-Data-10-20V-September-2019"
+# (vehicles.md §6; fit script: marine_sim/actuators/t200.py, checked by the tests):
+#  - propeller, bollard: T = k n|n|, k = 0.0146 (forward) / 0.0116 (reverse) N/(rev/s)^2
+#    (vehicles.md §6.3 typical values; reverse/forward 79 %); no inflow term (the data are
+#    bollard pull only); taken to hold at 1025 kg/m^3 (the tank density is not stated);
+#  - shaft torque Q = c n|n|, c = 8.21e-5 / 8.39e-5 N m/(rev/s)^2, and the dc motor
+#    R = 0.447 ohm, K = 0.01189 V s/rad, b = 7.8e-6 N m s/rad, dead zone 0.905 V: least-squares
+#    fit of the rpm and battery current vs PWM at 12 V and 16 V (ESC as ideal buck converter:
+#    V_motor = u V_supply, I_batt = |u| i); it reproduces the 11-row table within ~5 % in rpm.
+#    The PWM "deadband" of the data (+-36 us at 12 V, +-28 us at 16 V) is this voltage dead
+#    zone (1.08 V and 1.12 V), so the ESC itself has none.
+#  - inertia J = 5e-5 kg m^2 (rotor + propeller + entrained water): ASSUMED, not measured;
+#    current limit 30 A (Blue Robotics Basic ESC rating): ASSUMED; voltage limit 20 V (the data
+#    range); speed limits 3931 / 3783 rpm (max at 20 V, §6.2).
+#  - ESC: 1100-1900 us, 1500 neutral (protocols.md §2.5), supply 16 V (4S pack, the 16 V data).
+thrusters:
+  - name: t1
+    position: [0.14, 0.092, 0.0]
+    direction: [-0.707, 0.707, 0]
+    spin: -1                          # CCW
+    propeller: &t200_propeller
+      thrust_coefficient: [0.0146, 0.0116]
+      torque_coefficient: [8.21e-5, 8.39e-5]
+      reference_density: 1025.0
+    motor: &t200_motor {model: dc, resistance: 0.447, motor_constant: 0.01189, inertia: 5.0e-5,
+                        friction: 7.8e-6, time_constant: 0.05}
+    limits: &t200_limits {speed: [65.52, 63.05], voltage: 20.0, current: 30.0}
+    dead_zone: 0.905
+    esc: &t200_esc {pwm_min: 1100, pwm_max: 1900, neutral: 1500, deadband: 0, output: voltage,
+                    supply_voltage: 16.0}
+  - name: t2
+    position: [0.14, -0.092, 0.0]
+    direction: [-0.707, -0.707, 0]
+    spin: -1                          # CCW
+    propeller: *t200_propeller
+    motor: *t200_motor
+    limits: *t200_limits
+    dead_zone: 0.905
+    esc: *t200_esc
+  - name: t3
+    position: [-0.15, 0.092, 0.0]
+    direction: [0.707, 0.707, 0]
+    spin: 1                          # CW
+    propeller: *t200_propeller
+    motor: *t200_motor
+    limits: *t200_limits
+    dead_zone: 0.905
+    esc: *t200_esc
+  - name: t4
+    position: [-0.15, -0.092, 0.0]
+    direction: [0.707, -0.707, 0]
+    spin: 1                          # CW
+    propeller: *t200_propeller
+    motor: *t200_motor
+    limits: *t200_limits
+    dead_zone: 0.905
+    esc: *t200_esc
+  - name: t5
+    position: [0.118, 0.215, -0.064]
+    direction: [0, 0, 1]
+    spin: -1                          # CCW
+    propeller: *t200_propeller
+    motor: *t200_motor
+    limits: *t200_limits
+    dead_zone: 0.905
+    esc: *t200_esc
+  - name: t6
+    position: [0.118, -0.215, -0.064]
+    direction: [0, 0, 1]
+    spin: 1                          # CW
+    propeller: *t200_propeller
+    motor: *t200_motor
+    limits: *t200_limits
+    dead_zone: 0.905
+    esc: *t200_esc
+  - name: t7
+    position: [-0.118, 0.215, -0.064]
+    direction: [0, 0, 1]
+    spin: 1                          # CW
+    propeller: *t200_propeller
+    motor: *t200_motor
+    limits: *t200_limits
+    dead_zone: 0.905
+    esc: *t200_esc
+  - name: t8
+    position: [-0.118, -0.215, -0.064]
+    direction: [0, 0, 1]
+    spin: -1                          # CCW
+    propeller: *t200_propeller
+    motor: *t200_motor
+    limits: *t200_limits
+    dead_zone: 0.905
+    esc: *t200_esc

@@ -44,3 +44,28 @@ cross_flow_drag:                    # sway/yaw strip theory over one pontoon, as
   draft: 0.19512                    # T = V / (2 C_b B_pont L) [m]
   beam: 0.25                        # pontoon beam: Hoerner C_D(B/2T = 0.64) = 1.004
   strips: 20
+
+# ----------------------------------------------------------------------------- actuators
+# (section owned by the actuators module; schema: marine_sim/actuators/config.py)
+# Two stern propellers, PVS otter.py:135-140 (reference/vehicles.md §3), converted to SI rev/s:
+#   T = k n|n|, k_pos = 0.01108 N/(rad/s)^2 = 0.43742 N/(rev/s)^2,
+#               k_neg = 0.006445 N/(rad/s)^2 = 0.25444 N/(rev/s)^2 (reverse asymmetry);
+#   n_max = 103.931 rad/s = 16.541 rev/s, n_min = -101.737 rad/s = -16.192 rev/s
+#   (bollard 119.7 N forward, 66.7 N reverse per propeller); lag T_n = 0.1 s (otter.py:91).
+# Lever arms l1 = -0.395 m (port), l2 = +0.395 m (starboard). x = -1.0 m (transom) is our
+# choice; it does not enter the wrench of an x-directed thrust. z = 0 keeps PVS's "no heel or
+# trim moment from thrust" (vehicles.md §4 quirk 15, chosen consciously: the pods' depth is
+# not in the source; set z > 0 to add the trim moment). No inflow (Va) dependence in PVS.
+thrusters:
+  - name: port
+    position: [-1.0, -0.395, 0.0]
+    direction: [1, 0, 0]
+    propeller: {thrust_coefficient: [0.43742, 0.25444], reference_density: 1025.0}
+    motor: {model: lag, time_constant: 0.1}
+    limits: {speed: [16.541, 16.192]}
+  - name: starboard
+    position: [-1.0, 0.395, 0.0]
+    direction: [1, 0, 0]
+    propeller: {thrust_coefficient: [0.43742, 0.25444], reference_density: 1025.0}
+    motor: {model: lag, time_constant: 0.1}
+    limits: {speed: [16.541, 16.192]}

@@ -56,3 +56,64 @@ lift_drag:                          # hull as a low-aspect-ratio wing (PVS force
   area: 0.2128                      # S = 0.7 L D [m^2]
   cd0: 0.05596                      # C_d pi b^2 / S with C_d = 0.42 (Allen et al. 2000)
   oswald: 0.7                       # lift slope from pi AR / (1 + sqrt(1 + (AR/2)^2)) = 0.266
+
+# ----------------------------------------------------------------------------- actuators
+# (section owned by the actuators module; schema: marine_sim/actuators/config.py)
+# Propeller: PVS remus100.py:285-319 (reference/vehicles.md §2): D = 0.14 m, Wageningen
+# B3-71.8, P/D = 1: K_T(0) = 0.4566, K_T(J_max) = 0.1798, K_Q(0) = 0.0700, K_Q(J_max) = 0.0312,
+# J_max = 0.6632, so K_T = 0.4566 - 0.41737 J0 and K_Q = 0.0700 - 0.058504 J0 for n > 0; for
+# n <= 0 PVS keeps only the J0 = 0 terms. Wake fraction 0.056 (V_a = 0.944 U), thrust
+# deduction 0.1. Va uses the speed THROUGH THE WATER (PVS uses speed over ground: quirk 7,
+# not copied). Roll reaction torque: PVS applies +K_prop/10 (quirk 6, kept as the named
+# reaction_torque_scale 0.1; spin -1 gives that sign). Lag T_n = 1.0 s (remus100.py:129),
+# n_max = 1525 rpm = 25.4167 rev/s. The position on the x axis is our choice (tail cone).
+thrusters:
+  - name: propeller
+    position: [-0.8, 0.0, 0.0]
+    direction: [1, 0, 0]
+    spin: -1
+    reaction_torque_scale: 0.1
+    propeller:
+      diameter: 0.14
+      kt: [0.4566, -0.41737]
+      kt_reverse: [0.4566, 0.0]
+      kq: [0.0700, -0.058504]
+      kq_reverse: [0.0700, 0.0]
+      wake_fraction: 0.056
+      thrust_deduction: 0.1
+    motor: {model: lag, time_constant: 1.0}
+    limits: {speed: 25.4167}
+
+# Fins: PVS remus100.py:190-200, 359-380: rudder and stern planes, each A = 2 S_fin =
+# 0.0133 m^2 (two blades), at x = -a = -0.8 m; C_L_delta 0.5 (rudder) and 0.7 (stern planes);
+# +-15 deg; servo T_delta = 0.1 s. PVS's drag X = -1/2 rho U^2 A C_L delta^2 is reproduced in
+# straight flow by induced_drag = 1 / C_L_alpha (C_D = k C_L^2 = C_L_alpha delta^2).
+# Conventions as PVS: positive rudder turns to starboard (axis up, trailing edge to
+# starboard); positive stern plane pitches the nose down (axis starboard, trailing edge down).
+# Not in PVS (our choice): stall at 0.4 rad (lift linear up to it) and a 2 rad/s rate limit
+# (does not bind for 5 deg steps with the 0.1 s servo).
+fins:
+  - name: rudder
+    position: [-0.8, 0.0, 0.0]
+    axis: [0, 0, -1]
+    chord: [-1, 0, 0]
+    area: 0.0133
+    cl_alpha: 0.5
+    stall_angle: 0.4
+    cd0: 0.0
+    induced_drag: 2.0
+    max_deflection: 0.261799
+    max_rate: 2.0
+    time_constant: 0.1
+  - name: stern_plane
+    position: [-0.8, 0.0, 0.0]
+    axis: [0, 1, 0]
+    chord: [-1, 0, 0]
+    area: 0.0133
+    cl_alpha: 0.7
+    stall_angle: 0.4
+    cd0: 0.0
+    induced_drag: 1.428571
+    max_deflection: 0.261799
+    max_rate: 2.0
+    time_constant: 0.1

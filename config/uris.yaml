@@ -31,3 +31,40 @@ damping:
   # checked against alpha/gamma of the identification means (16.539, 0.5121, 2.4611).
   linear: [16.5387, 16.5387, 16.5387, 0.51213, 0.51213, 2.46106]
   quadratic: [0, 0, 0, 0, 0, 0]     # the seed's final table sets all quadratic terms to zero
+
+# ----------------------------------------------------------------------------- actuators
+# (section owned by the actuators module; schema: marine_sim/actuators/config.py)
+# Layout: seed 001 "Control Actuators" table / reference/vehicles.md §1.3: T1, T2 horizontal
+# along +x (surge, yaw), T3, T4 vertical along -z (positive thrust pushes UP; heave, pitch).
+# The source stars the lever arms ("X"); the values below are OUR CHOICE for a 0.6-0.8 m
+# vehicle (0.25 m from the centre), not data. The T3/T4 x sign is illegible: T3 forward, T4 aft.
+# Thrust T = T_n|n| n|n| (seed 001 table, N/rpm^2, converted x 3600 to N/(rev/s)^2). The four
+# coefficients are read as forward/reverse pairs: horizontal 1.43e-5 / 1.48e-5, vertical
+# 1.29e-5 / 1.25e-5 N/rpm^2 (only the first label, "T_n|n|,f", is legible: unverified).
+# Motor: first-order lag, 0.1 s, and 20 rev/s (1200 rpm) speed limit: ASSUMED (not in the
+# source); no voltage data, so the URIS thrusters take thrust and rpm commands only.
+thrusters:
+  - name: t1_port
+    position: [0.0, -0.25, 0.0]
+    direction: [1, 0, 0]
+    propeller: {thrust_coefficient: [0.05148, 0.05328], reference_density: 1025.0}
+    motor: {model: lag, time_constant: 0.1}
+    limits: {speed: 20.0}
+  - name: t2_starboard
+    position: [0.0, 0.25, 0.0]
+    direction: [1, 0, 0]
+    propeller: {thrust_coefficient: [0.05148, 0.05328], reference_density: 1025.0}
+    motor: {model: lag, time_constant: 0.1}
+    limits: {speed: 20.0}
+  - name: t3_fore
+    position: [0.25, 0.0, 0.0]
+    direction: [0, 0, -1]
+    propeller: {thrust_coefficient: [0.04644, 0.04500], reference_density: 1025.0}
+    motor: {model: lag, time_constant: 0.1}
+    limits: {speed: 20.0}
+  - name: t4_aft
+    position: [-0.25, 0.0, 0.0]
+    direction: [0, 0, -1]
+    propeller: {thrust_coefficient: [0.04644, 0.04500], reference_density: 1025.0}
+    motor: {model: lag, time_constant: 0.1}
+    limits: {speed: 20.0}

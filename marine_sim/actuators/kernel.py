@@ -419,3 +419,137 @@ def thruster_outputs(thr_table, modes, act_state, command, nu_r, rho, thrust_out
         f, q, ndot = thruster_point(thr_table, i, act_state[i], modes[i], command[i], va, rho)
         thrust_out[i] = f
         torque_out[i] = q
+
+
+# ----------------------------------------------------------------------------- steady state
+# (scalar helpers shared by the forward steady state and the inverse chain; numba subset)
+@jit
+def _positive_root(a, b, c):
+    """The root x >= 0 of a x^2 + b x - c = 0 for c >= 0 (a >= 0; stable forms)."""
+    if c <= 0.0:
+        return 0.0
+    if a <= 0.0:
+        if b > 0.0:
+            return c / b
+        return math.inf
+    disc = math.sqrt(b * b + 4.0 * a * c)
+    if b >= 0.0:
+        return 2.0 * c / (b + disc)
+    return (-b + disc) / (2.0 * a)
+
+
+@jit
+def steady_speed_dc(tab, i, v, va, rho):
+    """Steady dc-motor speed n [rev/s] at terminal voltage v [V] (after dead zone) and advance
+    speed va: K i = b omega + Q(n, Va) with i = (v - K omega)/R, i.e. for n >= 0
+        rho CQ n^2 + (rho CQV Va + 2 pi (b + K^2/R)) n - K v / R = 0
+    (mirrored with the reverse coefficients for v < 0); when |i| would exceed i_max the current
+    limit sets K i_max = b omega + Q instead. Held at the speed limits like the kernel."""
+    kk = tab[i, T_K]
+    r = tab[i, T_R]
+    bb = tab[i, T_B]
+    sgn = 1.0
+    cq = tab[i, T_CQ_F]
+    cqv = tab[i, T_CQV_F] * va
+    if v < 0.0:
+        sgn = -1.0
+        cq = tab[i, T_CQ_R]
+        cqv = -tab[i, T_CQV_R] * va
+    av = abs(v)
+    m = _positive_root(rho * cq, rho * cqv + TWO_PI * (bb + kk * kk / r), kk * av / r)
+    cur = (av - kk * TWO_PI * m) / r
+    imax = tab[i, T_IMAX]
+    if cur > imax:
+        m = _positive_root(rho * cq, rho * cqv + TWO_PI * bb, kk * imax)
+    n = sgn * m
+    return clamp_speed(tab, i, n)
+
+
+@jit
+def steady_speed(tab, i, mode, cmd, va, rho):
+    """Steady propeller speed n [rev/s] that command ``cmd`` (unit of ``mode``) settles to."""
+    model = int(tab[i, T_MOTOR])
+    if mode == MODE_THRUST:
+        lo, hi = thrust_limits(tab, i, va, rho)
+        f = min(max(cmd, lo), hi)
+        return speed_for_thrust(tab, i, f / (1.0 - tab[i, T_DEDUCT]), va, rho)
+    v = 0.0
+    if mode == MODE_RPM:
+        return clamp_speed(tab, i, cmd / 60.0)
+    if mode == MODE_VOLTAGE:
+        v = cmd
+    elif mode == MODE_PWM:
+        u = esc_unit(tab, i, cmd)
+        if int(tab[i, T_ESC_OUT]) == ESC_SPEED:
+            if u >= 0.0:
+                return u * tab[i, T_NMAX_F]
+            return u * tab[i, T_NMAX_R]
+        v = u * tab[i, T_ESC_SUPPLY]
+    else:
+        return 0.0
+    vmax = tab[i, T_VMAX]
+    v = apply_dead_zone(min(max(v, -vmax), vmax), tab[i, T_DEADZONE])
+    if model == MOTOR_DC:
+        return steady_speed_dc(tab, i, v, va, rho)
+    return clamp_speed(tab, i, speed_per_volt(tab, i, v) * v)
+
+
+@jit
+def motor_voltage_for_speed(tab, i, n, va, rho):
+    """Terminal voltage [V] (before the dead zone) that holds speed n steady at va:
+    dc: V = R (b omega + Q(n, Va))/K + K omega; lag/static: V = n / kv."""
+    if int(tab[i, T_MOTOR]) == MOTOR_DC:
+        omega = TWO_PI * n
+        cur = (tab[i, T_B] * omega + propeller_torque(tab, i, n, va, rho)) / tab[i, T_K]
+        return tab[i, T_R] * cur + tab[i, T_K] * omega
+    kv = tab[i, T_KV_F] if n >= 0.0 else tab[i, T_KV_R]
+    if kv <= 0.0:
+        return math.nan
+    return n / kv
+
+
+@jit
+def motor_current_for_speed(tab, i, n, va, rho):
+    """Steady armature current [A] at speed n (dc motor; 0 for the other models)."""
+    if int(tab[i, T_MOTOR]) != MOTOR_DC:
+        return 0.0
+    return (tab[i, T_B] * TWO_PI * n + propeller_torque(tab, i, n, va, rho)) / tab[i, T_K]
+
+
+@jit
+def undo_dead_zone(v, dz):
+    """Inverse of :func:`apply_dead_zone` (0 stays 0)."""
+    if v > 0.0:
+        return v + dz
+    if v < 0.0:
+        return v - dz
+    return 0.0
+
+
+@jit
+def pwm_for_unit(tab, i, u):
+    """Inverse ESC map: normalised output u in [-1, 1] -> PWM [us]."""
+    neut = tab[i, T_PWM_NEUTRAL]
+    db = tab[i, T_PWM_DEADBAND]
+    if u > 0.0:
+        return neut + db + u * (tab[i, T_PWM_MAX] - neut - db)
+    if u < 0.0:
+        return neut - db + u * (neut - tab[i, T_PWM_MIN] - db)
+    return neut
+
+
+@jit
+def command_for_speed(tab, i, mode, n, va, rho):
+    """The command (unit of ``mode``: rpm | voltage | pwm) whose steady state is speed n."""
+    if mode == MODE_RPM:
+        return 60.0 * n
+    if mode == MODE_PWM and int(tab[i, T_ESC_OUT]) == ESC_SPEED:
+        if n >= 0.0:
+            return pwm_for_unit(tab, i, n / tab[i, T_NMAX_F])
+        return pwm_for_unit(tab, i, n / tab[i, T_NMAX_R])
+    v = undo_dead_zone(motor_voltage_for_speed(tab, i, n, va, rho), tab[i, T_DEADZONE])
+    if mode == MODE_VOLTAGE:
+        return v
+    if mode == MODE_PWM:
+        return pwm_for_unit(tab, i, v / tab[i, T_ESC_SUPPLY])
+    return math.nan

@@ -1,0 +1,275 @@
+"""Control allocation: wanted body wrench -> thruster forces, speeds and commands (+ fins).
+
+The ROS allocator node and the hardware backends call :func:`allocate`. Method:
+
+1. Linear model at the operating point: tau = A u with u = [thruster forces on the hull (m);
+   fin deflections (k')]. Thruster columns are the configuration matrix B (seed 001 "Thruster
+   Configuration Matrix": [d_i; r_i x d_i], + reaction torque where configured); fin columns are
+   d(fin wrench)/d(delta) at delta = 0 for the given water-relative velocity. Fins with no
+   authority there (U = 0) are left out (k' <= k).
+2. Bounds per variable: the force range each thruster reaches in the chosen command mode at
+   its advance speed (speed limits; for voltage/pwm also V_max, i_max and the load), and
+   +-min(max deflection, stall angle) per fin.
+3. Weighted minimum-norm solution on the requested DOF: min sum w_i (u_i/s_i)^2 subject to
+   A_mask u = tau_mask (s_i the variable's range, w_i its ``allocation_weight``), by the
+   pseudo-inverse of the scaled matrix; the part of tau outside the range of A_mask (DOF the
+   actuators cannot produce) is reported as unachieved.
+4. Saturation: variables that leave their bounds are fixed at the bound one at a time and the
+   rest re-solved in the null space (redistributed pseudo-inverse). If even that fails, the
+   largest scale lambda in [0, 1] is found (bisection) for which lambda * tau is met exactly,
+   so the achieved wrench keeps the wanted direction on the requested DOF.
+5. A few correction passes against the forward (nonlinear) chain remove the linearisation
+   error of the fins and of the reaction torque.
+
+``achieved`` is then recomputed with the forward steady-state chain at the final commands.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from marine_sim.actuators import kernel as K
+from marine_sim.actuators import inverse as inv
+from marine_sim.actuators.config import MODE_CODES, ActuatorSet, configuration_matrix
+
+DOF_LETTERS = "XYZKMN"
+
+
+@dataclass(frozen=True)
+class Allocation:
+    """Result of :func:`allocate` (thrusters in vehicle-file order, then fins).
+
+    thrust (m,) force on the hull along each thruster's direction [N]; n (m,) propeller speed
+    [rev/s]; rpm (m,) = 60 n; command (m,) in ``mode`` units (N | rev/min | V | us);
+    voltage (m,) steady terminal voltage [V] (nan where the motor has no voltage model);
+    fin_angle (k,) [rad]; achieved (6,) wrench [N, N m] (FRD) the forward chain produces at
+    steady state with these commands; unachieved (6,) = wanted - achieved on the requested DOF
+    (0 on the others); saturated (m + k,) bool: at a limit; scale: fraction lambda of the
+    (reachable part of the) wanted wrench met; wanted (6,); dof_mask (6,) bool; mode str.
+    """
+
+    thrust: np.ndarray
+    n: np.ndarray
+    command: np.ndarray
+    voltage: np.ndarray
+    fin_angle: np.ndarray
+    achieved: np.ndarray
+    unachieved: np.ndarray
+    saturated: np.ndarray
+    scale: float
+    wanted: np.ndarray
+    dof_mask: np.ndarray
+    mode: str
+
+    @property
+    def rpm(self) -> np.ndarray:
+        return 60.0 * self.n
+
+
+def parse_dof_mask(dof_mask) -> np.ndarray:
+    """None (all six) | six booleans | a string of SNAME letters, e.g. "XZMN"."""
+    if dof_mask is None:
+        return np.ones(6, dtype=bool)
+    if isinstance(dof_mask, str):
+        letters = dof_mask.replace(",", "").upper()
+        bad = [c for c in letters if c not in DOF_LETTERS]
+        if bad or not letters:
+            raise ValueError(f"dof mask {dof_mask!r}: use letters of {DOF_LETTERS}, e.g. 'XN'")
+        return np.array([c in letters for c in DOF_LETTERS])
+    mask = np.asarray(dof_mask, dtype=bool)
+    if mask.shape != (6,):
+        raise ValueError(f"dof mask must have 6 entries (X,Y,Z,K,M,N), got {mask.shape}")
+    return mask
+
+
+def actuator_wrench(act: ActuatorSet, thrust, fin_angle, nu_r, rho: float = 1025.0,
+                    fin_mask=None) -> np.ndarray:
+    """Forward steady-state wrench (6,) of hull forces ``thrust`` (m,) [N] and fin angles (k,)
+    at body velocity nu_r relative to the water (thrust mode of the kernels: exact forces,
+    reaction torque from the speed that produces them)."""
+    tab, ftab = act.thr_table, act.fin_table
+    nu_r = np.asarray(nu_r, dtype=float)
+    tau = np.zeros(6)
+    modes = np.full(act.n_thrusters, K.MODE_THRUST, dtype=np.int64)
+    state = np.zeros(act.n_thrusters + act.n_fins)
+    cmd = np.zeros(act.n_thrusters + act.n_fins)
+    cmd[:act.n_thrusters] = thrust
+    state[act.n_thrusters:] = fin_angle
+    cmd[act.n_thrusters:] = fin_angle
+    dot = np.zeros_like(state)
+    K.actuator_derivative(tab, ftab, modes, state, cmd, nu_r, float(rho), tau, dot)
+    return tau
+
+
+def fin_columns(act: ActuatorSet, nu_r, rho: float = 1025.0, h: float = 1e-4) -> np.ndarray:
+    """d(wrench)/d(delta_j) at delta = 0 (6 x k), central differences of the fin kernel."""
+    ftab = act.fin_table
+    nu_r = np.asarray(nu_r, dtype=float)
+    cols = np.zeros((6, act.n_fins))
+    for j in range(act.n_fins):
+        p, m_ = np.zeros(6), np.zeros(6)
+        K.fin_force(ftab, j, h, nu_r, float(rho), p)
+        K.fin_force(ftab, j, -h, nu_r, float(rho), m_)
+        cols[:, j] = (p - m_) / (2.0 * h)
+    return cols
+
+
+def _redistribute(a, tau, lo, hi):
+    """Redistributed pseudo-inverse: min-norm u with a u = tau, lo <= u <= hi (heuristic:
+    fix the worst violator at its bound, re-solve the rest). Returns (u, exact)."""
+    nv = a.shape[1]
+    free = np.ones(nv, dtype=bool)
+    u = np.zeros(nv)
+    for _ in range(nv + 1):
+        fixed = ~free
+        resid = tau - a[:, fixed] @ u[fixed]
+        if free.any():
+            u[free] = np.linalg.pinv(a[:, free], rcond=1e-10) @ resid
+        over = np.where(free, np.maximum(u - hi, lo - u), -np.inf)
+        worst = int(np.argmax(over)) if nv else 0
+        if nv == 0 or over[worst] <= 1e-12:
+            break
+        u[worst] = hi[worst] if u[worst] > hi[worst] else lo[worst]
+        free[worst] = False
+    u = np.clip(u, lo, hi)
+    err = np.linalg.norm(a @ u - tau)
+    return u, err <= 1e-9 * (1.0 + np.linalg.norm(tau))
+
+
+def _bounded_solve(a, tau, lo, hi):
+    """(u, lambda): exact a u = tau within bounds if possible, else the largest lambda * tau."""
+    if a.shape[1] == 0:
+        return np.zeros(0), (1.0 if np.linalg.norm(tau) == 0 else 0.0)
+    u0 = np.linalg.pinv(a, rcond=1e-10) @ tau
+    if np.all(u0 <= hi + 1e-12) and np.all(u0 >= lo - 1e-12):
+        return np.clip(u0, lo, hi), 1.0
+    u, ok = _redistribute(a, tau, lo, hi)
+    if ok:
+        return u, 1.0
+    # largest lambda for the plain scaled solution (always feasible since lo <= 0 <= hi)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        lim = np.where(u0 > 0, hi / u0, np.where(u0 < 0, lo / u0, np.inf))
+    lam_lo = float(min(1.0, np.min(lim))) if lim.size else 0.0
+    best = (np.clip(lam_lo * u0, lo, hi), lam_lo)
+    low, high = lam_lo, 1.0
+    for _ in range(30):
+        mid = 0.5 * (low + high)
+        u, ok = _redistribute(a, mid * tau, lo, hi)
+        if ok:
+            best = (u, mid)
+            low = mid
+        else:
+            high = mid
+        if high - low < 1e-6:
+            break
+    return best
+
+
+def allocate(actuators: ActuatorSet, wrench6, speed: float = 0.0, dof_mask=None,
+             mode: str = "thrust", *, nu_r=None, rho: float = 1025.0,
+             use_fins: bool = True) -> Allocation:
+    """Allocate a wanted body wrench to the thrusters (and fins).
+
+    actuators: the vehicle's :class:`ActuatorSet` (``load_vehicle(...).actuators``);
+    wrench6: wanted [X, Y, Z, K, M, N] (body FRD; N, N m); speed: surge speed relative to the
+    water [m/s] (sets the propellers' advance speed and the fins' authority) unless ``nu_r``
+    (6,) gives the full relative velocity; dof_mask: which DOF to meet (None = all six; six
+    booleans; or letters like "XZMN"); the others are left free; mode: command returned per
+    thruster: "thrust" [N] | "rpm" [rev/min] | "voltage" [V] | "pwm" [us]; rho [kg/m^3];
+    use_fins: let fins take part (only where the flow gives them authority).
+
+    Returns an :class:`Allocation`. Inside the limits, B thrust (+ fins) = wrench on the
+    requested DOF (to rounding); under saturation the achieved wrench is scale * (the reachable
+    part of) the wanted one and the rest is in ``unachieved``. Raises ValueError on a bad
+    mode, mask or wrench.
+    """
+    act = actuators
+    if mode not in MODE_CODES:
+        raise ValueError(f"unknown mode {mode!r}; use one of {', '.join(MODE_CODES)}")
+    if act.n_thrusters:
+        act.mode_code(mode)  # every thruster must support it
+    tau = np.asarray(wrench6, dtype=float).reshape(-1)
+    if tau.shape != (6,) or not np.all(np.isfinite(tau)):
+        raise ValueError(f"wrench must be 6 finite numbers [X,Y,Z,K,M,N], got {wrench6!r}")
+    mask = parse_dof_mask(dof_mask)
+    if nu_r is None:
+        nu_r = np.array([float(speed), 0, 0, 0, 0, 0])
+    nu_r = np.asarray(nu_r, dtype=float).reshape(6)
+    m, k = act.n_thrusters, act.n_fins
+    tab = act.thr_table
+    va = np.array([inv.advance_speed(act, i, nu_r) for i in range(m)])
+    flo = np.zeros(m)
+    fhi = np.zeros(m)
+    for i in range(m):
+        flo[i], fhi[i] = inv.force_range(act, i, mode, va[i], rho)
+    b = configuration_matrix(tab)
+    fcols = fin_columns(act, nu_r, rho) if (use_fins and k) else np.zeros((6, 0))
+    fin_idx = [j for j in range(fcols.shape[1]) if np.linalg.norm(fcols[:3, j]) > 1e-9]
+    a_full = np.hstack([b, fcols[:, fin_idx]])
+    dlim = np.array([min(act.fin_table[j, K.F_DMAX], act.fin_table[j, K.F_STALL])
+                     for j in fin_idx])
+    lo = np.concatenate([flo, -dlim])
+    hi = np.concatenate([fhi, dlim])
+    weights = np.concatenate([tab[:, K.T_WEIGHT], np.ones(len(fin_idx))])
+    span = np.maximum(np.abs(lo), np.abs(hi))
+    active = span > 0
+    scale = np.where(active, span / np.sqrt(weights), 0.0)
+    a_s = a_full[mask] * scale  # normalised variables z = u / scale
+    with np.errstate(divide="ignore", invalid="ignore"):
+        zlo = np.where(active, lo / np.where(active, scale, 1.0), 0.0)
+        zhi = np.where(active, hi / np.where(active, scale, 1.0), 0.0)
+    tau_m = tau[mask]
+    # reachable part of the wanted wrench on the requested DOF
+    if a_s.shape[1]:
+        tau_r = a_s @ (np.linalg.pinv(a_s, rcond=1e-10) @ tau_m)
+    else:
+        tau_r = np.zeros_like(tau_m)
+    z, lam = _bounded_solve(a_s, tau_r, zlo, zhi)
+    u = z * scale
+
+    def forward(uu):
+        delta = np.zeros(k)
+        delta[fin_idx] = uu[m:]
+        return actuator_wrench(act, uu[:m], delta, nu_r, rho)
+
+    # correction passes against the nonlinear forward chain (fins, reaction torque)
+    target = lam * tau_r
+    lin = a_s @ z
+    for _ in range(4):
+        err = target - forward(u)[mask]
+        if np.linalg.norm(err) <= 1e-9 * (1.0 + np.linalg.norm(target)):
+            break
+        z2, lam2 = _bounded_solve(a_s, lin + err, zlo, zhi)
+        if lam2 < 1.0:
+            break
+        z, lin = z2, a_s @ z2
+        u = z * scale
+    thrust = u[:m].copy()
+    fin_angle = np.zeros(k)
+    fin_angle[fin_idx] = u[m:]
+    n = np.zeros(m)
+    command = np.zeros(m)
+    volt = np.full(m, math.nan)
+    for i in range(m):
+        tc = inv.command_for_force(act, i, thrust[i], mode, va[i], rho)
+        n[i], command[i], volt[i] = tc.n, tc.command, tc.voltage
+    # achieved: forward steady state of the final commands
+    achieved = np.zeros(6)
+    dot = np.zeros(m + k)
+    state = np.concatenate([n, fin_angle])
+    cmd = np.concatenate([command, fin_angle])
+    modes = np.full(m, MODE_CODES[mode], dtype=np.int64)
+    K.actuator_derivative(tab, act.fin_table, modes, state, cmd, nu_r, float(rho), achieved,
+                          dot)
+    unach = np.where(mask, tau - achieved, 0.0)
+    tol = 1e-9 * np.maximum(1.0, span)
+    sat = np.zeros(m + k, dtype=bool)
+    sat[:m] = active[:m] & ((np.abs(u[:m] - hi[:m]) <= tol[:m]) |
+                            (np.abs(u[:m] - lo[:m]) <= tol[:m]))
+    for c, j in enumerate(fin_idx):
+        sat[m + j] = abs(abs(u[m + c]) - dlim[c]) <= 1e-9
+    return Allocation(thrust=thrust, n=n, command=command, voltage=volt, fin_angle=fin_angle,
+                      achieved=achieved, unachieved=unach, saturated=sat, scale=float(lam),
+                      wanted=tau, dof_mask=mask, mode=mode)

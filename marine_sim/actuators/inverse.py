@@ -1,0 +1,143 @@
+"""Inverse chain, per thruster: wanted force -> propeller speed n (at the current Va) ->
+command (rpm | voltage | pwm), and the forward steady state it inverts.
+
+The arithmetic is the kernels' own scalar helpers (:mod:`marine_sim.actuators.kernel`), so
+``steady_output(command_for_thrust(F))`` gives back F exactly (to rounding) whenever F and the
+command are inside the thruster's limits:
+
+* force -> n: the propeller quadratic (1 - t) rho (CT n|n| + CTV |n| Va) = F solved on the
+  branch sign(n) = sign(F) (seed 000 p. 33-34; unique root there);
+* n -> voltage: dc motor at steady state, V = R (b omega + Q(n, Va))/K + K omega, plus the dead
+  zone; lag/static: V = n / kv (+ dead zone);
+* voltage -> pwm: the ESC map inverted, pwm = neutral +- (deadband + |u| (half range -
+  deadband)), u = V / V_supply; or u = n / n_max for an ESC that outputs speed.
+
+All functions take an :class:`~marine_sim.actuators.ActuatorSet`, the thruster index, and the
+advance speed ``va`` [m/s] (see :func:`advance_speed`); rho [kg/m^3].
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from marine_sim.actuators import kernel as K
+from marine_sim.actuators.config import MODE_CODES, ActuatorSet
+
+
+def _code(mode: str) -> int:
+    if mode not in MODE_CODES:
+        raise ValueError(f"unknown mode {mode!r}; use one of {', '.join(MODE_CODES)}")
+    return MODE_CODES[mode]
+
+
+def advance_speed(act: ActuatorSet, i: int, nu_r) -> float:
+    """Va [m/s] at thruster i for body velocity nu_r (6,) relative to the water (FRD)."""
+    return float(K.advance_speed(act.thr_table, i, np.asarray(nu_r, dtype=float)))
+
+
+def propeller_thrust(act: ActuatorSet, i: int, n: float, va: float, rho: float = 1025.0) -> float:
+    """Propeller thrust T [N] (before the thrust deduction) at n [rev/s], Va [m/s]."""
+    return float(K.propeller_thrust(act.thr_table, i, float(n), float(va), float(rho)))
+
+
+def propeller_torque(act: ActuatorSet, i: int, n: float, va: float, rho: float = 1025.0) -> float:
+    return float(K.propeller_torque(act.thr_table, i, float(n), float(va), float(rho)))
+
+
+def force_for_speed(act: ActuatorSet, i: int, n: float, va: float, rho: float = 1025.0) -> float:
+    """Force on the hull (1 - t) T [N] at speed n."""
+    return (1.0 - act.thr_table[i, K.T_DEDUCT]) * propeller_thrust(act, i, n, va, rho)
+
+
+def speed_for_force(act: ActuatorSet, i: int, force: float, va: float,
+                    rho: float = 1025.0) -> float:
+    """n [rev/s], sign(n) = sign(force), such that the force on the hull is ``force`` [N]."""
+    k = 1.0 - act.thr_table[i, K.T_DEDUCT]
+    return float(K.speed_for_thrust(act.thr_table, i, float(force) / k, float(va), float(rho)))
+
+
+def command_for_speed(act: ActuatorSet, i: int, n: float, mode: str, va: float = 0.0,
+                      rho: float = 1025.0) -> float:
+    """The ``mode`` command (rpm [rev/min] | voltage [V] | pwm [us]) whose steady state is n."""
+    code = _code(mode)
+    if code == K.MODE_THRUST:
+        return force_for_speed(act, i, n, va, rho)
+    return float(K.command_for_speed(act.thr_table, i, code, float(n), float(va), float(rho)))
+
+
+def steady_speed(act: ActuatorSet, i: int, command: float, mode: str, va: float = 0.0,
+                 rho: float = 1025.0) -> float:
+    """Forward steady state: the speed n [rev/s] that ``command`` settles to (limits applied)."""
+    return float(K.steady_speed(act.thr_table, i, _code(mode), float(command), float(va),
+                                float(rho)))
+
+
+def steady_output(act: ActuatorSet, i: int, command: float, mode: str, va: float = 0.0,
+                  rho: float = 1025.0) -> tuple[float, float, float]:
+    """Forward steady state (force on the hull [N], shaft torque Q [N m], n [rev/s])."""
+    code = _code(mode)
+    tab = act.thr_table
+    n = K.steady_speed(tab, i, code, float(command), float(va), float(rho))
+    if code == K.MODE_THRUST:
+        lo, hi = K.thrust_limits(tab, i, float(va), float(rho))
+        force = min(max(float(command), lo), hi)
+    else:
+        force = force_for_speed(act, i, n, va, rho)
+    return force, propeller_torque(act, i, n, va, rho), float(n)
+
+
+def speed_range(act: ActuatorSet, i: int, mode: str, va: float = 0.0,
+                rho: float = 1025.0) -> tuple[float, float]:
+    """(lowest, highest) steady speed [rev/s] reachable in ``mode``: the speed limits, and for
+    voltage / pwm also what +-V_max (+-V_supply), the current limit and the load allow."""
+    code = _code(mode)
+    tab = act.thr_table
+    lo, hi = -tab[i, K.T_NMAX_R], tab[i, K.T_NMAX_F]
+    if code == K.MODE_VOLTAGE:
+        vmax = tab[i, K.T_VMAX]
+        lo = K.steady_speed(tab, i, code, -vmax, float(va), float(rho))
+        hi = K.steady_speed(tab, i, code, vmax, float(va), float(rho))
+    elif code == K.MODE_PWM:
+        lo = K.steady_speed(tab, i, code, tab[i, K.T_PWM_MIN], float(va), float(rho))
+        hi = K.steady_speed(tab, i, code, tab[i, K.T_PWM_MAX], float(va), float(rho))
+    return float(min(lo, 0.0)), float(max(hi, 0.0))
+
+
+def force_range(act: ActuatorSet, i: int, mode: str, va: float = 0.0,
+                rho: float = 1025.0) -> tuple[float, float]:
+    """(lowest, highest) steady force on the hull [N] reachable in ``mode`` at va."""
+    nlo, nhi = speed_range(act, i, mode, va, rho)
+    return (min(force_for_speed(act, i, nlo, va, rho), 0.0),
+            max(force_for_speed(act, i, nhi, va, rho), 0.0))
+
+
+@dataclass(frozen=True)
+class ThrusterCommand:
+    """Result of :func:`command_for_force`: force [N] actually commanded (after limits), n
+    [rev/s], command (mode units), voltage [V] and current [A] at steady state (dc: armature;
+    nan where the model has none), and whether a limit was hit."""
+
+    force: float
+    n: float
+    command: float
+    voltage: float
+    current: float
+    saturated: bool
+
+
+def command_for_force(act: ActuatorSet, i: int, force: float, mode: str, va: float = 0.0,
+                      rho: float = 1025.0) -> ThrusterCommand:
+    """Wanted force on the hull [N] -> (limited) force, n, and the ``mode`` command."""
+    lo, hi = force_range(act, i, mode, va, rho)
+    f = min(max(float(force), lo), hi)
+    sat = f != float(force)
+    n = speed_for_force(act, i, f, va, rho)
+    cmd = command_for_speed(act, i, n, mode, va, rho)
+    tab = act.thr_table
+    volt = float(K.undo_dead_zone(K.motor_voltage_for_speed(tab, i, n, va, rho),
+                                  tab[i, K.T_DEADZONE]))
+    cur = float(K.motor_current_for_speed(tab, i, n, va, rho)) \
+        if int(tab[i, K.T_MOTOR]) == K.MOTOR_DC else math.nan
+    return ThrusterCommand(force=f, n=n, command=cmd, voltage=volt, current=cur, saturated=sat)
