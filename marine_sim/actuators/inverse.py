@@ -136,8 +136,9 @@ def command_for_force(act: ActuatorSet, i: int, force: float, mode: str, va: flo
     n = speed_for_force(act, i, f, va, rho)
     cmd = command_for_speed(act, i, n, mode, va, rho)
     tab = act.thr_table
-    volt = float(K.undo_dead_zone(K.motor_voltage_for_speed(tab, i, n, va, rho),
-                                  tab[i, K.T_DEADZONE]))
+    volt = (float(K.undo_dead_zone(K.motor_voltage_for_speed(tab, i, n, va, rho),
+                                   tab[i, K.T_DEADZONE]))
+            if "voltage" in act.thrusters[i].modes else math.nan)
     cur = float(K.motor_current_for_speed(tab, i, n, va, rho)) \
         if int(tab[i, K.T_MOTOR]) == K.MOTOR_DC else math.nan
     return ThrusterCommand(force=f, n=n, command=cmd, voltage=volt, current=cur, saturated=sat)

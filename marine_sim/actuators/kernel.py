@@ -27,7 +27,7 @@ Thruster model, per thruster i (seed 000 pp. 33-34; seed 001 "Propulsion"):
   thrust mode is ideal: the commanded force (clamped to what +-n_max gives at this Va) acts at
   once; the state n follows the speed that produces it (time constant T_n) for reporting.
 * voltage chain:  V -> clamp +-V_max -> dead zone (|V| <= dz gives 0, else V - dz sign V).
-* ESC (pwm mode): pwm clamped to [pwm_min, pwm_max]; u = 0 inside neutral +- deadband, else
+* ESC (pwm mode): pwm <= 0 (no pulse) stops; else pwm clamped to [pwm_min, pwm_max]; u = 0 inside neutral +- deadband, else
   (pwm - neutral -+ deadband) / (half range - deadband) in [-1, 1]; output u V_supply [V]
   (into the voltage chain) or u n_max (speed command).
 
@@ -176,7 +176,10 @@ def apply_dead_zone(v, dz):
 
 @jit
 def esc_unit(tab, i, pwm):
-    """ESC map: PWM [us] -> normalised output u in [-1, 1] (neutral +- deadband gives 0)."""
+    """ESC map: PWM [us] -> normalised output u in [-1, 1] (neutral +- deadband gives 0).
+    pwm <= 0 means "no pulse" (a disabled output): the ESC stops, u = 0."""
+    if pwm <= 0.0:
+        return 0.0
     p = min(max(pwm, tab[i, T_PWM_MIN]), tab[i, T_PWM_MAX])
     d = p - tab[i, T_PWM_NEUTRAL]
     db = tab[i, T_PWM_DEADBAND]
