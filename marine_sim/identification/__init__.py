@@ -5,7 +5,9 @@ parameter statistics and the thruster static map. Entry points: :func:`identify`
 """
 from marine_sim.identification.data import Experiment, load_csv, make_experiment, validate
 from marine_sim.identification.errors import IdentificationError
-from marine_sim.identification.models import Identification, identify, pool, simulate
+from marine_sim.identification.models import (Identification, ThrusterMap, fit_thruster_map,
+                                             identify, pool, simulate)
 
-__all__ = ["Experiment", "Identification", "IdentificationError", "identify", "load_csv",
+__all__ = ["Experiment", "Identification", "IdentificationError", "ThrusterMap",
+           "fit_thruster_map", "identify", "load_csv",
            "make_experiment", "pool", "simulate", "validate"]

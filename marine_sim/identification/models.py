@@ -362,10 +362,15 @@ def _direct_fit(exp: Experiment, model: str, terms, window: int, order: int, tau
     return fit, exp.t[keep], settings, float(nu_s[0])
 
 
+#: fewest regression rows the automatic window choice leaves (the residual variance, and so
+#: every sigma, is estimated from n - m rows: with few rows z-scores are t- not normal-like)
+MIN_ROWS = 50
+
+
 def candidate_windows(n: int, order: int, n_params: int) -> list:
-    """Odd windows from order+2 up to n/(n_params+10) (enough independent rows), ~geometric."""
+    """Odd windows from order+2 up to n / max(MIN_ROWS, 10 n_params), ~geometric."""
     lo = max(order + 2 + (order + 2 + 1) % 2, 5)
-    hi = n // (n_params + 10)
+    hi = n // max(MIN_ROWS, 10 * n_params)
     if hi % 2 == 0:
         hi -= 1
     if hi < lo:
@@ -378,9 +383,10 @@ def _choose_window(exp, model, terms, order, tau_hold, sigma_ref, ref_dof, sourc
     """The Savitzky-Golay window of the direct method, chosen among :func:`candidate_windows`.
 
     Larger windows give less noisy derivatives but smooth away the dynamics (bias). The choice:
-    among the windows whose fit passes the chi^2 under-fitting test (p >= 1 %; no bias
-    detectable above the sensor noise), the one with the smallest generalised variance
-    det(cov(theta)); without a noise reference, the smallest det(cov) over all windows.
+    among the windows whose fit passes the chi^2 under-fitting test (p >= 5 %: no bias
+    detectable above the sensor noise), the one with the smallest det((H^T H)^-1) (the
+    generalised variance for the given noise, independent of the residual so the choice does
+    not chase a lucky draw); without a noise reference, the smallest over all windows.
     Returns (window, [(window, log det cov, p-value or None), ...]).
     """
     names = _core_names(model, terms)
@@ -390,7 +396,8 @@ def _choose_window(exp, model, terms, order, tau_hold, sigma_ref, ref_dof, sourc
             fit, _, _, _ = _direct_fit(exp, model, terms, w, order, tau_hold)
         except IdentificationError:
             continue
-        sign, logdet = np.linalg.slogdet(fit.cov[:len(names), :len(names)])
+        # (H^T H)^-1 without the residual variance, so the choice does not chase the noise
+        sign, logdet = np.linalg.slogdet(fit.cov[:len(names), :len(names)] / fit.residual_var)
         if sign <= 0:
             continue
         p = None
@@ -404,7 +411,7 @@ def _choose_window(exp, model, terms, order, tau_hold, sigma_ref, ref_dof, sourc
             f"{exp.name}: no Savitzky-Golay window gave a usable direct estimate (tried "
             f"{candidate_windows(exp.n, order, len(names))}); the log is too short or too "
             "noisy for the direct method: use --method integral")
-    passing = [c for c in tried if c[2] is None or c[2] >= 0.01]
+    passing = [c for c in tried if c[2] is None or c[2] >= 0.05]
     if passing:
         best = min(passing, key=lambda c: c[1])
     else:
@@ -580,3 +587,61 @@ def pool(results: list) -> Identification:
         chi2_p=chi2_p, sigma_ref=None, sigma_ref_source="pooled", significant=sig,
         n_rows=sum(r.n_rows for r in results), settings=settings, notes=[],
         experiments=[e for r in results for e in r.experiments])
+
+
+# --------------------------------------------------------------------------- thruster map
+@dataclass(frozen=True)
+class ThrusterMap:
+    """Static thruster map T = C_f V|V| (V >= 0), T = C_r V|V| (V < 0) (seed 000 p. 71-72:
+    tau = C_t n|n|, and with the motor dynamics neglected tau = C_t V|V|).
+
+    c_forward, c_reverse: positive magnitudes [N / unit^2] (unit of the command: V, rpm, ...);
+    *_std their standard deviations; residual_std [N]; n samples; chi2/dof_count as in
+    :class:`Identification` when a thrust-noise std was given.
+    """
+
+    c_forward: float
+    c_forward_std: float
+    c_reverse: float
+    c_reverse_std: float
+    residual_std: float
+    n: int
+    chi2: float | None
+    dof_count: int
+
+    def thrust(self, command) -> np.ndarray:
+        v = np.asarray(command, dtype=float)
+        return np.where(v >= 0, self.c_forward, self.c_reverse) * v * np.abs(v)
+
+    def to_dict(self) -> dict:
+        return {"c_forward": self.c_forward, "c_forward_std": self.c_forward_std,
+                "c_reverse": self.c_reverse, "c_reverse_std": self.c_reverse_std,
+                "residual_std": self.residual_std, "n": self.n, "chi2": self.chi2,
+                "dof_count": self.dof_count}
+
+
+def fit_thruster_map(command, thrust, *, noise_std: float | None = None,
+                     where: str = "thruster log") -> ThrusterMap:
+    """Least squares of thrust [N] on [V+^2, -V-^2] (V+ = max(V, 0), V- = min(V, 0)) from a
+    static (bollard / pool) test: one (command, steady thrust) pair per row."""
+    v = np.asarray(command, dtype=float).reshape(-1)
+    f = np.asarray(thrust, dtype=float).reshape(-1)
+    if v.size != f.size:
+        raise IdentificationError(f"{where}: {v.size} commands but {f.size} thrust values")
+    bad = np.flatnonzero(~(np.isfinite(v) & np.isfinite(f)))
+    if bad.size:
+        raise IdentificationError(f"{where}: NaN/Inf in rows {bad[:5].tolist()}; remove them")
+    if not (np.count_nonzero(v > 0) >= 2 and np.count_nonzero(v < 0) >= 2):
+        raise IdentificationError(
+            f"{where}: the forward and the reverse coefficient each need at least 2 samples "
+            f"with V > 0 and with V < 0 (got {np.count_nonzero(v > 0)} and "
+            f"{np.count_nonzero(v < 0)}): run the static test in both directions")
+    H = np.column_stack([np.maximum(v, 0.0) ** 2, -np.minimum(v, 0.0) ** 2])
+    fit = solve(H, f, ("c_forward", "c_reverse"), where=where,
+                hints={"c_forward": "Use several forward commands.",
+                       "c_reverse": "Use several reverse commands."})
+    chi2 = fit.J / noise_std ** 2 if noise_std else None
+    return ThrusterMap(c_forward=fit.value("c_forward"), c_forward_std=float(fit.std[0]),
+                       c_reverse=fit.value("c_reverse"), c_reverse_std=float(fit.std[1]),
+                       residual_std=math.sqrt(fit.residual_var), n=fit.n, chi2=chi2,
+                       dof_count=fit.dof)
