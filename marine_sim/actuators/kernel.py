@@ -19,7 +19,8 @@ Thruster model, per thruster i (seed 000 pp. 33-34; seed 001 "Propulsion"):
   propeller reaction torque  -react Q d_i  (react = spin * reaction_torque_scale).
 * motor (state n [rev/s]):
     dc:     J 2pi dn/dt = K i - b 2pi n - Q(n, Va),  i = sat_imax((V - K 2pi n) / R)
-            (quasi-static armature, no inductance); dn/dt gated to 0 beyond +-n_max.
+            (quasi-static armature, no inductance); at +-n_max a governor stops further
+            acceleration (an overshoot decays back with T_n).
     lag:    dn/dt = (n_target - n) / T_n,  n_target = kv V (voltage) or the rpm command.
     static: n = kv V instantly (thrust = C_t V|V|, seed 000 ROMEO); the state follows with
             T_n for reporting only.
@@ -225,10 +226,12 @@ def dc_motor_acceleration(tab, i, v, n, va, rho):
     cur = dc_motor_current(tab, i, v, n)
     torque = tab[i, T_K] * cur - tab[i, T_B] * TWO_PI * n - propeller_torque(tab, i, n, va, rho)
     ndot = torque / (TWO_PI * tab[i, T_J])
-    if n >= tab[i, T_NMAX_F] and ndot > 0.0:
-        return 0.0
-    if n <= -tab[i, T_NMAX_R] and ndot < 0.0:
-        return 0.0
+    # speed governor: at or beyond a limit the drive cannot push further, and a fixed-step
+    # overshoot returns to the limit with the time constant T_n
+    if n >= tab[i, T_NMAX_F]:
+        return min(ndot, (tab[i, T_NMAX_F] - n) / tab[i, T_TC])
+    if n <= -tab[i, T_NMAX_R]:
+        return max(ndot, (-tab[i, T_NMAX_R] - n) / tab[i, T_TC])
     return ndot
 
 
