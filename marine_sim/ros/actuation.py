@@ -32,14 +32,15 @@ def command_limits(act, mode: str, rho: float = 1025.0):
     tab = np.asarray(act.thr_table, dtype=float)
     for i in range(m):
         try:
+            from marine_sim.actuators import inverse as inv
             if mode == "thrust":
-                lo[i], hi[i] = K.thrust_limits(tab, i, 0.0, rho)
+                lo[i], hi[i] = inv.force_range(act, i, "thrust", 0.0, rho)
             elif mode == "rpm":
-                lo[i], hi[i] = -tab[i, K.T_NMAX_R] * 60.0, tab[i, K.T_NMAX_F] * 60.0
+                lo[i], hi[i] = (x * 60.0 for x in inv.speed_range(act, i, "rpm", 0.0, rho))
             elif mode == "voltage":
                 lo[i], hi[i] = -tab[i, K.T_VMAX], tab[i, K.T_VMAX]
-            elif mode == "pwm":
-                lo[i], hi[i] = tab[i, K.T_PWM_MIN], tab[i, K.T_PWM_MAX]
+            elif mode == "pwm":   # 0 = no pulse (ESC stops) is valid too
+                lo[i], hi[i] = 0.0, tab[i, K.T_PWM_MAX]
         except Exception:  # noqa: BLE001 - table layout not what we expect: no range check
             lo[i], hi[i] = -math.inf, math.inf
         if not (lo[i] < hi[i]):
@@ -72,9 +73,11 @@ def fin_limits(act):
 
 
 class WrenchAllocator:
-    """tau (6, FRD) -> (thruster commands or None, residual body wrench or None).
+    """tau (6, FRD) -> (thruster commands or None, fin angles or None, hull wrench or None).
 
-    ``direct`` is True when the wrench goes straight onto the hull (no usable thrusters).
+    Uses :func:`marine_sim.actuators.allocate` (weighted, saturation-aware; the same allocation
+    as the ``allocator`` node and ``marine-sim allocate``) at the vehicle's current surge speed.
+    ``direct`` is True when the wrench goes straight onto the hull (no thrusters).
     """
 
     def __init__(self, act, mode: str, rho: float = 1025.0):
@@ -88,6 +91,7 @@ class WrenchAllocator:
             pass
         self.B = (np.asarray(act.configuration_matrix, dtype=float) if self.m
                   else np.zeros((6, 0)))
+        self.last = None
         self.direct = self.m == 0 or (self._external is None and mode != "thrust")
         self.reason = ("the vehicle has no thrusters" if self.m == 0 else
                        f"no thrust->{mode} inverse available" if self.direct else "")
@@ -95,15 +99,15 @@ class WrenchAllocator:
             self.Bp = np.linalg.pinv(self.B)
             self.lo, self.hi = command_limits(act, "thrust", rho)
 
-    def __call__(self, tau):
+    def __call__(self, tau, speed: float = 0.0):
         tau = np.asarray(tau, dtype=float)
         if self.direct:
-            return None, tau
+            return None, None, tau
         if self._external is not None:
-            try:
-                return np.asarray(self._external(self.act, tau, mode=self.mode), float), None
-            except TypeError:
-                pass
+            a = self._external(self.act, tau, speed=float(speed), mode=self.mode, rho=self.rho)
+            self.last = a
+            return (np.asarray(a.command, dtype=float), np.asarray(a.fin_angle, dtype=float),
+                    None)
         t = self.Bp @ tau
         # direction-preserving scaling into [lo, hi]
         s = 1.0
@@ -112,4 +116,4 @@ class WrenchAllocator:
                 s = min(s, self.hi[i] / t[i])
             elif t[i] < self.lo[i] < 0:
                 s = min(s, self.lo[i] / t[i])
-        return t * s, None
+        return t * s, None, None

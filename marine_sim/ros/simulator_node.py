@@ -163,6 +163,7 @@ class SimulatorNode:
         self.fin_cmd = CommandBuffer(np.zeros(len(self.fin_names)))
         self.wrench_cmd = CommandBuffer(np.zeros(6))
         self.allocator = WrenchAllocator(act, mode, cfg.water_density)
+        self.allocator(np.zeros(6))   # warm-up (first call imports and compiles)
         self._lock = threading.Lock()
         self._cond = threading.Condition(self._lock)
         self._dirty = True
@@ -183,6 +184,7 @@ class SimulatorNode:
         self.n_step_errors = 0
         self.lockstep_timeouts = 0
         self._stop = False
+        self._surge = 0.0          # last published surge speed [m/s], for the allocation
 
         self.recorder = None
         if cfg.record:
@@ -257,11 +259,13 @@ class SimulatorNode:
         return self.node.get_parameter("sensor_qos").value
 
     # ------------------------------------------------------------------------------ input
-    def _warn(self, topic: str, reason: str) -> None:
+    def _warn(self, topic: str, reason: str, kind: str = "") -> None:
+        """Throttled (per topic and kind of problem) warning; counts every rejection."""
         self.rejected[topic] = self.rejected.get(topic, 0) + 1
         now = time.monotonic()
-        if now - self._last_warn.get(topic, -math.inf) >= WARN_PERIOD:
-            self._last_warn[topic] = now
+        key = (topic, kind)
+        if now - self._last_warn.get(key, -math.inf) >= WARN_PERIOD:
+            self._last_warn[key] = now
             n = self.rejected[topic]
             self.node.get_logger().warning(
                 f"{topic}: rejected message ({reason}); keeping the previous valid command "
@@ -275,16 +279,16 @@ class SimulatorNode:
         a = np.asarray(data, dtype=float)
         if a.shape != (len(names),):
             self._warn(topic, f"expected {len(names)} values (one per entry of "
-                       f"[{', '.join(names)}], vehicle-file order), got {a.size}")
+                       f"[{', '.join(names)}], vehicle-file order), got {a.size}", "length")
             return None
         if not np.all(np.isfinite(a)):
-            self._warn(topic, f"non-finite value in {a.tolist()}")
+            self._warn(topic, f"non-finite value in {a.tolist()}", "finite")
             return None
         bad = np.flatnonzero((a < lo) | (a > hi))
         if bad.size:
             i = bad[0]
             self._warn(topic, f"{names[i]} = {a[i]:g} {unit} outside [{lo[i]:g}, {hi[i]:g}] "
-                       f"{unit}")
+                       f"{unit}", "range")
             return None
         return a
 
@@ -340,22 +344,28 @@ class SimulatorNode:
         f, tq = msg.wrench.force, msg.wrench.torque
         vals = [f.x, f.y, f.z, tq.x, tq.y, tq.z]
         if not all(math.isfinite(v) for v in vals):
-            self._warn(topic, f"non-finite value in {vals}")
+            self._warn(topic, f"non-finite value in {vals}", "finite")
             return
         if max(abs(v) for v in vals) > MAX_WRENCH:
-            self._warn(topic, f"component beyond +-{MAX_WRENCH:g} N / N m in {vals}")
+            self._warn(topic, f"component beyond +-{MAX_WRENCH:g} N / N m in {vals}", "range")
             return
         try:
             tau = self.frames.wrench_in(vals[:3], vals[3:], msg.header.frame_id)
         except ValueError as e:
-            self._warn(topic, str(e))
+            self._warn(topic, str(e), "frame")
             return
-        thr, direct = self.allocator(tau)
+        try:
+            thr, fins, direct = self.allocator(tau, speed=self._surge)
+        except ValueError as e:
+            self._warn(topic, f"allocation failed: {e}", "alloc")
+            return
         with self._lock:
             if direct is not None:
                 self.wrench_cmd.set_all(direct, self.t)
             else:
                 self.thr_cmd.set_all(thr, self.t)
+                if fins is not None and fins.size == len(self.fin_names) and fins.size:
+                    self.fin_cmd.set_all(fins, self.t)
             self._commit(wrench=True)
 
     def _check_unknown_topics(self):
@@ -373,7 +383,7 @@ class SimulatorNode:
                                 from marine_sim.schema import closest
                                 self._warn(name, f"no {kind[:-1]} named `{mid}` on vehicle "
                                            f"`{self.vehicle.name}`{closest(mid, known)}; "
-                                           f"{kind}: [{', '.join(known)}]")
+                                           f"{kind}: [{', '.join(known)}]", "unknown")
         except Exception as e:  # noqa: BLE001 - never die on a graph query
             self.node.get_logger().debug(f"graph check failed: {e}")
 
@@ -464,6 +474,7 @@ class SimulatorNode:
         due_diag = k % cfg.diagnostics_every == 0
         if due_imu or due_odom or due_depth or due_diag:
             st = self.sim.state
+            self._surge = float(st.nu[0])
             if due_odom:
                 out.append(("odom", pk.pack_odom(t, self.odometry.sample(
                     st.position, st.quaternion, st.nu))))
@@ -628,15 +639,23 @@ MAX_WRENCH = 1e6
 
 
 def main(args=None) -> int:
-    """Console script ``simulator``: exit 0 on shutdown/duration, 2 on invalid parameters."""
+    """Console script ``simulator``: exit 0 on SIGINT/SIGTERM or after ``duration``, 2 on
+    invalid parameters or vehicle file, 1 if the physics fails (e.g. non-finite state)."""
+    import signal
+
     import rclpy
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from rclpy.signals import SignalHandlerOptions
 
     from marine_sim.errors import MarineSimError
 
-    rclpy.init(args=args if args is not None else sys.argv)
+    # our own signal handling: stop the physics loop first, then tear down in order
+    rclpy.init(args=args if args is not None else sys.argv,
+               signal_handler_options=SignalHandlerOptions.NO)
     sim = None
     code = 0
+    executor = None
+    th = None
     try:
         try:
             sim = SimulatorNode()
@@ -645,6 +664,11 @@ def main(args=None) -> int:
                   "descriptions: `ros2 param describe /simulator <name>`)"
             print(msg, file=sys.stderr, flush=True)
             return 2
+
+        def on_signal(signum, frame):
+            sim.stop()
+        signal.signal(signal.SIGINT, on_signal)
+        signal.signal(signal.SIGTERM, on_signal)
         executor = SingleThreadedExecutor()
         executor.add_node(sim.node)
 
@@ -654,23 +678,24 @@ def main(args=None) -> int:
             except (ExternalShutdownException, KeyboardInterrupt):
                 pass
             except Exception as e:  # noqa: BLE001
-                if rclpy.ok():
+                if not sim._stop:
                     print(f"simulator: executor stopped: {e}", file=sys.stderr)
         th = threading.Thread(target=spin, daemon=True)
         th.start()
         try:
             sim.run()
-        except KeyboardInterrupt:
-            pass
         except Exception as e:  # noqa: BLE001 - e.g. NonFiniteStateError from the core
             print(f"simulator: {type(e).__name__}: {e}", file=sys.stderr, flush=True)
             code = 1
-        executor.shutdown(timeout_sec=1.0)
+        sim.stop()
     finally:
+        if executor is not None:
+            executor.shutdown(timeout_sec=2.0)
+        if th is not None:
+            th.join(2.0)
         if sim is not None:
             sim.close()
-        if rclpy.ok():
-            rclpy.shutdown()
+        rclpy.try_shutdown()
     return code
 
 

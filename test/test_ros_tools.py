@@ -1,0 +1,153 @@
+"""Helpers (no tests) for the ROS 2 tests: a spun test node and the simulator subprocess.
+
+Waits are deadline-based (poll a condition up to a generous timeout), never sleeps used as
+assertions.
+"""
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+SIMULATOR = Path(sys.executable).parent / "simulator"
+
+
+def wait_for(pred, timeout=10.0, period=0.02, what="condition"):
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        v = pred()
+        if v:
+            return v
+        time.sleep(period)
+    raise AssertionError(f"timed out after {timeout} s waiting for {what}")
+
+
+class Collector:
+    """Stores (wall receive time, message) of one topic."""
+
+    def __init__(self):
+        self.items = []
+        self.lock = threading.Lock()
+
+    def __call__(self, msg):
+        with self.lock:
+            self.items.append((time.monotonic(), msg))
+
+    def msgs(self):
+        with self.lock:
+            return [m for _, m in self.items]
+
+    def times(self):
+        with self.lock:
+            return [t for t, _ in self.items]
+
+    def last(self):
+        with self.lock:
+            return self.items[-1][1] if self.items else None
+
+    def clear(self):
+        with self.lock:
+            self.items.clear()
+
+    def __len__(self):
+        with self.lock:
+            return len(self.items)
+
+
+class RosHarness:
+    def __init__(self):
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+
+        self.rclpy = rclpy
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context)
+        self.node = rclpy.create_node("marine_sim_test", context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.thread = threading.Thread(target=self._spin, daemon=True)
+        self.thread.start()
+        self._subs = []
+
+    def _spin(self):
+        try:
+            self.executor.spin()
+        except Exception:  # noqa: BLE001 - shutdown
+            pass
+
+    def subscribe(self, msg_type, topic, best_effort=True):
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+        c = Collector()
+        qos = QoSProfile(depth=200, reliability=ReliabilityPolicy.BEST_EFFORT if best_effort
+                         else ReliabilityPolicy.RELIABLE)
+        self._subs.append(self.node.create_subscription(msg_type, topic, c, qos))
+        return c
+
+    def unsubscribe_all(self):
+        for s in self._subs:
+            self.node.destroy_subscription(s)
+        self._subs.clear()
+
+    def publisher(self, msg_type, topic):
+        return self.node.create_publisher(msg_type, topic, 10)
+
+    def call(self, srv_type, name, request, timeout=10.0):
+        cli = self.node.create_client(srv_type, name)
+        try:
+            wait_for(lambda: cli.service_is_ready(), timeout, what=f"service {name}")
+            fut = cli.call_async(request)
+            wait_for(fut.done, timeout, what=f"response of {name}")
+            return fut.result()
+        finally:
+            self.node.destroy_client(cli)
+
+    def close(self):
+        self.executor.shutdown(timeout_sec=2.0)
+        self.node.destroy_node()
+        self.context.try_shutdown()
+
+
+class SimProcess:
+    """The ``simulator`` console script as a subprocess; stderr collected for warnings."""
+
+    def __init__(self, *params, ns=None, extra=()):
+        args = [str(SIMULATOR), "--ros-args"]
+        for p in params:
+            args += ["-p", p]
+        if ns:
+            args += ["-r", f"__ns:={ns}"]
+        args += list(extra)
+        env = dict(os.environ, PYTHONUNBUFFERED="1", RCUTILS_LOGGING_BUFFERED_STREAM="0")
+        self.proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                                     env=env, cwd=str(ROOT), text=True)
+        self.lines = []
+        self._t = threading.Thread(target=self._read, daemon=True)
+        self._t.start()
+
+    def _read(self):
+        for line in self.proc.stdout:
+            self.lines.append(line)
+
+    def output(self):
+        return "".join(self.lines)
+
+    def alive(self):
+        return self.proc.poll() is None
+
+    def stop(self, timeout=10.0):
+        import signal
+
+        if self.alive():
+            self.proc.send_signal(signal.SIGINT)
+            try:
+                self.proc.wait(timeout)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait(5)
+        self._t.join(2)
+        return self.proc.returncode
