@@ -242,7 +242,9 @@ def simulate(result: Identification, exp: Experiment, nu0: float | None = None,
     """(nu, x) of the identified model driven by the experiment's tau from its first sample."""
     a, b, g, gu, d = _core_full(result.core)
     if nu0 is None:
-        nu0 = result.nuisance.get("nu0", result.nuisance.get("v0_smoothed", 0.0))
+        nu0 = result.nuisance.get("nu0", result.nuisance.get("v0_smoothed"))
+    if nu0 is None:
+        nu0 = exp.vel[0] if exp.vel is not None else 0.0
     zoh = result.settings.get("tau_hold", "linear") == "zoh"
     nu = simulate_velocity(a, b, g, gu, d, np.ascontiguousarray(exp.tau), exp.dt, float(nu0),
                            zoh)
