@@ -46,7 +46,8 @@ damping:
 #  - shaft torque Q = c n|n|, c = 8.21e-5 / 8.39e-5 N m/(rev/s)^2, and the dc motor
 #    R = 0.447 ohm, K = 0.01189 V s/rad, b = 7.8e-6 N m s/rad, dead zone 0.905 V: least-squares
 #    fit of the rpm and battery current vs PWM at 12 V and 16 V (ESC as ideal buck converter:
-#    V_motor = u V_supply, I_batt = |u| i); it reproduces the 11-row table within ~5 % in rpm.
+#    V_motor = u V_supply, I_batt = |u| i); it reproduces the 11-row table within ~5 % in rpm
+#    (above 1000 rpm), 17 % in thrust (worst at 16 V, 1300-1700 us) and 12 % in current.
 #    The PWM "deadband" of the data (+-36 us at 12 V, +-28 us at 16 V) is this voltage dead
 #    zone (1.08 V and 1.12 V), so the ESC itself has none.
 #  - inertia J = 5e-5 kg m^2 (rotor + propeller + entrained water): ASSUMED, not measured;

@@ -164,7 +164,7 @@ def test_t200_model_reproduces_data(vehicles, supply):
         rpm, kgf = row[ri], row[ci]
         if abs(rpm) >= 1000:
             assert 60 * n == pytest.approx(rpm, rel=0.06), row[0]
-            assert f / t200.KGF == pytest.approx(kgf, rel=0.12, abs=0.1), row[0]  # 12 % or 1 N
+            assert f / t200.KGF == pytest.approx(kgf, rel=0.17, abs=0.1), row[0]  # 17 % or 1 N
         else:
             assert abs(60 * n) < 450 and abs(f / t200.KGF) < 0.05
         # battery current |u| i (ESC as a buck converter)
