@@ -1,0 +1,144 @@
+"""The ``allocator`` node: cmd_wrench (geometry_msgs/WrenchStamped) -> thrusters/cmd (+ fins/cmd).
+
+Uses the same vehicle file and the same allocation (:func:`marine_sim.actuators.allocate`,
+via :class:`marine_sim.ros.actuation.WrenchAllocator`) as the simulator's built-in cmd_wrench
+path, so a controller can sit in front of this node and drive the simulator or a real vehicle.
+The wrench's frame is resolved by :mod:`marine_sim.ros.frames` ('' = the convention's body
+frame, base_link = FLU, base_link_frd = FRD).  The surge speed used for the propellers' advance
+speed (and the fins' authority) comes from ``odom`` when it is published.
+
+Parameters: vehicle, command_mode (thrust|rpm|voltage|pwm), frame_convention, frame_prefix,
+per_thruster (also publish thrusters/<name>/cmd).  Publications: thrusters/cmd
+(Float64MultiArray, vehicle-file order), fins/cmd when the vehicle has fins.
+"""
+from __future__ import annotations
+
+import math
+import sys
+import time
+
+import numpy as np
+
+from marine_sim.ros import params as P
+
+SPECS = [
+    P.Spec("vehicle", "uris", "vehicle file: a shipped name (config/<name>.yaml) or a path"),
+    P.Spec("command_mode", "thrust", "unit of thrusters/cmd: thrust [N] | rpm [rev/min] | "
+           "voltage [V] | pwm [us]", choices=P.COMMAND_MODES),
+    P.Spec("frame_convention", "enu", "default body frame of an unstamped wrench: enu = "
+           "base_link (FLU), ned = base_link_frd (FRD)", choices=P.CONVENTIONS),
+    P.Spec("frame_prefix", "", "prefix of the frame ids (e.g. 'uris/')"),
+    P.Spec("per_thruster", False, "also publish thrusters/<name>/cmd (std_msgs/Float64)"),
+]
+
+
+class AllocatorNode:
+    def __init__(self, context=None):
+        import rclpy
+        from geometry_msgs.msg import WrenchStamped
+        from nav_msgs.msg import Odometry
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+        from std_msgs.msg import Float64, Float64MultiArray
+
+        from marine_sim.ros.actuation import WrenchAllocator
+        from marine_sim.ros.frames import frame_set
+        from marine_sim.vehicle_file import load_vehicle
+
+        self.node = rclpy.create_node("allocator", context=context)
+        node = self.node
+        try:
+            v = P.declare(node, SPECS)
+            problems = []
+            for s in SPECS:
+                problems += P.check_value(s, v[s.name])[1]
+            if problems:
+                raise P.ParameterError(problems)
+            try:
+                veh = load_vehicle(v["vehicle"])
+            except FileNotFoundError as e:
+                raise P.ParameterError([f"`vehicle`: {e}"]) from None
+            act = veh.actuators
+            if act.n_thrusters == 0:
+                raise P.ParameterError([f"`vehicle`: `{veh.name}` has no thrusters to "
+                                        "allocate to"])
+            try:
+                act.mode_code(v["command_mode"])
+            except ValueError as e:
+                raise P.ParameterError([f"`command_mode`: {e}"]) from None
+        except Exception:
+            node.destroy_node()
+            raise
+        self.vehicle, self.act = veh, act
+        self.frames = frame_set(v["frame_convention"], v["frame_prefix"])
+        self.alloc = WrenchAllocator(act, v["command_mode"])
+        self.alloc(np.zeros(6))
+        self._Float64, self._Array = Float64, Float64MultiArray
+        cmd_qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
+        self.pub = node.create_publisher(Float64MultiArray, "thrusters/cmd", 10)
+        self.fin_pub = (node.create_publisher(Float64MultiArray, "fins/cmd", 10)
+                        if act.n_fins else None)
+        self.one = ([node.create_publisher(Float64, f"thrusters/{n}/cmd", 10)
+                     for n in act.thruster_names] if v["per_thruster"] else [])
+        self.sub = node.create_subscription(WrenchStamped, "cmd_wrench", self._on_wrench,
+                                            cmd_qos)
+        self.odom = node.create_subscription(Odometry, "odom", self._on_odom, cmd_qos)
+        self.speed = 0.0
+        self._last_warn = {}
+        node.get_logger().info(f"allocating cmd_wrench to {act.n_thrusters} thrusters "
+                               f"[{', '.join(act.thruster_names)}] of `{veh.name}` in "
+                               f"{v['command_mode']} mode")
+
+    def _warn(self, kind, text):
+        now = time.monotonic()
+        if now - self._last_warn.get(kind, -math.inf) > 2.0:
+            self._last_warn[kind] = now
+            self.node.get_logger().warning(f"{self.sub.topic_name}: rejected message ({text})")
+
+    def _on_odom(self, msg):
+        u = msg.twist.twist.linear.x       # surge is +x in both FLU and FRD
+        if math.isfinite(u):
+            self.speed = u
+
+    def _on_wrench(self, msg):
+        f, t = msg.wrench.force, msg.wrench.torque
+        vals = [f.x, f.y, f.z, t.x, t.y, t.z]
+        if not all(math.isfinite(x) for x in vals):
+            self._warn("finite", f"non-finite value in {vals}")
+            return
+        try:
+            tau = self.frames.wrench_in(vals[:3], vals[3:], msg.header.frame_id)
+            thr, fins, _ = self.alloc(tau, speed=self.speed)
+        except ValueError as e:
+            self._warn("value", str(e))
+            return
+        self.pub.publish(self._Array(data=[float(x) for x in thr]))
+        for p, x in zip(self.one, thr):
+            p.publish(self._Float64(data=float(x)))
+        if self.fin_pub is not None and fins is not None:
+            self.fin_pub.publish(self._Array(data=[float(x) for x in fins]))
+
+
+def main(args=None) -> int:
+    import rclpy
+
+    from marine_sim.errors import MarineSimError
+
+    rclpy.init(args=args if args is not None else sys.argv)
+    try:
+        try:
+            a = AllocatorNode()
+        except (P.ParameterError, MarineSimError, ValueError) as e:
+            print(f"allocator: {e}\nallocator: refusing to start", file=sys.stderr, flush=True)
+            return 2
+        try:
+            rclpy.spin(a.node)
+        except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
+            pass
+        a.node.destroy_node()
+    finally:
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
