@@ -381,15 +381,19 @@ def candidate_windows(n: int, order: int, n_params: int) -> list:
     return [c for c in cands if lo <= c <= hi] or [lo]
 
 
+#: agreement factor of the window choice (Lepski's rule): estimates of a window must lie
+#: within LEPSKI_K sigma of every smaller window's
+LEPSKI_K = 3.0
+
+
 def _choose_window(exp, model, terms, order, tau_hold, sigma_ref, ref_dof, source):
     """The Savitzky-Golay window of the direct method, chosen among :func:`candidate_windows`.
 
-    Larger windows give less noisy derivatives but smooth away the dynamics (bias). The choice:
-    among the windows whose fit passes the chi^2 under-fitting test (p >= 5 %: no bias
-    detectable above the sensor noise), the one with the smallest det((H^T H)^-1) (the
-    generalised variance for the given noise, independent of the residual so the choice does
-    not chase a lucky draw); without a noise reference, the smallest over all windows.
-    Returns (window, [(window, log det cov, p-value or None), ...]).
+    Larger windows give less noisy derivatives but smooth the dynamics away (bias). Lepski's
+    rule: the largest window whose estimate agrees, parameter by parameter, within
+    LEPSKI_K x the smaller window's sigma with the estimates of all smaller windows, and
+    whose fit passes the chi^2 under-fitting test (p >= 0.1 %) when a noise reference exists.
+    Returns (window, [(window, p-value or None), ...]).
     """
     names = _core_names(model, terms)
     tried = []
@@ -398,27 +402,26 @@ def _choose_window(exp, model, terms, order, tau_hold, sigma_ref, ref_dof, sourc
             fit, _, _, _ = _direct_fit(exp, model, terms, w, order, tau_hold)
         except IdentificationError:
             continue
-        # (H^T H)^-1 without the residual variance, so the choice does not chase the noise
-        sign, logdet = np.linalg.slogdet(fit.cov[:len(names), :len(names)] / fit.residual_var)
-        if sign <= 0:
-            continue
         p = None
         if sigma_ref:
             chi2 = fit.J / sigma_ref ** 2
             p = chi2_sf(chi2, fit.dof) if source == "given" else f_sf(chi2 / fit.dof, fit.dof,
                                                                        ref_dof)
-        tried.append((w, float(logdet), p))
+        tried.append((w, p, fit.theta[:len(names)], fit.std[:len(names)]))
     if not tried:
         raise IdentificationError(
             f"{exp.name}: no Savitzky-Golay window gave a usable direct estimate (tried "
             f"{candidate_windows(exp.n, order, len(names))}); the log is too short or too "
             "noisy for the direct method: use --method integral")
-    passing = [c for c in tried if c[2] is None or c[2] >= 0.05]
-    if passing:
-        best = min(passing, key=lambda c: c[1])
-    else:
-        best = max(tried, key=lambda c: c[2])
-    return best[0], tried
+    best = tried[0]
+    for j, cand in enumerate(tried):
+        if cand[1] is not None and cand[1] < 0.001:
+            break
+        if all(np.all(np.abs(cand[2] - prev[2]) <= LEPSKI_K * prev[3]) for prev in tried[:j]):
+            best = cand
+        else:
+            break
+    return best[0], [(c[0], c[1]) for c in tried]
 
 
 # --------------------------------------------------------------------------- integral method
