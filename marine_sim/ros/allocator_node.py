@@ -55,8 +55,8 @@ class AllocatorNode:
                 raise P.ParameterError(problems)
             try:
                 veh = load_vehicle(v["vehicle"])
-            except FileNotFoundError as e:
-                raise P.ParameterError([f"`vehicle`: {e}"]) from None
+            except (OSError, ValueError) as e:
+                raise P.ParameterError([f"`vehicle` = {v['vehicle']!r}: {e}"]) from None
             act = veh.actuators
             if act.n_thrusters == 0:
                 raise P.ParameterError([f"`vehicle`: `{veh.name}` has no thrusters to "

@@ -103,8 +103,8 @@ class SimulatorNode:
         values = P.declare(node, core_specs)
         try:
             veh = load_vehicle(values["vehicle"])
-        except FileNotFoundError as e:
-            raise P.ParameterError([f"`vehicle`: {e}"]) from None
+        except (OSError, ValueError) as e:   # VehicleFileError is a ValueError
+            raise P.ParameterError([f"`vehicle` = {values['vehicle']!r}: {e}"]) from None
         scfg = parse_sensors(getattr(veh, "sensors", {}) or {}, str(veh.source))
         sspecs = P.sensor_specs(scfg.values)
         values.update(P.declare(node, sspecs))
@@ -510,7 +510,11 @@ class SimulatorNode:
                               else "never")
         sat = [n for n, v, lo, hi in zip(self.thruster_names, self._applied_thr, self.thr_lo,
                                          self.thr_hi) if v <= lo or v >= hi]
-        errs = self.step_errors[:min(self.n_step_errors, TIMING_WINDOW)]
+        n = min(self.n_step_errors, TIMING_WINDOW)
+        i = self.n_step_errors % TIMING_WINDOW
+        errs = self.step_errors[:n] if n < TIMING_WINDOW else \
+            np.concatenate([self.step_errors[i:], self.step_errors[:i]])
+        errs = errs[-2000:]   # the last ~2000 steps: cheap enough for the physics thread
         p99 = float(np.percentile(np.abs(errs), 99)) * 1e3 if errs.size else 0.0
         timed_out = any(a != "never" and float(a) > self.command_timeout > 0
                         for a in ages.values())
@@ -579,6 +583,10 @@ class SimulatorNode:
         wall0 = k0 = 0
         prev_start = None
         self._apply_commands()
+        import gc
+        gc.collect()
+        gc.freeze()                    # long-lived objects out of the collector's way
+        gc.set_threshold(20000, 20, 20)  # fewer gen-0 pauses inside the paced loop
         while ok() and not self._stop:
             if self._reset_request is not None:
                 self._do_reset()
