@@ -26,6 +26,7 @@ from marine_sim.actuators import ActuatorSet, parse_actuators
 from marine_sim.core.hydrodynamics import hoerner_drag_coefficient, wing_lift_slope
 from marine_sim.core.model import CrossFlowDrag, HullLiftDrag, HullParams, SurfaceHydrostatics
 from marine_sim.errors import VehicleFileError
+from marine_sim.sensors.config import SensorConfig, parse_sensors
 
 TOP_LEVEL_KEYS = ("name", "type", "description", "rigid_body", "hydrostatics", "added_mass",
                   "damping", "cross_flow_drag", "lift_drag", "added_mass_coriolis",
@@ -71,6 +72,7 @@ class Vehicle:
     sensors: Mapping[str, Any] = field(default_factory=dict)
     raw: Mapping[str, Any] = field(default_factory=dict)
     description: str = ""
+    sensor_config: SensorConfig | None = None  # the validated ``sensors:`` section
 
     @property
     def surface(self) -> bool:
@@ -122,10 +124,10 @@ def parse_vehicle(raw: Any, source: str, path: Path | None = None) -> Vehicle:
     hull = _parse_hull(raw, source, surface=(kind == "surface"))
     actuators = parse_actuators(raw, source)
     sensors = raw.get("sensors") or {}
-    if not isinstance(sensors, Mapping):
-        raise VehicleFileError(source, "sensors", "must be a mapping of sensor name to settings")
+    sensor_config = parse_sensors(sensors, source)
     return Vehicle(name=name, source=Path(path) if path else Path(source), hull=hull,
-                   actuators=actuators, sensors=sensors, raw=raw, description=description)
+                   actuators=actuators, sensors=sensors, raw=raw, description=description,
+                   sensor_config=sensor_config)
 
 
 def _parse_hull(raw: Mapping[str, Any], source: str, *, surface: bool) -> HullParams:

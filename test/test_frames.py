@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from marine_sim.ros import frames
-from marine_sim.sensors._quat import euler_from_quat, quat_from_euler_zyx, quat_to_matrix
+from marine_sim.core.kinematics import quaternion_to_euler, euler_to_quaternion, rotation_matrix
 from marine_sim.sensors.imu import specific_force_body
 
 G = 9.81
@@ -20,8 +20,8 @@ def test_constant_rotations_are_proper_involutions():
     for m in (frames.T_ENU_NED, frames.T_FRD_FLU):
         assert np.isclose(np.linalg.det(m), 1.0)
         assert np.allclose(m @ m, np.eye(3))
-    assert np.allclose(quat_to_matrix(frames.Q_ENU_NED), frames.T_ENU_NED)
-    assert np.allclose(quat_to_matrix(frames.Q_FRD_FLU), frames.T_FRD_FLU)
+    assert np.allclose(rotation_matrix(frames.Q_ENU_NED), frames.T_ENU_NED)
+    assert np.allclose(rotation_matrix(frames.Q_FRD_FLU), frames.T_FRD_FLU)
     # the ENU->NED pitfall: a pure roll by pi is NOT the ENU/NED swap
     assert not np.allclose(frames.T_ENU_NED, np.diag([1.0, -1.0, -1.0]))
 
@@ -39,42 +39,42 @@ def test_position_of_a_vehicle_2m_deep_north_east():
     (-math.pi / 2, (-1.0, 0.0, 0.0)),      # facing west
 ])
 def test_yaw_known_headings(psi, enu_heading_axis):
-    q_enu = frames.quat_ned_frd_to_enu_flu(quat_from_euler_zyx(0.0, 0.0, psi))
-    R = quat_to_matrix(q_enu)
+    q_enu = frames.quat_ned_frd_to_enu_flu(euler_to_quaternion(0.0, 0.0, psi))
+    R = rotation_matrix(q_enu)
     assert np.allclose(R[:, 0], enu_heading_axis, atol=1e-12)      # forward axis
     assert np.allclose(R[:, 2], (0.0, 0.0, 1.0), atol=1e-12)       # body up stays up
     # ENU yaw is measured from east, counter-clockwise: pi/2 - psi
-    yaw_enu = euler_from_quat(q_enu)[2]
+    yaw_enu = quaternion_to_euler(q_enu)[2]
     assert math.isclose(math.remainder(yaw_enu - (math.pi / 2 - psi), 2 * math.pi), 0.0,
                         abs_tol=1e-12)
 
 
 def test_roll_starboard_down_is_positive_ros_roll():
     phi = math.radians(30)
-    q_enu = frames.quat_ned_frd_to_enu_flu(quat_from_euler_zyx(phi, 0.0, 0.0))
-    R = quat_to_matrix(q_enu)
+    q_enu = frames.quat_ned_frd_to_enu_flu(euler_to_quaternion(phi, 0.0, 0.0))
+    R = rotation_matrix(q_enu)
     left_axis = R[:, 1]                     # FLU y in ENU
     assert math.isclose(left_axis[2], math.sin(phi), abs_tol=1e-12)  # left side goes up
-    assert math.isclose(euler_from_quat(q_enu)[0], phi, abs_tol=1e-12)
+    assert math.isclose(quaternion_to_euler(q_enu)[0], phi, abs_tol=1e-12)
 
 
 def test_pitch_bow_up_is_negative_ros_pitch():
     theta = math.radians(20)                # Fossen: positive pitch = bow up
-    q_enu = frames.quat_ned_frd_to_enu_flu(quat_from_euler_zyx(0.0, theta, 0.0))
-    R = quat_to_matrix(q_enu)
+    q_enu = frames.quat_ned_frd_to_enu_flu(euler_to_quaternion(0.0, theta, 0.0))
+    R = rotation_matrix(q_enu)
     assert math.isclose(R[2, 0], math.sin(theta), abs_tol=1e-12)     # nose up in ENU
-    assert math.isclose(euler_from_quat(q_enu)[1], -theta, abs_tol=1e-12)
+    assert math.isclose(quaternion_to_euler(q_enu)[1], -theta, abs_tol=1e-12)
 
 
 @pytest.mark.parametrize("rpy", [(0.3, -0.2, 1.1), (-1.0, 0.7, -2.5), (0.05, 1.2, 3.0)])
 def test_combined_attitude_matches_hand_rule_and_round_trips(rpy):
     phi, theta, psi = rpy
-    q_ned = quat_from_euler_zyx(phi, theta, psi)
+    q_ned = euler_to_quaternion(phi, theta, psi)
     q_enu = frames.quat_ned_frd_to_enu_flu(q_ned)
-    expected = quat_from_euler_zyx(phi, -theta, math.pi / 2 - psi)
-    assert np.allclose(quat_to_matrix(q_enu), quat_to_matrix(expected), atol=1e-12)
+    expected = euler_to_quaternion(phi, -theta, math.pi / 2 - psi)
+    assert np.allclose(rotation_matrix(q_enu), rotation_matrix(expected), atol=1e-12)
     back = frames.quat_enu_flu_to_ned_frd(q_enu)
-    assert np.allclose(quat_to_matrix(back), quat_to_matrix(q_ned), atol=1e-12)
+    assert np.allclose(rotation_matrix(back), rotation_matrix(q_ned), atol=1e-12)
     assert back[0] >= 0 and q_enu[0] >= 0
     assert math.isclose(np.linalg.norm(q_enu), 1.0)
 
@@ -87,12 +87,12 @@ def test_twist_of_a_diving_turning_vehicle():
     assert np.allclose(v_flu, [1.0, -0.5, -0.2])   # starboard = -left, sinking = -up
     assert np.allclose(w_flu, [0.1, 0.05, -0.3])   # yaw to starboard = negative ROS yaw rate
     # the world-frame velocity is the same physical vector either way
-    q_ned = quat_from_euler_zyx(0.2, -0.1, 0.8)
-    v_ned_world = quat_to_matrix(q_ned) @ nu[:3]
-    v_enu_world = quat_to_matrix(frames.quat_ned_frd_to_enu_flu(q_ned)) @ v_flu
+    q_ned = euler_to_quaternion(0.2, -0.1, 0.8)
+    v_ned_world = rotation_matrix(q_ned) @ nu[:3]
+    v_enu_world = rotation_matrix(frames.quat_ned_frd_to_enu_flu(q_ned)) @ v_flu
     assert np.allclose(v_enu_world, frames.ned_to_enu(v_ned_world))
-    w_ned_world = quat_to_matrix(q_ned) @ nu[3:]
-    w_enu_world = quat_to_matrix(frames.quat_ned_frd_to_enu_flu(q_ned)) @ w_flu
+    w_ned_world = rotation_matrix(q_ned) @ nu[3:]
+    w_enu_world = rotation_matrix(frames.quat_ned_frd_to_enu_flu(q_ned)) @ w_flu
     assert np.allclose(w_enu_world, frames.ned_to_enu(w_ned_world))
 
 
@@ -101,7 +101,7 @@ def test_imu_vectors_at_rest_level_and_rolled():
     f_level = specific_force_body([1, 0, 0, 0], z, z, np.zeros(3), G)
     assert np.allclose(f_level, [0, 0, -G])                           # FRD: -g on down axis
     assert np.allclose(frames.frd_to_flu(f_level), [0, 0, +G])        # REP-145: +g on z up
-    q = quat_from_euler_zyx(math.pi / 2, 0.0, 0.0)                    # rolled starboard down 90 deg
+    q = euler_to_quaternion(math.pi / 2, 0.0, 0.0)                    # rolled starboard down 90 deg
     f_rolled = frames.frd_to_flu(specific_force_body(q, z, z, np.zeros(3), G))
     assert np.allclose(f_rolled, [0, +G, 0], atol=1e-12)              # left axis points up
 

@@ -28,10 +28,10 @@ def _write_mcap(path, t, thrusts, names, nu_frd, yaw=0.3):
 
     from marine_sim.ros.frames import frame_set
     from marine_sim.ros.recorder import message_definition
-    from marine_sim.sensors._quat import quat_from_euler_zyx
+    from marine_sim.core.kinematics import euler_to_quaternion
 
     fs = frame_set("enu")
-    q = fs.quat_out(quat_from_euler_zyx(0.0, 0.0, yaw))
+    q = fs.quat_out(euler_to_quaternion(0.0, 0.0, yaw))
     with open(path, "wb") as fh:
         w = Writer(fh)
         so = w.register_msgdef("nav_msgs/msg/Odometry", message_definition("nav_msgs/msg/Odometry"))

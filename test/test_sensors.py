@@ -8,7 +8,7 @@ import pytest
 from marine_sim.errors import VehicleFileError
 from marine_sim.sensors import (DepthMeter, ImuModel, Mount, NoiseProcess, NoiseSpec,
                                 OdometryModel, make_rngs, parse_sensors, specific_force_body)
-from marine_sim.sensors._quat import quat_from_euler_zyx, quat_to_matrix
+from marine_sim.core.kinematics import euler_to_quaternion, rotation_matrix
 
 G = 9.81
 ZERO = np.zeros(6)
@@ -18,7 +18,7 @@ LEVEL = np.array([1.0, 0.0, 0.0, 0.0])
 def test_specific_force_at_rest_level_and_pitched():
     assert np.allclose(specific_force_body(LEVEL, ZERO, ZERO, [0.3, 0.1, -0.2], G), [0, 0, -G])
     th = math.radians(25)   # bow up: gravity has a -x component in body -> f_x = +g sin(theta)
-    f = specific_force_body(quat_from_euler_zyx(0, th, 0), ZERO, ZERO, np.zeros(3), G)
+    f = specific_force_body(euler_to_quaternion(0, th, 0), ZERO, ZERO, np.zeros(3), G)
     assert np.allclose(f, [G * math.sin(th), 0, -G * math.cos(th)])
     assert math.isclose(np.linalg.norm(f), G)
 
@@ -47,16 +47,16 @@ def _quiet_imu(mount, dt=0.01, seed=1):
 def test_imu_mounting_rotation_and_orientation():
     # IMU mounted yawed +90 deg (sensor x = body starboard): at a surge acceleration of 2 m/s^2
     # the sensor's -y axis sees it
-    mount = Mount(np.zeros(3), quat_from_euler_zyx(0, 0, math.pi / 2))
+    mount = Mount(np.zeros(3), euler_to_quaternion(0, 0, math.pi / 2))
     imu = _quiet_imu(mount)
     s = imu.sample(LEVEL, ZERO, [2, 0, 0, 0, 0, 0])
     assert np.allclose(s.specific_force, [0, -2, -G], atol=1e-12)
     s = imu.sample(LEVEL, [0, 0, 0, 0.1, 0, 0], ZERO)
     assert np.allclose(s.angular_velocity, [0, -0.1, 0], atol=1e-12)
     # orientation = sensor w.r.t. world: vehicle yawed 30 deg + mount 90 deg = 120 deg
-    s = imu.sample(quat_from_euler_zyx(0, 0, math.radians(30)), ZERO, ZERO)
-    assert np.allclose(quat_to_matrix(s.quaternion),
-                       quat_to_matrix(quat_from_euler_zyx(0, 0, math.radians(120))))
+    s = imu.sample(euler_to_quaternion(0, 0, math.radians(30)), ZERO, ZERO)
+    assert np.allclose(rotation_matrix(s.quaternion),
+                       rotation_matrix(euler_to_quaternion(0, 0, math.radians(120))))
 
 
 def test_white_noise_std_and_reported_variance():
@@ -124,7 +124,7 @@ def test_depth_meter_pressure_and_port_offset():
     assert math.isclose(s.pressure, 101325.0 + 1025.0 * G * 10.0)
     assert math.isclose(s.depth, 10.0)
     # bow up 30 deg: a port 1 m forward is 0.5 m shallower
-    s = dm.sample([0, 0, 10.0], quat_from_euler_zyx(0, math.radians(30), 0))
+    s = dm.sample([0, 0, 10.0], euler_to_quaternion(0, math.radians(30), 0))
     assert math.isclose(s.true_depth, 9.5) and math.isclose(s.depth, 9.5)
     s = dm.sample([0, 0, -1.0], LEVEL)     # above the surface: atmospheric, depth 0
     assert s.pressure == 101325.0 and s.depth == 0.0
@@ -158,7 +158,7 @@ def test_parse_sensors_defaults_and_mounting():
                                  "accel_noise_density": 0.01},
                          "depth": {"position": [-0.2, 0, 0.1], "rate": 5}}, "v.yaml")
     assert cfg.get("imu", "accel_noise_density") == 0.01 and cfg.get("depth", "rate") == 5.0
-    assert np.allclose(quat_to_matrix(cfg.imu_mount.quaternion), np.diag([-1, -1, 1]), atol=1e-12)
+    assert np.allclose(rotation_matrix(cfg.imu_mount.quaternion), np.diag([-1, -1, 1]), atol=1e-12)
     assert np.allclose(cfg.depth_mount.position, [-0.2, 0, 0.1])
 
 

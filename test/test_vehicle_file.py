@@ -136,3 +136,8 @@ def test_missing_path():
     with pytest.raises(VehicleFileError) as err:
         load_vehicle("/nonexistent/vehicle.yaml")
     assert "no such vehicle file" in str(err.value)
+
+
+def test_bad_sensor_section_fails_at_load_time(tmp_path):
+    err = _error(tmp_path, {"sensors": {"imu": {"rat": 100.0}}})
+    assert err.key.startswith("sensors.imu") and "did you mean `rate`" in str(err)

@@ -107,3 +107,31 @@ def transformation_matrix(eta: np.ndarray) -> np.ndarray:
     j[:3, :3] = rotation_matrix(euler_to_quaternion(eta[3], eta[4], eta[5]))
     j[3:, 3:] = euler_rate_matrix(eta[3], eta[4])
     return j
+
+
+def quaternion_multiply(a, b) -> np.ndarray:
+    """Hamilton product a (x) b of (w, x, y, z) quaternions (composition of rotations)."""
+    aw, ax, ay, az = a
+    bw, bx, by, bz = b
+    return np.array([aw * bw - ax * bx - ay * by - az * bz,
+                     aw * bx + ax * bw + ay * bz - az * by,
+                     aw * by - ax * bz + ay * bw + az * bx,
+                     aw * bz + ax * by - ay * bx + az * bw])
+
+
+def quaternion_from_rotation_vector(phi) -> np.ndarray:
+    """Unit quaternion of the rotation vector phi = axis * angle [rad]."""
+    phi = np.asarray(phi, dtype=float)
+    angle = float(np.linalg.norm(phi))
+    if angle < 1e-12:  # first-order expansion, renormalised
+        q = np.array([1.0, 0.5 * phi[0], 0.5 * phi[1], 0.5 * phi[2]])
+        return q / np.linalg.norm(q)
+    s = math.sin(angle / 2) / angle
+    return np.array([math.cos(angle / 2), s * phi[0], s * phi[1], s * phi[2]])
+
+
+def canonical_quaternion(q) -> np.ndarray:
+    """The unit quaternion with w >= 0 among q and -q (the same rotation)."""
+    q = np.asarray(q, dtype=float)
+    q = q / np.linalg.norm(q)
+    return -q if q[0] < 0 else q

@@ -270,7 +270,7 @@ def load_mcap(path, dof: str, *, configuration_matrix=None, thruster_names=None,
     from mcap.reader import make_reader
     from mcap_ros2.decoder import DecoderFactory
 
-    from marine_sim.ros.frames import quat_to_matrix
+    from marine_sim.ros.frames import rotation_matrix
 
     i = dof_index(dof)
     where = str(path)
@@ -325,12 +325,12 @@ def load_mcap(path, dof: str, *, configuration_matrix=None, thruster_names=None,
                               m.pose.pose.orientation.y, m.pose.pose.orientation.z])
                   for m in odo])
     if i < 3:
-        r0 = np.asarray(quat_to_matrix(q[0]))
+        r0 = np.asarray(rotation_matrix(q[0]))
         pos = (p - p[0]) @ r0[:, i]           # e_i^T R0^T (p - p0)
     else:
-        from marine_sim.ros.frames import euler_from_quat
+        from marine_sim.ros.frames import quaternion_to_euler
 
-        pos = np.unwrap(np.array([euler_from_quat(qq)[i - 3] for qq in q]))
+        pos = np.unwrap(np.array([quaternion_to_euler(qq)[i - 3] for qq in q]))
     # thrusts
     tt = np.array([_stamp(m.header) for m in thr])
     m_thr = B.shape[1]

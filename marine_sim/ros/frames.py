@@ -25,8 +25,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from marine_sim.sensors._quat import (canonical as _canonical, euler_from_quat,  # noqa: F401
-                                     quat_from_euler_zyx, quat_multiply, quat_to_matrix)
+from marine_sim.core.kinematics import (canonical_quaternion as _canonical, quaternion_to_euler,  # noqa: F401
+                                     euler_to_quaternion, quaternion_multiply, rotation_matrix)
 
 T_ENU_NED = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
 T_FRD_FLU = np.diag([1.0, -1.0, -1.0])
@@ -58,7 +58,7 @@ flu_to_frd = frd_to_flu
 
 def quat_ned_frd_to_enu_flu(q) -> np.ndarray:
     """Orientation of body FRD in NED -> orientation of body FLU in ENU (w, x, y, z)."""
-    return _canonical(quat_multiply(quat_multiply(Q_ENU_NED, np.asarray(q, dtype=float)),
+    return _canonical(quaternion_multiply(quaternion_multiply(Q_ENU_NED, np.asarray(q, dtype=float)),
                                     Q_FRD_FLU))
 
 

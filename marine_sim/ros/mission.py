@@ -94,10 +94,12 @@ def run(vehicle: str, out: Path, quiet: bool = False) -> int:
     from nav_msgs.msg import Odometry
     from rclpy.qos import QoSProfile, ReliabilityPolicy
 
+    # compile/load the jitted conversions now, not inside the first lockstep control period
+    frames.quaternion_to_euler(np.array([1.0, 0.0, 0.0, 0.0]))
     cmd = simulator_command() + [
         "--ros-args", "-p", f"vehicle:={vehicle}", "-p", "real_time_factor:=0.0",
         "-p", "rate:=500.0", "-p", "lockstep:=true", "-p", f"lockstep_rate:={CONTROL_RATE}",
-        "-p", "lockstep_timeout:=0.5", "-p", f"record:={mcap}", "-p", "seed:=1",
+        "-p", "lockstep_timeout:=2.0", "-p", f"record:={mcap}", "-p", "seed:=1",
         "-p", f"duration:={END + 1.0}", "-p", "odometry.rate:=50.0"]
     wall0 = time.monotonic()
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
@@ -117,7 +119,7 @@ def run(vehicle: str, out: Path, quiet: bool = False) -> int:
         tw = m.twist.twist
         pos = fs.world_vec_in([p.x, p.y, p.z])
         quat = fs.quat_in([q.w, q.x, q.y, q.z])
-        eul = frames.euler_from_quat(quat)
+        eul = frames.quaternion_to_euler(quat)
         nu = np.concatenate([fs.body_vec_in([tw.linear.x, tw.linear.y, tw.linear.z]),
                              fs.body_vec_in([tw.angular.x, tw.angular.y, tw.angular.z])])
         tau = ctl(t, pos, eul, nu)

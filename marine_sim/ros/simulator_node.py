@@ -90,8 +90,7 @@ class SimulatorNode:
     def _build(self):
         from marine_sim.core.environment import Environment
         from marine_sim.core.simulator import Simulator
-        from marine_sim.sensors import (DepthMeter, ImuModel, NoiseSpec, OdometryModel,
-                                        make_rngs, parse_sensors)
+        from marine_sim.sensors import DepthMeter, ImuModel, NoiseSpec, OdometryModel, make_rngs
         from marine_sim.vehicle_file import load_vehicle
 
         node = self.node
@@ -105,7 +104,7 @@ class SimulatorNode:
             veh = load_vehicle(values["vehicle"])
         except (OSError, ValueError) as e:   # VehicleFileError is a ValueError
             raise P.ParameterError([f"`vehicle` = {values['vehicle']!r}: {e}"]) from None
-        scfg = parse_sensors(getattr(veh, "sensors", {}) or {}, str(veh.source))
+        scfg = veh.sensor_config
         sspecs = P.sensor_specs(scfg.values)
         values.update(P.declare(node, sspecs))
         cfg = P.validate(values, core_specs + sspecs)

@@ -27,7 +27,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from marine_sim.schema import check_keys, join, number, vector
-from marine_sim.sensors._quat import quat_from_euler_zyx
+from marine_sim.core.kinematics import euler_to_quaternion
 
 
 @dataclass(frozen=True)
@@ -122,7 +122,7 @@ def parse_sensors(raw: Any, source: str, key: str = "sensors") -> SensorConfig:
                if "position" in sect else np.zeros(3))
         if "orientation" in sect:
             rpy = vector(sect["orientation"], 3, join(skey, "orientation"), source)
-            quat = quat_from_euler_zyx(*rpy)
+            quat = euler_to_quaternion(*rpy)
         else:
             quat = np.array([1.0, 0.0, 0.0, 0.0])
         mounts[sensor] = Mount(pos, quat)

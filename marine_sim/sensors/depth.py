@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from marine_sim.sensors._quat import quat_to_matrix
+from marine_sim.core.kinematics import rotation_matrix
 from marine_sim.sensors.config import Mount
 from marine_sim.sensors.noise import quantise
 
@@ -42,7 +42,7 @@ class DepthMeter:
 
     def port_depth(self, position_ned, quaternion) -> float:
         """True depth [m, +down] of the pressure port."""
-        return float(position_ned[2] + (quat_to_matrix(quaternion) @ self.mount.position)[2])
+        return float(position_ned[2] + (rotation_matrix(quaternion) @ self.mount.position)[2])
 
     def sample(self, position_ned, quaternion) -> DepthSample:
         d = self.port_depth(position_ned, quaternion)

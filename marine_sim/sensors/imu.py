@@ -18,8 +18,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from marine_sim.sensors._quat import (canonical, quat_from_euler_zyx, quat_from_rotvec,  # noqa: F401
-                                      quat_multiply, quat_to_matrix)
+from marine_sim.core.kinematics import (canonical_quaternion, euler_to_quaternion, quaternion_from_rotation_vector,  # noqa: F401
+                                      quaternion_multiply, rotation_matrix)
 from marine_sim.sensors.config import Mount
 from marine_sim.sensors.noise import NoiseProcess, NoiseSpec
 
@@ -51,7 +51,7 @@ def specific_force_body(quaternion, nu, nu_dot, r_sensor, gravity: float) -> np.
     v, w = nu[:3], nu[3:]
     r = np.asarray(r_sensor, dtype=float)
     a = nu_dot[:3] + np.cross(w, v) + np.cross(nu_dot[3:], r) + np.cross(w, np.cross(w, r))
-    g_body = quat_to_matrix(quaternion).T @ np.array([0.0, 0.0, gravity])
+    g_body = rotation_matrix(quaternion).T @ np.array([0.0, 0.0, gravity])
     return a - g_body
 
 
@@ -67,7 +67,7 @@ class ImuModel:
         self.mount = mount
         self.gravity = float(gravity)
         self.dt = float(dt)
-        self._R_bs = quat_to_matrix(mount.quaternion)
+        self._R_bs = rotation_matrix(mount.quaternion)
         self._accel = NoiseProcess(accel, dt, 3, rngs[0])
         self._gyro = NoiseProcess(gyro, dt, 3, rngs[1])
         self._orng = rngs[2]
@@ -84,7 +84,7 @@ class ImuModel:
         """Noise-free (specific force, angular velocity, orientation) in the sensor frame."""
         f_b = specific_force_body(quaternion, nu, nu_dot, self.mount.position, self.gravity)
         w_b = np.asarray(nu, dtype=float)[3:]
-        q_ns = canonical(quat_multiply(np.asarray(quaternion, dtype=float), self.mount.quaternion))
+        q_ns = canonical_quaternion(quaternion_multiply(np.asarray(quaternion, dtype=float), self.mount.quaternion))
         return self._R_bs.T @ f_b, self._R_bs.T @ w_b, q_ns
 
     def sample(self, quaternion, nu, nu_dot) -> ImuSample:
@@ -92,7 +92,7 @@ class ImuModel:
         f = self._accel.apply(f)
         w = self._gyro.apply(w)
         if self.orientation_noise > 0:
-            dq = quat_from_rotvec(self._orng.normal(0.0, self.orientation_noise, 3))
-            q = canonical(quat_multiply(q, dq))
+            dq = quaternion_from_rotation_vector(self._orng.normal(0.0, self.orientation_noise, 3))
+            q = canonical_quaternion(quaternion_multiply(q, dq))
         return ImuSample(f, w, q, self.accel_variance, self.gyro_variance,
                          self.orientation_variance)

@@ -9,7 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from marine_sim.sensors._quat import canonical, quat_from_rotvec, quat_multiply
+from marine_sim.core.kinematics import canonical_quaternion, quaternion_from_rotation_vector, quaternion_multiply
 
 
 @dataclass(frozen=True)
@@ -39,7 +39,7 @@ class OdometryModel:
         nu = np.asarray(nu, dtype=float)
         q = np.asarray(quaternion, dtype=float)
         if self.so > 0:
-            q = quat_multiply(q, quat_from_rotvec(self._n(self.so)))
-        return OdomSample(np.asarray(position, dtype=float) + self._n(self.sp), canonical(q),
+            q = quaternion_multiply(q, quaternion_from_rotation_vector(self._n(self.so)))
+        return OdomSample(np.asarray(position, dtype=float) + self._n(self.sp), canonical_quaternion(q),
                           nu[:3] + self._n(self.sv), nu[3:] + self._n(self.sw),
                           self.variances, self.twist_variances)

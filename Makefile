@@ -1,0 +1,43 @@
+# marine_sim developer entry points. Every target sets up .venv first (idempotent).
+#   make run    - set up, then run the main job (simulator node + scripted mission)
+#   make test   - set up, then run the whole test suite
+#   make bench  - set up, then print the benchmarks
+PYTHON ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.installed
+OUT ?= out
+
+.PHONY: setup run simulate test bench colcon-check clean
+
+setup: $(STAMP)
+
+$(STAMP): setup.py setup.cfg requirements.txt package.xml
+	@$(PYTHON) -c 'import sys; sys.exit(0 if sys.version_info >= (3, 10) else "marine_sim needs Python >= 3.10")'
+	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet -r requirements.txt
+	touch $(STAMP)
+
+run: setup
+	$(BIN)/python -m marine_sim.ros.mission --vehicle uris --out $(OUT)/mission
+
+simulate: setup
+	mkdir -p $(OUT)
+	$(BIN)/marine-sim simulate uris --duration 30 --wrench 10,0,-2,0,0,0.5 --out $(OUT)/run.csv --plot $(OUT)/run.png
+	@tail -n 1 $(OUT)/run.csv | awk -F, '{printf "URIS after %.1f s: x=%.2f m y=%.2f m depth=%.2f m yaw=%.2f rad u=%.3f m/s\n", $$1, $$2, $$3, $$4, $$7, $$8}'
+	@echo "wrote $(OUT)/run.csv and $(OUT)/run.png"
+
+test: setup
+	$(BIN)/python -m pytest -q
+
+bench: setup
+	$(BIN)/marine-sim bench
+	$(BIN)/python bench/bench_ros.py
+
+# Build the package the way a ROS 2 workspace does and check the install layout.
+colcon-check: setup
+	bash .ci/colcon_check.sh
+
+clean:
+	rm -rf build install log $(OUT)
