@@ -30,7 +30,8 @@ setup(
         ],
         "record": ["mcap>=1.1", "mcap-ros2-support>=0.5"],
         "hardware": ["python-can>=4.0", "pymavlink>=2.4"],
-        "test": ["pytest>=7"],
+        "identify": ["scipy>=1.9"],  # chi^2 / F p-values (a fallback is used without it)
+        "test": ["pytest>=7", "scipy>=1.9"],
     },
     zip_safe=True,
     maintainer="marine_sim developers",
