@@ -12,7 +12,7 @@ from marine_sim.actuators import allocate
 from marine_sim.actuators import kernel as K
 from marine_sim.actuators import parse_actuators
 from marine_sim.core.simulator import Simulator
-from marine_sim.core.dynamics import WORK_SIZE, derivative, rk4_steps
+from marine_sim.core.dynamics import WORK_SHAPE, derivative, rk4_steps
 from marine_sim.vehicle_file import load_vehicle
 
 
@@ -52,7 +52,7 @@ def main():
 
     @jit
     def loop_der(x, u, mats, hv, ev, thr, fin, modes, xdot, n):
-        work = np.empty(WORK_SIZE)
+        work = np.empty(WORK_SHAPE)
         for _ in range(n):
             derivative(x, u, mats, hv, ev, thr, fin, modes, xdot, work)
 

@@ -8,7 +8,7 @@ import pytest
 from scipy.linalg import expm
 
 from marine_sim.benchmark import baseline_derivative
-from marine_sim.core.dynamics import WORK_SIZE, derivative
+from marine_sim.core.dynamics import WORK_SHAPE, derivative
 from marine_sim.core.environment import Environment, GaussMarkovCurrent
 from marine_sim.core.kinematics import (euler_to_quaternion, quaternion_to_euler,
                                         rotation_matrix, skew, transformation_matrix)
@@ -167,7 +167,7 @@ def test_compiled_derivative_matches_textbook_numpy_model(name):
         x = sim.state_vector
         xdot = np.empty_like(x)
         derivative(x, sim._u, sim._mats, sim._hv, sim._ev, sim._thr, sim._fin, sim._modes,
-                   xdot, np.empty(WORK_SIZE))
+                   xdot, np.empty(WORK_SHAPE))
         expected = baseline_derivative(veh.hull, np.concatenate([eta, nu]), tau)
         np.testing.assert_allclose(xdot[7:13], expected[6:], rtol=1e-9, atol=1e-9)
         np.testing.assert_allclose(xdot[0:3], expected[:3], rtol=1e-9, atol=1e-12)

@@ -18,13 +18,17 @@ if os.environ.get("MARINE_SIM_NO_JIT", "") not in ("1", "true", "yes"):
         _numba = None
 
 
-def jit(func=None, *, parallel: bool = False):
-    """``numba.njit(cache=True, fastmath=False)`` when numba is available, else identity."""
+def jit(func=None, *, parallel: bool = False, inline: bool = False):
+    """``numba.njit(cache=True)`` when numba is available, else identity.
+
+    ``inline=True`` inlines a small kernel into its compiled callers at the numba IR level.
+    """
 
     def wrap(f):
         if not JIT_ENABLED:
             return f
-        return _numba.njit(cache=True, parallel=parallel)(f)
+        return _numba.njit(cache=True, parallel=parallel,
+                           inline="always" if inline else "never")(f)
 
     return wrap(func) if func is not None else wrap
 

@@ -28,7 +28,7 @@ from marine_sim.core.model import (EV_CURRENT, EV_DISTURBANCE, EV_RHO, HV_BUOYAN
                                    MAT_DLIN, MAT_DQUAD, MAT_G, MAT_MA, MAT_MASK, MAT_MINV,
                                    MAT_MRB)
 from marine_sim.core.restoring import restoring_submerged, restoring_surface
-from marine_sim.core.rigid_body import coriolis_force, coriolis_matrix
+from marine_sim.core.rigid_body import coriolis_force, masked_coriolis_force
 
 N_RIGID = 13  # position (3) + quaternion (4) + nu (6)
 N_WRENCH = 6  # leading body-wrench entries of the input vector
@@ -39,104 +39,97 @@ TERMS = ("input_wrench", "disturbance", "coriolis_rigid_body", "coriolis_added_m
          "actuators")
 
 
-# Workspace layout (floats) shared by the kernels, so the hot path allocates nothing.
-W_ROT, W_VC, W_NUR, W_TMP, W_TAU, W_TERMS = 0, 9, 12, 18, 24, 30
-WORK_SIZE = W_TERMS + 6 * len(TERMS)
+# Scratch rows (a (WORK_ROWS, 6) array) shared by the kernels, so the hot path neither allocates
+# nor reshapes: rows 0..9 are the force terms (TERMS order), then the sum, nu_r, the current in
+# the body frame, a temporary, and R(q) in rows W_ROT..W_ROT+2, columns 0..2.
+W_TAU, W_NUR, W_VC, W_TMP, W_ROT = 10, 11, 12, 13, 14
+WORK_ROWS = 17
+WORK_SHAPE = (WORK_ROWS, 6)
 
 
-@jit
+@jit(inline=True)
 def generalized_forces(x, u, mats, hv, ev, thr, fin, modes, work, act_dot):
     """Each term of the right-hand side M nu_dot = sum(terms), body FRD [N, N m].
 
-    Fills work[W_TERMS:] viewed as (len(TERMS), 6), the rotation R(q) at work[W_ROT:W_ROT+9]
-    and writes the actuator-state derivative act_dot (m + k,).
+    Fills rows 0..9 of work (WORK_SHAPE) with the terms (TERMS order), R(q) into
+    work[W_ROT:W_ROT+3, :3], nu_r into work[W_NUR], and writes the actuator-state derivative
+    act_dot (m + k,).
+
+    Hot path: no local array variables. Every array is an argument or a temporary view made in a
+    call, because numba reference-counts each live array at every branch, which cost more than
+    the arithmetic here.
     """
-    terms = work[W_TERMS:W_TERMS + 60].reshape((10, 6))
-    terms[:, :] = 0.0
-    rot = work[W_ROT:W_ROT + 9].reshape((3, 3))
-    rotation_matrix_into(x[3:7], rot)
-    nu = x[7:13]
-    # current seen in the body frame; nu_r = nu - (R^T v_c, 0)
-    vc = work[W_VC:W_VC + 3]
-    nu_r = work[W_NUR:W_NUR + 6]
-    for i in range(3):
-        vc[i] = rot[0, i] * ev[EV_CURRENT] + rot[1, i] * ev[EV_CURRENT + 1] + \
-            rot[2, i] * ev[EV_CURRENT + 2]
-    for i in range(6):
-        nu_r[i] = nu[i] - vc[i] if i < 3 else nu[i]
-    for j in range(6):
-        terms[0, j] = u[j]
-    for i in range(3):  # NED force and moment rotated into the body
-        terms[1, i] = rot[0, i] * ev[EV_DISTURBANCE] + rot[1, i] * ev[EV_DISTURBANCE + 1] + \
-            rot[2, i] * ev[EV_DISTURBANCE + 2]
-        terms[1, i + 3] = rot[0, i] * ev[EV_DISTURBANCE + 3] + \
-            rot[1, i] * ev[EV_DISTURBANCE + 4] + rot[2, i] * ev[EV_DISTURBANCE + 5]
-    c = work[W_TMP:W_TMP + 6]
-    coriolis_force(mats[MAT_MRB], nu, c)
-    for j in range(6):
-        terms[2, j] = -c[j]
-    if hv[HV_MASKED] != 0.0:
-        cm = coriolis_matrix(mats[MAT_MA], nu_r)
-        for i in range(6):
-            s = 0.0
-            for j in range(6):
-                s += cm[i, j] * mats[MAT_MASK, i, j] * nu_r[j]
-            terms[3, i] = -s
-    else:
-        coriolis_force(mats[MAT_MA], nu_r, c)
+    for i in range(10):
         for j in range(6):
-            terms[3, j] = -c[j]
-    if vc[0] != 0.0 or vc[1] != 0.0 or vc[2] != 0.0:
-        w0 = nu[4] * vc[2] - nu[5] * vc[1]
-        w1 = nu[5] * vc[0] - nu[3] * vc[2]
-        w2 = nu[3] * vc[1] - nu[4] * vc[0]
+            work[i, j] = 0.0
+    rotation_matrix_into(x[3:7], work[W_ROT:W_ROT + 3, :3])
+    # current seen in the body frame v_c,b = R^T v_c; nu_r = nu - (v_c,b, 0)
+    for i in range(3):
+        work[W_VC, i] = (work[W_ROT, i] * ev[EV_CURRENT] + work[W_ROT + 1, i] *
+                         ev[EV_CURRENT + 1] + work[W_ROT + 2, i] * ev[EV_CURRENT + 2])
+        work[W_NUR, i] = x[7 + i] - work[W_VC, i]
+        work[W_NUR, i + 3] = x[10 + i]
+    for j in range(6):
+        work[0, j] = u[j]
+    for i in range(3):  # NED force and moment rotated into the body
+        work[1, i] = (work[W_ROT, i] * ev[EV_DISTURBANCE] + work[W_ROT + 1, i] *
+                      ev[EV_DISTURBANCE + 1] + work[W_ROT + 2, i] * ev[EV_DISTURBANCE + 2])
+        work[1, i + 3] = (work[W_ROT, i] * ev[EV_DISTURBANCE + 3] + work[W_ROT + 1, i] *
+                          ev[EV_DISTURBANCE + 4] + work[W_ROT + 2, i] * ev[EV_DISTURBANCE + 5])
+    coriolis_force(mats[MAT_MRB], x[7:13], work[2])
+    if hv[HV_MASKED] != 0.0:
+        masked_coriolis_force(mats[MAT_MA], mats[MAT_MASK], work[W_NUR], work[3])
+    else:
+        coriolis_force(mats[MAT_MA], work[W_NUR], work[3])
+    if work[W_VC, 0] != 0.0 or work[W_VC, 1] != 0.0 or work[W_VC, 2] != 0.0:
+        # -M_A (omega x v_c,b, 0): the current's rate of change seen from the rotating body
+        w0 = x[11] * work[W_VC, 2] - x[12] * work[W_VC, 1]
+        w1 = x[12] * work[W_VC, 0] - x[10] * work[W_VC, 2]
+        w2 = x[10] * work[W_VC, 1] - x[11] * work[W_VC, 0]
         for i in range(6):
-            terms[4, i] = -(mats[MAT_MA, i, 0] * w0 + mats[MAT_MA, i, 1] * w1 +
-                            mats[MAT_MA, i, 2] * w2)
-    damping_force(mats[MAT_DLIN], mats[MAT_DQUAD], hv[HV_SCHEDULE:HV_SCHEDULE + 6], nu_r,
-                  terms[5])
+            work[4, i] = -(mats[MAT_MA, i, 0] * w0 + mats[MAT_MA, i, 1] * w1 +
+                           mats[MAT_MA, i, 2] * w2)
+    damping_force(mats[MAT_DLIN], mats[MAT_DQUAD], hv[HV_SCHEDULE:HV_SCHEDULE + 6],
+                  work[W_NUR], work[5])
     if hv[HV_CF] != 0.0:
         cross_flow_drag(hv[HV_CF_LENGTH], hv[HV_CF_DRAFT], hv[HV_CF_CD], int(hv[HV_CF_STRIPS]),
-                        ev[EV_RHO], nu_r, terms[6])
+                        ev[EV_RHO], work[W_NUR], work[6])
     if hv[HV_LD] != 0.0:
         hull_lift_drag(hv[HV_LD_SPAN], hv[HV_LD_AREA], hv[HV_LD_CD0], hv[HV_LD_CLA],
-                       hv[HV_LD_E], ev[EV_RHO], nu_r, terms[7])
+                       hv[HV_LD_E], ev[EV_RHO], work[W_NUR], work[7])
     if hv[HV_SURFACE] != 0.0:
-        roll = math.atan2(rot[2, 1], rot[2, 2])
-        s = -rot[2, 0]
+        roll = math.atan2(work[W_ROT + 2, 1], work[W_ROT + 2, 2])
+        s = -work[W_ROT + 2, 0]
         pitch = math.asin(1.0 if s > 1.0 else (-1.0 if s < -1.0 else s))
-        restoring_surface(mats[MAT_G], x[2], roll, pitch, terms[8])
+        restoring_surface(mats[MAT_G], x[2], roll, pitch, work[8])
     else:
         restoring_submerged(hv[HV_WEIGHT], hv[HV_BUOYANCY], hv[HV_RG:HV_RG + 3],
-                            hv[HV_RB:HV_RB + 3], rot, terms[8])
+                            hv[HV_RB:HV_RB + 3], work[W_ROT:W_ROT + 3, :3], work[8])
     if act_dot.shape[0] > 0:
-        actuator_derivative(thr, fin, modes, x[N_RIGID:], u[N_WRENCH:], nu_r, ev[EV_RHO],
-                            terms[9], act_dot)
+        actuator_derivative(thr, fin, modes, x[N_RIGID:], u[N_WRENCH:], work[W_NUR],
+                            ev[EV_RHO], work[9], act_dot)
 
 
 @jit
 def derivative(x, u, mats, hv, ev, thr, fin, modes, xdot, work):
     """x_dot = f(x, u): writes the state derivative into xdot (same length as x).
 
-    work is a scratch array of WORK_SIZE floats (no allocation in the hot path).
+    work is a scratch array of WORK_SHAPE (no allocation in the hot path).
     """
     generalized_forces(x, u, mats, hv, ev, thr, fin, modes, work, xdot[N_RIGID:])
-    terms = work[W_TERMS:W_TERMS + 60].reshape((10, 6))
-    tau = work[W_TAU:W_TAU + 6]
     for j in range(6):
         s = 0.0
         for i in range(10):
-            s += terms[i, j]
-        tau[j] = s
-    minv = mats[MAT_MINV]
+            s += work[i, j]
+        work[W_TAU, j] = s
     for i in range(6):
         s = 0.0
         for j in range(6):
-            s += minv[i, j] * tau[j]
+            s += mats[MAT_MINV, i, j] * work[W_TAU, j]
         xdot[7 + i] = s
-    rot = work[W_ROT:W_ROT + 9].reshape((3, 3))
     for i in range(3):
-        xdot[i] = rot[i, 0] * x[7] + rot[i, 1] * x[8] + rot[i, 2] * x[9]
+        xdot[i] = (work[W_ROT + i, 0] * x[7] + work[W_ROT + i, 1] * x[8] +
+                   work[W_ROT + i, 2] * x[9])
     quaternion_rate(x[3:7], x[10:13], xdot[3:7])
 
 
@@ -150,7 +143,7 @@ def rk4_steps(x, u, mats, hv, ev, thr, fin, modes, h, nsteps):
     k3 = np.empty(n)
     k4 = np.empty(n)
     xt = np.empty(n)
-    work = np.empty(WORK_SIZE)
+    work = np.empty(WORK_SHAPE)
     for _ in range(nsteps):
         derivative(x, u, mats, hv, ev, thr, fin, modes, k1, work)
         for i in range(n):

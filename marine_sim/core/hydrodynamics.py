@@ -38,7 +38,7 @@ def wing_lift_slope(span: float, area: float) -> float:
     return math.pi * ar / (1.0 + math.sqrt(1.0 + (ar / 2.0) ** 2))
 
 
-@jit
+@jit(inline=True)
 def damping_force(d_lin, d_quad, schedule, nu_r, out):
     """Adds -D(nu_r) nu_r into out: linear D_l nu_r (row i scaled by exp(-k_i U_r), k = schedule)
     plus quadratic sum_j D_q[i, j] |nu_r_j| nu_r_j."""
@@ -54,7 +54,7 @@ def damping_force(d_lin, d_quad, schedule, nu_r, out):
         out[i] -= lin + quad
 
 
-@jit
+@jit(inline=True)
 def cross_flow_drag(length, draft, cd_2d, strips, rho, nu_r, out):
     """Adds sway force Y and yaw moment N of strip-theory cross-flow drag into out.
 
@@ -78,7 +78,7 @@ def cross_flow_drag(length, draft, cd_2d, strips, rho, nu_r, out):
     out[5] -= k * n
 
 
-@jit
+@jit(inline=True)
 def hull_lift_drag(span, area, cd0, cl_alpha, oswald, rho, nu_r, out):
     """Adds the hull's lift and drag as a low-aspect-ratio wing into out (X and Z).
 

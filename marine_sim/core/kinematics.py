@@ -36,7 +36,7 @@ def rotation_matrix(q):
     return r
 
 
-@jit
+@jit(inline=True)
 def rotation_matrix_into(q, r):
     """As :func:`rotation_matrix`, written into the 3x3 array r (no allocation)."""
     w, x, y, z = q[0], q[1], q[2], q[3]
@@ -51,7 +51,7 @@ def rotation_matrix_into(q, r):
     r[2, 2] = 1.0 - 2.0 * (x * x + y * y)
 
 
-@jit
+@jit(inline=True)
 def quaternion_rate(q, omega, out):
     """q_dot = 1/2 q x (0, omega), omega = (p, q, r) body rates [rad/s]; written into out (4,)."""
     p, qq, r = omega[0], omega[1], omega[2]

@@ -9,7 +9,7 @@ import math
 from marine_sim.core._jit import jit
 
 
-@jit
+@jit(inline=True)
 def restoring_submerged(weight, buoyancy, r_g, r_b, rot, out):
     """Adds weight W at r_g and buoyancy B at r_b (body FRD, m) into out.
 
@@ -30,7 +30,7 @@ def restoring_submerged(weight, buoyancy, r_g, r_b, rot, out):
     out[5] += r_g[0] * fgy - r_g[1] * fgx + r_b[0] * fby - r_b[1] * fbx
 
 
-@jit
+@jit(inline=True)
 def restoring_surface(g_matrix, z, roll, pitch, out):
     """Adds linear hydrostatic restoring of a surface craft about its equilibrium draft.
 

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from marine_sim.actuators.kernel import thruster_outputs
-from marine_sim.core.dynamics import (N_RIGID, N_WRENCH, TERMS, W_TERMS, WORK_SIZE, derivative,
+from marine_sim.core.dynamics import (N_RIGID, N_WRENCH, TERMS, WORK_SHAPE, derivative,
                                       generalized_forces, rk4_steps)
 from marine_sim.core.environment import Environment, gauss_markov_update
 from marine_sim.core.kinematics import euler_to_quaternion, quaternion_to_euler, rotation_matrix
@@ -144,7 +144,7 @@ class Simulator:
         x = self._x
         xdot = np.empty_like(x)
         derivative(x, self._u, self._mats, self._hv, self._ev, self._thr, self._fin,
-                   self._modes, xdot, np.empty(WORK_SIZE))
+                   self._modes, xdot, np.empty(WORK_SHAPE))
         thrust = np.zeros(self._m)
         torque = np.zeros(self._m)
         if self._m:
@@ -165,12 +165,11 @@ class Simulator:
 
     def force_terms(self) -> dict:
         """Each generalised-force term at the current state, body FRD [N, N m] (diagnostics)."""
-        work = np.zeros(WORK_SIZE)
+        work = np.zeros(WORK_SHAPE)
         act_dot = np.zeros(self._m + self._k)
         generalized_forces(self._x, self._u, self._mats, self._hv, self._ev, self._thr,
                            self._fin, self._modes, work, act_dot)
-        terms = work[W_TERMS:].reshape(len(TERMS), 6)
-        return {name: terms[i].copy() for i, name in enumerate(TERMS)}
+        return {name: work[i].copy() for i, name in enumerate(TERMS)}
 
     def kinetic_energy(self) -> float:
         """1/2 nu^T (M_RB + M_A) nu [J] (relative to the water when there is no current)."""
