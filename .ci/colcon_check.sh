@@ -37,7 +37,7 @@ install_prefix="$ws/install/marine_sim"
 "$install_prefix/lib/marine_sim/simulator" --ros-args -p vehicle:=uris -p real_time_factor:=1.0 >"$ws/sim.log" 2>&1 &
 sim_pid=$!
 status=0
-python -m marine_sim.ros.smoke_check --topic odom --count 10 --timeout 30 || status=$?
+python -m marine_sim.ros.smoke_check --topic odom --count 10 --timeout 90 || status=$?
 # SIGTERM: a background job of a non-interactive shell starts with SIGINT ignored
 kill -TERM "$sim_pid" 2>/dev/null || true
 for _ in $(seq 50); do kill -0 "$sim_pid" 2>/dev/null || break; sleep 0.2; done

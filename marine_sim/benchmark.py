@@ -6,13 +6,15 @@ so the comparison shows what the closed-form, compiled kernel buys. Both run in 
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 
 import numpy as np
 
+from marine_sim.actuators import ActuatorSet
 from marine_sim.core._jit import JIT_ENABLED
-from marine_sim.core.dynamics import rk4_steps_batch
+from marine_sim.core.dynamics import rk4_steps, rk4_steps_batch
 from marine_sim.core.simulator import Simulator
 from marine_sim.vehicle_file import load_vehicle, shipped_vehicles
 
@@ -87,24 +89,60 @@ def _rate(fn, seconds: float) -> float:
         n = int(n * max(2.0, 1.2 * seconds / max(elapsed, 1e-6)))
 
 
+def _hull_only(veh):
+    """The same vehicle without its actuators (the hull dynamics alone)."""
+    return dataclasses.replace(veh, actuators=ActuatorSet())
+
+
+def _single_rate(veh, seconds, h, mode=None, command=None):
+    sim = Simulator(veh, integration_step=h)
+    sim.reset(nu=(0.5, 0.1, 0.05, 0.01, 0.02, 0.05))
+    if veh.actuators.n_thrusters and mode is not None:
+        sim.set_thruster_commands(np.full(veh.actuators.n_thrusters, command), mode)
+
+    def core(n):
+        for _ in range(n):
+            sim.advance(h)
+    return _rate(core, seconds), sim.state_vector.size
+
+
+def _kernel_rate(veh, seconds, h, mode=None, command=None):
+    """RK4 steps/s of the compiled loop alone (many steps per call)."""
+    sim = Simulator(veh, integration_step=h)
+    if veh.actuators.n_thrusters and mode is not None:
+        sim.set_thruster_commands(np.full(veh.actuators.n_thrusters, command), mode)
+    x = sim.state_vector
+    x[7:13] = (0.5, 0.1, 0.05, 0.01, 0.02, 0.05)
+    args = (sim._u, sim._mats, sim._hv, sim._ev, sim._thr, sim._fin, sim._modes, h)
+    return _rate(lambda n: rk4_steps(x, *args, n), seconds)
+
+
+def _batch_rate(veh, seconds, h, batch):
+    sim = Simulator(veh, integration_step=h)
+    xs = np.tile(sim.state_vector, (batch, 1))
+    xs[:, 7] = np.linspace(0.0, 1.0, batch)  # a spread of initial surge speeds
+    us = np.zeros((batch, 6 + veh.actuators.n_thrusters + veh.actuators.n_fins))
+    us[:, 0] = 10.0
+    ok = np.ones(batch, dtype=np.bool_)
+    args = (sim._mats, sim._hv, sim._ev, sim._thr, sim._fin, sim._modes)
+
+    def batched(n):
+        rk4_steps_batch(xs, us, *args, h, max(1, n), ok)
+    rate = _rate(batched, seconds) * batch
+    return rate, bool(ok.all())
+
+
 def run(seconds: float = 1.0, batch: int = 1000) -> dict:
+    """Print and return the figures (steps/s); everything runs in this process."""
     h = 1e-3
     results = {}
-    print(f"marine-sim bench: RK4 steps/s, h = {h} s, numba JIT "
-          f"{'on' if JIT_ENABLED else 'OFF (pure Python fallback)'}")
+    print(f"marine-sim bench: RK4 steps/s, h = {h} s, one step per call from Python, numba "
+          f"JIT {'on' if JIT_ENABLED else 'OFF (pure Python fallback)'}")
     print(f"{'vehicle':16s} {'states':>6s} {'core steps/s':>14s} {'baseline steps/s':>17s} "
           f"{'speed-up':>9s}")
     for name in shipped_vehicles():
         veh = load_vehicle(name)
-        sim = Simulator(veh, integration_step=h)
-        sim.reset(nu=(0.5, 0.1, 0.05, 0.01, 0.02, 0.05))
-        if veh.actuators.n_thrusters:
-            sim.set_thruster_commands(np.full(veh.actuators.n_thrusters, 1.0), "thrust")
-
-        def core(n, sim=sim):
-            for _ in range(n):
-                sim.advance(h)
-        core_rate = _rate(core, seconds)
+        core_rate, states = _single_rate(veh, seconds, h, "thrust", 1.0)
         x = np.array([0, 0, 0, 0.0, 0.0, 0.0, 0.5, 0.1, 0.05, 0.01, 0.02, 0.05])
         tau = np.zeros(6)
 
@@ -114,22 +152,22 @@ def run(seconds: float = 1.0, batch: int = 1000) -> dict:
                 y = baseline_rk4_step(hull, y, tau, h)
         base_rate = _rate(base, seconds / 2)
         results[name] = (core_rate, base_rate)
-        print(f"{name:16s} {sim.state_vector.size:6d} {core_rate:14,.0f} {base_rate:17,.0f} "
+        print(f"{name:16s} {states:6d} {core_rate:14,.0f} {base_rate:17,.0f} "
               f"{core_rate / base_rate:8.1f}x")
 
-    veh = load_vehicle("uris")
-    sim = Simulator(veh, integration_step=h)
-    xs = np.tile(sim.state_vector, (batch, 1))
-    xs[:, 7] = np.linspace(0.0, 1.0, batch)
-    us = np.zeros((batch, 6 + veh.actuators.n_thrusters + veh.actuators.n_fins))
-    us[:, 0] = 10.0
-    ok = np.ones(batch, dtype=np.bool_)
-    args = (sim._mats, sim._hv, sim._ev, sim._thr, sim._fin, sim._modes)
+    heavy = load_vehicle("bluerov2_heavy")
+    per_full = 1e6 / _kernel_rate(heavy, seconds, h, "pwm", 1700.0)
+    per_hull = 1e6 / _kernel_rate(_hull_only(heavy), seconds, h)
+    results["bluerov2_heavy_us_per_step"] = (per_full, per_hull)
+    print(f"BlueROV2 Heavy inside the kernel (no Python call), pwm commands, 8 dc-motor + "
+          f"propeller states: {per_full:.2f} us/RK4 step; hull alone {per_hull:.2f} us -> "
+          f"actuators {per_full - per_hull:.2f} us/step")
 
-    def batched(n):
-        rk4_steps_batch(xs, us, *args, h, max(1, n // batch), ok)
-    rate = _rate(lambda n: batched(n * batch), seconds) * batch
-    results["batch"] = rate
-    print(f"batched URIS, N = {batch}: {rate:,.0f} vehicle-steps/s "
-          f"({'all finite' if ok.all() else 'NON-FINITE rows'})")
+    uris = load_vehicle("uris")
+    for label, veh in (("URIS with its 4 thruster states", uris),
+                       ("URIS hull only", _hull_only(uris))):
+        rate, finite = _batch_rate(veh, seconds, h, batch)
+        results[f"batch {label}"] = rate
+        print(f"batched, N = {batch}, {label}: {rate:,.0f} vehicle-steps/s "
+              f"({'all finite' if finite else 'NON-FINITE rows'})")
     return results

@@ -445,7 +445,16 @@ def _parse_thruster(entry, key, source):
         modes.append("pwm")
     info = ThrusterInfo(name=name, position=pos, direction=d, motor=model, modes=tuple(modes),
                         diameter=diameter)
+    _derive_reciprocals(row)
     return row, info
+
+
+def _derive_reciprocals(row: np.ndarray) -> None:
+    """Fill the kernel's reciprocal columns from R, J and the time constant."""
+    r, j, tc = row[K.T_R], row[K.T_J], row[K.T_TC]
+    row[K.T_INV_R] = 1.0 / r if r > 0 else 0.0
+    row[K.T_INV_2PIJ] = 1.0 / (2.0 * math.pi * j) if j > 0 else 0.0
+    row[K.T_INV_TC] = 1.0 / tc if tc > 0 else math.inf
 
 
 def _parse_propeller(prop, key, source, row):

@@ -85,7 +85,12 @@ T_PWM_DEADBAND = 33
 T_ESC_OUT = 34     # ESC_* code
 T_ESC_SUPPLY = 35  # [V]
 T_WEIGHT = 36      # allocation weight (not used by the kernels)
-NT = 37
+# derived at parse time: the kernels multiply by these (a division is a long dependent
+# latency on the hot path)
+T_INV_R = 37       # 1 / R [1/ohm] (0 when not a dc motor)
+T_INV_2PIJ = 38    # 1 / (2 pi J) [1/(kg m^2)] (0 when not a dc motor)
+T_INV_TC = 39      # 1 / time constant [1/s]
+NT = 40
 
 MOTOR_STATIC, MOTOR_LAG, MOTOR_DC = 0, 1, 2
 ESC_VOLTAGE, ESC_SPEED = 0, 1
@@ -211,7 +216,7 @@ def speed_per_volt(tab, i, v):
 @jit
 def dc_motor_current(tab, i, v, n):
     """Armature current [A] = sat_imax((V - K omega) / R), omega = 2 pi n."""
-    cur = (v - tab[i, T_K] * TWO_PI * n) / tab[i, T_R]
+    cur = (v - tab[i, T_K] * TWO_PI * n) * tab[i, T_INV_R]
     imax = tab[i, T_IMAX]
     if cur > imax:
         return imax
@@ -225,13 +230,13 @@ def dc_motor_acceleration(tab, i, v, n, va, rho):
     """dn/dt [rev/s^2] of the dc motor at terminal voltage v (after limits and dead zone)."""
     cur = dc_motor_current(tab, i, v, n)
     torque = tab[i, T_K] * cur - tab[i, T_B] * TWO_PI * n - propeller_torque(tab, i, n, va, rho)
-    ndot = torque / (TWO_PI * tab[i, T_J])
+    ndot = torque * tab[i, T_INV_2PIJ]
     # speed governor: at or beyond a limit the drive cannot push further, and a fixed-step
     # overshoot returns to the limit with the time constant T_n
     if n >= tab[i, T_NMAX_F]:
-        return min(ndot, (tab[i, T_NMAX_F] - n) / tab[i, T_TC])
+        return min(ndot, (tab[i, T_NMAX_F] - n) * tab[i, T_INV_TC])
     if n <= -tab[i, T_NMAX_R]:
-        return max(ndot, (-tab[i, T_NMAX_R] - n) / tab[i, T_TC])
+        return max(ndot, (-tab[i, T_NMAX_R] - n) * tab[i, T_INV_TC])
     return ndot
 
 
@@ -249,7 +254,7 @@ def thrust_limits(tab, i, va, rho):
     return lo, hi
 
 
-@jit
+@jit(inline=True)
 def thruster_point(tab, i, n, mode, cmd, va, rho):
     """One thruster: (force on the hull along d [N], shaft torque Q [N m], dn/dt [rev/s^2])
     for state n [rev/s], command ``cmd`` in the unit of ``mode`` and advance speed va."""
@@ -260,7 +265,7 @@ def thruster_point(tab, i, n, mode, cmd, va, rho):
         lo, hi = thrust_limits(tab, i, va, rho)
         f = min(max(cmd, lo), hi)
         nt = speed_for_thrust(tab, i, f / k, va, rho)
-        return f, propeller_torque(tab, i, nt, va, rho), (nt - n) / tc
+        return f, propeller_torque(tab, i, nt, va, rho), (nt - n) * tab[i, T_INV_TC]
     use_voltage = False
     v = 0.0
     nt = 0.0
@@ -292,10 +297,10 @@ def thruster_point(tab, i, n, mode, cmd, va, rho):
     if model == MOTOR_STATIC:
         ne = nt
     return (k * propeller_thrust(tab, i, ne, va, rho), propeller_torque(tab, i, ne, va, rho),
-            (nt - n) / tc)
+            (nt - n) * tab[i, T_INV_TC])
 
 
-@jit
+@jit(inline=True)
 def advance_speed(tab, i, nu_r):
     """Va [m/s] = (1 - w) (v_r + omega x r) . d at thruster i."""
     rx = tab[i, T_POS]

@@ -3,10 +3,17 @@
 Kernels are written in the numba nopython subset (float64 arrays, floats, ints; no Python
 objects) so one implementation serves both paths. Set ``MARINE_SIM_NO_JIT=1`` to force the
 fallback (used by tests to check both paths agree).
+
+Compiled code is cached on disk. numba invalidates a cached function only when its *own* file
+changes, not when a kernel it calls (and inlines) from another file does; so the cache lives in
+a directory keyed by a hash of every kernel source file and the numba version, and any edit of
+any kernel starts a fresh cache instead of running stale machine code.
 """
 from __future__ import annotations
 
+import hashlib
 import os
+from pathlib import Path
 
 JIT_ENABLED = False
 if os.environ.get("MARINE_SIM_NO_JIT", "") not in ("1", "true", "yes"):
@@ -17,11 +24,32 @@ if os.environ.get("MARINE_SIM_NO_JIT", "") not in ("1", "true", "yes"):
     except ImportError:  # pragma: no cover - exercised where numba is absent
         _numba = None
 
+_PACKAGE = Path(__file__).resolve().parent.parent
+_KERNEL_DIRS = ("core", "actuators")
+
+
+def _cache_dir() -> str:
+    digest = hashlib.sha1(_numba.__version__.encode())
+    for sub in _KERNEL_DIRS:
+        for path in sorted((_PACKAGE / sub).glob("*.py")):
+            digest.update(path.name.encode())
+            digest.update(path.read_bytes())
+    base = os.environ.get("NUMBA_CACHE_DIR") or os.path.join(
+        os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache"),
+        "marine_sim")
+    return os.path.join(base, f"numba-{digest.hexdigest()[:16]}")
+
+
+if JIT_ENABLED:
+    # read by numba when each cached function is decorated, i.e. after this module runs
+    _numba.config.CACHE_DIR = _cache_dir()
+
 
 def jit(func=None, *, parallel: bool = False, inline: bool = False):
     """``numba.njit(cache=True)`` when numba is available, else identity.
 
-    ``inline=True`` inlines a small kernel into its compiled callers at the numba IR level.
+    ``inline=True`` inlines a small kernel into its compiled callers at the numba IR level
+    (no call, and no reference counting of the arrays passed to it).
     """
 
     def wrap(f):

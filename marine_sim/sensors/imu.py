@@ -51,7 +51,7 @@ def specific_force_body(quaternion, nu, nu_dot, r_sensor, gravity: float) -> np.
     v, w = nu[:3], nu[3:]
     r = np.asarray(r_sensor, dtype=float)
     a = nu_dot[:3] + np.cross(w, v) + np.cross(nu_dot[3:], r) + np.cross(w, np.cross(w, r))
-    g_body = rotation_matrix(quaternion).T @ np.array([0.0, 0.0, gravity])
+    g_body = rotation_matrix(np.asarray(quaternion, dtype=float)).T @ np.array([0.0, 0.0, gravity])
     return a - g_body
 
 
