@@ -25,7 +25,7 @@ if os.environ.get("MARINE_SIM_NO_JIT", "") not in ("1", "true", "yes"):
         _numba = None
 
 _PACKAGE = Path(__file__).resolve().parent.parent
-_KERNEL_DIRS = ("core", "actuators")
+_KERNEL_DIRS = ("core", "actuators", "identification")  # every package with @jit kernels
 
 
 def _cache_dir() -> str:

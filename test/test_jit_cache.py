@@ -1,0 +1,30 @@
+"""The JIT cache must never serve machine code compiled from older kernel sources."""
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import pytest
+
+import marine_sim
+from marine_sim.core import _jit
+
+PACKAGE = Path(marine_sim.__file__).parent
+
+
+def test_every_module_with_kernels_is_hashed():
+    for path in PACKAGE.rglob("*.py"):
+        if "@jit" in path.read_text():
+            assert path.parent.name in _jit._KERNEL_DIRS, path
+
+
+@pytest.mark.skipif(not _jit.JIT_ENABLED, reason="numba not installed")
+def test_cache_dir_changes_with_any_kernel_source(tmp_path, monkeypatch):
+    copy = tmp_path / "marine_sim"
+    shutil.copytree(PACKAGE, copy, ignore=shutil.ignore_patterns("__pycache__"))
+    monkeypatch.setattr(_jit, "_PACKAGE", copy)
+    before = _jit._cache_dir()
+    assert _jit._cache_dir() == before  # deterministic
+    kernel = copy / "actuators" / "kernel.py"
+    kernel.write_text(kernel.read_text() + "\n# edited\n")
+    assert _jit._cache_dir() != before
