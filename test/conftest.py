@@ -3,10 +3,23 @@
 ROS 2 tests: every run gets its own random ROS_DOMAIN_ID (set in os.environ before rclpy
 starts, inherited by the simulator subprocesses) so parallel runs never hear each other.
 """
+import importlib.util
 import os
 import random
 
 import pytest
+
+# The ROS 2 tests need rclpy: from the PyPI Jazzy wheels (Python 3.11, installed by `make
+# setup`) or a sourced ROS 2 install. Without it they are not collected, and the header says so.
+HAVE_RCLPY = importlib.util.find_spec("rclpy") is not None
+collect_ignore_glob = [] if HAVE_RCLPY else ["test_ros_*.py"]
+
+
+def pytest_report_header(config):
+    if not HAVE_RCLPY:
+        return ("marine_sim: rclpy not importable -> the ROS 2 node tests (test/test_ros_*.py) "
+                "are NOT run; use Python 3.11 (PyPI ROS 2 wheels) or source a ROS 2 Jazzy install")
+    return None
 
 
 @pytest.fixture(scope="session")
