@@ -61,6 +61,8 @@ def _write_mcap(path, t, thrusts, names, nu_frd, yaw=0.3):
 
 
 def test_mcap_reader_converts_frames_and_thrusts(tmp_path):
+    # the recorder embeds the ROS 2 message definitions, which come with the ROS message packages
+    pytest.importorskip("nav_msgs.msg", reason="ROS 2 message packages not installed")
     t, tau, nu = _exact()
     # two surge thrusters (port, starboard), listed in the message in the other order
     B = np.zeros((6, 2))
