@@ -32,7 +32,7 @@ run: setup
 
 simulate: setup
 	mkdir -p $(OUT)
-	$(BIN)/marine-sim simulate uris --duration 30 --wrench 10,0,-2,0,0,0.5 --out $(OUT)/run.csv --plot $(OUT)/run.png
+	$(BIN)/marine-sim simulate uris --duration 30 --wrench 10,0,2,0,0,0.3 --out $(OUT)/run.csv --plot $(OUT)/run.png
 	@tail -n 1 $(OUT)/run.csv | awk -F, '{printf "URIS after %.1f s: x=%.2f m y=%.2f m depth=%.2f m yaw=%.2f rad u=%.3f m/s\n", $$1, $$2, $$3, $$4, $$7, $$8}'
 	@echo "wrote $(OUT)/run.csv and $(OUT)/run.png"
 
