@@ -21,6 +21,9 @@ hydrostatics:
   # (1000 kg/m^3) it is 1.0 N heavy.
   displaced_volume: 0.0134          # [m^3]
   center_of_buoyancy: [0.0, 0.0, -0.01]  # CB 1 cm above the CG [m]
+  # hull height (bounding box 0.457 x 0.575 x 0.254 m, bluerov2_gz model): buoyancy fades as
+  # the vehicle breaks the surface, so at rest it floats there instead of rising on
+  height: 0.254
 
 # X_udot, Y_vdot, Z_wdot, K_pdot, M_qdot, N_rdot [kg, kg m^2] (von Benzon et al. Table A1)
 added_mass: [6.36, 7.12, 18.68, 0.189, 0.135, 0.222]

@@ -27,6 +27,7 @@ rigid_body:
 hydrostatics:
   # W = B (neutrally buoyant): weight m g, buoyancy defaults to the weight
   center_of_buoyancy: [0.0, 0.0, 0.0]
+  height: 0.19                      # hull diameter: buoyancy fades when it breaks the surface
 
 # Lamb's k-factors of the spheroid (k1 = 0.027036, k2 = 0.948702, k' = 0.850647):
 # m k1, m k2, m k2, 0.3 I_x, k' I_y, k' I_y  [kg, kg m^2]

@@ -145,7 +145,7 @@ def _parse_hull(raw: Mapping[str, Any], source: str, *, surface: bool) -> HullPa
                                optional=hs_optional + ("center_of_flotation_x",))
     else:
         hs = schema.check_keys(raw["hydrostatics"], "hydrostatics", source,
-                               optional=hs_optional)
+                               optional=hs_optional + ("height",))
     weight = None
     if "weight" in hs:
         weight = schema.number(hs["weight"], "hydrostatics.weight", source,
@@ -161,6 +161,10 @@ def _parse_hull(raw: Mapping[str, Any], source: str, *, surface: bool) -> HullPa
                                strictly_positive=True)
     r_b = schema.vector(hs.get("center_of_buoyancy", [0, 0, 0]), 3,
                         "hydrostatics.center_of_buoyancy", source)
+    height = None
+    if "height" in hs:
+        height = schema.number(hs["height"], "hydrostatics.height", source,
+                               strictly_positive=True)
     surface_hs = None
     if surface:
         surface_hs = SurfaceHydrostatics(
@@ -248,7 +252,8 @@ def _parse_hull(raw: Mapping[str, Any], source: str, *, surface: bool) -> HullPa
                       displaced_volume=volume,
                       added_mass=added, linear_damping=d_lin, quadratic_damping=d_quad,
                       damping_speed_schedule=schedule, added_mass_coriolis_mask=mask,
-                      surface=surface_hs, cross_flow=cross_flow, lift_drag=lift_drag)
+                      surface=surface_hs, height=height, cross_flow=cross_flow,
+                      lift_drag=lift_drag)
     _check_mass_matrix(hull, source)
     for arr in (inertia, r_g, r_b, added, d_lin, d_quad, schedule, mask):
         arr.setflags(write=False)

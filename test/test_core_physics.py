@@ -159,7 +159,9 @@ def test_compiled_derivative_matches_textbook_numpy_model(name):
     sim = Simulator(veh)
     rng = np.random.default_rng(7)
     for _ in range(20):
-        eta = np.concatenate([rng.normal(size=3), rng.uniform(-1.2, 1.2, size=3)])
+        # deep enough that the free-surface fade of the buoyancy plays no part
+        eta = np.concatenate([rng.normal(size=2), [5.0 + abs(rng.normal())],
+                              rng.uniform(-1.2, 1.2, size=3)])
         nu = rng.normal(scale=0.5, size=6)
         tau = rng.normal(scale=10.0, size=6)
         sim.reset(position=eta[:3], euler=eta[3:], nu=nu)
@@ -274,3 +276,32 @@ def test_non_finite_state_names_vehicle_time_and_term(tmp_path):
     msg = str(err.value)
     assert "exploder" in msg and "t = 0.000000 s" in msg and "damping" in msg
     assert np.all(np.isfinite(sim.state_vector))  # the last finite state is kept
+
+
+def test_positively_buoyant_rov_floats_at_the_surface():
+    """BlueROV2 Heavy is 2.3 N positive: it rises, then floats where the submerged fraction of
+    its 0.254 m hull carries its weight: 1/2 + z_cb/h = W/B."""
+    veh = load_vehicle("bluerov2_heavy")
+    sim = Simulator(veh)
+    sim.reset(position=(0, 0, 1.0))
+    sim.step(120.0)
+    w, b = veh.hull.weight_and_buoyancy(9.81, 1025.0)
+    h, z_b = veh.hull.height, veh.hull.center_of_buoyancy[2]
+    z_eq = (w / b - 0.5) * h - z_b
+    assert 0 < z_eq < h
+    assert sim.state.position[2] == pytest.approx(z_eq, abs=1e-4)
+    np.testing.assert_allclose(sim.state.nu, 0.0, atol=1e-5)
+
+
+def test_free_surface_changes_nothing_when_deep(tmp_path):
+    deep = {"hydrostatics": {"buoyancy": 300.0, "center_of_buoyancy": [0, 0, -0.02]}}
+    with_height = make_vehicle(tmp_path, {**deep, "hydrostatics": {**deep["hydrostatics"],
+                                                                  "height": 0.3}}, name="h.yaml")
+    without = make_vehicle(tmp_path, deep, name="n.yaml")
+    states = []
+    for veh in (with_height, without):
+        sim = Simulator(veh)
+        sim.reset(position=(0, 0, 10.0), euler=(0.2, 0.1, 0))
+        sim.step(5.0)
+        states.append(sim.state_vector)
+    np.testing.assert_array_equal(states[0], states[1])

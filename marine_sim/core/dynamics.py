@@ -22,10 +22,10 @@ from marine_sim.core._jit import jit, prange
 from marine_sim.core.hydrodynamics import cross_flow_drag, damping_force, hull_lift_drag
 from marine_sim.core.kinematics import quaternion_rate, rotation_matrix_into
 from marine_sim.core.model import (EV_CURRENT, EV_DISTURBANCE, EV_RHO, HV_BUOYANCY, HV_CF,
-                                   HV_CF_CD, HV_CF_DRAFT, HV_CF_LENGTH, HV_CF_STRIPS, HV_LD,
-                                   HV_LD_AREA, HV_LD_CD0, HV_LD_CLA, HV_LD_E, HV_LD_SPAN,
-                                   HV_MASKED, HV_RB, HV_RG, HV_SCHEDULE, HV_SURFACE, HV_WEIGHT,
-                                   MAT_DLIN, MAT_DQUAD, MAT_G, MAT_MA, MAT_MASK, MAT_MINV,
+                                   HV_CF_CD, HV_CF_DRAFT, HV_CF_LENGTH, HV_CF_STRIPS,
+                                   HV_HEIGHT, HV_LD, HV_LD_AREA, HV_LD_CD0, HV_LD_CLA, HV_LD_E,
+                                   HV_LD_SPAN, HV_MASKED, HV_RB, HV_RG, HV_SCHEDULE, HV_SURFACE,
+                                   HV_WEIGHT, MAT_DLIN, MAT_DQUAD, MAT_G, MAT_MA, MAT_MASK, MAT_MINV,
                                    MAT_MRB)
 from marine_sim.core.restoring import restoring_submerged, restoring_surface
 from marine_sim.core.rigid_body import coriolis_force, masked_coriolis_force
@@ -104,7 +104,8 @@ def generalized_forces(x, u, mats, hv, ev, thr, fin, modes, work, act_dot):
         restoring_surface(mats[MAT_G], x[2], roll, pitch, work[8])
     else:
         restoring_submerged(hv[HV_WEIGHT], hv[HV_BUOYANCY], hv[HV_RG:HV_RG + 3],
-                            hv[HV_RB:HV_RB + 3], work[W_ROT:W_ROT + 3, :3], work[8])
+                            hv[HV_RB:HV_RB + 3], work[W_ROT:W_ROT + 3, :3], x[2],
+                            hv[HV_HEIGHT], work[8])
     if act_dot.shape[0] > 0:
         actuator_derivative(thr, fin, modes, x[N_RIGID:], u[N_WRENCH:], work[W_NUR],
                             ev[EV_RHO], work[9], act_dot)

@@ -57,6 +57,10 @@ class HullParams:
     gravity / buoyancy = weight); added_mass (6x6, symmetric) [kg, kg m, kg m^2];
     linear_damping (6x6), quadratic_damping (6x6, applied as D_q[i,j] |nu_j| nu_j);
     damping_speed_schedule (6,) decay rates k_i [s/m]: linear row i scaled by exp(-k_i U_r).
+    height [m] (submerged vehicles, optional): vertical extent of the hull; when given, the
+    buoyancy fades linearly as the centre of buoyancy rises through the surface from h/2 below
+    it to h/2 above it, so a positively buoyant vehicle floats at the surface instead of rising
+    on through it. None: always fully submerged (no free surface).
     """
 
     mass: float
@@ -72,6 +76,7 @@ class HullParams:
     damping_speed_schedule: np.ndarray
     added_mass_coriolis_mask: np.ndarray
     surface: SurfaceHydrostatics | None = None
+    height: float | None = None
     cross_flow: CrossFlowDrag | None = None
     lift_drag: HullLiftDrag | None = None
 
@@ -101,7 +106,7 @@ class HullParams:
 HV_WEIGHT, HV_BUOYANCY, HV_RG, HV_RB, HV_SURFACE = 0, 1, 2, 5, 8
 HV_CF, HV_CF_LENGTH, HV_CF_DRAFT, HV_CF_CD, HV_CF_STRIPS = 9, 10, 11, 12, 13
 HV_LD, HV_LD_SPAN, HV_LD_AREA, HV_LD_CD0, HV_LD_CLA, HV_LD_E = 14, 15, 16, 17, 18, 19
-HV_SCHEDULE, HV_MASKED, HV_SIZE = 20, 26, 27
+HV_SCHEDULE, HV_MASKED, HV_HEIGHT, HV_SIZE = 20, 26, 27, 28
 # indices into the stacked matrices
 MAT_MINV, MAT_MRB, MAT_MA, MAT_DLIN, MAT_DQUAD, MAT_G, MAT_MASK, MAT_COUNT = range(8)
 # environment vector
@@ -151,6 +156,7 @@ def pack_hull(hull: HullParams, env: Environment) -> tuple[np.ndarray, np.ndarra
         hv[HV_LD_CD0], hv[HV_LD_CLA], hv[HV_LD_E] = ld.cd0, ld.lift_slope, ld.oswald
     hv[HV_SCHEDULE:HV_SCHEDULE + 6] = hull.damping_speed_schedule
     hv[HV_MASKED] = 0.0 if np.all(hull.added_mass_coriolis_mask == 1.0) else 1.0
+    hv[HV_HEIGHT] = hull.height if hull.height is not None else 0.0
     return mats, hv
 
 

@@ -10,8 +10,12 @@ from marine_sim.core._jit import jit
 
 
 @jit(inline=True)
-def restoring_submerged(weight, buoyancy, r_g, r_b, rot, out):
+def restoring_submerged(weight, buoyancy, r_g, r_b, rot, depth, height, out):
     """Adds weight W at r_g and buoyancy B at r_b (body FRD, m) into out.
+
+    depth [m] is the body origin's z (NED); with height > 0 [m] the buoyancy is scaled by the
+    submerged fraction clamp(1/2 + z_cb / height, 0, 1) of a hull of that vertical extent, z_cb
+    the depth of the centre of buoyancy (height 0: always fully submerged).
 
     f_g = R^T (0, 0, W), f_b = -R^T (0, 0, B) with R = R(q) body->NED; force f_g + f_b,
     moment r_g x f_g + r_b x f_b. For ZYX Euler angles this is the seed formula
@@ -20,6 +24,14 @@ def restoring_submerged(weight, buoyancy, r_g, r_b, rot, out):
     """
     # third row of R is the world "down" axis seen in the body frame
     dx, dy, dz = rot[2, 0], rot[2, 1], rot[2, 2]
+    if height > 0.0:  # free surface: the submerged fraction of a hull of that height
+        z_cb = depth + dx * r_b[0] + dy * r_b[1] + dz * r_b[2]
+        fraction = 0.5 + z_cb / height
+        if fraction < 0.0:
+            fraction = 0.0
+        elif fraction > 1.0:
+            fraction = 1.0
+        buoyancy = buoyancy * fraction
     fgx, fgy, fgz = weight * dx, weight * dy, weight * dz
     fbx, fby, fbz = -buoyancy * dx, -buoyancy * dy, -buoyancy * dz
     out[0] += fgx + fbx
