@@ -53,6 +53,8 @@ def simulate_dof(veh, dof, *, speed=0.5, noise=0.005, seed=0, T=T):
     dl, dq = h.linear_damping[i, i], h.quadratic_damping[i, i]
     amp = max(dl * speed + dq * speed * speed, 1e-3)   # force for ~speed at steady state
     sim = Simulator(veh, integration_step=DT / 4)
+    start = np.array([0.0, 0.0, 50.0])  # deep: no free-surface effect on the buoyancy
+    sim.reset(position=start)
     n = int(round(T / DT)) + 1
     t = np.arange(n) * DT
     tau = (np.where((t % 10.0) < 5.0, amp, -2.0 * amp / 3.0)
@@ -63,7 +65,7 @@ def simulate_dof(veh, dof, *, speed=0.5, noise=0.005, seed=0, T=T):
     for k in range(n):
         st = sim.state
         nu[k] = st.nu[i]
-        pos[k] = st.position[i] if i < 3 else st.euler[i - 3]
+        pos[k] = st.position[i] - start[i] if i < 3 else st.euler[i - 3]
         off = np.abs(np.delete(st.nu, i))
         assert off.max() < 1e-9 or dof in ("roll", "pitch"), "the run is not uncoupled"
         wrench[i] = tau[k]
