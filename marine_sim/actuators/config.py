@@ -450,8 +450,9 @@ def _parse_thruster(entry, key, source):
 
 
 def _derive_reciprocals(row: np.ndarray) -> None:
-    """Fill the kernel's reciprocal columns from R, J and the time constant."""
+    """Fill the kernel's reciprocal columns from R, J, the time constant and 1 - t."""
     r, j, tc = row[K.T_R], row[K.T_J], row[K.T_TC]
+    row[K.T_INV_K] = 1.0 / (1.0 - row[K.T_DEDUCT])  # thrust deduction t < 1 (validated)
     row[K.T_INV_R] = 1.0 / r if r > 0 else 0.0
     row[K.T_INV_2PIJ] = 1.0 / (2.0 * math.pi * j) if j > 0 else 0.0
     row[K.T_INV_TC] = 1.0 / tc if tc > 0 else math.inf

@@ -90,7 +90,8 @@ T_WEIGHT = 36      # allocation weight (not used by the kernels)
 T_INV_R = 37       # 1 / R [1/ohm] (0 when not a dc motor)
 T_INV_2PIJ = 38    # 1 / (2 pi J) [1/(kg m^2)] (0 when not a dc motor)
 T_INV_TC = 39      # 1 / time constant [1/s]
-NT = 40
+T_INV_K = 40       # 1 / (1 - thrust deduction)
+NT = 41
 
 MOTOR_STATIC, MOTOR_LAG, MOTOR_DC = 0, 1, 2
 ESC_VOLTAGE, ESC_SPEED = 0, 1
@@ -264,7 +265,7 @@ def thruster_point(tab, i, n, mode, cmd, va, rho):
     if mode == MODE_THRUST:
         lo, hi = thrust_limits(tab, i, va, rho)
         f = min(max(cmd, lo), hi)
-        nt = speed_for_thrust(tab, i, f / k, va, rho)
+        nt = speed_for_thrust(tab, i, f * tab[i, T_INV_K], va, rho)
         return f, propeller_torque(tab, i, nt, va, rho), (nt - n) * tab[i, T_INV_TC]
     use_voltage = False
     v = 0.0
