@@ -84,8 +84,9 @@ def resolve_vehicle_path(name_or_path: str | os.PathLike) -> Path:
     path = Path(text).expanduser()
     if path.suffix in (".yaml", ".yml") or os.sep in text or path.exists():
         if not path.is_file():
+            names = ", ".join(shipped_vehicles())
             raise VehicleFileError(text, "", "no such vehicle file; give a path to a YAML "
-                                   f"file or one of the shipped names: {', '.join(shipped_vehicles())}")
+                                   f"file or one of the shipped names: {names}")
         return path
     candidate = config_dir() / f"{text}.yaml"
     if not candidate.is_file():
@@ -267,9 +268,9 @@ def _inertia(value: Any, key: str, source: str) -> np.ndarray:
                                "products of inertia")
     eig = np.linalg.eigvalsh(arr)
     if eig.min() <= 0:
-        raise VehicleFileError(source, key, f"the inertia tensor must be positive definite "
-                               f"(principal moments {eig.round(6).tolist()}); check signs and units "
-                               "(kg m^2, about the centre of gravity)")
+        raise VehicleFileError(source, key, "the inertia tensor must be positive definite "
+                               f"(principal moments {eig.round(6).tolist()}); check signs and "
+                               "units (kg m^2, about the centre of gravity)")
     return arr
 
 

@@ -1,6 +1,5 @@
 """Actuator models against analysis: configuration matrix, propeller quadrants, motor steady
 state, inverse round trips, ESC, fins, config errors, JIT/no-JIT parity."""
-import copy
 import json
 import math
 import os

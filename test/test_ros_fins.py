@@ -1,7 +1,6 @@
 """Fins through the node: REMUS 100 (propeller + rudder + stern plane) over real DDS."""
 import math
 
-import numpy as np
 import pytest
 
 pytest.importorskip("rclpy")

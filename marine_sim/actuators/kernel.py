@@ -260,7 +260,6 @@ def thruster_point(tab, i, n, mode, cmd, va, rho):
     """One thruster: (force on the hull along d [N], shaft torque Q [N m], dn/dt [rev/s^2])
     for state n [rev/s], command ``cmd`` in the unit of ``mode`` and advance speed va."""
     model = int(tab[i, T_MOTOR])
-    tc = tab[i, T_TC]
     k = 1.0 - tab[i, T_DEDUCT]
     if mode == MODE_THRUST:
         lo, hi = thrust_limits(tab, i, va, rho)

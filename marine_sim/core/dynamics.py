@@ -25,8 +25,8 @@ from marine_sim.core.model import (EV_CURRENT, EV_DISTURBANCE, EV_RHO, HV_BUOYAN
                                    HV_CF_CD, HV_CF_DRAFT, HV_CF_LENGTH, HV_CF_STRIPS,
                                    HV_HEIGHT, HV_LD, HV_LD_AREA, HV_LD_CD0, HV_LD_CLA, HV_LD_E,
                                    HV_LD_SPAN, HV_MASKED, HV_RB, HV_RG, HV_SCHEDULE, HV_SURFACE,
-                                   HV_WEIGHT, MAT_DLIN, MAT_DQUAD, MAT_G, MAT_MA, MAT_MASK, MAT_MINV,
-                                   MAT_MRB)
+                                   HV_WEIGHT, MAT_DLIN, MAT_DQUAD, MAT_G, MAT_MA, MAT_MASK,
+                                   MAT_MINV, MAT_MRB)
 from marine_sim.core.restoring import restoring_submerged, restoring_surface
 from marine_sim.core.rigid_body import coriolis_force, masked_coriolis_force
 

@@ -33,7 +33,8 @@ def hoerner_drag_coefficient(beam: float, draft: float) -> float:
 
 
 def wing_lift_slope(span: float, area: float) -> float:
-    """C_L_alpha [1/rad] of a low-aspect-ratio wing: pi AR / (1 + sqrt(1 + (AR/2)^2)), AR = b^2/S."""
+    """C_L_alpha [1/rad] of a low-aspect-ratio wing: pi AR / (1 + sqrt(1 + (AR/2)^2)),
+    AR = b^2/S."""
     ar = span * span / area
     return math.pi * ar / (1.0 + math.sqrt(1.0 + (ar / 2.0) ** 2))
 

@@ -18,9 +18,9 @@ def restoring_submerged(weight, buoyancy, r_g, r_b, rot, depth, height, out):
     the depth of the centre of buoyancy (height 0: always fully submerged).
 
     f_g = R^T (0, 0, W), f_b = -R^T (0, 0, B) with R = R(q) body->NED; force f_g + f_b,
-    moment r_g x f_g + r_b x f_b. For ZYX Euler angles this is the seed formula
+    moment r_g x f_g + r_b x f_b. For ZYX Euler angles this is minus the seed formula
     g(eta) = [(W-B) s_theta, -(W-B) c_theta s_phi, -(W-B) c_theta c_phi,
-              -(y_g W - y_b B) c_theta c_phi + (z_g W - z_b B) c_theta s_phi, ...] with sign flipped.
+              -(y_g W - y_b B) c_theta c_phi + (z_g W - z_b B) c_theta s_phi, ...].
     """
     # third row of R is the world "down" axis seen in the body frame
     dx, dy, dz = rot[2, 0], rot[2, 1], rot[2, 2]

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 
 from marine_sim.identification.data import Experiment
 from marine_sim.identification.models import Identification, cumtrapz, simulate

@@ -25,8 +25,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from marine_sim.core.kinematics import (canonical_quaternion as _canonical, quaternion_to_euler,  # noqa: F401
-                                     euler_to_quaternion, quaternion_multiply, rotation_matrix)
+from marine_sim.core.kinematics import canonical_quaternion as _canonical
+from marine_sim.core.kinematics import (euler_to_quaternion, quaternion_multiply,  # noqa: F401
+                                        quaternion_to_euler, rotation_matrix)
 
 T_ENU_NED = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
 T_FRD_FLU = np.diag([1.0, -1.0, -1.0])
@@ -48,7 +49,8 @@ enu_to_ned = ned_to_enu
 
 
 def frd_to_flu(v) -> np.ndarray:
-    """A body vector (velocity, rate, force, moment, specific force) FRD -> FLU.  Its own inverse."""
+    """A body vector (velocity, rate, force, moment, specific force) FRD -> FLU.
+    Its own inverse."""
     v = np.asarray(v, dtype=float)
     return np.array([v[0], -v[1], -v[2]])
 
@@ -58,8 +60,8 @@ flu_to_frd = frd_to_flu
 
 def quat_ned_frd_to_enu_flu(q) -> np.ndarray:
     """Orientation of body FRD in NED -> orientation of body FLU in ENU (w, x, y, z)."""
-    return _canonical(quaternion_multiply(quaternion_multiply(Q_ENU_NED, np.asarray(q, dtype=float)),
-                                    Q_FRD_FLU))
+    q_enu_frd = quaternion_multiply(Q_ENU_NED, np.asarray(q, dtype=float))
+    return _canonical(quaternion_multiply(q_enu_frd, Q_FRD_FLU))
 
 
 def quat_enu_flu_to_ned_frd(q) -> np.ndarray:

@@ -42,7 +42,8 @@ class DepthMeter:
 
     def port_depth(self, position_ned, quaternion) -> float:
         """True depth [m, +down] of the pressure port."""
-        return float(position_ned[2] + (rotation_matrix(np.asarray(quaternion, dtype=float)) @ self.mount.position)[2])
+        rot = rotation_matrix(np.asarray(quaternion, dtype=float))
+        return float(position_ned[2] + (rot @ self.mount.position)[2])
 
     def sample(self, position_ned, quaternion) -> DepthSample:
         d = self.port_depth(position_ned, quaternion)

@@ -18,8 +18,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from marine_sim.core.kinematics import (canonical_quaternion, euler_to_quaternion, quaternion_from_rotation_vector,  # noqa: F401
-                                      quaternion_multiply, rotation_matrix)
+from marine_sim.core.kinematics import (canonical_quaternion, euler_to_quaternion,  # noqa: F401
+                                        quaternion_from_rotation_vector, quaternion_multiply,
+                                        rotation_matrix)
 from marine_sim.sensors.config import Mount
 from marine_sim.sensors.noise import NoiseProcess, NoiseSpec
 
@@ -84,7 +85,8 @@ class ImuModel:
         """Noise-free (specific force, angular velocity, orientation) in the sensor frame."""
         f_b = specific_force_body(quaternion, nu, nu_dot, self.mount.position, self.gravity)
         w_b = np.asarray(nu, dtype=float)[3:]
-        q_ns = canonical_quaternion(quaternion_multiply(np.asarray(quaternion, dtype=float), self.mount.quaternion))
+        q_ns = canonical_quaternion(quaternion_multiply(np.asarray(quaternion, dtype=float),
+                                                        self.mount.quaternion))
         return self._R_bs.T @ f_b, self._R_bs.T @ w_b, q_ns
 
     def sample(self, quaternion, nu, nu_dot) -> ImuSample:

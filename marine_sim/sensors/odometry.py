@@ -9,7 +9,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from marine_sim.core.kinematics import canonical_quaternion, quaternion_from_rotation_vector, quaternion_multiply
+from marine_sim.core.kinematics import (canonical_quaternion, quaternion_from_rotation_vector,
+                                        quaternion_multiply)
 
 
 @dataclass(frozen=True)
@@ -40,6 +41,7 @@ class OdometryModel:
         q = np.asarray(quaternion, dtype=float)
         if self.so > 0:
             q = quaternion_multiply(q, quaternion_from_rotation_vector(self._n(self.so)))
-        return OdomSample(np.asarray(position, dtype=float) + self._n(self.sp), canonical_quaternion(q),
+        return OdomSample(np.asarray(position, dtype=float) + self._n(self.sp),
+                          canonical_quaternion(q),
                           nu[:3] + self._n(self.sv), nu[3:] + self._n(self.sw),
                           self.variances, self.twist_variances)
