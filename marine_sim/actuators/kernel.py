@@ -49,6 +49,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from marine_sim.core._jit import jit
 
 # ----------------------------------------------------------------------------- thruster table
@@ -396,12 +398,28 @@ def actuator_derivative(thr_table, fin_table, modes, act_state, command, nu_r, r
     float64 parameter tables (layout: T_* / F_* above), modes (m,) int64 MODE_* codes,
     act_state (m+k,) = [n_i rev/s..., delta_j rad...], command (m+k,) in each thruster's mode
     units (N | rev/min | V | us) then fin angles in rad, nu_r (6,) body velocity relative to the
-    water (FRD), rho [kg/m^3]. Loop-based, allocation-free."""
+    water (FRD), rho [kg/m^3]. The convenient form of :func:`actuator_rates`."""
+    rows = np.zeros((2, 6))
+    for j in range(6):
+        rows[0, j] = nu_r[j]
+    actuator_rates(thr_table, fin_table, modes, act_state, 0, command, 0, rows, 0, 1, rho,
+                   act_dot_out)
+    for j in range(6):
+        tau_out[j] += rows[1, j]
+
+
+@jit(inline=True)
+def actuator_rates(thr_table, fin_table, modes, x, x0, u, u0, work, nur, dst, rho, xdot):
+    """The actuators inside the vehicle's RK4 stage, in the core's hot-path convention
+    (offsets, not sub-arrays; see :mod:`marine_sim.core.dynamics`): actuator states
+    x[x0:x0+m+k], commands u[u0:u0+m+k], nu_r = work[nur]; adds the body wrench into work[dst]
+    and writes the state derivatives into xdot[x0:x0+m+k]. Allocation-free."""
     m = thr_table.shape[0]
+    nu_r = work[nur]
     for i in range(m):
         va = advance_speed(thr_table, i, nu_r)
-        f, q, ndot = thruster_point(thr_table, i, act_state[i], modes[i], command[i], va, rho)
-        act_dot_out[i] = ndot
+        f, q, ndot = thruster_point(thr_table, i, x[x0 + i], modes[i], u[u0 + i], va, rho)
+        xdot[x0 + i] = ndot
         dx = thr_table[i, T_DIR]
         dy = thr_table[i, T_DIR + 1]
         dz = thr_table[i, T_DIR + 2]
@@ -409,16 +427,18 @@ def actuator_derivative(thr_table, fin_table, modes, act_state, command, nu_r, r
         ry = thr_table[i, T_POS + 1]
         rz = thr_table[i, T_POS + 2]
         rq = -thr_table[i, T_REACT] * q
-        tau_out[0] += f * dx
-        tau_out[1] += f * dy
-        tau_out[2] += f * dz
-        tau_out[3] += f * (ry * dz - rz * dy) + rq * dx
-        tau_out[4] += f * (rz * dx - rx * dz) + rq * dy
-        tau_out[5] += f * (rx * dy - ry * dx) + rq * dz
-    for j in range(fin_table.shape[0]):
-        delta = act_state[m + j]
-        act_dot_out[m + j] = fin_rate(fin_table, j, delta, command[m + j])
-        fin_force(fin_table, j, delta, nu_r, rho, tau_out)
+        work[dst, 0] += f * dx
+        work[dst, 1] += f * dy
+        work[dst, 2] += f * dz
+        work[dst, 3] += f * (ry * dz - rz * dy) + rq * dx
+        work[dst, 4] += f * (rz * dx - rx * dz) + rq * dy
+        work[dst, 5] += f * (rx * dy - ry * dx) + rq * dz
+    if fin_table.shape[0] > 0:
+        tau_out = work[dst]
+        for j in range(fin_table.shape[0]):
+            delta = x[x0 + m + j]
+            xdot[x0 + m + j] = fin_rate(fin_table, j, delta, u[u0 + m + j])
+            fin_force(fin_table, j, delta, nu_r, rho, tau_out)
 
 
 @jit

@@ -17,7 +17,7 @@ import math
 
 import numpy as np
 
-from marine_sim.actuators.kernel import actuator_derivative
+from marine_sim.actuators.kernel import actuator_rates
 from marine_sim.core._jit import jit, prange
 from marine_sim.core.hydrodynamics import cross_flow_drag, damping_force, hull_lift_drag
 from marine_sim.core.kinematics import quaternion_rate, rotation_matrix_into
@@ -40,33 +40,37 @@ TERMS = ("input_wrench", "disturbance", "coriolis_rigid_body", "coriolis_added_m
 
 
 # Scratch rows (a (WORK_ROWS, 6) array) shared by the kernels, so the hot path neither allocates
-# nor reshapes: rows 0..9 are the force terms (TERMS order), then the sum, nu_r, the current in
-# the body frame, a temporary, and R(q) in rows W_ROT..W_ROT+2, columns 0..2.
-W_TAU, W_NUR, W_VC, W_TMP, W_ROT = 10, 11, 12, 13, 14
+# nor reshapes: rows 0..9 are the force terms (TERMS order), then the sum, nu_r, nu, the current
+# in the body frame (columns 0..2), and R(q) in rows W_ROT..W_ROT+2, columns 0..2.
+W_TAU, W_NUR, W_NU, W_VC, W_ROT = 10, 11, 12, 13, 14
 WORK_ROWS = 17
 WORK_SHAPE = (WORK_ROWS, 6)
 
+# Hot-path calling convention: kernels take whole arrays plus row indices or offsets
+# (``coriolis_force(mats, MAT_MRB, work, W_NU, 2)``: mass matrix mats[MAT_MRB], nu in
+# work[W_NU], result added into work[2]) rather than sub-array views. numba reference-counts
+# every view it creates, and a dozen views per evaluation cost more than the arithmetic
+# (URIS hull RK4 step 1.2 us with views, about 0.6 us without).
+
 
 @jit(inline=True)
-def generalized_forces(x, u, mats, hv, ev, thr, fin, modes, work, act_dot):
+def generalized_forces(x, u, mats, hv, ev, thr, fin, modes, work, xdot):
     """Each term of the right-hand side M nu_dot = sum(terms), body FRD [N, N m].
 
     Fills rows 0..9 of work (WORK_SHAPE) with the terms (TERMS order), R(q) into
-    work[W_ROT:W_ROT+3, :3], nu_r into work[W_NUR], and writes the actuator-state derivative
-    act_dot (m + k,).
-
-    Hot path: no local array variables. Every array is an argument or a temporary view made in a
-    call, because numba reference-counts each live array at every branch, which cost more than
-    the arithmetic here.
+    work[W_ROT:W_ROT+3, :3], nu and nu_r into work[W_NU] and work[W_NUR], and writes the
+    actuator-state derivative into xdot[N_RIGID:].
     """
     for i in range(10):
         for j in range(6):
             work[i, j] = 0.0
-    rotation_matrix_into(x[3:7], work[W_ROT:W_ROT + 3, :3])
+    rotation_matrix_into(x, 3, work, W_ROT)
     # current seen in the body frame v_c,b = R^T v_c; nu_r = nu - (v_c,b, 0)
     for i in range(3):
         work[W_VC, i] = (work[W_ROT, i] * ev[EV_CURRENT] + work[W_ROT + 1, i] *
                          ev[EV_CURRENT + 1] + work[W_ROT + 2, i] * ev[EV_CURRENT + 2])
+        work[W_NU, i] = x[7 + i]
+        work[W_NU, i + 3] = x[10 + i]
         work[W_NUR, i] = x[7 + i] - work[W_VC, i]
         work[W_NUR, i + 3] = x[10 + i]
     for j in range(6):
@@ -76,11 +80,11 @@ def generalized_forces(x, u, mats, hv, ev, thr, fin, modes, work, act_dot):
                       ev[EV_DISTURBANCE + 1] + work[W_ROT + 2, i] * ev[EV_DISTURBANCE + 2])
         work[1, i + 3] = (work[W_ROT, i] * ev[EV_DISTURBANCE + 3] + work[W_ROT + 1, i] *
                           ev[EV_DISTURBANCE + 4] + work[W_ROT + 2, i] * ev[EV_DISTURBANCE + 5])
-    coriolis_force(mats[MAT_MRB], x[7:13], work[2])
+    coriolis_force(mats, MAT_MRB, work, W_NU, 2)
     if hv[HV_MASKED] != 0.0:
-        masked_coriolis_force(mats[MAT_MA], mats[MAT_MASK], work[W_NUR], work[3])
+        masked_coriolis_force(mats, MAT_MA, MAT_MASK, work, W_NUR, 3)
     else:
-        coriolis_force(mats[MAT_MA], work[W_NUR], work[3])
+        coriolis_force(mats, MAT_MA, work, W_NUR, 3)
     if work[W_VC, 0] != 0.0 or work[W_VC, 1] != 0.0 or work[W_VC, 2] != 0.0:
         # -M_A (omega x v_c,b, 0): the current's rate of change seen from the rotating body
         w0 = x[11] * work[W_VC, 2] - x[12] * work[W_VC, 1]
@@ -89,26 +93,24 @@ def generalized_forces(x, u, mats, hv, ev, thr, fin, modes, work, act_dot):
         for i in range(6):
             work[4, i] = -(mats[MAT_MA, i, 0] * w0 + mats[MAT_MA, i, 1] * w1 +
                            mats[MAT_MA, i, 2] * w2)
-    damping_force(mats[MAT_DLIN], mats[MAT_DQUAD], hv[HV_SCHEDULE:HV_SCHEDULE + 6],
-                  work[W_NUR], work[5])
+    damping_force(mats, MAT_DLIN, MAT_DQUAD, hv, HV_SCHEDULE, work, W_NUR, 5)
     if hv[HV_CF] != 0.0:
         cross_flow_drag(hv[HV_CF_LENGTH], hv[HV_CF_DRAFT], hv[HV_CF_CD], int(hv[HV_CF_STRIPS]),
-                        ev[EV_RHO], work[W_NUR], work[6])
+                        ev[EV_RHO], work, W_NUR, 6)
     if hv[HV_LD] != 0.0:
         hull_lift_drag(hv[HV_LD_SPAN], hv[HV_LD_AREA], hv[HV_LD_CD0], hv[HV_LD_CLA],
-                       hv[HV_LD_E], ev[EV_RHO], work[W_NUR], work[7])
+                       hv[HV_LD_E], ev[EV_RHO], work, W_NUR, 7)
     if hv[HV_SURFACE] != 0.0:
         roll = math.atan2(work[W_ROT + 2, 1], work[W_ROT + 2, 2])
         s = -work[W_ROT + 2, 0]
         pitch = math.asin(1.0 if s > 1.0 else (-1.0 if s < -1.0 else s))
-        restoring_surface(mats[MAT_G], x[2], roll, pitch, work[8])
+        restoring_surface(mats, MAT_G, x[2], roll, pitch, work, 8)
     else:
-        restoring_submerged(hv[HV_WEIGHT], hv[HV_BUOYANCY], hv[HV_RG:HV_RG + 3],
-                            hv[HV_RB:HV_RB + 3], work[W_ROT:W_ROT + 3, :3], x[2],
-                            hv[HV_HEIGHT], work[8])
-    if act_dot.shape[0] > 0:
-        actuator_derivative(thr, fin, modes, x[N_RIGID:], u[N_WRENCH:], work[W_NUR],
-                            ev[EV_RHO], work[9], act_dot)
+        restoring_submerged(hv[HV_WEIGHT], hv[HV_BUOYANCY], hv, HV_RG, HV_RB, work, W_ROT,
+                            x[2], hv[HV_HEIGHT], 8)
+    if x.shape[0] > N_RIGID:
+        actuator_rates(thr, fin, modes, x, N_RIGID, u, N_WRENCH, work, W_NUR, 9, ev[EV_RHO],
+                       xdot)
 
 
 @jit
@@ -117,7 +119,7 @@ def derivative(x, u, mats, hv, ev, thr, fin, modes, xdot, work):
 
     work is a scratch array of WORK_SHAPE (no allocation in the hot path).
     """
-    generalized_forces(x, u, mats, hv, ev, thr, fin, modes, work, xdot[N_RIGID:])
+    generalized_forces(x, u, mats, hv, ev, thr, fin, modes, work, xdot)
     for j in range(6):
         s = 0.0
         for i in range(10):
@@ -131,7 +133,7 @@ def derivative(x, u, mats, hv, ev, thr, fin, modes, xdot, work):
     for i in range(3):
         xdot[i] = (work[W_ROT + i, 0] * x[7] + work[W_ROT + i, 1] * x[8] +
                    work[W_ROT + i, 2] * x[9])
-    quaternion_rate(x[3:7], x[10:13], xdot[3:7])
+    quaternion_rate(x, 3, 10, xdot, 3)
 
 
 @jit

@@ -40,32 +40,35 @@ def wing_lift_slope(span: float, area: float) -> float:
 
 
 @jit(inline=True)
-def damping_force(d_lin, d_quad, schedule, nu_r, out):
-    """Adds -D(nu_r) nu_r into out: linear D_l nu_r (row i scaled by exp(-k_i U_r), k = schedule)
-    plus quadratic sum_j D_q[i, j] |nu_r_j| nu_r_j."""
-    u_r = math.sqrt(nu_r[0] * nu_r[0] + nu_r[1] * nu_r[1] + nu_r[2] * nu_r[2])
+def damping_force(mats, k_lin, k_quad, p, sched0, work, src, dst):
+    """Adds -D(nu_r) nu_r into work[dst] for nu_r = work[src]: linear D_l nu_r with D_l =
+    mats[k_lin] (row i scaled by exp(-k_i U_r), k = p[sched0:sched0+6]) plus the quadratic
+    sum_j D_q[i, j] |nu_r_j| nu_r_j with D_q = mats[k_quad]."""
+    u_r = math.sqrt(work[src, 0] ** 2 + work[src, 1] ** 2 + work[src, 2] ** 2)
     for i in range(6):
         lin = 0.0
         quad = 0.0
         for j in range(6):
-            lin += d_lin[i, j] * nu_r[j]
-            quad += d_quad[i, j] * abs(nu_r[j]) * nu_r[j]
-        if schedule[i] != 0.0:
-            lin *= math.exp(-schedule[i] * u_r)
-        out[i] -= lin + quad
+            nj = work[src, j]
+            lin += mats[k_lin, i, j] * nj
+            quad += mats[k_quad, i, j] * abs(nj) * nj
+        if p[sched0 + i] != 0.0:
+            lin *= math.exp(-p[sched0 + i] * u_r)
+        work[dst, i] -= lin + quad
 
 
 @jit(inline=True)
-def cross_flow_drag(length, draft, cd_2d, strips, rho, nu_r, out):
-    """Adds sway force Y and yaw moment N of strip-theory cross-flow drag into out.
+def cross_flow_drag(length, draft, cd_2d, strips, rho, work, src, dst):
+    """Adds sway force Y and yaw moment N of strip-theory cross-flow drag into work[dst], for
+    nu_r = work[src].
 
     Y = -1/2 rho T C_D int_{-L/2}^{L/2} |v_r + x r| (v_r + x r) dx, N likewise with weight x;
     integrated with the midpoint rule over `strips` strips covering exactly L (PVS sums 21
     strips of L/20, i.e. 1.05 L; not copied). T is the draft (section height) [m].
     """
     dx = length / strips
-    v_r = nu_r[1]
-    r = nu_r[5]
+    v_r = work[src, 1]
+    r = work[src, 5]
     y = 0.0
     n = 0.0
     for i in range(strips):
@@ -75,19 +78,20 @@ def cross_flow_drag(length, draft, cd_2d, strips, rho, nu_r, out):
         y += f
         n += x * f
     k = 0.5 * rho * draft * cd_2d
-    out[1] -= k * y
-    out[5] -= k * n
+    work[dst, 1] -= k * y
+    work[dst, 5] -= k * n
 
 
 @jit(inline=True)
-def hull_lift_drag(span, area, cd0, cl_alpha, oswald, rho, nu_r, out):
-    """Adds the hull's lift and drag as a low-aspect-ratio wing into out (X and Z).
+def hull_lift_drag(span, area, cd0, cl_alpha, oswald, rho, work, src, dst):
+    """Adds the hull's lift and drag as a low-aspect-ratio wing into work[dst] (X and Z), for
+    nu_r = work[src].
 
     alpha = atan2(w_r, u_r), U_r = |(u_r, v_r, w_r)|, C_L = C_L_alpha alpha,
     C_D = C_D0 + C_L^2 / (pi e AR); drag opposes the flow, lift is normal to it in the x-z plane
     (Fossen's `forceLiftDrag`; Beard & McLain 2012).
     """
-    u_r, v_r, w_r = nu_r[0], nu_r[1], nu_r[2]
+    u_r, v_r, w_r = work[src, 0], work[src, 1], work[src, 2]
     speed2 = u_r * u_r + v_r * v_r + w_r * w_r
     if speed2 == 0.0:
         return
@@ -99,5 +103,5 @@ def hull_lift_drag(span, area, cd0, cl_alpha, oswald, rho, nu_r, out):
     f_drag = q * cd
     f_lift = q * cl
     ca, sa = math.cos(alpha), math.sin(alpha)
-    out[0] += -ca * f_drag + sa * f_lift
-    out[2] += -sa * f_drag - ca * f_lift
+    work[dst, 0] += -ca * f_drag + sa * f_lift
+    work[dst, 2] += -sa * f_drag - ca * f_lift

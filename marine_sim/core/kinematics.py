@@ -32,34 +32,39 @@ def skew(a):
 def rotation_matrix(q):
     """R(q) (3x3) body FRD -> world NED for a unit quaternion q = (w, x, y, z)."""
     r = np.empty((3, 3))
-    rotation_matrix_into(q, r)
+    rotation_matrix_into(q, 0, r, 0)
     return r
 
 
 @jit(inline=True)
-def rotation_matrix_into(q, r):
-    """As :func:`rotation_matrix`, written into the 3x3 array r (no allocation)."""
-    w, x, y, z = q[0], q[1], q[2], q[3]
-    r[0, 0] = 1.0 - 2.0 * (y * y + z * z)
-    r[0, 1] = 2.0 * (x * y - w * z)
-    r[0, 2] = 2.0 * (x * z + w * y)
-    r[1, 0] = 2.0 * (x * y + w * z)
-    r[1, 1] = 1.0 - 2.0 * (x * x + z * z)
-    r[1, 2] = 2.0 * (y * z - w * x)
-    r[2, 0] = 2.0 * (x * z - w * y)
-    r[2, 1] = 2.0 * (y * z + w * x)
-    r[2, 2] = 1.0 - 2.0 * (x * x + y * y)
+def rotation_matrix_into(v, q0, out, r0):
+    """R(q) of the quaternion q = v[q0:q0+4], written into out[r0:r0+3, 0:3].
+
+    Offsets instead of sub-arrays: see "Hot-path calling convention" in
+    :mod:`marine_sim.core.dynamics`.
+    """
+    w, x, y, z = v[q0], v[q0 + 1], v[q0 + 2], v[q0 + 3]
+    out[r0, 0] = 1.0 - 2.0 * (y * y + z * z)
+    out[r0, 1] = 2.0 * (x * y - w * z)
+    out[r0, 2] = 2.0 * (x * z + w * y)
+    out[r0 + 1, 0] = 2.0 * (x * y + w * z)
+    out[r0 + 1, 1] = 1.0 - 2.0 * (x * x + z * z)
+    out[r0 + 1, 2] = 2.0 * (y * z - w * x)
+    out[r0 + 2, 0] = 2.0 * (x * z - w * y)
+    out[r0 + 2, 1] = 2.0 * (y * z + w * x)
+    out[r0 + 2, 2] = 1.0 - 2.0 * (x * x + y * y)
 
 
 @jit(inline=True)
-def quaternion_rate(q, omega, out):
-    """q_dot = 1/2 q x (0, omega), omega = (p, q, r) body rates [rad/s]; written into out (4,)."""
-    p, qq, r = omega[0], omega[1], omega[2]
-    w, x, y, z = q[0], q[1], q[2], q[3]
-    out[0] = 0.5 * (-x * p - y * qq - z * r)
-    out[1] = 0.5 * (w * p + y * r - z * qq)
-    out[2] = 0.5 * (w * qq + z * p - x * r)
-    out[3] = 0.5 * (w * r + x * qq - y * p)
+def quaternion_rate(v, q0, w0, out, o0):
+    """q_dot = 1/2 q x (0, omega) for q = v[q0:q0+4] and body rates omega = (p, q, r) =
+    v[w0:w0+3] [rad/s], written into out[o0:o0+4]."""
+    p, qq, r = v[w0], v[w0 + 1], v[w0 + 2]
+    w, x, y, z = v[q0], v[q0 + 1], v[q0 + 2], v[q0 + 3]
+    out[o0] = 0.5 * (-x * p - y * qq - z * r)
+    out[o0 + 1] = 0.5 * (w * p + y * r - z * qq)
+    out[o0 + 2] = 0.5 * (w * qq + z * p - x * r)
+    out[o0 + 3] = 0.5 * (w * r + x * qq - y * p)
 
 
 @jit

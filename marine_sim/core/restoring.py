@@ -10,8 +10,9 @@ from marine_sim.core._jit import jit
 
 
 @jit(inline=True)
-def restoring_submerged(weight, buoyancy, r_g, r_b, rot, depth, height, out):
-    """Adds weight W at r_g and buoyancy B at r_b (body FRD, m) into out.
+def restoring_submerged(weight, buoyancy, p, rg0, rb0, work, rot0, depth, height, dst):
+    """Adds weight W at r_g = p[rg0:rg0+3] and buoyancy B at r_b = p[rb0:rb0+3] (body FRD, m)
+    into work[dst]; R = R(q) is in work[rot0:rot0+3, 0:3].
 
     depth [m] is the body origin's z (NED); with height > 0 [m] the buoyancy is scaled by the
     submerged fraction clamp(1/2 + z_cb / height, 0, 1) of a hull of that vertical extent, z_cb
@@ -23,9 +24,11 @@ def restoring_submerged(weight, buoyancy, r_g, r_b, rot, depth, height, out):
               -(y_g W - y_b B) c_theta c_phi + (z_g W - z_b B) c_theta s_phi, ...].
     """
     # third row of R is the world "down" axis seen in the body frame
-    dx, dy, dz = rot[2, 0], rot[2, 1], rot[2, 2]
+    dx, dy, dz = work[rot0 + 2, 0], work[rot0 + 2, 1], work[rot0 + 2, 2]
+    gx, gy, gz = p[rg0], p[rg0 + 1], p[rg0 + 2]
+    bx, by, bz = p[rb0], p[rb0 + 1], p[rb0 + 2]
     if height > 0.0:  # free surface: the submerged fraction of a hull of that height
-        z_cb = depth + dx * r_b[0] + dy * r_b[1] + dz * r_b[2]
+        z_cb = depth + dx * bx + dy * by + dz * bz
         fraction = 0.5 + z_cb / height
         if fraction < 0.0:
             fraction = 0.0
@@ -34,17 +37,18 @@ def restoring_submerged(weight, buoyancy, r_g, r_b, rot, depth, height, out):
         buoyancy = buoyancy * fraction
     fgx, fgy, fgz = weight * dx, weight * dy, weight * dz
     fbx, fby, fbz = -buoyancy * dx, -buoyancy * dy, -buoyancy * dz
-    out[0] += fgx + fbx
-    out[1] += fgy + fby
-    out[2] += fgz + fbz
-    out[3] += r_g[1] * fgz - r_g[2] * fgy + r_b[1] * fbz - r_b[2] * fby
-    out[4] += r_g[2] * fgx - r_g[0] * fgz + r_b[2] * fbx - r_b[0] * fbz
-    out[5] += r_g[0] * fgy - r_g[1] * fgx + r_b[0] * fby - r_b[1] * fbx
+    work[dst, 0] += fgx + fbx
+    work[dst, 1] += fgy + fby
+    work[dst, 2] += fgz + fbz
+    work[dst, 3] += gy * fgz - gz * fgy + by * fbz - bz * fby
+    work[dst, 4] += gz * fgx - gx * fgz + bz * fbx - bx * fbz
+    work[dst, 5] += gx * fgy - gy * fgx + bx * fby - by * fbx
 
 
 @jit(inline=True)
-def restoring_surface(g_matrix, z, roll, pitch, out):
-    """Adds linear hydrostatic restoring of a surface craft about its equilibrium draft.
+def restoring_surface(mats, k, z, roll, pitch, work, dst):
+    """Adds linear hydrostatic restoring of a surface craft about its equilibrium draft into
+    work[dst], with G = mats[k].
 
     -G s with s = (0, 0, z, sin(roll), sin(pitch), 0): z [m] is the heave of the body origin
     below its equilibrium (NED), G (6x6) from the waterplane area and the metacentric heights
@@ -56,4 +60,4 @@ def restoring_surface(g_matrix, z, roll, pitch, out):
     s3 = math.sin(roll)
     s4 = math.sin(pitch)
     for i in range(6):
-        out[i] -= g_matrix[i, 2] * s2 + g_matrix[i, 3] * s3 + g_matrix[i, 4] * s4
+        work[dst, i] -= mats[k, i, 2] * s2 + mats[k, i, 3] * s3 + mats[k, i, 4] * s4

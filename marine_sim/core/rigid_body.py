@@ -23,30 +23,33 @@ def rigid_body_mass_matrix(mass: float, r_g: np.ndarray, inertia_cg: np.ndarray)
 
 
 @jit(inline=True)
-def coriolis_force(m, nu, out):
-    """Adds -C(nu) nu into out, for the skew-symmetric C(nu) of a symmetric 6x6 mass matrix m.
+def coriolis_force(mats, k, work, src, dst):
+    """Adds -C(nu) nu into work[dst], for the skew-symmetric C(nu) of the symmetric 6x6 mass
+    matrix m = mats[k] and nu = work[src] (see :func:`coriolis_matrix` for the matrix).
 
     C(nu) = [[0, -S(M11 nu1 + M12 nu2)], [-S(M11 nu1 + M12 nu2), -S(M21 nu1 + M22 nu2)]]
     (Fossen 2011, Thm 3.2), so C(nu) nu = [omega x a1 ; v x a1 + omega x a2] with
     a1 = M11 v + M12 omega, a2 = M21 v + M22 omega. nu^T C(nu) nu = 0, so this term neither
-    adds nor removes kinetic energy. Used for C_RB (m = M_RB, nu) and C_A (m = M_A, nu_r).
-    out is a 6-vector [N, N m] of forces acting on the vehicle, hence the minus sign.
+    adds nor removes kinetic energy. Used for C_RB (M_RB, nu) and C_A (M_A, nu_r). The result
+    is a force acting on the vehicle [N, N m], hence the minus sign.
     """
     a10 = a11 = a12 = a20 = a21 = a22 = 0.0
     for j in range(6):
-        a10 += m[0, j] * nu[j]
-        a11 += m[1, j] * nu[j]
-        a12 += m[2, j] * nu[j]
-        a20 += m[3, j] * nu[j]
-        a21 += m[4, j] * nu[j]
-        a22 += m[5, j] * nu[j]
-    u, v, w, p, q, r = nu[0], nu[1], nu[2], nu[3], nu[4], nu[5]
-    out[0] -= q * a12 - r * a11
-    out[1] -= r * a10 - p * a12
-    out[2] -= p * a11 - q * a10
-    out[3] -= v * a12 - w * a11 + q * a22 - r * a21
-    out[4] -= w * a10 - u * a12 + r * a20 - p * a22
-    out[5] -= u * a11 - v * a10 + p * a21 - q * a20
+        nj = work[src, j]
+        a10 += mats[k, 0, j] * nj
+        a11 += mats[k, 1, j] * nj
+        a12 += mats[k, 2, j] * nj
+        a20 += mats[k, 3, j] * nj
+        a21 += mats[k, 4, j] * nj
+        a22 += mats[k, 5, j] * nj
+    u, v, w = work[src, 0], work[src, 1], work[src, 2]
+    p, q, r = work[src, 3], work[src, 4], work[src, 5]
+    work[dst, 0] -= q * a12 - r * a11
+    work[dst, 1] -= r * a10 - p * a12
+    work[dst, 2] -= p * a11 - q * a10
+    work[dst, 3] -= v * a12 - w * a11 + q * a22 - r * a21
+    work[dst, 4] -= w * a10 - u * a12 + r * a20 - p * a22
+    work[dst, 5] -= u * a11 - v * a10 + p * a21 - q * a20
 
 
 @jit
@@ -70,12 +73,13 @@ def coriolis_matrix(m, nu):
 
 
 @jit
-def masked_coriolis_force(m, mask, nu, out):
-    """Adds -(C(nu) * mask) nu into out: C(nu) of :func:`coriolis_matrix` with entries where
-    mask == 0 removed (the PVS REMUS convention of dropping the Munk moment; opt-in only)."""
-    c = coriolis_matrix(m, nu)
+def masked_coriolis_force(mats, k, kmask, work, src, dst):
+    """Adds -(C(nu) * mask) nu into work[dst]: C(nu) of :func:`coriolis_matrix` for mats[k]
+    and nu = work[src], with the entries where mats[kmask] == 0 removed (the PVS REMUS
+    convention of dropping the Munk moment; opt-in only)."""
+    c = coriolis_matrix(mats[k], work[src])
     for i in range(6):
         s = 0.0
         for j in range(6):
-            s += c[i, j] * mask[i, j] * nu[j]
-        out[i] -= s
+            s += c[i, j] * mats[kmask, i, j] * work[src, j]
+        work[dst, i] -= s

@@ -166,9 +166,8 @@ class Simulator:
     def force_terms(self) -> dict:
         """Each generalised-force term at the current state, body FRD [N, N m] (diagnostics)."""
         work = np.zeros(WORK_SHAPE)
-        act_dot = np.zeros(self._m + self._k)
         generalized_forces(self._x, self._u, self._mats, self._hv, self._ev, self._thr,
-                           self._fin, self._modes, work, act_dot)
+                           self._fin, self._modes, work, np.zeros_like(self._x))
         return {name: work[i].copy() for i, name in enumerate(TERMS)}
 
     def kinetic_energy(self) -> float:
