@@ -12,25 +12,10 @@ import time
 
 import numpy as np
 
+from marine_sim.cli_types import comma_floats
 from marine_sim.errors import MarineSimError
 
 CSV_HEADER = ["t", "x", "y", "z", "roll", "pitch", "yaw", "u", "v", "w", "p", "q", "r"]
-
-
-def _floats(n: int | None, what: str):
-    def parse(text: str) -> np.ndarray:
-        try:
-            values = np.array([float(v) for v in text.split(",") if v.strip() != ""])
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{what}: expected comma-separated numbers, got "
-                                             f"{text!r}") from None
-        if n is not None and values.size != n:
-            raise argparse.ArgumentTypeError(f"{what}: expected {n} comma-separated numbers, "
-                                             f"got {values.size}")
-        if not np.all(np.isfinite(values)):
-            raise argparse.ArgumentTypeError(f"{what}: values must be finite")
-        return values
-    return parse
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -73,23 +58,23 @@ def _register_simulate(sub) -> None:
     p.add_argument("--integration-step", type=float, default=1e-3,
                    help="RK4 step [s] (default 0.001); each output step is split into equal "
                         "sub-steps no longer than this")
-    p.add_argument("--wrench", type=_floats(6, "--wrench"), default=None,
+    p.add_argument("--wrench", type=comma_floats(6, "--wrench"), default=None,
                    metavar="X,Y,Z,K,M,N",
                    help="constant body-frame (FRD) generalised force [N, N m]")
-    p.add_argument("--current", type=_floats(3, "--current"), default=None, metavar="N,E,D",
+    p.add_argument("--current", type=comma_floats(3, "--current"), default=None, metavar="N,E,D",
                    help="constant ocean current in NED [m/s]")
-    p.add_argument("--initial", type=_floats(12, "--initial"), default=None,
+    p.add_argument("--initial", type=comma_floats(12, "--initial"), default=None,
                    metavar="x,y,z,roll,pitch,yaw,u,v,w,p,q,r",
                    help="initial pose (NED m, ZYX rad) and body velocity (m/s, rad/s)")
-    p.add_argument("--thrusters", type=_floats(None, "--thrusters"), default=None,
+    p.add_argument("--thrusters", type=comma_floats(None, "--thrusters"), default=None,
                    metavar="c1,c2,...", help="constant thruster commands, one per thruster in "
                    "vehicle-file order, in the unit of --mode")
     p.add_argument("--mode", default=None, choices=("voltage", "rpm", "thrust", "pwm"),
                    help="thruster command mode: voltage [V], rpm [rev/min], thrust [N], "
                         "pwm [us] (default: the vehicle's)")
-    p.add_argument("--fins", type=_floats(None, "--fins"), default=None, metavar="a1,a2,...",
+    p.add_argument("--fins", type=comma_floats(None, "--fins"), default=None, metavar="a1,a2,...",
                    help="constant fin deflection commands [rad], vehicle-file order")
-    p.add_argument("--initial-actuators", type=_floats(None, "--initial-actuators"),
+    p.add_argument("--initial-actuators", type=comma_floats(None, "--initial-actuators"),
                    default=None, metavar="n1,...,d1,...",
                    help="initial propeller speeds [rev/s] then fin angles [rad] "
                         "(default: at rest)")

@@ -7,21 +7,10 @@ import math
 
 import numpy as np
 
+from marine_sim.cli_types import comma_floats
 from marine_sim.errors import MarineSimError
 
 NAME = "allocate"
-
-
-def _wrench(text: str) -> np.ndarray:
-    try:
-        vals = np.array([float(v) for v in text.split(",")])
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"--wrench: expected X,Y,Z,K,M,N numbers, got "
-                                         f"{text!r}") from None
-    if vals.size != 6 or not np.all(np.isfinite(vals)):
-        raise argparse.ArgumentTypeError(f"--wrench: expected 6 finite numbers X,Y,Z,K,M,N, got "
-                                         f"{text!r}")
-    return vals
 
 
 def register(subparsers) -> argparse.ArgumentParser:
@@ -33,7 +22,7 @@ def register(subparsers) -> argparse.ArgumentParser:
                     "the hull [N], propeller speed [rpm], the command in --mode units and the "
                     "wrench the forward chain achieves at steady state.")
     p.add_argument("vehicle", help="shipped vehicle name or path to a vehicle YAML file")
-    p.add_argument("--wrench", type=_wrench, required=True, metavar="X,Y,Z,K,M,N",
+    p.add_argument("--wrench", type=comma_floats(6, "--wrench"), required=True, metavar="X,Y,Z,K,M,N",
                    help="wanted body-frame (FRD) wrench [N, N, N, N m, N m, N m]")
     p.add_argument("--speed", type=float, default=0.0,
                    help="surge speed through the water [m/s] (propeller inflow, fin authority; "
