@@ -100,11 +100,14 @@ def test_cli_json_keys_and_write_vehicle(tmp_path, capsys):
             "quadratic_damping", "quadratic_damping_std", "bias", "bias_std", "alpha", "beta",
             "gamma", "delta", "residual_std", "chi2", "dof_count", "method", "significant"}
     assert set(obj) == {"direct", "integral"}
+    direct_keys = keys | {"sg_window", "sg_order"}   # the Savitzky-Golay choice, reported
     for method in ("direct", "integral"):
-        assert set(obj[method]) == keys and obj[method]["method"] == method
+        assert set(obj[method]) == (direct_keys if method == "direct" else keys)
+        assert obj[method]["method"] == method
         r = obj[method]
         assert abs(r["mass_eff"] - 35.2112) < 3 * r["mass_eff_std"]
         assert r["alpha"] == pytest.approx(-r["linear_damping"] / r["mass_eff"])
+    assert obj["direct"]["sg_window"] % 2 == 1 and obj["direct"]["sg_order"] == 3
     veh = load_vehicle(out)
     assert veh.hull.added_mass[0, 0] == pytest.approx(obj["integral"]["mass_eff"] - 30.0,
                                                        rel=1e-5)

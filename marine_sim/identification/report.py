@@ -32,6 +32,9 @@ def to_json(res: Identification) -> dict:
     out["chi2"] = _num(res.chi2)
     out["dof_count"] = int(res.dof_count)
     out["method"] = res.method
+    if "sg_window" in res.settings:  # the direct method's Savitzky-Golay choice, reported
+        out["sg_window"] = int(res.settings["sg_window"])
+        out["sg_order"] = int(res.settings["sg_order"])
     sig = {k: bool(res.significant.get(k, False)) for k in CORE}
     if res.model == "eta":
         sig["gamma_up"] = bool(res.significant.get("gamma_up", False))
