@@ -26,21 +26,27 @@ def test_remus_rudder_through_fins_cmd_turns_starboard_and_bad_fin_input_is_reje
         fin = ros.publisher(Float64MultiArray, "fins/cmd")
         rudder = ros.publisher(Float64, "fins/rudder/cmd")
         rudder_angle = 0.15
-        for _ in range(5):  # best-effort subscriptions: publish a few times
+        wait_for(lambda: min(thr.get_subscription_count(), fin.get_subscription_count(),
+                             rudder.get_subscription_count()) > 0, 30,
+                 what="the node subscribed to the command topics")
+
+        def command_and_check():  # like a controller: keep publishing (best-effort topics)
             thr.publish(Float64MultiArray(data=[1200.0]))
             fin.publish(Float64MultiArray(data=[rudder_angle, 0.0]))
-        wait_for(lambda: abs(fins.last().position[0] - rudder_angle) < 1e-3, 30,
-                 what="rudder at its commanded angle")
+            return abs(fins.last().position[0] - rudder_angle) < 1e-3
+        wait_for(command_and_check, 30, period=0.05, what="rudder at its commanded angle")
         # positive rudder turns a REMUS to starboard: r > 0 in FRD, yaw rate < 0 about FLU z
         wait_for(lambda: odom.last().twist.twist.angular.z < -0.02, 60, what="a starboard turn")
         assert odom.last().twist.twist.linear.x > 0.5
         # NaN, wrong length and out-of-range fin commands are rejected; the angle stays
-        fin.publish(Float64MultiArray(data=[float("nan"), 0.0]))
-        fin.publish(Float64MultiArray(data=[0.1]))
-        rudder.publish(Float64(data=1.5))  # beyond the 15 deg limit
-        wait_for(lambda: "fins/cmd: rejected" in p.output()
-                 and "fins/rudder/cmd: rejected" in p.output(), 20, what="rejection warnings")
-        assert "non-finite" in p.output() and "expected 2 values" in p.output()
+        def send_bad_and_check():
+            fin.publish(Float64MultiArray(data=[float("nan"), 0.0]))
+            fin.publish(Float64MultiArray(data=[0.1]))
+            rudder.publish(Float64(data=1.5))  # beyond the 15 deg limit
+            out = p.output()
+            return ("fins/rudder/cmd: rejected" in out and "non-finite" in out
+                    and "expected 2 values" in out)
+        wait_for(send_bad_and_check, 30, period=0.1, what="the three rejection warnings")
         t_end = fins.last().header.stamp.sec + 2
         wait_for(lambda: fins.last().header.stamp.sec >= t_end, 30, what="two more seconds")
         assert math.isclose(fins.last().position[0], rudder_angle, abs_tol=1e-3)
