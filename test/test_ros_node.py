@@ -118,6 +118,7 @@ def test_imu_at_rest_reads_plus_g_up(sim):
 
 
 def _publish_wrench(ros, pub, fz, duration, frame_id=""):
+    wait_for(lambda: pub.get_subscription_count() > 0, 20, what="cmd_wrench subscription")
     end = time.monotonic() + duration
     msg = WrenchStamped()
     msg.header.frame_id = frame_id
@@ -219,6 +220,9 @@ def test_bad_input_rejected_node_survives(ros, sim):
         m.header.frame_id = frame
         m.wrench.force.x = value
         bad_wrench.append(m)
+    wait_for(lambda: min(wpub.get_subscription_count(), tpub.get_subscription_count(),
+                         one.get_subscription_count()) > 0, 20,
+             what="the node subscribed to the command topics")
     end = time.monotonic() + 1.2
     while time.monotonic() < end:           # a valid command interleaved with bad ones
         wpub.publish(good)
