@@ -50,7 +50,7 @@ WORK_SHAPE = (WORK_ROWS, 6)
 # (``coriolis_force(mats, MAT_MRB, work, W_NU, 2)``: mass matrix mats[MAT_MRB], nu in
 # work[W_NU], result added into work[2]) rather than sub-array views. numba reference-counts
 # every view it creates, and a dozen views per evaluation cost more than the arithmetic
-# (URIS hull RK4 step 1.2 us with views, about 0.6 us without).
+# (measured: URIS hull RK4 step 2.3 us with views as locals, 1.0 us without).
 
 
 @jit(inline=True)
@@ -174,6 +174,7 @@ def rk4_steps(x, u, mats, hv, ev, thr, fin, modes, h, nsteps):
 @jit(parallel=True)
 def rk4_steps_batch(xs, us, mats, hv, ev, thr, fin, modes, h, nsteps, ok):
     """Advance N vehicles (rows of xs, inputs rows of us) that share one parameter set; ok[i]
-    is set False where vehicle i's state stopped being finite (its row is left as it was then)."""
+    is set False where vehicle i's state stopped being finite (that row then holds the first
+    non-finite state and was not stepped further)."""
     for i in prange(xs.shape[0]):
         ok[i] = rk4_steps(xs[i], us[i], mats, hv, ev, thr, fin, modes, h, nsteps)

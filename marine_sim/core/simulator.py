@@ -12,11 +12,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from marine_sim.actuators.kernel import thruster_outputs
-from marine_sim.core.dynamics import (N_RIGID, N_WRENCH, TERMS, WORK_SHAPE, derivative,
+from marine_sim.core.dynamics import (N_RIGID, N_WRENCH, TERMS, W_NUR, WORK_SHAPE, derivative,
                                       generalized_forces, rk4_steps)
 from marine_sim.core.environment import Environment, gauss_markov_update
 from marine_sim.core.kinematics import euler_to_quaternion, quaternion_to_euler, rotation_matrix
-from marine_sim.core.model import EV_CURRENT, pack_environment, pack_hull
+from marine_sim.core.model import EV_CURRENT, EV_RHO, pack_environment, pack_hull
 from marine_sim.errors import NonFiniteStateError
 
 
@@ -68,7 +68,6 @@ class Simulator:
             self._modes[:] = act.mode_code(act.default_mode)
         self._u = np.zeros(N_WRENCH + self._m + self._k)
         self._x = np.zeros(N_RIGID + self._m + self._k)
-        self._initial = None
         self.reset()
 
     # ----------------------------------------------------------------------------- set-up
@@ -143,13 +142,14 @@ class Simulator:
     def state(self) -> VehicleState:
         x = self._x
         xdot = np.empty_like(x)
+        work = np.empty(WORK_SHAPE)
         derivative(x, self._u, self._mats, self._hv, self._ev, self._thr, self._fin,
-                   self._modes, xdot, np.empty(WORK_SHAPE))
+                   self._modes, xdot, work)
         thrust = np.zeros(self._m)
         torque = np.zeros(self._m)
-        if self._m:
+        if self._m:  # nu_r as the derivative computed it
             thruster_outputs(self._thr, self._modes, x[N_RIGID:], self._u[N_WRENCH:],
-                             self._relative_velocity(), self._ev[0], thrust, torque)
+                             work[W_NUR].copy(), self._ev[EV_RHO], thrust, torque)
         q = x[3:7].copy()
         return VehicleState(t=self._t, position=x[0:3].copy(), quaternion=q,
                             euler=np.asarray(quaternion_to_euler(q)), nu=x[7:13].copy(),
@@ -176,12 +176,6 @@ class Simulator:
         return 0.5 * float(nu @ self.vehicle.hull.mass_matrix @ nu)
 
     # ----------------------------------------------------------------------------- internals
-    def _relative_velocity(self) -> np.ndarray:
-        rot = np.asarray(rotation_matrix(self._x[3:7]))
-        nu_r = self._x[7:13].copy()
-        nu_r[:3] -= rot.T @ self._current
-        return nu_r
-
     def _raise_non_finite(self, last_finite: np.ndarray, dt: float) -> None:
         bad = self._x
         self._x = last_finite
