@@ -14,6 +14,7 @@ Sections (see README "Vehicle files"): ``name``, ``type`` (submerged | surface),
 from __future__ import annotations
 
 import os
+import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping
@@ -31,29 +32,30 @@ from marine_sim.sensors.config import SensorConfig, parse_sensors
 TOP_LEVEL_KEYS = ("name", "type", "description", "rigid_body", "hydrostatics", "added_mass",
                   "damping", "cross_flow_drag", "lift_drag", "added_mass_coriolis",
                   "thrusters", "fins", "sensors")
-DOF_NAMES = ("surge", "sway", "heave", "roll", "pitch", "yaw")
 
 
 def config_dir() -> Path:
-    """Directory of the shipped vehicle files (source tree, or the ROS share directory)."""
+    """Directory of the shipped vehicle files: $MARINE_SIM_CONFIG_DIR, else the source tree's
+    config/, else the ROS share directory (share/marine_sim/config, colcon or pip install)."""
     env = os.environ.get("MARINE_SIM_CONFIG_DIR")
     if env:
         return Path(env)
-    here = Path(__file__).resolve().parent
-    candidates = [here.parent / "config"]
-    try:  # installed by colcon: share/marine_sim/config
-        from ament_index_python.packages import get_package_share_directory
+    source_tree = Path(__file__).resolve().parent.parent / "config"
+    if source_tree.is_dir():
+        return source_tree
+    try:  # installed by colcon: found through the ament index
+        from ament_index_python.packages import (PackageNotFoundError,
+                                                 get_package_share_directory)
 
-        candidates.append(Path(get_package_share_directory("marine_sim")) / "config")
-    except Exception:  # noqa: BLE001 - ament index absent or package not registered
+        try:
+            share = Path(get_package_share_directory("marine_sim")) / "config"
+            if share.is_dir():
+                return share
+        except PackageNotFoundError:
+            pass
+    except ImportError:  # no ROS 2 on this Python
         pass
-    import sys
-
-    candidates.append(Path(sys.prefix) / "share" / "marine_sim" / "config")
-    for c in candidates:
-        if c.is_dir():
-            return c
-    return candidates[0]
+    return Path(sys.prefix) / "share" / "marine_sim" / "config"
 
 
 def shipped_vehicles() -> list[str]:
