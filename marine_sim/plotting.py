@@ -6,7 +6,8 @@ import numpy as np
 from marine_sim.errors import MarineSimError
 
 
-def _pyplot():
+def pyplot():
+    """matplotlib.pyplot on the non-interactive Agg backend (raises MarineSimError if absent)."""
     try:
         import matplotlib
 
@@ -19,7 +20,7 @@ def _pyplot():
 
 def plot_run(rows: np.ndarray, header: list, path: str, title: str = "") -> None:
     """Track (North-East), depth, attitude and body velocities over time, as a PNG."""
-    plt = _pyplot()
+    plt = pyplot()
     col = {name: i for i, name in enumerate(header)}
     t = rows[:, col["t"]]
     fig, ax = plt.subplots(2, 2, figsize=(11, 8))

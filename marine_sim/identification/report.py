@@ -117,14 +117,11 @@ def plot_fit(path, exp: Experiment, results: dict) -> None:
     """Measured vs simulated-with-the-estimate velocity and position for each method (seed
     001's URIS figures), and the residuals; fit statistics in the legends. PNG/PDF/SVG by
     the file name."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     from marine_sim.identification import filters
     from marine_sim.identification.data import UNITS
+    from marine_sim.plotting import pyplot
 
+    plt = pyplot()
     _, v_unit, p_unit = UNITS[exp.dof]
     fig, ax = plt.subplots(3, 1, figsize=(9, 9), sharex=False)
     t = exp.t

@@ -28,6 +28,8 @@ from pathlib import Path
 
 import numpy as np
 
+from marine_sim.errors import MarineSimError
+from marine_sim.plotting import pyplot
 from marine_sim.ros import frames
 
 CONTROL_RATE = 50.0
@@ -192,10 +194,7 @@ def report(log, mcap: Path, out: Path, vehicle: str, wall: float, sim_out: str,
         f"  recording      {mcap} ({sum(counts.values())} messages on {len(counts)} topics)",
     ]
     try:
-        import matplotlib
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-
+        plt = pyplot()
         fig, ax = plt.subplots(2, 2, figsize=(11, 7))
         ax[0, 0].plot(t, d)
         ax[0, 0].axhline(2.0, ls="--", c="gray")
@@ -218,7 +217,7 @@ def report(log, mcap: Path, out: Path, vehicle: str, wall: float, sim_out: str,
         fig.tight_layout()
         fig.savefig(out / "mission.png", dpi=90)
         lines.append(f"  plot           {out / 'mission.png'}")
-    except ImportError:
+    except MarineSimError:
         lines.append("  plot           skipped (matplotlib not installed)")
     print("\n".join(lines))
     ok = abs(d[hold].mean() - 2.0) < 0.2 and len(rec_pos) > 0
