@@ -36,7 +36,7 @@ import numpy as np
 from marine_sim.actuation.commands import check_wrench, saturated_thrusters
 from marine_sim.actuation.inputs import CommandInputs
 from marine_sim.actuation.setpoints import setpoints_for_commands
-from marine_sim.actuation.sink import SimSink
+from marine_sim.actuation.sink import ReportLimits, SimSink
 from marine_sim.core.environment import Environment
 from marine_sim.core.restoring import rest_depth
 from marine_sim.core.seabed import Seabed
@@ -137,8 +137,8 @@ class Runner:
         self.wall_timeouts = 0            # sink updates that sent neutral for a wall-stale command
         self.late_replies = 0             # stamped lockstep replies for another period
         self.measured_max_age = 0.5       # s: a hardware speed report older than this is unused
-        self.implausible_speeds = 0       # speed reports beyond 1.5 x the thruster's limit
-        self._speed_plausible = np.array([1.5 * max(t.limits.speed) for t in act.thrusters])
+        self.implausible_speeds = 0       # speed reports beyond what the propeller can turn
+        self._speed_plausible = ReportLimits.of(act).speed
         self.report = self.sink.read()
         self.speed_gap = np.full(act.n_thrusters, math.nan)   # model - measured [rev/s]
         self.applied_thrusters = self.inputs.thrusters.neutral.copy()

@@ -316,7 +316,7 @@ def test_exception_in_encoding_gives_neutral_and_thread_survives(rig):
     t_fault = time.monotonic()
     rig.write_for(sp, 0.2)
     h = rig.sink.health()
-    assert int(h["exceptions"]) >= 3 and "injected" in h["last_exception"]
+    assert int(h["exceptions"]) >= 3 and "injected" in h["last_error"]
     assert rig.sink.alive
     during = rig.commands(since=t_fault + 1 / rig.hw.command_rate + SLACK)
     assert during and all(v == 0 for _t, c in during for v in rig.wire_of(c))
@@ -504,8 +504,8 @@ def test_a_bus_that_cannot_open_is_a_clear_error_or_retried_with_back_off(tmp_pa
         sink.arm(True)
         time.sleep(1.2)
         h = sink.health()
-        assert h["link"] == "no bus" and h["ok"] == "false" and sink.alive
-        assert "ttyACM9" in h["last_exception"]
+        assert h["link"] == "no link" and h["ok"] == "false" and sink.alive
+        assert "ttyACM9" in h["last_error"]
         # back-off from 0.1 s, doubling: attempts at 0, 0.1, 0.3 and 0.7 s in 1.2 s, not one
         # per 20 ms cycle (60)
         assert 3 <= int(h["open_errors"]) <= 5, h

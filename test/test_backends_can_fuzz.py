@@ -147,7 +147,9 @@ def flood(rig, frames, sp):
 
 
 def check_counts(h, n, malformed):
-    assert h["alive"] == "true" and h["last_exception"] == "", h
+    # VESC frames carry no CRC: garbage with a controller's id decodes, and what lies outside
+    # the thruster's limits is dropped as implausible (the only incident allowed here)
+    assert h["alive"] == "true" and (h["last_error"] == "" or "implausible" in h["last_error"]), h
     kinds = sum(int(v) for k, v in h.items() if k in ("rx_status", "rx_node", "rx_partial",
                                                        "rx_unknown", "rx_malformed"))
     assert kinds == int(h["rx_frames"]) >= n

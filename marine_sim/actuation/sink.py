@@ -76,6 +76,54 @@ class ThrusterReport:
                    np.full(m, math.inf))
 
 
+# A report beyond these is a corrupt frame or a broken sensor, not a measurement (VESC frames
+# carry no CRC; a CRC-valid DroneCAN status can still carry a sensor's nonsense).
+PLAUSIBLE_MARGIN = 1.5                      # x the thruster's speed / current / voltage limit
+TEMPERATURE_RANGE_K = (233.15, 423.15)      # -40 .. 150 degC: outside, an ESC has shut down
+
+
+@dataclass(frozen=True)
+class ReportLimits:
+    """Per thruster (vehicle-file order) the largest plausible |speed| [rev/s], |current| [A]
+    and voltage [V] of a hardware report: PLAUSIBLE_MARGIN x the thruster's speed limit, its
+    current limit and its supply (ESC supply, else the voltage limit); inf where the vehicle
+    file gives none. Temperatures [K] must lie in TEMPERATURE_RANGE_K."""
+
+    speed: np.ndarray
+    current: np.ndarray
+    voltage: np.ndarray
+
+    @classmethod
+    def of(cls, act) -> "ReportLimits":
+        speed, current, voltage = [], [], []
+        for t in act.thrusters:
+            speed.append(PLAUSIBLE_MARGIN * max(t.limits.speed))
+            current.append(PLAUSIBLE_MARGIN * t.limits.current)
+            supply = t.esc.supply_voltage if t.esc.supply_voltage > 0 else t.limits.voltage
+            voltage.append(PLAUSIBLE_MARGIN * supply)
+        return cls(np.array(speed, float), np.array(current, float), np.array(voltage, float))
+
+
+def plausible_report(limits: ReportLimits, i: int, **values) -> dict:
+    """``values`` (speed [rev/s], current [A], voltage [V], temperature [K] of thruster ``i``)
+    with each implausible one replaced by None (NaN stays NaN: not reported)."""
+    bound = {"speed": limits.speed[i], "current": limits.current[i],
+             "voltage": limits.voltage[i]}
+    out = {}
+    for name, v in values.items():
+        v = float(v)
+        if not math.isfinite(v):
+            out[name] = math.nan
+        elif name == "temperature":
+            lo, hi = TEMPERATURE_RANGE_K
+            out[name] = v if lo <= v <= hi else None
+        elif name == "voltage":
+            out[name] = v if 0.0 <= v <= bound[name] else None
+        else:
+            out[name] = v if abs(v) <= bound[name] else None
+    return out
+
+
 class OutputSink(ABC):
     """Base class of every output sink (see the module docstring for the contract)."""
 

@@ -83,7 +83,3 @@ class CanCodec(ABC):
     @abstractmethod
     def decode(self, msg: can.Message, now: float) -> Decoded:
         """Decode one received frame; never raises for any frame content."""
-
-    def rpm_of(self, k: int, status: EscStatus) -> float:
-        """Mechanical rpm of channel k from a status (codec-specific scaling)."""
-        return status.rpm

@@ -175,7 +175,7 @@ def _state(health: dict) -> str:
 
 
 def _brief(health: dict) -> str:
-    keys = ("link", "silent", "last_exception", "last_error", "arm_failure", "disarm_reason")
+    keys = ("link", "silent", "last_error", "arm_failure", "disarm_reason")
     return ", ".join(f"{k} {health[k]}" for k in keys if health.get(k))
 
 
