@@ -14,12 +14,12 @@ mavlink:
   target_component: 1
   output: motor_test
   heartbeat_rate: 1.0
-thrusters:                # ArduSub motor numbers (1-based)
-  - {name: t1, index: 1, command: pwm}
-  - {name: t2, index: 2, command: pwm}
-  - {name: t3, index: 3, command: pwm}
-  - {name: t4, index: 4, command: pwm}
-  - {name: t5, index: 5, command: pwm}
-  - {name: t6, index: 6, command: pwm}
-  - {name: t7, index: 7, command: pwm}
-  - {name: t8, index: 8, command: pwm}
+thrusters:                # servo: the SERVOn output (1-based); the motor test sends motor n-1
+  - {name: t1, servo: 1, command: pwm}
+  - {name: t2, servo: 2, command: pwm}
+  - {name: t3, servo: 3, command: pwm}
+  - {name: t4, servo: 4, command: pwm}
+  - {name: t5, servo: 5, command: pwm}
+  - {name: t6, servo: 6, command: pwm}
+  - {name: t7, servo: 7, command: pwm}
+  - {name: t8, servo: 8, command: pwm}

@@ -26,7 +26,9 @@ class ThrusterChannel:
     """One thruster on the wire.
 
     name: the vehicle file's thruster name; index: DroneCAN RawCommand array index | VESC
-    controller id | ArduSub motor number (1-based, MAV_CMD_DO_MOTOR_TEST) or servo/RC channel;
+    controller id | the autopilot's SERVOn output (1-based, as SERVO_OUTPUT_RAW numbers it;
+    the file's ``servo`` key: MAV_CMD_DO_MOTOR_TEST addresses it as motor n - 1, ArduSub's
+    0-based motor index, which drives SERVOn with the default SERVOn_FUNCTION = Motor n);
     reversed: flip the sign before encoding (wiring or propeller handedness); command: the
     command form on the wire (``COMMAND_FORMS``); max_magnitude: fraction of full scale
     [0, 1]; max_slew: full scale per second (inf = none); pole_pairs: VESC ERPM = pole_pairs x
@@ -61,7 +63,8 @@ class MavlinkLink:
     """A pymavlink connection (``udpout:127.0.0.1:14550``, ``tcp:...``, a serial device with
     ``baud``); our heartbeat as a GCS/companion with ``system_id``/``component_id``; the
     autopilot ``target_system``/``target_component``; ``output``: motor_test | rc_override |
-    manual_control; heartbeat_rate [Hz]."""
+    manual_control; heartbeat_rate [Hz]; ``frame``: the ArduSub frame (FRAME_CONFIG) whose
+    mixer manual_control inverts."""
 
     connection: str
     baud: int = 115200
@@ -71,6 +74,7 @@ class MavlinkLink:
     target_component: int = 1
     output: str = "motor_test"
     heartbeat_rate: float = 1.0
+    frame: str = "vectored_6dof"
 
 
 @dataclass(frozen=True)
@@ -94,15 +98,20 @@ class HardwareConfig:
 
 TOP_LEVEL_KEYS = ("vehicle", "backend", "description", "command_rate", "stale_timeout",
                   "link_timeout", "thrusters", "can", "mavlink")
-THRUSTER_KEYS = ("name", "index", "reversed", "command", "max_magnitude", "max_slew",
+THRUSTER_KEYS = ("name", "index", "servo", "reversed", "command", "max_magnitude", "max_slew",
                  "pole_pairs", "full_scale")
 CAN_KEYS = ("interface", "channel", "bitrate", "protocol", "node_id")
+MAVLINK_OUTPUTS = ("motor_test", "rc_override", "manual_control")
+# FRAME_CONFIG values whose mixer factors marine_sim knows (mavlink_wire.ARDUSUB_FRAMES)
+ARDUSUB_FRAME_NAMES = ("vectored_6dof",)
 BACKENDS = ("can", "mavlink")
 CAN_PROTOCOLS = ("dronecan", "vesc")
 # command forms each wire protocol can carry (mavlink: the MAVLink sink refines its own)
 FORMS_BY_PROTOCOL = {"dronecan": ("raw",), "vesc": ("duty", "rpm", "current"),
                      "mavlink": ("pwm", "raw")}
-INDEX_RANGE = {"dronecan": (0, 19), "vesc": (0, 255), "mavlink": (1, 32)}
+INDEX_RANGE = {"dronecan": (0, 19), "vesc": (0, 255), "mavlink": (1, 16)}
+# the key that numbers a thruster on each wire: for MAVLink the autopilot's servo output
+INDEX_KEY = {"dronecan": "index", "vesc": "index", "mavlink": "servo"}
 
 
 def hardware_dir() -> Path:
@@ -168,7 +177,12 @@ def parse_hardware(raw: Any, source: str, base_dir: Path | None = None) -> Hardw
         if other != backend and other in raw:
             raise VehicleFileError(source, other, f"section for backend `{other}` in a file "
                                    f"with backend `{backend}`; remove it or change `backend`")
-    thrusters = _parse_thrusters(raw["thrusters"], source, vehicle, protocol)
+    thrusters = _parse_thrusters(raw["thrusters"], source, vehicle, protocol,
+                                 rc_override=mav_link is not None
+                                 and mav_link.output == "rc_override")
+    if mav_link is not None and mav_link.output == "motor_test" and rate < 4.0:
+        raise VehicleFileError(source, "command_rate", "motor_test must refresh faster than "
+                               f"ArduSub's 500 ms motor-test gap: >= 4 Hz, got {rate:g}")
     return HardwareConfig(source=source, vehicle=vehicle_ref, backend=backend,
                           command_rate=rate, stale_timeout=stale, link_timeout=link,
                           thrusters=thrusters, can=can_link, mavlink=mav_link,
@@ -208,12 +222,29 @@ def _parse_can(section: Any, source: str) -> CanLink:
 
 
 def _parse_mavlink(section: Any, source: str) -> MavlinkLink:
-    # imported here, not at the top: mavlink_wire imports MavlinkLink from this module
-    from marine_sim.backends.mavlink_wire import parse_mavlink_section
-    return parse_mavlink_section(section, source, "mavlink")
+    fields = MavlinkLink.__dataclass_fields__
+    schema.check_keys(section, "mavlink", source, required=("connection",),
+                      optional=[k for k in fields if k != "connection"])
+    kw = {"connection": schema.string(section["connection"], "mavlink.connection", source)}
+    if not kw["connection"].strip():
+        raise VehicleFileError(source, "mavlink.connection", "a pymavlink connection string, "
+                               "e.g. udpout:127.0.0.1:14550")
+    kw["baud"] = _integer(section.get("baud", fields["baud"].default), "mavlink.baud", source,
+                          1, 10**8)
+    for k in ("system_id", "component_id", "target_system", "target_component"):
+        kw[k] = _integer(section.get(k, fields[k].default), f"mavlink.{k}", source, 1, 255)
+    kw["output"] = schema.string(section.get("output", "motor_test"), "mavlink.output", source,
+                                 choices=MAVLINK_OUTPUTS)
+    kw["heartbeat_rate"] = schema.number(section.get("heartbeat_rate", 1.0),
+                                         "mavlink.heartbeat_rate", source,
+                                         strictly_positive=True, maximum=100.0)
+    kw["frame"] = schema.string(section.get("frame", fields["frame"].default), "mavlink.frame",
+                                source, choices=ARDUSUB_FRAME_NAMES)
+    return MavlinkLink(**kw)
 
 
-def _parse_thrusters(section: Any, source: str, vehicle, protocol: str) -> tuple:
+def _parse_thrusters(section: Any, source: str, vehicle, protocol: str,
+                     rc_override: bool = False) -> tuple:
     if not isinstance(section, list) or not section:
         raise VehicleFileError(source, "thrusters", "must be a non-empty list of "
                                "{name, index, ...} entries")
@@ -223,8 +254,14 @@ def _parse_thrusters(section: Any, source: str, vehicle, protocol: str) -> tuple
     out = []
     for k, entry in enumerate(section):
         key = f"thrusters[{k}]"
-        schema.check_keys(entry, key, source, required=("name", "index"),
-                          optional=[n for n in THRUSTER_KEYS if n not in ("name", "index")])
+        number_key = INDEX_KEY[protocol]
+        if protocol == "mavlink" and isinstance(entry, dict) and "index" in entry:
+            raise VehicleFileError(source, f"{key}.index", "a MAVLink thruster is numbered by "
+                                   "`servo: N`, the autopilot's SERVOn output (1-based, as "
+                                   "SERVO_OUTPUT_RAW numbers it); the motor test sends ArduSub "
+                                   "motor N-1 (0-based)")
+        schema.check_keys(entry, key, source, required=("name", number_key),
+                          optional=[n for n in THRUSTER_KEYS if n not in ("name", "index", "servo")])
         name = schema.string(entry["name"], f"{key}.name", source)
         if name not in names:
             raise VehicleFileError(source, f"{key}.name", f"no thruster `{name}` in vehicle "
@@ -235,10 +272,12 @@ def _parse_thrusters(section: Any, source: str, vehicle, protocol: str) -> tuple
                                    f"at {seen_names[name]}")
         seen_names[name] = key
         lo, hi = INDEX_RANGE[protocol]
-        index = _integer(entry["index"], f"{key}.index", source, lo, hi)
+        if rc_override:
+            hi = 18                # RC_CHANNELS_OVERRIDE carries 18 channels
+        index = _integer(entry[number_key], f"{key}.{number_key}", source, lo, hi)
         if index in seen_index:
-            raise VehicleFileError(source, f"{key}.index", f"index {index} already used by "
-                                   f"{seen_index[index]}; indices must be unique")
+            raise VehicleFileError(source, f"{key}.{number_key}", f"{number_key} {index} "
+                                   f"already used by {seen_index[index]}; must be unique")
         seen_index[index] = key
         out.append(_parse_channel(entry, key, source, vehicle, name, index, protocol))
     return tuple(out)

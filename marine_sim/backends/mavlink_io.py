@@ -33,7 +33,7 @@ def open_connection(link: MavlinkLink):
 
 def receive(conn, counts: dict) -> list:
     """The messages waiting on ``conn`` (at most MAX_FRAMES_PER_DRAIN reads); corrupt input is
-    counted in ``counts["bad_frames"]`` (BAD_DATA messages are returned for the caller to
+    counted in ``counts["rx_malformed"]`` (BAD_DATA messages are returned for the caller to
     count) and never raises."""
     out = []
     for _ in range(MAX_FRAMES_PER_DRAIN):
@@ -46,7 +46,7 @@ def receive(conn, counts: dict) -> list:
             try:
                 msg = conn.recv_msg()
             except Exception:                      # noqa: BLE001 - corrupt input never raises out
-                counts["bad_frames"] += 1
+                counts["rx_malformed"] += 1
                 continue
             if msg is None:
                 break
@@ -59,25 +59,25 @@ def parse_datagram(mav, data: bytes, counts: dict) -> list:
     try:
         msgs = mav.parse_buffer(data) or []
     except Exception:                              # noqa: BLE001
-        counts["bad_frames"] += 1
+        counts["rx_malformed"] += 1
         msgs = []
     if mav.buf_len() > 0:
         mav.buf, mav.buf_index, mav.expected_length = bytearray(), 0, mav2.HEADER_LEN_V1 + 2
-        counts["bad_frames"] += 1
+        counts["rx_malformed"] += 1
     return msgs
 
 
-def output_messages(mav, link, channels, frame) -> list:
+def output_messages(mav, link, servos, frame) -> list:
     """The MAVLink messages that put one frame on the wire in ``link.output``'s form:
-    MANUAL_CONTROL (frame = x, y, z, r axes), one MAV_CMD_DO_MOTOR_TEST per channel (param1
-    motor = index, param2 PWM, param3 pulse [us], param4 timeout, param6 board order) or one
-    RC_CHANNELS_OVERRIDE (frame = pulses [us] per thruster)."""
+    MANUAL_CONTROL (frame = x, y, z, r sticks), one MAV_CMD_DO_MOTOR_TEST per driven servo
+    (param1 = servo - 1, ArduSub's 0-based motor index; param2 PWM, param3 pulse [us], param4
+    timeout, param6 board order) or one RC_CHANNELS_OVERRIDE (frame = pulses [us] per servo)."""
     ts, tc = link.target_system, link.target_component
     if link.output == "manual_control":
         return [mav.manual_control_encode(ts, *frame, 0)]
     if link.output == "motor_test":
-        return [mav.command_long_encode(ts, tc, mav2.MAV_CMD_DO_MOTOR_TEST, 0, c.index,
-                                        mav2.MOTOR_TEST_THROTTLE_PWM, float(frame[i]),
+        return [mav.command_long_encode(ts, tc, mav2.MAV_CMD_DO_MOTOR_TEST, 0, servo - 1,
+                                        mav2.MOTOR_TEST_THROTTLE_PWM, float(p),
                                         MOTOR_TEST_TIMEOUT_S, 0, mav2.MOTOR_TEST_ORDER_BOARD, 0)
-                for i, c in channels]
-    return [mav.rc_channels_override_encode(ts, tc, *rc_override_channels(channels, frame))]
+                for servo, p in zip(servos, frame)]
+    return [mav.rc_channels_override_encode(ts, tc, *rc_override_channels(servos, frame))]

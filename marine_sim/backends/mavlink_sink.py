@@ -1,312 +1,260 @@
-"""MAVLink output sink: thruster setpoints to an ArduSub flight controller (pymavlink; UDP, TCP or
-serial), which owns the ESCs. One I/O thread per sink sends the latest setpoints (at once on
-``write`` and again every 1/``command_rate`` s), our HEARTBEAT, and parses what comes back.
+"""MAVLink output sink: the protocol adapter for an ArduSub flight controller (pymavlink; UDP,
+TCP or serial), which owns the ESCs.
 
-Outputs (``MavlinkLink.output``; ``ThrusterChannel.index`` = servo output as labelled on the board):
+The safety rules are :class:`~marine_sim.backends.sink_core.GuardedSink`'s (arm gate, stale /
+link-loss / exception neutral, shaping in fractions of full scale, back-off, health keys); the
+far end has arming, so link loss, an exception or an autopilot that reports itself disarmed
+drop our arm too (re-arming is explicit). This module opens the connection, encodes one frame
+in the configured output form, sends our HEARTBEAT and reads what comes back. The link is up
+while the autopilot's HEARTBEAT is younger than ``link_timeout``.
 
-* ``motor_test``: MAV_CMD_DO_MOTOR_TEST per thruster and period (param1 motor = index,
-  param2 1 = PWM, param3 pulse [us], param4 0.5 s timeout, param5 0 = one motor, param6 2 =
-  MOTOR_TEST_ORDER_BOARD). ArduSub accepts it only while armed and ends the test (and disarms)
-  after a 500 ms refresh gap, so command_rate must be >= 4 Hz. Bench bring-up, not closed loop.
-* ``rc_override``: RC_CHANNELS_OVERRIDE with the pulse on channel ``index`` (other channels
-  1-8 UINT16_MAX = ignore, 9-18 0 = ignore). Per-thruster only with SERVOn_FUNCTION = RCINn
-  passthrough, which bypasses ArduSub's mixer and failsafes: benches only.
-* ``manual_control``: the wrench-level path through ArduSub's own mixer (its stabilisation and
-  failsafes stay in charge). ``write(setpoints)`` sends the body wrench B f of the setpoints'
-  thrusts, normalised per axis by :func:`~marine_sim.backends.mavlink_wire.stick_full_scale`
-  (so ``cmd_wrench`` reaches the mixer as allocated for the simulated hull);
-  :meth:`MavlinkSink.write_wrench` takes a normalised wrench directly. The thrusters listed in
-  the hardware file are not addressed one by one.
+Outputs (``MavlinkLink.output``; each thruster's ``servo`` = the SERVOn output, 1-based, as
+SERVO_OUTPUT_RAW numbers it):
 
-PX4 is not an output side for this sink: its commander handles MAV_CMD_DO_MOTOR_TEST (percent
-throttle only) and MAV_CMD_ACTUATOR_TEST (310, value -1..1 with a timeout) only while
-*disarmed* and with COM_MOT_TEST_EN set (PX4 1.13+ sources, not exercised here), i.e. test
-spins, never thrust under control; use the PX4 HIL/offboard paths instead.
+* ``motor_test``: MAV_CMD_DO_MOTOR_TEST per thruster and period with param1 = servo - 1
+  (ArduSub passes param1 unchanged to ``AP_MotorsMatrix::output_test_num``: a 0-based motor
+  index; motor n drives SERVOn under the default SERVOn_FUNCTION), param2 1 = PWM, param3
+  pulse [us], param4 0.5 s, param6 2 = board order. Sent only while armed (ArduSub refuses it
+  disarmed and then locks motor tests out for 2 s); ArduSub ends the test after a 500 ms
+  refresh gap by disarming its motors behind its arming state (later ARMs are ACKed but
+  nothing spins until a reboot), so the sink disarms explicitly, and waits for the ACK, before
+  it stops refreshing. Neutral MANUAL_CONTROL rides along to feed the pilot-input failsafe
+  (FS_PILOT_INPUT disarms FS_PILOT_TIMEOUT s after the last one on real hardware).
+* ``rc_override``: RC_CHANNELS_OVERRIDE with the pulse on channel ``servo`` (SERVOn_FUNCTION =
+  RCINn passthrough: benches only). ArduSub counts only MANUAL_CONTROL as pilot input, which
+  would overwrite RC 1-10: the failsafe parameters are read and shown in health().
+* ``manual_control``: through ArduSub's own mixer (stabilisation and failsafes stay in
+  charge). The pulses the simulated hull's allocation asks for are solved into sticks by
+  inverting ArduSub's pilot chain (:class:`~marine_sim.backends.mavlink_wire.PilotChain`) with
+  the gains read from the autopilot (PARAM_REQUEST_READ): until they are read, arming is
+  refused and the sticks are neutral; what the mixer cannot produce is in health().
 
-Safety: starts disarmed; ``arm(True)`` sends MAV_CMD_COMPONENT_ARM_DISARM and waits for its
-COMMAND_ACK. Neutral (1500 us, zero stick) is sent while disarmed, for setpoints older than
-``stale_timeout``, after ``neutral()`` until the next write, and on close. No autopilot
-HEARTBEAT for ``link_timeout`` = link lost: neutral, ``ok`` false, **our arm is dropped** (the
-autopilot may have disarmed in a failsafe; re-arm explicitly) and the link is reopened with
-back-off. An autopilot HEARTBEAT without SAFETY_ARMED after our arm, or any exception in the
-I/O path, also disarms. Corrupt frames are counted (``bad_frames``) and never raise. We send
-MAVLink 2 (ardupilotmega dialect) and parse 1 and 2.
+PX4 is not an output side for this sink: its commander handles motor / actuator tests only
+while *disarmed* (test spins, never thrust under control); use the PX4 HIL/offboard paths.
 """
 from __future__ import annotations
 
 import math
 import select
-import socket
 import threading
 import time
 
 import numpy as np
 from pymavlink.dialects.v20 import ardupilotmega as mav2
 
-from marine_sim.actuation.sink import OutputSink, Setpoints, ThrusterReport
+from marine_sim.backends import mavlink_wire as wire
 from marine_sim.backends.hardware import HardwareConfig
 from marine_sim.backends.mavlink_io import open_connection, output_messages, receive
-from marine_sim.backends.mavlink_wire import (NEUTRAL_US, manual_control_axes, shape_pulse,
-                                              sink_channels, stick_full_scale, stick_wrench)
+from marine_sim.backends.sink_core import LOG, GuardedSink
 from marine_sim.errors import MarineSimError
 
 ARM_ACK_TIMEOUT_S = 2.0
-BACKOFF_S = (0.5, 8.0)         # first and longest wait between reopen attempts
+DISARM_ACK_TIMEOUT_S = 1.5
+CLOSE_DRAIN_S = 0.2            # read on after the DISARM's ACK so the close is no TCP reset
+PARAM_RETRY_S = 1.0
 _SAFETY_ARMED = mav2.MAV_MODE_FLAG_SAFETY_ARMED
 _SERVO_OUTPUT_RAW_ID = mav2.MAVLINK_MSG_ID_SERVO_OUTPUT_RAW
 SERVO_REPORT_INTERVAL_US = 100_000   # 10 Hz read-back of the autopilot's outputs
+NEUTRAL_STICKS = (0, 0, 500, 0)
+ACCEPTED = "MAV_RESULT_ACCEPTED"
 
 
-class MavlinkSink(OutputSink):
+class MavlinkSink(GuardedSink):
     """OutputSink for an ArduSub autopilot (see the module docstring)."""
 
     name = "mavlink"
+    far_end_arming = True
 
     def __init__(self, hw: HardwareConfig, vehicle):
-        names = tuple(vehicle.actuators.thruster_names)
-        super().__init__(names)
         if hw.mavlink is None:
             raise MarineSimError(f"{hw.source}: mavlink: section missing for backend mavlink")
-        self.hw, self.link = hw, hw.mavlink
-        # (vehicle-file index, channel) of every thruster the rig drives
-        self._channels = sink_channels(hw, names, vehicle.name)
-        self.input_kind = "wrench" if self.link.output == "manual_control" else "setpoints"
-        if self.input_kind == "wrench":
-            act = vehicle.actuators
-            self._b, self._full_scale = act.configuration_matrix, stick_full_scale(act)
-        self._period = 1.0 / hw.command_rate
-        self._lock = threading.RLock()             # state shared with the I/O thread
+        names = tuple(vehicle.actuators.thruster_names)
+        missing = [c.name for c in hw.thrusters if c.name not in names]
+        if missing:
+            raise MarineSimError(f"{hw.source}: thrusters {missing}: not thrusters of vehicle "
+                                 f"{vehicle.name} ({', '.join(names)})")
+        super().__init__(hw, vehicle, sorted(hw.thrusters, key=lambda c: names.index(c.name)))
+        self.link = hw.mavlink
+        self.protocol = f"mavlink {self.link.output}"
+        self.servos = [c.index for c in self.channels]
         self._send_lock = threading.Lock()         # one writer on the connection at a time
-        self._ack = threading.Condition(self._lock)
-        self._conn = self._thread = None
-        self._stop = threading.Event()
-        self._wake_r, self._wake_w = socket.socketpair()
-        self._wake_r.setblocking(False)
-        self._cmd, self._stamp, self._pending = None, -math.inf, False   # latest write, monotonic
-        self._sent = np.full(self.m, math.nan)     # last pulse [us] sent per thruster
-        self._prev = np.full(self.m, NEUTRAL_US)   # slew-limiter memory
-        self._last_out = time.monotonic()
+        self._ack = threading.Condition(self._state)
+        self._conn = None
+        self._hb_t, self._arm_t, self.autopilot_armed = -math.inf, math.inf, False
+        self._acks: dict = {}                      # command -> (result name, monotonic time)
         self._servo, self._servo_t = np.full(16, math.nan), -math.inf
-        self._hb_t, self._arm_t, self.autopilot_armed = None, math.inf, False
-        self._acks = {}                            # command -> (result name, monotonic time)
-        self._link_up, self._reopen_at, self._opened_at = False, 0.0, 0.0
-        self._backoff = BACKOFF_S[0]
-        self.counts = dict(sent=0, received=0, bad_frames=0, errors=0, link_losses=0,
-                           reopens=0, motor_test_denied=0, stream_requests=0)
-        self.last_error, self.disarm_reason, self.arm_failure = "", "start", ""
+        self._sent = np.full(len(self.channels), wire.NEUTRAL_US)
+        self._next_hb, self._was_up, self._param_t = 0.0, False, -math.inf
+        self.params: dict = {}
+        self._wanted_params = wire.FAILSAFE_PARAMS + (
+            wire.GAIN_PARAMS + tuple(f"MOT_{s}_DIRECTION" for s in self.servos)
+            if self.link.output == "manual_control" else ())
+        self.chain: wire.PilotChain | None = None
+        self.mixer_error_us = 0.0
+        self.close_disarm = ""
 
-    # ------------------------------------------------------------------ runner-facing API
-    def open(self, strict: bool = False) -> None:
-        """Start the I/O thread (it opens the connection, with back-off on failure; a bad
-        connection string is refused at once even when not ``strict``)."""
-        if self._thread is None:
-            self._thread = threading.Thread(target=self._run, name="mavlink-sink", daemon=True)
-            self._thread.start()
+    # ------------------------------------------------------------------ adapter hooks
+    def _open_link(self, reopen: bool) -> None:
+        self._conn = open_connection(self.link)
+        with self._state:
+            self._hb_t, self.autopilot_armed, self._was_up = -math.inf, False, False
 
-    @property
-    def running(self) -> bool:
-        return self._thread is not None and self._thread.is_alive()
+    def _close_link(self) -> None:
+        conn, self._conn = self._conn, None
+        if conn is not None:
+            conn.close()
 
-    def write(self, setpoints: Setpoints, t: float) -> None:
-        """Store the latest setpoints (pwm, else unit; for manual_control their normalised
-        wrench) with a monotonic stamp and wake the I/O thread, which puts them on the wire."""
-        if self.input_kind == "wrench":
-            self._store(manual_control_axes(stick_wrench(self._b, setpoints.thrust,
-                                                         self._full_scale))
-                        if setpoints.armed else None)
+    def _last_heard(self) -> float:
+        return self._hb_t
+
+    def _frames(self, fractions, now: float) -> list:
+        conn = self._conn
+        if conn is None:
+            return []
+        out = self.link.output
+        pulses = np.full(len(self.channels), wire.NEUTRAL_US) if fractions is None \
+            else wire.pulses(fractions)
+        self._sent = pulses
+        if out == "manual_control":
+            sticks = NEUTRAL_STICKS
+            if fractions is not None and self.chain is not None:
+                wanted = (pulses - wire.NEUTRAL_US) / wire.FULL_SCALE_US
+                sticks, self.mixer_error_us = self.chain.sticks_for_outputs(wanted)
+                if self.mixer_error_us > 0.1 * wire.FULL_SCALE_US:
+                    self.counters["mixer_shortfalls"] += 1
+            return output_messages(conn.mav, self.link, self.servos, sticks)
+        if out == "motor_test" and not self.armed:
+            return []          # ArduSub refuses (and locks out) motor tests while disarmed
+        return output_messages(conn.mav, self.link, self.servos, pulses)
+
+    def _periodic(self, now: float) -> list:
+        conn = self._conn
+        if conn is None:
+            return []
+        mav, msgs = conn.mav, []
+        if now >= self._next_hb:
+            beat = 1.0 / self.link.heartbeat_rate
+            self._next_hb = self._next_hb + beat if now - self._next_hb < beat else now + beat
+            msgs.append(mav.heartbeat_encode(mav2.MAV_TYPE_GCS, mav2.MAV_AUTOPILOT_INVALID, 0, 0,
+                                             mav2.MAV_STATE_ACTIVE))
+        up = self.link_state == "up"
+        if up and not self._was_up:
+            # SERVO_OUTPUT_RAW is our read-back: ask for it rather than hope it streams
+            msgs.append(self._command_msg(mav, mav2.MAV_CMD_SET_MESSAGE_INTERVAL,
+                                          float(_SERVO_OUTPUT_RAW_ID),
+                                          float(SERVO_REPORT_INTERVAL_US)))
+            self.counters["stream_requests"] += 1
+        self._was_up = up
+        missing = [p for p in self._wanted_params if p not in self.params]
+        if up and missing and now - self._param_t >= PARAM_RETRY_S:
+            self._param_t = now
+            msgs += [mav.param_request_read_encode(self.link.target_system,
+                                                   self.link.target_component,
+                                                   p.encode(), -1) for p in missing]
+        if self.link.output == "motor_test" and self.armed:
+            msgs += output_messages(mav, _manual(self.link), (), NEUTRAL_STICKS)
+        return msgs
+
+    def _transmit(self, msgs) -> None:
+        with self._send_lock:
+            conn = self._conn
+            if conn is None:
+                raise ConnectionError("connection closed")
+            for msg in msgs:
+                conn.mav.send(msg)
+                self.counters["tx_frames"] += 1
+
+    def _receive(self, timeout: float) -> None:
+        conn = self._conn
+        fd = getattr(conn, "fd", None)
+        if conn is None or fd is None:
+            time.sleep(timeout)
             return
-        cmd = (np.asarray(setpoints.pwm, dtype=float).reshape(self.m).copy(),
-               np.asarray(setpoints.unit, dtype=float).reshape(self.m).copy())
-        self._store(cmd if setpoints.armed else None)
+        select.select([fd], [], [], timeout)
+        for msg in receive(conn, self.counters):
+            self._handle(msg, time.monotonic())
 
-    def write_wrench(self, unit_wrench6, t: float) -> None:
-        """Output manual_control: a normalised body wrench (X, Y, Z, K, M, N) in [-1, 1], FRD,
-        sent as MANUAL_CONTROL through ArduSub's mixer (see :func:`manual_control_axes`)."""
-        if self.input_kind != "wrench":
-            raise MarineSimError(f"write_wrench() needs mavlink output manual_control, this sink "
-                                 f"is configured for {self.link.output}")
-        self._store(manual_control_axes(unit_wrench6))
+    def _far_end_arm(self, on: bool) -> str:
+        if on and self.link.output == "manual_control" and self.chain is None:
+            missing = [p for p in self._wanted_params if p not in self.params]
+            return f"autopilot parameters not read yet: {', '.join(missing)}"
+        result = self._command(mav2.MAV_CMD_COMPONENT_ARM_DISARM, 1.0 if on else 0.0,
+                               ARM_ACK_TIMEOUT_S if on else DISARM_ACK_TIMEOUT_S)
+        if on:
+            if result == ACCEPTED:
+                self._arm_t = time.monotonic()
+                return ""
+            return result
+        self.close_disarm = result
+        if result != ACCEPTED:
+            self._incident("disarm", f"DISARM not acknowledged by the autopilot ({result}): "
+                           "check it is disarmed")
+        return ""
 
-    def _store(self, cmd) -> None:
-        with self._lock:
-            self._cmd, self._stamp, self._pending = cmd, time.monotonic(), True
-        try:
-            self._wake_w.send(b"\0")
-        except OSError:
-            pass                                   # wake buffer full: a wake is pending anyway
-
-    def neutral(self) -> None:
-        """Neutral on the wire now; the stored setpoints are dropped until the next write."""
-        with self._lock:
-            self._cmd, self._stamp = None, -math.inf
-        self._send_frame(force=True)
-
-    def arm(self, on: bool) -> None:
-        """Arm: COMMAND_LONG ARM_DISARM(1), wait for ACCEPTED (failure in health()); disarm:
-        neutral at once, then ARM_DISARM(0)."""
-        if not on:
-            with self._lock:
-                self.armed, self.disarm_reason, self.arm_failure = False, "arm(False)", ""
-            self.neutral()
-            self._command(mav2.MAV_CMD_COMPONENT_ARM_DISARM, 0.0, wait=0.5)
+    def _before_close(self) -> None:
+        if self._conn is None or not math.isfinite(self._hb_t):
             return
-        if not self._link_up:
-            self.arm_failure = "no autopilot heartbeat"
-            return
-        result = self._command(mav2.MAV_CMD_COMPONENT_ARM_DISARM, 1.0, wait=ARM_ACK_TIMEOUT_S)
-        with self._lock:
-            if result == "MAV_RESULT_ACCEPTED":
-                self.armed, self.arm_failure, self._arm_t = True, "", time.monotonic()
-            else:
-                self.arm_failure = result
-        self._prev[:] = NEUTRAL_US
+        self._far_end_arm(False)
+        if self.close_disarm != ACCEPTED:
+            LOG.warning("mavlink sink: closing without an acknowledged DISARM (%s)",
+                        self.close_disarm)
+        time.sleep(CLOSE_DRAIN_S)
 
-    def close(self) -> None:
-        """Stop the thread, neutral + disarm on the wire, release the link (idempotent)."""
-        self._stop.set()
-        self._store(None)
-        if self._thread is not None:
-            self._thread.join(timeout=2.0)
-        with self._lock:
-            self.armed, self.disarm_reason = False, "close"
-        if self._conn is not None:
-            self._send_frame(force=True)
-            self._command(mav2.MAV_CMD_COMPONENT_ARM_DISARM, 0.0, wait=0.0)
-            self._drop_conn()
-        for s in (self._wake_r, self._wake_w):
-            s.close()
-
-    def local_address(self):
-        """(host, port) our socket is bound to (UDP/TCP), else None."""
-        try:
-            return self._conn.port.getsockname()
-        except (OSError, AttributeError):
-            return None
-
-    def servo_outputs(self) -> dict:
-        """{thruster: (sent [us], SERVO_OUTPUT_RAW of its channel [us], age [s])}; NaN/inf when
-        nothing was sent or reported."""
-        with self._lock:
-            return self._servo_outputs()
-
-    def _servo_outputs(self) -> dict:
-        age = time.monotonic() - self._servo_t
-        return {self.thruster_names[i]: (float(self._sent[i]),
-                                         float(self._servo[c.index - 1]) if c.index <= 16 else math.nan,
-                                         age) for i, c in self._channels}
-
-    def read(self) -> ThrusterReport:
-        """No ESC telemetry over this path: only the age of the servo read-back per thruster."""
-        rep = ThrusterReport.empty(self.m)
-        for i, _c in self._channels:
-            rep.age[i] = time.monotonic() - self._servo_t
-        return rep
-
-    def health(self) -> dict:
-        with self._lock:                           # the I/O thread updates acks and counts
-            return self._health(time.monotonic())
-
-    def _health(self, now: float) -> dict:
-        h = {"ok": str(self._link_up and not self.arm_failure).lower(),
-             "link": "up" if self._link_up else "lost", "output": self.link.output,
-             "armed": str(self.armed).lower(), "autopilot_armed": str(self.autopilot_armed).lower(),
-             "heartbeat_age_s": "inf" if self._hb_t is None else f"{now - self._hb_t:.3f}",
-             "disarm_reason": self.disarm_reason, "arm_failure": self.arm_failure,
-             "last_error": self.last_error}
-        h.update({k: str(v) for k, v in self.counts.items()})
+    def _extra_health(self) -> dict:
+        now = time.monotonic()
+        h = {"autopilot_armed": str(self.autopilot_armed).lower(),
+             "heartbeat_age_s": "inf" if not math.isfinite(self._hb_t)
+             else f"{now - self._hb_t:.3f}", "close_disarm": self.close_disarm}
         h.update({f"ack.{k}": v[0] for k, v in self._acks.items()})
-        for name, (sent, out, age) in self.servo_outputs().items():
+        h.update({f"param.{k}": f"{v:g}" for k, v in self.params.items()})
+        if self.link.output == "manual_control":
+            h["mixer_error_us"] = f"{self.mixer_error_us:.1f}"
+            if self.chain is not None:
+                h["pilot_gain"] = f"{self.chain.scale[0]:g}"
+        if "FS_PILOT_INPUT" in self.params:
+            h["pilot_input_failsafe"] = (
+                "off" if self.params["FS_PILOT_INPUT"] == 0 else
+                f"on: disarms {self.params.get('FS_PILOT_TIMEOUT', math.nan):g} s after the "
+                "last MANUAL_CONTROL" + (" (fed with neutral sticks)"
+                                         if self.link.output != "rc_override" else
+                                         " (rc_override does not feed it)"))
+        for name, (sent, out, age) in self._servo_outputs(now).items():
             h[f"servo.{name}"] = f"sent {sent:.0f} us, reported {out:.0f} us ({age:.2f} s ago)"
         return h
 
-    # ------------------------------------------------------------------ I/O thread
-    def _run(self) -> None:
-        next_hb = next_out = 0.0
-        while not self._stop.is_set():
-            try:
-                now = time.monotonic()
-                if self._conn is None:
-                    if now < self._reopen_at or not self._open_conn():
-                        self._stop.wait(min(0.05, max(0.0, self._reopen_at - now)))
-                        continue
-                self._drain()
-                now = time.monotonic()
-                self._check_link(now)
-                if now >= next_hb:
-                    self._heartbeat()
-                    beat = 1.0 / self.link.heartbeat_rate
-                    next_hb = next_hb + beat if now - next_hb < beat else now + beat
-                if self._pending or now >= next_out:
-                    # a write restarts the refresh clock; a refresh keeps its own cadence
-                    tick = not self._pending and now - next_out < self._period
-                    self._send_frame(force=False)
-                    next_out = next_out + self._period if tick else now + self._period
-                self._wait(min(next_hb, next_out) - time.monotonic())
-            except Exception as exc:               # noqa: BLE001 - the thread must survive
-                self._on_error(exc)
+    # ------------------------------------------------------------------ read-back
+    def servo_outputs(self) -> dict:
+        """{thruster: (sent [us], SERVO_OUTPUT_RAW of its servo [us], age [s])}; NaN/inf when
+        nothing was sent or reported."""
+        with self._state:
+            return self._servo_outputs(time.monotonic())
 
-    def _on_error(self, exc: Exception) -> None:
-        with self._lock:
-            self.counts["errors"] += 1
-            self.last_error = f"{type(exc).__name__}: {exc}"
-            self.armed, self.disarm_reason = False, f"exception: {self.last_error}"
-        try:
-            self._send_frame(force=True)
-        except Exception:                          # noqa: BLE001
-            pass
-        if isinstance(exc, OSError):
-            self._drop_conn(reopen_later=True)
-        self._stop.wait(self._period)
+    def _servo_outputs(self, now: float) -> dict:
+        return {c.name: (float(self._sent[k]), float(self._servo[c.index - 1])
+                         if c.index <= 16 else math.nan, now - self._servo_t)
+                for k, c in enumerate(self.channels)}
 
-    def _open_conn(self) -> bool:
-        try:
-            conn = open_connection(self.link)
-        except Exception as exc:                   # noqa: BLE001 - refused, no device, ...
-            self.last_error = f"open {self.link.connection}: {exc}"
-            self._backoff_reopen()
-            return False
-        self._conn, self._opened_at = conn, time.monotonic()
-        return True
+    def servo_reading(self) -> tuple:
+        """(SERVO_OUTPUT_RAW servo1..16 [us], age [s]) as last reported."""
+        with self._state:
+            return self._servo.copy(), time.monotonic() - self._servo_t
 
-    def _drop_conn(self, reopen_later: bool = False) -> None:
-        conn, self._conn = self._conn, None
-        if conn is not None:
-            try:
-                conn.close()
-            except Exception:                      # noqa: BLE001
-                pass
-        if reopen_later:
-            self.counts["reopens"] += 1
-            self._backoff_reopen()
+    def read(self):
+        """No ESC telemetry over this path: only the age of the servo read-back per thruster."""
+        rep = super().read()
+        rep.age[self.slots] = time.monotonic() - self._servo_t
+        return rep
 
-    def _backoff_reopen(self) -> None:
-        self._reopen_at = time.monotonic() + self._backoff
-        self._backoff = min(BACKOFF_S[1], 2 * self._backoff)
-
-    def _wait(self, timeout: float) -> None:
-        fd = getattr(self._conn, "fd", None)
-        if timeout > 0:
-            select.select([self._wake_r] + ([fd] if fd is not None else []), [], [], timeout)
-        try:
-            while self._wake_r.recv(4096):
-                pass
-        except (BlockingIOError, OSError):
-            pass
-
-    def _drain(self) -> None:
-        for msg in receive(self._conn, self.counts):
-            self._handle(msg)
-
-    def _handle(self, msg) -> None:
+    # ------------------------------------------------------------------ messages in
+    def _handle(self, msg, now: float) -> None:
         kind = msg.get_type()
         if kind == "BAD_DATA":
-            self.counts["bad_frames"] += 1
+            self.counters["rx_malformed"] += 1
             return
-        self.counts["received"] += 1
+        self.counters["rx_frames"] += 1
         if msg.get_srcSystem() != self.link.target_system:
             return
-        now = time.monotonic()
-        with self._lock:
+        with self._state:
             if kind == "HEARTBEAT" and msg.get_srcComponent() == self.link.target_component \
                     and msg.type != mav2.MAV_TYPE_GCS:
                 self._hb_t = now
@@ -320,78 +268,47 @@ class MavlinkSink(OutputSink):
                 name = mav2.enums["MAV_RESULT"].get(msg.result)
                 self._acks[msg.command] = (name.name if name else str(msg.result), now)
                 if msg.command == mav2.MAV_CMD_DO_MOTOR_TEST and msg.result != 0:
-                    self.counts["motor_test_denied"] += 1
+                    self.counters["motor_test_denied"] += 1
                 self._ack.notify_all()
+            elif kind == "PARAM_VALUE":
+                pid = msg.param_id.decode() if isinstance(msg.param_id, bytes) else msg.param_id
+                if pid in self._wanted_params and math.isfinite(msg.param_value):
+                    self.params[pid] = float(msg.param_value)
+                    self._update_chain()
 
-    def _check_link(self, now: float) -> None:
-        up = self._hb_t is not None and now - self._hb_t <= self.hw.link_timeout
-        if self._link_up and not up:
-            with self._lock:
-                self.counts["link_losses"] += 1
-                self.armed, self.disarm_reason = False, "link lost"
-            self._send_frame(force=True)
-        if up and not self._link_up:
-            # SERVO_OUTPUT_RAW is our read-back: ask for it rather than hope it streams
-            self._command(mav2.MAV_CMD_SET_MESSAGE_INTERVAL, float(_SERVO_OUTPUT_RAW_ID), 0.0,
-                          p2=SERVO_REPORT_INTERVAL_US)
-            self.counts["stream_requests"] += 1
-        self._link_up = up
-        if up:
-            self._backoff = BACKOFF_S[0]
-        elif self._hb_t is not None and now - max(self._hb_t, self._opened_at) > self.hw.link_timeout:
-            self._drop_conn(reopen_later=True)     # silent for link_timeout on this connection
+    def _update_chain(self) -> None:
+        if self.link.output == "manual_control" and self.chain is None \
+                and all(p in self.params for p in self._wanted_params):
+            self.chain = wire.PilotChain.from_params(self.link.frame, self.servos, self.params)
 
-    def _heartbeat(self) -> None:
-        self._send(lambda mav: mav.heartbeat_encode(mav2.MAV_TYPE_GCS, mav2.MAV_AUTOPILOT_INVALID,
-                                                    0, 0, mav2.MAV_STATE_ACTIVE))
-
-    def _send(self, encode) -> None:
-        """Send what ``encode(mav)`` builds: one message or a list."""
-        with self._send_lock:
-            conn = self._conn
-            if conn is not None:
-                out = encode(conn.mav)
-                for msg in out if isinstance(out, list) else [out]:
-                    conn.mav.send(msg)
-                    self.counts["sent"] += 1
+    # ------------------------------------------------------------------ commands
+    def _command_msg(self, mav, command: int, p1: float, p2: float = 0.0):
+        return mav.command_long_encode(self.link.target_system, self.link.target_component,
+                                       command, 0, p1, p2, 0, 0, 0, 0, 0)
 
     def _command(self, command: int, p1: float, wait: float, p2: float = 0.0) -> str:
-        """COMMAND_LONG to the autopilot; the COMMAND_ACK result name ('timeout' if none,
-        at once when ``wait`` is 0)."""
+        """COMMAND_LONG to the autopilot; the COMMAND_ACK result name ('timeout' if none)."""
         t0 = time.monotonic()
-        self._send(lambda mav: mav.command_long_encode(self.link.target_system,
-                                                       self.link.target_component, command, 0,
-                                                       p1, p2, 0, 0, 0, 0, 0))
+        conn = self._conn
+        if conn is None:
+            return "no connection"
+        try:
+            self._transmit([self._command_msg(conn.mav, command, p1, p2)])
+        except Exception as exc:  # noqa: BLE001 -- reported as the result
+            return f"send failed: {exc}"
         with self._ack:
-            ok = self._ack.wait_for(lambda: self._acks.get(command, ("", -1.0))[1] >= t0, wait) \
-                if wait > 0 else False
+            ok = self._ack.wait_for(lambda: self._acks.get(command, ("", -1.0))[1] >= t0, wait)
             return self._acks[command][0] if ok else "timeout"
 
-    def _frame(self, now: float):
-        """(pulses [us] per thruster or MANUAL_CONTROL axes, commanded?) for this instant."""
-        with self._lock:
-            live = self.armed and self._link_up and self._cmd is not None \
-                and now - self._stamp <= self.hw.stale_timeout
-            cmd, self._pending = self._cmd, False
-        if self.input_kind == "wrench":
-            return (cmd if live else (0, 0, 500, 0)), live
-        dt, self._last_out = now - self._last_out, now
-        pulses = np.full(self.m, NEUTRAL_US)
-        for i, c in self._channels:
-            pulses[i] = shape_pulse(cmd[0][i], cmd[1][i], c, self._prev[i], dt) if live \
-                else NEUTRAL_US
-        self._prev[:] = pulses
-        return pulses, live
+    def local_address(self):
+        """(host, port) our socket is bound to (UDP/TCP), else None."""
+        try:
+            return self._conn.port.getsockname()
+        except (OSError, AttributeError):
+            return None
 
-    def _send_frame(self, force: bool) -> None:
-        """Send the current frame in the configured output form; ``force`` sends neutral
-        motor tests even while disarmed (explicit neutral)."""
-        with self._lock:                           # one frame at a time (caller or I/O thread)
-            self._encode_frame(force, *self._frame(time.monotonic()))
 
-    def _encode_frame(self, force: bool, frame, live: bool) -> None:
-        if self.link.output == "motor_test" and not (live or force or self.armed):
-            return                                 # ArduSub refuses motor tests while disarmed
-        self._send(lambda mav: output_messages(mav, self.link, self._channels, frame))
-        if self.input_kind != "wrench":
-            self._sent[:] = frame
+def _manual(link):
+    """``link`` as seen by the MANUAL_CONTROL encoder (same target, manual_control form)."""
+    from dataclasses import replace
+    return replace(link, output="manual_control")
