@@ -101,6 +101,7 @@ class ArduSubPeer:
         self.pilot_failsafe = pilot_failsafe
         self.heartbeat_enabled = True
         self.refuse_arm = False
+        self.unanswered: set = set()           # parameters it does not answer for
         self.arming_armed = False              # AP_Arming's state
         self.motors_armed = False              # the motors' state (the HEARTBEAT's)
         self.motor_test = False
@@ -222,7 +223,7 @@ class ArduSubPeer:
                 self._last_pilot = now
             elif kind == "PARAM_REQUEST_READ" and msg.target_system == self.sysid:
                 name = msg.param_id.decode() if isinstance(msg.param_id, bytes) else msg.param_id
-                if name in self.params:
+                if name in self.params and name not in self.unanswered:
                     names = sorted(self.params)
                     self.conn.mav.param_value_send(name.encode(), float(self.params[name]),
                                                    mav2.MAV_PARAM_TYPE_REAL32, len(names),

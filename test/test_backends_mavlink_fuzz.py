@@ -127,13 +127,13 @@ def test_fuzzed_datagrams_never_crash_are_counted_and_stay_safe():
             assert frames, phase
             allowed = [[1500] * 8] if phase == "disarmed" else [[1500] * 8, COMMANDED]
             assert all(f in allowed for f in frames), phase
-            assert sink.running
+            assert sink.alive
         h = sink.health()
         assert sent == 2 * N_PER_PHASE
         # every datagram is corrupt and counts at least once, unless the kernel dropped it
         # (a loaded machine); measured: 11,864 of 12,000 on the development machine
-        assert int(h["bad_frames"]) >= 0.8 * sent, h["bad_frames"]
-        assert int(h["errors"]) == 0 and int(h["received"]) > 0
+        assert int(h["rx_malformed"]) >= 0.8 * sent, h["rx_malformed"]
+        assert int(h.get("exceptions", "0")) == 0 and int(h["rx_frames"]) > 0
         # nothing forged got through: the peer never sent a servo pulse outside 1300..1700
         # or a 'disarmed' heartbeat while armed, so a forged one would show here
         assert all(v in (1500, *COMMANDED) or np.isnan(v)

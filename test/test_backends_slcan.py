@@ -112,7 +112,7 @@ def test_thruster_test_subprocess_over_slcan_pty():
             if not line:
                 break
             lines.append(line)
-            if line.startswith("t ") and "link up (none)" in line:
+            if line.startswith("t ") and "link up (driving)" in line:
                 measured = float(line.split("measured")[1].split()[0])
                 if measured > 1.0:
                     spinning = True

@@ -9,6 +9,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 pytest.importorskip("rclpy")
@@ -68,16 +69,19 @@ def test_node_drives_ardusub_over_mavlink(ros, tmp_path):
 
 
 def test_node_sends_cmd_wrench_through_ardusubs_mixer(ros, tmp_path):
-    """output manual_control: cmd_wrench is allocated for the simulated hull as always, and the
-    wrench of those thrusts goes to ArduSub as MANUAL_CONTROL sticks; neutral sticks once the
-    command is stale."""
-    from marine_sim.actuators import inverse
+    """output manual_control: cmd_wrench is allocated for the simulated hull as always, and
+    the sticks are solved so that ArduSub's own gain and mixer (the peer follows the firmware)
+    put out the allocation's pulses: 30 N of surge gives the horizontals at least 0.9 of the
+    bollard allocation's pulses (not the ~1/4 of a stick scaling that ignored the pilot gain);
+    neutral sticks once the command is stale."""
+    from marine_sim.actuation.setpoints import setpoints_for_commands
+    from marine_sim.actuators.allocation import allocate
     from marine_sim.vehicle_file import load_vehicle
 
     act = load_vehicle("bluerov2_heavy").actuators
-    lo, hi = inverse.force_range(act, 0, "thrust", 0.0)
-    full_x = 4 * math.cos(math.pi / 4) * (hi - lo) / 2     # four horizontals at 45 deg
     surge = 30.0
+    bollard = setpoints_for_commands(act, allocate(act, (surge, 0, 0, 0, 0, 0)).thrust,
+                                     "thrust").pwm - NEUTRAL
     peer = ArduSubPeer().start()
     p = SimProcess("vehicle:=bluerov2_heavy", "backend:=mavlink",
                    f"hardware:={rig(tmp_path, peer.port, 'manual_control')}",
@@ -87,6 +91,11 @@ def test_node_sends_cmd_wrench_through_ardusubs_mixer(ros, tmp_path):
     def sticks():
         got = peer.messages("MANUAL_CONTROL")
         return (lambda m: (m.x, m.y, m.z, m.r))(got[-1][1]) if got else None
+
+    def horizontals_follow():
+        out = np.array(peer.servo[:4], float) - NEUTRAL
+        return bool(np.all(np.sign(out) == np.sign(bollard[:4]))
+                    and np.all(np.abs(out) >= 0.9 * np.abs(bollard[:4])))
 
     def drive(seconds, until=lambda: False):
         end = time.monotonic() + seconds
@@ -105,10 +114,9 @@ def test_node_sends_cmd_wrench_through_ardusubs_mixer(ros, tmp_path):
         assert sticks() == (0, 0, 500, 0) and not peer.armed       # disarmed: neutral sticks
         r = ros.call(SetBool, "arm", SetBool.Request(data=True))
         assert r.success, r.message + p.output()
-        drive(10.0, until=lambda: abs(sticks()[0] - 1000 * surge / full_x) <= 2)
-        x, y, z, yaw = sticks()
-        assert abs(x - 1000 * surge / full_x) <= 2 and abs(y) <= 2 and abs(z - 500) <= 2 \
-            and abs(yaw) <= 2, (x, y, z, yaw)
+        drive(10.0, until=horizontals_follow)
+        assert horizontals_follow(), (peer.servo[:8], bollard)
+        assert all(abs(v - NEUTRAL) <= 30 for v in peer.servo[4:8]), peer.servo
         wait_for(lambda: sticks() == (0, 0, 500, 0), 5, what="neutral sticks once stale")
     finally:
         ros.unsubscribe_all()

@@ -15,6 +15,12 @@ import numpy as np
 from marine_sim.actuation.sink import Setpoints
 from marine_sim.actuators import inverse
 
+# A steady speed below this fraction of the limit (0.04 rpm on a T200; thrust ~1e-10 of full)
+# is the rounding of a zero demand
+# (an allocator's 1e-15 N), not a demand: it gets exactly neutral, never the dead-zone voltage
+# with a random sign.
+IDLE_SPEED_FRACTION = 1e-5
+
 
 def neutral_setpoints(act) -> Setpoints:
     """Every thruster stopped: zeros, the ESC neutral pulse (NaN without an ESC)."""
@@ -38,6 +44,8 @@ def setpoints_for_commands(act, commands, mode: str, va=None, rho: float = 1025.
                                              "unit", "duty")}
     for i in range(m):
         force, _q, n = inverse.steady_output(act, i, cmd[i], mode, va[i], rho)
+        if abs(n) <= IDLE_SPEED_FRACTION * max(act.thrusters[i].limits.speed):
+            force, n = 0.0, 0.0
         out["thrust"][i], out["speed"][i] = force, n
         modes = act.thrusters[i].modes
         if "voltage" in modes:

@@ -4,9 +4,13 @@
 ``python -m marine_sim.backends.cli ...`` runs them without the main CLI.
 
 * ``thruster-test HARDWARE --thruster NAME (--thrust N | --rpm R | --pwm P) --duration S
-  --arm``: spins one thruster through the backward chain (``setpoints_for_commands``), prints
-  commanded vs measured speed and current every 0.5 s, and stops at neutral at the end, on
-  Ctrl-C (SIGINT) or SIGTERM. Without ``--arm`` it refuses (exit 2).
+  --arm``: spins one thruster through the backward chain (``setpoints_for_commands``), says
+  when the thruster's limits or the channel's ``max_magnitude`` clip the command, prints
+  commanded vs measured every 0.5 s, and stops at neutral at the end, on Ctrl-C (SIGINT) or
+  SIGTERM. Without ``--arm`` it refuses (exit 2). Over MAVLink it checks what the autopilot
+  did: every COMMAND_ACK accepted, the autopilot armed, SERVO_OUTPUT_RAW of the chosen output
+  at the pulse sent and every other driven output at neutral; exit 1 with a plain message
+  when any of them disagrees.
 * ``hardware-check HARDWARE``: listens for a few seconds and lists what answers (DroneCAN
   nodes and ESC indices, VESC controller ids, with their status). It sends nothing.
 """
@@ -133,21 +137,106 @@ def run_thruster_test(args) -> int:
           f"thrust {sp.thrust[index]:.2f} N, speed {sp.speed[index]:.2f} rev/s "
           f"({60 * sp.speed[index]:.0f} rpm), unit {sp.unit[index]:+.4f}, "
           f"duty {sp.duty[index]:+.4f}, current {sp.current[index]:.2f} A", flush=True)
+    for line in clipping(hw, act, index, mode, value, sp):
+        print(f"clipped: {line}", flush=True)
     sink = make_sink(hw, vehicle)
     try:
         sink.open(strict=True)
     except Exception as exc:  # noqa: BLE001 -- any interface error: one clear line
         raise MarineSimError(f"cannot open {_where(hw)}: {exc}") from None
     period = 1.0 / hw.command_rate
+    problems = []
     try:
         with _StopFlag() as stop:
             _arm_when_up(sink, hw, stop.event)
             if not stop.event.is_set():
                 _spin(sink, sp, index, args.duration, period, stop.event)
+                problems = _verify(sink, sp, args.thruster, period, stop.event) \
+                    if hw.mavlink else []
     finally:
         sink.close()
-    print("stopped: neutral sent, bus closed", flush=True)
+    closing = sink.health()
+    print("stopped: neutral sent, " + ("link closed" if hw.mavlink is None else
+                                       f"DISARM {closing.get('close_disarm') or 'not sent'}"),
+          flush=True)
+    if hw.mavlink is not None and closing.get("close_disarm") not in ("MAV_RESULT_ACCEPTED",):
+        problems.append(f"the closing DISARM was not acknowledged "
+                        f"({closing.get('close_disarm') or 'not sent'}): check the autopilot")
+    if problems:
+        print("thruster-test FAILED: " + "; ".join(problems), file=sys.stderr, flush=True)
+        return 1
     return 0
+
+
+def clipping(hw, act, index, mode, value, sp) -> list:
+    """Why what goes on the wire is less than asked: the thruster's own limits (the backward
+    chain saturates at its speed / voltage / pulse range) and the channel's max_magnitude."""
+    from marine_sim.backends.sink_core import wire_fractions
+
+    out = []
+    got = {"thrust": sp.thrust[index], "rpm": 60.0 * sp.speed[index], "pwm": sp.pwm[index]}[mode]
+    unit = {"thrust": "N", "rpm": "rpm", "pwm": "us"}[mode]
+    if math.isfinite(got) and abs(got - value) > 1e-6 * max(1.0, abs(value)):
+        out.append(f"asked {value:g} {unit}, the thruster's limits give {got:.4g} {unit}")
+    k = next(k for k, ch in enumerate(hw.thrusters) if ch.name == act.thruster_names[index])
+    ch = hw.thrusters[k]
+    f = float(wire_fractions(sp, [ch], [index])[0])
+    if math.isfinite(f) and abs(f) > ch.max_magnitude:
+        out.append(f"{ch.name}.max_magnitude {ch.max_magnitude:g} limits the wire to "
+                   f"{ch.max_magnitude:g} of full scale ({_full_scale_text(ch)}); the chain "
+                   f"asks {abs(f):.3f}")
+    return out
+
+
+def _full_scale_text(ch) -> str:
+    if ch.command == "rpm":
+        return f"{ch.max_magnitude * ch.full_scale:.0f} rpm"
+    if ch.command == "pwm":
+        return f"1500 +- {400 * ch.max_magnitude:.0f} us"
+    if ch.command == "current":
+        return f"{ch.max_magnitude * ch.full_scale:.3g} A"
+    return f"{ch.command} {ch.max_magnitude:g}"
+
+
+READBACK_TOLERANCE_US = 5.0
+READBACK_WAIT = 1.0      # [s] still commanding, for the read-back to catch up (10 Hz stream)
+
+
+def _verify(sink, sp, name, period, stop) -> list:
+    """Keep commanding up to READBACK_WAIT s until the autopilot's read-back agrees; what
+    still disagrees then."""
+    end = time.monotonic() + READBACK_WAIT
+    while True:
+        problems = readback_problems(sink, name)
+        if not problems or time.monotonic() > end or stop.is_set():
+            sent, out, _age = sink.servo_outputs()[name]
+            print(f"read-back: {name} sent {sent:.0f} us, autopilot reports {out:.0f} us",
+                  flush=True)
+            return problems
+        sink.write(sp, 0.0)
+        stop.wait(period)
+
+
+def readback_problems(sink, name: str) -> list:
+    """What the autopilot did that disagrees with what was sent: refused commands, not armed,
+    the chosen output not at its pulse or another driven output not at neutral."""
+    h, problems = sink.health(), []
+    if int(h.get("motor_test_denied", "0")):
+        problems.append(f"the autopilot refused {h['motor_test_denied']} motor tests "
+                        f"(COMMAND_ACK {h.get('ack.209')})")
+    if h.get("autopilot_armed") != "true":
+        problems.append("the autopilot does not report itself armed (HEARTBEAT)")
+    outputs = sink.servo_outputs()
+    for other, (sent, out, age) in outputs.items():
+        servo = next(c.index for c in sink.channels if c.name == other)
+        target = sent if other == name else 1500.0
+        if not math.isfinite(out) or age > 1.0:
+            problems.append(f"no SERVO_OUTPUT_RAW read-back of SERVO{servo} ({other})")
+            break
+        if abs(out - target) > READBACK_TOLERANCE_US:
+            what = "sent" if other == name else "should be neutral"
+            problems.append(f"SERVO{servo} ({other}) reports {out:.0f} us, {what} {target:.0f} us")
+    return problems
 
 
 def _arm_when_up(sink, hw, stop) -> None:
@@ -167,11 +256,9 @@ def _arm_when_up(sink, hw, stop) -> None:
 
 
 def _state(health: dict) -> str:
-    """Why the wire is neutral (CAN: ``neutral_reason``, "none" while driving) or whether the
-    autopilot is armed (MAVLink)."""
-    if "neutral_reason" in health:
-        return health["neutral_reason"]
-    return "armed" if health.get("armed") == "true" else f"disarmed: {health.get('disarm_reason')}"
+    """Why the wire is neutral ("driving" when it is not)."""
+    reason = health.get("neutral_reason", "")
+    return "driving" if reason == "none" else f"neutral: {reason}"
 
 
 def _brief(health: dict) -> str:
@@ -189,12 +276,20 @@ def _spin(sink, sp, index, duration, period, stop) -> None:
         sink.write(sp, now - t0)
         if now >= next_print:
             next_print += TELEMETRY_PERIOD
-            r, h = sink.read(), sink.health()
-            print(f"t {now - t0:5.2f} s  cmd {sp.speed[index]:7.2f} rev/s  measured "
-                  f"{r.speed[index]:7.2f} rev/s  current {r.current[index]:6.2f} A  age "
-                  f"{min(r.age[index], 99.0):5.3f} s  link {h['link']} ({_state(h)})",
-                  flush=True)
+            print(f"t {now - t0:5.2f} s  {_telemetry(sink, sp, index)}", flush=True)
         stop.wait(period)
+
+
+def _telemetry(sink, sp, index) -> str:
+    h, name = sink.health(), sink.thruster_names[index]
+    if hasattr(sink, "servo_outputs"):       # MAVLink: the autopilot's read-back, not speed
+        sent, out, age = sink.servo_outputs()[name]
+        return (f"sent {sent:6.0f} us  reported {out:6.0f} us ({min(age, 99.0):5.3f} s ago)  "
+                f"link {h['link']} ({_state(h)}, autopilot armed {h.get('autopilot_armed')})")
+    r = sink.read()
+    return (f"cmd {sp.speed[index]:7.2f} rev/s  measured {r.speed[index]:7.2f} rev/s  current "
+            f"{r.current[index]:6.2f} A  age {min(r.age[index], 99.0):5.3f} s  link "
+            f"{h['link']} ({_state(h)})")
 
 
 def run_hardware_check(args) -> int:

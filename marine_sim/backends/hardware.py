@@ -180,6 +180,12 @@ def parse_hardware(raw: Any, source: str, base_dir: Path | None = None) -> Hardw
     thrusters = _parse_thrusters(raw["thrusters"], source, vehicle, protocol,
                                  rc_override=mav_link is not None
                                  and mav_link.output == "rc_override")
+    if mav_link is not None and mav_link.output == "manual_control":
+        flipped = [k for k, ch in enumerate(thrusters) if ch.reversed]
+        if flipped:
+            raise VehicleFileError(source, f"thrusters[{flipped[0]}].reversed", "output "
+                                   "manual_control goes through ArduSub's mixer: set the "
+                                   "motor's MOT_n_DIRECTION on the autopilot instead")
     if mav_link is not None and mav_link.output == "motor_test" and rate < 4.0:
         raise VehicleFileError(source, "command_rate", "motor_test must refresh faster than "
                                f"ArduSub's 500 ms motor-test gap: >= 4 Hz, got {rate:g}")

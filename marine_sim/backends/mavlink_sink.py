@@ -120,7 +120,8 @@ class MavlinkSink(GuardedSink):
             if fractions is not None and self.chain is not None:
                 wanted = (pulses - wire.NEUTRAL_US) / wire.FULL_SCALE_US
                 sticks, self.mixer_error_us = self.chain.sticks_for_outputs(wanted)
-                if self.mixer_error_us > 0.1 * wire.FULL_SCALE_US:
+                # the target of the inversion: within 10 % (+2 us) of the largest pulse asked
+                if self.mixer_error_us > 0.1 * wire.FULL_SCALE_US * np.max(np.abs(wanted)) + 2:
                     self.counters["mixer_shortfalls"] += 1
             return output_messages(conn.mav, self.link, self.servos, sticks)
         if out == "motor_test" and not self.armed:

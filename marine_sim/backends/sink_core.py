@@ -267,8 +267,6 @@ class GuardedSink(OutputSink):
         (e.g. an acknowledged disarm), then release the link (idempotent)."""
         if not self._threads and not self.link_open:
             return
-        with self._state:
-            self.armed, self.disarm_reason = False, "close"
         self._stop.set()
         with self._cond:
             self._cond.notify()
@@ -276,9 +274,13 @@ class GuardedSink(OutputSink):
         for t in out:
             t.join(timeout=2.0)
         if self.link_open:
+            # still armed here, so an armed-only form (ArduSub motor tests) goes to neutral too
             for _ in range(CLOSE_NEUTRAL_REPEATS):
                 self._send_neutral(time.monotonic())
                 time.sleep(min(self.period, 0.005))
+        with self._state:
+            self.armed, self.disarm_reason = False, "close"
+        if self.link_open:
             try:
                 self._before_close()
             except Exception as exc:  # noqa: BLE001 -- closing must finish
@@ -311,10 +313,11 @@ class GuardedSink(OutputSink):
                 r.errors[slot] = errors
             self._seen[slot] = now
 
-    def _incident(self, key: str, text: str) -> None:
-        """Remember ``text`` as the last error and log it once (WARN) until the link is up
-        again."""
-        self.last_error = text
+    def _incident(self, key: str, text: str, cause: bool = True) -> None:
+        """Log ``text`` once (WARN) until the link is up again; ``cause``: it is also the last
+        error (a consequence, like the link loss a write error brings, is not)."""
+        if cause:
+            self.last_error = text
         if key not in self._incidents:
             self._incidents.add(key)
             LOG.warning("%s sink: %s", self.protocol, text)
@@ -461,7 +464,8 @@ class GuardedSink(OutputSink):
     def _lose_link(self, why: str) -> None:
         if self.link_state in ("up", "waiting", "reconnecting"):
             self.counters["link_losses"] += 1
-            self._incident("link", f"link lost ({why}): neutral, reopening")
+            self._incident("link", f"link lost ({why}): neutral, reopening",
+                           cause=why == "silent")
         self.link_state = "lost"
         if self.far_end_arming:
             with self._state:
