@@ -4,7 +4,6 @@ armed through the `arm` service, neutral and a failing diagnostic when the autop
 heartbeat stops."""
 from __future__ import annotations
 
-import math
 import sys
 import time
 from pathlib import Path

@@ -124,7 +124,7 @@ class MavlinkSink(GuardedSink):
                 if self.mixer_error_us > 0.1 * wire.FULL_SCALE_US * np.max(np.abs(wanted)) + 2:
                     self.counters["mixer_shortfalls"] += 1
             return output_messages(conn.mav, self.link, self.servos, sticks)
-        if out == "motor_test" and not self.armed:
+        if out == "motor_test" and not (self.armed and self.autopilot_armed):
             return []          # ArduSub refuses (and locks out) motor tests while disarmed
         return output_messages(conn.mav, self.link, self.servos, pulses)
 
@@ -182,10 +182,17 @@ class MavlinkSink(GuardedSink):
         result = self._command(mav2.MAV_CMD_COMPONENT_ARM_DISARM, 1.0 if on else 0.0,
                                ARM_ACK_TIMEOUT_S if on else DISARM_ACK_TIMEOUT_S)
         if on:
-            if result == ACCEPTED:
-                self._arm_t = time.monotonic()
-                return ""
-            return result
+            if result != ACCEPTED:
+                return result
+            # ArduSub ACKs an ARM while it boots (outputs still at 1000 us) and in its stuck
+            # state after a motor-test timeout: armed is when its HEARTBEAT says so
+            with self._ack:
+                armed = self._ack.wait_for(lambda: self.autopilot_armed, ARM_ACK_TIMEOUT_S)
+            if not armed:
+                return ("ARM acknowledged but the autopilot's HEARTBEAT does not say armed "
+                        "(still booting, or stuck after a motor-test timeout: reboot it)")
+            self._arm_t = time.monotonic()
+            return ""
         self.close_disarm = result
         if result != ACCEPTED:
             self._incident("disarm", f"DISARM not acknowledged by the autopilot ({result}): "
@@ -260,6 +267,7 @@ class MavlinkSink(GuardedSink):
                     and msg.type != mav2.MAV_TYPE_GCS:
                 self._hb_t = now
                 self.autopilot_armed = bool(msg.base_mode & _SAFETY_ARMED)
+                self._ack.notify_all()
                 if self.armed and not self.autopilot_armed and now > self._arm_t:
                     self.armed, self.disarm_reason = False, "autopilot reports disarmed"
             elif kind == "SERVO_OUTPUT_RAW" and msg.port == 0:

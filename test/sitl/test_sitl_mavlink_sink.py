@@ -1,0 +1,196 @@
+"""The MAVLink sink against a real ArduSub SITL binary (skipped unless MARINE_SIM_ARDUSUB_SITL
+points at one; ../shared/reference/sitl.md says how to build it; `make sitl-test` runs these
+in a private network namespace).
+
+ArduSub runs with a trivial JSON physics (the vehicle never moves: these tests look at what
+the autopilot puts out), its GCS port TCP 5760 is the sink's link, and SERVO_OUTPUT_RAW is the
+read-back: a motor test spins exactly the output asked, the closing DISARM lands (ArduSub is
+not left in its stuck state: a second session arms), and manual_control's sticks make the
+real mixer put out the allocation's pulses."""
+from __future__ import annotations
+
+import json
+import os
+import socket
+import struct
+import subprocess
+import threading
+import time
+
+import numpy as np
+import pytest
+
+pytest.importorskip("pymavlink")
+BINARY = os.environ.get("MARINE_SIM_ARDUSUB_SITL", "")
+DEFAULTS = os.environ.get("MARINE_SIM_ARDUSUB_DEFAULTS", "")
+pytestmark = pytest.mark.skipif(
+    not (os.access(BINARY, os.X_OK) and os.path.isfile(DEFAULTS)),
+    reason="MARINE_SIM_ARDUSUB_SITL / MARINE_SIM_ARDUSUB_DEFAULTS do not point at an ArduSub "
+           "SITL binary and its parameter file (see ../shared/reference/sitl.md)")
+
+from marine_sim.actuation.setpoints import setpoints_for_commands  # noqa: E402
+from marine_sim.actuators.allocation import allocate  # noqa: E402
+from marine_sim.backends.hardware import parse_hardware  # noqa: E402
+from marine_sim.backends.mavlink_sink import MavlinkSink  # noqa: E402
+from marine_sim.vehicle_file import load_vehicle  # noqa: E402
+
+
+class StillPhysics(threading.Thread):
+    """SITL's JSON physics peer on UDP 127.0.0.1:9002: one reply per servo packet, the
+    vehicle at rest 0.5 m down (time advancing 1/frame_rate a frame)."""
+
+    def __init__(self):
+        super().__init__(daemon=True)
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.sock.bind(("127.0.0.1", 9002))
+        self.sock.settimeout(0.2)
+        self.stop = threading.Event()
+        self.frames = 0
+
+    def run(self):
+        t = 0.0
+        while not self.stop.is_set():
+            try:
+                data, addr = self.sock.recvfrom(1024)
+            except socket.timeout:
+                continue
+            if len(data) != 40 or struct.unpack("<H", data[:2])[0] != 18458:
+                continue
+            rate = struct.unpack("<HHI", data[:8])[1]
+            t += 1.0 / max(rate, 1)
+            self.frames += 1
+            reply = {"timestamp": t, "imu": {"gyro": [0, 0, 0], "accel_body": [0, 0, -9.80665]},
+                     "position": [0, 0, 0.5], "attitude": [0, 0, 0], "velocity": [0, 0, 0]}
+            self.sock.sendto(("\n" + json.dumps(reply, separators=(",", ":")) + "\n").encode(),
+                             addr)
+
+    def close(self):
+        self.stop.set()
+        self.join(timeout=2)
+        self.sock.close()
+
+
+@pytest.fixture
+def ardusub(tmp_path):
+    """A fresh ArduSub SITL (fresh eeprom in tmp_path) with the still physics; killed on every
+    path."""
+    physics = StillPhysics()
+    physics.start()
+    proc = subprocess.Popen([BINARY, "--model", "JSON:127.0.0.1", "--home",
+                             "33.810313,-118.393867,0,185", "--defaults", DEFAULTS, "-I0"],
+                            cwd=tmp_path, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        yield physics
+    finally:
+        proc.kill()
+        proc.wait(timeout=10)
+        physics.close()
+
+
+def sink_for(output):
+    hw = parse_hardware({
+        "vehicle": "bluerov2_heavy", "backend": "mavlink", "command_rate": 10,
+        "stale_timeout": 0.5, "link_timeout": 3.0,
+        "mavlink": {"connection": "tcp:127.0.0.1:5760", "output": output},
+        "thrusters": [{"name": f"t{k}", "servo": k, "command": "pwm"} for k in range(1, 9)]},
+        "sitl-rig.yaml")
+    vehicle = load_vehicle("bluerov2_heavy")
+    return MavlinkSink(hw, vehicle), vehicle
+
+
+def wait_until(cond, timeout, step=0.1):
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if cond():
+            return True
+        time.sleep(step)
+    return cond()
+
+
+def arm_when_ready(sink, timeout=60.0):
+    """ArduSub accepts ARM once its sensors are up (a few seconds after boot)."""
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if sink.health()["link"] == "up":
+            sink.arm(True)
+            if sink.armed:
+                return
+        time.sleep(1.0)
+    raise AssertionError(f"ArduSub did not arm: {sink.health()}")
+
+
+def one_thruster(vehicle, name, pulse):
+    act = vehicle.actuators
+    cmd = [1500.0] * act.n_thrusters
+    cmd[act.thruster_names.index(name)] = pulse
+    return setpoints_for_commands(act, cmd, "pwm")
+
+
+def hold(sink, sp, seconds):
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        sink.write(sp, 0.0)
+        time.sleep(0.05)
+
+
+def test_motor_test_spins_exactly_the_asked_output_and_the_disarm_lands(ardusub):
+    sink, vehicle = sink_for("motor_test")
+    sink.open()
+    try:
+        arm_when_ready(sink)
+        for name, servo in (("t1", 1), ("t3", 3), ("t8", 8)):
+            sp = one_thruster(vehicle, name, 1600.0)
+            hold(sink, sp, 0.3)
+            want = [1600 if k == servo else 1500 for k in range(1, 9)]
+            assert wait_until(lambda: list(sink.servo_reading()[0][:8]) == want, 3.0,
+                              step=0.05), (name, sink.servo_reading(), sink.health())
+            hold(sink, sp, 0.5)
+            assert list(sink.servo_reading()[0][:8]) == want
+        h = sink.health()
+        assert h.get("motor_test_denied", "0") == "0" and h["ack.209"] == "MAV_RESULT_ACCEPTED"
+    finally:
+        sink.close()
+    assert sink.close_disarm == "MAV_RESULT_ACCEPTED"
+    # not stuck: a new session arms the motors (HEARTBEAT armed), then disarms cleanly
+    time.sleep(1.0)
+    again, _v = sink_for("rc_override")
+    again.open()
+    try:
+        arm_when_ready(again, 20.0)
+        assert wait_until(lambda: again.health()["autopilot_armed"] == "true", 5.0), \
+            again.health()
+    finally:
+        again.close()
+    assert again.close_disarm == "MAV_RESULT_ACCEPTED"
+
+
+def test_manual_control_puts_out_the_allocations_pulses(ardusub):
+    """MANUAL mode, JS_GAIN_DEFAULT and JS_THR_GAIN as the autopilot has them: 20 N of surge
+    and 25 N of heave come out within 10 % (+2 us) of the allocation's ESC pulses."""
+    sink, vehicle = sink_for("manual_control")
+    act = vehicle.actuators
+    sink.open()
+    try:
+        assert wait_until(lambda: sink.chain is not None, 60.0), sink.health()
+        arm_when_ready(sink)
+        for wrench in ((20, 0, 0, 0, 0, 0), (0, 0, 25, 0, 0, 0), (15, 0, -20, 0, 0, 0)):
+            thrust = allocate(act, wrench, dof_mask="XYZN").thrust
+            sp = setpoints_for_commands(act, thrust, "thrust")
+            want = sp.pwm - 1500
+            real = np.abs(thrust) > 0.1
+
+            def close_enough():
+                got = sink.servo_reading()[0][:8] - 1500
+                return bool(np.all(np.abs(got - want)[real]
+                                   <= 0.1 * np.abs(want)[real] + 2.0))
+            hold(sink, sp, 0.5)
+            ok = False
+            end = time.monotonic() + 3.0
+            while not ok and time.monotonic() < end:
+                hold(sink, sp, 0.1)
+                ok = close_enough()
+            assert ok, (wrench, sink.servo_reading()[0][:8], sp.pwm)
+        assert sink.health()["pilot_gain"] == "0.5"
+    finally:
+        sink.close()
+    assert sink.close_disarm == "MAV_RESULT_ACCEPTED"
