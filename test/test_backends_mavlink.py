@@ -8,6 +8,7 @@ machine is shared.
 from __future__ import annotations
 
 import math
+import re
 import sys
 import time
 from pathlib import Path
@@ -570,9 +571,9 @@ class MisbehavingPeer(ArduSubPeer):
 
 
 @pytest.mark.parametrize("mode, says", [
-    ("shift", "SERVO2 (t2) reports 1500 us, sent 1650 us"),
-    ("refuse", "refused"),
-    ("stay_disarmed", "does not report itself armed"),
+    ("shift", r"thruster-test FAILED.*SERVO2 \(t2\) reports 1500 us, sent 1650 us"),
+    ("refuse", "thruster-test FAILED.*refused"),
+    ("stay_disarmed", "arming failed.*HEARTBEAT does not say armed"),
 ])
 def test_thruster_test_fails_when_the_autopilot_did_not_do_it(tmp_path, capsys, mode, says):
     """It printed "link up (armed)" and exited 0 while its own read-back disagreed, every motor
@@ -585,7 +586,7 @@ def test_thruster_test_fails_when_the_autopilot_did_not_do_it(tmp_path, capsys, 
         assert main(["thruster-test", str(path), "--thruster", "t2", "--pwm", "1650",
                      "--duration", "0.5", "--arm"]) != 0
         err = capsys.readouterr().err
-        assert "thruster-test FAILED" in err and says in err, err
+        assert re.search(says, err) and ("FAILED" in err or "arming failed" in err), err
     finally:
         peer.stop()
 
