@@ -81,3 +81,51 @@ def test_no_cycle_and_only_ros_imports_ros():
     for u in list(graph):
         if u not in state:
             visit(u, [])
+
+
+def module_graph() -> dict:
+    """marine_sim module -> the marine_sim modules it imports (imports inside functions
+    included; ``from pkg import mod`` counts as importing ``pkg.mod``)."""
+    modules = {".".join(p.relative_to(PACKAGE.parent).with_suffix("").parts)
+               .removesuffix(".__init__"): p for p in PACKAGE.rglob("*.py")}
+    graph: dict = {}
+    for mod, path in modules.items():
+        pkg = mod if path.name == "__init__.py" else mod.rsplit(".", 1)[0]
+        for node in ast.walk(ast.parse(path.read_text())):
+            targets = []
+            if isinstance(node, ast.Import):
+                targets = [a.name for a in node.names]
+            elif isinstance(node, ast.ImportFrom):
+                base = node.module or ""
+                if node.level:
+                    base = ".".join(pkg.split(".")[: len(pkg.split(".")) - node.level + 1]
+                                    + ([base] if base else []))
+                targets = [f"{base}.{a.name}" if f"{base}.{a.name}" in modules else base
+                           for a in node.names]
+            for t in targets:
+                if t in modules and t != mod:
+                    graph.setdefault(mod, set()).add(t)
+    return graph
+
+
+def test_no_cycle_between_modules_inside_a_package():
+    """Within a package too (hardware.py and mavlink_wire.py once imported each other)."""
+    graph = module_graph()
+    state: dict = {}
+    cycles = []
+
+    def visit(u, stack):
+        state[u] = 1
+        for v in sorted(graph.get(u, ())):
+            # a package's __init__ re-exporting its modules is not a cycle with them
+            if v == u.rsplit(".", 1)[0] or u == v.rsplit(".", 1)[0]:
+                continue
+            if state.get(v) == 1:
+                cycles.append(" -> ".join(stack + [u, v]))
+            elif v not in state:
+                visit(v, stack + [u])
+        state[u] = 2
+    for u in sorted(graph):
+        if u not in state:
+            visit(u, [])
+    assert cycles == []
