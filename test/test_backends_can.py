@@ -290,6 +290,101 @@ def test_link_loss_gives_neutral_and_recovers(rig):
     assert any(v != 0 for _t, c in rig.commands(since=t_back) for v in rig.wire_of(c))
 
 
+def ours(rig, m) -> bool:
+    """A frame the sink sent (its DroneCAN node id; a VESC SET_DUTY/CURRENT/RPM)."""
+    if rig.hw.can.protocol == "dronecan":
+        return (m.arbitration_id & 0x7F) == rig.hw.can.node_id
+    return (m.arbitration_id >> 8) in (0, 1, 3)
+
+
+def test_link_loss_neutral_is_on_time(rig):
+    """Measured from the ESCs' last status frame on the wire: neutral within link_timeout (the
+    output thread wakes at the deadline; it was 0.70 s for 0.5 s, with 31 frames of thrust after
+    the last status)."""
+    sp = setpoints_for_commands(rig.act, THRUSTS, "thrust")
+    rig.sink.arm(True)
+    rig.wait_link()
+    rig.write_for(sp, 0.3)
+    rig.sim.replying = False
+    rig.write_for(sp, rig.hw.link_timeout + 0.3)
+    frames = rig.recorder.snapshot()
+    last_status = max(t for t, m in frames if not ours(rig, m))
+    after = rig.commands(since=last_status)
+    live = [t for t, c in after if any(v != 0 for v in rig.wire_of(c))]
+    first_neutral = min(t for t, c in after if all(v == 0 for v in rig.wire_of(c)))
+    assert first_neutral - last_status <= rig.hw.link_timeout + 0.005 + SLACK, \
+        first_neutral - last_status
+    assert all(t < first_neutral for t in live)
+    assert len(live) <= rig.hw.link_timeout * rig.hw.command_rate + 2, len(live)
+
+
+def test_a_write_error_sends_neutral_reopens_at_once_and_warns_once(rig, caplog):
+    """A send that fails (a stuck adapter): counted, one WARN, neutral tried on the same bus,
+    the bus reopened at once (not after python-can slcan's 2 s settling wait) and driving
+    again; the wire was silent for 2.1-2.4 s, three times right after a non-neutral frame."""
+    sp = setpoints_for_commands(rig.act, THRUSTS, "thrust")
+    rig.sink.arm(True)
+    rig.wait_link()
+    rig.write_for(sp, 0.2)
+    bus = rig.sink._bus                    # fault injection at the python-can bus
+    real_send, failures = bus.send, [1]
+
+    def failing_send(msg, timeout=None):
+        if failures[0] > 0 and not all(b == 0 for b in msg.data[:-1]):
+            failures[0] -= 1
+            raise can.CanOperationError("injected write timeout")
+        return real_send(msg, timeout=timeout)
+    bus.send = failing_send
+    t_fault = time.monotonic()
+    with caplog.at_level("WARNING", logger="marine_sim.backends"):
+        rig.write_for(sp, 1.0)
+    h = rig.sink.health()
+    assert failures[0] == 0 and h["tx_errors"] == "1" and "injected" in h["last_error"]
+    assert h["neutral_after_tx_error"] == "1" and int(h["opens"]) == 2
+    assert sum("injected" in r.getMessage() for r in caplog.records) == 1
+    cmds = rig.commands(since=t_fault)
+    gaps = np.diff([t for t, _c in cmds])
+    assert gaps.max() < 0.3, gaps.max()                   # no 2 s of silence
+    assert any(all(v == 0 for v in rig.wire_of(c)) for _t, c in cmds)
+    assert h["link"] == "up" and any(v != 0 for v in rig.wire_of(cmds[-1][1]))
+
+
+def test_slcan_reopens_without_the_settling_wait(monkeypatch):
+    """The first open of a serial adapter keeps python-can's wait (an Arduino-style adapter
+    resets on open); a reopen after a write error does not."""
+    from marine_sim.backends import can_sink
+
+    seen = []
+    monkeypatch.setattr(can_sink.can, "Bus", lambda **kw: seen.append(kw))
+    link = dronecan_hw().can
+    can_sink.open_bus(dataclasses.replace(link, interface="slcan"), reopen=False)
+    can_sink.open_bus(dataclasses.replace(link, interface="slcan"), reopen=True)
+    can_sink.open_bus(dataclasses.replace(link, interface="socketcan"), reopen=True)
+    assert "sleep_after_open" not in seen[0] and seen[1]["sleep_after_open"] == 0.0
+    assert "sleep_after_open" not in seen[2]
+
+
+def test_implausible_reports_are_dropped_and_counted(rig):
+    """A CRC-valid status with 99 A, 99 V, 999 K on a 30 A / 16 V T200 is no measurement."""
+    from marine_sim.backends.can_codec import EscStatus
+
+    rig.sim.replying = False
+    k = 0
+    status = EscStatus(esc_id=rig.hw.thrusters[k].index, source=1, rpm=600.0, current=99.0,
+                       voltage=99.0, temperature=999.0)
+    rig.sink._merge(rig.sink.slots[k], time.monotonic(), speed=10.0, current=status.current,
+                    voltage=status.voltage, temperature=status.temperature)
+    r, h = rig.sink.read(), rig.sink.health()
+    i = rig.sink.slots[k]
+    assert r.speed[i] == 10.0
+    assert math.isnan(r.current[i]) and math.isnan(r.voltage[i]) and math.isnan(r.temperature[i])
+    assert h["implausible_current"] == h["implausible_voltage"] == \
+        h["implausible_temperature"] == "1"
+    rig.sink._merge(i, time.monotonic(), current=12.0, voltage=15.8, temperature=310.0)
+    r = rig.sink.read()
+    assert (r.current[i], r.voltage[i], r.temperature[i]) == (12.0, 15.8, 310.0)
+
+
 def test_close_sends_neutral_last(rig):
     rig.sink.arm(True)
     rig.wait_link()
