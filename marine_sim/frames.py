@@ -169,6 +169,20 @@ def body_frame_names(body: str) -> tuple[str, str]:
     return body, body + "_frd"
 
 
+AUTO_PREFIX = "auto"
+
+
+def frame_prefix_for(prefix: str, namespace: str) -> str:
+    """The frame-id prefix a node publishes with: ``prefix`` as given, except ``auto`` (the
+    default), which is the node's namespace ("uris/" under /uris, "fleet/uris/" under
+    /fleet/uris, none at the root), so two simulators in two namespaces never publish the
+    same ``odom -> base_link`` on /tf."""
+    if prefix != AUTO_PREFIX:
+        return prefix
+    ns = namespace.strip("/")
+    return f"{ns}/" if ns else ""
+
+
 def frame_set(convention: str, prefix: str = "") -> FrameSet:
     """The frame ids of a convention: enu -> odom/base_link/imu_link; ned -> *_ned/*_frd."""
     if convention == "enu":

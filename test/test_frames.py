@@ -123,3 +123,13 @@ def test_frame_sets_and_wrench_frames():
         frames.frame_set("nwu")
     w = np.array([1.0, 2.0, 3.0, 4.0, 5.0, 6.0])
     assert np.allclose(frames.wrench_flu_to_frd(frames.wrench_frd_to_flu(w)), w)
+
+
+def test_frame_prefix_auto_is_the_namespace():
+    from marine_sim.frames import frame_prefix_for
+
+    assert frame_prefix_for("auto", "/") == ""
+    assert frame_prefix_for("auto", "/uris") == "uris/"
+    assert frame_prefix_for("auto", "/fleet/uris/") == "fleet/uris/"
+    assert frame_prefix_for("", "/uris") == ""                 # explicitly none
+    assert frame_prefix_for("rov1/", "/uris") == "rov1/"

@@ -27,8 +27,10 @@ def t_of(m):
 def test_ned_namespace_and_fast_clock(ros):
     # no bias random walk: at real_time_factor 0 the sim time at which the samples are taken
     # depends on wall-clock scheduling, and the bias grows as sqrt(t)
+    # frame_prefix left at auto: the namespace gives 'uris/' (two namespaced simulators never
+    # publish the same odom -> base_link on /tf)
     p = SimProcess("frame_convention:=ned", "real_time_factor:=0.0", "seed:=3",
-                   "frame_prefix:=uris/", "imu.accel_random_walk:=0.0", ns="/uris")
+                   "imu.accel_random_walk:=0.0", ns="/uris")
     try:
         odom = ros.subscribe(Odometry, "/uris/odom")
         imu = ros.subscribe(Imu, "/uris/imu/data")

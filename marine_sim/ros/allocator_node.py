@@ -35,7 +35,8 @@ SPECS = [
            choices=P.COMMAND_MODES),
     P.Spec("frame_convention", "enu", "default body frame of an unstamped wrench: enu = "
            "base_link (FLU), ned = base_link_frd (FRD)", choices=P.CONVENTIONS),
-    P.Spec("frame_prefix", "", "prefix of the frame ids (e.g. 'uris/')"),
+    P.Spec("frame_prefix", "auto", "prefix of the frame ids: 'auto' = the node's namespace, "
+           "'' = none, or e.g. 'uris/'"),
     P.Spec("per_thruster", False, "also publish thrusters/<name>/cmd (std_msgs/Float64)"),
     P.Spec("command_qos", "reliable", "QoS reliability of the cmd_wrench subscription: "
            "reliable (no command is lost; as the simulator's) | best_effort",
@@ -52,7 +53,7 @@ class AllocatorNode:
         from std_msgs.msg import Float64, Float64MultiArray
 
         from marine_sim.actuation.wrench import WrenchAllocator
-        from marine_sim.frames import frame_set
+        from marine_sim.frames import frame_prefix_for, frame_set
         from marine_sim.vehicle_file import load_vehicle
 
         self.node = rclpy.create_node("allocator", context=context)
@@ -80,7 +81,8 @@ class AllocatorNode:
             node.destroy_node()
             raise
         self.vehicle, self.act = veh, act
-        self.frames = frame_set(v["frame_convention"], v["frame_prefix"])
+        self.frames = frame_set(v["frame_convention"],
+                                frame_prefix_for(v["frame_prefix"], node.get_namespace()))
         self.alloc = WrenchAllocator(act, v["command_mode"])
         self.alloc(np.zeros(6))
         self._Float64, self._Array = Float64, Float64MultiArray

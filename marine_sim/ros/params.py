@@ -63,7 +63,9 @@ def core_specs() -> list[Spec]:
              "0 = never time out", 0.0, 3600.0, runtime=True),
         Spec("frame_convention", "enu", "enu: REP-103 frames odom (ENU) / base_link (FLU); "
              "ned: odom_ned (NED) / base_link_frd (FRD)", choices=CONVENTIONS),
-        Spec("frame_prefix", "", "prefix of every published frame id (e.g. 'uris/')"),
+        Spec("frame_prefix", "auto", "prefix of every published frame id: 'auto' = the "
+             "node's namespace ('uris/' under /uris, none at the root), '' = none, or e.g. "
+             "'uris/'"),
         Spec("current", [0.0, 0.0, 0.0], "constant water current (north, east, down) [m/s]",
              -20.0, 20.0, length=3),
         Spec("initial_pose", [0.0, 0.0, math.nan, 0.0, 0.0, 0.0], "initial pose in NED/FRD: "

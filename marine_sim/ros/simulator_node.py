@@ -43,7 +43,7 @@ class SimulatorNode:
     def _build(self):
         from std_srvs.srv import SetBool, Trigger
 
-        from marine_sim.frames import frame_set
+        from marine_sim.frames import frame_prefix_for, frame_set
         from marine_sim.ros import links
         from marine_sim.ros import params as P
         from marine_sim.ros.inputs import CommandInputs
@@ -67,7 +67,8 @@ class SimulatorNode:
             except ValueError as e:
                 raise P.ParameterError([f"`command_mode`: {e}"]) from None
         self.cfg, self.vehicle = cfg, veh
-        self.frames = frame_set(cfg.frame_convention, cfg.frame_prefix)
+        self.frames = frame_set(cfg.frame_convention,
+                                frame_prefix_for(cfg.frame_prefix, node.get_namespace()))
         sink, sink_every = links.make_sink(node, cfg, veh)
         rcfg = P.runner_config(cfg)
         if sink is not None:
