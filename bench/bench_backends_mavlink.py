@@ -35,7 +35,8 @@ RATE = 50.0
 def carries(msg, output, pulse) -> bool:
     if output == "rc_override":
         return msg.get_type() == "RC_CHANNELS_OVERRIDE" and msg.chan8_raw == pulse
-    return msg.get_type() == "COMMAND_LONG" and msg.param1 == 8 and int(msg.param3) == pulse
+    # motor_test: the 8th thruster is ArduSub motor 7 (param1 0-based = servo - 1)
+    return msg.get_type() == "COMMAND_LONG" and msg.param1 == 7 and int(msg.param3) == pulse
 
 
 def arrival(peer, output, pulse, since, timeout=0.05):

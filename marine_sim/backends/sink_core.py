@@ -404,7 +404,7 @@ class GuardedSink(OutputSink):
             self.fractions = self._prev.copy()
         if self.link_state == "lost":
             self._drop_link(reopen_in=self._backoff)
-            self._backoff = min(2 * self._backoff, BACKOFF_MAX)
+            self._backoff = min(max(BACKOFF_FIRST, 2 * self._backoff), BACKOFF_MAX)
 
     def _neutral_reason(self, sp, sp_t, now) -> str:
         if not self.armed:
@@ -444,7 +444,7 @@ class GuardedSink(OutputSink):
                 pass
         if self.link_state in ("up", "waiting", "reconnecting"):
             self._lose_link("write error")
-        self._backoff = BACKOFF_FIRST   # a write error is not the far end gone: reopen now
+        self._backoff = 0.0             # a write error is not the far end gone: reopen now
         return False
 
     def _update_link(self, now: float) -> None:
@@ -482,7 +482,7 @@ class GuardedSink(OutputSink):
             self._incident("open", f"open: {describe(exc)}")
             self.link_state = "no link"
             self._reopen_at = now + self._backoff
-            self._backoff = min(2 * self._backoff, BACKOFF_MAX)
+            self._backoff = min(max(BACKOFF_FIRST, 2 * self._backoff), BACKOFF_MAX)
             return False
         self.counters["opens"] += 1
         self._opened_at = time.monotonic()

@@ -1,0 +1,223 @@
+"""What each hardware sink puts on the wire when something goes wrong, and how fast: measured
+on the wire (a recorder on python-can's virtual bus for DroneCAN with the simulated ESCs; the
+ArduSub peer over UDP on 127.0.0.1 for MAVLink), each beside the bound it must keep (the
+hardware file's stale_timeout / link_timeout, one output period).
+
+* stale: the last write -> the first all-neutral command frame (bound stale_timeout);
+* link loss: the ESCs' last status frame (MAVLink: the autopilot's heartbeats stopped) -> the
+  first all-neutral frame (bound link_timeout);
+* write error (DroneCAN): one failing send -> the longest silence on the wire around it;
+* close: close() -> the last frame, and whether it was neutral (MAVLink: DISARM ACKed).
+Run: .venv/bin/python bench/bench_backend_faults.py [--repeats 5]
+"""
+from __future__ import annotations
+
+import argparse
+import platform
+import sys
+import time
+import uuid
+from datetime import date
+from pathlib import Path
+
+import can
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "test"))
+from mavlink_peer import ArduSubPeer  # noqa: E402
+
+from marine_sim.actuation.setpoints import setpoints_for_commands  # noqa: E402
+from marine_sim.backends import make_sink  # noqa: E402
+from marine_sim.backends.esc_sim import esc_sim_for_hardware  # noqa: E402
+from marine_sim.backends.hardware import parse_hardware  # noqa: E402
+from marine_sim.vehicle_file import load_vehicle  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from bench_backends import Recorder  # noqa: E402
+
+THRUSTS = [-20, -10, -4, 2, 4, 10, 15, 20]
+RATE, STALE, LINK = 50.0, 0.25, 0.5
+
+
+def dronecan_rig():
+    channel = f"faults-{uuid.uuid4().hex}"
+    hw = parse_hardware({"vehicle": "bluerov2_heavy", "backend": "can", "command_rate": RATE,
+                         "stale_timeout": STALE, "link_timeout": LINK,
+                         "can": {"interface": "virtual", "channel": channel},
+                         "thrusters": [{"name": f"t{i + 1}", "index": i} for i in range(8)]},
+                        "<bench dronecan>")
+    vehicle = load_vehicle(hw.vehicle_path)
+    sim = esc_sim_for_hardware(hw, can.Bus(interface="virtual", channel=channel)).start()
+    rec_bus = can.Bus(interface="virtual", channel=channel)
+    rec = Recorder()
+    notifier = can.Notifier(rec_bus, [rec], timeout=0.01)
+    sink = make_sink(hw, vehicle)
+    sink.open(strict=True)
+    sp = setpoints_for_commands(vehicle.actuators, THRUSTS, "thrust")
+    return hw, sink, sim, rec, (notifier, rec_bus), sp
+
+
+def commands(rec, hw, since):
+    """(time, neutral?) of each of our RawCommand frames (the transfer's last frame)."""
+    with rec.lock:
+        frames = [(t, m) for t, m in rec.frames if t >= since]
+    out = []
+    for t, m in frames:
+        if (m.arbitration_id >> 8) & 0xFFFF == 1030 and m.arbitration_id & 0x7F == \
+                hw.can.node_id and m.data[-1] & 0x40:
+            out.append((t, None))
+    return out, frames
+
+
+def drive(sink, sp, seconds):
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        sink.write(sp, 0.0)
+        time.sleep(1.0 / RATE)
+
+
+def neutral_after(sim, since, timeout=3.0):
+    """The time the simulated ESCs first hold all-zero commands after ``since``."""
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if sim.last_values and all(v == 0 for v in sim.last_values.values()):
+            return time.monotonic()
+        time.sleep(0.0005)
+    return float("nan")
+
+
+def dronecan_faults(repeats):
+    out = {"stale": [], "link": [], "write_gap": [], "close": []}
+    for _ in range(repeats):
+        hw, sink, sim, rec, keep, sp = dronecan_rig()
+        try:
+            sink.arm(True)
+            time.sleep(0.3)
+            drive(sink, sp, 0.3)
+            t_last = sink._latest_t
+            out["stale"].append(neutral_after(sim, t_last) - t_last)
+            drive(sink, sp, 0.3)
+            sim.replying = False
+            with rec.lock:
+                n0 = len(rec.frames)
+            t_off = time.monotonic()
+            while time.monotonic() < t_off + LINK + 0.3:
+                sink.write(sp, 0.0)
+                time.sleep(1.0 / RATE)
+            with rec.lock:
+                frames = list(rec.frames[:n0 + 10_000])
+            ours = lambda m: (m.arbitration_id & 0x7F) == hw.can.node_id   # noqa: E731
+            last_status = max(t for t, m in frames if not ours(m))
+            zero = [t for t, m in frames if ours(m) and t > last_status
+                    and (m.arbitration_id >> 8) & 0xFFFF == 1030 and m.data[-1] & 0x40
+                    and all(b == 0 for b in m.data[:-1])]
+            out["link"].append(zero[0] - last_status if zero else float("nan"))
+            sim.replying = True
+            time.sleep(0.5)
+            drive(sink, sp, 0.2)
+            bus = sink._bus
+            real, fail = bus.send, [1]
+
+            def failing(msg, timeout=None):
+                if fail[0]:
+                    fail[0] = 0
+                    raise can.CanOperationError("injected")
+                return real(msg, timeout=timeout)
+            bus.send = failing
+            t0 = time.monotonic()
+            drive(sink, sp, 0.5)
+            cmds, _f = commands(rec, hw, t0 - 0.1)
+            out["write_gap"].append(float(np.max(np.diff([t for t, _ in cmds]))))
+            t_close = time.monotonic()
+            sink.close()
+            cmds, _f = commands(rec, hw, t_close)
+            out["close"].append((cmds[-1][0] - t_close) if cmds else float("nan"))
+        finally:
+            sink.close()
+            sim.stop()
+            keep[0].stop()
+            keep[1].shutdown()
+    return out
+
+
+def mavlink_faults(repeats):
+    from marine_sim.actuation.sink import Setpoints
+    out = {"stale": [], "link": [], "close_disarm": []}
+    vehicle = load_vehicle("bluerov2_heavy")
+    for _ in range(repeats):
+        peer = ArduSubPeer().start()
+        hw = parse_hardware({"vehicle": "bluerov2_heavy", "backend": "mavlink",
+                             "command_rate": RATE, "stale_timeout": STALE,
+                             "link_timeout": LINK, "mavlink": {
+                                 "connection": f"udpout:127.0.0.1:{peer.port}",
+                                 "output": "rc_override", "heartbeat_rate": 5},
+                             "thrusters": [{"name": f"t{k}", "servo": k, "command": "pwm"}
+                                           for k in range(1, 9)]}, "<bench mavlink>")
+        sink = make_sink(hw, vehicle)
+        sink.open()
+        z = np.zeros(8)
+        sp = Setpoints(z, z, z, z, np.full(8, 1600.0), z, z, armed=True)
+        try:
+            end = time.monotonic() + 3
+            while sink.health()["link"] != "up" and time.monotonic() < end:
+                time.sleep(0.01)
+            sink.arm(True)
+            drive(sink, sp, 0.3)
+            t_last = sink._latest_t
+            end = time.monotonic() + 3
+            while peer.servo[:8] != [1500] * 8 and time.monotonic() < end:
+                time.sleep(0.0005)
+            out["stale"].append(time.monotonic() - t_last)
+            sink.arm(True)
+            drive(sink, sp, 0.3)
+            peer.heartbeat_enabled = False
+            t_off = time.monotonic()
+            while peer.servo[:8] != [1500] * 8 and time.monotonic() < t_off + 3:
+                sink.write(sp, 0.0)
+                time.sleep(0.001)
+            out["link"].append(time.monotonic() - t_off)
+            peer.heartbeat_enabled = True
+            end = time.monotonic() + 5
+            while sink.health()["link"] != "up" and time.monotonic() < end:
+                time.sleep(0.01)
+            sink.arm(True)
+            drive(sink, sp, 0.2)
+            sink.close()
+            out["close_disarm"].append(sink.close_disarm == "MAV_RESULT_ACCEPTED"
+                                       and not peer.armed)
+        finally:
+            sink.close()
+            peer.stop()
+    return out
+
+
+def ms(values):
+    v = np.array(values, float) * 1e3
+    return f"max {np.nanmax(v):6.1f} ms (median {np.nanmedian(v):6.1f})"
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser()
+    p.add_argument("--repeats", type=int, default=5)
+    a = p.parse_args(argv)
+    print(f"backend faults on {platform.node()} ({platform.processor() or platform.machine()}), "
+          f"{date.today()}, {a.repeats} repeats; bounds from the hardware file: stale_timeout "
+          f"{STALE * 1e3:.0f} ms, link_timeout {LINK * 1e3:.0f} ms, period {1e3 / RATE:.0f} ms")
+    d = dronecan_faults(a.repeats)
+    print(f"DroneCAN stale -> neutral at the ESCs   {ms(d['stale'])}   bound {STALE * 1e3:.0f} ms"
+          " + one period")
+    print(f"DroneCAN last ESC status -> neutral     {ms(d['link'])}   bound {LINK * 1e3:.0f} ms")
+    print(f"DroneCAN write error: longest silence   {ms(d['write_gap'])}   period "
+          f"{1e3 / RATE:.0f} ms")
+    print(f"DroneCAN close() -> last (neutral) frame {ms(d['close'])}")
+    m = mavlink_faults(a.repeats)
+    print(f"MAVLink stale -> all outputs 1500 us    {ms(m['stale'])}   bound {STALE * 1e3:.0f} ms"
+          " + one period")
+    print(f"MAVLink heartbeats stop -> outputs 1500 {ms(m['link'])}   bound {LINK * 1e3:.0f} ms"
+          " + one heartbeat period (200 ms)")
+    print(f"MAVLink close: DISARM acknowledged and the autopilot disarmed in "
+          f"{sum(m['close_disarm'])} of {len(m['close_disarm'])}")
+
+
+if __name__ == "__main__":
+    main()
