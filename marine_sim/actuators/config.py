@@ -62,6 +62,13 @@ show their default)::
                                       #   (default voltage when the motor takes a voltage)
           supply_voltage: <limits.voltage>   # [V]
         allocation_weight: 1.0        # > 0; larger = used less by the allocator
+        thrust_efficiency: [1.0, 1.0] # [eta+, eta-] in (0, 1] (scalar = both): the share of the
+                                      #   propeller thrust the hull receives for thrust along
+                                      #   direction (eta+) and against it (eta-), e.g. the
+                                      #   propeller-hull interaction of seed 000 pp. 75-77
+                                      #   (ROMEO: eta = 0.57 upward). Force on the hull =
+                                      #   (1 - t) eta T; forward, steady state, inverse and
+                                      #   allocation all use it
     fins:
       - name: rudder
         position: [-0.8, 0, 0]        # centre of pressure [m], FRD

@@ -5,7 +5,7 @@ The arithmetic is the kernels' own scalar helpers (:mod:`marine_sim.actuators.ke
 ``steady_output(command_for_thrust(F))`` gives back F exactly (to rounding) whenever F and the
 command are inside the thruster's limits:
 
-* force -> n: the propeller quadratic (1 - t) rho (CT n|n| + CTV |n| Va) = F solved on the
+* force -> n: the propeller quadratic (1 - t) eta rho (CT n|n| + CTV |n| Va) = F solved on the
   branch sign(n) = sign(F) (seed 000 p. 33-34; unique root there);
 * n -> voltage: dc motor at steady state, V = R (b omega + Q(n, Va))/K + K omega, plus the dead
   zone; lag/static: V = n / kv (+ dead zone);
@@ -48,16 +48,16 @@ def propeller_torque(act: ActuatorSet, i: int, n: float, va: float, rho: float =
 
 
 def force_for_speed(act: ActuatorSet, i: int, n: float, va: float, rho: float = 1025.0) -> float:
-    """Force on the hull (1 - t) T [N] at speed n."""
-    return (1.0 - act.thrusters[i].propeller.thrust_deduction) * \
-        propeller_thrust(act, i, n, va, rho)
+    """Force on the hull (1 - t) eta T [N] at speed n (eta of the thrust's direction)."""
+    return float(K.hull_force(act.thr_table, i, propeller_thrust(act, i, n, va, rho)))
 
 
 def speed_for_force(act: ActuatorSet, i: int, force: float, va: float,
                     rho: float = 1025.0) -> float:
     """n [rev/s], sign(n) = sign(force), such that the force on the hull is ``force`` [N]."""
-    k = 1.0 - act.thrusters[i].propeller.thrust_deduction
-    return float(K.speed_for_thrust(act.thr_table, i, float(force) / k, float(va), float(rho)))
+    tab = act.thr_table
+    thrust = K.thrust_for_hull_force(tab, i, float(force))
+    return float(K.speed_for_thrust(tab, i, thrust, float(va), float(rho)))
 
 
 def command_for_speed(act: ActuatorSet, i: int, n: float, mode: str, va: float = 0.0,

@@ -15,8 +15,12 @@ Thruster model, per thruster i (seed 000 pp. 33-34; seed 001 "Propulsion"):
       T = rho (D^4 a) n|n| + rho (D^3 b) |n| Va          (the bilinear form of seed 000 p. 34:
                                                            T_n|n| = rho D^4 a, T_|n|Va = -rho D^3 b)
   and the same for Q.  All four (n, Va) quadrants use these expressions.
-* force on the hull  (1 - t) T along d_i (t the thrust deduction); moment r_i x force; the
-  propeller reaction torque  -react Q d_i  (react = spin * reaction_torque_scale).
+* force on the hull  (1 - t) eta T along d_i (t the thrust deduction; eta the per-direction
+  thrust efficiency, eta+ for T >= 0 and eta- for T < 0: the propeller-hull interaction that
+  loses part of the thrust in one direction, seed 000 pp. 75-77, ROMEO's upward eta = 0.57);
+  moment r_i x force; the propeller reaction torque  -react Q d_i  (react = spin *
+  reaction_torque_scale). The propeller still makes T and Q: a thrust command of F on the
+  hull needs the speed of F / ((1 - t) eta).
 * motor (state n [rev/s]):
     dc:     J 2pi dn/dt = K i - b 2pi n - Q(n, Va),  i = sat_imax((V - K 2pi n) / R)
             (quasi-static armature, no inductance); at +-n_max a governor stops further
@@ -55,13 +59,15 @@ T_DIR, T_POS, T_REACT = _T("direction"), _T("position"), _T("reaction")
 T_CT_F, T_CTV_F, T_CT_R, T_CTV_R = _T("ct_f"), _T("ctv_f"), _T("ct_r"), _T("ctv_r")
 T_CQ_F, T_CQV_F, T_CQ_R, T_CQV_R = _T("cq_f"), _T("cqv_f"), _T("cq_r"), _T("cqv_r")
 T_WAKE, T_DEDUCT, T_MOTOR = _T("wake"), _T("deduction"), _T("motor")
+T_HULL_F, T_HULL_R = _T("hull_f"), _T("hull_r")
+T_INV_HULL_F, T_INV_HULL_R = _T("inv_hull_f"), _T("inv_hull_r")
 T_R, T_K, T_J, T_B = _T("resistance"), _T("motor_constant"), _T("inertia"), _T("friction")
 T_TC, T_KV_F, T_KV_R = _T("time_constant"), _T("kv_f"), _T("kv_r")
 T_VMAX, T_IMAX, T_NMAX_F, T_NMAX_R = _T("vmax"), _T("imax"), _T("nmax_f"), _T("nmax_r")
 T_DEADZONE = _T("dead_zone")
 T_PWM_MIN, T_PWM_MAX, T_PWM_NEUTRAL = _T("pwm_min"), _T("pwm_max"), _T("pwm_neutral")
 T_PWM_DEADBAND, T_ESC_OUT, T_ESC_SUPPLY = _T("pwm_deadband"), _T("esc_output"), _T("esc_supply")
-T_INV_R, T_INV_2PIJ, T_INV_TC, T_INV_K = _T("inv_r"), _T("inv_2pij"), _T("inv_tc"), _T("inv_k")
+T_INV_R, T_INV_2PIJ, T_INV_TC = _T("inv_r"), _T("inv_2pij"), _T("inv_tc")
 NT = THRUSTER_LAYOUT.size
 
 # the fin table's columns live with the fin kernels (the only ones that read them)
@@ -131,6 +137,24 @@ def speed_for_thrust(tab, i, thrust, va, rho):
             return -2.0 * c / (-b + disc)
         return -(b + disc) / (2.0 * a)
     return 0.0
+
+
+@jit(inline=True)
+def hull_force(tab, i, thrust):
+    """Force on the hull [N] along d from propeller thrust T [N]: (1 - t) eta+ T for T >= 0,
+    (1 - t) eta- T for T < 0 (same sign as T)."""
+    if thrust >= 0.0:
+        return tab[i, T_HULL_F] * thrust
+    return tab[i, T_HULL_R] * thrust
+
+
+@jit(inline=True)
+def thrust_for_hull_force(tab, i, force):
+    """Inverse of :func:`hull_force`: the propeller thrust T [N] that puts ``force`` on the
+    hull."""
+    if force >= 0.0:
+        return tab[i, T_INV_HULL_F] * force
+    return tab[i, T_INV_HULL_R] * force
 
 
 # ----------------------------------------------------------------------------- motor / ESC
@@ -208,9 +232,8 @@ def dc_motor_acceleration(tab, i, v, n, va, rho):
 def thrust_limits(tab, i, va, rho):
     """(lowest, highest) force on the hull [N] reachable with n in [-n_max_r, n_max_f] at va
     (evaluated at the two speed limits; the end points of the monotone branches)."""
-    k = 1.0 - tab[i, T_DEDUCT]
-    lo = k * propeller_thrust(tab, i, -tab[i, T_NMAX_R], va, rho)
-    hi = k * propeller_thrust(tab, i, tab[i, T_NMAX_F], va, rho)
+    lo = hull_force(tab, i, propeller_thrust(tab, i, -tab[i, T_NMAX_R], va, rho))
+    hi = hull_force(tab, i, propeller_thrust(tab, i, tab[i, T_NMAX_F], va, rho))
     if lo > 0.0:
         lo = 0.0
     if hi < 0.0:
@@ -260,25 +283,24 @@ def thruster_point(tab, i, n, mode, cmd, va, rho):
     """One thruster: (force on the hull along d [N], shaft torque Q [N m], dn/dt [rev/s^2])
     for state n [rev/s], command ``cmd`` in the unit of ``mode`` and advance speed va."""
     model = int(tab[i, T_MOTOR])
-    k = 1.0 - tab[i, T_DEDUCT]
     if mode == MODE_THRUST:
         lo, hi = thrust_limits(tab, i, va, rho)
         f = min(max(cmd, lo), hi)
-        nt = speed_for_thrust(tab, i, f * tab[i, T_INV_K], va, rho)
+        nt = speed_for_thrust(tab, i, thrust_for_hull_force(tab, i, f), va, rho)
         return f, propeller_torque(tab, i, nt, va, rho), (nt - n) * tab[i, T_INV_TC]
     use_voltage, v, nt = decode_command(tab, i, mode, cmd)
     if use_voltage:
         if model == MOTOR_DC:
             ndot = dc_motor_acceleration(tab, i, v, n, va, rho)
-            return (k * propeller_thrust(tab, i, n, va, rho),
+            return (hull_force(tab, i, propeller_thrust(tab, i, n, va, rho)),
                     propeller_torque(tab, i, n, va, rho), ndot)
         nt = speed_per_volt(tab, i, v) * v
     nt = clamp_speed(tab, i, nt)
     ne = n
     if model == MOTOR_STATIC:
         ne = nt
-    return (k * propeller_thrust(tab, i, ne, va, rho), propeller_torque(tab, i, ne, va, rho),
-            (nt - n) * tab[i, T_INV_TC])
+    return (hull_force(tab, i, propeller_thrust(tab, i, ne, va, rho)),
+            propeller_torque(tab, i, ne, va, rho), (nt - n) * tab[i, T_INV_TC])
 
 
 @jit(inline=True)
@@ -348,7 +370,7 @@ def actuator_rates(thr_table, fin_table, modes, x, x0, u, u0, work, nur, dst, rh
 
 @jit
 def thruster_outputs(thr_table, modes, act_state, command, nu_r, rho, thrust_out, torque_out):
-    """Per thruster: the force on the hull along its direction, (1 - t) T [N], into thrust_out
+    """Per thruster: the force on the hull along its direction, (1 - t) eta T [N], into thrust_out
     (m,) and the propeller shaft torque Q [N m] into torque_out (m,), at this state/command."""
     for i in range(thr_table.shape[0]):
         va = advance_speed(thr_table, i, nu_r)

@@ -42,19 +42,21 @@ class TableLayout:
 
 
 # Per thruster: geometry, propeller (T/rho = ct n|n| + ctv |n| Va and Q/rho likewise, forward
-# (n >= 0) and reverse coefficients), motor, limits, ESC, and the reciprocals the kernels
+# (n >= 0) and reverse coefficients), the hull's share of the thrust per direction of the
+# thrust (hull_f / hull_r = (1 - t) eta+-), motor, limits, ESC, and the reciprocals the kernels
 # multiply by (a division is a long dependent latency on the hot path).
 THRUSTER_LAYOUT = TableLayout((
     ("direction", 3), ("position", 3), ("reaction", 1),
     ("ct_f", 1), ("ctv_f", 1), ("ct_r", 1), ("ctv_r", 1),
     ("cq_f", 1), ("cqv_f", 1), ("cq_r", 1), ("cqv_r", 1),
-    ("wake", 1), ("deduction", 1),
+    ("wake", 1), ("deduction", 1), ("hull_f", 1), ("hull_r", 1),
     ("motor", 1), ("resistance", 1), ("motor_constant", 1), ("inertia", 1), ("friction", 1),
     ("time_constant", 1), ("kv_f", 1), ("kv_r", 1),
     ("vmax", 1), ("imax", 1), ("nmax_f", 1), ("nmax_r", 1), ("dead_zone", 1),
     ("pwm_min", 1), ("pwm_max", 1), ("pwm_neutral", 1), ("pwm_deadband", 1),
     ("esc_output", 1), ("esc_supply", 1),
-    ("inv_r", 1), ("inv_2pij", 1), ("inv_tc", 1), ("inv_k", 1),
+    ("inv_r", 1), ("inv_2pij", 1), ("inv_tc", 1),
+    ("inv_hull_f", 1), ("inv_hull_r", 1),
 ))
 
 # Per fin: geometry (position, rotation axis, chord and normal at zero deflection), section,

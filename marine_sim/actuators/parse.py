@@ -22,7 +22,7 @@ _NAME_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 DEFAULT_TIME_CONSTANT = 0.05  # s, dc speed loop / static reporting lag
 
 THRUSTER_KEYS = ("name", "position", "direction", "spin", "reaction_torque_scale", "propeller",
-                 "motor", "limits", "dead_zone", "esc", "allocation_weight")
+                 "motor", "limits", "dead_zone", "esc", "allocation_weight", "thrust_efficiency")
 PROP_ND_KEYS = ("diameter", "kt", "kt_reverse", "kq", "kq_reverse", "wake_fraction",
                 "thrust_deduction")
 PROP_DIM_KEYS = ("thrust_coefficient", "advance_coefficient", "torque_coefficient",
@@ -130,6 +130,7 @@ def _parse_thruster(entry, key, source):
     f["reaction"] = spin * scale
     weight = schema.number(entry.get("allocation_weight", 1.0),
                                     f"{key}.allocation_weight", source, strictly_positive=True)
+    efficiency = _parse_efficiency(entry, key, source)
 
     vmax = _parse_limits(entry, key, source, f)
     model, voltage_ok = _parse_motor(entry, key, source, f, vmax)
@@ -158,7 +159,22 @@ def _parse_thruster(entry, key, source):
                     dead_zone=f["dead_zone"])
     return Thruster(name=name, position=pos, direction=d, reaction=f["reaction"],
                     propeller=prop, motor=motor, limits=limits, esc=esc_part,
-                    allocation_weight=weight, modes=tuple(modes))
+                    allocation_weight=weight, modes=tuple(modes), efficiency=efficiency)
+
+
+def _parse_efficiency(entry, key, source) -> tuple:
+    """``thrust_efficiency``: eta (both directions) or [eta+, eta-], each in (0, 1]; eta+ for
+    thrust along ``direction``, eta- against it. Default 1 (no loss)."""
+    k = f"{key}.thrust_efficiency"
+    value = entry.get("thrust_efficiency", 1.0)
+    etas = _pair(value, k, source, positive=True)
+    for n, eta in enumerate(etas):
+        if eta > 1.0:
+            at = f"{k}[{n}]" if isinstance(value, (list, tuple)) else k
+            raise VehicleFileError(source, at, f"must be in (0, 1], got {eta!r}: the fraction "
+                                   "of the propeller thrust the hull receives "
+                                   "([along direction, against it]; 1 = no loss)")
+    return etas
 
 
 def _parse_limits(entry, key, source, f) -> float:

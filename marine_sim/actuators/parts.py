@@ -37,8 +37,7 @@ class Propeller:
                 "ctv_f": self.thrust_advance[0], "ctv_r": self.thrust_advance[1],
                 "cq_f": self.torque[0], "cq_r": self.torque[1],
                 "cqv_f": self.torque_advance[0], "cqv_r": self.torque_advance[1],
-                "wake": self.wake_fraction, "deduction": self.thrust_deduction,
-                "inv_k": 1.0 / (1.0 - self.thrust_deduction)}
+                "wake": self.wake_fraction, "deduction": self.thrust_deduction}
 
 
 @dataclass(frozen=True)
@@ -101,7 +100,9 @@ class Esc:
 @dataclass(frozen=True)
 class Thruster:
     """One thruster: name, position [m] and unit direction (FRD), reaction torque factor
-    (spin x scale), its parts, allocation weight, and the command modes it accepts."""
+    (spin x scale), its parts, allocation weight, the command modes it accepts, and the thrust
+    efficiency (eta+ for thrust along the direction, eta- against it; 1 = none lost): the
+    hull receives (1 - t) eta T."""
 
     name: str
     position: np.ndarray
@@ -113,6 +114,13 @@ class Thruster:
     esc: Esc
     allocation_weight: float
     modes: tuple
+    efficiency: tuple = (1.0, 1.0)
+
+    @property
+    def hull_factor(self) -> tuple:
+        """(forward, reverse) force on the hull per newton of propeller thrust, (1 - t) eta."""
+        k = 1.0 - self.propeller.thrust_deduction
+        return k * self.efficiency[0], k * self.efficiency[1]
 
     @property
     def diameter(self) -> float | None:
@@ -123,16 +131,18 @@ class Thruster:
         f = {"direction": self.direction, "position": self.position, "reaction": self.reaction}
         for part in (self.propeller, self.motor, self.limits, self.esc):
             f.update(part.fields())
+        kf, kr = self.hull_factor
+        f.update(hull_f=kf, hull_r=kr, inv_hull_f=1.0 / kf, inv_hull_r=1.0 / kr)
         return THRUSTER_LAYOUT.build_row(f)
 
     def configuration_column(self) -> np.ndarray:
-        """Column of B: [d; r x d] plus the reaction torque per newton at bollard,
-        -reaction (Q/((1-t)T)) d on the forward branch."""
+        """Column of B: [d; r x d] plus the reaction torque per newton on the hull at bollard,
+        -reaction (Q/((1-t) eta+ T)) d on the forward branch."""
         d, r = self.direction, self.position
         col = np.concatenate([d, np.cross(r, d)])
         p = self.propeller
         if self.reaction != 0.0 and p.thrust[0] > 0.0:
-            ratio = p.torque[0] / ((1.0 - p.thrust_deduction) * p.thrust[0])
+            ratio = p.torque[0] / (self.hull_factor[0] * p.thrust[0])
             col[3:] += -self.reaction * ratio * d
         return col
 

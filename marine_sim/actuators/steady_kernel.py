@@ -12,11 +12,12 @@ import math
 
 from marine_sim.actuators.kernel import (ESC_SPEED, MODE_NORMALIZED, MODE_PWM, MODE_RPM,
                                          MODE_THRUST, MODE_VOLTAGE, MOTOR_DC, T_B, T_CQ_F,
-                                         T_CQ_R, T_CQV_F, T_CQV_R, T_DEADZONE, T_DEDUCT,
+                                         T_CQ_R, T_CQV_F, T_CQV_R, T_DEADZONE,
                                          T_ESC_OUT, T_ESC_SUPPLY, T_IMAX, T_K, T_KV_F, T_KV_R,
                                          T_MOTOR, T_NMAX_F, T_NMAX_R, T_PWM_DEADBAND, T_PWM_MAX,
                                          T_PWM_MIN, T_PWM_NEUTRAL, T_R, TWO_PI, clamp_speed,
                                          decode_command, propeller_torque, speed_for_thrust,
+                                         thrust_for_hull_force,
                                          speed_per_volt, thrust_limits)
 from marine_sim.jit import jit
 
@@ -70,7 +71,7 @@ def steady_speed(tab, i, mode, cmd, va, rho):
     if mode == MODE_THRUST:
         lo, hi = thrust_limits(tab, i, va, rho)
         f = min(max(cmd, lo), hi)
-        return speed_for_thrust(tab, i, f / (1.0 - tab[i, T_DEDUCT]), va, rho)
+        return speed_for_thrust(tab, i, thrust_for_hull_force(tab, i, f), va, rho)
     use_voltage, val, nt = decode_command(tab, i, mode, cmd)
     if not use_voltage:
         return clamp_speed(tab, i, nt)
