@@ -14,7 +14,7 @@ def test_the_four_seed_vehicles_are_shipped():
     assert {"uris", "bluerov2_heavy", "remus100", "otter"} <= set(shipped_vehicles())
 
 
-@pytest.mark.parametrize("name", ["uris", "bluerov2_heavy", "remus100", "otter"])
+@pytest.mark.parametrize("name", ["uris", "bluerov2_heavy", "remus100", "otter", "romeo"])
 def test_shipped_vehicle_loads_by_name_and_by_path(name):
     veh = load_vehicle(name)
     assert veh.name == name
