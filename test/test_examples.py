@@ -20,3 +20,21 @@ def test_identify_surge_example_recovers_the_vehicle_file_within_3_sigma(tmp_pat
     assert len(rows) == 4, proc.stdout
     z = [float(v) for v in re.findall(r"z\s+([+-]\d+\.\d)", "\n".join(rows))]
     assert len(z) == 8 and max(abs(v) for v in z) < 3.0, proc.stdout
+
+
+def test_romeo_heave_example_prints_the_seeds_table():
+    """examples/romeo_heave.py: the eta model's row within the seed's sigma of the file, the
+    standard model's k_w inflated (the recovery itself is tested in test/test_romeo.py)."""
+    proc = subprocess.run([sys.executable, str(ROOT / "examples" / "romeo_heave.py")],
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    rows = {line.split()[0]: line for line in proc.stdout.splitlines() if line.split()}
+    num = r"([+-]?\d+\.\d+)"
+    lin = re.match(rf"linear_damping\s+{num}\s+{num} ± {num}\s+{num} ± {num}",
+                   rows["linear_damping"])
+    eta = re.match(rf"eta\s+{num}\s+-\s+{num} ± {num}", rows["eta"])
+    assert lin and eta, proc.stdout
+    truth, std_kw, _, eta_kw, _ = map(float, lin.groups())
+    assert abs(eta_kw - truth) < 12.0 and std_kw > truth
+    assert abs(float(eta.group(2)) - 0.57) < 0.03
+    assert len([r for r in rows if r.startswith("romeo-heave-")]) == 5
