@@ -9,7 +9,9 @@ without their minus sign: ``added_mass: [X_udot, ...]`` means M_A = diag(|X_udot
 Sections (see README "Vehicle files"): ``name``, ``type`` (submerged | surface),
 ``description``, ``rigid_body``, ``hydrostatics``, ``added_mass``, ``damping``, optional
 ``cross_flow_drag``, ``lift_drag``, ``added_mass_coriolis``, and ``thrusters``, ``fins``
-(parsed by :mod:`marine_sim.actuators`), ``sensors`` (read by the ROS node).
+(parsed by :mod:`marine_sim.actuators`), ``sensors`` (read by the ROS node), and
+``pvs_compatibility`` (Fossen's PythonVehicleSimulator choices, each switchable on its own:
+:func:`_parse_pvs`).
 """
 from __future__ import annotations
 
@@ -24,13 +26,19 @@ import numpy as np
 from marine_sim import schema
 from marine_sim.actuators import ActuatorSet, parse_actuators
 from marine_sim.core.hydrodynamics import hoerner_drag_coefficient, wing_lift_slope
-from marine_sim.core.model import CrossFlowDrag, HullLiftDrag, HullParams, SurfaceHydrostatics
+from marine_sim.core.model import (CrossFlowDrag, HullLiftDrag, HullParams, PvsCompatibility,
+                                   SurfaceHydrostatics)
 from marine_sim.errors import VehicleFileError
 from marine_sim.sensors.config import SensorConfig, parse_sensors
 
 TOP_LEVEL_KEYS = ("name", "type", "description", "rigid_body", "hydrostatics", "added_mass",
                   "damping", "cross_flow_drag", "lift_drag", "added_mass_coriolis",
-                  "thrusters", "fins", "sensors")
+                  "thrusters", "fins", "sensors", "pvs_compatibility")
+#: pvs_compatibility: switch -> (section, per-part key, value it sets) for the actuator ones
+PVS_PART_SWITCHES = {"fin_lift_from_deflection": ("fins", "lift_angle", "deflection"),
+                     "fin_flow_at_origin": ("fins", "flow_at", "origin"),
+                     "advance_speed_over_ground": ("thrusters", "advance_speed", "over_ground")}
+PVS_HULL_SWITCHES = ("cross_flow_end_strips", "rigid_body_coriolis_relative")
 
 
 def config_dir() -> Path:
@@ -117,8 +125,9 @@ def parse_vehicle(raw: Any, source: str, path: Path | None = None) -> Vehicle:
     description = raw.get("description", "")
     if not isinstance(description, str):
         raise VehicleFileError(source, "description", "must be a string")
-    hull = _parse_hull(raw, source, surface=(kind == "surface"))
-    actuators = parse_actuators(raw, source)
+    pvs, actuator_raw = _parse_pvs(raw, source)
+    hull = _parse_hull(raw, source, surface=(kind == "surface"), pvs=pvs)
+    actuators = parse_actuators(actuator_raw, source)
     sensors = raw.get("sensors") or {}
     sensor_config = parse_sensors(sensors, source)
     return Vehicle(name=name, source=Path(path) if path else Path(source), hull=hull,
@@ -126,7 +135,44 @@ def parse_vehicle(raw: Any, source: str, path: Path | None = None) -> Vehicle:
                    sensor_config=sensor_config)
 
 
-def _parse_hull(raw: Mapping[str, Any], source: str, *, surface: bool) -> HullParams:
+def _parse_pvs(raw: Mapping[str, Any], source: str) -> tuple[PvsCompatibility, Mapping]:
+    """The optional ``pvs_compatibility:`` section: each of Fossen's PythonVehicleSimulator
+    choices (reference/vehicles.md §4) on its own, all false by default (the better model):
+    fin_lift_from_deflection, fin_flow_at_origin (every fin's lift_angle: deflection, flow_at:
+    origin), advance_speed_over_ground (every thruster's advance_speed: over_ground),
+    cross_flow_end_strips, rigid_body_coriolis_relative (booleans) and drag_density [kg/m^3].
+    Returns the hull's PvsCompatibility and the mapping the actuators are parsed from (the
+    per-part keys set; a part that sets one itself to another value is an error)."""
+    sect = raw.get("pvs_compatibility")
+    if sect is None:
+        return PvsCompatibility(), raw
+    keys = tuple(PVS_PART_SWITCHES) + PVS_HULL_SWITCHES + ("drag_density",)
+    sect = schema.check_keys(sect, "pvs_compatibility", source, optional=keys)
+    on = {}
+    for k in keys[:-1]:
+        on[k] = sect.get(k, False)
+        if not isinstance(on[k], bool):
+            raise VehicleFileError(source, f"pvs_compatibility.{k}", "must be true or false, "
+                                   f"got {on[k]!r}")
+    density = (schema.number(sect["drag_density"], "pvs_compatibility.drag_density", source,
+                             strictly_positive=True) if "drag_density" in sect else None)
+    parts = {"thrusters": [dict(t) if isinstance(t, Mapping) else t
+                           for t in raw.get("thrusters") or []],
+             "fins": [dict(f) if isinstance(f, Mapping) else f for f in raw.get("fins") or []]}
+    for switch, (section, key, value) in PVS_PART_SWITCHES.items():
+        for i, part in enumerate(parts[section] if on[switch] else []):
+            if isinstance(part, Mapping) and part.get(key, value) != value:
+                raise VehicleFileError(source, f"{section}[{i}].{key}", f"is {part[key]!r} but "
+                                       f"pvs_compatibility.{switch} sets {value!r}; remove one")
+            if isinstance(part, dict):
+                part[key] = value
+    pvs = PvsCompatibility(on["cross_flow_end_strips"], on["rigid_body_coriolis_relative"],
+                           density)
+    return pvs, dict(raw, **{k: v for k, v in parts.items() if k in raw})
+
+
+def _parse_hull(raw: Mapping[str, Any], source: str, *, surface: bool,
+                pvs: PvsCompatibility = PvsCompatibility()) -> HullParams:
     rb = schema.check_keys(raw["rigid_body"], "rigid_body", source,
                            required=("mass", "inertia"), optional=("center_of_gravity",))
     mass = schema.number(rb["mass"], "rigid_body.mass", source, strictly_positive=True)
@@ -153,7 +199,7 @@ def _parse_hull(raw: Mapping[str, Any], source: str, *, surface: bool) -> HullPa
                       added_mass=added, linear_damping=d_lin, quadratic_damping=d_quad,
                       damping_speed_schedule=schedule, added_mass_coriolis_mask=mask,
                       surface=surface_hs, height=height, cross_flow=cross_flow,
-                      lift_drag=lift_drag)
+                      lift_drag=lift_drag, pvs=pvs)
     _check_mass_matrix(hull, source)
     for arr in (inertia, r_g, r_b, added, d_lin, d_quad, schedule, mask):
         arr.setflags(write=False)

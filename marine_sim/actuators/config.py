@@ -69,6 +69,9 @@ show their default)::
                                       #   (ROMEO: eta = 0.57 upward). Force on the hull =
                                       #   (1 - t) eta T; forward, steady state, inverse and
                                       #   allocation all use it
+        advance_speed: water          # water: Va from the velocity through the water at the
+                                      #   thruster | over_ground: (1 - w) |(u, v, w)| over
+                                      #   ground (PVS REMUS; pvs_compatibility sets it)
     fins:
       - name: rudder
         position: [-0.8, 0, 0]        # centre of pressure [m], FRD
@@ -85,6 +88,9 @@ show their default)::
         max_deflection: 0.2618        # [rad] > 0
         max_rate: 2.0                 # [rad/s] > 0
         time_constant: 0.1            # servo [s] > 0
+        lift_angle: effective         # effective (local angle of attack) | deflection (PVS)
+        flow_at: fin                  # fin: the flow at the fin (omega x r included) |
+                                      #   origin: the body origin's flow (PVS)
 
 The advance speed uses the velocity relative to the water at the thruster (current and body
 rotation included); force and moment columns of B are [d_i; r_i x d_i] (seed 001 "Thruster

@@ -10,7 +10,9 @@ n(delta) = a x c(delta), the effective angle of attack is alpha = atan2(w.n, w.c
 (-pi/2, pi/2] (flow from behind acts on the reversed section). Lift and drag
     L = 1/2 rho U^2 S C_L(alpha) along a x e_D,  D = 1/2 rho U^2 S C_D(alpha) along e_D = w / U,
 C_L = C_L_alpha alpha up to the stall angle, then C_L_alpha alpha_s sin(2 alpha)/sin(2 alpha_s)
-(continuous, zero at 90 deg); C_D = C_D0 + k C_L^2. Servo: d(delta)/dt =
+(continuous, zero at 90 deg); C_D = C_D0 + k C_L^2. PVS compatibility: ``lift_angle:
+deflection`` takes alpha = the deflection (the flow along the zero-deflection chord) and
+``flow_at: origin`` the flow of the body origin (no omega x r). Servo: d(delta)/dt =
 sat_rate((sat_max(delta_cmd) - delta) / T_servo).
 
 Table layout: the columns F_* of fin_table are computed from the declared fields of
@@ -30,6 +32,7 @@ F_POS, F_AXIS, F_CHORD, F_NORMAL = _F("position"), _F("axis"), _F("chord"), _F("
 F_AREA, F_CLA, F_STALL, F_CD0 = _F("area"), _F("cl_alpha"), _F("stall"), _F("cd0")
 F_KIND, F_DMAX, F_RATE = _F("induced_drag"), _F("max_deflection"), _F("max_rate")
 F_TSERVO, F_LIFT_ANGLE = _F("servo_time_constant"), _F("lift_angle")
+F_FLOW_ORIGIN = _F("flow_at_origin")
 NF = FIN_LAYOUT.size
 
 LIFT_EFFECTIVE, LIFT_DEFLECTION = 0, 1
@@ -50,10 +53,12 @@ def fin_force(ftab, j, delta, nu_r, rho, out6):
     rx = ftab[j, F_POS]
     ry = ftab[j, F_POS + 1]
     rz = ftab[j, F_POS + 2]
-    # water velocity relative to the fin
-    wx = -(nu_r[0] + nu_r[4] * rz - nu_r[5] * ry)
-    wy = -(nu_r[1] + nu_r[5] * rx - nu_r[3] * rz)
-    wz = -(nu_r[2] + nu_r[3] * ry - nu_r[4] * rx)
+    # water velocity relative to the fin; `flow_at: origin` (PVS): that of the body origin,
+    # without the body rotation's omega x r at the fin
+    spin = 0.0 if ftab[j, F_FLOW_ORIGIN] != 0.0 else 1.0
+    wx = -(nu_r[0] + spin * (nu_r[4] * rz - nu_r[5] * ry))
+    wy = -(nu_r[1] + spin * (nu_r[5] * rx - nu_r[3] * rz))
+    wz = -(nu_r[2] + spin * (nu_r[3] * ry - nu_r[4] * rx))
     ax = ftab[j, F_AXIS]
     ay = ftab[j, F_AXIS + 1]
     az = ftab[j, F_AXIS + 2]

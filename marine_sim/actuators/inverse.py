@@ -33,9 +33,13 @@ def _code(mode: str) -> int:
     return MODE_CODES[mode]
 
 
-def advance_speed(act: ActuatorSet, i: int, nu_r) -> float:
-    """Va [m/s] at thruster i for body velocity nu_r (6,) relative to the water (FRD)."""
-    return float(K.advance_speed(act.thr_table, i, np.asarray(nu_r, dtype=float)))
+def advance_speed(act: ActuatorSet, i: int, nu_r, nu_g=None) -> float:
+    """Va [m/s] at thruster i for body velocity nu_r (6,) relative to the water (FRD); nu_g
+    (6,) the velocity over ground for a thruster with ``advance_speed: over_ground`` (None:
+    taken as nu_r)."""
+    nu_r = np.asarray(nu_r, dtype=float)
+    nu_g = nu_r if nu_g is None else np.asarray(nu_g, dtype=float)
+    return float(K.thruster_advance_speed(act.thr_table, i, nu_r, nu_g))
 
 
 def propeller_thrust(act: ActuatorSet, i: int, n: float, va: float, rho: float = 1025.0) -> float:

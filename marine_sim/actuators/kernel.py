@@ -61,6 +61,7 @@ T_CQ_F, T_CQV_F, T_CQ_R, T_CQV_R = _T("cq_f"), _T("cqv_f"), _T("cq_r"), _T("cqv_
 T_WAKE, T_DEDUCT, T_MOTOR = _T("wake"), _T("deduction"), _T("motor")
 T_HULL_F, T_HULL_R = _T("hull_f"), _T("hull_r")
 T_INV_HULL_F, T_INV_HULL_R = _T("inv_hull_f"), _T("inv_hull_r")
+T_VA_GROUND = _T("va_over_ground")
 T_R, T_K, T_J, T_B = _T("resistance"), _T("motor_constant"), _T("inertia"), _T("friction")
 T_TC, T_KV_F, T_KV_R = _T("time_constant"), _T("kv_f"), _T("kv_r")
 T_VMAX, T_IMAX, T_NMAX_F, T_NMAX_R = _T("vmax"), _T("imax"), _T("nmax_f"), _T("nmax_r")
@@ -316,6 +317,17 @@ def advance_speed(tab, i, nu_r):
                                      + vz * tab[i, T_DIR + 2])
 
 
+@jit(inline=True)
+def thruster_advance_speed(tab, i, nu_r, nu_g):
+    """Va [m/s] at thruster i: :func:`advance_speed` from the velocity through the water nu_r,
+    or, for a thruster with ``advance_speed: over_ground`` (PVS REMUS, reference/vehicles.md §4
+    quirk 7), (1 - w) |(u, v, w)| of the velocity over ground nu_g."""
+    if tab[i, T_VA_GROUND] != 0.0:
+        return (1.0 - tab[i, T_WAKE]) * math.sqrt(nu_g[0] * nu_g[0] + nu_g[1] * nu_g[1]
+                                                  + nu_g[2] * nu_g[2])
+    return advance_speed(tab, i, nu_r)
+
+
 # ----------------------------------------------------------------------------- contract API
 @jit
 def actuator_derivative(thr_table, fin_table, modes, act_state, command, nu_r, rho,
@@ -329,22 +341,26 @@ def actuator_derivative(thr_table, fin_table, modes, act_state, command, nu_r, r
     rows = np.zeros((2, 6))
     for j in range(6):
         rows[0, j] = nu_r[j]
-    actuator_rates(thr_table, fin_table, modes, act_state, 0, command, 0, rows, 0, 1, rho,
+    # no current known here: the velocity over ground is taken as nu_r
+    actuator_rates(thr_table, fin_table, modes, act_state, 0, command, 0, rows, 0, 0, 1, rho,
                    act_dot_out)
     for j in range(6):
         tau_out[j] += rows[1, j]
 
 
 @jit(inline=True)
-def actuator_rates(thr_table, fin_table, modes, x, x0, u, u0, work, nur, dst, rho, xdot):
+def actuator_rates(thr_table, fin_table, modes, x, x0, u, u0, work, nur, nug, dst, rho,
+                   xdot):
     """The actuators inside the vehicle's RK4 stage, in the core's hot-path convention
     (offsets, not sub-arrays; see :mod:`marine_sim.core.dynamics`): actuator states
-    x[x0:x0+m+k], commands u[u0:u0+m+k], nu_r = work[nur]; adds the body wrench into work[dst]
-    and writes the state derivatives into xdot[x0:x0+m+k]. Allocation-free."""
+    x[x0:x0+m+k], commands u[u0:u0+m+k], nu_r = work[nur], nu over ground = work[nug]; adds the
+    body wrench into work[dst] and writes the state derivatives into xdot[x0:x0+m+k].
+    Allocation-free."""
     m = thr_table.shape[0]
     nu_r = work[nur]
+    nu_g = work[nug]
     for i in range(m):
-        va = advance_speed(thr_table, i, nu_r)
+        va = thruster_advance_speed(thr_table, i, nu_r, nu_g)
         f, q, ndot = thruster_point(thr_table, i, x[x0 + i], modes[i], u[u0 + i], va, rho)
         xdot[x0 + i] = ndot
         dx = thr_table[i, T_DIR]
@@ -371,9 +387,20 @@ def actuator_rates(thr_table, fin_table, modes, x, x0, u, u0, work, nur, dst, rh
 @jit
 def thruster_outputs(thr_table, modes, act_state, command, nu_r, rho, thrust_out, torque_out):
     """Per thruster: the force on the hull along its direction, (1 - t) eta T [N], into thrust_out
-    (m,) and the propeller shaft torque Q [N m] into torque_out (m,), at this state/command."""
+    (m,) and the propeller shaft torque Q [N m] into torque_out (m,), at this state/command
+    (nu_r through the water, also taken as the velocity over ground: see
+    :func:`thruster_outputs_over_ground`)."""
+    thruster_outputs_over_ground(thr_table, modes, act_state, command, nu_r, nu_r, rho,
+                                 thrust_out, torque_out)
+
+
+@jit
+def thruster_outputs_over_ground(thr_table, modes, act_state, command, nu_r, nu_g, rho,
+                                 thrust_out, torque_out):
+    """:func:`thruster_outputs` with the velocity over ground nu_g (6,) given apart from nu_r,
+    for thrusters whose advance speed is over ground (``advance_speed: over_ground``)."""
     for i in range(thr_table.shape[0]):
-        va = advance_speed(thr_table, i, nu_r)
+        va = thruster_advance_speed(thr_table, i, nu_r, nu_g)
         f, q, ndot = thruster_point(thr_table, i, act_state[i], modes[i], command[i], va, rho)
         thrust_out[i] = f
         torque_out[i] = q

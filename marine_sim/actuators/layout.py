@@ -56,7 +56,7 @@ THRUSTER_LAYOUT = TableLayout((
     ("pwm_min", 1), ("pwm_max", 1), ("pwm_neutral", 1), ("pwm_deadband", 1),
     ("esc_output", 1), ("esc_supply", 1),
     ("inv_r", 1), ("inv_2pij", 1), ("inv_tc", 1),
-    ("inv_hull_f", 1), ("inv_hull_r", 1),
+    ("inv_hull_f", 1), ("inv_hull_r", 1), ("va_over_ground", 1),
 ))
 
 # Per fin: geometry (position, rotation axis, chord and normal at zero deflection), section,
@@ -65,4 +65,5 @@ FIN_LAYOUT = TableLayout((
     ("position", 3), ("axis", 3), ("chord", 3), ("normal", 3),
     ("area", 1), ("cl_alpha", 1), ("stall", 1), ("cd0", 1), ("induced_drag", 1),
     ("max_deflection", 1), ("max_rate", 1), ("servo_time_constant", 1), ("lift_angle", 1),
+    ("flow_at_origin", 1),
 ))

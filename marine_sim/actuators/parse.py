@@ -22,7 +22,8 @@ _NAME_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 DEFAULT_TIME_CONSTANT = 0.05  # s, dc speed loop / static reporting lag
 
 THRUSTER_KEYS = ("name", "position", "direction", "spin", "reaction_torque_scale", "propeller",
-                 "motor", "limits", "dead_zone", "esc", "allocation_weight", "thrust_efficiency")
+                 "motor", "limits", "dead_zone", "esc", "allocation_weight", "thrust_efficiency",
+                 "advance_speed")
 PROP_ND_KEYS = ("diameter", "kt", "kt_reverse", "kq", "kq_reverse", "wake_fraction",
                 "thrust_deduction")
 PROP_DIM_KEYS = ("thrust_coefficient", "advance_coefficient", "torque_coefficient",
@@ -35,7 +36,7 @@ MOTOR_KEYS = {"dc": ("model", "resistance", "motor_constant", "inertia", "fricti
 LIMIT_KEYS = ("speed", "voltage", "current")
 ESC_KEYS = ("pwm_min", "pwm_max", "neutral", "deadband", "output", "supply_voltage")
 FIN_KEYS = ("name", "position", "axis", "chord", "area", "cl_alpha", "stall_angle", "cd0",
-            "induced_drag", "max_deflection", "max_rate", "time_constant", "lift_angle")
+            "induced_drag", "max_deflection", "max_rate", "time_constant", "lift_angle", "flow_at")
 
 
 def parse_parts(raw: Mapping[str, Any], source: str) -> tuple[list, list]:
@@ -131,6 +132,8 @@ def _parse_thruster(entry, key, source):
     weight = schema.number(entry.get("allocation_weight", 1.0),
                                     f"{key}.allocation_weight", source, strictly_positive=True)
     efficiency = _parse_efficiency(entry, key, source)
+    over_ground = schema.string(entry.get("advance_speed", "water"), f"{key}.advance_speed",
+                                source, choices=("water", "over_ground")) == "over_ground"
 
     vmax = _parse_limits(entry, key, source, f)
     model, voltage_ok = _parse_motor(entry, key, source, f, vmax)
@@ -159,7 +162,8 @@ def _parse_thruster(entry, key, source):
                     dead_zone=f["dead_zone"])
     return Thruster(name=name, position=pos, direction=d, reaction=f["reaction"],
                     propeller=prop, motor=motor, limits=limits, esc=esc_part,
-                    allocation_weight=weight, modes=tuple(modes), efficiency=efficiency)
+                    allocation_weight=weight, modes=tuple(modes), efficiency=efficiency,
+                    advance_over_ground=over_ground)
 
 
 def _parse_efficiency(entry, key, source) -> tuple:
@@ -395,4 +399,6 @@ def _parse_fin(entry, key, source):
     return Fin(name=name, position=pos, axis=a, chord=c, area=f["area"],
                cl_alpha=f["cl_alpha"], stall_angle=f["stall"], cd0=f["cd0"],
                induced_drag=f["induced_drag"], max_deflection=dmax, max_rate=f["max_rate"],
-               time_constant=f["servo_time_constant"], lift_angle=lift)
+               time_constant=f["servo_time_constant"], lift_angle=lift,
+               flow_at_origin=schema.string(entry.get("flow_at", "fin"), f"{key}.flow_at", source,
+                                            choices=("fin", "origin")) == "origin")

@@ -115,6 +115,7 @@ class Thruster:
     allocation_weight: float
     modes: tuple
     efficiency: tuple = (1.0, 1.0)
+    advance_over_ground: bool = False     # PVS: Va = (1 - w) |speed over ground|
 
     @property
     def hull_factor(self) -> tuple:
@@ -132,7 +133,8 @@ class Thruster:
         for part in (self.propeller, self.motor, self.limits, self.esc):
             f.update(part.fields())
         kf, kr = self.hull_factor
-        f.update(hull_f=kf, hull_r=kr, inv_hull_f=1.0 / kf, inv_hull_r=1.0 / kr)
+        f.update(hull_f=kf, hull_r=kr, inv_hull_f=1.0 / kf, inv_hull_r=1.0 / kr,
+                 va_over_ground=1.0 if self.advance_over_ground else 0.0)
         return THRUSTER_LAYOUT.build_row(f)
 
     def configuration_column(self) -> np.ndarray:
@@ -168,6 +170,7 @@ class Fin:
     max_rate: float
     time_constant: float
     lift_angle: str = "effective"
+    flow_at_origin: bool = False          # PVS: the body origin's flow, no omega x r
 
     def row(self) -> np.ndarray:
         return FIN_LAYOUT.build_row({
@@ -176,4 +179,5 @@ class Fin:
             "cl_alpha": self.cl_alpha, "stall": self.stall_angle, "cd0": self.cd0,
             "induced_drag": self.induced_drag, "max_deflection": self.max_deflection,
             "max_rate": self.max_rate, "servo_time_constant": self.time_constant,
-            "lift_angle": LIFT_ANGLE_CODES[self.lift_angle]})
+            "lift_angle": LIFT_ANGLE_CODES[self.lift_angle],
+            "flow_at_origin": 1.0 if self.flow_at_origin else 0.0})

@@ -1,6 +1,7 @@
 """The vehicle's equations of motion and the fixed-step RK4 integrator (compiled hot path).
 
     M_RB nu_dot + C_RB(nu) nu + M_A nu_r_dot + C_A(nu_r) nu_r + D(nu_r) nu_r + g(eta) = tau
+    (PVS compatibility, rigid_body_coriolis_relative: M_RB nu_r_dot + C_RB(nu_r) nu_r instead)
     eta_dot = J(eta) nu                         (seed 001 "The complete model"; seed 000 p. 39)
 
 with nu_r = nu - nu_c. For an irrotational current constant in NED, nu_c = (R^T v_c, 0) and
@@ -22,7 +23,8 @@ from marine_sim.jit import jit, prange
 from marine_sim.core.hydrodynamics import cross_flow_drag, damping_force, hull_lift_drag
 from marine_sim.core.kinematics import quaternion_rate, rotation_matrix_into
 from marine_sim.core.model import (EV_CURRENT, EV_DISTURBANCE, EV_RHO, HV_BUOYANCY, HV_CF,
-                                   HV_CF_CD, HV_CF_DRAFT, HV_CF_LENGTH, HV_CF_STRIPS,
+                                   HV_CF_CD, HV_CF_DRAFT, HV_CF_ENDS, HV_CF_LENGTH,
+                                   HV_CF_STRIPS, HV_CRB_RELATIVE, HV_DRAG_RHO,
                                    HV_HEIGHT, HV_LD, HV_LD_AREA, HV_LD_CD0, HV_LD_CLA, HV_LD_E,
                                    HV_LD_SPAN, HV_MASKED, HV_RB, HV_RG, HV_SCHEDULE, HV_SURFACE,
                                    HV_WEIGHT, MAT_DLIN, MAT_DQUAD, MAT_G, MAT_MA, MAT_MASK,
@@ -83,7 +85,8 @@ def generalized_forces(x, u, mats, hv, ev, thr, fin, modes, work, xdot):
                       ev[EV_DISTURBANCE + 1] + work[W_ROT + 2, i] * ev[EV_DISTURBANCE + 2])
         work[1, i + 3] = (work[W_ROT, i] * ev[EV_DISTURBANCE + 3] + work[W_ROT + 1, i] *
                           ev[EV_DISTURBANCE + 4] + work[W_ROT + 2, i] * ev[EV_DISTURBANCE + 5])
-    coriolis_force(mats, MAT_MRB, work, W_NU, 2)
+    relative = hv[HV_CRB_RELATIVE] != 0.0      # PVS REMUS: C_RB(nu_r) nu_r, M_RB nu_r_dot
+    coriolis_force(mats, MAT_MRB, work, W_NUR if relative else W_NU, 2)
     if hv[HV_MASKED] != 0.0:
         masked_coriolis_force(mats, MAT_MA, MAT_MASK, work, W_NUR, 3)
     else:
@@ -96,13 +99,17 @@ def generalized_forces(x, u, mats, hv, ev, thr, fin, modes, work, xdot):
         for i in range(6):
             work[4, i] = -(mats[MAT_MA, i, 0] * w0 + mats[MAT_MA, i, 1] * w1 +
                            mats[MAT_MA, i, 2] * w2)
+            if relative:    # and -M_RB (omega x v_c,b, 0) with M_RB nu_r_dot
+                work[4, i] -= (mats[MAT_MRB, i, 0] * w0 + mats[MAT_MRB, i, 1] * w1 +
+                               mats[MAT_MRB, i, 2] * w2)
     damping_force(mats, MAT_DLIN, MAT_DQUAD, hv, HV_SCHEDULE, work, W_NUR, 5)
+    rho_drag = hv[HV_DRAG_RHO] if hv[HV_DRAG_RHO] > 0.0 else ev[EV_RHO]
     if hv[HV_CF] != 0.0:
         cross_flow_drag(hv[HV_CF_LENGTH], hv[HV_CF_DRAFT], hv[HV_CF_CD], int(hv[HV_CF_STRIPS]),
-                        ev[EV_RHO], work, W_NUR, 6)
+                        hv[HV_CF_ENDS] != 0.0, rho_drag, work, W_NUR, 6)
     if hv[HV_LD] != 0.0:
         hull_lift_drag(hv[HV_LD_SPAN], hv[HV_LD_AREA], hv[HV_LD_CD0], hv[HV_LD_CLA],
-                       hv[HV_LD_E], ev[EV_RHO], work, W_NUR, 7)
+                       hv[HV_LD_E], rho_drag, work, W_NUR, 7)
     if hv[HV_SURFACE] != 0.0:
         roll = math.atan2(work[W_ROT + 2, 1], work[W_ROT + 2, 2])
         s = -work[W_ROT + 2, 0]
@@ -112,8 +119,8 @@ def generalized_forces(x, u, mats, hv, ev, thr, fin, modes, work, xdot):
         restoring_submerged(hv[HV_WEIGHT], hv[HV_BUOYANCY], hv, HV_RG, HV_RB, work, W_ROT,
                             x[2], hv[HV_HEIGHT], 8)
     if x.shape[0] > N_RIGID:
-        actuator_rates(thr, fin, modes, x, N_RIGID, u, N_WRENCH, work, W_NUR, 9, ev[EV_RHO],
-                       xdot)
+        actuator_rates(thr, fin, modes, x, N_RIGID, u, N_WRENCH, work, W_NUR, W_NU, 9,
+                       ev[EV_RHO], xdot)
 
 
 @jit

@@ -58,21 +58,25 @@ def damping_force(mats, k_lin, k_quad, p, sched0, work, src, dst):
 
 
 @jit(inline=True)
-def cross_flow_drag(length, draft, cd_2d, strips, rho, work, src, dst):
+def cross_flow_drag(length, draft, cd_2d, strips, ends, rho, work, src, dst):
     """Adds sway force Y and yaw moment N of strip-theory cross-flow drag into work[dst], for
     nu_r = work[src].
 
     Y = -1/2 rho T C_D int_{-L/2}^{L/2} |v_r + x r| (v_r + x r) dx, N likewise with weight x;
-    integrated with the midpoint rule over `strips` strips covering exactly L (PVS sums 21
-    strips of L/20, i.e. 1.05 L; not copied). T is the draft (section height) [m].
+    integrated with the midpoint rule over `strips` strips covering exactly L; with ``ends``
+    (PVS compatibility) summed instead at the strips + 1 points x = -L/2 + i L/strips, each
+    L/strips wide, as PVS does (21 strips of L/20: 1.05 L). T is the draft (section
+    height) [m].
     """
     dx = length / strips
     v_r = work[src, 1]
     r = work[src, 5]
     y = 0.0
     n = 0.0
-    for i in range(strips):
-        x = -0.5 * length + (i + 0.5) * dx
+    count = strips + 1 if ends else strips
+    offset = 0.0 if ends else 0.5
+    for i in range(count):
+        x = -0.5 * length + (i + offset) * dx
         ucf = v_r + x * r
         f = abs(ucf) * ucf * dx
         y += f

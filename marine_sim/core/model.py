@@ -38,6 +38,21 @@ class HullLiftDrag:
 
 
 @dataclass(frozen=True)
+class PvsCompatibility:
+    """The hull-side choices of Fossen's PythonVehicleSimulator (PVS) a vehicle file may switch
+    on one by one (``pvs_compatibility:``; reference/vehicles.md §4); all off by default, the
+    physically better model. cross_flow_end_strips: the cross-flow sum over strips + 1 points
+    from -L/2 to +L/2, each L/strips wide (PVS: 21 x L/20 = 1.05 L; quirk 9);
+    rigid_body_coriolis_relative: C_RB(nu_r) nu_r and M_RB nu_r_dot, as PVS's REMUS (quirk 8);
+    drag_density [kg/m^3]: the water density of the cross-flow and hull lift/drag terms (PVS:
+    1026 in gnc.py whatever the vehicle's; quirk 10), None = the environment's."""
+
+    cross_flow_end_strips: bool = False
+    rigid_body_coriolis_relative: bool = False
+    drag_density: float | None = None
+
+
+@dataclass(frozen=True)
 class SurfaceHydrostatics:
     """Waterplane area A_wp [m^2], metacentric heights GM_T, GM_L [m] and the longitudinal
     position of the centre of flotation x_f [m, FRD] of a surface craft at its equilibrium draft."""
@@ -79,6 +94,7 @@ class HullParams:
     height: float | None = None
     cross_flow: CrossFlowDrag | None = None
     lift_drag: HullLiftDrag | None = None
+    pvs: PvsCompatibility = PvsCompatibility()
 
     @property
     def rigid_body_mass(self) -> np.ndarray:
@@ -106,7 +122,8 @@ class HullParams:
 HV_WEIGHT, HV_BUOYANCY, HV_RG, HV_RB, HV_SURFACE = 0, 1, 2, 5, 8
 HV_CF, HV_CF_LENGTH, HV_CF_DRAFT, HV_CF_CD, HV_CF_STRIPS = 9, 10, 11, 12, 13
 HV_LD, HV_LD_SPAN, HV_LD_AREA, HV_LD_CD0, HV_LD_CLA, HV_LD_E = 14, 15, 16, 17, 18, 19
-HV_SCHEDULE, HV_MASKED, HV_HEIGHT, HV_SIZE = 20, 26, 27, 28
+HV_SCHEDULE, HV_MASKED, HV_HEIGHT = 20, 26, 27
+HV_CF_ENDS, HV_CRB_RELATIVE, HV_DRAG_RHO, HV_SIZE = 28, 29, 30, 31   # PvsCompatibility
 # indices into the stacked matrices
 MAT_MINV, MAT_MRB, MAT_MA, MAT_DLIN, MAT_DQUAD, MAT_G, MAT_MASK, MAT_COUNT = range(8)
 # environment vector
@@ -157,6 +174,10 @@ def pack_hull(hull: HullParams, env: Environment) -> tuple[np.ndarray, np.ndarra
     hv[HV_SCHEDULE:HV_SCHEDULE + 6] = hull.damping_speed_schedule
     hv[HV_MASKED] = 0.0 if np.all(hull.added_mass_coriolis_mask == 1.0) else 1.0
     hv[HV_HEIGHT] = hull.height if hull.height is not None else 0.0
+    pvs = hull.pvs
+    hv[HV_CF_ENDS] = 1.0 if pvs.cross_flow_end_strips else 0.0
+    hv[HV_CRB_RELATIVE] = 1.0 if pvs.rigid_body_coriolis_relative else 0.0
+    hv[HV_DRAG_RHO] = 0.0 if pvs.drag_density is None else pvs.drag_density  # 0: environment
     return mats, hv
 
 

@@ -17,8 +17,8 @@ from typing import NamedTuple
 import numpy as np
 
 from marine_sim.actuators import inverse
-from marine_sim.actuators.kernel import thruster_outputs
-from marine_sim.core.dynamics import (N_RIGID, N_WRENCH, TERMS, W_NUR, WORK_SHAPE, X_NU,
+from marine_sim.actuators.kernel import thruster_outputs_over_ground
+from marine_sim.core.dynamics import (N_RIGID, N_WRENCH, TERMS, W_NU, W_NUR, WORK_SHAPE, X_NU,
                                       X_POSITION, X_QUATERNION, derivative, generalized_forces,
                                       rk4_steps)
 from marine_sim.core.environment import Environment, gauss_markov_update
@@ -234,8 +234,9 @@ class Simulator:
         thrust = np.zeros(self._m)
         torque = np.zeros(self._m)
         if self._m:  # nu_r as the derivative computed it
-            thruster_outputs(self._thr, self._modes, x[N_RIGID:], self._u[N_WRENCH:],
-                             work[W_NUR].copy(), self._ev[EV_RHO], thrust, torque)
+            thruster_outputs_over_ground(self._thr, self._modes, x[N_RIGID:],
+                                         self._u[N_WRENCH:], work[W_NUR].copy(),
+                                         work[W_NU].copy(), self._ev[EV_RHO], thrust, torque)
         q = x[X_QUATERNION].copy()
         return VehicleState(t=self._t, position=x[X_POSITION].copy(), quaternion=q,
                             euler=np.asarray(quaternion_to_euler(q)), nu=x[X_NU].copy(),
@@ -246,12 +247,13 @@ class Simulator:
 
     def advance_speeds(self, state: VehicleState | None = None) -> np.ndarray:
         """Advance speed Va [m/s] at each thruster (vehicle-file order) at ``state`` (default:
-        now), from the body velocity relative to the water."""
+        now), from the body velocity relative to the water (over ground for a thruster with
+        ``advance_speed: over_ground``)."""
         st = self.state if state is None else state
         nu_r = st.nu.copy()
         nu_r[:3] -= st.rotation.T @ st.current_ned
         act = self.vehicle.actuators
-        return np.array([inverse.advance_speed(act, i, nu_r) for i in range(self._m)])
+        return np.array([inverse.advance_speed(act, i, nu_r, st.nu) for i in range(self._m)])
 
     def set_propeller_speeds(self, speeds, mask) -> None:
         """Overwrite the propeller-speed states [rev/s] where ``mask`` is True (measured speeds
