@@ -3,7 +3,10 @@
 # the 25 kg payload treated as mass (combined CG and inertia, equilibrium at the loaded draft)
 # instead of PVS's payload force, which makes PVS's Otter creep forward with zero thrust
 # (reference/vehicles.md §4 quirk 14). Hydrostatics are PVS's: waterplane area of the two
-# pontoons, GM_T, GM_L and the centre of flotation 0.2 m aft.
+# pontoons, GM_T, GM_L and the centre of flotation 0.2 m aft. PVS's choices (payload force,
+# restoring linear in the angles, 1.05 L cross-flow at rho = 1026) can be switched on one by
+# one with a `pvs_compatibility:` section (README); with them and PVS's mass properties this
+# file follows PVS's Otter within millimetres over 200 s (test/test_pvs_compat.py).
 #
 # Units SI; body frame FRD, origin midships on the centreline at the (loaded) equilibrium
 # waterline, so z = 0 is floating at rest. Coefficients are POSITIVE MAGNITUDES.

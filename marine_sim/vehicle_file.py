@@ -38,7 +38,8 @@ TOP_LEVEL_KEYS = ("name", "type", "description", "rigid_body", "hydrostatics", "
 PVS_PART_SWITCHES = {"fin_lift_from_deflection": ("fins", "lift_angle", "deflection"),
                      "fin_flow_at_origin": ("fins", "flow_at", "origin"),
                      "advance_speed_over_ground": ("thrusters", "advance_speed", "over_ground")}
-PVS_HULL_SWITCHES = ("cross_flow_end_strips", "rigid_body_coriolis_relative")
+PVS_HULL_SWITCHES = ("cross_flow_end_strips", "rigid_body_coriolis_relative",
+                     "restoring_angles_linear")
 
 
 def config_dir() -> Path:
@@ -140,16 +141,18 @@ def _parse_pvs(raw: Mapping[str, Any], source: str) -> tuple[PvsCompatibility, M
     choices (reference/vehicles.md §4) on its own, all false by default (the better model):
     fin_lift_from_deflection, fin_flow_at_origin (every fin's lift_angle: deflection, flow_at:
     origin), advance_speed_over_ground (every thruster's advance_speed: over_ground),
-    cross_flow_end_strips, rigid_body_coriolis_relative (booleans) and drag_density [kg/m^3].
+    cross_flow_end_strips, rigid_body_coriolis_relative, restoring_angles_linear (booleans),
+    drag_density [kg/m^3] and payload {mass [kg], position [m]} (PVS Otter's payload force).
     Returns the hull's PvsCompatibility and the mapping the actuators are parsed from (the
     per-part keys set; a part that sets one itself to another value is an error)."""
     sect = raw.get("pvs_compatibility")
     if sect is None:
         return PvsCompatibility(), raw
-    keys = tuple(PVS_PART_SWITCHES) + PVS_HULL_SWITCHES + ("drag_density",)
-    sect = schema.check_keys(sect, "pvs_compatibility", source, optional=keys)
+    keys = tuple(PVS_PART_SWITCHES) + PVS_HULL_SWITCHES
+    sect = schema.check_keys(sect, "pvs_compatibility", source,
+                             optional=keys + ("drag_density", "payload"))
     on = {}
-    for k in keys[:-1]:
+    for k in keys:
         on[k] = sect.get(k, False)
         if not isinstance(on[k], bool):
             raise VehicleFileError(source, f"pvs_compatibility.{k}", "must be true or false, "
@@ -166,8 +169,14 @@ def _parse_pvs(raw: Mapping[str, Any], source: str) -> tuple[PvsCompatibility, M
                                        f"pvs_compatibility.{switch} sets {value!r}; remove one")
             if isinstance(part, dict):
                 part[key] = value
-    pvs = PvsCompatibility(on["cross_flow_end_strips"], on["rigid_body_coriolis_relative"],
-                           density)
+    payload = schema.check_keys(sect.get("payload", {"mass": 0.0}), "pvs_compatibility.payload",
+                                source, required=("mass",), optional=("position",))
+    pvs = PvsCompatibility(
+        on["cross_flow_end_strips"], on["rigid_body_coriolis_relative"], density,
+        on["restoring_angles_linear"],
+        schema.number(payload["mass"], "pvs_compatibility.payload.mass", source, minimum=0.0),
+        tuple(schema.vector(payload.get("position", [0, 0, 0]), 3,
+                            "pvs_compatibility.payload.position", source)))
     return pvs, dict(raw, **{k: v for k, v in parts.items() if k in raw})
 
 

@@ -1,7 +1,8 @@
 """PVS compatibility (``pvs_compatibility:``): each of Fossen's PythonVehicleSimulator choices
-switchable on its own, checked against trajectories of PVS's published REMUS 100 equations
-(test/pvs_reference.py, written independently of marine_sim) and, for the two that a run
-without current does not exercise, against PVS's formulas term by term."""
+switchable on its own, checked against trajectories of PVS's published REMUS 100 and Otter
+equations (test/pvs_reference.py, test/pvs_otter_reference.py, written independently of
+marine_sim) and, for the choices a run without current does not exercise, against PVS's
+formulas term by term."""
 from __future__ import annotations
 
 import copy
@@ -10,6 +11,7 @@ import math
 import numpy as np
 import pytest
 
+import pvs_otter_reference as oref
 import pvs_reference as ref
 from marine_sim.core.environment import Environment
 from marine_sim.core.simulator import Simulator
@@ -175,3 +177,81 @@ def test_advance_speed_over_ground_is_the_speed_magnitude():
         x_prop = ref.RHO * ref.D_PROP ** 4 * (0.4566 * n * n - 0.41737 * va / ref.D_PROP * n)
         sim.set_thruster_commands([60.0 * n], "rpm")
         assert sim.state.thrust[0] == pytest.approx((1 - ref.T_PROP) * x_prop, rel=1e-9)
+
+
+# ----------------------------------------------------------------------------- Otter
+OTTER_ON = {"drag_density": 1026.0, "cross_flow_end_strips": True,
+            "restoring_angles_linear": True,
+            "payload": {"mass": oref.M_P, "position": oref.R_P.tolist()}}
+
+
+def otter(pvs=None, exact=False):
+    """The shipped Otter with PVS's mass properties (its inertia formula counts the payload
+    differently from the shipped file's combined inertia: data, not a switch), a
+    pvs_compatibility section, and, with ``exact``, PVS's unrounded coefficients."""
+    raw = copy.deepcopy(dict(load_vehicle("otter").raw))
+    p = oref.P
+    raw["rigid_body"] = {"mass": p["m_tot"], "inertia": p["ig"].tolist(),
+                         "center_of_gravity": p["rg"].tolist()}
+    if pvs is not None:
+        raw["pvs_compatibility"] = pvs
+    if exact:
+        raw["hydrostatics"] = {"waterplane_area": 2 * p["aw"], "gm_t": p["gm_t"],
+                               "gm_l": p["gm_l"], "center_of_flotation_x": oref.LCF}
+        raw["added_mass"] = np.diag(p["ma"]).tolist()
+        raw["damping"] = {"linear": p["d"].tolist(), "quadratic": [0, 0, 0, 0, 0, 10 * p["d"][5]]}
+        raw["cross_flow_drag"] = {"length": oref.L, "draft": p["draft"], "beam": oref.B_PONT}
+        for t in raw["thrusters"]:
+            t["propeller"] = {"thrust_coefficient": [oref.K_POS * 4 * math.pi ** 2,
+                                                     oref.K_NEG * 4 * math.pi ** 2],
+                              "reference_density": oref.RHO}
+            t["limits"] = {"speed": [oref.N_MAX / (2 * math.pi), -oref.N_MIN / (2 * math.pi)]}
+    return parse_vehicle(raw, "otter (pvs test)")
+
+
+def run_otter(veh, duration=T_END):
+    sim = Simulator(veh, Environment(water_density=oref.RHO, gravity=oref.G),
+                    integration_step=H)
+    sim.reset()
+    steps = int(round(duration / H))
+    out = []
+    for k in range(steps + 1):
+        if k % EVERY == 0:
+            out.append(sim.state.position.copy())
+        if k == steps:
+            break
+        sim.set_thruster_commands(oref.step_input(k * H) * 60 / (2 * math.pi), "rpm")
+        sim.advance(H)
+    return np.array(out)
+
+
+@pytest.fixture(scope="module")
+def otter_track():
+    t, eta, _ = oref.simulate(T_END, H, every=EVERY)
+    return eta[:, :3]
+
+
+def test_otter_reproduces_pvs_to_millimetres(otter_track):
+    """Two turns and a port astern manoeuvre (shaft speeds 90/70, 60/90, -30/50 rad/s)."""
+    assert deviation(run_otter(otter(OTTER_ON)), otter_track) < 0.01
+    assert deviation(run_otter(otter(OTTER_ON, exact=True)), otter_track) < 1e-6
+    # the shipped model: no payload creep or trim, sin(angle) restoring, one density
+    assert deviation(run_otter(otter()), otter_track) > 1.0
+
+
+@pytest.mark.parametrize("switch", ["restoring_angles_linear", "payload",
+                                    "cross_flow_end_strips", "drag_density"])
+def test_each_otter_switch_is_needed(otter_track, switch):
+    """Each moves the track far beyond the exact run's 1e-9 m (the linear restoring least:
+    the angles stay small: 4.6 mm in 200 s)."""
+    pvs = {k: v for k, v in OTTER_ON.items() if k != switch}
+    assert deviation(run_otter(otter(pvs, exact=True)), otter_track) > 1e-4
+
+
+def test_payload_key_is_validated():
+    with pytest.raises(VehicleFileError) as err:
+        otter({"payload": {"position": [0, 0, 0]}})
+    assert err.value.key == "pvs_compatibility.payload.mass"
+    with pytest.raises(VehicleFileError) as err:
+        otter({"payload": {"mass": 25.0, "position": [0, 0]}})
+    assert err.value.key == "pvs_compatibility.payload.position"

@@ -22,14 +22,15 @@ from marine_sim.actuators.kernel import actuator_rates
 from marine_sim.jit import jit, prange
 from marine_sim.core.hydrodynamics import cross_flow_drag, damping_force, hull_lift_drag
 from marine_sim.core.kinematics import quaternion_rate, rotation_matrix_into
-from marine_sim.core.model import (EV_CURRENT, EV_DISTURBANCE, EV_RHO, HV_BUOYANCY, HV_CF,
-                                   HV_CF_CD, HV_CF_DRAFT, HV_CF_ENDS, HV_CF_LENGTH,
+from marine_sim.core.model import (EV_CURRENT, EV_DISTURBANCE, EV_G, EV_RHO, HV_BUOYANCY,
+                                   HV_CF, HV_CF_CD, HV_CF_DRAFT, HV_CF_ENDS, HV_CF_LENGTH,
                                    HV_CF_STRIPS, HV_CRB_RELATIVE, HV_DRAG_RHO,
+                                   HV_PAYLOAD_M, HV_PAYLOAD_R, HV_RESTORE_LINEAR,
                                    HV_HEIGHT, HV_LD, HV_LD_AREA, HV_LD_CD0, HV_LD_CLA, HV_LD_E,
                                    HV_LD_SPAN, HV_MASKED, HV_RB, HV_RG, HV_SCHEDULE, HV_SURFACE,
                                    HV_WEIGHT, MAT_DLIN, MAT_DQUAD, MAT_G, MAT_MA, MAT_MASK,
                                    MAT_MINV, MAT_MRB)
-from marine_sim.core.restoring import restoring_submerged, restoring_surface
+from marine_sim.core.restoring import payload_force, restoring_submerged, restoring_surface
 from marine_sim.core.rigid_body import coriolis_force, masked_coriolis_force
 
 N_RIGID = 13  # position (3) + quaternion (4) + nu (6)
@@ -114,10 +115,13 @@ def generalized_forces(x, u, mats, hv, ev, thr, fin, modes, work, xdot):
         roll = math.atan2(work[W_ROT + 2, 1], work[W_ROT + 2, 2])
         s = -work[W_ROT + 2, 0]
         pitch = math.asin(1.0 if s > 1.0 else (-1.0 if s < -1.0 else s))
-        restoring_surface(mats, MAT_G, x[2], roll, pitch, work, 8)
+        restoring_surface(mats, MAT_G, x[2], roll, pitch, hv[HV_RESTORE_LINEAR] != 0.0, work,
+                          8)
     else:
         restoring_submerged(hv[HV_WEIGHT], hv[HV_BUOYANCY], hv, HV_RG, HV_RB, work, W_ROT,
                             x[2], hv[HV_HEIGHT], 8)
+    if hv[HV_PAYLOAD_M] != 0.0:
+        payload_force(hv[HV_PAYLOAD_M] * ev[EV_G], hv, HV_PAYLOAD_R, work, W_ROT, 8)
     if x.shape[0] > N_RIGID:
         actuator_rates(thr, fin, modes, x, N_RIGID, u, N_WRENCH, work, W_NUR, W_NU, 9,
                        ev[EV_RHO], xdot)

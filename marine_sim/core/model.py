@@ -45,11 +45,19 @@ class PvsCompatibility:
     from -L/2 to +L/2, each L/strips wide (PVS: 21 x L/20 = 1.05 L; quirk 9);
     rigid_body_coriolis_relative: C_RB(nu_r) nu_r and M_RB nu_r_dot, as PVS's REMUS (quirk 8);
     drag_density [kg/m^3]: the water density of the cross-flow and hull lift/drag terms (PVS:
-    1026 in gnc.py whatever the vehicle's; quirk 10), None = the environment's."""
+    1026 in gnc.py whatever the vehicle's; quirk 10), None = the environment's;
+    restoring_angles_linear: a surface craft's restoring G (z, roll, pitch) linear in the
+    angles, as PVS's G eta (ours: sin(roll), sin(pitch)); payload_mass [kg] at
+    payload_position [m, FRD]: PVS's Otter adds the payload's weight m_p g (rotated into the
+    body, with its moment r_p x f) as an extra force on a hull whose hydrostatics already
+    balance at z = 0 (quirk 14: it trims bow-down and creeps forward); 0 = none."""
 
     cross_flow_end_strips: bool = False
     rigid_body_coriolis_relative: bool = False
     drag_density: float | None = None
+    restoring_angles_linear: bool = False
+    payload_mass: float = 0.0
+    payload_position: tuple = (0.0, 0.0, 0.0)
 
 
 @dataclass(frozen=True)
@@ -123,7 +131,8 @@ HV_WEIGHT, HV_BUOYANCY, HV_RG, HV_RB, HV_SURFACE = 0, 1, 2, 5, 8
 HV_CF, HV_CF_LENGTH, HV_CF_DRAFT, HV_CF_CD, HV_CF_STRIPS = 9, 10, 11, 12, 13
 HV_LD, HV_LD_SPAN, HV_LD_AREA, HV_LD_CD0, HV_LD_CLA, HV_LD_E = 14, 15, 16, 17, 18, 19
 HV_SCHEDULE, HV_MASKED, HV_HEIGHT = 20, 26, 27
-HV_CF_ENDS, HV_CRB_RELATIVE, HV_DRAG_RHO, HV_SIZE = 28, 29, 30, 31   # PvsCompatibility
+HV_CF_ENDS, HV_CRB_RELATIVE, HV_DRAG_RHO = 28, 29, 30                # PvsCompatibility
+HV_RESTORE_LINEAR, HV_PAYLOAD_M, HV_PAYLOAD_R, HV_SIZE = 31, 32, 33, 36
 # indices into the stacked matrices
 MAT_MINV, MAT_MRB, MAT_MA, MAT_DLIN, MAT_DQUAD, MAT_G, MAT_MASK, MAT_COUNT = range(8)
 # environment vector
@@ -178,6 +187,9 @@ def pack_hull(hull: HullParams, env: Environment) -> tuple[np.ndarray, np.ndarra
     hv[HV_CF_ENDS] = 1.0 if pvs.cross_flow_end_strips else 0.0
     hv[HV_CRB_RELATIVE] = 1.0 if pvs.rigid_body_coriolis_relative else 0.0
     hv[HV_DRAG_RHO] = 0.0 if pvs.drag_density is None else pvs.drag_density  # 0: environment
+    hv[HV_RESTORE_LINEAR] = 1.0 if pvs.restoring_angles_linear else 0.0
+    hv[HV_PAYLOAD_M] = pvs.payload_mass
+    hv[HV_PAYLOAD_R:HV_PAYLOAD_R + 3] = pvs.payload_position
     return mats, hv
 
 

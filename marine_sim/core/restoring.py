@@ -46,7 +46,7 @@ def restoring_submerged(weight, buoyancy, p, rg0, rb0, work, rot0, depth, height
 
 
 @jit(inline=True)
-def restoring_surface(mats, k, z, roll, pitch, work, dst):
+def restoring_surface(mats, k, z, roll, pitch, linear, work, dst):
     """Adds linear hydrostatic restoring of a surface craft about its equilibrium draft into
     work[dst], with G = mats[k].
 
@@ -54,13 +54,31 @@ def restoring_surface(mats, k, z, roll, pitch, work, dst):
     below its equilibrium (NED), G (6x6) from the waterplane area and the metacentric heights
     (G33 = rho g A_wp, G44 = rho g V GM_T, G55 = rho g V GM_L, plus the heave-pitch coupling of
     a centre of flotation off the origin; Fossen 2011 §4.2). Weight and buoyancy balance at
-    z = 0 by construction, so a boat at rest floats level and stays put.
+    z = 0 by construction, so a boat at rest floats level and stays put. ``linear`` (PVS
+    compatibility): s = (0, 0, z, roll, pitch, 0), PVS's G eta.
     """
     s2 = z
-    s3 = math.sin(roll)
-    s4 = math.sin(pitch)
+    s3 = roll if linear else math.sin(roll)
+    s4 = pitch if linear else math.sin(pitch)
     for i in range(6):
         work[dst, i] -= mats[k, i, 2] * s2 + mats[k, i, 3] * s3 + mats[k, i, 4] * s4
+
+
+@jit(inline=True)
+def payload_force(mass_g, hv, rp0, work, rot0, dst):
+    """PVS's Otter payload (compatibility only): adds its weight f = R^T (0, 0, m_p g) and the
+    moment r_p x f into work[dst]; mass_g = m_p g [N], r_p = hv[rp0:rp0+3], R in
+    work[rot0:rot0+3, :3]."""
+    fx = mass_g * work[rot0 + 2, 0]
+    fy = mass_g * work[rot0 + 2, 1]
+    fz = mass_g * work[rot0 + 2, 2]
+    rx, ry, rz = hv[rp0], hv[rp0 + 1], hv[rp0 + 2]
+    work[dst, 0] += fx
+    work[dst, 1] += fy
+    work[dst, 2] += fz
+    work[dst, 3] += ry * fz - rz * fy
+    work[dst, 4] += rz * fx - rx * fz
+    work[dst, 5] += rx * fy - ry * fx
 
 
 REST_MARGIN = 1.0   # m below the depth where a not positively buoyant hull is fully submerged
