@@ -159,7 +159,8 @@ def main(argv=None) -> int:
         cells = []
         for model in ("standard", "eta"):
             if key in res[model]:
-                cells.append(f"{res[model][key]:9.3f} ± {res[model][key + '_std']:<6.3f}")
+                d = 4 if key == "eta" else 3
+                cells.append(f"{res[model][key]:9.{d}f} ± {res[model][key + '_std']:<6.{d}f}")
             else:
                 cells.append("-")
         seed = [f"{SEED[m][key][0]:g} ± {SEED[m][key][1]:g}" if key in SEED[m] else "-"
