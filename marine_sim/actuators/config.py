@@ -62,6 +62,16 @@ show their default)::
                                       #   (default voltage when the motor takes a voltage)
           supply_voltage: <limits.voltage>   # [V]
         allocation_weight: 1.0        # > 0; larger = used less by the allocator
+        thrust_efficiency: [1.0, 1.0] # [eta+, eta-] in (0, 1] (scalar = both): the share of the
+                                      #   propeller thrust the hull receives for thrust along
+                                      #   direction (eta+) and against it (eta-), e.g. the
+                                      #   propeller-hull interaction of seed 000 pp. 75-77
+                                      #   (ROMEO: eta = 0.57 upward). Force on the hull =
+                                      #   (1 - t) eta T; forward, steady state, inverse and
+                                      #   allocation all use it
+        advance_speed: water          # water: Va from the velocity through the water at the
+                                      #   thruster | over_ground: (1 - w) |(u, v, w)| over
+                                      #   ground (PVS REMUS; pvs_compatibility sets it)
     fins:
       - name: rudder
         position: [-0.8, 0, 0]        # centre of pressure [m], FRD
@@ -78,6 +88,9 @@ show their default)::
         max_deflection: 0.2618        # [rad] > 0
         max_rate: 2.0                 # [rad/s] > 0
         time_constant: 0.1            # servo [s] > 0
+        lift_angle: effective         # effective (local angle of attack) | deflection (PVS)
+        flow_at: fin                  # fin: the flow at the fin (omega x r included) |
+                                      #   origin: the body origin's flow (PVS)
 
 The advance speed uses the velocity relative to the water at the thruster (current and body
 rotation included); force and moment columns of B are [d_i; r_i x d_i] (seed 001 "Thruster

@@ -42,19 +42,21 @@ class TableLayout:
 
 
 # Per thruster: geometry, propeller (T/rho = ct n|n| + ctv |n| Va and Q/rho likewise, forward
-# (n >= 0) and reverse coefficients), motor, limits, ESC, and the reciprocals the kernels
+# (n >= 0) and reverse coefficients), the hull's share of the thrust per direction of the
+# thrust (hull_f / hull_r = (1 - t) eta+-), motor, limits, ESC, and the reciprocals the kernels
 # multiply by (a division is a long dependent latency on the hot path).
 THRUSTER_LAYOUT = TableLayout((
     ("direction", 3), ("position", 3), ("reaction", 1),
     ("ct_f", 1), ("ctv_f", 1), ("ct_r", 1), ("ctv_r", 1),
     ("cq_f", 1), ("cqv_f", 1), ("cq_r", 1), ("cqv_r", 1),
-    ("wake", 1), ("deduction", 1),
+    ("wake", 1), ("deduction", 1), ("hull_f", 1), ("hull_r", 1),
     ("motor", 1), ("resistance", 1), ("motor_constant", 1), ("inertia", 1), ("friction", 1),
     ("time_constant", 1), ("kv_f", 1), ("kv_r", 1),
     ("vmax", 1), ("imax", 1), ("nmax_f", 1), ("nmax_r", 1), ("dead_zone", 1),
     ("pwm_min", 1), ("pwm_max", 1), ("pwm_neutral", 1), ("pwm_deadband", 1),
     ("esc_output", 1), ("esc_supply", 1),
-    ("inv_r", 1), ("inv_2pij", 1), ("inv_tc", 1), ("inv_k", 1),
+    ("inv_r", 1), ("inv_2pij", 1), ("inv_tc", 1),
+    ("inv_hull_f", 1), ("inv_hull_r", 1), ("va_over_ground", 1),
 ))
 
 # Per fin: geometry (position, rotation axis, chord and normal at zero deflection), section,
@@ -63,4 +65,5 @@ FIN_LAYOUT = TableLayout((
     ("position", 3), ("axis", 3), ("chord", 3), ("normal", 3),
     ("area", 1), ("cl_alpha", 1), ("stall", 1), ("cd0", 1), ("induced_drag", 1),
     ("max_deflection", 1), ("max_rate", 1), ("servo_time_constant", 1), ("lift_angle", 1),
+    ("flow_at_origin", 1),
 ))
