@@ -194,3 +194,20 @@ def test_hardware_check_lists_escs_and_sends_nothing(capsys):
         sim.stop()
         sim_bus.shutdown()
         spy.shutdown()
+
+
+def test_thruster_test_says_when_it_clips(capsys):
+    """`--rpm 3000` on the VESC bench file (max_magnitude 0.5 of duty): it printed "cmd 50
+    rev/s" and sent about 1966 rpm without a word; now it says which limit clipped."""
+    from marine_sim.backends.cli import clipping, one_thruster_setpoints
+
+    hw = load_hardware("vesc_bench")
+    act = load_vehicle(hw.vehicle).actuators
+    sp = one_thruster_setpoints(act, 0, "rpm", 3000.0)
+    lines = clipping(hw, act, 0, "rpm", 3000.0, sp)
+    assert any("t1.max_magnitude 0.5 limits the wire to 0.5 of full scale" in s for s in lines)
+    sp = one_thruster_setpoints(act, 0, "rpm", 9000.0)            # beyond the T200 itself
+    assert any("asked 9000 rpm, the thruster's limits give" in s
+               for s in clipping(hw, act, 0, "rpm", 9000.0, sp))
+    sp = one_thruster_setpoints(act, 0, "rpm", 300.0)             # well inside both
+    assert clipping(hw, act, 0, "rpm", 300.0, sp) == []
