@@ -27,30 +27,40 @@ def unit_of(module: str) -> str | None:
     return parts[1]
 
 
+def module_name(path: Path) -> str:
+    return ".".join(path.relative_to(PACKAGE.parent).with_suffix("").parts) \
+        .removesuffix(".__init__")
+
+
+def imported_names(path: Path) -> list:
+    """Every dotted name ``path`` imports (inside functions too): ``import a.b`` -> a.b;
+    ``from a import b`` -> a and a.b (relative imports resolved)."""
+    mod = module_name(path)
+    pkg = mod if path.name == "__init__.py" else mod.rsplit(".", 1)[0]
+    out = []
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            out += [a.name for a in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            base = node.module or ""
+            if node.level:
+                base = ".".join(pkg.split(".")[: len(pkg.split(".")) - node.level + 1]
+                                + ([base] if base else []))
+            out += [base] + [f"{base}.{a.name}" for a in node.names]
+    return out
+
+
 def import_graph() -> dict:
     graph: dict = {}
     for path in PACKAGE.rglob("*.py"):
-        rel = path.relative_to(PACKAGE.parent).with_suffix("")
-        mod = ".".join(rel.parts).removesuffix(".__init__")
-        src = unit_of(mod)
+        src = unit_of(module_name(path))
         if src is None:
             continue
-        pkg = mod if path.name == "__init__.py" else mod.rsplit(".", 1)[0]
-        for node in ast.walk(ast.parse(path.read_text())):
-            targets = []
-            if isinstance(node, ast.Import):
-                targets = [a.name for a in node.names]
-            elif isinstance(node, ast.ImportFrom):
-                base = node.module or ""
-                if node.level:
-                    base = ".".join(pkg.split(".")[: len(pkg.split(".")) - node.level + 1]
-                                    + ([base] if base else []))
-                targets = [base] + [f"{base}.{a.name}" for a in node.names]
-            for t in targets:
-                dst = unit_of(t)
-                if dst is not None and dst != src and ((PACKAGE / dst).is_dir()
-                                                       or (PACKAGE / f"{dst}.py").exists()):
-                    graph.setdefault(src, set()).add(dst)
+        for t in imported_names(path):
+            dst = unit_of(t)
+            if dst is not None and dst != src and ((PACKAGE / dst).is_dir()
+                                                   or (PACKAGE / f"{dst}.py").exists()):
+                graph.setdefault(src, set()).add(dst)
     return graph
 
 
@@ -85,26 +95,16 @@ def test_no_cycle_and_only_ros_imports_ros():
 
 def module_graph() -> dict:
     """marine_sim module -> the marine_sim modules it imports (imports inside functions
-    included; ``from pkg import mod`` counts as importing ``pkg.mod``)."""
-    modules = {".".join(p.relative_to(PACKAGE.parent).with_suffix("").parts)
-               .removesuffix(".__init__"): p for p in PACKAGE.rglob("*.py")}
+    included; ``from pkg import mod`` counts as importing ``pkg.mod``, not ``pkg``)."""
+    paths = {module_name(p): p for p in PACKAGE.rglob("*.py")}
     graph: dict = {}
-    for mod, path in modules.items():
-        pkg = mod if path.name == "__init__.py" else mod.rsplit(".", 1)[0]
-        for node in ast.walk(ast.parse(path.read_text())):
-            targets = []
-            if isinstance(node, ast.Import):
-                targets = [a.name for a in node.names]
-            elif isinstance(node, ast.ImportFrom):
-                base = node.module or ""
-                if node.level:
-                    base = ".".join(pkg.split(".")[: len(pkg.split(".")) - node.level + 1]
-                                    + ([base] if base else []))
-                targets = [f"{base}.{a.name}" if f"{base}.{a.name}" in modules else base
-                           for a in node.names]
-            for t in targets:
-                if t in modules and t != mod:
-                    graph.setdefault(mod, set()).add(t)
+    for mod, path in paths.items():
+        names = set(imported_names(path))
+        for t in names:
+            # `from pkg import mod` lists pkg too: that is the module, not the package
+            if t in paths and t != mod and not any(n.startswith(t + ".") and n in paths
+                                                   for n in names):
+                graph.setdefault(mod, set()).add(t)
     return graph
 
 
