@@ -131,6 +131,7 @@ class GuardedSink(OutputSink):
         self._seen = np.full(self.m, -math.inf)
         self.fractions = np.zeros(len(self.channels))   # last fractions on the wire
         self.link_open = False
+        self._generation = 0                    # +1 on every open and close of the link
         self._opened_at = -math.inf
         self._reopen_at = 0.0
         self._backoff = BACKOFF_FIRST
@@ -486,6 +487,7 @@ class GuardedSink(OutputSink):
             return False
         self.counters["opens"] += 1
         self._opened_at = time.monotonic()
+        self._generation += 1
         self.link_open = True
         self.link_state = "reconnecting" if self.counters["opens"] > 1 else "waiting"
         return True
@@ -493,6 +495,7 @@ class GuardedSink(OutputSink):
     def _drop_link(self, reopen_in: float | None = None) -> None:
         if self.link_open:
             self.link_open = False
+            self._generation += 1
             try:
                 self._close_link()
             except Exception as exc:  # noqa: BLE001
@@ -506,10 +509,11 @@ class GuardedSink(OutputSink):
             if not self.link_open:
                 self._stop_rx.wait(0.01)
                 continue
+            generation = self._generation
             try:
                 self._receive(0.05)
             except Exception as exc:  # noqa: BLE001 -- closed under us, adapter gone, ...
-                if self.link_open:
+                if self.link_open and generation == self._generation:   # not a closed one
                     self.counters["rx_errors"] += 1
                     self._incident("rx", f"receive: {describe(exc)}")
                 self._stop_rx.wait(0.01)
