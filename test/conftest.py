@@ -8,6 +8,9 @@ no multicast out of any other interface).
 import importlib.util
 import os
 import random
+import signal
+import time
+import uuid
 
 import pytest
 
@@ -17,6 +20,55 @@ HAVE_RCLPY = importlib.util.find_spec("rclpy") is not None
 # before any rclpy context or simulator subprocess exists: tests never leave the machine
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 collect_ignore_glob = [] if HAVE_RCLPY else ["test_ros_*.py"]
+# every process this run starts inherits the mark, so the reaper below finds what a test left
+RUN_MARK = f"MARINE_SIM_TEST_RUN={uuid.uuid4().hex}"
+os.environ["MARINE_SIM_TEST_RUN"] = RUN_MARK.split("=", 1)[1]
+
+
+def marked_processes() -> list:
+    """(pid, command line) of every process carrying this run's mark, except this one."""
+    out, mark = [], RUN_MARK.encode()
+    for entry in os.listdir("/proc"):
+        if not entry.isdigit() or int(entry) == os.getpid():
+            continue
+        try:
+            with open(f"/proc/{entry}/environ", "rb") as f:
+                if mark not in f.read().split(b"\0"):
+                    continue
+            with open(f"/proc/{entry}/cmdline", "rb") as f:
+                out.append((int(entry), f.read().replace(b"\0", b" ").decode(errors="replace")))
+        except OSError:                  # gone meanwhile, or not ours to read
+            continue
+    return out
+
+
+def pytest_sessionfinish(session, exitstatus):
+    """No process outlives the run: stop the simulators still registered, then kill whatever
+    else carries the mark, and fail the run naming them (a test that leaks is a defect)."""
+    try:
+        from test_ros_tools import reap_all
+        reap_all()
+    except ImportError:
+        pass
+    left = marked_processes()
+    for pid, _cmd in left:
+        try:
+            os.kill(pid, signal.SIGTERM)
+        except OSError:
+            pass
+    time.sleep(0.5 if left else 0.0)
+    for pid, _cmd in marked_processes():
+        try:
+            os.kill(pid, signal.SIGKILL)
+        except OSError:
+            pass
+    if left:
+        reporter = session.config.pluginmanager.get_plugin("terminalreporter")
+        text = "\n".join(f"  pid {pid}: {cmd[:160]}" for pid, cmd in left)
+        if reporter is not None:
+            reporter.write_line(f"marine_sim: {len(left)} process(es) outlived their test "
+                                f"and were killed:\n{text}", red=True)
+        session.exitstatus = pytest.ExitCode.TESTS_FAILED
 
 
 def pytest_report_header(config):

@@ -23,7 +23,7 @@ from marine_sim.backends.esc_sim import esc_sim_for_hardware  # noqa: E402
 from marine_sim.backends.hardware import load_hardware  # noqa: E402
 from marine_sim.vehicle_file import load_vehicle  # noqa: E402
 from test_backends_slcan import SLCAN_STATUS_RATE, PtyWire  # noqa: E402
-from test_ros_tools import SimProcess, wait_for  # noqa: E402
+from test_ros_tools import TIME_FACTOR, SimProcess, wait_for  # noqa: E402
 
 SHIPPED = load_hardware("bluerov2_heavy_dronecan")
 
@@ -87,7 +87,7 @@ def test_node_drives_dronecan_escs_over_slcan(ros, tmp_path, stop_signal):
               publish=False)
         until(lambda: esc.last_values[0] == want, 5, "driving again")
         p.proc.send_signal(stop_signal)
-        p.proc.wait(10)                   # on this signal alone, before stop()'s own SIGINT
+        p.proc.wait(10 * TIME_FACTOR)                   # on this signal alone, before stop()'s own SIGINT
         assert p.stop() == 0, p.output()
         # the node is gone, so nothing can follow what the ESC holds last: wait for it
         wait_for(lambda: esc.last_values[0] == 0, 5, what="neutral last on the wire")

@@ -48,11 +48,14 @@ def sim(ros, tmp_path_factory):
         "diag": ros.subscribe(DiagnosticArray, "/diagnostics"),
         "clock": ros.subscribe(Clock, "/clock"),
     }
-    wait_for(lambda: len(subs["depth"]) >= 3 or not p.alive(), 30, what="first depth messages")
-    assert p.alive(), p.output()
-    yield p, subs, rec
-    ros.unsubscribe_all()
-    rc = p.stop()
+    try:                               # stopped on every path, a failed start included
+        wait_for(lambda: len(subs["depth"]) >= 3 or not p.alive(), 30,
+                 what="first depth messages")
+        assert p.alive(), p.output()
+        yield p, subs, rec
+    finally:
+        ros.unsubscribe_all()
+        rc = p.stop()
     assert rc == 0, p.output()
 
 

@@ -25,7 +25,7 @@ from rosgraph_msgs.msg import Clock  # noqa: E402
 from marine_sim.ros import params as P  # noqa: E402
 from marine_sim.ros.recorder import McapRecorder, check_record_path, read_messages  # noqa: E402
 
-from test_ros_tools import SIMULATOR, SimProcess, wait_for  # noqa: E402
+from test_ros_tools import SIMULATOR, TIME_FACTOR, SimProcess, wait_for  # noqa: E402
 
 LOSS_BOUND_S = 1.0       # the stated bound: at most this much (wall clock) is lost in a crash
 CLOCK_RATE = 100.0       # /clock default rate [Hz, sim time]
@@ -143,7 +143,7 @@ def test_killed_node_recording_holds_all_but_the_last_second(ros, tmp_path):
         assert p.alive(), p.output()
         t_seen = sim_seconds(clock.last())   # the node's sim time is at least this at the kill
         p.proc.send_signal(signal.SIGKILL)
-        p.proc.wait(10)
+        p.proc.wait(10 * TIME_FACTOR)
     finally:
         ros.unsubscribe_all()
         p.stop()

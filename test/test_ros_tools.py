@@ -16,14 +16,41 @@ ROOT = Path(__file__).resolve().parents[1]
 SIMULATOR = Path(sys.executable).parent / "simulator"
 
 
+def _time_factor() -> float:
+    """How much slower than a quiet 2-core machine this one runs now, >= 1: the larger of the
+    load per core (a process gets 1/load of a core once load > cores) and a short CPU probe
+    timed against its quiet figure. MARINE_SIM_TEST_TIME_FACTOR overrides it."""
+    if os.environ.get("MARINE_SIM_TEST_TIME_FACTOR"):
+        return max(1.0, float(os.environ["MARINE_SIM_TEST_TIME_FACTOR"]))
+    try:
+        load = os.getloadavg()[0] / (os.cpu_count() or 1)
+    except OSError:
+        load = 1.0
+    t0 = time.perf_counter()
+    x = 0
+    for k in range(200_000):
+        x += k * k
+    probe = (time.perf_counter() - t0) / PROBE_QUIET_S
+    return min(MAX_TIME_FACTOR, max(1.0, load, probe))
+
+
+PROBE_QUIET_S = 0.015        # the probe above on a quiet 2-core machine (Python 3.11)
+MAX_TIME_FACTOR = 8.0
+TIME_FACTOR = _time_factor()
+
+
 def wait_for(pred, timeout=10.0, period=0.02, what="condition"):
+    """Poll ``pred`` until true; ``timeout`` [s] is for a quiet machine and is stretched by
+    TIME_FACTOR (measured once per run), so a loaded machine is slow, not failing."""
+    timeout *= TIME_FACTOR
     end = time.monotonic() + timeout
     while time.monotonic() < end:
         v = pred()
         if v:
             return v
         time.sleep(period)
-    raise AssertionError(f"timed out after {timeout} s waiting for {what}")
+    raise AssertionError(f"timed out after {timeout:.0f} s waiting for {what} (time factor "
+                         f"{TIME_FACTOR:.2f})")
 
 
 class Collector:
@@ -116,8 +143,22 @@ class RosHarness:
         self.context.try_shutdown()
 
 
+LIVE: list = []               # every SimProcess started in this run (stopped by reap_all)
+
+
+def reap_all() -> int:
+    """Stop every SimProcess still running (a fixture or test that failed before its own stop);
+    how many there were."""
+    left = [p for p in LIVE if p.alive()]
+    for p in left:
+        p.stop(timeout=5.0)
+    LIVE.clear()
+    return len(left)
+
+
 class SimProcess:
-    """The ``simulator`` console script as a subprocess; stderr collected for warnings."""
+    """The ``simulator`` console script as a subprocess; stderr collected for warnings.
+    Registered in LIVE, so the run's reaper stops it on any path."""
 
     def __init__(self, *params, ns=None, extra=()):
         args = [str(SIMULATOR), "--ros-args"]
@@ -131,6 +172,7 @@ class SimProcess:
                    PYTHONFAULTHANDLER="1")
         self.proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                                      env=env, cwd=str(ROOT), text=True)
+        LIVE.append(self)
         self.lines = []
         self._t = threading.Thread(target=self._read, daemon=True)
         self._t.start()
@@ -151,7 +193,7 @@ class SimProcess:
         if self.alive():
             self.proc.send_signal(signal.SIGINT)
             try:
-                self.proc.wait(timeout)
+                self.proc.wait(timeout * TIME_FACTOR)
             except subprocess.TimeoutExpired:
                 self.proc.send_signal(signal.SIGABRT)
                 try:
