@@ -7,7 +7,8 @@ thruster; for motor_test the 8th COMMAND_LONG of the frame). Baseline: the same 
 raw pymavlink ``mav.send`` from this thread to the same peer, measured the same way; the
 difference is what the sink adds (wake-up of its I/O thread, shaping, encoding). Rates:
 frames/s reaching the peer when written in a tight loop, and the periodic refresh without
-writes against the configured command_rate. Goal: p99 < 2 ms.
+writes against the configured command_rate. Writes come at twice the command rate (the most the
+sink core sends for fresh writes). Goal: p99 < 2 ms.
 Run: .venv/bin/python bench/bench_backends_mavlink.py
 """
 from __future__ import annotations
@@ -70,7 +71,8 @@ def raw_frame_sender(peer, output):
             conn.mav.send(conn.mav.rc_channels_override_encode(1, 1, *pwm, *[0] * 10))
         else:
             for k, p in enumerate(pwm, 1):
-                conn.mav.send(conn.mav.command_long_encode(1, 1, 209, 0, k, 1, p, 0.5, 0, 2, 0))
+                conn.mav.send(conn.mav.command_long_encode(1, 1, 209, 0, k - 1, 1, p, 0.5, 0, 2,
+                                                           0))   # param1: 0-based motor
     return conn, send
 
 
@@ -88,7 +90,9 @@ def latency(peer, output, send):
         send(pulse)
         t1 = arrival(peer, output, pulse, t0)
         lat.append(None if t1 is None else t1 - t0)
-        time.sleep(0.003)
+        # twice the command rate: the most a sink puts out for fresh writes (the core's
+        # FRESH_MIN_GAP); faster writes wait for the gap, by design
+        time.sleep(max(0.0, t0 + 1.05 / (2 * RATE) - time.monotonic()))
     return lat
 
 
