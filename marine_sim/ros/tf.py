@@ -85,11 +85,6 @@ class TfBroadcaster:
         self._msg = TFMessage(transforms=[self._dynamic])
         self._new_tfmessage, self._new_transform = TFMessage, TransformStamped
 
-    @property
-    def child_frames(self) -> list[str]:
-        """The frame ids of the static transforms (parents: the body frame)."""
-        return [part_frame_id(self._frames, p.name) for p in self._parts]
-
     def static_msg(self, t: float = 0.0):
         """body -> every mounted part, stamped ``t`` [s]: translation = the mount position in
         the convention's body axes, rotation = the part axes in the body axes."""
