@@ -67,7 +67,7 @@ def px4(vehicle, frames):
     stop = threading.Event()
     th = threading.Thread(target=link.serve, kwargs=dict(should_stop=stop.is_set), daemon=True)
     th.start()
-    peer = Px4Peer(link.address, boot_frames=0)
+    peer = Px4Peer(link.address, boot_frames=0, driven=8)
     out = [0.1] * 8
     for _ in range(100):
         peer.frame(out)

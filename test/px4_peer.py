@@ -4,8 +4,11 @@ Like PX4 it is the TCP client: it connects (retrying), sends HEARTBEAT (autopilo
 COMMAND_LONG 511 asking for HIL_STATE_QUATERNION every 5000 us, then answers every
 HIL_SENSOR with one HIL_ACTUATOR_CONTROLS echoing its time_usec (flags 1 = lockstep, mode 1
 disarmed / 129 armed), except the first ``boot_frames`` sensor frames, which it leaves
-unanswered as a booting PX4 does.  Unused control indices carry -1 (index 8) and -3 as PX4
-fills them.  MAVLink 2 through ``pymavlink.dialects.v20.common``.
+unanswered as a booting PX4 does.  While armed, the outputs the airframe does not drive carry
+PX4's fill values exactly as PX4 v1.11 sends them (reference traces, px4_uuv_boot_arm_manual):
+index 4 = -1.0 unless driven, every other undriven index -3.0; disarmed, all 16 are 0.0.
+``driven`` = how many outputs the airframe drives (4: the HippoCampus uuv_x mixer).
+MAVLink 2 through ``pymavlink.dialects.v20.common``.
 """
 from __future__ import annotations
 
@@ -16,7 +19,8 @@ from pymavlink.dialects.v20 import common as mavlink
 
 
 class Px4Peer:
-    def __init__(self, address, boot_frames: int = 50, timeout: float = 2.0):
+    def __init__(self, address, boot_frames: int = 50, timeout: float = 2.0, driven: int = 4,
+                 mav_type: int = 0):
         end = time.monotonic() + timeout
         while True:
             try:
@@ -29,11 +33,12 @@ class Px4Peer:
         self.sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
         self.mav = mavlink.MAVLink(None, srcSystem=1, srcComponent=1)
         self.boot_frames = boot_frames
+        self.driven = driven
         self.sensors_seen = 0
         self.pending = []
         self.other = []          # HIL_GPS / HIL_STATE_QUATERNION received, in order
         self.send(self.mav.command_long_encode(0, 0, 511, 0, 115, 5000, 0, 0, 0, 0, 0))
-        self.send(self.mav.heartbeat_encode(0, 12, 0, 0, 0))
+        self.send(self.mav.heartbeat_encode(mav_type, 12, 0, 0, 0))   # v1.11 sends type 0
 
     def send(self, msg) -> None:
         self.sock.sendall(msg.pack(self.mav))
@@ -55,9 +60,19 @@ class Px4Peer:
                 raise ConnectionError("simulator closed the link")
             self.pending.extend(self.mav.parse_buffer(data) or [])
 
-    def answer(self, sensor, outputs=(), armed: bool = True) -> None:
-        controls = list(outputs) + [0.0] * (8 - len(outputs)) + [-1.0] + [-3.0] * 7
-        self.send(self.mav.hil_actuator_controls_encode(sensor.time_usec, controls[:16],
+    def controls(self, outputs=(), armed: bool = True) -> list:
+        """The 16 controls PX4 sends for ``outputs`` on the driven indices."""
+        if not armed:
+            return [0.0] * 16
+        driven = list(outputs) + [0.0] * (self.driven - len(outputs))
+        fill = [-1.0 if i == 4 else -3.0 for i in range(len(driven), 16)]
+        return (driven + fill)[:16]
+
+    def answer(self, sensor, outputs=(), armed: bool = True, controls=None) -> None:
+        """HIL_ACTUATOR_CONTROLS for ``sensor``: ``controls`` (16 values) as given, or built
+        from ``outputs``."""
+        values = self.controls(outputs, armed) if controls is None else list(controls)
+        self.send(self.mav.hil_actuator_controls_encode(sensor.time_usec, values,
                                                         129 if armed else 1, 1))
 
     def frame(self, outputs=(), armed: bool = True):

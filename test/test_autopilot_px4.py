@@ -62,10 +62,10 @@ def test_boot_frames_unanswered_then_strict_lockstep(serving):
 
 def test_hil_sensor_units_and_pressure_per_metre(serving, vehicle):
     link = serving(start=(0.0, 0.0, 5.0))
-    peer = Px4Peer(link.address, boot_frames=0)
+    peer = Px4Peer(link.address, boot_frames=0, driven=8)
     sensors = []
-    for _ in range(250):       # dive: vertical thrusters, PX4 sign = against the file direction
-        sensors.append(peer.frame(outputs=[0, 0, 0, 0, -0.5, -0.5, -0.5, -0.5]))
+    for _ in range(250):       # dive: vertical thrusters, signs of the >= 1.14 CA airframe
+        sensors.append(peer.frame(outputs=[0, 0, 0, 0, -0.5, 0.5, 0.5, -0.5]))
     first = sensors[0]                  # before any step: at rest, level
     assert [first.xacc, first.yacc, first.zacc] == pytest.approx([0, 0, -G], abs=0.3)
     assert all(s.fields_updated == 0x1BFF and s.id == 0 for s in sensors)
@@ -89,7 +89,7 @@ def test_sensor_settings_over_the_file_reach_the_autopilot(serving, vehicle):
                             "magnetometer": {"intensity": 50e-6, "inclination": 0.0,
                                              "declination": math.pi / 2, "noise": 0.0}})
     assert (link.origin.lat_deg, link.origin.lon_deg) == (-33.5, 151.25)
-    peer = Px4Peer(link.address, boot_frames=0)
+    peer = Px4Peer(link.address, boot_frames=0, driven=8)
     s = peer.frame()                       # level, heading north: the field points east
     assert [s.xmag, s.ymag, s.zmag] == pytest.approx([0.0, 0.5, 0.0], abs=1e-9)   # gauss
     peer.close()
@@ -101,9 +101,9 @@ def test_odometry_for_px4s_vision_input_when_configured(serving):
     from pymavlink.dialects.v20 import common as mav
 
     link = serving(start=(1.0, -2.0, 3.0), odometry_rate=50.0)
-    peer = Px4Peer(link.address, boot_frames=0)
+    peer = Px4Peer(link.address, boot_frames=0, driven=8)
     for _ in range(50):
-        peer.frame(outputs=[0.3, 0.3, -0.3, -0.3, 0, 0, 0, 0])       # some surge
+        peer.frame(outputs=[0.3, 0.3, 0.3, 0.3, 0, 0, 0, 0])         # some surge
     odo = [m for m in peer.other if m.get_type() == "ODOMETRY"]
     assert len(odo) == 10 == link.status.odometry_sent
     assert [m.time_usec for m in odo] == [4000 * (5 * k + 1) for k in range(10)]
@@ -117,7 +117,7 @@ def test_odometry_for_px4s_vision_input_when_configured(serving):
     assert abs(odo[-1].vx) > 1e-3 and odo[-1].x != first.x            # it moved, and says so
     peer.close()
     plain = serving()
-    peer = Px4Peer(plain.address, boot_frames=0)
+    peer = Px4Peer(plain.address, boot_frames=0, driven=8)
     for _ in range(20):
         peer.frame()
     assert not [m for m in peer.other if m.get_type() == "ODOMETRY"]
@@ -135,7 +135,7 @@ def test_gps_only_at_the_surface(serving, vehicle):
     noiseless = GnssModel(plant.gnss.mount, plant.gnss.origin, horizontal_noise=0.0,
                           vertical_noise=0.0, velocity_noise=0.0, dt=plant.gnss_period,
                           rng=np.random.default_rng(0))
-    peer = Px4Peer(link.address, boot_frames=0)
+    peer = Px4Peer(link.address, boot_frames=0, driven=8)
     for _ in range(250):
         peer.frame()
     antenna = vehicle.sensor_config.mount("gnss").position
@@ -172,15 +172,15 @@ def test_gps_only_at_the_surface(serving, vehicle):
 
 def test_disarmed_outputs_do_not_drive_and_reconnect_resets(serving):
     link = serving(start=(0.0, 0.0, 2.0))
-    peer = Px4Peer(link.address, boot_frames=0)
+    peer = Px4Peer(link.address, boot_frames=0, driven=8)
     for _ in range(250):
-        peer.frame(outputs=[0, 0, 0, 0, -1, -1, -1, -1], armed=False)
+        peer.frame(outputs=[0, 0, 0, 0, -0.9, -0.9, 0.9, 0.9], armed=False)
     assert link.plant.state.position[2] == pytest.approx(2.0, abs=0.1)   # slow buoyant rise
-    for _ in range(250):
-        peer.frame(outputs=[0, 0, 0, 0, -1, -1, -1, -1])
+    for _ in range(250):        # dive (>= 1.14 CA signs: t5, t8 -1; t6, t7 +1)
+        peer.frame(outputs=[0, 0, 0, 0, -0.9, 0.9, 0.9, -0.9])
     assert link.plant.state.position[2] > 2.3
     peer.close()
-    peer = Px4Peer(link.address, boot_frames=0)      # PX4 restarted
+    peer = Px4Peer(link.address, boot_frames=0, driven=8)      # PX4 restarted
     s = peer.frame()
     assert s.time_usec == 4000 and link.status.restarts == 1
     peer.close()
@@ -188,7 +188,7 @@ def test_disarmed_outputs_do_not_drive_and_reconnect_resets(serving):
 
 def test_garbage_bytes_do_not_crash_or_step(serving):
     link = serving()
-    peer = Px4Peer(link.address, boot_frames=0)
+    peer = Px4Peer(link.address, boot_frames=0, driven=8)
     peer.frame()
     s = peer.next_sensor()                    # the link stepped and now waits for an answer
     frames = link.status.frames

@@ -89,3 +89,9 @@ def test_seabed_slope_and_friction_reach_the_simulator():
     assert P.runner_config(P.validate({})).seabed_depth == float("inf")      # 0 = none
     (p,) = problems(seabed_slope=[0.1])
     assert "`seabed_slope`" in p
+
+
+def test_autopilot_map_needs_an_autopilot():
+    (p,) = problems(autopilot_map="config/autopilot/hippocampus_uuv_x.yaml")
+    assert "`autopilot_map`" in p
+    assert P.validate({"autopilot": "px4", "autopilot_map": "m.yaml"}).autopilot_map == "m.yaml"

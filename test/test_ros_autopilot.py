@@ -92,7 +92,7 @@ def test_node_follows_px4_frames_and_sends_odometry(ros):
                  what="the node's autopilot link")
         assert p.alive(), p.output()
         wait_for(lambda: ros.node.count_publishers("odom") > 0, 10, what="odom publisher")
-        peer = Px4Peer(("127.0.0.1", port), boot_frames=0, timeout=10.0)
+        peer = Px4Peer(("127.0.0.1", port), boot_frames=0, timeout=10.0, driven=8)
         frames = 0
 
         def step(n):

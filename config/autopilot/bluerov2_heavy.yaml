@@ -9,15 +9,21 @@
 # agrees: linear z = -throttle_factor). Hence direction +1 on every channel, with
 # MOTn_DIRECTION = 1 (ArduSub applies MOTn_DIRECTION itself before the pulse leaves).
 #
-# PX4, 1022_uuv_bluerov2_heavy / 60002 (legacy vectored6dof mixer, protocols.md §1.9):
-# MAIN1..8 (controls[0..7]) are the same physical motors. The mixer's signs are the exact
-# negatives of ArduSub's factors on all six axes (M1: yaw -, fwd +, lat - vs ArduSub +1, -1,
-# +1; M5: roll -, pitch + vs +1, -1), and roll/pitch/yaw mean the same thing in both, so a
-# positive PX4 output pushes AGAINST the vehicle file's direction: direction -1 everywhere.
-# With control allocation (>= v1.14, CA_AIRFRAME 7) the sign follows your CA_ROTORi_A*
-# parameters: flip a thruster here if its CA axis is the vehicle file's direction.
-# Thrusters must be reversible in PX4 (CA_R_REV 255) to be sent as -1..1; indices 8..15
-# (unused, PX4 fills them with -1 / -3) are ignored.
+# PX4 >= 1.14, airframe 1022_gazebo-classic_uuv_bluerov2_heavy (SITL) / 60002_uuv_bluerov2_heavy
+# (control allocation, CA_AIRFRAME 7, CA_R_REV 255: every output -1..1). MAIN1..8
+# (controls[0..7]) are the same physical motors as ArduSub's M1..M8 (protocols.md §1.9). PX4
+# pushes output i along its CA_ROTORi_A* axis for u > 0, so each direction below is the sign of
+# (CA axis . the vehicle file's direction), from that airframe's defaults
+# (PX4-Autopilot ROMFS/px4fmu_common/init.d-posix/airframes/1022_gazebo-classic_uuv_bluerov2_heavy):
+#   rotor0 (1,-1,0) vs t1 (-.707,.707,0): -1   rotor4 (0,0,-1) vs t5 (0,0,1): -1
+#   rotor1 (1, 1,0) vs t2 (-.707,-.707,0): -1  rotor5 (0,0, 1) vs t6: +1
+#   rotor2 (1, 1,0) vs t3 ( .707,.707,0): +1   rotor6 (0,0, 1) vs t7: +1
+#   rotor3 (1,-1,0) vs t4 ( .707,-.707,0): +1  rotor7 (0,0,-1, the default axis) vs t8: -1
+# (The map shipped before had -1 on all eight, the signs of the legacy <= 1.13 vectored6dof
+# mixer: with control allocation it reversed t3, t4, t6, t7, i.e. the stern horizontals' yaw.)
+# If you changed CA_ROTORi_A*, flip that thruster here.
+# NOT for PX4 <= 1.13 / the HippoCampus v1.11 line: those fill the outputs they do not drive
+# (index 4 = -1, 5..15 = -3 while armed); the link sees indices 4..7 never move and refuses.
 vehicle: bluerov2_heavy
 ardupilot:
   frame: vectored_6dof
@@ -31,13 +37,15 @@ ardupilot:
     t7: {channel: 7, direction: 1}
     t8: {channel: 8, direction: 1}
 px4:
-  airframe: 1022_uuv_bluerov2_heavy
+  airframe: 1022_gazebo-classic_uuv_bluerov2_heavy
+  px4_version: ">=1.14"
+  mav_type: 12
   thrusters:
     t1: {control: 0, direction: -1}
     t2: {control: 1, direction: -1}
-    t3: {control: 2, direction: -1}
-    t4: {control: 3, direction: -1}
+    t3: {control: 2, direction: 1}
+    t4: {control: 3, direction: 1}
     t5: {control: 4, direction: -1}
-    t6: {control: 5, direction: -1}
-    t7: {control: 6, direction: -1}
+    t6: {control: 5, direction: 1}
+    t7: {control: 6, direction: 1}
     t8: {control: 7, direction: -1}

@@ -48,6 +48,7 @@ ardupilot:
              function: 21}                                      # Rudder
 px4:
   airframe: fixed_wing_control_allocation
+  px4_version: ">=1.14"
   thrusters:
     propeller: {control: 0, direction: 1, function: 101}       # Motor 1
   fins:

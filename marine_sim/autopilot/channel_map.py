@@ -10,8 +10,12 @@ A map file (``config/autopilot/<vehicle>.yaml``) has one section per autopilot::
         rudder: {channel: 9, pwm_min: 1100, pwm_trim: 1500, pwm_max: 1900, direction: 1,
                  function: 21}       # optional: SERVOn_FUNCTION the autopilot must give it
     px4:                             # HIL_ACTUATOR_CONTROLS controls[16] (normalised)
+      airframe: 1021_uuv_hippocampus     # the PX4 airframe the map was written for (required)
+      px4_version: "1.11"                # the PX4 version(s) it fits, e.g. ">=1.14" (required)
+      mav_type: 12                       # optional: the MAV_TYPE PX4 must report (12 submarine)
       thrusters:
         t1: {control: 0, direction: -1}   # controls index (0-based: MAIN1 = 0)
+        t2: {control: 1, range: [0, 1]}   # optional range of this output (default [-1, 1])
       fins:
         rudder: {control: 4, direction: 1}   # -1..1 -> -max..+max deflection
 
@@ -22,6 +26,10 @@ control) is a positive deflection of the vehicle file's fin (+1) or a negative o
 ``function`` (optional, a positive integer) records which output function the autopilot must
 assign to that output (ArduPilot ``SERVOn_FUNCTION``, PX4 ``PWM_MAIN_FUNCn``); it is not
 used for mapping, only kept in :attr:`ChannelMap.functions` so a setup can be checked.
+``range`` (PX4 only, optional, default [-1, 1]) is the interval this output takes when PX4
+drives it: a value outside it is no output (neutral, counted by the link), which is what
+becomes of PX4's fill values for outputs its airframe does not drive (-1 / -3, see
+:mod:`marine_sim.autopilot.px4_outputs`).
 Every thruster of the vehicle must be mapped once; channels must be distinct.  Mistakes
 raise :class:`marine_sim.errors.VehicleFileError` naming the file and the dotted key.
 """
@@ -61,6 +69,11 @@ class ChannelMap:
     fin_pwm: np.ndarray
     source: str = ""
     functions: dict = field(default_factory=dict)   # actuator name -> output function number
+    airframe: str = ""            # the autopilot airframe / frame the map was written for
+    version: str = ""             # PX4 version(s) it fits (PX4 maps)
+    mav_type: int | None = None   # MAV_TYPE the autopilot must report (PX4 maps, optional)
+    thruster_range: np.ndarray | None = None   # (m, 2) output interval of each thruster
+    fin_range: np.ndarray | None = None        # (k, 2) likewise for each fin
 
     @property
     def n_channels_used(self) -> int:
@@ -69,8 +82,45 @@ class ChannelMap:
 
 
 def map_path(vehicle_name: str) -> Path:
-    """The shipped map file of a vehicle: ``config/autopilot/<name>.yaml``."""
+    """The shipped map file named after a vehicle: ``config/autopilot/<name>.yaml``."""
     return config_dir() / "autopilot" / f"{vehicle_name}.yaml"
+
+
+def shipped_maps(autopilot: str) -> dict:
+    """{vehicle name: [map files with a section for ``autopilot``]} of config/autopilot/."""
+    found: dict = {}
+    for path in sorted((config_dir() / "autopilot").glob("*.yaml")):
+        try:
+            raw = yaml.safe_load(path.read_text())
+        except (OSError, yaml.YAMLError):
+            continue
+        if isinstance(raw, dict) and autopilot in raw and isinstance(raw.get("vehicle"), str):
+            found.setdefault(raw["vehicle"], []).append(path)
+    return found
+
+
+def default_map_path(vehicle_name: str, autopilot: str) -> Path:
+    """The shipped map of a vehicle for ``autopilot``: ``config/autopilot/<name>.yaml`` if it
+    exists, else the one shipped map file that names the vehicle; a clear error otherwise."""
+    path = map_path(vehicle_name)
+    if path.is_file():
+        return path
+    maps = shipped_maps(autopilot)
+    mine = maps.get(vehicle_name, [])
+    if len(mine) == 1:
+        return mine[0]
+    if mine:
+        names = ", ".join(p.name for p in mine)
+        raise VehicleFileError(str(path.parent), "", f"several {autopilot} channel maps for "
+                               f"`{vehicle_name}` ({names}): pick one with --map (node: "
+                               "parameter autopilot_map)")
+    have = ", ".join(sorted(maps)) or "none"
+    raise VehicleFileError(str(path), "", f"no {autopilot} channel map for vehicle "
+                           f"`{vehicle_name}`: the autopilot's outputs cannot be assigned to "
+                           f"its thrusters. Shipped {autopilot} maps exist for: {have}. Write "
+                           "one for your airframe (schema: marine_sim/autopilot/channel_map.py; "
+                           "e.g. config/autopilot/hippocampus_uuv_x.yaml) and pass it with "
+                           "--map FILE (node: parameter autopilot_map)")
 
 
 def load_channel_map(path_or_vehicle, autopilot: str, vehicle) -> ChannelMap:
@@ -79,10 +129,11 @@ def load_channel_map(path_or_vehicle, autopilot: str, vehicle) -> ChannelMap:
     if autopilot not in AUTOPILOTS:
         raise ValueError(f"unknown autopilot {autopilot!r}; use one of {', '.join(AUTOPILOTS)}")
     text = str(path_or_vehicle)
-    path = Path(text) if text.endswith((".yaml", ".yml")) else map_path(text)
+    path = (Path(text) if text.endswith((".yaml", ".yml"))
+            else default_map_path(text, autopilot))
     source = str(path)
     if not path.is_file():
-        raise VehicleFileError(source, "", f"no channel map for `{text}`; write one "
+        raise VehicleFileError(source, "", f"no channel map file `{text}`; write one "
                                "(schema: marine_sim/autopilot/channel_map.py)")
     try:
         raw = yaml.safe_load(path.read_text())
@@ -99,15 +150,17 @@ def parse_channel_map(raw, source: str, autopilot: str, vehicle) -> ChannelMap:
                                f"the vehicle is `{vehicle.name}`")
     if autopilot not in raw:
         raise VehicleFileError(source, autopilot, "no section for this autopilot")
-    sect = schema.check_keys(raw[autopilot], autopilot, source, required=["thrusters"],
-                             optional=["fins", "airframe", "frame"])
+    px4 = autopilot == "px4"
+    sect = schema.check_keys(raw[autopilot], autopilot, source,
+                             required=["thrusters"] + (["airframe", "px4_version"] if px4 else []),
+                             optional=["fins", "frame"] + (["mav_type"] if px4 else ["airframe"]))
     act = vehicle.actuators
     functions: dict = {}
-    ch_t, dir_t = _entries(sect["thrusters"], f"{autopilot}.thrusters", source, autopilot,
-                           act.thruster_names, functions, required=True)
+    ch_t, dir_t, rng_t = _entries(sect["thrusters"], f"{autopilot}.thrusters", source,
+                                  autopilot, act.thruster_names, functions, required=True)
     fins = sect.get("fins") or {}
-    ch_f, dir_f = _entries(fins, f"{autopilot}.fins", source, autopilot, act.fin_names,
-                           functions, required=False)
+    ch_f, dir_f, rng_f = _entries(fins, f"{autopilot}.fins", source, autopilot, act.fin_names,
+                                  functions, required=False)
     fin_pwm = np.full((act.n_fins, 3), np.nan)
     if autopilot == "ardupilot":
         for j, name in enumerate(act.fin_names):
@@ -117,7 +170,15 @@ def parse_channel_map(raw, source: str, autopilot: str, vehicle) -> ChannelMap:
     if len(set(used)) != len(used):
         dup = sorted({c + _base(autopilot) for c in used if used.count(c) > 1})
         raise VehicleFileError(source, autopilot, f"{_CHANNEL_KEY[autopilot]} {dup} used twice")
-    return ChannelMap(autopilot, ch_t, dir_t, ch_f, dir_f, fin_pwm, source, functions)
+    mav_type = sect.get("mav_type")
+    if mav_type is not None and (isinstance(mav_type, bool) or not isinstance(mav_type, int)
+                                 or not 0 <= mav_type < 256):
+        raise VehicleFileError(source, f"{autopilot}.mav_type",
+                               f"must be a MAV_TYPE number (0..255), got {mav_type!r}")
+    return ChannelMap(autopilot, ch_t, dir_t, ch_f, dir_f, fin_pwm, source, functions,
+                      airframe=str(sect.get("airframe") or sect.get("frame") or ""),
+                      version=str(sect.get("px4_version", "")), mav_type=mav_type,
+                      thruster_range=rng_t, fin_range=rng_f)
 
 
 def _base(autopilot: str) -> int:
@@ -130,12 +191,14 @@ def _entries(sect, key, source, autopilot, names, functions, *, required):
     ck, base = _CHANNEL_KEY[autopilot], _base(autopilot)
     channels = np.full(len(names), -1, dtype=np.int64)
     directions = np.ones(len(names))
+    ranges = np.tile([-1.0, 1.0], (len(names), 1))
     for i, name in enumerate(names):
         if name not in sect:
             continue
         ekey = schema.join(key, name)
         entry = schema.check_keys(sect[name], ekey, source, required=[ck],
                                   optional=["direction", "function"]
+                                  + (["range"] if autopilot == "px4" else [])
                                   + (list(_FIN_PWM_KEYS) if "fins" in key else []))
         c = schema.number(entry[ck], schema.join(ekey, ck), source, minimum=base,
                           maximum=base + _MAX_CHANNELS[autopilot] - 1)
@@ -154,7 +217,19 @@ def _entries(sect, key, source, autopilot, names, functions, *, required):
                                        f"must be a positive integer (the autopilot's output "
                                        f"function number), got {fn!r}")
             functions[name] = fn
-    return channels, directions
+        if "range" in entry:
+            ranges[i] = _output_range(entry["range"], schema.join(ekey, "range"), source)
+    return channels, directions, ranges
+
+
+def _output_range(value, key, source):
+    """[low, high] of a PX4 output, within [-1, 1] and low < high."""
+    if not isinstance(value, (list, tuple)) or len(value) != 2:
+        raise VehicleFileError(source, key, f"must be [low, high], got {value!r}")
+    low, high = (schema.number(v, key, source, minimum=-1.0, maximum=1.0) for v in value)
+    if not low < high:
+        raise VehicleFileError(source, key, f"need low < high, got {[low, high]}")
+    return low, high
 
 
 def _fin_pulses(entry, key, source):

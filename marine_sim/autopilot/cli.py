@@ -28,7 +28,9 @@ def register(sub) -> None:
                    help="flat seabed at this depth [m] below the surface (default: none)")
     p.add_argument("--current", type=comma_floats(3, "--current"), default=(0.0, 0.0, 0.0),
                    metavar="N,E,D", help="constant water current, NED [m/s] (default none)")
-    p.add_argument("--map", default=None, help="channel-map YAML (default: the shipped one)")
+    p.add_argument("--map", default=None, help="channel-map YAML (default: the vehicle's "
+                   "shipped map for this autopilot; each map states the airframe and autopilot "
+                   "version it fits)")
     p.add_argument("--odometry-rate", type=float, default=0.0, metavar="HZ",
                    help="px4: also send ODOMETRY (true pose, for PX4's external-vision input, "
                         "which its UUV defaults fuse instead of GPS) at this rate [Hz] "
@@ -64,7 +66,9 @@ def run(args) -> int:
         link = ArduPilotJsonLink(plant, cmap, port=port)
     print(f"marine-sim hil: {plant.vehicle.name} for {args.autopilot} on "
           f"{link.address[0]}:{link.address[1]}; starts at rest, level, depth "
-          f"{runner.start_pose[0][2]:.3f} m", flush=True)
+          f"{runner.start_pose[0][2]:.3f} m; channel map {cmap.source} (airframe "
+          f"{cmap.airframe or '?'}{', PX4 ' + cmap.version if cmap.version else ''})",
+          flush=True)
     reporter = StatusLine(link)
     try:   # the link serves in a thread; one status line a second here, frames or not
         stop = threading.Event()
@@ -92,6 +96,7 @@ class StatusLine:
         self.link = link
         self.t0 = self.last = time.monotonic()
         self.frames0, self.sim0 = 0, 0.0
+        self.mismatch = ""
 
     def maybe_print(self, _link=None) -> None:
         if time.monotonic() - self.last >= 1.0:
@@ -102,12 +107,18 @@ class StatusLine:
         st, plant = self.link.status, self.link.plant
         wall = max(now - self.last, 1e-9)
         fps = (st.frames - self.frames0) / wall
+        if plant.t < self.sim0:       # the autopilot reconnected: sim time restarted at 0
+            self.sim0 = 0.0
         rtf = (plant.t - self.sim0) / wall
         x = plant.sim.state_vector
         heading = math.degrees(plant.euler()[2]) % 360.0
         print(f"[{st.state:9s}] {fps:8.0f} frames/s  t {plant.t:9.3f} s  {rtf:6.1f}x  depth "
               f"{x[2]:7.3f} m  heading {heading:5.1f} deg  frames {st.frames} bad "
               f"{st.bad_packets} restarts {st.restarts}", flush=True)
+        mismatch = getattr(st, "mismatch", "")
+        if mismatch and mismatch != self.mismatch:
+            print(f"REFUSED: {mismatch}", file=sys.stderr, flush=True)
+        self.mismatch = mismatch
         self.last, self.frames0, self.sim0 = now, st.frames, plant.t
 
 

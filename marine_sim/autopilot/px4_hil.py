@@ -19,8 +19,10 @@ one sensor period with the thrusters undriven and sends the next frame (time adv
 sensor period while unanswered; ``status.unanswered`` counts those frames).  After the first
 answer it blocks; PX4 silent for ``silence_timeout`` s -> state ``paused`` (physics stops).
 A new TCP connection (PX4 restarted) resets the plant.  controls[] -> thrusters through the
-channel map (indices it does not name, which PX4 fills with -1 / -3, are ignored); outputs are
-zero unless ``mode`` has the armed bit (128); non-finite outputs are counted and zeroed.
+channel map, checked by :class:`~marine_sim.autopilot.px4_outputs.OutputGuard`: outputs are
+zero unless ``mode`` has the armed bit (128); values outside the map's range, PX4's fill
+values (-1 at index 4, -3 above) and non-finite values are no output (counted), and a map that
+does not fit the airframe PX4 shows is refused (all neutral, ``status.mismatch`` says why).
 
 Geodesy: NED -> WGS-84 by :func:`marine_sim.sensors.geodesy.ned_to_geodetic` (exact
 NED -> ECEF -> geodetic about the GNSS origin of the vehicle file, or ``origin``).
@@ -30,11 +32,12 @@ from __future__ import annotations
 import math
 import socket
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
+from marine_sim.autopilot.px4_outputs import OutputGuard
 from marine_sim.sensors.geodesy import GeodeticOrigin, ned_to_geodetic
 
 FIELDS_ALL = 0x1BFF            # acc 0x7 | gyro 0x38 | mag 0x1C0 | baro 0x1A00
@@ -51,6 +54,11 @@ class Px4LinkStatus:
     bad_packets: int = 0
     stale_answers: int = 0       # HIL_ACTUATOR_CONTROLS for an older sensor frame
     bad_outputs: int = 0         # non-finite controls
+    out_of_range: int = 0        # mapped controls outside the map's range (-> neutral)
+    fill_values: int = 0         # mapped controls at PX4's fill value, never moved (-> neutral)
+    refused_frames: int = 0      # armed frames with every output held neutral (map mismatch)
+    mismatch: str = ""           # why the map was refused ("" = it fits)
+    unmapped_moving: list = field(default_factory=list)   # outputs PX4 drives, map does not
     restarts: int = 0            # reconnections
     gps_sent: int = 0
     odometry_sent: int = 0
@@ -74,11 +82,13 @@ class Px4HilLink:
         sigma = np.sqrt(np.diag(plant.gnss.position_covariance))
         self._eph, self._epv = (min(65534, int(round(100 * v))) for v in (sigma[0], sigma[2]))
         self.boot_wait, self.silence_timeout = float(boot_wait), float(silence_timeout)
-        self.gt_every = 0
+        self.gt_interval_us = 0      # HIL_STATE_QUATERNION interval PX4 asked for (0: none)
+        self._gt_next_us = 0
         # ODOMETRY for PX4's external-vision input (its UUV defaults fuse vision, not GPS)
         self.odom_every = (max(1, round(1.0 / (odometry_rate * self.dt)))
                            if odometry_rate > 0 else 0)
         self.status = Px4LinkStatus()
+        self.guard = OutputGuard(control_map, self.status)
         self.server = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
         self.server.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
         self.server.bind((host, port))
@@ -121,8 +131,11 @@ class Px4HilLink:
 
     def _run_connection(self, duration, stop, on_frame) -> None:
         st = self.status
-        st.state, self._booting, self.gt_every = "booting", True, 0
+        st.state, self._booting, self.gt_interval_us = "booting", True, 0
         self._cmd[:] = 0.0
+        if self._fins is not None:
+            self._fins[:] = 0.0
+        self.guard.reset()
         frame = 0
         while not stop() and not (duration is not None and self.plant.t >= duration - 1e-9):
             t_us = int(round(self.plant.t * 1e6)) + self.period_us
@@ -184,29 +197,27 @@ class Px4HilLink:
                     self.status.stale_answers += 1
             elif kind == "HEARTBEAT":
                 self.status.armed = bool(m.base_mode & MODE_ARMED)
+                self.guard.heartbeat(m.type, m.autopilot)
             elif kind == "COMMAND_LONG" and m.command == 511:
                 if int(m.param1) == MSG_HIL_STATE_QUATERNION:
-                    self.gt_every = (0 if m.param2 < 0 else
-                                     max(1, round((m.param2 or 5000) / self.period_us)))
+                    # param2: interval [us]; 0 = the default (PX4 asks 5000); < 0 = stop
+                    self.gt_interval_us = 0 if m.param2 < 0 else int(m.param2 or 5000)
+                    self._gt_next_us = 0
             elif kind == "BAD_DATA":
                 self.status.bad_packets += 1
         return answered
 
     def _apply_controls(self, m) -> None:
-        controls = np.asarray(m.controls, dtype=float)
         armed = bool(m.mode & MODE_ARMED)
         self.status.armed = armed
-        u = controls[self.map.thruster_channel] * self.map.thruster_direction
-        bad = ~np.isfinite(u)
-        if bad.any():
-            self.status.bad_outputs += int(bad.sum())
-            u[bad] = 0.0
-        self._cmd[:] = np.clip(u, -1.0, 1.0) if armed else 0.0
+        out = self.guard.outputs(m.controls, armed)
+        n = self.plant.n_thrusters
+        self._cmd[:] = np.clip(out[:n] * self.map.thruster_direction, -1.0, 1.0)
         if self._fins is not None:
-            for j, c in enumerate(self.map.fin_channel):
-                v = controls[c] * self.map.fin_direction[j] if c >= 0 else 0.0
-                v = v if (armed and math.isfinite(v)) else 0.0
-                self._fins[j] = max(-1.0, min(1.0, v)) * self.plant.fin_limits[j]
+            self._fins[:] = 0.0
+            used = np.flatnonzero(self.map.fin_channel >= 0)
+            v = np.clip(out[n:] * self.map.fin_direction[used], -1.0, 1.0)
+            self._fins[used] = v * self.plant.fin_limits[used]
 
     # ------------------------------------------------------------------------- sending
     def _send_frame(self, t_us: int, frame: int) -> None:
@@ -222,7 +233,7 @@ class Px4HilLink:
             fix = plant.gnss_sample()
             if fix.fix:
                 out.append(self._gps(t_us, fix))
-        ground_truth = self.gt_every and frame % self.gt_every == 0
+        ground_truth = self._ground_truth_due(t_us)
         odometry = self.odom_every and frame % self.odom_every == 0
         if ground_truth or odometry:
             pos, vel, quat, rates = plant.kinematics()
@@ -231,6 +242,15 @@ class Px4HilLink:
             if odometry:
                 out.append(self._odometry(t_us, pos, quat, rates))
         self.conn.sendall(b"".join(m.pack(mav) for m in out))
+
+    def _ground_truth_due(self, t_us: int) -> bool:
+        """HIL_STATE_QUATERNION at PX4's interval on average (frames are sensor periods)."""
+        if not self.gt_interval_us or t_us < self._gt_next_us:
+            return False
+        self._gt_next_us += self.gt_interval_us
+        if self._gt_next_us <= t_us:
+            self._gt_next_us = t_us + self.gt_interval_us
+        return True
 
     def _odometry(self, t_us, pos, quat, rates):
         """ODOMETRY (#331): true pose in MAV_FRAME_LOCAL_NED about the start, velocity and

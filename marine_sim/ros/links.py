@@ -61,7 +61,7 @@ def make_autopilot_link(runner, cfg, vehicle):
                                         water_density=cfg.water_density, gravity=cfg.gravity,
                                         sensors=cfg.sensors))
     try:
-        cmap = load_channel_map(vehicle.name, cfg.autopilot, vehicle)
+        cmap = load_channel_map(cfg.autopilot_map or vehicle.name, cfg.autopilot, vehicle)
     except (OSError, MarineSimError, ValueError) as e:
         raise ParameterError([f"`autopilot` = {cfg.autopilot}: {e}"]) from None
     port = cfg.autopilot_port or DEFAULT_AUTOPILOT_PORT[cfg.autopilot]
@@ -94,8 +94,13 @@ class _StateWatch:
     def __init__(self, log, link, name):
         self.log, self.link, self.name = log, link, name
         self.state, self.said = link.status.state, time.monotonic()
+        self.mismatch = ""
 
     def __call__(self) -> bool:
+        mismatch = getattr(self.link.status, "mismatch", "")
+        if mismatch and mismatch != self.mismatch:
+            self.log.error(f"autopilot {self.name}: REFUSED, {mismatch}")
+        self.mismatch = mismatch
         state, now = self.link.status.state, time.monotonic()
         if state != self.state or (state == "paused" and now - self.said > self.REPEAT):
             t = self.link.plant.t

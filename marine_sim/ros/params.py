@@ -91,6 +91,9 @@ def core_specs() -> list[Spec]:
              choices=("none", "px4", "ardupilot")),
         Spec("autopilot_port", 0, "port on 127.0.0.1 for the autopilot link; 0 = the "
              "autopilot's default (4560 px4, 9002 ardupilot)", 0, 65535),
+        Spec("autopilot_map", "", "channel-map YAML for the autopilot (its outputs -> the "
+             "thrusters; schema marine_sim/autopilot/channel_map.py); empty = the vehicle's "
+             "shipped map for that autopilot"),
         Spec("px4_odometry_rate", 0.0, "ODOMETRY to PX4 (its external-vision input, which the "
              "UUV defaults fuse instead of GPS) [Hz]; 0 = not sent", 0.0, 250.0),
         Spec("hardware", "", "hardware file (config/hardware/<name>.yaml or a path) for backend "
@@ -159,6 +162,7 @@ class NodeConfig:
     hardware: str
     autopilot: str
     autopilot_port: int
+    autopilot_map: str
     px4_odometry_rate: float
     record: str
     publish_clock: bool
@@ -297,6 +301,9 @@ def validate(values: Mapping[str, Any], specs: list[Spec] | None = None) -> Node
     if v["backend"] != "sim" and v["autopilot"] != "none":
         problems.append(f"`autopilot` ({v['autopilot']}) and backend {v['backend']} exclude "
                         "each other: the autopilot drives the simulated thrusters only")
+    if v["autopilot_map"] and v["autopilot"] == "none":
+        problems.append("`autopilot_map` is set but `autopilot` is none: the map is for an "
+                        "autopilot's outputs (set autopilot:=px4 or ardupilot)")
     if v["autopilot"] != "none" and v["lockstep"]:
         problems.append("`lockstep` and `autopilot` exclude each other: the autopilot link is "
                         "the lockstep (each of its frames advances the physics by one frame)")
@@ -318,7 +325,8 @@ def validate(values: Mapping[str, Any], specs: list[Spec] | None = None) -> Node
         seabed_depth=v["seabed_depth"], seabed_slope=tuple(v["seabed_slope"]),
         seabed_friction=v["seabed_friction"],
         backend=v["backend"], hardware=v["hardware"], autopilot=v["autopilot"],
-        autopilot_port=v["autopilot_port"], px4_odometry_rate=v["px4_odometry_rate"],
+        autopilot_port=v["autopilot_port"], autopilot_map=v["autopilot_map"],
+        px4_odometry_rate=v["px4_odometry_rate"],
         record=v["record"],
         publish_clock=v["publish_clock"],
         clock_every=clock_every, diagnostics_every=diag_every, lockstep=v["lockstep"],
