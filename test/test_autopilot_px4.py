@@ -61,7 +61,7 @@ def test_boot_frames_unanswered_then_strict_lockstep(serving):
 
 
 def test_hil_sensor_units_and_pressure_per_metre(serving, vehicle):
-    link = serving(start=(0.0, 0.0, 5.0))
+    link = serving(start=(0.0, 0.0, 5.0), pressure="water")
     peer = Px4Peer(link.address, boot_frames=0, driven=8)
     sensors = []
     for _ in range(250):       # dive: vertical thrusters, signs of the >= 1.14 CA airframe
@@ -211,3 +211,29 @@ def test_garbage_bytes_do_not_crash_or_step(serving):
     assert peer.next_sensor().time_usec == s.time_usec + 4000   # the link still runs
     peer.close()
 
+
+
+def isa_altitude(p_hpa):
+    """Standard-atmosphere altitude [m] of a pressure, as PX4's VehicleAirData computes it."""
+    return 288.15 / 0.0065 * (1.0 - (p_hpa * 100.0 / 101325.0) ** (1.0 / 5.25588))
+
+
+def test_air_equivalent_pressure_reads_as_minus_depth_in_px4s_atmosphere(serving):
+    """Default px4 pressure: the ISA altitude of abs_pressure is -depth of the port (within
+    its noise), about 0.12 hPa per metre (rho_air g) instead of water's 100 hPa; pressure_alt
+    agrees; the water choice reads hundreds of metres high, as PX4 saw it."""
+    link = serving(start=(0.0, 0.0, 5.0))
+    peer = Px4Peer(link.address, boot_frames=0, driven=8)
+    sensors = [peer.frame(outputs=[0, 0, 0, 0, -0.5, 0.5, 0.5, -0.5]) for _ in range(250)]
+    port_z = link.plant.depth_meter.mount.position[2]
+    s0, s1 = sensors[0], sensors[-1]
+    assert isa_altitude(s0.abs_pressure) == pytest.approx(-(5.0 + port_z), abs=0.05)
+    assert s0.pressure_alt == pytest.approx(isa_altitude(s0.abs_pressure), abs=0.01)
+    dz = isa_altitude(s0.abs_pressure) - isa_altitude(s1.abs_pressure)
+    assert dz > 0.3                                              # dived, and PX4 sees it
+    assert (s0.abs_pressure - s1.abs_pressure) / dz == pytest.approx(-1.2 * 9.81 / 100, rel=0.05)
+    peer.close()
+    water = serving(start=(0.0, 0.0, 1.0), pressure="water")
+    peer = Px4Peer(water.address, boot_frames=0, driven=8)
+    assert isa_altitude(peer.frame().abs_pressure) < -700.0    # 1 m of water: ~ -800 m in air
+    peer.close()

@@ -35,6 +35,11 @@ def register(sub) -> None:
                    help="px4: also send ODOMETRY (true pose, for PX4's external-vision input, "
                         "which its UUV defaults fuse instead of GPS) at this rate [Hz] "
                         "(default 0: not sent)")
+    p.add_argument("--px4-pressure", choices=("air_equivalent", "water"),
+                   default="air_equivalent",
+                   help="px4: HIL_SENSOR abs_pressure: air_equivalent (default: the air "
+                        "pressure whose standard-atmosphere altitude is -depth, so PX4's baro "
+                        "height is usable) | water (the physical pressure at the depth port)")
     p.set_defaults(func=run)
 
 
@@ -60,7 +65,8 @@ def run(args) -> int:
     port = DEFAULT_PORT[args.autopilot] if args.port is None else args.port
     if args.autopilot == "px4":
         from marine_sim.autopilot.px4_hil import Px4HilLink
-        link = Px4HilLink(plant, cmap, port=port, odometry_rate=args.odometry_rate)
+        link = Px4HilLink(plant, cmap, port=port, odometry_rate=args.odometry_rate,
+                          pressure=args.px4_pressure)
     else:
         from marine_sim.autopilot.ardupilot_json import ArduPilotJsonLink
         link = ArduPilotJsonLink(plant, cmap, port=port)

@@ -2,7 +2,10 @@
 (protocols.md §1).
 
 Per frame: HIL_SENSOR (always; accel/gyro from the plant's IMU with noise, magnetometer
-[gauss], absolute pressure [hPa] = atmosphere + rho g depth, pressure altitude, water
+[gauss], absolute pressure [hPa] per ``pressure``: "air_equivalent" (default) the air pressure
+whose standard-atmosphere altitude is -depth (PX4 up to at least 1.15 turns abs_pressure into
+altitude with the ISA and ignores pressure_alt: water pressure at 1 m reads as ~800 m; PX4
+issue #20073), "water" the physical atmosphere + rho g depth; pressure altitude = -depth, water
 temperature, fields_updated 0x1BFF = accel | gyro | mag | baro), HIL_GPS from the plant's GNSS
 receiver (the vehicle file's antenna, origin, noise and rate; eph/epv = its horizontal /
 vertical std in cm, as PX4 reads them) while the antenna is above water,
@@ -40,9 +43,20 @@ from pymavlink.dialects.v20 import common as mavlink
 from marine_sim.autopilot.px4_outputs import OutputGuard
 from marine_sim.sensors.geodesy import GeodeticOrigin, ned_to_geodetic
 
+PRESSURE_CHOICES = ("air_equivalent", "water")
+# ISA troposphere as PX4's VehicleAirData inverts it (p0 101325 Pa, T0 288.15 K, lapse
+# 0.0065 K/m, g / (R L) = 9.80665 / (287.05 x 0.0065))
+ISA_P0, ISA_T0, ISA_LAPSE, ISA_EXPONENT = 101325.0, 288.15, 0.0065, 5.25588
 FIELDS_ALL = 0x1BFF            # acc 0x7 | gyro 0x38 | mag 0x1C0 | baro 0x1A00
 MODE_ARMED = 128
 MSG_HIL_STATE_QUATERNION = 115
+
+
+def air_equivalent_pressure_pa(altitude_m: float) -> float:
+    """The air pressure [Pa] whose standard-atmosphere altitude is ``altitude_m`` [m] (give it
+    -depth): what PX4, which turns HIL_SENSOR ``abs_pressure`` into altitude with the ISA
+    and ignores ``pressure_alt``, must read so that its baro height is the vehicle's height."""
+    return ISA_P0 * (1.0 - ISA_LAPSE * altitude_m / ISA_T0) ** ISA_EXPONENT
 
 
 @dataclass
@@ -71,8 +85,12 @@ class Px4HilLink:
     def __init__(self, plant, control_map, port: int = 4560, host: str = "127.0.0.1", *,
                  sensor_period_us: int = 4000, origin: GeodeticOrigin | None = None,
                  boot_wait: float = 0.005, silence_timeout: float = 1.0,
-                 odometry_rate: float = 0.0):
+                 odometry_rate: float = 0.0, pressure: str = "air_equivalent"):
         self.plant, self.map = plant, control_map
+        if pressure not in PRESSURE_CHOICES:
+            raise ValueError(f"px4 pressure must be one of {', '.join(PRESSURE_CHOICES)}, "
+                             f"got {pressure!r}")
+        self.water_pressure = pressure == "water"
         self.period_us = int(sensor_period_us)
         self.dt = self.period_us * 1e-6
         if origin is not None:
@@ -226,8 +244,11 @@ class Px4HilLink:
         mag = plant.magnetic_field_gauss()
         p_pa = plant.pressure_pa()
         depth = (p_pa - plant.depth_meter.p_atm) / plant.depth_meter.rho_g
+        altitude = self.origin.alt_m - depth
+        if not self.water_pressure:
+            p_pa = air_equivalent_pressure_pa(altitude)
         out = [mav.hil_sensor_encode(t_us, f[0], f[1], f[2], w[0], w[1], w[2], mag[0], mag[1],
-                                     mag[2], p_pa / 100.0, 0.0, self.origin.alt_m - depth,
+                                     mag[2], p_pa / 100.0, 0.0, altitude,
                                      plant.config.water_temperature, FIELDS_ALL, 0)]
         if frame % self.gps_every == 0:
             fix = plant.gnss_sample()

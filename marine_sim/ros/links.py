@@ -67,7 +67,8 @@ def make_autopilot_link(runner, cfg, vehicle):
     port = cfg.autopilot_port or DEFAULT_AUTOPILOT_PORT[cfg.autopilot]
     if cfg.autopilot == "px4":
         from marine_sim.autopilot.px4_hil import Px4HilLink
-        return Px4HilLink(plant, cmap, port=port, odometry_rate=cfg.px4_odometry_rate)
+        return Px4HilLink(plant, cmap, port=port, odometry_rate=cfg.px4_odometry_rate,
+                          pressure=cfg.px4_pressure)
     from marine_sim.autopilot.ardupilot_json import ArduPilotJsonLink
     return ArduPilotJsonLink(plant, cmap, port=port)
 

@@ -94,6 +94,10 @@ def core_specs() -> list[Spec]:
         Spec("autopilot_map", "", "channel-map YAML for the autopilot (its outputs -> the "
              "thrusters; schema marine_sim/autopilot/channel_map.py); empty = the vehicle's "
              "shipped map for that autopilot"),
+        Spec("px4_pressure", "air_equivalent", "HIL_SENSOR abs_pressure to PX4: air_equivalent "
+             "(the air pressure whose standard-atmosphere altitude is -depth: PX4 converts "
+             "abs_pressure with the standard atmosphere) | water (the physical pressure)",
+             choices=("air_equivalent", "water")),
         Spec("px4_odometry_rate", 0.0, "ODOMETRY to PX4 (its external-vision input, which the "
              "UUV defaults fuse instead of GPS) [Hz]; 0 = not sent", 0.0, 250.0),
         Spec("hardware", "", "hardware file (config/hardware/<name>.yaml or a path) for backend "
@@ -163,6 +167,7 @@ class NodeConfig:
     autopilot: str
     autopilot_port: int
     autopilot_map: str
+    px4_pressure: str
     px4_odometry_rate: float
     record: str
     publish_clock: bool
@@ -326,6 +331,7 @@ def validate(values: Mapping[str, Any], specs: list[Spec] | None = None) -> Node
         seabed_friction=v["seabed_friction"],
         backend=v["backend"], hardware=v["hardware"], autopilot=v["autopilot"],
         autopilot_port=v["autopilot_port"], autopilot_map=v["autopilot_map"],
+        px4_pressure=v["px4_pressure"],
         px4_odometry_rate=v["px4_odometry_rate"],
         record=v["record"],
         publish_clock=v["publish_clock"],
