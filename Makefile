@@ -2,6 +2,9 @@
 #   make run    - set up, then run the main job (simulator node + scripted mission)
 #   make test   - set up, then run the whole test suite
 #   make bench  - set up, then print the benchmarks
+#   make sitl-test - the tests against real ArduSub / PX4 SITL binaries (test/sitl; set
+#                 MARINE_SIM_ARDUSUB_SITL / MARINE_SIM_PX4_SITL, else they skip), in a private
+#                 network namespace (unshare -n, loopback only) when run as root
 # The PyPI ROS 2 Jazzy wheels are built for CPython 3.11: prefer it when present.
 PYTHON ?= $(shell command -v python3.11 2>/dev/null || command -v python3)
 VENV := .venv
@@ -12,7 +15,7 @@ OUT ?= out
 # demo, tests, benchmarks and the colcon check; set it in the environment to override.
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 
-.PHONY: setup run simulate test bench colcon-check clean
+.PHONY: setup run simulate test sitl-test bench colcon-check clean
 
 setup: $(STAMP)
 
@@ -42,6 +45,14 @@ simulate: setup
 
 test: setup
 	$(BIN)/python -m pytest -q
+
+sitl-test: setup
+	@if [ "$$(id -u)" = 0 ] && command -v unshare >/dev/null; then \
+	  unshare -n bash -c 'ip link set lo up && exec $(BIN)/python -m pytest -q -rs -s test/sitl'; \
+	else \
+	  echo "marine_sim: not root: SITL tests need MARINE_SIM_SITL_ANY_NETWORK=1 to use this machine's loopback"; \
+	  $(BIN)/python -m pytest -q -rs -s test/sitl; \
+	fi
 
 bench: setup
 	$(BIN)/marine-sim bench

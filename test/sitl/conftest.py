@@ -1,0 +1,138 @@
+"""Real autopilot SITL binaries in the test loop: start, talk to, and always stop them.
+
+The binaries live outside the repository (built as reference/sitl.md describes):
+
+* ``MARINE_SIM_ARDUSUB_SITL`` = ``build/sitl/bin/ardusub`` (+ ``MARINE_SIM_ARDUSUB_DEFAULTS``,
+  a parameter file: ``sub.parm`` + ``FRAME_CONFIG 2`` + ``ARMING_CHECK 0``);
+* ``MARINE_SIM_PX4_SITL`` = ``build/px4_sitl_default/bin/px4`` (+ ``MARINE_SIM_PX4_ROOT``, the
+  source tree holding ``ROMFS/px4fmu_common``).
+
+Unset -> the tests are skipped and say which variable is missing.  Network: the tests run only
+in a private network namespace that has nothing but loopback (``make sitl-test`` enters one
+with ``unshare -n`` when it can), or when ``MARINE_SIM_SITL_ANY_NETWORK=1`` says the caller
+accepts SITL's fixed ports on this machine's loopback.
+
+Fixtures (reusable by other SITL tests):
+
+* ``sitl``: ``sitl.start(name, argv, cwd, env=None)`` -> :class:`SitlProcess`; every process
+  started through it is killed (its whole process group) when the test ends, pass or fail,
+  and at interpreter exit if a test run dies;
+* ``ardusub``: ``ardusub(workdir, speedup=1)`` starts ArduSub (JSON physics on UDP 9002 of
+  127.0.0.1, MAVLink on TCP 5760) from an empty working directory;
+* ``px4``: ``px4(workdir, model="uuv_hippocampus")`` starts PX4 (TCP client of 4560; its GCS
+  link sends from UDP 18570 to 14550);
+* ``serve``: ``serve(link, on_frame=None)`` runs an autopilot link's ``serve`` in a thread until
+  the test ends (:class:`Served`: ``.stop()``, ``.trace`` of (t, N, E, D, roll, pitch, yaw));
+* :class:`Gcs`: a pymavlink ground station (HEARTBEAT 1 Hz, MANUAL_CONTROL at 20 Hz from
+  ``sticks``), ``Gcs.ardusub()`` / ``Gcs.px4()``.
+"""
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pytest
+
+from sitl_tools import Gcs, Served, SitlProcess  # noqa: F401  (Gcs: for the tests)
+
+
+def require_env(var: str) -> str:
+    value = os.environ.get(var, "")
+    if not value:
+        pytest.skip(f"{var} is not set: no real SITL binary to run (build one as "
+                    "reference/sitl.md describes, then export {var}=<binary>)".format(var=var))
+    if not os.access(value, os.X_OK):
+        pytest.skip(f"{var}={value} is not an executable")
+    return value
+
+
+def require_private_network() -> None:
+    """Only loopback here (a private namespace), or the caller accepts the host's loopback."""
+    if os.environ.get("MARINE_SIM_SITL_ANY_NETWORK") == "1":
+        return
+    try:        # /proc/net/dev lists this process's network namespace (sysfs may not)
+        with open("/proc/net/dev") as f:
+            interfaces = {line.split(":")[0].strip() for line in f.readlines()[2:]}
+    except OSError:
+        interfaces = {"?"}
+    if interfaces - {"lo"}:
+        pytest.skip("SITL tests run in a private network namespace (`make sitl-test` enters one "
+                    "with unshare -n as root), or set MARINE_SIM_SITL_ANY_NETWORK=1; this one "
+                    f"has {sorted(interfaces)}")
+
+
+class SitlRegistry:
+    def __init__(self):
+        self.started: list = []
+
+    def start(self, name, argv, cwd, env=None) -> SitlProcess:
+        p = SitlProcess(name, argv, cwd, env)
+        self.started.append(p)
+        return p
+
+    def stop_all(self) -> None:
+        for p in reversed(self.started):
+            p.stop()
+
+
+@pytest.fixture
+def sitl(request):
+    reg = SitlRegistry()
+    request.addfinalizer(reg.stop_all)
+    return reg
+
+
+@pytest.fixture
+def ardusub(sitl):
+    binary = require_env("MARINE_SIM_ARDUSUB_SITL")
+    require_private_network()
+    defaults = os.environ.get("MARINE_SIM_ARDUSUB_DEFAULTS", "")
+
+    def start(workdir, speedup: float = 1.0, name: str = "ardusub") -> SitlProcess:
+        argv = [binary, "--model", "JSON:127.0.0.1", "--home",
+                "33.810313,-118.393867,0,0", "-I0", "--speedup", f"{speedup:g}"]
+        if defaults:
+            argv += ["--defaults", defaults]
+        return sitl.start(name, argv, workdir)
+    return start
+
+
+@pytest.fixture
+def px4(sitl):
+    binary = require_env("MARINE_SIM_PX4_SITL")
+    require_private_network()
+    root = os.environ.get("MARINE_SIM_PX4_ROOT") or str(Path(binary).parents[3])
+    romfs = Path(root) / "ROMFS" / "px4fmu_common"
+    if not romfs.is_dir():
+        pytest.skip(f"no PX4 ROMFS at {romfs} (set MARINE_SIM_PX4_ROOT to the PX4 tree)")
+
+    def start(workdir, model: str = "uuv_hippocampus", name: str = "px4") -> SitlProcess:
+        Path(workdir).mkdir(parents=True, exist_ok=True)
+        argv = [binary, "-d", romfs, "-s", "etc/init.d-posix/rcS", "-w", workdir]
+        return sitl.start(name, argv, workdir, env={"PX4_SIM_MODEL": model})
+    return start
+
+
+@pytest.fixture
+def serve(request):
+    made = []
+
+    def start(link, on_frame=None, every: int = 1) -> Served:
+        s = Served(link, on_frame, every)
+        made.append(s)
+        return s
+    request.addfinalizer(lambda: [s.stop() for s in made])
+    return start
+
+
+@pytest.fixture
+def gcs(request):
+    """``gcs(Gcs.ardusub)`` -> a connected Gcs, closed when the test ends."""
+    made = []
+
+    def connect(factory, **kw) -> Gcs:
+        g = factory(**kw)
+        made.append(g)
+        return g
+    request.addfinalizer(lambda: [g.close() for g in made])
+    return connect

@@ -1,0 +1,227 @@
+"""Real SITL processes and their peers for test/sitl (fixtures in conftest.py):
+:class:`SitlProcess` (own process group, always killed), :class:`Served` (a link serving in a
+thread), :class:`Gcs` (a pymavlink ground station)."""
+from __future__ import annotations
+
+import atexit
+import os
+import signal
+import subprocess
+import threading
+import time
+from pathlib import Path
+
+_LIVE: set = set()      # every SitlProcess not yet stopped (for the atexit sweep)
+
+
+class SitlProcess:
+    """One SITL process in its own process group, output to ``log``."""
+
+    def __init__(self, name: str, argv, cwd, env=None):
+        self.name, self.cwd = name, Path(cwd)
+        self.cwd.mkdir(parents=True, exist_ok=True)
+        self.log = self.cwd / f"{name}.log"
+        self._log = open(self.log, "wb")
+        self.proc = subprocess.Popen([str(a) for a in argv], cwd=self.cwd,
+                                     env={**os.environ, **(env or {})}, stdin=subprocess.DEVNULL,
+                                     stdout=self._log, stderr=subprocess.STDOUT,
+                                     start_new_session=True)
+        _LIVE.add(self)
+
+    @property
+    def pid(self) -> int:
+        return self.proc.pid
+
+    def alive(self) -> bool:
+        return self.proc.poll() is None
+
+    def stop(self, grace: float = 3.0) -> None:
+        """SIGTERM to its process group, SIGKILL after ``grace`` s; idempotent."""
+        if self.alive():
+            for sig, wait in ((signal.SIGTERM, grace), (signal.SIGKILL, 5.0)):
+                try:
+                    os.killpg(self.proc.pid, sig)
+                except ProcessLookupError:
+                    break
+                try:
+                    self.proc.wait(wait)
+                    break
+                except subprocess.TimeoutExpired:
+                    continue
+        _LIVE.discard(self)
+        self._log.close()
+
+    def tail(self, n: int = 30) -> str:
+        try:
+            return "\n".join(self.log.read_text(errors="replace").splitlines()[-n:])
+        except OSError:
+            return ""
+
+
+@atexit.register
+def _sweep() -> None:
+    for p in list(_LIVE):
+        p.stop(grace=1.0)
+
+
+class Served:
+    """An autopilot link serving in a thread; ``trace`` samples the vehicle every frame
+    (t, N, E, D, roll, pitch, yaw)."""
+
+    def __init__(self, link, on_frame=None, every: int = 1):
+        self.link, self.trace, self._stop = link, [], threading.Event()
+        self._every, self._n, self._user = max(1, every), 0, on_frame
+        self.thread = threading.Thread(target=link.serve, kwargs=dict(
+            should_stop=self._stop.is_set, on_frame=self._frame), daemon=True)
+        self.thread.start()
+
+    def _frame(self, link) -> None:
+        self._n += 1
+        if self._n % self._every == 0:
+            plant = link.plant
+            x = plant.sim.state_vector
+            self.trace.append((plant.t, float(x[0]), float(x[1]), float(x[2]), *plant.euler()))
+        if self._user is not None:
+            self._user(link)
+
+    def wait_sim_time(self, t: float, timeout: float) -> None:
+        """Block until the vehicle's sim time reaches ``t`` [s] (wall ``timeout`` s)."""
+        end = time.monotonic() + timeout
+        while self.link.plant.t < t:
+            if time.monotonic() > end:
+                raise AssertionError(f"sim time {self.link.plant.t:.2f} s < {t} s after "
+                                     f"{timeout} s wall; link {self.link.status}")
+            time.sleep(0.02)
+
+    def since(self, t0: float):
+        return [s for s in self.trace if s[0] >= t0]
+
+    def stop(self) -> None:
+        self._stop.set()
+        self.thread.join(5.0)
+        self.link.close()
+
+
+class Gcs:
+    """A pymavlink ground station: HEARTBEAT at 1 Hz, MANUAL_CONTROL (target 1) at ``rate`` Hz
+    once ``sticks`` are set; a receive thread keeps the last HEARTBEAT, the COMMAND_ACKs, the
+    status texts and the last message of every type."""
+
+    def __init__(self, url: str, rate: float = 20.0, timeout: float = 60.0, autopilot=3):
+        from pymavlink import mavutil
+        end = time.monotonic() + timeout
+        while True:
+            try:
+                self.m = mavutil.mavlink_connection(url, source_system=255, source_component=190,
+                                                    autoreconnect=False)
+                break
+            except OSError:
+                if time.monotonic() > end:
+                    raise
+                time.sleep(0.5)
+        self.mavutil, self.rate, self.gcs_autopilot = mavutil, rate, autopilot
+        self.sticks_xyzr = None
+        self.heartbeat = None
+        self.acks, self.texts, self.last = [], [], {}
+        self._stop = threading.Event()
+        self._lock = threading.Lock()
+        self._threads = [threading.Thread(target=f, daemon=True) for f in (self._rx, self._tx)]
+        for t in self._threads:
+            t.start()
+
+    @classmethod
+    def ardusub(cls, timeout=60.0) -> "Gcs":
+        return cls("tcp:127.0.0.1:5760", rate=20.0, timeout=timeout)
+
+    @classmethod
+    def px4(cls, timeout=60.0) -> "Gcs":
+        return cls("udpin:127.0.0.1:14550", rate=50.0, timeout=timeout)
+
+    def _rx(self) -> None:
+        while not self._stop.is_set():
+            try:
+                msg = self.m.recv_match(blocking=True, timeout=0.2)
+            except (OSError, ValueError):
+                if self._stop.is_set():
+                    return
+                time.sleep(0.1)
+                continue
+            if msg is None:
+                continue
+            kind = msg.get_type()
+            self.last[kind] = msg
+            if kind == "HEARTBEAT" and msg.get_srcComponent() == 1:
+                self.heartbeat = msg
+            elif kind == "COMMAND_ACK":
+                self.acks.append(msg)
+            elif kind == "STATUSTEXT":
+                self.texts.append(msg.text)
+
+    def _tx(self) -> None:
+        next_hb = 0.0
+        while not self._stop.is_set():
+            now = time.monotonic()
+            with self._lock:
+                if now >= next_hb:
+                    self.m.mav.heartbeat_send(6, 8, 0, 0, 4)     # GCS, invalid autopilot
+                    next_hb = now + 1.0
+                if self.sticks_xyzr is not None:
+                    x, y, z, r = self.sticks_xyzr
+                    self.m.mav.manual_control_send(1, x, y, z, r, 0)
+            time.sleep(1.0 / self.rate)
+
+    def send(self, fn, *args) -> None:
+        with self._lock:
+            fn(*args)
+
+    def sticks(self, x=0, y=0, z=500, r=0) -> None:
+        """MANUAL_CONTROL x, y, z, r from now on (ArduSub: z 500 = neutral; PX4: z 0..1000)."""
+        self.sticks_xyzr = (int(x), int(y), int(z), int(r))
+
+    def wait_heartbeat(self, timeout=60.0):
+        end = time.monotonic() + timeout
+        while self.heartbeat is None:
+            if time.monotonic() > end:
+                raise AssertionError("no HEARTBEAT from the autopilot")
+            time.sleep(0.05)
+        return self.heartbeat
+
+    def command(self, command, *params, timeout=5.0, tries=3):
+        """COMMAND_LONG to system 1 / component 1; the matching COMMAND_ACK (or None)."""
+        p = list(params) + [0.0] * (7 - len(params))
+        for _ in range(tries):
+            n = len(self.acks)
+            self.send(self.m.mav.command_long_send, 1, 1, command, 0, *p)
+            end = time.monotonic() + timeout / tries
+            while time.monotonic() < end:
+                for a in self.acks[n:]:
+                    if a.command == command:
+                        return a
+                time.sleep(0.02)
+        return None
+
+    def arm(self, force=True):
+        return self.command(400, 1, 21196 if force else 0)
+
+    def disarm(self, force=True):
+        return self.command(400, 0, 21196 if force else 0)
+
+    def armed(self) -> bool:
+        hb = self.heartbeat
+        return bool(hb and hb.base_mode & 128)
+
+    def wait(self, predicate, timeout, what) -> None:
+        end = time.monotonic() + timeout
+        while not predicate():
+            if time.monotonic() > end:
+                raise AssertionError(f"timed out waiting for {what}; texts {self.texts[-8:]}")
+            time.sleep(0.05)
+
+    def close(self) -> None:
+        self._stop.set()
+        for t in self._threads:
+            t.join(1.0)
+        try:
+            self.m.close()
+        except OSError:
+            pass
