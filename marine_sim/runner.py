@@ -257,13 +257,17 @@ class Runner:
 
     def _tick(self) -> Tick:
         k = self.k
-        due = frozenset(n for n, e in self._every.items() if k % e == 0)
-        samples = self.sensors.sample(due, self.sim) if due else {}
+        return self._fire(frozenset(n for n, e in self._every.items() if k % e == 0))
+
+    def _fire(self, due, taken=None) -> Tick:
+        """The one event path: sample the due sensors (``taken``: samples already drawn at
+        this instant), update the sink, call the hooks."""
+        samples = self.sensors.sample(due, self.sim, taken) if due else {}
         if "state" in samples:
             self._surge = float(samples["state"].nu[0])
         if "sink" in due:
             self._update_sink(samples)
-        tick = Tick(k, self.t, due, samples)
+        tick = Tick(self.k, self.t, due, samples)
         for hook in self.hooks:
             hook(tick)
         return tick
@@ -366,11 +370,14 @@ class Runner:
             if cfg.duration > 0 and self.t >= cfg.duration - 1e-12:
                 break
 
-    def follow(self, t: float) -> None:
+    def follow(self, t: float, taken=None) -> None:
         """Time driven from outside (an autopilot link stepped ``self.sim`` to sim time t [s]):
-        fire every event whose boundary was crossed since the last call, so the sensors, /clock
-        and the hooks follow the autopilot's time. A t before the current one (the autopilot
-        restarted and reset the vehicle) starts the count again."""
+        fire every event whose boundary was crossed since the last call through the same path
+        as :meth:`run` (sensors, sink, hooks), so /clock and the topics follow the autopilot's
+        time; ``taken`` {sensor: sample}: what the autopilot was sent for this instant (its IMU,
+        depth, ...), published as it is, so the autopilot and the topics read the same sample.
+        A t before the current one (the autopilot restarted and reset the vehicle) starts the
+        count again."""
         k_new = int(math.floor(t * self.cfg.rate + 1e-9))
         if k_new < self.k:
             self.k, self.t = k_new, t
@@ -379,10 +386,7 @@ class Runner:
         due = frozenset(n for n, e in self._every.items() if k_new // e > self.k // e)
         self.k, self.t = k_new, t
         if due:
-            samples = self.sensors.sample(due, self.sim)
-            tick = Tick(k_new, t, due, samples)
-            for hook in self.hooks:
-                hook(tick)
+            self._fire(due, taken)
 
     def close(self) -> None:
         """Neutral on the sink's wire, then release it."""

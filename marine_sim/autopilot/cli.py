@@ -59,7 +59,7 @@ def run(args) -> int:
                                           real_time_factor=0.0, seed=args.seed,
                                           seabed_depth=args.seabed,
                                           current=tuple(args.current)))
-    plant = SimPlant(vehicle, seed=args.seed, sim=runner.sim,
+    plant = SimPlant(vehicle, seed=args.seed, sim=runner.sim, sensors=runner.sensors,
                      config=PlantConfig(start_position=runner.start_pose[0]))
     cmap = load_channel_map(args.map or plant.vehicle.name, args.autopilot, plant.vehicle)
     port = DEFAULT_PORT[args.autopilot] if args.port is None else args.port
@@ -80,7 +80,7 @@ def run(args) -> int:
         stop = threading.Event()
         th = threading.Thread(target=link.serve, kwargs=dict(
             duration=args.duration, should_stop=stop.is_set,
-            on_frame=lambda _link: runner.follow(plant.t)), daemon=True)
+            on_frame=lambda _link: runner.follow(plant.t, plant.taken)), daemon=True)
         th.start()
         try:
             while th.is_alive():

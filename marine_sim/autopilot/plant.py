@@ -1,27 +1,28 @@
-"""The physics an autopilot link drives: one vehicle, its IMU, pressure port and magnetometer.
+"""The physics an autopilot link drives: one vehicle and its sensor suite.
 
-``SimPlant`` is deliberately small so that it can later be backed by the project's runner:
+``SimPlant`` drives a :class:`~marine_sim.core.simulator.Simulator` (its own, or the runner's)
+and reads the runner's :class:`~marine_sim.sensors.suite.SensorSuite` (``sensors=``; its own
+when it has no runner), so each sensor is modelled once, with one noise stream:
 
 * ``reset()``: back to t = 0 at the start pose (level, at rest, ``start_position`` NED);
 * ``step(dt, thruster_cmd, mode, fin_cmd=None)``: hold the commands for ``dt`` seconds and
   advance the physics by exactly ``dt`` (one ``Simulator.advance``); ``mode`` is ``"pwm"``
   [us] or ``"normalized"`` (ESC unit in [-1, 1], 0 = neutral);
 * ``imu_sample()``: (specific force [m/s^2], angular rate [rad/s]) in the IMU axes (FRD),
-  noise on; ``kinematics()``: true position NED, velocity NED, quaternion body->NED, euler;
+  noise on; ``kinematics()``: true position NED, velocity NED, quaternion body->NED, rates;
 * ``pressure_pa()``, ``magnetic_field_gauss()``, ``gnss_sample()``, ``t``, ``state`` (the
-  core VehicleState).
+  core VehicleState);
+* ``taken``: {sensor: sample} drawn since the last step, for
+  :meth:`marine_sim.runner.Runner.follow` to publish the very samples the autopilot got.
 
-The pressure port, magnetometer and GNSS receiver are the project's sensor models
-(:mod:`marine_sim.sensors`) with the vehicle file's mounts and settings (the settings'
-defaults where the file has no section), so an autopilot reads what the ROS topics show.
-
-The accelerometer's inertial acceleration is the mean body acceleration over the last step,
-(nu(t) - nu(t - dt)) / dt, which is what a real IMU integrating over its sample period
-reports, and avoids a second dynamics evaluation per frame; the specific force is then
-:func:`marine_sim.sensors.imu.specific_force_body` (Fossen 2021 eq. 3.8 lever arm).  Noise comes from the
-vehicle file's IMU settings through :class:`marine_sim.sensors.NoiseProcess`, sampled once per
-step; ``noise_floor`` (per-sample std: accel m/s^2, gyro rad/s) keeps it from ever being
-exactly constant (PX4 stalls on constant IMU data, protocols.md §1.2).
+The IMU is the suite's :class:`~marine_sim.sensors.imu.ImuModel`, re-discretised for the
+autopilot's frame (``set_sample_period``) with a noise floor (``noise_floor``, per-sample std:
+accel m/s^2, gyro rad/s) so it is never exactly constant (PX4 stalls on constant IMU data,
+protocols.md §1.2); its inertial acceleration is the dynamics' own nu_dot at the sample
+instant (:attr:`Simulator.state`), not a finite difference.  The depth meter and, where the
+vehicle file has them, the magnetometer and GNSS receiver are the suite's; a vehicle without a
+magnetometer or GNSS section gets one from the settings' defaults for the autopilot only (the
+topics have none, so there is still one model of each).
 """
 from __future__ import annotations
 
@@ -31,13 +32,12 @@ from typing import Mapping
 
 import numpy as np
 
-from marine_sim.core.dynamics import X_NU, X_POSITION, X_QUATERNION, X_RATES, X_VELOCITY
+from marine_sim.core.dynamics import X_POSITION, X_QUATERNION, X_RATES, X_VELOCITY
 from marine_sim.core.environment import Environment
 from marine_sim.core.kinematics import quaternion_to_euler, rotation_matrix
 from marine_sim.core.simulator import Simulator
-from marine_sim.sensors import (GAUSS_PER_TESLA, DepthMeter, GnssModel, MagnetometerModel,
-                                NoiseProcess, NoiseSpec, make_rngs)
-from marine_sim.sensors.imu import specific_force_body
+from marine_sim.sensors import GAUSS_PER_TESLA, GnssModel, MagnetometerModel
+from marine_sim.sensors.suite import SensorSuite, nav_rngs
 from marine_sim.vehicle_file import load_vehicle
 
 
@@ -64,7 +64,8 @@ class SimPlant:
     """One vehicle in lockstep with an autopilot (module docstring)."""
 
     def __init__(self, vehicle, seed: int | None = 0, config: PlantConfig | None = None,
-                 sample_period: float = 1.0 / 250.0, sim: Simulator | None = None):
+                 sample_period: float = 1.0 / 250.0, sim: Simulator | None = None,
+                 sensors: SensorSuite | None = None):
         self.config = cfg = config or PlantConfig()
         self.vehicle = load_vehicle(vehicle) if isinstance(vehicle, str) else vehicle
         if sim is None:   # else: drive the given simulator (the ROS node's runner's)
@@ -75,30 +76,28 @@ class SimPlant:
         self.act = self.vehicle.actuators
         self.n_thrusters, self.n_fins = self.act.n_thrusters, self.act.n_fins
         self.fin_limits = np.array([f.max_deflection for f in self.act.fins], dtype=float)
-        self._rngs = make_rngs(seed, 5)
         scfg = self.vehicle.sensor_config
-        self._r_imu = [float(v) for v in scfg.imu_mount.position]
-        self._R_bs_T = np.ascontiguousarray(rotation_matrix(scfg.imu_mount.quaternion).T)
         values = {k: {**v, **((cfg.sensors or {}).get(k) or {})}
                   for k, v in scfg.values.items()}
-        self._sensor_values = values
-        d = values["depth"]
-        self.depth_meter = DepthMeter(scfg.depth_mount, noise=d["pressure_noise"],
-                                      resolution=d["pressure_resolution"],
-                                      bias=d["pressure_bias"],
-                                      atmospheric_pressure=d["atmospheric_pressure"],
-                                      water_density=cfg.water_density, gravity=cfg.gravity,
-                                      rng=self._rngs[2])
-        self.magnetometer = MagnetometerModel.from_values(
-            values["magnetometer"], scfg.mount("magnetometer"), self._rngs[3])
-        gnss = values["gnss"]
-        self.gnss_period = cfg.gnss_period or 1.0 / gnss["rate"]
-        self.gnss = GnssModel.from_values(gnss, scfg.mount("gnss"), self.gnss_period,
-                                          self._rngs[4])
+        gnss_rate = values["gnss"]["rate"]
+        self.gnss_period = cfg.gnss_period or 1.0 / gnss_rate
+        if sensors is None:   # no runner: a suite of our own (IMU at the frame, GNSS at its rate)
+            rate = 1.0 / sample_period
+            sensors = SensorSuite(scfg, values, {"imu": 1,
+                                                 "gnss": max(1, round(self.gnss_period * rate))},
+                                  rate, seed, cfg.water_density, cfg.gravity)
+        self.sensors = sensors
+        self.depth_meter = sensors.depth
+        own = nav_rngs(None if seed is None else int(seed) + 1)   # only for models the suite lacks
+        self.magnetometer = sensors.magnetometer or MagnetometerModel.from_values(
+            values["magnetometer"], scfg.mount("magnetometer"), own["magnetometer"])
+        self.gnss = sensors.gnss or GnssModel.from_values(
+            values["gnss"], scfg.mount("gnss"), self.gnss_period, own["gnss"])
         self._pwm = np.array([_esc_pulse_map(t) for t in self.act.thrusters],
                              dtype=float).reshape(-1, 4)   # rows: pwm_min, neutral, max, db
         self._mode = None
         self.sample_period = 0.0
+        self.taken: dict = {}
         self.set_sample_period(sample_period)
         self.reset()
 
@@ -107,30 +106,18 @@ class SimPlant:
         """(Re)discretise the IMU noise for a step of ``dt`` seconds (the autopilot frame)."""
         if dt == self.sample_period:
             return
-        if not (dt > 0 and math.isfinite(dt)):
-            raise ValueError(f"sample period must be > 0 s, got {dt!r}")
+        self.sensors.imu.set_sample_period(dt, self.config.noise_floor)
         self.sample_period = float(dt)
-        imu = self._sensor_values["imu"]
-        floor_a, floor_g = self.config.noise_floor
-
-        def spec(prefix, floor):
-            density = max(imu[f"{prefix}_noise_density"], floor * math.sqrt(dt))
-            return NoiseSpec(density, imu[f"{prefix}_random_walk"],
-                             imu[f"{prefix}_bias_correlation_time"],
-                             imu[f"{prefix}_turn_on_bias"], imu[f"{prefix}_resolution"],
-                             imu[f"{prefix}_range"])
-        self._accel_noise = NoiseProcess(spec("accel", floor_a), dt, 3, self._rngs[0])
-        self._gyro_noise = NoiseProcess(spec("gyro", floor_g), dt, 3, self._rngs[1])
 
     def reset(self) -> None:
         """t = 0, level, at rest at ``start_position``, thrusters stopped, neutral commands."""
         self.sim.reset(position=self.config.start_position)
-        self._accel_noise.reset()
-        self._gyro_noise.reset()
-        self.gnss.reset()
+        self.sensors.reset()
+        if self.gnss is not self.sensors.gnss:
+            self.gnss.reset()
         self._x = self.sim.state_vector
-        self._nu_prev = self._x[X_NU].copy()
-        self._nu_dot = np.zeros(6)
+        self._st = None
+        self.taken = {}
         self._mode = None
         if self.n_thrusters:   # stopped: neutral pulses, or zero thrust without an ESC
             if np.all(np.isfinite(self._pwm)):
@@ -148,8 +135,11 @@ class SimPlant:
 
     @property
     def state(self):
-        """The core's :class:`~marine_sim.core.simulator.VehicleState` (builds a snapshot)."""
-        return self.sim.state
+        """The core's :class:`~marine_sim.core.simulator.VehicleState` now (built once per
+        step: nu_dot is the dynamics' own derivative)."""
+        if self._st is None:
+            self._st = self.sim.state
+        return self._st
 
     def step(self, dt: float, thruster_cmd, mode: str = "pwm", fin_cmd=None) -> None:
         """Hold ``thruster_cmd`` (vehicle-file order; ``mode`` "pwm" [us] | "normalized"
@@ -159,12 +149,9 @@ class SimPlant:
         if fin_cmd is not None and self.n_fins:
             self.sim.set_fin_commands(fin_cmd)
         self.sim.advance(dt)
-        x = self.sim.state_vector
-        nu = x[X_NU]
-        np.subtract(nu, self._nu_prev, out=self._nu_dot)
-        self._nu_dot *= 1.0 / dt
-        self._nu_prev[:] = nu
-        self._x = x
+        self._x = self.sim.state_vector
+        self._st = None
+        self.taken = {}
 
     def _set_thrusters(self, cmd, mode: str) -> None:
         if mode != self._mode:
@@ -198,33 +185,44 @@ class SimPlant:
 
     def imu_true(self):
         """Noise-free (specific force [m/s^2], angular rate [rad/s]) at the IMU, IMU axes."""
-        x = self._x
-        f = specific_force_body(x[X_QUATERNION], x[X_NU], self._nu_dot, self._r_imu,
-                                self.config.gravity)
-        return self._R_bs_T @ f, self._R_bs_T @ x[X_RATES]
+        st = self.state
+        f, w, _q = self.sensors.imu.true_outputs(st.quaternion, st.nu, st.nu_dot)
+        return f, w
 
     def imu_sample(self):
-        """(specific force [m/s^2], angular rate [rad/s]) with the IMU noise (one sample per
-        step, noise discretised for ``sample_period``)."""
-        f, w = self.imu_true()
-        return self._accel_noise.apply(f), self._gyro_noise.apply(w)
+        """(specific force [m/s^2], angular rate [rad/s]) of the suite's IMU with its noise
+        (one sample per step, noise discretised for ``sample_period``)."""
+        st = self.state
+        sample = self.sensors.imu.sample(st.quaternion, st.nu, st.nu_dot)
+        self.taken["state"] = st
+        self.taken["imu"] = sample
+        return sample.specific_force, sample.angular_velocity
 
     def pressure_pa(self) -> float:
         """Absolute pressure at the depth port [Pa]: atmosphere + rho g depth, with noise."""
         x = self._x
-        return self.depth_meter.sample(x[X_POSITION], x[X_QUATERNION]).pressure
+        sample = self.depth_meter.sample(x[X_POSITION], x[X_QUATERNION])
+        self.taken["depth"] = sample
+        return sample.pressure
 
     def magnetic_field_gauss(self) -> np.ndarray:
         """The magnetometer's reading (sensor frame, FRD when mounted square) [gauss], with
         its noise and hard iron."""
-        return self.magnetometer.sample(self._x[X_QUATERNION]).field * GAUSS_PER_TESLA
+        sample = self.magnetometer.sample(self._x[X_QUATERNION])
+        if self.magnetometer is self.sensors.magnetometer:
+            self.taken["magnetometer"] = sample
+        return sample.field * GAUSS_PER_TESLA
 
     def gnss_sample(self):
         """One :class:`~marine_sim.sensors.GnssSample` of the antenna (no fix while it is
         under water); call it once per ``gnss_period``."""
         x = self._x
         rot = rotation_matrix(x[X_QUATERNION])
-        return self.gnss.sample(x[X_POSITION], x[X_QUATERNION], rot @ x[X_VELOCITY], x[X_RATES])
+        sample = self.gnss.sample(x[X_POSITION], x[X_QUATERNION], rot @ x[X_VELOCITY],
+                                  x[X_RATES])
+        if self.gnss is self.sensors.gnss:
+            self.taken["gnss"] = sample
+        return sample
 
 
 def _esc_pulse_map(thruster) -> tuple:

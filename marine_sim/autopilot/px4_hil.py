@@ -155,9 +155,14 @@ class Px4HilLink:
             self._fins[:] = 0.0
         self.guard.reset()
         frame = 0
-        while not stop() and not (duration is not None and self.plant.t >= duration - 1e-9):
-            t_us = int(round(self.plant.t * 1e6)) + self.period_us
-            self._send_frame(t_us, frame)
+
+        def running():
+            return not stop() and not (duration is not None
+                                       and self.plant.t >= duration - 1e-9)
+        if not running():
+            return
+        t_us = self._send_frame(frame)
+        while True:
             answer = self._await_answer(t_us, stop)
             if answer is None:       # disconnected or told to stop
                 return
@@ -166,8 +171,13 @@ class Px4HilLink:
             self.plant.step(self.dt, self._cmd, "normalized", self._fins)
             st.frames += 1
             frame += 1
+            more = running()
+            if more:   # the next frame first: PX4 works on it while on_frame publishes the
+                t_us = self._send_frame(frame)   # samples it was just sent (plant.taken)
             if on_frame is not None:
                 on_frame(self)
+            if not more:
+                return
 
     def _await_answer(self, t_us: int, stop):
         """True: PX4 answered this frame; False: boot frame left unanswered; None: gone."""
@@ -238,7 +248,9 @@ class Px4HilLink:
             self._fins[used] = v * self.plant.fin_limits[used]
 
     # ------------------------------------------------------------------------- sending
-    def _send_frame(self, t_us: int, frame: int) -> None:
+    def _send_frame(self, frame: int) -> int:
+        """Send frame ``frame`` (sampled now, stamped sim time + one period); its time_usec."""
+        t_us = int(round(self.plant.t * 1e6)) + self.period_us
         plant, mav = self.plant, self.mav
         f, w = plant.imu_sample()
         mag = plant.magnetic_field_gauss()
@@ -263,6 +275,7 @@ class Px4HilLink:
             if odometry:
                 out.append(self._odometry(t_us, pos, quat, rates))
         self.conn.sendall(b"".join(m.pack(mav) for m in out))
+        return t_us
 
     def _ground_truth_due(self, t_us: int) -> bool:
         """HIL_STATE_QUATERNION at PX4's interval on average (frames are sensor periods)."""

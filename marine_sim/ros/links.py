@@ -57,6 +57,7 @@ def make_autopilot_link(runner, cfg, vehicle):
     from marine_sim.ros.params import ParameterError
 
     plant = SimPlant(vehicle, seed=None if cfg.seed < 0 else cfg.seed, sim=runner.sim,
+                     sensors=runner.sensors,
                      config=PlantConfig(start_position=runner.start_pose[0],
                                         water_density=cfg.water_density, gravity=cfg.gravity,
                                         sensors=cfg.sensors))
@@ -82,7 +83,7 @@ def serve_autopilot(node, runner, link, cfg, ok) -> None:
     watch = _StateWatch(node.get_logger(), link, cfg.autopilot)
     link.serve(duration=cfg.duration or None,
                should_stop=lambda: watch() or runner.stopped or not ok(),
-               on_frame=lambda _link: runner.follow(plant.t))
+               on_frame=lambda _link: runner.follow(plant.t, plant.taken))
 
 
 class _StateWatch:

@@ -14,7 +14,8 @@ The orientation output is the sensor frame w.r.t. NED: q_ns = q_nb (x) q_bs.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -72,6 +73,7 @@ class ImuModel:
         self.mount = mount
         self.gravity = float(gravity)
         self.dt = float(dt)
+        self._specs = (accel, gyro)
         self._R_bs = rotation_matrix(mount.quaternion)
         self._accel = NoiseProcess(accel, dt, 3, rngs[0])
         self._gyro = NoiseProcess(gyro, dt, 3, rngs[1])
@@ -84,6 +86,21 @@ class ImuModel:
     def reset(self) -> None:
         self._accel.reset()
         self._gyro.reset()
+
+    def set_sample_period(self, dt: float, floor=(0.0, 0.0)) -> None:
+        """Re-discretise the noise for one sample every ``dt`` [s] (an autopilot's frame),
+        keeping the same generators (one noise stream); ``floor`` (accel [m/s^2], gyro
+        [rad/s]) is a per-sample white std below which the noise is raised (an autopilot may
+        stall on noise-free data)."""
+        if not (dt > 0 and math.isfinite(dt)):
+            raise ValueError(f"sample period must be > 0 s, got {dt!r}")
+        specs = [replace(sp, noise_density=max(sp.noise_density, fl * math.sqrt(dt)))
+                 for sp, fl in zip(self._specs, floor)]
+        self.dt = float(dt)
+        self._accel = NoiseProcess(specs[0], dt, 3, self._accel.rng)
+        self._gyro = NoiseProcess(specs[1], dt, 3, self._gyro.rng)
+        self.accel_variance = specs[0].sample_variance(dt)
+        self.gyro_variance = specs[1].sample_variance(dt)
 
     def true_outputs(self, quaternion, nu, nu_dot):
         """Noise-free (specific force, angular velocity, orientation) in the sensor frame."""

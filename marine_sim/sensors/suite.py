@@ -106,16 +106,22 @@ class SensorSuite:
         if self.gnss is not None:
             self.gnss.reset()
 
-    def sample(self, due, sim) -> dict:
-        """{'state': VehicleState, and each due sensor's sample} ({} when none is due):
+    def sample(self, due, sim, taken=None) -> dict:
+        """{'state': VehicleState, and each due sensor's sample} ({} when none is due); a
+        sample already ``taken`` at this instant ({name: sample}, e.g. what an autopilot link
+        sent) is used as it is, not drawn again:
         'imu' ImuSample, 'odometry' OdomSample, 'depth' DepthSample, 'dvl' DvlSample,
         'altimeter' RangeSample, 'gnss' GnssSample, 'magnetometer' MagSample (a navigation
         sensor only when the vehicle has it; DVL and altimeter see ``sim.environment.seabed``).
         """
         if not (due - _NO_STATE):
             return {}
-        st = sim.state
+        taken = taken or {}
+        st = taken.get("state") or sim.state
         out = {"state": st}
+        for name in due & taken.keys():
+            out[name] = taken[name]
+        due = due - taken.keys()
         if "imu" in due:
             out["imu"] = self.imu.sample(st.quaternion, st.nu, st.nu_dot)
         if "odometry" in due:

@@ -117,8 +117,8 @@ def px4(sitl):
 def serve(request):
     made = []
 
-    def start(link, on_frame=None, every: int = 1) -> Served:
-        s = Served(link, on_frame, every)
+    def start(link, on_frame=None, every: int = 1, real_time_factor: float = 0.0) -> Served:
+        s = Served(link, on_frame, every, real_time_factor)
         made.append(s)
         return s
     request.addfinalizer(lambda: [s.stop() for s in made])

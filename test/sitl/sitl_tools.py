@@ -68,9 +68,12 @@ class Served:
     """An autopilot link serving in a thread; ``trace`` samples the vehicle every frame
     (t, N, E, D, roll, pitch, yaw)."""
 
-    def __init__(self, link, on_frame=None, every: int = 1):
+    def __init__(self, link, on_frame=None, every: int = 1, real_time_factor: float = 0.0):
         self.link, self.trace, self._stop = link, [], threading.Event()
         self._every, self._n, self._user = max(1, every), 0, on_frame
+        # > 0: hold sim time to at most this multiple of wall time since the first frame (an
+        # autopilot's wall-clock inputs, e.g. a GCS's 50 Hz sticks, then keep up)
+        self.rtf, self._wall0 = float(real_time_factor), None
         self.thread = threading.Thread(target=link.serve, kwargs=dict(
             should_stop=self._stop.is_set, on_frame=self._frame), daemon=True)
         self.thread.start()
@@ -83,6 +86,13 @@ class Served:
             self.trace.append((plant.t, float(x[0]), float(x[1]), float(x[2]), *plant.euler()))
         if self._user is not None:
             self._user(link)
+        if self.rtf > 0:
+            now = time.monotonic()
+            if self._wall0 is None or link.plant.t < self._t0:
+                self._wall0, self._t0 = now, link.plant.t
+            ahead = (link.plant.t - self._t0) / self.rtf - (now - self._wall0)
+            if ahead > 0:
+                time.sleep(ahead)
 
     def wait_sim_time(self, t: float, timeout: float) -> None:
         """Block until the vehicle's sim time reaches ``t`` [s] (wall ``timeout`` s)."""

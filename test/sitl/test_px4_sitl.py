@@ -1,0 +1,150 @@
+"""The real PX4 SITL (v1.11-dev, HippoCampus fork, airframe 1021_uuv_hippocampus) flying the
+HippoCampus through our HIL link with the shipped uuv_x map.
+
+Needs MARINE_SIM_PX4_SITL (+ MARINE_SIM_PX4_ROOT, see conftest.py); `make sitl-test`.
+The link is paced to 2x real time so that the GCS's wall-clock stick stream keeps up.
+"""
+import struct
+import time
+
+import numpy as np
+import pytest
+
+from sitl_tools import Gcs
+
+from marine_sim.autopilot import PlantConfig, SimPlant, load_channel_map
+from marine_sim.autopilot.px4_hil import Px4HilLink
+from marine_sim.core.dynamics import X_NU
+from marine_sim.vehicle_file import load_vehicle
+
+START = (0.0, 0.0, 3.0)
+MAV_PARAM_TYPE_INT32 = 6
+
+
+@pytest.fixture(scope="module")
+def vehicle():
+    return load_vehicle("hippocampus")
+
+
+def bring_up(vehicle, px4, serve, gcs, workdir, odometry_rate=0.0, rtf=2.0):
+    plant = SimPlant(vehicle, seed=4, config=PlantConfig(start_position=START))
+    link = Px4HilLink(plant, load_channel_map("hippocampus", "px4", vehicle), port=4560,
+                      odometry_rate=odometry_rate)
+    served = serve(link, real_time_factor=rtf)
+    proc = px4(workdir)
+    station = gcs(Gcs.px4)
+    station.sticks(0, 0, 0, 0)                      # PX4 v1.11 MANUAL: z 0 = no thrust
+    station.wait_heartbeat(90)
+    return link, served, proc, station
+
+
+def arm_manual(station, link):
+    ack = station.command(176, 1, 1)                # MAV_CMD_DO_SET_MODE: main mode MANUAL
+    assert ack is not None and ack.result == 0, ack
+    ack = station.arm()
+    assert ack is not None and ack.result == 0, (ack, station.texts[-5:])
+    station.wait(lambda: link.status.armed, 20, "PX4's outputs armed (mode 129)")
+
+
+def test_armed_with_neutral_sticks_nothing_moves(vehicle, px4, serve, gcs, tmp_path):
+    """Boot, arm, 5 s of neutral sticks: PX4's fill values (index 4 = -1, 5..15 = -3) and its
+    -1.2 first armed frames drive nothing; the neutrally buoyant HippoCampus stays put."""
+    link, served, proc, station = bring_up(vehicle, px4, serve, gcs, tmp_path / "px4")
+    served.wait_sim_time(8.0, timeout=60)
+    arm_manual(station, link)
+    t_arm = link.plant.t
+    served.wait_sim_time(t_arm + 5.0, timeout=30)
+    x = link.plant.sim.state_vector
+    moved = float(np.abs(x[:3] - START).max())
+    st = link.status
+    print(f"\nPX4 armed neutral 5 s: moved {moved:.4f} m; unanswered {st.unanswered}, "
+          f"out_of_range {st.out_of_range}, fill {st.fill_values}, refused {st.refused_frames}, "
+          f"bad {st.bad_packets}, stale {st.stale_answers}, mismatch {st.mismatch!r}")
+    station.disarm()
+    assert not st.mismatch and st.bad_packets == 0
+    assert moved < 0.02
+    assert np.abs(x[X_NU]).max() < 0.02
+
+
+def test_forward_stick_moves_it_forward(vehicle, px4, serve, gcs, tmp_path):
+    """MANUAL thrust z = 500 (0.2 on all four uuv_x outputs): the HippoCampus surges forward
+    (north, heading 0) and PX4's outputs are driven, not refused."""
+    link, served, proc, station = bring_up(vehicle, px4, serve, gcs, tmp_path / "px4")
+    served.wait_sim_time(8.0, timeout=60)
+    arm_manual(station, link)
+    served.wait_sim_time(link.plant.t + 1.0, timeout=30)
+    n0 = link.plant.sim.state_vector[0]
+    station.sticks(0, 0, 500, 0)
+    served.wait_sim_time(link.plant.t + 4.0, timeout=30)
+    x = link.plant.sim.state_vector
+    u, dn = float(x[X_NU][0]), float(x[0] - n0)
+    station.sticks(0, 0, 0, 0)
+    station.disarm()
+    print(f"\nPX4 thrust 0.5 for 4 s: u {u:.3f} m/s, north {dn:+.3f} m, depth {x[2]:.3f} m")
+    assert not link.status.mismatch
+    assert u > 0.03 and dn > 0.1
+
+
+def _param_set_int(station, name, value):
+    as_float = struct.unpack("<f", struct.pack("<i", int(value)))[0]
+    station.send(station.m.mav.param_set_send, 1, 1, name.encode(), as_float,
+                 MAV_PARAM_TYPE_INT32)
+
+
+def _param_set_float(station, name, value):
+    station.send(station.m.mav.param_set_send, 1, 1, name.encode(), float(value), 9)
+
+
+def test_ekf2_local_position_from_the_odometry_stream(vehicle, px4, serve, gcs, tmp_path):
+    """v1.11 fuses the ODOMETRY stream once told to (EKF2_AID_MASK 24, EKF2_HGT_MODE 3,
+    EKF2_EV_DELAY 0; set over MAVLink, then PX4 restarted in the same working directory):
+    LOCAL_POSITION_NED then tracks the true position within 0.1 m."""
+    workdir = tmp_path / "px4"
+    link, served, proc, station = bring_up(vehicle, px4, serve, gcs, workdir,
+                                           odometry_rate=50.0)
+    served.wait_sim_time(3.0, timeout=60)
+    _param_set_int(station, "EKF2_AID_MASK", 24)
+    _param_set_int(station, "EKF2_HGT_MODE", 3)
+    _param_set_float(station, "EKF2_EV_DELAY", 0.0)
+    time.sleep(1.0)                                   # PX4 saves parameters on change
+    station.close()
+    proc.stop()
+    proc = px4(workdir, name="px4b")
+    station = gcs(Gcs.px4)
+    station.wait_heartbeat(90)
+    station.wait(lambda: link.status.restarts == 1, 60, "PX4 to reconnect")
+    served.wait_sim_time(15.0, timeout=90)
+    errors = []
+    end = time.monotonic() + 20
+    while len(errors) < 20 and time.monotonic() < end:
+        lp = station.last.get("LOCAL_POSITION_NED")
+        if lp is not None:
+            x = link.plant.sim.state_vector
+            errors.append(np.abs([lp.x - x[0], lp.y - x[1], lp.z - x[2]]))
+            station.last.pop("LOCAL_POSITION_NED", None)
+        time.sleep(0.1)
+    assert errors, f"no LOCAL_POSITION_NED from PX4; texts {station.texts[-8:]}"
+    err = np.array(errors)
+    print(f"\nPX4 EKF2 with ODOMETRY: {len(err)} LOCAL_POSITION_NED, |error| median "
+          f"{np.median(err, axis=0).round(4).tolist()} m, max {err.max():.4f} m")
+    assert err.max() < 0.1
+
+
+def test_restarted_px4_reconnects_and_resets(vehicle, px4, serve, gcs, tmp_path):
+    """PX4 killed and started again: a new TCP connection, the vehicle reset (sim time back
+    to 0), 50 unanswered boot frames again, lockstep again."""
+    link, served, proc, station = bring_up(vehicle, px4, serve, gcs, tmp_path / "px4", rtf=0)
+    served.wait_sim_time(3.0, timeout=60)
+    answered = link.status.answered
+    station.close()
+    proc.stop()
+    px4(tmp_path / "px4b", name="px4b")
+    end = time.monotonic() + 60
+    while link.status.restarts < 1:
+        assert time.monotonic() < end, "PX4 did not reconnect"
+        time.sleep(0.05)
+    served.wait_sim_time(1.0, timeout=60)
+    st = link.status
+    print(f"\nPX4 restart: restarts {st.restarts}, answered {answered} -> {st.answered}, "
+          f"unanswered {st.unanswered}, t {link.plant.t:.3f} s")
+    assert link.plant.t < 3.0 and st.answered > answered and st.stale_answers == 0
