@@ -1,5 +1,7 @@
 """Lockstep frames/s of the autopilot links with BlueROV2 Heavy (8 dc-motor T200 models),
-peers on 127.0.0.1 in the same process, beside the bare Simulator.advance loop.
+peers on 127.0.0.1 in the same process, beside a trivial physics that speaks the same
+protocol (a constant state: the cost of the protocol and the peer alone) and the bare
+Simulator.advance loop.  Goal (issue 16): each link >= 0.8 of its trivial physics' rate.
 
     .venv/bin/python bench/bench_autopilot.py [--frames N]
 
@@ -10,6 +12,8 @@ frames/s (10x real time).
 """
 import argparse
 import os
+import socket
+import struct
 import sys
 import threading
 import time
@@ -35,6 +39,106 @@ def bare_advance(vehicle, rate, frames):
     for _ in range(frames):
         sim.advance(1.0 / rate)
     return frames / (time.perf_counter() - t0)
+
+
+class TrivialJson:
+    """ArduPilot JSON physics that never moves: one constant state per servo packet."""
+
+    def __init__(self):
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.sock.bind(("127.0.0.1", 0))
+        self.address = self.sock.getsockname()
+        self.t = 0.0
+
+    def poll(self, timeout):
+        self.sock.settimeout(timeout)
+        data, addr = self.sock.recvfrom(2048)
+        _magic, rate, _fc = struct.unpack_from("<HHI", data)
+        self.t += 1.0 / rate
+        self.sock.sendto(TRIVIAL_STATE % self.t, addr)
+
+    def close(self):
+        self.sock.close()
+
+
+TRIVIAL_STATE = (b'\n{"timestamp":%.9f,"imu":{"gyro":[0,0,0],"accel_body":[0,0,-9.80665]},'
+                 b'"position":[0,0,0.5],"velocity":[0,0,0],"attitude":[0,0,0],'
+                 b'"quaternion":[1,0,0,0]}\n')
+
+
+def ardusub_trivial(frames, strict=True):
+    server = TrivialJson()
+    peer = ArduPilotPeer(server.address, frame_rate=1200)
+    pwm = [1550] * 8 + [0] * 8
+    receive = peer.receive if strict else peer.receive_raw
+    for _ in range(100):
+        peer.send(pwm)
+        server.poll(1.0)
+        receive()
+        peer.frame_count += 1
+    t0 = time.perf_counter()
+    for _ in range(frames):
+        peer.send(pwm)
+        server.poll(1.0)
+        receive()
+        peer.frame_count += 1
+    rate = frames / (time.perf_counter() - t0)
+    peer.close()
+    server.close()
+    return rate
+
+
+def px4_trivial_server(server, stop):
+    """PX4 HIL physics that never moves: a constant HIL_SENSOR per frame (pymavlink, noise so
+    PX4 would accept it), then wait for the HIL_ACTUATOR_CONTROLS echoing its time."""
+    from pymavlink.dialects.v20 import common as mavlink
+    conn, _ = server.accept()
+    conn.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+    mav = mavlink.MAVLink(None, srcSystem=1, srcComponent=51)
+    rng = np.random.default_rng(0)
+    t_us = 0
+    try:
+        while not stop.is_set():
+            t_us += 4000
+            a = rng.normal(0.0, 0.02, 3)
+            msg = mav.hil_sensor_encode(t_us, a[0], a[1], a[2] - 9.81, 0, 0, 0, 0.21, 0, 0.42,
+                                        1013.25, 0, 0, 15, 0x1BFF, 0)
+            conn.sendall(msg.pack(mav))
+            answered = False
+            while not answered:
+                try:
+                    data = conn.recv(65536)
+                except OSError:
+                    return
+                if not data:
+                    return
+                for m in mav.parse_buffer(data) or []:
+                    answered |= (m.get_type() == "HIL_ACTUATOR_CONTROLS"
+                                 and m.time_usec == t_us)
+    finally:
+        conn.close()
+
+
+def px4_trivial(frames):
+    server = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+    server.bind(("127.0.0.1", 0))
+    server.listen(1)
+    stop = threading.Event()
+    th = threading.Thread(target=px4_trivial_server, args=(server, stop), daemon=True)
+    th.start()
+    peer = Px4Peer(server.getsockname(), boot_frames=0, driven=8)
+    out = [0.1] * 8
+    for _ in range(100):
+        peer.frame(out)
+    t0 = time.perf_counter()
+    for _ in range(frames):
+        peer.frame(out)
+    rate = frames / (time.perf_counter() - t0)
+    stop.set()
+    peer.close()
+    th.join(3)
+    server.close()
+    return rate
 
 
 def ardusub(vehicle, frames, strict=True):
@@ -125,22 +229,27 @@ def node_ardusub(frames):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--frames", type=int, default=20000, help="frames per measurement")
+    ap.add_argument("--skip-node", action="store_true", help="leave out the ROS node run")
     args = ap.parse_args(argv)
     v = load_vehicle("bluerov2_heavy")
-    print("bluerov2_heavy lockstep frames/s (one process, 127.0.0.1)")
+    print("bluerov2_heavy lockstep frames/s (one process, 127.0.0.1), beside a trivial physics "
+          "speaking the same protocol; goal: link >= 0.8 x trivial")
     b = bare_advance(v, 1200, args.frames)
     for strict in (False, True):
+        t = ardusub_trivial(args.frames, strict)
         a = ardusub(v, args.frames, strict)
         what = "peer parses like SITL" if strict else "peer only receives  "
         print(f"  ArduSub JSON 1200 Hz, {what}: {a:7.0f} frames/s = {a / 1200:4.1f}x real "
-              f"time (bare Simulator.advance {b:7.0f}/s)  target >= 8400")
-    n = node_ardusub(args.frames)
-    print(f"  ArduSub JSON 1200 Hz, the ROS node publishing every topic: {n:7.0f} frames/s = "
-          f"{n / 1200:4.1f}x real time")
+              f"time; trivial physics {t:7.0f}/s: ratio {a / t:4.2f} (bare Simulator.advance "
+              f"{b:7.0f}/s)")
+    if not args.skip_node:
+        n = node_ardusub(args.frames)
+        print(f"  ArduSub JSON 1200 Hz, the ROS node publishing every topic: {n:7.0f} frames/s "
+              f"= {n / 1200:4.1f}x real time")
+    t = px4_trivial(args.frames // 4)
     p, b = px4(v, args.frames // 4), bare_advance(v, 250, args.frames)
-    print(f"  PX4 HIL       250 Hz : {p:9.0f} frames/s = {p / 250:5.1f}x real time "
-          f"(bare Simulator.advance {b:9.0f}/s)  target >= 2500")
-
+    print(f"  PX4 HIL       250 Hz : {p:9.0f} frames/s = {p / 250:5.1f}x real time; trivial "
+          f"physics {t:7.0f}/s: ratio {p / t:4.2f} (bare Simulator.advance {b:9.0f}/s)")
 
 if __name__ == "__main__":
     main()
