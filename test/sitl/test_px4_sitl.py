@@ -68,7 +68,8 @@ def test_armed_with_neutral_sticks_nothing_moves(vehicle, px4, serve, gcs, tmp_p
 
 def test_forward_stick_moves_it_forward(vehicle, px4, serve, gcs, tmp_path):
     """MANUAL thrust z = 500 (0.2 on all four uuv_x outputs): the HippoCampus surges forward
-    (north, heading 0) and PX4's outputs are driven, not refused."""
+    (north, heading 0) at the closed-form speed u = 4 k (0.2 n_max)^2 / X_u (4 s = 8 time
+    constants) and PX4's outputs are driven, not refused."""
     link, served, proc, station = bring_up(vehicle, px4, serve, gcs, tmp_path / "px4")
     served.wait_sim_time(8.0, timeout=60)
     arm_manual(station, link)
@@ -82,7 +83,8 @@ def test_forward_stick_moves_it_forward(vehicle, px4, serve, gcs, tmp_path):
     station.disarm()
     print(f"\nPX4 thrust 0.5 for 4 s: u {u:.3f} m/s, north {dn:+.3f} m, depth {x[2]:.3f} m")
     assert not link.status.mismatch
-    assert u > 0.03 and dn > 0.1
+    k, n_max, x_u = 4.41e-5, 175.0, 5.39                 # config/hippocampus.yaml
+    assert u == pytest.approx(4 * k * (0.2 * n_max) ** 2 / x_u, rel=0.05) and dn > 0.1
 
 
 def _param_set_int(station, name, value):
@@ -98,7 +100,9 @@ def _param_set_float(station, name, value):
 def test_ekf2_local_position_from_the_odometry_stream(vehicle, px4, serve, gcs, tmp_path):
     """v1.11 fuses the ODOMETRY stream once told to (EKF2_AID_MASK 24, EKF2_HGT_MODE 3,
     EKF2_EV_DELAY 0; set over MAVLink, then PX4 restarted in the same working directory):
-    LOCAL_POSITION_NED then tracks the true position within 0.1 m."""
+    LOCAL_POSITION_NED then tracks the true position within 0.1 m while the vehicle surges
+    forward (full MANUAL thrust) from 3 m depth (baro or dead reckoning would not know the 3 m
+    or the distance run)."""
     workdir = tmp_path / "px4"
     link, served, proc, station = bring_up(vehicle, px4, serve, gcs, workdir,
                                            odometry_rate=50.0)
@@ -113,7 +117,10 @@ def test_ekf2_local_position_from_the_odometry_stream(vehicle, px4, serve, gcs, 
     station = gcs(Gcs.px4)
     station.wait_heartbeat(90)
     station.wait(lambda: link.status.restarts == 1, 60, "PX4 to reconnect")
-    served.wait_sim_time(15.0, timeout=90)
+    served.wait_sim_time(10.0, timeout=90)
+    arm_manual(station, link)
+    station.sticks(0, 0, 1000, 0)
+    served.wait_sim_time(link.plant.t + 8.0, timeout=60)
     errors = []
     end = time.monotonic() + 20
     while len(errors) < 20 and time.monotonic() < end:
@@ -127,7 +134,11 @@ def test_ekf2_local_position_from_the_odometry_stream(vehicle, px4, serve, gcs, 
     err = np.array(errors)
     print(f"\nPX4 EKF2 with ODOMETRY: {len(err)} LOCAL_POSITION_NED, |error| median "
           f"{np.median(err, axis=0).round(4).tolist()} m, max {err.max():.4f} m")
-    assert err.max() < 0.1
+    x = link.plant.sim.state_vector
+    station.sticks(0, 0, 0, 0)
+    station.disarm()
+    print(f"  vehicle at N {x[0]:.3f} m, D {x[2]:.3f} m")
+    assert err.max() < 0.1 and x[0] > 0.5
 
 
 def test_restarted_px4_reconnects_and_resets(vehicle, px4, serve, gcs, tmp_path):
