@@ -159,3 +159,30 @@ def test_restarted_px4_reconnects_and_resets(vehicle, px4, serve, gcs, tmp_path)
     print(f"\nPX4 restart: restarts {st.restarts}, answered {answered} -> {st.answered}, "
           f"unanswered {st.unanswered}, t {link.plant.t:.3f} s")
     assert link.plant.t < 3.0 and st.answered > answered and st.stale_answers == 0
+
+
+def test_a_map_for_another_airframe_is_refused_and_never_dives(px4, serve, gcs, tmp_path):
+    """The issue's accident on the real binary: the BlueROV2 map (>= 1.14, t5..t8 on indices
+    4..7) against this v1.11 HippoCampus PX4, armed with neutral sticks. Its fills (index 4 =
+    -1, 5..7 = -3) drive nothing; after 1 s armed the link refuses the map; the buoyant Heavy
+    rises slowly as it would undriven, it does not dive (it went to 104 m before)."""
+    heavy = load_vehicle("bluerov2_heavy")
+    plant = SimPlant(heavy, seed=4, config=PlantConfig(start_position=START))
+    link = Px4HilLink(plant, load_channel_map("bluerov2_heavy", "px4", heavy), port=4560)
+    served = serve(link, real_time_factor=2.0)
+    px4(tmp_path / "px4")
+    station = gcs(Gcs.px4)
+    station.sticks(0, 0, 0, 0)
+    station.wait_heartbeat(90)
+    served.wait_sim_time(8.0, timeout=60)
+    arm_manual(station, link)
+    t_arm = link.plant.t
+    served.wait_sim_time(t_arm + 5.0, timeout=30)
+    depth = [s[3] for s in served.since(t_arm)]
+    st = link.status
+    station.disarm()
+    print(f"\nPX4 v1.11 with the BlueROV2 map: refused {st.refused_frames} frames, fills "
+          f"{st.fill_values}, out of range {st.out_of_range}, depth {START[2]:.2f} -> "
+          f"{depth[-1]:.3f} m (max {max(depth):.3f}); {st.mismatch[:90]}...")
+    assert "never moved" in st.mismatch and st.refused_frames > 0
+    assert max(depth) <= START[2] + 0.01
