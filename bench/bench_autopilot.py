@@ -44,9 +44,9 @@ def bare_advance(vehicle, rate, frames):
 class TrivialJson:
     """ArduPilot JSON physics that never moves: one constant state per servo packet."""
 
-    def __init__(self):
+    def __init__(self, port=0):
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        self.sock.bind(("127.0.0.1", 0))
+        self.sock.bind(("127.0.0.1", port))
         self.address = self.sock.getsockname()
         self.t = 0.0
 
@@ -88,26 +88,34 @@ def ardusub_trivial(frames, strict=True):
     return rate
 
 
-def px4_trivial_server(server, stop):
-    """PX4 HIL physics that never moves: a constant HIL_SENSOR per frame (pymavlink, noise so
-    PX4 would accept it), then wait for the HIL_ACTUATOR_CONTROLS echoing its time."""
+def px4_trivial_server(server, stop, count=None):
+    """PX4 HIL physics that never moves: a constant HIL_SENSOR per frame (pymavlink, with
+    small noise on every field, as PX4 ignores constant data), then wait for the
+    HIL_ACTUATOR_CONTROLS echoing its time; steps unanswered after 5 ms until PX4 first
+    answers (its boot). ``count[0]`` counts the frames."""
     from pymavlink.dialects.v20 import common as mavlink
     conn, _ = server.accept()
     conn.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
     mav = mavlink.MAVLink(None, srcSystem=1, srcComponent=51)
     rng = np.random.default_rng(0)
-    t_us = 0
+    t_us, booting = 0, True
     try:
         while not stop.is_set():
             t_us += 4000
-            a = rng.normal(0.0, 0.02, 3)
-            msg = mav.hil_sensor_encode(t_us, a[0], a[1], a[2] - 9.81, 0, 0, 0, 0.21, 0, 0.42,
-                                        1013.25, 0, 0, 15, 0x1BFF, 0)
+            a, g, m = rng.normal(0.0, 0.02, 3), rng.normal(0.0, 0.002, 3), rng.normal(0, 5e-4, 3)
+            msg = mav.hil_sensor_encode(t_us, a[0], a[1], a[2] - 9.81, g[0], g[1], g[2],
+                                        0.21 + m[0], m[1], 0.42 + m[2],
+                                        1013.25 + rng.normal(0, 0.005), 0, 0, 15, 0x1BFF, 0)
             conn.sendall(msg.pack(mav))
             answered = False
-            while not answered:
+            conn.settimeout(0.005 if booting else 1.0)
+            while not answered and not stop.is_set():
                 try:
                     data = conn.recv(65536)
+                except socket.timeout:
+                    if booting:
+                        break
+                    continue
                 except OSError:
                     return
                 if not data:
@@ -115,6 +123,9 @@ def px4_trivial_server(server, stop):
                 for m in mav.parse_buffer(data) or []:
                     answered |= (m.get_type() == "HIL_ACTUATOR_CONTROLS"
                                  and m.time_usec == t_us)
+            booting = booting and not answered
+            if count is not None:
+                count[0] += 1
     finally:
         conn.close()
 
