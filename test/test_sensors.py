@@ -173,3 +173,26 @@ def test_parse_sensors_errors_name_file_and_key(raw, key):
     with pytest.raises(VehicleFileError) as e:
         parse_sensors(raw, "config/x.yaml")
     assert key in str(e.value) and "config/x.yaml" in str(e.value)
+
+
+def test_square_mounted_imu_fast_path_gives_the_general_path_values():
+    """The scalar path of a square mount (autopilot links sample every frame) draws the same
+    noise from the same generators and returns what the general rotation path returns."""
+    from marine_sim.sensors.config import Mount
+    from marine_sim.sensors.imu import ImuModel
+    from marine_sim.sensors.noise import NoiseSpec
+
+    def make():
+        rngs = [np.random.default_rng(i) for i in range(3)]
+        return ImuModel(Mount(), NoiseSpec(0.004, 0.006, 300, 0.01),
+                        NoiseSpec(3e-4, 1e-4, 300, 1e-3), 0.01, 0.004, rngs)
+    fast, general = make(), make()
+    assert fast._square
+    general._square = False
+    q = np.array([0.9, 0.1, -0.3, 0.2]) / np.linalg.norm([0.9, 0.1, -0.3, 0.2])
+    for k in range(50):
+        nu, nu_dot = np.sin(np.arange(6) + 0.1 * k), np.cos(np.arange(6) + k)
+        a, b = fast.sample(q, nu, nu_dot), general.sample(q, nu, nu_dot)
+        for x, y in ((a.specific_force, b.specific_force), (a.angular_velocity,
+                     b.angular_velocity), (a.quaternion, b.quaternion)):
+            assert np.abs(x - y).max() < 1e-12

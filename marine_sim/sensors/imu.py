@@ -75,6 +75,8 @@ class ImuModel:
         self.dt = float(dt)
         self._specs = (accel, gyro)
         self._R_bs = rotation_matrix(mount.quaternion)
+        # mounted square (sensor axes = body axes): the per-sample path skips the rotations
+        self._square = bool(np.allclose(mount.quaternion, (1.0, 0.0, 0.0, 0.0)))
         self._accel = NoiseProcess(accel, dt, 3, rngs[0])
         self._gyro = NoiseProcess(gyro, dt, 3, rngs[1])
         self._orng = rngs[2]
@@ -111,11 +113,38 @@ class ImuModel:
         return self._R_bs.T @ f_b, self._R_bs.T @ w_b, q_ns
 
     def sample(self, quaternion, nu, nu_dot) -> ImuSample:
+        if self._square:
+            return self._sample_square(quaternion, nu, nu_dot)
         f, w, q = self.true_outputs(quaternion, nu, nu_dot)
         f = self._accel.apply(f)
         w = self._gyro.apply(w)
         if self.orientation_noise > 0:
             dq = quaternion_from_rotation_vector(self._orng.normal(0.0, self.orientation_noise, 3))
             q = canonical_quaternion(quaternion_multiply(q, dq))
+        return ImuSample(f, w, q, self.accel_variance, self.gyro_variance,
+                         self.orientation_variance)
+
+    def _sample_square(self, quaternion, nu, nu_dot) -> ImuSample:
+        """:meth:`sample` for a square mount, on scalars (the autopilot links sample every
+        frame): the same values and the same draws from the same generators."""
+        f = self._accel.apply(specific_force_body(quaternion, nu, nu_dot, self.mount.position,
+                                                  self.gravity))
+        w = self._gyro.apply(np.asarray(nu, dtype=float)[3:])
+        qw, qx, qy, qz = np.asarray(quaternion, dtype=float).tolist()
+        if self.orientation_noise > 0:
+            px, py, pz = self._orng.normal(0.0, self.orientation_noise, 3).tolist()
+            angle = math.sqrt(px * px + py * py + pz * pz)
+            if angle < 1e-12:
+                dw, dx, dy, dz = 1.0, 0.5 * px, 0.5 * py, 0.5 * pz
+            else:
+                k = math.sin(angle / 2) / angle
+                dw, dx, dy, dz = math.cos(angle / 2), k * px, k * py, k * pz
+            qw, qx, qy, qz = (qw * dw - qx * dx - qy * dy - qz * dz,
+                              qw * dx + qx * dw + qy * dz - qz * dy,
+                              qw * dy - qx * dz + qy * dw + qz * dx,
+                              qw * dz + qx * dy - qy * dx + qz * dw)
+        n = math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
+        sign = -1.0 / n if qw < 0 else 1.0 / n
+        q = np.array([qw * sign, qx * sign, qy * sign, qz * sign])
         return ImuSample(f, w, q, self.accel_variance, self.gyro_variance,
                          self.orientation_variance)

@@ -95,9 +95,9 @@ class NoiseProcess:
 
     def apply(self, true_value) -> np.ndarray:
         """One sample: saturate(quantise(true + bias + white)); then advance the bias by dt."""
-        x = np.asarray(true_value, dtype=float) + self.bias
+        x = np.asarray(true_value, dtype=float) + self.turn_on + self.drift
         if self._sigma_w > 0:
-            x = x + self.rng.normal(0.0, self._sigma_w, self.n)
+            x += self.rng.normal(0.0, self._sigma_w, self.n)
         if self._sigma_b > 0:
             self.drift = self._phi * self.drift + self.rng.normal(0.0, self._sigma_b, self.n)
         return saturate(quantise(x, self.spec.resolution), self.spec.range)
