@@ -28,6 +28,7 @@ Rules (:class:`OutputGuard`, one per connection):
 from __future__ import annotations
 
 import logging
+import math
 
 import numpy as np
 
@@ -53,14 +54,17 @@ class OutputGuard:
         f_rng = cmap.fin_range if cmap.fin_range is not None else \
             np.tile([-1.0, 1.0], (len(cmap.fin_channel), 1))
         rng = np.vstack([t_rng, f_rng[fins_used]]) if len(self.channels) else np.zeros((0, 2))
-        self.low = rng[:, 0] - RANGE_TOLERANCE
-        self.high = rng[:, 1] + RANGE_TOLERANCE
+        # per-frame work on Python scalars: a handful of outputs, numpy's call overhead
+        # would dominate
+        self._rules = [(int(c), float(lo) - RANGE_TOLERANCE, float(hi) + RANGE_TOLERANCE)
+                       for c, (lo, hi) in zip(self.channels, rng)]
         self.unmapped = np.setdiff1d(np.arange(16), self.channels)
+        self._zeros = np.zeros(len(self.channels))
         self.reset()
 
     def reset(self) -> None:
         """A new connection: nothing has moved, no mismatch."""
-        self.moved = np.zeros(len(self.channels), dtype=bool)
+        self.moved = [False] * len(self.channels)
         self.armed_frames = 0
         self.refusing = False
         self.status.mismatch = ""
@@ -69,29 +73,38 @@ class OutputGuard:
     def outputs(self, controls, armed: bool) -> np.ndarray:
         """The mapped outputs (thrusters, then the driven fins; un-signed) this frame may
         use: 0 where the rules say no output."""
-        st = self.status
-        values = np.asarray(controls, dtype=float)[self.channels]
         if not armed:
             self.armed_frames = 0
-            return np.zeros(len(self.channels))
+            return self._zeros
+        st, moved = self.status, self.moved
         self.armed_frames += 1
-        finite = np.isfinite(values)
-        st.bad_outputs += int((~finite).sum())
-        inside = finite & (values >= self.low) & (values <= self.high)
-        st.out_of_range += int((finite & ~inside).sum())
-        self.moved |= inside & (values != FILL_THROTTLE)
-        fill = inside & ~self.moved
-        st.fill_values += int(fill.sum())
-        if not self.refusing and self.armed_frames >= self.grace and not self.moved.all():
-            idle = self.channels[~self.moved].tolist()
-            self.refuse(f"outputs {idle} never moved in {self.armed_frames} armed frames "
-                        f"(PX4 fills outputs its airframe does not drive: -1 at index 4, -3 "
-                        f"above)")
-        self._check_unmapped(controls)
+        out = []
+        for i, (c, low, high) in enumerate(self._rules):
+            v = controls[c]
+            if not math.isfinite(v):
+                st.bad_outputs += 1
+                v = 0.0
+            elif v < low or v > high:
+                st.out_of_range += 1
+                v = 0.0
+            elif not moved[i]:
+                if v == FILL_THROTTLE:
+                    st.fill_values += 1
+                    v = 0.0
+                else:
+                    moved[i] = True
+            out.append(v)
+        if self.armed_frames % self.grace == 0:
+            if not self.refusing and not all(moved):
+                idle = [int(c) for c, m in zip(self.channels, moved) if not m]
+                self.refuse(f"outputs {idle} never moved in {self.armed_frames} armed frames "
+                            f"(PX4 fills outputs its airframe does not drive: -1 at index 4, "
+                            f"-3 above)")
+            self._check_unmapped(controls)
         if self.refusing:
             st.refused_frames += 1
-            return np.zeros(len(self.channels))
-        return np.where(inside & ~fill, values, 0.0)
+            return self._zeros
+        return np.array(out)
 
     def heartbeat(self, mav_type: int, autopilot: int) -> None:
         """Compare PX4's HEARTBEAT on the simulator link with the map."""
@@ -114,7 +127,7 @@ class OutputGuard:
         log.error("REFUSING PX4 outputs: %s", self.status.mismatch)
 
     def _check_unmapped(self, controls) -> None:
-        if self._warned_unmapped or self.armed_frames < self.grace:
+        if self._warned_unmapped:
             return
         rest = np.asarray(controls, dtype=float)[self.unmapped]
         moving = self.unmapped[np.isfinite(rest) & (np.abs(rest) <= 1.0) & (rest != 0.0)
