@@ -131,6 +131,7 @@ class Gcs:
                 time.sleep(0.5)
         self.mavutil, self.rate, self.gcs_autopilot = mavutil, rate, autopilot
         self.sticks_xyzr = None
+        self.stream = None          # callable(mav) sent with every stick message (setpoints)
         self.heartbeat = None
         self.acks, self.texts, self.last = [], [], {}
         self._stop = threading.Event()
@@ -178,6 +179,8 @@ class Gcs:
                 if self.sticks_xyzr is not None:
                     x, y, z, r = self.sticks_xyzr
                     self.m.mav.manual_control_send(1, x, y, z, r, 0)
+                if self.stream is not None:
+                    self.stream(self.m.mav)
             time.sleep(1.0 / self.rate)
 
     def send(self, fn, *args) -> None:

@@ -186,3 +186,41 @@ def test_a_map_for_another_airframe_is_refused_and_never_dives(px4, serve, gcs, 
           f"{depth[-1]:.3f} m (max {max(depth):.3f}); {st.mismatch[:90]}...")
     assert "never moved" in st.mismatch and st.refused_frames > 0
     assert max(depth) <= START[2] + 0.01
+
+
+def test_offboard_attitude_yaw_step_settles_within_5_deg(vehicle, px4, serve, gcs, tmp_path):
+    """OFFBOARD SET_ATTITUDE_TARGET (attitude only, thrust 0) at PX4's own heading, then a
+    +30 deg yaw step: after 10 s of sim time the true heading has turned 30 deg within 5 deg
+    (PX4's heading is magnetic: the step is measured relative to where it held before)."""
+    import math
+    from pymavlink.dialects.v20 import common as mav
+    link, served, proc, station = bring_up(vehicle, px4, serve, gcs, tmp_path / "px4")
+    served.wait_sim_time(8.0, timeout=60)
+    station.wait(lambda: "ATTITUDE" in station.last, 20, "ATTITUDE from PX4")
+    yaw_px4 = station.last["ATTITUDE"].yaw
+    target = {"yaw": yaw_px4}
+
+    def setpoint(m):
+        y = target["yaw"]
+        q = [math.cos(y / 2), 0.0, 0.0, math.sin(y / 2)]
+        m.set_attitude_target_send(0, 1, 1, mav.ATTITUDE_TARGET_TYPEMASK_BODY_ROLL_RATE_IGNORE
+                                   | mav.ATTITUDE_TARGET_TYPEMASK_BODY_PITCH_RATE_IGNORE
+                                   | mav.ATTITUDE_TARGET_TYPEMASK_BODY_YAW_RATE_IGNORE,
+                                   q, 0, 0, 0, 0.0)
+    station.stream = setpoint
+    arm_manual(station, link)
+    served.wait_sim_time(link.plant.t + 1.0, timeout=30)
+    ack = station.command(176, 1, 6)                 # main mode OFFBOARD
+    assert ack is not None and ack.result == 0, (ack, station.texts[-5:])
+    served.wait_sim_time(link.plant.t + 3.0, timeout=30)
+    n0 = len(served.trace)
+    target["yaw"] = yaw_px4 + math.radians(30.0)
+    served.wait_sim_time(link.plant.t + 10.0, timeout=60)
+    yaw = np.degrees(np.unwrap(np.array([s[6] for s in served.trace[n0 - 1:]])))
+    turned, overshoot = yaw[-1] - yaw[0], yaw.max() - yaw[0] - 30.0
+    station.stream = None
+    station.disarm()
+    print(f"\nPX4 OFFBOARD yaw step +30 deg: turned {turned:.1f} deg after 10 s, overshoot "
+          f"{max(overshoot, 0):.1f} deg, roll/pitch at end {np.degrees(served.trace[-1][4]):.1f}"
+          f"/{np.degrees(served.trace[-1][5]):.1f} deg")
+    assert abs(turned - 30.0) < 5.0
