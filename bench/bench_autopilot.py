@@ -197,12 +197,12 @@ def px4(vehicle, frames):
     return rate
 
 
-def node_ardusub(frames):
+def node_ardusub(frames, cli=False):
     """frames/s of the `simulator` node (subprocess) with autopilot:=ardupilot: the same JSON
-    lockstep with every ROS topic (odom, imu, depth, /tf, /clock, ...) published as well."""
+    lockstep with every ROS topic (odom, imu, depth, /tf, /clock, ...) published as well;
+    ``cli``: of `marine-sim hil` (no ROS) instead, the node's baseline."""
     import random
     import signal
-    import socket
     import subprocess
 
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
@@ -210,10 +210,12 @@ def node_ardusub(frames):
         port = s.getsockname()[1]
     env = dict(os.environ, ROS_DOMAIN_ID=str(random.SystemRandom().randint(1, 100)),
                ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")        # loopback only, no multicast
-    exe = os.path.join(os.path.dirname(sys.executable), "simulator")
-    proc = subprocess.Popen([exe, "--ros-args", "-p", "vehicle:=bluerov2_heavy", "-p",
-                             "autopilot:=ardupilot", "-p", f"autopilot_port:={port}"],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env)
+    bindir = os.path.dirname(sys.executable)
+    argv = ([os.path.join(bindir, "marine-sim"), "hil", "bluerov2_heavy", "--autopilot",
+             "ardupilot", "--port", str(port)] if cli else
+            [os.path.join(bindir, "simulator"), "--ros-args", "-p", "vehicle:=bluerov2_heavy",
+             "-p", "autopilot:=ardupilot", "-p", f"autopilot_port:={port}"])
+    proc = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env)
     peer = ArduPilotPeer(("127.0.0.1", port), frame_rate=1200, timeout=0.5)
     pwm = [1550] * 8 + [0] * 8
     try:
@@ -254,9 +256,10 @@ def main(argv=None):
               f"time; trivial physics {t:7.0f}/s: ratio {a / t:4.2f} (bare Simulator.advance "
               f"{b:7.0f}/s)")
     if not args.skip_node:
-        n = node_ardusub(args.frames)
+        n, c = node_ardusub(args.frames), node_ardusub(args.frames, cli=True)
         print(f"  ArduSub JSON 1200 Hz, the ROS node publishing every topic: {n:7.0f} frames/s "
-              f"= {n / 1200:4.1f}x real time")
+              f"= {n / 1200:4.1f}x real time; marine-sim hil (no ROS) {c:7.0f}/s: ratio "
+              f"{n / c:4.2f} (goal >= 0.8)")
     t = px4_trivial(args.frames // 4)
     p, b = px4(v, args.frames // 4), bare_advance(v, 250, args.frames)
     print(f"  PX4 HIL       250 Hz : {p:9.0f} frames/s = {p / 250:5.1f}x real time; trivial "
