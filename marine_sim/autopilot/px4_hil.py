@@ -3,9 +3,10 @@
 
 Per frame: HIL_SENSOR (always; accel/gyro from the plant's IMU with noise, magnetometer
 [gauss], absolute pressure [hPa] per ``pressure``: "air_equivalent" (default) the air pressure
-whose standard-atmosphere altitude is -depth (PX4 up to at least 1.15 turns abs_pressure into
-altitude with the ISA and ignores pressure_alt: water pressure at 1 m reads as ~800 m; PX4
-issue #20073), "water" the physical atmosphere + rho g depth; pressure altitude = -depth, water
+whose standard-atmosphere altitude is -depth (PX4 turns abs_pressure into altitude with the
+ISA and ignores pressure_alt: seen on v1.11, where water pressure at 1 m reads as ~800 m; a
+water medium for the baro is still an open request, PX4 issue #20073), "water" the physical
+atmosphere + rho g depth; pressure altitude = -depth, water
 temperature, fields_updated 0x1BFF = accel | gyro | mag | baro), HIL_GPS from the plant's GNSS
 receiver (the vehicle file's antenna, origin, noise and rate; eph/epv = its horizontal /
 vertical std in cm, as PX4 reads them) while the antenna is above water,

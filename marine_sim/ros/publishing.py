@@ -11,6 +11,18 @@ import math
 from marine_sim.ros.messages import NavPacker, Packer, diagnostics
 
 
+def _autopilot_diagnostics(status, values: dict, level: int, msg: str):
+    """The link's counters as ``autopilot_<name>`` (outputs it turned to neutral: out of the
+    map's range, fill values, refused frames); a refused channel map is an ERROR."""
+    for key, v in vars(status).items():
+        if isinstance(v, (bool, int, float, str)):
+            values[f"autopilot_{key}"] = v
+    mismatch = getattr(status, "mismatch", "")
+    if mismatch:
+        return 2, f"autopilot outputs REFUSED: {mismatch}"
+    return level, msg
+
+
 def _age(a: float) -> str:
     return f"{a:.3f}" if math.isfinite(a) else "never"
 
@@ -29,6 +41,7 @@ class Publishers:
 
         self.node, self.runner, self.recorder, self.backend = node, runner, recorder, backend
         self.tf = tf
+        self.autopilot = None      # the autopilot link, whose counters go to /diagnostics
         sim = runner.sim
         self.packer = Packer(frames, sim.thruster_names, sim.fin_names)
         sq = qos_profile_sensor_data if sensor_qos == "sensor_data" else QoSProfile(depth=10)
@@ -139,6 +152,8 @@ class Publishers:
                   "command_wall_timeouts": r.wall_timeouts,
                   "implausible_speed_reports": r.implausible_speeds,
                   "lockstep_late_replies": r.late_replies, "paused": r.paused}
+        if self.autopilot is not None:
+            level, msg = _autopilot_diagnostics(self.autopilot.status, values, level, msg)
         names = r.vehicle.actuators.thruster_names
         values.update({f"command_age_{n}": _age(a)
                        for n, a in zip(names, r.inputs.thruster_ages(r.t))})

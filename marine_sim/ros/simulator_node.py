@@ -83,6 +83,7 @@ class SimulatorNode:
         self.tf, self.description = links.make_tf(node, self.frames, veh, self.recorder)
         self.outputs = Publishers(node, self.runner, self.frames, cfg.sensor_qos,
                                   cfg.publish_clock, self.recorder, cfg.backend, self.tf)
+        self.outputs.autopilot = self.link
         self.runner.add_hook(self.outputs)
         self.inputs = CommandInputs(node, self.runner, self.frames, cfg, veh, self.recorder)
         self.srv = [node.create_service(Trigger, "reset", self._on_reset),
