@@ -21,10 +21,18 @@ Fixtures (reusable by other SITL tests):
   127.0.0.1, MAVLink on TCP 5760) from an empty working directory;
 * ``px4``: ``px4(workdir, model="uuv_hippocampus")`` starts PX4 (TCP client of 4560; its GCS
   link sends from UDP 18570 to 14550);
-* ``serve``: ``serve(link, on_frame=None)`` runs an autopilot link's ``serve`` in a thread until
-  the test ends (:class:`Served`: ``.stop()``, ``.trace`` of (t, N, E, D, roll, pitch, yaw));
-* :class:`Gcs`: a pymavlink ground station (HEARTBEAT 1 Hz, MANUAL_CONTROL at 20 Hz from
-  ``sticks``), ``Gcs.ardusub()`` / ``Gcs.px4()``.
+* ``serve``: ``serve(link, on_frame=None, real_time_factor=0)`` runs an autopilot link's
+  ``serve`` in a thread until the test ends (:class:`Served`: ``.stop()``,
+  ``.wait_sim_time(t, timeout)``, ``.trace`` of (t, N, E, D, roll, pitch, yaw));
+* ``gcs``: ``gcs(Gcs.ardusub)`` / ``gcs(Gcs.px4)`` -> a connected :class:`Gcs` (pymavlink
+  ground station: HEARTBEAT 1 Hz, MANUAL_CONTROL from ``sticks``, ``command``, ``arm``,
+  ``disarm``, ``stream`` for setpoints), closed when the test ends.
+
+The classes live in ``sitl_tools.py`` (importable from the tests). Order that works: serve the
+physics link first (ArduSub waits for a GCS on TCP 5760 before it sends a servo packet, then
+needs an answer on UDP 9002 every frame; PX4 connects to TCP 4560 itself), then start the
+binary, then connect the GCS. A MAVLink-sink test needs the same: an ArduPilotJsonLink served
+on 9002 as ArduSub's physics, and the sink on one of ArduSub's TCP ports (5760 / 5762).
 """
 from __future__ import annotations
 
