@@ -57,17 +57,19 @@ def make_autopilot_link(runner, cfg, vehicle):
     from marine_sim.ros.params import ParameterError
 
     plant = SimPlant(vehicle, seed=None if cfg.seed < 0 else cfg.seed, sim=runner.sim,
+                     sensors=runner.sensors,
                      config=PlantConfig(start_position=runner.start_pose[0],
                                         water_density=cfg.water_density, gravity=cfg.gravity,
                                         sensors=cfg.sensors))
     try:
-        cmap = load_channel_map(vehicle.name, cfg.autopilot, vehicle)
+        cmap = load_channel_map(cfg.autopilot_map or vehicle.name, cfg.autopilot, vehicle)
     except (OSError, MarineSimError, ValueError) as e:
         raise ParameterError([f"`autopilot` = {cfg.autopilot}: {e}"]) from None
     port = cfg.autopilot_port or DEFAULT_AUTOPILOT_PORT[cfg.autopilot]
     if cfg.autopilot == "px4":
         from marine_sim.autopilot.px4_hil import Px4HilLink
-        return Px4HilLink(plant, cmap, port=port, odometry_rate=cfg.px4_odometry_rate)
+        return Px4HilLink(plant, cmap, port=port, odometry_rate=cfg.px4_odometry_rate,
+                          pressure=cfg.px4_pressure)
     from marine_sim.autopilot.ardupilot_json import ArduPilotJsonLink
     return ArduPilotJsonLink(plant, cmap, port=port)
 
@@ -81,7 +83,7 @@ def serve_autopilot(node, runner, link, cfg, ok) -> None:
     watch = _StateWatch(node.get_logger(), link, cfg.autopilot)
     link.serve(duration=cfg.duration or None,
                should_stop=lambda: watch() or runner.stopped or not ok(),
-               on_frame=lambda _link: runner.follow(plant.t))
+               on_frame=lambda _link: runner.follow(plant.t, plant.taken))
 
 
 class _StateWatch:
@@ -94,8 +96,13 @@ class _StateWatch:
     def __init__(self, log, link, name):
         self.log, self.link, self.name = log, link, name
         self.state, self.said = link.status.state, time.monotonic()
+        self.mismatch = ""
 
     def __call__(self) -> bool:
+        mismatch = getattr(self.link.status, "mismatch", "")
+        if mismatch and mismatch != self.mismatch:
+            self.log.error(f"autopilot {self.name}: REFUSED, {mismatch}")
+        self.mismatch = mismatch
         state, now = self.link.status.state, time.monotonic()
         if state != self.state or (state == "paused" and now - self.said > self.REPEAT):
             t = self.link.plant.t
