@@ -1,0 +1,133 @@
+"""One sample of a campaign: its seed, its draws, its vehicle and environment, its metrics.
+
+Sample i of a campaign with seed s draws from ``numpy.random.default_rng(sample_seed(s, i))``,
+a function of (s, i) only: no state is shared between samples, so the numbers do not depend
+on how samples are chunked, on how many workers run them or on the order they finish.
+Within a sample the draws are taken in spec order (parameters, environment, initial, then
+each identified block), every draw consuming its random numbers even when its spread is zero,
+so a zero-spread draw returns its mean exactly.
+"""
+from __future__ import annotations
+
+import copy
+import math
+
+import numpy as np
+
+from marine_sim.campaign.spec import INITIAL_KEYS, CampaignSpec, assign, split_key
+
+
+def sample_seed(seed: int, index: int) -> int:
+    """The 63-bit seed of sample ``index`` (numpy SeedSequence of (seed, index))."""
+    state = np.random.SeedSequence([seed, index]).generate_state(1, np.uint64)[0]
+    return int(state >> np.uint64(1))
+
+
+def grid_point(spec: CampaignSpec, index: int) -> dict:
+    """The grid values of sample ``index``: samples [g * N, (g + 1) * N) share grid point g,
+    the grids' values combined like nested loops (the first grid outermost)."""
+    grids = [d for d in spec.draws if d.dist == "grid"]
+    g = index // spec.samples
+    out = {}
+    for d in reversed(grids):
+        values = d.args["values"]
+        out[d.name] = values[g % len(values)]
+        g //= len(values)
+    return out
+
+
+def draw(spec: CampaignSpec, index: int) -> dict:
+    """The drawn value of every draw of sample ``index``, by column name, in spec order."""
+    if not 0 <= index < spec.total:
+        raise IndexError(f"sample {index} is outside the campaign's {spec.total}")
+    rng = np.random.default_rng(sample_seed(spec.seed, index))
+    grid = grid_point(spec, index)
+    out = {}
+    for d in spec.draws:
+        a = d.args
+        if d.dist == "fixed":
+            out[d.name] = a["value"]
+        elif d.dist == "normal":
+            out[d.name] = a["mean"] + a["std"] * float(rng.standard_normal())
+        elif d.dist == "uniform":
+            out[d.name] = float(rng.uniform(a["low"], a["high"]))
+        elif d.dist == "list":
+            out[d.name] = a["values"][int(rng.integers(len(a["values"])))]
+        else:
+            out[d.name] = grid[d.name]
+    for block in spec.correlated:
+        cov = np.asarray(block.covariance, dtype=float)
+        w, v = np.linalg.eigh(0.5 * (cov + cov.T))
+        root = v * np.sqrt(np.clip(w, 0.0, None))   # cov = root root^T (semi-definite too)
+        values = np.asarray(block.mean) + root @ rng.standard_normal(len(block.names))
+        out.update(zip(block.names, (float(x) for x in values)))
+    return out
+
+
+def build(spec: CampaignSpec, values: dict):
+    """(Vehicle, Environment, initial 12-vector) of one sample's drawn values."""
+    from marine_sim.core.environment import Environment
+    from marine_sim.core.restoring import rest_depth
+    from marine_sim.vehicle_file import parse_vehicle
+
+    raw = copy.deepcopy(spec.vehicle_raw)
+    env_kw = {"current_ned": [0.0] * 3, "disturbance_ned": [0.0] * 6}
+    init = {}
+    for name, value in values.items():
+        if name.startswith("env."):
+            key = name[4:]
+            if key == "water_density":
+                env_kw["water_density"] = value
+            else:
+                field, idx = key[:-3], int(key[-2])
+                env_kw[f"{field}_ned"][idx] = value
+        elif name.startswith("init."):
+            init[name[5:]] = value
+        else:
+            assign(raw, split_key(name, spec.source), value)
+    vehicle = parse_vehicle(raw, spec.vehicle)
+    env = Environment(water_density=env_kw.get("water_density", 1025.0),
+                      current_ned=tuple(env_kw["current_ned"]),
+                      disturbance_ned=tuple(env_kw["disturbance_ned"]))
+    x0 = np.zeros(12)
+    x0[2] = rest_depth(vehicle.hull, env.gravity, env.water_density)
+    for i, key in enumerate(INITIAL_KEYS):
+        if key in init:
+            x0[i] = init[key]
+    return vehicle, env, x0
+
+
+def run_sample(spec: CampaignSpec, index: int) -> dict:
+    """The result row of sample ``index``: sample, seed, drawn values, metrics, error ('' when
+    it ran; else the metrics are nan and ``error`` says why, e.g. a drawn damping < 0) and,
+    for the first ``spec.trajectories`` samples, the track (track_t, track_north,
+    track_east, track_depth, lists)."""
+    from marine_sim.campaign.scenarios import run_scenario
+    from marine_sim.core.simulator import Simulator
+    from marine_sim.errors import MarineSimError
+
+    values = draw(spec, index)
+    row = {"sample": index, "seed": sample_seed(spec.seed, index), **values}
+    try:
+        vehicle, env, x0 = build(spec, values)
+        sim = Simulator(vehicle, environment=env, integration_step=spec.integration_step)
+        sim.reset(position=x0[0:3], euler=x0[3:6], nu=x0[6:12])
+        traj, metrics = run_scenario(sim, spec.scenario, spec.dt)
+        row["error"] = ""
+    except (MarineSimError, ValueError, FloatingPointError) as exc:
+        traj, metrics = None, {}
+        row["error"] = f"{type(exc).__name__}: {exc}"
+    row.update({m: float(metrics.get(m, math.nan)) for m in spec.metrics})
+    if spec.trajectories:
+        keep = traj is not None and index < spec.trajectories
+        for col, data in (("track_t", traj.t if keep else None),
+                          ("track_north", traj.eta[:, 0] if keep else None),
+                          ("track_east", traj.eta[:, 1] if keep else None),
+                          ("track_depth", traj.eta[:, 2] if keep else None)):
+            row[col] = [] if data is None else [float(v) for v in data]
+    return row
+
+
+def run_chunk(spec: CampaignSpec, indices) -> list:
+    """The rows of several samples (one Dask task)."""
+    return [run_sample(spec, int(i)) for i in indices]
