@@ -34,6 +34,8 @@ setup(
         # python-can + dronecan (DSDL) + pyserial (slcan) for CAN; pymavlink for MAVLink
         "hardware": ["python-can>=4.0", "pymavlink>=2.4", "dronecan>=1.0.27", "pyserial>=3.5"],
         "identify": ["scipy>=1.9"],  # chi^2 / F p-values (a fallback is used without it)
+        # marine-sim sweep: campaigns on Dask distributed, Parquet results, progress bar
+        "sweep": ["dask[distributed]>=2023.1", "pyarrow>=12", "tqdm>=4.60"],
         "test": ["pytest>=7", "scipy>=1.9"],
     },
     zip_safe=True,

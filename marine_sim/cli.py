@@ -1,4 +1,4 @@
-"""``marine-sim``: the headless command line (simulate, allocate, identify, bench).
+"""``marine-sim``: the headless command line (simulate, allocate, identify, bench, sweep).
 
 Thin adapter: parses options, builds a :class:`Simulator` from a vehicle file and writes CSV.
 """
@@ -36,7 +36,8 @@ def build_parser() -> argparse.ArgumentParser:
     _register_vehicles(sub)
     _register_bench(sub)
     for module in ("marine_sim.allocate_cli", "marine_sim.identification.cli",
-                   "marine_sim.backends.cli", "marine_sim.autopilot.cli"):
+                   "marine_sim.backends.cli", "marine_sim.autopilot.cli",
+                   "marine_sim.campaign.cli"):
         _register_optional(sub, module)
     return parser
 

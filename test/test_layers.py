@@ -2,7 +2,7 @@
 modules of marine_sim (imports inside functions included), and nothing outside ros/ imports
 it. Layers (README "Layout"): errors/schema/jit -> actuators -> core -> sensors, frames,
 vehicle_file, actuation -> pacing, runner -> adapters (ros, cli, identification, backends,
-autopilot, ...)."""
+autopilot, campaign, ...)."""
 import ast
 from pathlib import Path
 
@@ -16,7 +16,8 @@ LAYERS = [
     {"core"},
     {"sensors", "frames", "vehicle_file", "actuation"},
     {"pacing", "runner", "robot_description"},
-    {"ros", "cli", "allocate_cli", "identification", "backends", "autopilot", "benchmark"},
+    {"ros", "cli", "allocate_cli", "identification", "backends", "autopilot", "benchmark",
+     "campaign"},
 ]
 
 
