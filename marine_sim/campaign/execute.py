@@ -13,6 +13,7 @@ import math
 import os
 import sys
 import time
+import uuid
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -79,8 +80,10 @@ def _run(client, spec, todo, done, out, chunk, progress, checkpoint_s) -> list:
     n_workers = max(1, len(client.scheduler_info().get("workers", {})))
     size = chunk or max(1, min(50, math.ceil(len(todo) / (4 * n_workers))))
     spec_future = client.scatter(spec, broadcast=True)
-    futures = [client.submit(run_chunk, spec_future, part, key=f"sweep-{spec.digest}-{part[0]}",
-                             pure=False) for part in chunks(todo, size)]
+    run_id = uuid.uuid4().hex[:8]      # keys unique per run: never another run's result
+    futures = [client.submit(run_chunk, spec_future, part, pure=False,
+                             key=f"sweep-{spec.digest}-{run_id}-{part[0]}")
+               for part in chunks(todo, size)]
     rows = list(done)
     bar = _bar(len(todo) + len(done), len(done), progress)
     last = time.monotonic()

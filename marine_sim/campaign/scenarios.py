@@ -19,7 +19,8 @@ Scenarios (``type``; keys; metrics: see :mod:`marine_sim.campaign.manoeuvres`):
   e = z_ref - z [m], through the ``heave`` input per N) stepping z by ``step`` m at
   ``step_time``; overshoot, rise_time, settling_time, steady_error.
 * ``station_keeping``: PID on the NED position error rotated into the body frame (surge, sway
-  inputs per N) and PD on heading (``yaw`` input per N m), holding the start position.
+  inputs per N), PD on heading (``yaw`` input per N m) and on depth (``heave`` input per N,
+  gains kp_depth, kd_depth; 0 = no depth hold), holding the start position.
 * ``command_script``: ``steps: [{t: 0, wrench: [...]}, {t: 10, thrusters: [...]}]``, each held
   until the next (zero-order hold).
 
@@ -53,8 +54,10 @@ SCENARIOS = {
                    ("overshoot", "rise_time", "settling_time", "steady_error")),
     "station_keeping": ({"surge": {"wrench": [1, 0, 0, 0, 0, 0]},
                          "sway": {"wrench": [0, 1, 0, 0, 0, 0]},
-                         "yaw": {"wrench": [0, 0, 0, 0, 0, 1]}, "kp": None, "ki": 0.0,
-                         "kd": 0.0, "kp_yaw": 0.0, "kd_yaw": 0.0, "settle_time": 0.0,
+                         "yaw": {"wrench": [0, 0, 0, 0, 0, 1]},
+                         "heave": {"wrench": [0, 0, 1, 0, 0, 0]}, "kp": None, "ki": 0.0,
+                         "kd": 0.0, "kp_yaw": 0.0, "kd_yaw": 0.0, "kp_depth": 0.0,
+                         "kd_depth": 0.0, "settle_time": 0.0,
                          "radius": 1.0},
                         ("max_error", "rms_error", "final_error", "time_outside")),
     "command_script": ({"steps": None}, ()),
@@ -307,10 +310,10 @@ def _station_keeping(run, sc):
     from marine_sim.campaign import manoeuvres
 
     target = run.eta[0, :2].copy()
-    psi_ref = float(run.eta[0, 5])
+    psi_ref, z_ref = float(run.eta[0, 5]), float(run.eta[0, 2])
     integral = np.zeros(2)
     base = np.asarray(sc["approach"])
-    surge, sway, yaw = (np.asarray(sc[k]) for k in ("surge", "sway", "yaw"))
+    surge, sway, yaw, heave = (np.asarray(sc[k]) for k in ("surge", "sway", "yaw", "heave"))
     for i in range(1, run.n + 1):
         e, nu = run.eta[i - 1], run.nu[i - 1]
         err_ned = target - e[:2]
@@ -321,7 +324,8 @@ def _station_keeping(run, sc):
         force = sc["kp"] * err_body + sc["ki"] * int_body - sc["kd"] * nu[:2]
         yaw_err = math.remainder(psi_ref - e[5], 2 * math.pi)
         moment = sc["kp_yaw"] * yaw_err - sc["kd_yaw"] * nu[5]
-        run.apply(base + force[0] * surge + force[1] * sway + moment * yaw)
+        lift = sc["kp_depth"] * (z_ref - e[2]) - sc["kd_depth"] * nu[2]
+        run.apply(base + force[0] * surge + force[1] * sway + moment * yaw + lift * heave)
         run.step(i)
     e = run.eta
     return manoeuvres.station_error(run.t, e[:, 0], e[:, 1], target, sc["settle_time"],
