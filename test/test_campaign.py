@@ -244,7 +244,7 @@ def test_uris_turn_rate_is_the_nomoto_gain_times_the_yaw_moment():
 def test_linear_surge_steady_speed_spread_matches_the_propagated_damping():
     """u_ss = X / X_u with X_u ~ N(mu, s^2): to first order mean X/mu, std X s / mu^2."""
     x_force, mu, s, n = 10.0, URIS_XU, 1.0, 300
-    spec = spec_of(samples=n, seed=11, integration_step=0.01,
+    spec = spec_of(samples=n, seed=11, integration_step=0.02,
                    parameters={"damping.linear[0]": {"dist": "normal", "mean": mu, "std": s}},
                    scenario={"type": "command_script", "duration": 40.0,
                              "steps": [{"t": 0, "wrench": [x_force, 0, 0, 0, 0, 0]}]},
