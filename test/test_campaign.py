@@ -276,3 +276,18 @@ def test_zero_spread_equals_marine_sim_simulate_bit_for_bit(tmp_path):
     row = run_sample(spec, 0)
     for key in ("x", "y", "z", "roll", "pitch", "yaw", "u", "v", "w", "p", "q", "r"):
         assert row[f"final_{key}"] == last[key], key
+
+
+def test_identified_picks_the_method_of_a_both_result_and_uses_stds_without_covariance(
+        tmp_path):
+    one = {"mass_eff": 35.0, "mass_eff_std": 0.0, "linear_damping": 18.0,
+           "linear_damping_std": 0.0}
+    (tmp_path / "both.json").write_text(json.dumps({"direct": one, "integral": dict(
+        one, linear_damping=16.0)}))
+    raw = {"vehicle": "uris", "scenario": {"type": "stopping", "duration": 5},
+           "identified": [{"file": "both.json", "dof": "surge", "method": "direct"}]}
+    d = draw(parse_spec(raw, "s.yaml", tmp_path), 0)
+    assert d == {"added_mass[0]": 35.0 - 30.0, "damping.linear[0]": 18.0}   # m_eff - m
+    raw["identified"][0]["terms"] = ["bias"]
+    with pytest.raises(SpecError, match=r"identified\[0\].terms: 'bias'"):
+        parse_spec(raw, "s.yaml", tmp_path)

@@ -100,7 +100,7 @@ def test_cli_json_keys_and_write_vehicle(tmp_path, capsys):
     keys = {"mass_eff", "mass_eff_std", "linear_damping", "linear_damping_std",
             "quadratic_damping", "quadratic_damping_std", "bias", "bias_std", "alpha", "beta",
             "gamma", "delta", "residual_std", "chi2", "dof_count", "method", "significant",
-            "chi2_p", "chi2_verdict", "tau_hold", "tau_hold_choice"}
+            "chi2_p", "chi2_verdict", "tau_hold", "tau_hold_choice", "covariance"}
     assert set(obj) == {"direct", "integral"}
     direct_keys = keys | {"sg_window", "sg_order"}   # the Savitzky-Golay choice, reported
     for method in ("direct", "integral"):
@@ -109,6 +109,9 @@ def test_cli_json_keys_and_write_vehicle(tmp_path, capsys):
         r = obj[method]
         assert abs(r["mass_eff"] - 35.2112) < 3 * r["mass_eff_std"]
         assert r["alpha"] == pytest.approx(-r["linear_damping"] / r["mass_eff"])
+        cov = r["covariance"]        # what `marine-sim sweep` draws from: stds on its diagonal
+        for i, name in enumerate(cov["names"]):
+            assert cov["matrix"][i][i] == pytest.approx(r[f"{name}_std"] ** 2, rel=1e-9, abs=0)
     assert obj["direct"]["sg_window"] % 2 == 1 and obj["direct"]["sg_order"] == 3
     veh = load_vehicle(out)
     assert veh.hull.added_mass[0, 0] == pytest.approx(obj["integral"]["mass_eff"] - 30.0,

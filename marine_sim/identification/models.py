@@ -175,6 +175,14 @@ def simulate(result: Identification, exp: Experiment, nu0: float | None = None,
 def _physical(core: dict, cov: np.ndarray, names: tuple, model: str) -> tuple[dict, dict]:
     """m_eff = 1/gamma, d_l = -alpha/gamma, d_q = -beta/gamma, b = delta/gamma, eta =
     gamma_up/gamma with first-order covariance propagation J cov J^T."""
+    val, out_names, pcov = physical_covariance(core, cov, names, model)
+    std = {k: float(math.sqrt(max(pcov[i, i], 0.0))) for i, k in enumerate(out_names)}
+    return val, std
+
+
+def physical_covariance(core: dict, cov: np.ndarray, names: tuple, model: str) -> tuple:
+    """(physical values, their names, their covariance J cov J^T) of the core parameters
+    (first order; J the Jacobian of the physical form, see :func:`_physical`)."""
     g = core["gamma"]
     idx = {nm: i for i, nm in enumerate(names)}
     out_names = list(PHYSICAL) + (["eta"] if model == "eta" else [])
@@ -196,9 +204,7 @@ def _physical(core: dict, cov: np.ndarray, names: tuple, model: str) -> tuple[di
         val["eta"] = core["gamma_up"] / g
         jac[4, idx["gamma_up"]] = 1.0 / g
         jac[4, gi] = -core["gamma_up"] / g ** 2
-    pcov = jac @ cov @ jac.T
-    std = {k: float(math.sqrt(max(pcov[i, i], 0.0))) for i, k in enumerate(out_names)}
-    return val, std
+    return val, out_names, jac @ cov @ jac.T
 
 
 def _finish(fit: LSFit, exp_name: str, dof: str, model: str, method: str, n_core: int,

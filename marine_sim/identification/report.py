@@ -32,7 +32,9 @@ def to_json(res: Identification) -> dict:
     m_eff nu_dot + d_l nu + d_q nu|nu| = tau + b; alpha..delta of
     nu_dot = alpha nu + beta nu|nu| + gamma tau + delta, a dropped term reported as 0);
     chi2_p / chi2_verdict: the chi^2 test (null without a noise reference); tau_hold: how tau
-    was taken between samples (linear | zoh | mixed when pooled), tau_hold_choice: auto | given."""
+    was taken between samples (linear | zoh | mixed when pooled), tau_hold_choice: auto | given;
+    covariance: names and matrix of the physical parameters' first-order covariance (what
+    `marine-sim sweep` draws correlated parameters from)."""
     out = {}
     for k in ("mass_eff", "linear_damping", "quadratic_damping", "bias"):
         out[k] = _num(res.physical[k])
@@ -57,6 +59,10 @@ def to_json(res: Identification) -> dict:
         out["eta"] = _num(res.physical["eta"])
         out["eta_std"] = _num(res.physical_std["eta"])
     out["significant"] = sig
+    from marine_sim.identification.models import physical_covariance
+
+    _, names, pcov = physical_covariance(res.core, res.core_cov, res.core_names, res.model)
+    out["covariance"] = {"names": names, "matrix": [[_num(v) for v in row] for row in pcov]}
     return out
 
 
