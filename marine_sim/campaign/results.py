@@ -55,6 +55,7 @@ def write_rows(path, spec: CampaignSpec, rows: list) -> None:
     import pyarrow.parquet as pq
 
     path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(path.name + ".tmp")
     pq.write_table(to_table(spec, rows), tmp)
     os.replace(tmp, path)

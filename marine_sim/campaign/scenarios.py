@@ -24,8 +24,9 @@ Scenarios (``type``; keys; metrics: see :mod:`marine_sim.campaign.manoeuvres`):
 * ``command_script``: ``steps: [{t: 0, wrench: [...]}, {t: 10, thrusters: [...]}]``, each held
   until the next (zero-order hold).
 
-Every scenario also reports the final state: final_x ... final_r (NED/FRD, SI), max_depth [m],
-max_speed [m/s].
+Every scenario can also report the final state: final_x ... final_r (NED/FRD, SI), max_depth
+[m], max_speed [m/s] (named in ``metrics``; the default is the scenario's own metrics, or these
+for a command script).
 """
 from __future__ import annotations
 
@@ -104,8 +105,8 @@ def check_scenario(raw, metrics, source: str, n_thrusters: int, n_fins: int):
         raise SpecError(source, "scenario.duration", "must be longer than approach_time "
                         "(+ turn_time)")
     valid = names + FINAL
-    if metrics is None:
-        return out, valid
+    if metrics is None:      # the scenario's own; the final state on request
+        return out, names or FINAL
     if not isinstance(metrics, list) or not metrics:
         raise SpecError(source, "metrics", "must be a non-empty list of metric names")
     for i, m in enumerate(metrics):
