@@ -170,6 +170,35 @@ def _batch_rate(veh, seconds, h, batch):
     return rate, bool(ok.all())
 
 
+def _batch_params_rate(veh, seconds, h, batch):
+    """As :func:`_batch_rate` with one parameter set per vehicle (yaw damping and surge added
+    mass spread by +-10 %, a current per vehicle): the Monte Carlo case."""
+    import copy
+
+    from marine_sim.core.batch import pack_batch, rk4_steps_batch_params
+    from marine_sim.core.environment import Environment
+    from marine_sim.vehicle_file import parse_vehicle
+
+    vehicles, envs = [], []
+    for f in np.linspace(0.9, 1.1, batch):
+        raw = copy.deepcopy(dict(veh.raw))
+        raw["damping"]["linear"][5] *= f
+        raw["added_mass"][0] *= f
+        vehicles.append(parse_vehicle(raw, veh.name))
+        envs.append(Environment(current_ned=(0.1 * (f - 1.0), 0.0, 0.0)))
+    args = pack_batch(vehicles, envs)
+    sim = Simulator(veh, integration_step=h)
+    xs = np.tile(sim.state_vector, (batch, 1))
+    xs[:, 7] = np.linspace(0.0, 1.0, batch)
+    us = np.zeros((batch, 6 + veh.actuators.n_thrusters + veh.actuators.n_fins))
+    us[:, 0] = 10.0
+    ok = np.ones(batch, dtype=np.bool_)
+
+    def batched(n):
+        rk4_steps_batch_params(xs, us, *args, h, max(1, n), ok)
+    return _rate(batched, seconds) * batch, bool(ok.all())
+
+
 def run(seconds: float = 1.0, batch: int = 1000) -> dict:
     """Print and return the figures (steps/s); everything runs in this process."""
     h = 1e-3
@@ -212,4 +241,9 @@ def run(seconds: float = 1.0, batch: int = 1000) -> dict:
         results[f"batch {label}"] = rate
         print(f"batched, N = {batch}, {label}: {rate:,.0f} vehicle-steps/s "
               f"({'all finite' if finite else 'NON-FINITE rows'})")
+    rate, finite = _batch_params_rate(uris, seconds, h, batch)
+    results["batch URIS per-vehicle parameters"] = rate
+    print(f"batched, N = {batch}, URIS with its 4 thruster states, one parameter set per "
+          f"vehicle (Monte Carlo): {rate:,.0f} vehicle-steps/s "
+          f"({'all finite' if finite else 'NON-FINITE rows'})")
     return results
