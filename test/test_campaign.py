@@ -31,6 +31,12 @@ def spec_of(**overrides):
     return parse_spec(raw, "spec.yaml")
 
 
+def nan_safe(rows):
+    """Rows comparable with ==: nan (never equal to itself) as a marker string."""
+    return [{k: "nan" if isinstance(v, float) and math.isnan(v) else v for k, v in r.items()}
+            for r in rows]
+
+
 # ------------------------------------------------------------------------------ spec errors
 @pytest.mark.parametrize("overrides, key, words", [
     ({"sample": 3}, "sample", "did you mean `samples`"),
@@ -291,3 +297,28 @@ def test_identified_picks_the_method_of_a_both_result_and_uses_stds_without_cova
     raw["identified"][0]["terms"] = ["bias"]
     with pytest.raises(SpecError, match=r"identified\[0\].terms: 'bias'"):
         parse_spec(raw, "s.yaml", tmp_path)
+
+
+@pytest.mark.parametrize("scenario", [
+    {"type": "turning_circle", "duration": 20.0, "approach_time": 2.0,
+     "approach": {"thrusters": [6, 6, 0, 0]}, "steer": {"thrusters": [2, -2, 0, 0]}},
+    {"type": "stopping", "duration": 15.0, "approach_time": 1.0,
+     "approach": {"thrusters": [6, 6, 0, 0]}},
+    {"type": "pull_out", "duration": 20.0, "turn_time": 8.0,
+     "approach": {"wrench": [5, 0, 0, 0, 0, 0]}, "steer": {"wrench": [0, 0, 0, 0, 0, 1]}},
+])
+def test_a_chunk_in_the_batch_kernel_equals_its_samples_one_by_one(scenario):
+    """Per-vehicle parameters in one kernel: the rows equal run_sample's bit for bit, a
+    sample whose draw is no vehicle (negative damping) keeps its row and its error."""
+    from marine_sim.campaign.sample import run_chunk
+
+    spec = spec_of(samples=6, seed=0, integration_step=0.004, trajectories=2,
+                   initial={"u": 0.4}, scenario=dict(scenario, mode="thrust"),
+                   parameters={"damping.linear[5]": {"dist": "normal", "std": 2.0},
+                               "thrusters[0].limits.speed": {"dist": "uniform", "low": 15,
+                                                             "high": 25}})
+    rows = run_chunk(spec, range(6))
+    single = [run_sample(spec, i) for i in range(6)]
+    assert nan_safe(rows) == nan_safe(single)
+    assert any(r["error"] for r in rows) and any(not r["error"] for r in rows)
+    assert len(rows[0]["track_t"]) == len(single[0]["track_t"]) > 0 == len(rows[2]["track_t"])

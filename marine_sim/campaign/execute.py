@@ -113,12 +113,17 @@ def _run(client, spec, todo, done, out, chunk, progress, checkpoint_s) -> list:
     return rows
 
 
-def run_local(spec: CampaignSpec, indices=None) -> list:
-    """The rows of ``indices`` (default: all) in this process, no Dask (the one-process
-    reference and the bench baseline)."""
-    from marine_sim.campaign.sample import run_sample
+def run_local(spec: CampaignSpec, indices=None, chunk: int = 0) -> list:
+    """The rows of ``indices`` (default: all) in this process, no Dask: one sample after the
+    other (``chunk`` 0, the reference), or ``chunk`` samples at a time through
+    :func:`marine_sim.campaign.sample.run_chunk` (open-loop scenarios in the batch kernel,
+    on every core). The rows are the same."""
+    from marine_sim.campaign.sample import run_chunk, run_sample
 
-    return [run_sample(spec, i) for i in (range(spec.total) if indices is None else indices)]
+    indices = list(range(spec.total) if indices is None else indices)
+    if chunk:
+        return [row for part in chunks(indices, chunk) for row in run_chunk(spec, part)]
+    return [run_sample(spec, i) for i in indices]
 
 
 def _bar(total, initial, enabled):

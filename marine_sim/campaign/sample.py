@@ -17,6 +17,10 @@ import numpy as np
 from marine_sim.campaign.spec import INITIAL_KEYS, CampaignSpec, assign, split_key
 
 
+NON_FINITE = ("NonFiniteStateError: the state became non-finite (likely a drawn coefficient "
+              "with a wrong sign, or too large an integration step)")
+
+
 def sample_seed(seed: int, index: int) -> int:
     """The 63-bit seed of sample ``index`` (numpy SeedSequence of (seed, index))."""
     state = np.random.SeedSequence([seed, index]).generate_state(1, np.uint64)[0]
@@ -97,29 +101,29 @@ def build(spec: CampaignSpec, values: dict):
     return vehicle, env, x0
 
 
-def run_sample(spec: CampaignSpec, index: int) -> dict:
-    """The result row of sample ``index``: sample, seed, drawn values, metrics, error ('' when
-    it ran; else the metrics are nan and ``error`` says why, e.g. a drawn damping < 0) and,
-    for the first ``spec.trajectories`` samples, the track (track_t, track_north,
-    track_east, track_depth, lists)."""
-    from marine_sim.campaign.scenarios import run_scenario
+def start(spec: CampaignSpec, index: int):
+    """(row with sample, seed and the drawn values; a reset Simulator, or None with the row's
+    ``error`` set when the draws make no valid vehicle)."""
     from marine_sim.core.simulator import Simulator
     from marine_sim.errors import MarineSimError
 
     values = draw(spec, index)
-    row = {"sample": index, "seed": sample_seed(spec.seed, index), **values}
+    row = {"sample": index, "seed": sample_seed(spec.seed, index), **values, "error": ""}
     try:
         vehicle, env, x0 = build(spec, values)
         sim = Simulator(vehicle, environment=env, integration_step=spec.integration_step)
         sim.reset(position=x0[0:3], euler=x0[3:6], nu=x0[6:12])
-        traj, metrics = run_scenario(sim, spec.scenario, spec.dt)
-        row["error"] = ""
-    except (MarineSimError, ValueError, FloatingPointError) as exc:
-        traj, metrics = None, {}
+    except (MarineSimError, ValueError) as exc:
         row["error"] = f"{type(exc).__name__}: {exc}"
+        return row, None
+    return row, sim
+
+
+def finish(spec: CampaignSpec, row: dict, traj, metrics: dict) -> dict:
+    """The row completed with the metrics (nan where missing) and the kept track."""
     row.update({m: float(metrics.get(m, math.nan)) for m in spec.metrics})
     if spec.trajectories:
-        keep = traj is not None and index < spec.trajectories
+        keep = traj is not None and row["sample"] < spec.trajectories
         for col, data in (("track_t", traj.t if keep else None),
                           ("track_north", traj.eta[:, 0] if keep else None),
                           ("track_east", traj.eta[:, 1] if keep else None),
@@ -128,6 +132,52 @@ def run_sample(spec: CampaignSpec, index: int) -> dict:
     return row
 
 
+def run_sample(spec: CampaignSpec, index: int) -> dict:
+    """The result row of sample ``index``: sample, seed, drawn values, metrics, error ('' when
+    it ran; else the metrics are nan and ``error`` says why, e.g. a drawn damping < 0) and,
+    for the first ``spec.trajectories`` samples, the track (track_t, track_north,
+    track_east, track_depth, lists)."""
+    from marine_sim.campaign.scenarios import run_scenario
+    from marine_sim.errors import MarineSimError, NonFiniteStateError
+
+    row, sim = start(spec, index)
+    traj, metrics = None, {}
+    if sim is not None:
+        try:
+            traj, metrics = run_scenario(sim, spec.scenario, spec.dt)
+        except NonFiniteStateError:   # the batch kernel's words: rows equal on either path
+            row["error"] = NON_FINITE
+        except (MarineSimError, ValueError, FloatingPointError) as exc:
+            traj, metrics = None, {}
+            row["error"] = f"{type(exc).__name__}: {exc}"
+    return finish(spec, row, traj, metrics)
+
+
 def run_chunk(spec: CampaignSpec, indices) -> list:
-    """The rows of several samples (one Dask task)."""
-    return [run_sample(spec, int(i)) for i in indices]
+    """The rows of several samples (one Dask task): an open-loop scenario's samples step
+    together in the per-vehicle batch kernel (:mod:`marine_sim.campaign.batched`, the same
+    numbers), the others one after the other."""
+    from marine_sim.campaign.batched import batchable, run_batch
+
+    indices = [int(i) for i in indices]
+    if batchable(spec):
+        _one_kernel_thread_in_a_dask_worker()
+        return run_batch(spec, indices)
+    return [run_sample(spec, i) for i in indices]
+
+
+def _one_kernel_thread_in_a_dask_worker() -> None:
+    """A Dask worker is one of several processes sharing the cores (a LocalCluster runs one
+    per core): its batch kernel runs on one thread, not on every core (oversubscription)."""
+    try:
+        from distributed import get_worker
+
+        get_worker()
+    except (ImportError, ValueError):
+        return                     # not in a worker: the kernel may use every core
+    from marine_sim.jit import JIT_ENABLED
+
+    if JIT_ENABLED:
+        import numba
+
+        numba.set_num_threads(1)

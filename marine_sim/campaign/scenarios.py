@@ -206,11 +206,12 @@ def run_scenario(sim, scenario: dict, dt: float):
     run = _Run(sim, scenario, dt)
     metrics = _RUNNERS[scenario["type"]](run, scenario)
     traj = run.trajectory()
-    metrics.update(_final(traj))
+    metrics.update(final_state(traj))
     return traj, metrics
 
 
-def _final(traj):
+def final_state(traj) -> dict:
+    """The FINAL metrics of a trajectory."""
     out = {f"final_{n}": float(v) for n, v in zip(("x", "y", "z", "roll", "pitch", "yaw"),
                                                   traj.eta[-1])}
     out.update({f"final_{n}": float(v) for n, v in zip(("u", "v", "w", "p", "q", "r"),
@@ -231,14 +232,12 @@ def _rudder(sc, sign=1.0):
         np.asarray(sc["steer"])
 
 
-def _turning_circle(run, sc):
-    from marine_sim.campaign import manoeuvres
+def _open_loop_scenario(run, sc):
+    """A scenario whose commands are a function of time only (:mod:`.open_loop`)."""
+    from marine_sim.campaign import open_loop
 
-    t0, turn = sc["approach_time"], _rudder(sc)
-    _open_loop(run, lambda t: turn if t >= t0 - 1e-9 else sc["approach"])
-    e, nu = run.eta, run.nu
-    return manoeuvres.turning_circle(run.t, e[:, 0], e[:, 1], e[:, 5], nu[:, 5], t0,
-                                     sc["steady_window"])
+    _open_loop(run, open_loop.command(sc))
+    return open_loop.metrics(sc, run.trajectory())
 
 
 def _zigzag(run, sc):
@@ -270,23 +269,6 @@ def _zigzag(run, sc):
     out.update(imo_overshoot_1_limit_deg=first, imo_overshoot_2_limit_deg=second,
                imo_pass=float(all(o <= lim for o, lim in checked)) if checked else math.nan)
     return out
-
-
-def _stopping(run, sc):
-    from marine_sim.campaign import manoeuvres
-
-    t0 = sc["approach_time"]
-    _open_loop(run, lambda t: sc["stop"] if t >= t0 - 1e-9 else sc["approach"])
-    e = run.eta
-    return manoeuvres.stopping(run.t, e[:, 0], e[:, 1], e[:, 5], t0, sc["stop_speed"])
-
-
-def _pull_out(run, sc):
-    from marine_sim.campaign import manoeuvres
-
-    t0, t1, turn = sc["approach_time"], sc["approach_time"] + sc["turn_time"], _rudder(sc)
-    _open_loop(run, lambda t: turn if t0 - 1e-9 <= t < t1 - 1e-9 else sc["approach"])
-    return manoeuvres.pull_out(run.t, run.nu[:, 5], t1, sc["window"])
 
 
 def _depth_step(run, sc):
@@ -333,18 +315,7 @@ def _station_keeping(run, sc):
                                     sc["radius"])
 
 
-def _command_script(run, sc):
-    steps = sc["steps"]
-    times = [s[0] for s in steps]
-
-    def command(t):
-        k = int(np.searchsorted(times, t + 1e-9, side="right")) - 1
-        return steps[k][1] if k >= 0 else np.zeros(len(steps[0][1]))
-
-    _open_loop(run, command)
-    return {}
-
-
-_RUNNERS = {"turning_circle": _turning_circle, "zigzag": _zigzag, "stopping": _stopping,
-            "pull_out": _pull_out, "depth_step": _depth_step,
-            "station_keeping": _station_keeping, "command_script": _command_script}
+_RUNNERS = {"turning_circle": _open_loop_scenario, "zigzag": _zigzag,
+            "stopping": _open_loop_scenario, "pull_out": _open_loop_scenario,
+            "depth_step": _depth_step, "station_keeping": _station_keeping,
+            "command_script": _open_loop_scenario}

@@ -1,0 +1,77 @@
+"""Several samples of an open-loop scenario stepped together by the per-vehicle batch kernel
+(:func:`marine_sim.core.batch.rk4_steps_batch_params`): one compiled call per control step for
+the whole chunk instead of one per sample. Each row runs the arithmetic of its own
+``Simulator.advance``, so the rows equal :func:`marine_sim.campaign.sample.run_sample`'s bit
+for bit (tested); a row whose state stops being finite gets the simulator's error class.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from marine_sim.campaign.open_loop import OPEN_LOOP, command, metrics
+from marine_sim.campaign.spec import CampaignSpec
+
+
+def batchable(spec: CampaignSpec) -> bool:
+    return spec.scenario["type"] in OPEN_LOOP
+
+
+def run_batch(spec: CampaignSpec, indices) -> list:
+    """The result rows of ``indices`` (an open-loop scenario), in that order."""
+    from marine_sim.campaign.sample import NON_FINITE, finish, start
+
+    rows, sims = zip(*(start(spec, i) for i in indices))
+    live = [k for k, sim in enumerate(sims) if sim is not None]
+    trajs = {}
+    if live:
+        trajs = _step_together(spec, [sims[k] for k in live])
+    out = []
+    for k, row in enumerate(rows):
+        traj = trajs.get(live.index(k)) if k in live else None
+        if k in live and traj is None:
+            row["error"] = NON_FINITE
+        out.append(finish(spec, row, traj, _metrics(spec, traj) if traj is not None else {}))
+    return out
+
+
+def _metrics(spec, traj) -> dict:
+    from marine_sim.campaign.scenarios import final_state
+
+    out = metrics(spec.scenario, traj)
+    out.update(final_state(traj))
+    return out
+
+
+def _step_together(spec, sims) -> dict:
+    """{position in sims: Trajectory} of the samples that stayed finite."""
+    from marine_sim.campaign.scenarios import Trajectory
+    from marine_sim.core.batch import pack_batch, rk4_steps_batch_params
+    from marine_sim.core.kinematics import quaternion_to_euler
+
+    sc, dt = spec.scenario, spec.dt
+    args = pack_batch([s.vehicle for s in sims], [s.environment for s in sims], sc["mode"])
+    xs = np.ascontiguousarray([s.state_vector for s in sims])
+    us = np.zeros((len(sims), sims[0].input_vector.size))
+    ok = np.ones(len(sims), dtype=np.bool_)
+    alive = np.ones(len(sims), dtype=bool)
+    n = int(round(sc["duration"] / dt))
+    t = np.round(np.arange(n + 1) * dt, 9)
+    states = np.empty((n + 1, len(sims), 13))
+    states[0] = xs[:, :13]
+    sub = max(1, math.ceil(dt / spec.integration_step - 1e-9))   # as Simulator.advance
+    command_at = command(sc)
+    for i in range(1, n + 1):
+        us[:] = command_at(t[i - 1])
+        rk4_steps_batch_params(xs, us, *args, dt / sub, sub, ok)
+        alive &= ok
+        states[i] = xs[:, :13]
+    out = {}
+    for k in np.flatnonzero(alive):
+        eta = np.empty((n + 1, 6))
+        eta[:, :3] = states[:, k, 0:3]
+        for j in range(n + 1):
+            eta[j, 3:] = quaternion_to_euler(states[j, k, 3:7])
+        out[int(k)] = Trajectory(t, eta, states[:, k, 7:13].copy())
+    return out
