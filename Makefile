@@ -49,6 +49,7 @@ bench: setup
 	$(BIN)/python bench/bench_autopilot.py
 	$(BIN)/python bench/bench_backends.py
 	$(BIN)/python bench/bench_backends_mavlink.py
+	$(BIN)/python bench/bench_sweep.py
 
 # Build the package the way a ROS 2 workspace does and check the install layout.
 colcon-check: setup

@@ -1,5 +1,6 @@
 """Campaign throughput: samples/s of a 60 s URIS turning circle in one process (the baseline,
-no Dask) and on a LocalCluster of 2 worker processes, plus the Dask costs behind a model of
+no Dask, one sample after the other; and all samples in the per-vehicle batch kernel) and on a
+LocalCluster of 2 worker processes (each chunk in the batch kernel on one thread), plus the Dask costs behind a model of
 larger clusters: the scheduler's round trip per task (no-op tasks) and the result size per
 sample.
 
@@ -34,12 +35,16 @@ def main() -> None:
     args = ap.parse_args()
     spec = parse_spec(dict(SPEC, samples=args.samples), "bench")
     run_local(spec, [0])                                     # JIT / cache load, not timed
+    run_local(spec, [0, 1], chunk=2)
     t0 = time.perf_counter()
     rows = run_local(spec)
     one = args.samples / (time.perf_counter() - t0)
+    t0 = time.perf_counter()
+    assert run_local(spec, chunk=args.samples) == rows
+    batched = args.samples / (time.perf_counter() - t0)
     row_bytes = len(pickle.dumps(rows[0]))
     with client_for(workers=args.workers) as client:
-        client.run(lambda: run_local(spec, [0]))             # each worker loads its JIT cache
+        client.run(lambda: run_local(spec, [0], chunk=1))    # each worker loads its JIT cache
         t0 = time.perf_counter()
         rows2 = run_campaign(spec, client=client, progress=False)
         cluster = args.samples / (time.perf_counter() - t0)
@@ -50,7 +55,9 @@ def main() -> None:
         per_task = (time.perf_counter() - t0) / n_noop
     print(f"60 s URIS turning circle (60,000 RK4 steps + 600 control steps per sample), "
           f"{args.samples} samples")
-    print(f"  one process, no Dask:            {one:8.2f} samples/s")
+    print(f"  one process, no Dask:            {one:8.2f} samples/s (one sample after the other)")
+    print(f"  one process, batch kernel:       {batched:8.2f} samples/s  (x {batched / one:.2f}; "
+          f"all {args.samples} in one per-vehicle batch, numba threads on every core)")
     print(f"  LocalCluster({args.workers} workers):          {cluster:8.2f} samples/s  "
           f"(x {cluster / one:.2f})")
     print(f"  scheduler round trip per task:   {per_task * 1e3:8.3f} ms (no-op tasks, "

@@ -322,3 +322,24 @@ def test_a_chunk_in_the_batch_kernel_equals_its_samples_one_by_one(scenario):
     assert nan_safe(rows) == nan_safe(single)
     assert any(r["error"] for r in rows) and any(not r["error"] for r in rows)
     assert len(rows[0]["track_t"]) == len(single[0]["track_t"]) > 0 == len(rows[2]["track_t"])
+
+
+EXAMPLES = sorted((Path(__file__).resolve().parents[1] / "examples" / "sweep").glob("*.yaml"))
+
+
+@pytest.mark.parametrize("path", EXAMPLES, ids=[p.stem for p in EXAMPLES])
+def test_every_example_spec_validates_and_its_first_sample_runs(path, tmp_path):
+    from marine_sim.campaign.spec import load_spec
+
+    raw = yaml.safe_load(path.read_text())
+    if "identified" in raw:     # the worked example reads identify's output: give it one
+        (tmp_path / "out" / "identify").mkdir(parents=True)
+        (tmp_path / "out" / "identify" / "surge.json").write_text(json.dumps(
+            {"mass_eff": 35.2, "mass_eff_std": 0.04, "linear_damping": 16.5,
+             "linear_damping_std": 0.09}))
+        (tmp_path / "examples" / "sweep").mkdir(parents=True)
+        path = tmp_path / "examples" / "sweep" / path.name
+        path.write_text(yaml.safe_dump(raw))
+    row = run_sample(load_spec(path), 0)
+    assert row["error"] == "" and all(math.isfinite(row[m]) for m in load_spec(path).metrics
+                                      if not m.startswith("imo_"))

@@ -58,12 +58,13 @@ def free_port() -> int:
 
 
 def stop(procs):
-    for p in procs:
+    """Stop in reverse start order (workers before their scheduler, so that none waits for a
+    scheduler that is gone); SIGKILL what has not exited 5 s after SIGTERM."""
+    for p in reversed(procs):
         if p.poll() is None:
             p.terminate()
-    for p in procs:
         try:
-            p.wait(timeout=10)
+            p.wait(timeout=5)
         except subprocess.TimeoutExpired:
             p.kill()
             p.wait()
