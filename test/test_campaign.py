@@ -164,6 +164,21 @@ def test_a_turn_that_never_reaches_180_deg_has_no_tactical_diameter():
     assert math.isnan(m["tactical_diameter"]) and m["advance"] == pytest.approx(10.0, abs=1e-4)
 
 
+@pytest.mark.parametrize("length, passes", [(4.1, 1.0), (3.9, 0.0), (None, None)])
+def test_imo_turning_criteria_on_a_circle(length, passes):
+    """MSC.137(76) 5.3.1: advance <= 4.5 L, tactical diameter <= 5 L; R = 10 m gives 10, 20."""
+    from marine_sim.campaign.open_loop import metrics
+    from marine_sim.campaign.scenarios import Trajectory
+
+    t, n, e, psi, r = circle()
+    eta = np.column_stack([n, e, 0 * t, 0 * t, 0 * t, psi])
+    nu = np.column_stack([0 * t] * 5 + [r])
+    sc = {"type": "turning_circle", "approach_time": 5.0, "steady_window": 20.0,
+          "length": length}
+    got = metrics(sc, Trajectory(t, eta, nu))["imo_pass"]
+    assert got == passes if passes is not None else math.isnan(got)
+
+
 def test_zigzag_overshoots_of_a_sinusoidal_heading():
     """psi = A sin(w t) with reversals at |psi| = psi0: overshoots A - psi0, initial turning
     time asin(psi0/A)/w, first peak at pi/(2 w)."""
@@ -306,6 +321,8 @@ def test_identified_picks_the_method_of_a_both_result_and_uses_stds_without_cova
      "approach": {"thrusters": [6, 6, 0, 0]}},
     {"type": "pull_out", "duration": 20.0, "turn_time": 8.0,
      "approach": {"wrench": [5, 0, 0, 0, 0, 0]}, "steer": {"wrench": [0, 0, 0, 0, 0, 1]}},
+    {"type": "command_script", "duration": 10.0, "steps": [
+        {"t": 0, "thrusters": [5, 5, 0, 0]}, {"t": 4, "thrusters": [5, -5, 2, 2]}]},
 ])
 def test_a_chunk_in_the_batch_kernel_equals_its_samples_one_by_one(scenario):
     """Per-vehicle parameters in one kernel: the rows equal run_sample's bit for bit, a

@@ -30,6 +30,16 @@ class CampaignInterrupted(MarineSimError):
                          + (f" and kept in {out} (--resume continues)" if out else ""))
 
 
+def require_sweep_deps() -> None:
+    """MarineSimError naming the missing package when the `sweep` extra is not installed."""
+    import importlib.util
+
+    missing = [m for m in ("distributed", "pyarrow", "tqdm") if importlib.util.find_spec(m) is None]
+    if missing:
+        raise MarineSimError(f"marine-sim sweep needs {', '.join(missing)}: pip install "
+                             "'marine_sim[sweep]' (dask[distributed], pyarrow, tqdm)")
+
+
 def chunks(indices, size: int) -> list:
     return [indices[i:i + size] for i in range(0, len(indices), size)]
 
@@ -39,6 +49,7 @@ def client_for(scheduler: str | None = None, workers: int | None = None):
     """A distributed Client: to ``scheduler`` (tcp://HOST:PORT) when given, else to a fresh
     LocalCluster of ``workers`` single-threaded processes (default: all cores) on 127.0.0.1,
     closed on exit."""
+    require_sweep_deps()
     from distributed import Client, LocalCluster
 
     if scheduler:
@@ -60,6 +71,7 @@ def run_campaign(spec: CampaignSpec, out=None, *, scheduler: str | None = None,
     (then ``scheduler``/``workers`` are not used)."""
     from marine_sim.campaign import results
 
+    require_sweep_deps()
     done = results.read_rows(out, spec) if (resume and out and Path(out).exists()) else []
     have = {r["sample"] for r in done}
     todo = [i for i in range(spec.total) if i not in have]

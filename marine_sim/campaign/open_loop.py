@@ -44,15 +44,26 @@ def command(sc: dict):
     return script
 
 
+def _imo(sc: dict, checks) -> float:
+    """1.0 when every (value, limit in ship lengths) meets IMO MSC.137(76) 5.3 (a value never
+    reached fails), 0.0 otherwise, nan without a ``length``."""
+    if sc.get("length") is None:
+        return math.nan
+    return float(all(math.isfinite(v) and v <= k * sc["length"] for v, k in checks))
+
+
 def metrics(sc: dict, traj) -> dict:
     """The scenario's metrics of a Trajectory (t, eta, nu)."""
     kind, t0 = sc["type"], sc["approach_time"]
     t, e, nu = traj.t, traj.eta, traj.nu
     if kind == "turning_circle":
-        return manoeuvres.turning_circle(t, e[:, 0], e[:, 1], e[:, 5], nu[:, 5], t0,
-                                         sc["steady_window"])
+        out = manoeuvres.turning_circle(t, e[:, 0], e[:, 1], e[:, 5], nu[:, 5], t0,
+                                        sc["steady_window"])
+        return dict(out, imo_pass=_imo(sc, [(out["advance"], 4.5), (out["tactical_diameter"],
+                                                                     5.0)]))
     if kind == "stopping":
-        return manoeuvres.stopping(t, e[:, 0], e[:, 1], e[:, 5], t0, sc["stop_speed"])
+        out = manoeuvres.stopping(t, e[:, 0], e[:, 1], e[:, 5], t0, sc["stop_speed"])
+        return dict(out, imo_pass=_imo(sc, [(out["track_reach"], 15.0)]))
     if kind == "pull_out":
         return manoeuvres.pull_out(t, nu[:, 5], t0 + sc["turn_time"], sc["window"])
     return {}

@@ -9,11 +9,15 @@ applies ``approach + radians(rudder_deg) * steer``.
 Scenarios (``type``; keys; metrics: see :mod:`marine_sim.campaign.manoeuvres`):
 
 * ``turning_circle``: approach for ``approach_time`` s, then rudder ``rudder_deg`` (35) to
-  ``duration``; advance, transfer, tactical_diameter, steady_turn_rate, steady_diameter.
+  ``duration``; advance, transfer, tactical_diameter, steady_turn_rate, steady_diameter; with
+  ``length`` L [m], imo_pass: advance <= 4.5 L and tactical diameter <= 5 L (MSC.137(76)).
 * ``zigzag``: rudder +-``rudder_deg`` (10) reversed each time the heading has changed by
   ``heading_deg`` (10) from the approach heading (IMO MSC.137(76) 10/10, 20/20); overshoots,
-  initial_turning_time, time_to_check; with ``length`` [m] the IMO limits and pass (1/0).
-* ``stopping``: approach, then ``stop`` input (default all zero): track_reach, stopping_time.
+  initial_turning_time, time_to_check, initial_turning_distance (track length to the first
+  reversal); with ``length`` [m] the IMO overshoot limits and imo_pass (1/0; 10/10 also
+  needs initial_turning_distance <= 2.5 L).
+* ``stopping``: approach, then ``stop`` input (default all zero): track_reach, stopping_time;
+  with ``length``, imo_pass: track reach <= 15 L.
 * ``pull_out``: rudder for ``turn_time`` s after the approach, then zero rudder.
 * ``depth_step``: PID depth controller (stated: Z_cmd = kp e + ki int e + kd de/dt with
   e = z_ref - z [m], through the ``heave`` input per N) stepping z by ``step`` m at
@@ -40,14 +44,16 @@ FINAL = tuple(f"final_{n}" for n in ("x", "y", "z", "roll", "pitch", "yaw", "u",
 INPUT_KEYS = ("wrench", "thrusters", "fins")
 _COMMON = {"duration": None, "approach": {}, "approach_time": 0.0, "mode": None}
 SCENARIOS = {
-    "turning_circle": ({"steer": None, "rudder_deg": 35.0, "steady_window": 10.0},
+    "turning_circle": ({"steer": None, "rudder_deg": 35.0, "steady_window": 10.0,
+                        "length": None},
                        ("advance", "transfer", "tactical_diameter", "steady_turn_rate",
-                        "steady_diameter")),
+                        "steady_diameter", "imo_pass")),
     "zigzag": ({"steer": None, "rudder_deg": 10.0, "heading_deg": 10.0, "length": None},
                ("overshoot_1_deg", "overshoot_2_deg", "initial_turning_time", "time_to_check",
-                "imo_overshoot_1_limit_deg", "imo_overshoot_2_limit_deg", "imo_pass")),
-    "stopping": ({"stop": {}, "stop_speed": 0.05},
-                 ("track_reach", "lateral_deviation", "stopping_time")),
+                "initial_turning_distance", "imo_overshoot_1_limit_deg",
+                "imo_overshoot_2_limit_deg", "imo_pass")),
+    "stopping": ({"stop": {}, "stop_speed": 0.05, "length": None},
+                 ("track_reach", "lateral_deviation", "stopping_time", "imo_pass")),
     "pull_out": ({"steer": None, "rudder_deg": 20.0, "turn_time": None, "window": 5.0},
                  ("turn_rate_at_release", "residual_turn_rate", "residual_ratio")),
     "depth_step": ({"heave": None, "step": None, "step_time": 0.0, "kp": None, "ki": 0.0,
@@ -264,7 +270,14 @@ def _zigzag(run, sc):
         first, second = manoeuvres.imo_zigzag_limits(sc["length"],
                                                      float(np.hypot(*run.nu[i0, :2])),
                                                      sc["rudder_deg"])
+    i0 = int(np.searchsorted(run.t, t0 - 1e-9))
+    upto = run.t <= (switches[0] if switches else -1.0)
+    steps = np.hypot(np.diff(run.eta[:, 0]), np.diff(run.eta[:, 1]))
+    out["initial_turning_distance"] = (float(np.sum(steps[i0:][upto[i0 + 1:]]))
+                                       if switches else math.nan)
     checks = [(out["overshoot_1_deg"], first), (out["overshoot_2_deg"], second)]
+    if sc["length"] is not None and sc["rudder_deg"] == 10:
+        checks.append((out["initial_turning_distance"], 2.5 * sc["length"]))
     checked = [(o, lim) for o, lim in checks if math.isfinite(lim)]
     out.update(imo_overshoot_1_limit_deg=first, imo_overshoot_2_limit_deg=second,
                imo_pass=float(all(o <= lim for o, lim in checked)) if checked else math.nan)
