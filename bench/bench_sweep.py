@@ -65,7 +65,7 @@ def main() -> None:
     print(f"  result per sample:               {row_bytes:8d} bytes pickled")
     per_worker = one
     for workers in (10, 100, 1000):
-        chunk = 50
+        chunk = 20
         compute = workers * per_worker
         sched = chunk / per_task
         print(f"  model, {workers:4d} workers, chunk {chunk}: min({compute:9.0f} compute, "

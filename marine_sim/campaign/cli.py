@@ -21,7 +21,7 @@ def register(sub) -> None:
     p.add_argument("--workers", type=int, default=None,
                    help="LocalCluster worker processes (default: all cores)")
     p.add_argument("--chunk", type=int, default=None,
-                   help="samples per Dask task (default: about 4 tasks per worker, <= 50); "
+                   help="samples per Dask task (default: about 4 tasks per worker, <= 20); "
                         "the results do not depend on it")
     p.add_argument("--resume", action="store_true",
                    help="keep the samples already in --out (same spec) and run the rest")

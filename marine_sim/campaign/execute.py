@@ -90,7 +90,7 @@ def _run(client, spec, todo, done, out, chunk, progress, checkpoint_s) -> list:
     from marine_sim.campaign.sample import run_chunk
 
     n_workers = max(1, len(client.scheduler_info().get("workers", {})))
-    size = chunk or max(1, min(50, math.ceil(len(todo) / (4 * n_workers))))
+    size = chunk or max(1, min(20, math.ceil(len(todo) / (4 * n_workers))))
     spec_future = client.scatter(spec, broadcast=True)
     run_id = uuid.uuid4().hex[:8]      # keys unique per run: never another run's result
     futures = [client.submit(run_chunk, spec_future, part, pure=False,
