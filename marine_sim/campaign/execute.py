@@ -79,6 +79,15 @@ def run_campaign(spec: CampaignSpec, out=None, *, scheduler: str | None = None,
         return sorted(done, key=lambda r: r["sample"])
     if client is not None:
         return _run(client, spec, todo, done, out, chunk, progress, checkpoint_s)
+    if scheduler is None:
+        # the first sample here: compiles (or loads) the kernels once into the on-disk cache
+        # that the LocalCluster's workers then load, instead of each compiling its own copy
+        from marine_sim.campaign.sample import run_chunk
+
+        done = done + run_chunk(spec, todo[:1])
+        todo = todo[1:]
+        if not todo:
+            return _finish(spec, done, out)
     with client_for(scheduler, workers) as c:
         return _run(c, spec, todo, done, out, chunk, progress, checkpoint_s)
 
@@ -119,7 +128,13 @@ def _run(client, spec, todo, done, out, chunk, progress, checkpoint_s) -> list:
         raise
     finally:
         bar.close()
-    rows.sort(key=lambda r: r["sample"])
+    return _finish(spec, rows, out)
+
+
+def _finish(spec, rows, out) -> list:
+    from marine_sim.campaign import results
+
+    rows = sorted(rows, key=lambda r: r["sample"])
     if out:
         results.write_rows(out, spec, rows)
     return rows

@@ -175,9 +175,8 @@ def _one_kernel_thread_in_a_dask_worker() -> None:
         get_worker()
     except (ImportError, ValueError):
         return                     # not in a worker: the kernel may use every core
-    from marine_sim.jit import JIT_ENABLED
-
-    if JIT_ENABLED:
+    try:     # (not through marine_sim.jit: importing it would make this a kernel source)
         import numba
-
-        numba.set_num_threads(1)
+    except ImportError:
+        return
+    numba.set_num_threads(1)
