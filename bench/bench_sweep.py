@@ -1,8 +1,8 @@
 """Campaign throughput: samples/s of a 60 s URIS turning circle in one process (the baseline,
 no Dask, one sample after the other; and all samples in the per-vehicle batch kernel) and on a
-LocalCluster of 2 worker processes (each chunk in the batch kernel on one thread), plus the Dask costs behind a model of
-larger clusters: the scheduler's round trip per task (no-op tasks) and the result size per
-sample.
+LocalCluster of 2 worker processes (each chunk in the batch kernel on one thread), plus the
+Dask costs behind a model of larger clusters: the scheduler's round trip per task (no-op
+tasks) and the result size per sample.
 
     .venv/bin/python bench/bench_sweep.py [--samples 40] [--workers 2]
 """
@@ -22,6 +22,14 @@ SPEC = {"vehicle": "uris", "seed": 1, "integration_step": 0.001, "dt": 0.1,
         "scenario": {"type": "turning_circle", "duration": 60.0, "approach_time": 5.0,
                      "approach": {"wrench": [8.0, 0, 0, 0, 0, 0]},
                      "steer": {"wrench": [0, 0, 0, 0, 0, 1.0]}}}
+
+
+def _same(a, b) -> bool:
+    """Row lists equal, nan matching nan."""
+    def key(rows):
+        return [{k: "nan" if isinstance(v, float) and v != v else v for k, v in r.items()}
+                for r in rows]
+    return key(a) == key(b)
 
 
 def _noop(i):
@@ -48,7 +56,7 @@ def main() -> None:
         t0 = time.perf_counter()
         rows2 = run_campaign(spec, client=client, progress=False)
         cluster = args.samples / (time.perf_counter() - t0)
-        assert rows2 == rows
+        assert _same(rows2, rows)
         n_noop = 2000
         t0 = time.perf_counter()
         client.gather(client.map(_noop, range(n_noop), pure=False))

@@ -157,6 +157,7 @@ def station_error(t, north, east, target, settle_time, radius):
     err = np.hypot(north - target[0], east - target[1])
     sel = t >= settle_time
     dt = np.diff(t, prepend=t[0])
-    return {"max_error": float(np.max(err[sel])), "rms_error": float(np.sqrt(np.mean(err[sel] ** 2))),
+    return {"max_error": float(np.max(err[sel])),
+            "rms_error": float(np.sqrt(np.mean(err[sel] ** 2))),
             "final_error": float(err[-1]),
             "time_outside": float(np.sum(dt[sel] * (err[sel] > radius)))}

@@ -111,8 +111,9 @@ def check_scenario(raw, metrics, source: str, n_thrusters: int, n_fins: int):
         raise SpecError(source, "scenario.duration", "must be longer than approach_time "
                         "(+ turn_time)")
     valid = names + FINAL
-    if metrics is None:      # the scenario's own; the final state on request
-        return out, names or FINAL
+    if metrics is None:   # the scenario's own (IMO ones with a length); final state on request
+        own = tuple(n for n in names if out.get("length") is not None or not n.startswith("imo_"))
+        return out, own or FINAL
     if not isinstance(metrics, list) or not metrics:
         raise SpecError(source, "metrics", "must be a non-empty list of metric names")
     for i, m in enumerate(metrics):

@@ -177,14 +177,16 @@ def lookup(raw: Any, parts: list, key: str, source: str) -> float:
         where = ".".join(str(p) for p in parts[:depth + 1])
         if isinstance(part, int):
             if not isinstance(node, list) or part >= len(node):
+                have = len(node) if isinstance(node, list) else 0
                 raise SpecError(source, f"parameters.{key}", f"`{where}`: no entry {part} in the "
-                                f"vehicle file (it has {len(node) if isinstance(node, list) else 0})")
+                                f"vehicle file (it has {have})")
         elif not isinstance(node, dict) or part not in node:
             from marine_sim.schema import closest
 
             valid = list(node) if isinstance(node, dict) else []
             raise SpecError(source, f"parameters.{key}", f"`{part}` is not in the vehicle file"
-                            f"{closest(str(part), valid)}; keys there: {', '.join(map(str, valid))}")
+                            f"{closest(str(part), valid)}; keys there: "
+                            + ", ".join(map(str, valid)))
         node = node[part]
     if isinstance(node, bool) or not isinstance(node, (int, float)):
         raise SpecError(source, f"parameters.{key}", f"the vehicle file's value is {node!r}, "
@@ -268,9 +270,10 @@ def _environment(value: Any, source: str) -> list:
         if key in env:
             items = _list(env[key], f"environment.{key}", source)
             if len(items) != size:
+                what = ("N, E, D [m/s]" if size == 3
+                        else "F_N, F_E, F_D [N], M_N, M_E, M_D [N m]")
                 raise SpecError(source, f"environment.{key}", f"must list {size} entries "
-                                f"({'N, E, D [m/s]' if size == 3 else 'F_N, F_E, F_D [N], M_N, M_E, M_D [N m]'}), "
-                                f"got {len(items)}")
+                                f"({what}), got {len(items)}")
             draws += [_draw(v, f"environment.{key}[{i}]", f"env.{key}[{i}]", source)
                       for i, v in enumerate(items)]
     if "water_density" in env:
