@@ -95,10 +95,13 @@ def cluster():
         stop(procs)
 
 
-def finished(client) -> int:
+def finished(client, spec) -> int:
+    """Tasks of this spec's campaign done on the scheduler (not another test's, which the
+    scheduler may still hold while it releases them)."""
+    prefix = f"sweep-{spec.digest}-"
     return client.run_on_scheduler(lambda dask_scheduler: sum(
         1 for k, ts in dask_scheduler.tasks.items()
-        if str(k).startswith("sweep-") and ts.state == "memory"))
+        if str(k).startswith(prefix) and ts.state == "memory"))
 
 
 def test_resume_keeps_the_rows_it_has_and_runs_the_rest(cluster, tmp_path):
@@ -125,9 +128,9 @@ def test_a_worker_killed_mid_campaign_loses_no_sample(cluster):
         spec, chunk=1, client=client, progress=False)))
     thread.start()
     deadline = time.monotonic() + 120
-    while finished(client) < 4 and time.monotonic() < deadline and thread.is_alive():
+    while finished(client, spec) < 4 and time.monotonic() < deadline and thread.is_alive():
         time.sleep(0.02)
-    at_kill = finished(client)
+    at_kill = finished(client, spec)
     os.kill(workers[0].pid, signal.SIGKILL)
     workers[0].wait(timeout=10)
     thread.join(timeout=180)
@@ -142,31 +145,32 @@ def test_a_worker_killed_mid_campaign_loses_no_sample(cluster):
 
 def test_an_interrupted_sweep_keeps_its_rows_and_resumes(cluster, tmp_path):
     address, client, _ = cluster
-    raw = dict(RAW, samples=60, integration_step=0.002,
+    raw = dict(RAW, samples=100, integration_step=0.002,
                scenario=dict(RAW["scenario"], duration=40.0))
     path = tmp_path / "spec.yaml"
     path.write_text(yaml.safe_dump(raw))
     out = tmp_path / "r.parquet"
     cmd = [str(BIN / "marine-sim"), "sweep", str(path), "--out", str(out), "--scheduler",
            address, "--chunk", "1"]
+    spec = parse_spec(yaml.safe_load(path.read_text()), str(path))
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         deadline = time.monotonic() + 120
-        while finished(client) < 5 and time.monotonic() < deadline and proc.poll() is None:
+        while finished(client, spec) < 5 and time.monotonic() < deadline and proc.poll() is None:
             time.sleep(0.02)
+        time.sleep(0.3)         # the scheduler has them: give the sweep time to receive some
         proc.send_signal(signal.SIGINT)
         _, err = proc.communicate(timeout=60)
     finally:
         stop([proc])
     assert proc.returncode == 130, err
     assert "interrupted" in err and "--resume" in err
-    spec = parse_spec(raw, str(path))
     kept = results.read_rows(out, spec)
-    assert 5 <= len(kept) < 60
+    assert 1 <= len(kept) < 100        # what the sweep had received when interrupted
     resumed = subprocess.run(cmd + ["--resume", "--no-progress"], capture_output=True,
                              text=True, timeout=180)
     assert resumed.returncode == 0, resumed.stderr
     rows = results.read_rows(out, spec)
-    assert [r["sample"] for r in rows] == list(range(60))
+    assert [r["sample"] for r in rows] == list(range(100))
     assert {r["sample"]: r for r in rows}[kept[-1]["sample"]] == kept[-1]
     assert "tactical_diameter" in resumed.stdout and "SRC" in resumed.stdout
