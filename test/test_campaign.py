@@ -309,6 +309,11 @@ def test_identified_picks_the_method_of_a_both_result_and_uses_stds_without_cova
            "identified": [{"file": "both.json", "dof": "surge", "method": "direct"}]}
     d = draw(parse_spec(raw, "s.yaml", tmp_path), 0)
     assert d == {"added_mass[0]": 35.0 - 30.0, "damping.linear[0]": 18.0}   # m_eff - m
+    one.update(quadratic_damping=-0.1, quadratic_damping_std=0.3,   # not significant: left out
+               significant={"gamma": True, "alpha": True, "beta": False})
+    (tmp_path / "both.json").write_text(json.dumps({"direct": one}))
+    assert set(draw(parse_spec(raw, "s.yaml", tmp_path), 0)) == {"added_mass[0]",
+                                                                 "damping.linear[0]"}
     raw["identified"][0]["terms"] = ["bias"]
     with pytest.raises(SpecError, match=r"identified\[0\].terms: 'bias'"):
         parse_spec(raw, "s.yaml", tmp_path)

@@ -290,13 +290,15 @@ def _initial(value: Any, source: str) -> list:
 # identify --json keys -> vehicle-file entries (index = the DOF's)
 _IDENTIFIED = {"mass_eff": "added_mass", "linear_damping": "damping.linear",
                "quadratic_damping": "damping.quadratic"}
+_CORE = {"mass_eff": "gamma", "linear_damping": "alpha", "quadratic_damping": "beta"}
 DOFS = ("surge", "sway", "heave", "roll", "pitch", "yaw")
 
 
 def _identified(item: Any, where: str, vehicle_raw: dict, source: str, base: Path):
     """Jointly normal added mass and damping of one DOF from an ``identify --json`` result:
     its ``covariance`` (names, matrix) when present, else independent with the ``_std``s.
-    mass_eff is m_eff = M_RB,ii + M_A,ii, so the drawn added mass is m_eff - M_RB,ii."""
+    mass_eff is m_eff = M_RB,ii + M_A,ii, so the drawn added mass is m_eff - M_RB,ii. Default
+    terms: those the identification found significant (gamma, alpha, beta)."""
     from marine_sim.errors import VehicleFileError
     from marine_sim.vehicle_file import parse_vehicle
 
@@ -314,7 +316,9 @@ def _identified(item: Any, where: str, vehicle_raw: dict, source: str, base: Pat
                         f"from {path}: {exc}") from None
     if "method" in cfg or ("mass_eff" not in result and len(result) == 2):
         result = result.get(cfg.get("method", "integral"), result)
-    terms = cfg.get("terms", [k for k in _IDENTIFIED if isinstance(result.get(k), (int, float))])
+    significant = result.get("significant", {})
+    terms = cfg.get("terms", [k for k in _IDENTIFIED if isinstance(result.get(k), (int, float))
+                              and significant.get(_CORE[k], True)])
     for t in terms:
         if t not in _IDENTIFIED or not isinstance(result.get(t), (int, float)):
             raise SpecError(source, f"{where}.terms", f"{t!r} is not a number in {path} "
