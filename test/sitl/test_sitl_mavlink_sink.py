@@ -1,6 +1,6 @@
 """The MAVLink sink against a real ArduSub SITL binary (skipped unless MARINE_SIM_ARDUSUB_SITL
 points at one; ../shared/reference/sitl.md says how to build it; `make sitl-test` runs these
-in a private network namespace).
+in a private network namespace; the ``ardusub`` fixture is conftest.py's).
 
 ArduSub runs with a trivial JSON physics (the vehicle never moves: these tests look at what
 the autopilot puts out), its GCS port TCP 5760 is the sink's link, and SERVO_OUTPUT_RAW is the
@@ -10,10 +10,8 @@ real mixer put out the allocation's pulses."""
 from __future__ import annotations
 
 import json
-import os
 import socket
 import struct
-import subprocess
 import threading
 import time
 
@@ -21,12 +19,6 @@ import numpy as np
 import pytest
 
 pytest.importorskip("pymavlink")
-BINARY = os.environ.get("MARINE_SIM_ARDUSUB_SITL", "")
-DEFAULTS = os.environ.get("MARINE_SIM_ARDUSUB_DEFAULTS", "")
-pytestmark = pytest.mark.skipif(
-    not (os.access(BINARY, os.X_OK) and os.path.isfile(DEFAULTS)),
-    reason="MARINE_SIM_ARDUSUB_SITL / MARINE_SIM_ARDUSUB_DEFAULTS do not point at an ArduSub "
-           "SITL binary and its parameter file (see ../shared/reference/sitl.md)")
 
 from marine_sim.actuation.setpoints import setpoints_for_commands  # noqa: E402
 from marine_sim.actuators.allocation import allocate  # noqa: E402
@@ -71,19 +63,15 @@ class StillPhysics(threading.Thread):
 
 
 @pytest.fixture
-def ardusub(tmp_path):
-    """A fresh ArduSub SITL (fresh eeprom in tmp_path) with the still physics; killed on every
-    path."""
+def still_ardusub(ardusub, tmp_path):
+    """A fresh ArduSub SITL (fresh eeprom in tmp_path) with the still physics; the SITL
+    process is killed by conftest's registry on every path, the physics here."""
     physics = StillPhysics()
     physics.start()
-    proc = subprocess.Popen([BINARY, "--model", "JSON:127.0.0.1", "--home",
-                             "33.810313,-118.393867,0,185", "--defaults", DEFAULTS, "-I0"],
-                            cwd=tmp_path, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
+        ardusub(tmp_path)
         yield physics
     finally:
-        proc.kill()
-        proc.wait(timeout=10)
         physics.close()
 
 
@@ -133,7 +121,7 @@ def hold(sink, sp, seconds):
         time.sleep(0.05)
 
 
-def test_motor_test_spins_exactly_the_asked_output_and_the_disarm_lands(ardusub):
+def test_motor_test_spins_exactly_the_asked_output_and_the_disarm_lands(still_ardusub):
     sink, vehicle = sink_for("motor_test")
     sink.open()
     try:
@@ -164,7 +152,7 @@ def test_motor_test_spins_exactly_the_asked_output_and_the_disarm_lands(ardusub)
     assert again.close_disarm == "MAV_RESULT_ACCEPTED"
 
 
-def test_manual_control_puts_out_the_allocations_pulses(ardusub):
+def test_manual_control_puts_out_the_allocations_pulses(still_ardusub):
     """MANUAL mode, JS_GAIN_DEFAULT and JS_THR_GAIN as the autopilot has them: 20 N of surge
     and 25 N of heave come out within 10 % (+2 us) of the allocation's ESC pulses."""
     sink, vehicle = sink_for("manual_control")
