@@ -221,9 +221,12 @@ def readback_problems(sink, name: str) -> list:
     """What the autopilot did that disagrees with what was sent: refused commands, not armed,
     the chosen output not at its pulse or another driven output not at neutral."""
     h, problems = sink.health(), []
-    if int(h.get("motor_test_denied", "0")):
-        problems.append(f"the autopilot refused {h['motor_test_denied']} motor tests "
-                        f"(COMMAND_ACK {h.get('ack.209')})")
+    # ArduSub refuses motor tests silently in its first 2 s and 10 s after a session: what
+    # counts is whether it takes them now
+    if h.get("ack.209", "MAV_RESULT_ACCEPTED") != "MAV_RESULT_ACCEPTED":
+        problems.append(f"the autopilot refused the motor tests (COMMAND_ACK "
+                        f"{h.get('ack.209')}; {h.get('motor_test_denied', '0')} refused in all; "
+                        f"it said: {h.get('autopilot_says') or 'nothing'})")
     if h.get("autopilot_armed") != "true":
         problems.append("the autopilot does not report itself armed (HEARTBEAT)")
     outputs = sink.servo_outputs()

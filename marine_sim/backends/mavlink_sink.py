@@ -92,6 +92,7 @@ class MavlinkSink(GuardedSink):
         self.chain: wire.PilotChain | None = None
         self.mixer_error_us = 0.0
         self.close_disarm = ""
+        self.autopilot_says = ""                  # its last STATUSTEXT
 
     # ------------------------------------------------------------------ adapter hooks
     def _open_link(self, reopen: bool) -> None:
@@ -212,7 +213,8 @@ class MavlinkSink(GuardedSink):
         now = time.monotonic()
         h = {"autopilot_armed": str(self.autopilot_armed).lower(),
              "heartbeat_age_s": "inf" if not math.isfinite(self._hb_t)
-             else f"{now - self._hb_t:.3f}", "close_disarm": self.close_disarm}
+             else f"{now - self._hb_t:.3f}", "close_disarm": self.close_disarm,
+             "autopilot_says": self.autopilot_says}
         h.update({f"ack.{k}": v[0] for k, v in self._acks.items()})
         h.update({f"param.{k}": f"{v:g}" for k, v in self.params.items()})
         if self.link.output == "manual_control":
@@ -279,6 +281,10 @@ class MavlinkSink(GuardedSink):
                 if msg.command == mav2.MAV_CMD_DO_MOTOR_TEST and msg.result != 0:
                     self.counters["motor_test_denied"] += 1
                 self._ack.notify_all()
+            elif kind == "STATUSTEXT":             # why ArduSub refused something, in its words
+                text = msg.text.decode(errors="replace") if isinstance(msg.text, bytes) \
+                    else str(msg.text)
+                self.autopilot_says = text.rstrip("\0")
             elif kind == "PARAM_VALUE":
                 pid = msg.param_id.decode() if isinstance(msg.param_id, bytes) else msg.param_id
                 if pid in self._wanted_params and math.isfinite(msg.param_value):

@@ -95,9 +95,12 @@ def wait_until(cond, timeout, step=0.1):
     return cond()
 
 
-def arm_when_ready(sink, timeout=60.0):
-    """ArduSub accepts ARM once its sensors are up (a few seconds after boot)."""
+def arm_when_ready(sink, physics=None, timeout=60.0):
+    """Arm once ArduSub has booted: 5 s of its time (it refuses motor tests, silently, in its
+    first 2 s, and its outputs read 1000 us through the boot) and its link up."""
     end = time.monotonic() + timeout
+    while physics is not None and physics.frames < 5 * 1200 and time.monotonic() < end:
+        time.sleep(0.1)
     while time.monotonic() < end:
         if sink.health()["link"] == "up":
             sink.arm(True)
@@ -125,13 +128,13 @@ def test_motor_test_spins_exactly_the_asked_output_and_the_disarm_lands(still_ar
     sink, vehicle = sink_for("motor_test")
     sink.open()
     try:
-        arm_when_ready(sink)
+        arm_when_ready(sink, still_ardusub)
         for name, servo in (("t1", 1), ("t3", 3), ("t8", 8)):
             sp = one_thruster(vehicle, name, 1600.0)
             hold(sink, sp, 0.3)
             want = [1600 if k == servo else 1500 for k in range(1, 9)]
             assert wait_until(lambda: list(sink.servo_reading()[0][:8]) == want, 3.0,
-                              step=0.05), (name, sink.servo_reading(), sink.health())
+                              step=0.05), (name, sink.servo_reading(), {k: v for k, v in sink.health().items() if not k.startswith(('param', 'servo.'))})
             hold(sink, sp, 0.5)
             assert list(sink.servo_reading()[0][:8]) == want
         h = sink.health()
@@ -144,7 +147,7 @@ def test_motor_test_spins_exactly_the_asked_output_and_the_disarm_lands(still_ar
     again, _v = sink_for("rc_override")
     again.open()
     try:
-        arm_when_ready(again, 20.0)
+        arm_when_ready(again, timeout=20.0)
         assert wait_until(lambda: again.health()["autopilot_armed"] == "true", 5.0), \
             again.health()
     finally:
@@ -160,7 +163,7 @@ def test_manual_control_puts_out_the_allocations_pulses(still_ardusub):
     sink.open()
     try:
         assert wait_until(lambda: sink.chain is not None, 60.0), sink.health()
-        arm_when_ready(sink)
+        arm_when_ready(sink, still_ardusub)
         for wrench in ((20, 0, 0, 0, 0, 0), (0, 0, 25, 0, 0, 0), (15, 0, -20, 0, 0, 0)):
             thrust = allocate(act, wrench, dof_mask="XYZN").thrust
             sp = setpoints_for_commands(act, thrust, "thrust")
