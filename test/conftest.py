@@ -9,10 +9,13 @@ import importlib.util
 import os
 import random
 import signal
+import sys
 import time
-import uuid
+from pathlib import Path
 
 import pytest
+
+sys.path.insert(0, str(Path(__file__).parent))
 
 # The ROS 2 tests need rclpy: from the PyPI Jazzy wheels (Python 3.11, installed by `make
 # setup`) or a sourced ROS 2 install. Without it they are not collected, and the header says so.
@@ -20,26 +23,8 @@ HAVE_RCLPY = importlib.util.find_spec("rclpy") is not None
 # before any rclpy context or simulator subprocess exists: tests never leave the machine
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 collect_ignore_glob = [] if HAVE_RCLPY else ["test_ros_*.py"]
-# every process this run starts inherits the mark, so the reaper below finds what a test left
-RUN_MARK = f"MARINE_SIM_TEST_RUN={uuid.uuid4().hex}"
-os.environ["MARINE_SIM_TEST_RUN"] = RUN_MARK.split("=", 1)[1]
-
-
-def marked_processes() -> list:
-    """(pid, command line) of every process carrying this run's mark, except this one."""
-    out, mark = [], RUN_MARK.encode()
-    for entry in os.listdir("/proc"):
-        if not entry.isdigit() or int(entry) == os.getpid():
-            continue
-        try:
-            with open(f"/proc/{entry}/environ", "rb") as f:
-                if mark not in f.read().split(b"\0"):
-                    continue
-            with open(f"/proc/{entry}/cmdline", "rb") as f:
-                out.append((int(entry), f.read().replace(b"\0", b" ").decode(errors="replace")))
-        except OSError:                  # gone meanwhile, or not ours to read
-            continue
-    return out
+# every process this run starts inherits the run's mark (process_reaper.RUN_MARK)
+from process_reaper import marked_processes  # noqa: E402
 
 
 def pytest_sessionfinish(session, exitstatus):

@@ -1,12 +1,12 @@
 """The run's reaper finds what a test left running: every process started during the run
-carries its mark (conftest.RUN_MARK, inherited through the environment)."""
+carries its mark (process_reaper.RUN_MARK, inherited through the environment)."""
 from __future__ import annotations
 
 import subprocess
 import sys
 import time
 
-from conftest import marked_processes
+from process_reaper import marked_processes
 
 
 def test_a_left_process_is_found_by_its_mark():
