@@ -91,7 +91,7 @@ def run_sink(protocol: str, writes: int, rate: float):
 
 
 def _expected(protocol, sink, sp):
-    from marine_sim.backends.sink_core import wire_fractions
+    from marine_sim.backends.shaping import wire_fractions
     f = wire_fractions(sp, sink.channels, sink.slots)[0]
     return int(round(f * (8191 if protocol == "dronecan" else 100000)))
 

@@ -26,7 +26,7 @@ from marine_sim.backends.hardware import (HardwareConfig, MavlinkLink, ThrusterC
                                           parse_hardware)
 from marine_sim.backends.mavlink_sink import MavlinkSink  # noqa: E402
 from marine_sim.backends.mavlink_wire import pulses  # noqa: E402
-from marine_sim.backends.sink_core import limit_fractions, wire_fractions  # noqa: E402
+from marine_sim.backends.shaping import limit_fractions, wire_fractions  # noqa: E402
 from marine_sim.errors import MarineSimError  # noqa: E402
 from marine_sim.vehicle_file import load_vehicle  # noqa: E402
 

@@ -332,7 +332,7 @@ def test_identified_picks_the_method_of_a_both_result_and_uses_stds_without_cova
 def test_a_chunk_in_the_batch_kernel_equals_its_samples_one_by_one(scenario):
     """Per-vehicle parameters in one kernel: the rows equal run_sample's bit for bit, a
     sample whose draw is no vehicle (negative damping) keeps its row and its error."""
-    from marine_sim.campaign.sample import run_chunk
+    from marine_sim.campaign.batched import run_chunk
 
     spec = spec_of(samples=6, seed=0, integration_step=0.004, trajectories=2,
                    initial={"u": 0.4}, scenario=dict(scenario, mode="thrust"),

@@ -67,7 +67,7 @@ def test_no_slew_limit_and_no_time_between_cycles_is_not_nan():
     -2^63: full reverse after the encoders' clamps)."""
     import numpy as np
 
-    from marine_sim.backends.sink_core import limit_fractions
+    from marine_sim.backends.shaping import limit_fractions
 
     f = limit_fractions(np.array([0.5, -0.2]), np.zeros(2), np.ones(2),
                         np.array([np.inf, 2.0]), 0.0)

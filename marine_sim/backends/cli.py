@@ -171,7 +171,7 @@ def run_thruster_test(args) -> int:
 def clipping(hw, act, index, mode, value, sp) -> list:
     """Why what goes on the wire is less than asked: the thruster's own limits (the backward
     chain saturates at its speed / voltage / pulse range) and the channel's max_magnitude."""
-    from marine_sim.backends.sink_core import wire_fractions
+    from marine_sim.backends.shaping import wire_fractions
 
     out = []
     got = {"thrust": sp.thrust[index], "rpm": 60.0 * sp.speed[index], "pwm": sp.pwm[index]}[mode]

@@ -25,8 +25,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-NEUTRAL_US = 1500.0            # ArduSub: disarmed / idle thruster pulse (AP_Motors6DOF)
-FULL_SCALE_US = 400.0          # ArduSub output law 1500 + 400 u
+from marine_sim.backends.shaping import FULL_SCALE_US, NEUTRAL_US  # noqa: F401 (ArduSub's law)
+
 PULSE_MIN_US, PULSE_MAX_US = 1100.0, 1900.0
 ACRO_YAW_P_BUILT_IN = 3.375    # ArduSub/config.h ACRO_YAW_P: the yaw input scales by param/this
 

@@ -11,6 +11,7 @@ import math
 import numpy as np
 
 from marine_sim.campaign.open_loop import OPEN_LOOP, command, metrics
+from marine_sim.campaign.sample import NON_FINITE, finish, run_sample, start
 from marine_sim.campaign.spec import CampaignSpec
 
 
@@ -20,8 +21,6 @@ def batchable(spec: CampaignSpec) -> bool:
 
 def run_batch(spec: CampaignSpec, indices) -> list:
     """The result rows of ``indices`` (an open-loop scenario), in that order."""
-    from marine_sim.campaign.sample import NON_FINITE, finish, start
-
     rows, sims = zip(*(start(spec, i) for i in indices))
     live = [k for k, sim in enumerate(sims) if sim is not None]
     trajs = {}
@@ -75,3 +74,30 @@ def _step_together(spec, sims) -> dict:
             eta[j, 3:] = quaternion_to_euler(states[j, k, 3:7])
         out[int(k)] = Trajectory(t, eta, states[:, k, 7:13].copy())
     return out
+
+
+def run_chunk(spec: CampaignSpec, indices) -> list:
+    """The rows of several samples (one Dask task): an open-loop scenario's samples step
+    together in the per-vehicle batch kernel (:mod:`marine_sim.campaign.batched`, the same
+    numbers), the others one after the other."""
+    indices = [int(i) for i in indices]
+    if batchable(spec):
+        _one_kernel_thread_in_a_dask_worker()
+        return run_batch(spec, indices)
+    return [run_sample(spec, i) for i in indices]
+
+
+def _one_kernel_thread_in_a_dask_worker() -> None:
+    """A Dask worker is one of several processes sharing the cores (a LocalCluster runs one
+    per core): its batch kernel runs on one thread, not on every core (oversubscription)."""
+    try:
+        from distributed import get_worker
+
+        get_worker()
+    except (ImportError, ValueError):
+        return                     # not in a worker: the kernel may use every core
+    try:     # (not through marine_sim.jit: importing it would make this a kernel source)
+        import numba
+    except ImportError:
+        return
+    numba.set_num_threads(1)

@@ -82,7 +82,7 @@ def run_campaign(spec: CampaignSpec, out=None, *, scheduler: str | None = None,
     if scheduler is None:
         # the first sample here: compiles (or loads) the kernels once into the on-disk cache
         # that the LocalCluster's workers then load, instead of each compiling its own copy
-        from marine_sim.campaign.sample import run_chunk
+        from marine_sim.campaign.batched import run_chunk
 
         done = done + run_chunk(spec, todo[:1])
         todo = todo[1:]
@@ -96,7 +96,7 @@ def _run(client, spec, todo, done, out, chunk, progress, checkpoint_s) -> list:
     from distributed import as_completed
 
     from marine_sim.campaign import results
-    from marine_sim.campaign.sample import run_chunk
+    from marine_sim.campaign.batched import run_chunk
 
     n_workers = max(1, len(client.scheduler_info().get("workers", {})))
     size = chunk or max(1, min(20, math.ceil(len(todo) / (4 * n_workers))))
@@ -143,9 +143,10 @@ def _finish(spec, rows, out) -> list:
 def run_local(spec: CampaignSpec, indices=None, chunk: int = 0) -> list:
     """The rows of ``indices`` (default: all) in this process, no Dask: one sample after the
     other (``chunk`` 0, the reference), or ``chunk`` samples at a time through
-    :func:`marine_sim.campaign.sample.run_chunk` (open-loop scenarios in the batch kernel,
+    :func:`marine_sim.campaign.batched.run_chunk` (open-loop scenarios in the batch kernel,
     on every core). The rows are the same."""
-    from marine_sim.campaign.sample import run_chunk, run_sample
+    from marine_sim.campaign.batched import run_chunk
+    from marine_sim.campaign.sample import run_sample
 
     indices = list(range(spec.total) if indices is None else indices)
     if chunk:

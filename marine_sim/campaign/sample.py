@@ -151,32 +151,3 @@ def run_sample(spec: CampaignSpec, index: int) -> dict:
             traj, metrics = None, {}
             row["error"] = f"{type(exc).__name__}: {exc}"
     return finish(spec, row, traj, metrics)
-
-
-def run_chunk(spec: CampaignSpec, indices) -> list:
-    """The rows of several samples (one Dask task): an open-loop scenario's samples step
-    together in the per-vehicle batch kernel (:mod:`marine_sim.campaign.batched`, the same
-    numbers), the others one after the other."""
-    from marine_sim.campaign.batched import batchable, run_batch
-
-    indices = [int(i) for i in indices]
-    if batchable(spec):
-        _one_kernel_thread_in_a_dask_worker()
-        return run_batch(spec, indices)
-    return [run_sample(spec, i) for i in indices]
-
-
-def _one_kernel_thread_in_a_dask_worker() -> None:
-    """A Dask worker is one of several processes sharing the cores (a LocalCluster runs one
-    per core): its batch kernel runs on one thread, not on every core (oversubscription)."""
-    try:
-        from distributed import get_worker
-
-        get_worker()
-    except (ImportError, ValueError):
-        return                     # not in a worker: the kernel may use every core
-    try:     # (not through marine_sim.jit: importing it would make this a kernel source)
-        import numba
-    except ImportError:
-        return
-    numba.set_num_threads(1)

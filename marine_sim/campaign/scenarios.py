@@ -73,7 +73,7 @@ SCENARIOS = {
 
 def check_scenario(raw, metrics, source: str, n_thrusters: int, n_fins: int):
     """(scenario mapping with defaults filled in, metric names) or SpecError naming the key."""
-    from marine_sim.campaign.spec import SpecError, _check_mapping, _finite
+    from marine_sim.campaign.checks import SpecError, check_mapping, finite
 
     if not isinstance(raw, dict) or "type" not in raw:
         raise SpecError(source, "scenario", f"must be a mapping with a `type` (one of "
@@ -87,7 +87,7 @@ def check_scenario(raw, metrics, source: str, n_thrusters: int, n_fins: int):
     extra, names = SCENARIOS[kind]
     defaults = dict(_COMMON, **extra)
     required = [k for k, v in defaults.items() if v is None and k not in ("mode", "length")]
-    _check_mapping(raw, "scenario", source, required=["type"] + required,
+    check_mapping(raw, "scenario", source, required=["type"] + required,
                    optional=[k for k in defaults if k not in required])
     out = dict(defaults, **raw)
     for key, value in out.items():
@@ -102,7 +102,7 @@ def check_scenario(raw, metrics, source: str, n_thrusters: int, n_fins: int):
             if value not in MODES:
                 raise SpecError(source, where, f"must be one of {', '.join(MODES)}")
         elif key not in ("type", "mode") and value is not None:
-            out[key] = _finite(value, where, source)
+            out[key] = finite(value, where, source)
             if key in ("duration", "kp", "window", "stop_speed", "band", "radius") and \
                     out[key] <= 0:
                 raise SpecError(source, where, f"must be > 0, got {value!r}")
@@ -126,9 +126,9 @@ def check_scenario(raw, metrics, source: str, n_thrusters: int, n_fins: int):
 
 
 def _input(value, where, source, m, k):
-    from marine_sim.campaign.spec import SpecError, _check_mapping, _finite
+    from marine_sim.campaign.checks import SpecError, check_mapping, finite
 
-    _check_mapping(value, where, source, optional=INPUT_KEYS)
+    check_mapping(value, where, source, optional=INPUT_KEYS)
     vec = np.zeros(6 + m + k)
     for key, start, size in (("wrench", 0, 6), ("thrusters", 6, m), ("fins", 6 + m, k)):
         if key in value:
@@ -136,13 +136,13 @@ def _input(value, where, source, m, k):
             if not isinstance(items, list) or len(items) != size:
                 raise SpecError(source, f"{where}.{key}", f"must list {size} numbers (the "
                                 f"vehicle has {m} thrusters, {k} fins), got {items!r}")
-            vec[start:start + size] = [_finite(v, f"{where}.{key}[{i}]", source)
+            vec[start:start + size] = [finite(v, f"{where}.{key}[{i}]", source)
                                        for i, v in enumerate(items)]
     return vec.tolist()
 
 
 def _steps(value, where, source, m, k):
-    from marine_sim.campaign.spec import SpecError, _finite
+    from marine_sim.campaign.checks import SpecError, finite
 
     if not isinstance(value, list) or not value:
         raise SpecError(source, where, "must be a list of {t: seconds, wrench/thrusters/fins}")
@@ -150,7 +150,7 @@ def _steps(value, where, source, m, k):
     for i, step in enumerate(value):
         if not isinstance(step, dict) or "t" not in step:
             raise SpecError(source, f"{where}[{i}]", "must be a mapping with a time `t` [s]")
-        t = _finite(step["t"], f"{where}[{i}].t", source)
+        t = finite(step["t"], f"{where}[{i}].t", source)
         if t <= last:
             raise SpecError(source, f"{where}[{i}].t", "times must increase")
         last = t

@@ -28,7 +28,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from marine_sim.errors import MarineSimError
+from marine_sim.campaign.checks import SpecError, check_mapping, finite  # noqa: F401 (SpecError: public)
 
 DISTRIBUTIONS = {"normal": ("std",), "uniform": ("low", "high"), "list": ("values",),
                  "grid": ("values",)}
@@ -37,14 +37,6 @@ ENVIRONMENT_KEYS = ("current", "disturbance", "water_density")
 TOP_KEYS = ("vehicle", "samples", "seed", "integration_step", "dt", "parameters", "identified",
             "environment", "initial", "scenario", "metrics", "trajectories")
 _KEY_PART = re.compile(r"^(?P<name>[A-Za-z_][A-Za-z0-9_]*)(?P<idx>(\[\d+\])*)$")
-
-
-class SpecError(MarineSimError, ValueError):
-    """A campaign spec is malformed: names the spec file, the dotted key and the fix."""
-
-    def __init__(self, source: str, key: str, problem: str):
-        self.source, self.key, self.problem = str(source), key, problem
-        super().__init__(f"{source}: {key}: {problem}" if key else f"{source}: {problem}")
 
 
 @dataclass(frozen=True)
@@ -128,7 +120,7 @@ def parse_spec(raw: Any, source: str = "<spec>", base: Path | None = None) -> Ca
     from marine_sim.campaign.scenarios import check_scenario
 
     base = Path(".") if base is None else Path(base)
-    _check_mapping(raw, "", source, required=("vehicle", "scenario"), optional=TOP_KEYS)
+    check_mapping(raw, "", source, required=("vehicle", "scenario"), optional=TOP_KEYS)
     vehicle, vehicle_raw, act = _vehicle(raw["vehicle"], source, base)
     draws = [_param_draw(key, value, vehicle_raw, source)
              for key, value in (_mapping(raw.get("parameters", {}), "parameters",
@@ -229,7 +221,7 @@ def _param_draw(key: str, value: Any, vehicle_raw: dict, source: str) -> Draw:
 def _draw(value: Any, where: str, name: str, source: str, default_mean=None) -> Draw:
     """A number (fixed) or ``{dist: ..., ...}``."""
     if isinstance(value, (int, float)) and not isinstance(value, bool):
-        return Draw(name, "fixed", {"value": _finite(value, where, source)})
+        return Draw(name, "fixed", {"value": finite(value, where, source)})
     if not isinstance(value, dict) or "dist" not in value:
         raise SpecError(source, where, "must be a number or {dist: normal|uniform|list|grid, "
                         f"...}}, got {value!r}")
@@ -240,31 +232,31 @@ def _draw(value: Any, where: str, name: str, source: str, default_mean=None) -> 
         raise SpecError(source, f"{where}.dist", f"unknown distribution {dist!r}"
                         f"{closest(str(dist), DISTRIBUTIONS)}; one of {', '.join(DISTRIBUTIONS)}")
     optional = ("mean",) if dist == "normal" else ()
-    _check_mapping(value, where, source, required=("dist",) + DISTRIBUTIONS[dist],
+    check_mapping(value, where, source, required=("dist",) + DISTRIBUTIONS[dist],
                    optional=optional)
     if dist == "normal":
         mean = value.get("mean", default_mean)
         if mean is None:
             raise SpecError(source, f"{where}.mean", "missing; give the mean")
-        std = _finite(value["std"], f"{where}.std", source)
+        std = finite(value["std"], f"{where}.std", source)
         if std < 0:
             raise SpecError(source, f"{where}.std", f"must be >= 0, got {std}")
-        return Draw(name, dist, {"mean": _finite(mean, f"{where}.mean", source), "std": std})
+        return Draw(name, dist, {"mean": finite(mean, f"{where}.mean", source), "std": std})
     if dist == "uniform":
-        low = _finite(value["low"], f"{where}.low", source)
-        high = _finite(value["high"], f"{where}.high", source)
+        low = finite(value["low"], f"{where}.low", source)
+        high = finite(value["high"], f"{where}.high", source)
         if high < low:
             raise SpecError(source, f"{where}.high", f"must be >= low ({low}), got {high}")
         return Draw(name, dist, {"low": low, "high": high})
     values = _list(value["values"], f"{where}.values", source)
     if not values:
         raise SpecError(source, f"{where}.values", "must list at least one number")
-    return Draw(name, dist, {"values": tuple(_finite(v, f"{where}.values[{i}]", source)
+    return Draw(name, dist, {"values": tuple(finite(v, f"{where}.values[{i}]", source)
                                              for i, v in enumerate(values))})
 
 
 def _environment(value: Any, source: str) -> list:
-    env = _check_mapping(value, "environment", source, optional=ENVIRONMENT_KEYS)
+    env = check_mapping(value, "environment", source, optional=ENVIRONMENT_KEYS)
     draws = []
     for key, size in (("current", 3), ("disturbance", 6)):
         if key in env:
@@ -283,7 +275,7 @@ def _environment(value: Any, source: str) -> list:
 
 
 def _initial(value: Any, source: str) -> list:
-    init = _check_mapping(value, "initial", source, optional=INITIAL_KEYS)
+    init = check_mapping(value, "initial", source, optional=INITIAL_KEYS)
     return [_draw(init[k], f"initial.{k}", f"init.{k}", source) for k in INITIAL_KEYS if k in init]
 
 
@@ -302,7 +294,7 @@ def _identified(item: Any, where: str, vehicle_raw: dict, source: str, base: Pat
     from marine_sim.errors import VehicleFileError
     from marine_sim.vehicle_file import parse_vehicle
 
-    cfg = _check_mapping(item, where, source, required=("file", "dof"),
+    cfg = check_mapping(item, where, source, required=("file", "dof"),
                          optional=("method", "terms"))
     dof = cfg["dof"]
     if dof not in DOFS:
@@ -357,18 +349,8 @@ def _covariance(result: dict, terms: list, where: str, source: str) -> list:
 
 
 # ------------------------------------------------------------------------------ small checks
-def _check_mapping(value, key, source, required=(), optional=()) -> dict:
-    from marine_sim.errors import VehicleFileError
-    from marine_sim import schema
-
-    try:
-        return dict(schema.check_keys(value, key, source, required=required, optional=optional))
-    except VehicleFileError as exc:
-        raise SpecError(source, exc.key, exc.problem) from None
-
-
 def _mapping(value, key, source) -> dict:
-    return _check_mapping(value, key, source, optional=list(value) if isinstance(value, dict)
+    return check_mapping(value, key, source, optional=list(value) if isinstance(value, dict)
                           else ())
 
 
@@ -378,14 +360,8 @@ def _list(value, key, source) -> list:
     return value
 
 
-def _finite(value, key, source) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise SpecError(source, key, f"must be a finite number, got {value!r}")
-    return float(value)
-
-
 def _positive(value, key, source) -> float:
-    v = _finite(value, key, source)
+    v = finite(value, key, source)
     if v <= 0:
         raise SpecError(source, key, f"must be > 0, got {v}")
     return v

@@ -1,0 +1,31 @@
+"""The campaign spec's error and its smallest checks, shared by the spec and the scenario
+parsers (a module of their own, so neither imports the other)."""
+from __future__ import annotations
+
+import math
+
+from marine_sim.errors import MarineSimError
+
+
+class SpecError(MarineSimError, ValueError):
+    """A campaign spec is malformed: names the spec file, the dotted key and the fix."""
+
+    def __init__(self, source: str, key: str, problem: str):
+        self.source, self.key, self.problem = str(source), key, problem
+        super().__init__(f"{source}: {key}: {problem}" if key else f"{source}: {problem}")
+
+
+def check_mapping(value, key, source, required=(), optional=()) -> dict:
+    from marine_sim.errors import VehicleFileError
+    from marine_sim import schema
+
+    try:
+        return dict(schema.check_keys(value, key, source, required=required, optional=optional))
+    except VehicleFileError as exc:
+        raise SpecError(source, exc.key, exc.problem) from None
+
+
+def finite(value, key, source) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise SpecError(source, key, f"must be a finite number, got {value!r}")
+    return float(value)
