@@ -95,3 +95,26 @@ def test_autopilot_map_needs_an_autopilot():
     (p,) = problems(autopilot_map="config/autopilot/hippocampus_uuv_x.yaml")
     assert "`autopilot_map`" in p
     assert P.validate({"autopilot": "px4", "autopilot_map": "m.yaml"}).autopilot_map == "m.yaml"
+
+
+def test_every_runner_setting_is_the_parameter_of_its_name():
+    """runner_config copies each RunnerConfig field from the node's field of the same name:
+    a changed parameter arrives changed (none is left at RunnerConfig's default)."""
+    from dataclasses import fields
+
+    from marine_sim.runner import RunnerConfig
+
+    changed = {"rate": 400.0, "integration_step": 0.00125, "command_mode": "rpm",
+               "command_timeout": 0.25, "real_time_factor": 2.0, "lockstep": True,
+               "lockstep_rate": 40.0, "lockstep_timeout": 3.0, "lockstep_inputs": "fins/cmd, a",
+               "duration": 7.0, "initial_pose": [1.0, 2.0, 3.0, 0.1, 0.2, 0.3],
+               "current": [0.1, 0.2, 0.3], "water_density": 1000.0, "gravity": 9.8, "seed": 4,
+               "seabed_depth": 30.0, "seabed_slope": [0.1, 0.2], "seabed_friction": 2.0,
+               "imu.rate": 80.0}
+    rc = P.runner_config(P.validate(changed))
+    default = RunnerConfig(rate=1.0, integration_step=1.0)
+    same = [f.name for f in fields(RunnerConfig) if getattr(rc, f.name) == getattr(default, f.name)]
+    assert same == []
+    assert (rc.integration_step, rc.lockstep_every, rc.lockstep_inputs) == \
+        (0.00125, 10, ("fins/cmd", "a"))
+    assert rc.sensors["imu"]["rate"] == 80.0 and rc.events["imu"] == 5

@@ -117,7 +117,7 @@ def test_invalid_parameters_refused_with_message(ros_domain_id, params, expected
 
 def test_runtime_parameter_change_validated(ros):
     from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
-    from rcl_interfaces.srv import SetParameters
+    from rcl_interfaces.srv import DescribeParameters, SetParameters
 
     p = SimProcess("real_time_factor:=1.0")
     try:
@@ -131,6 +131,12 @@ def test_runtime_parameter_change_validated(ros):
         r = setp("rate", 100.0)
         assert not r.successful          # read-only after start
         assert setp("real_time_factor", 4.0).successful
+        (rate, rtf) = ros.call(DescribeParameters, "/simulator/describe_parameters",
+                               DescribeParameters.Request(names=["rate", "real_time_factor"]),
+                               20).descriptors
+        assert rate.read_only and not rtf.read_only      # the range and flag from the table
+        assert (rate.floating_point_range[0].from_value,
+                rate.floating_point_range[0].to_value) == (1.0, 20000.0)
         assert p.alive()
     finally:
         assert p.stop() == 0, p.output()

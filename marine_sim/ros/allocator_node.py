@@ -59,12 +59,7 @@ class AllocatorNode:
         self.node = rclpy.create_node("allocator", context=context)
         node = self.node
         try:
-            v = P.declare(node, SPECS)
-            problems = []
-            for s in SPECS:
-                problems += P.check_value(s, v[s.name])[1]
-            if problems:
-                raise P.ParameterError(problems)
+            v = P.declare(node, SPECS)          # checked: ParameterError names a bad one
             try:
                 veh = load_vehicle(v["vehicle"])
             except (OSError, ValueError) as e:

@@ -5,13 +5,18 @@ registers them on an rclpy node (read-only except those marked ``runtime``) and 
 turns the values into a :class:`NodeConfig` or raises :class:`ParameterError` naming every bad
 parameter and how to fix it.  The validation is ROS-free so it is tested without DDS.
 
+The table is the one source: :class:`NodeConfig` has one field per entry of
+:func:`core_specs` (generated from it) plus what :func:`validate` derives, and
+:func:`runner_config` fills every :class:`~marine_sim.runner.RunnerConfig` field of the same
+name from it; docs/reference.md is generated from it (``python -m marine_sim.ros.reference``).
+
 Integers are accepted where a float is expected (``-p rate:=500``), since users type them.
 """
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
-from typing import Any, Mapping
+from dataclasses import dataclass, fields, make_dataclass
+from typing import Any, Callable, Mapping
 
 from marine_sim.sensors.config import SENSOR_FIELDS
 
@@ -42,6 +47,12 @@ class Spec:
     length: int | None = None          # for double arrays
     runtime: bool = False              # may be changed while running (validated by callback)
     nan_ok: tuple = ()                 # list entries that may be NaN ("not given")
+    parse: Callable[[Any], Any] | None = None   # checked value -> NodeConfig's (else as is)
+
+
+def comma_list(text: str) -> tuple:
+    """'a, b,,c' -> ('a', 'b', 'c')."""
+    return tuple(x.strip() for x in text.split(",") if x.strip())
 
 
 def core_specs() -> list[Spec]:
@@ -118,7 +129,7 @@ def core_specs() -> list[Spec]:
              "and, after each lockstep period, for its reply (see lockstep_inputs)"),
         Spec("lockstep_inputs", "", "comma-separated command topics that make up one lockstep "
              "reply (each must have a message for the period; cmd_wrench stamped with the "
-             "period's sim time); empty = any one command message"),
+             "period's sim time); empty = any one command message", parse=comma_list),
         Spec("lockstep_rate", 50.0, "lockstep control rate [Hz, sim time]; an integer divisor "
              "of rate", 0.1, 20000.0),
         Spec("lockstep_timeout", 1.0, "longest wall-clock wait for a command in lockstep [s]",
@@ -133,8 +144,8 @@ def core_specs() -> list[Spec]:
 def sensor_specs(defaults: Mapping[str, Mapping[str, float]] | None = None) -> list[Spec]:
     """One parameter per sensor field, ``<sensor>.<key>``; defaults from the vehicle file."""
     out = []
-    for sensor, fields in SENSOR_FIELDS.items():
-        for f in fields:
+    for sensor, sensor_fields in SENSOR_FIELDS.items():
+        for f in sensor_fields:
             d = defaults[sensor][f.key] if defaults else f.default
             out.append(Spec(f"{sensor}.{f.key}", float(d), f"{f.description} [{f.unit}]",
                             f.minimum, f.maximum))
@@ -143,51 +154,6 @@ def sensor_specs(defaults: Mapping[str, Mapping[str, float]] | None = None) -> l
 
 def all_specs(sensor_defaults=None) -> list[Spec]:
     return core_specs() + sensor_specs(sensor_defaults)
-
-
-@dataclass(frozen=True)
-class NodeConfig:
-    vehicle: str
-    rate: float
-    integration_step: float
-    substeps: int
-    real_time_factor: float
-    command_mode: str
-    command_timeout: float
-    frame_convention: str
-    frame_prefix: str
-    current: tuple
-    initial_pose: tuple
-    water_density: float
-    gravity: float
-    seed: int
-    seabed_depth: float
-    seabed_slope: tuple
-    seabed_friction: float
-    backend: str
-    hardware: str
-    autopilot: str
-    autopilot_port: int
-    autopilot_map: str
-    px4_pressure: str
-    px4_odometry_rate: float
-    record: str
-    publish_clock: bool
-    clock_every: int
-    diagnostics_every: int
-    lockstep: bool
-    lockstep_every: int
-    lockstep_timeout: float
-    lockstep_inputs: tuple = ()
-    command_qos: str = "reliable"
-    duration: float = 0.0
-    sensor_qos: str = "sensor_data"
-    sensors: Mapping[str, Mapping[str, float]] = field(default_factory=dict)
-    sensor_every: Mapping[str, int] = field(default_factory=dict)
-
-    @property
-    def dt(self) -> float:
-        return 1.0 / self.rate
 
 
 def _as_float(spec: Spec, v: Any, problems: list[str]) -> float | None:
@@ -246,6 +212,35 @@ def check_value(spec: Spec, v: Any) -> tuple[Any, list[str]]:
         problems.append(f"`{spec.name}` must be in [{spec.minimum:g}, {spec.maximum:g}] "
                         f"({spec.description}); got {v!r}")
     return v, problems
+
+
+def _config_type(spec: Spec) -> type:
+    """The type of ``spec``'s value in NodeConfig: that of its checked, parsed default."""
+    value = check_value(spec, spec.default)[0]
+    return type(spec.parse(value) if spec.parse else value)
+
+
+@dataclass(frozen=True)
+class NodeConfig(make_dataclass("NodeParameters",
+                                [(s.name, _config_type(s)) for s in core_specs()],
+                                frozen=True)):
+    """The validated node: one field per :func:`core_specs` entry (generated from the table,
+    in its order and under its name; ``integration_step`` is the RK4 step used, 1/rate divided
+    by ``substeps``), then what :func:`validate` derives: ``substeps`` RK4 steps per physics
+    step; ``clock_every``, ``diagnostics_every``, ``lockstep_every`` [physics steps] (1 when
+    lockstep is off); ``sensors`` {sensor: {key: value}} and ``sensor_every`` {sensor: steps}
+    from the ``<sensor>.<key>`` parameters."""
+
+    substeps: int
+    clock_every: int
+    diagnostics_every: int
+    lockstep_every: int
+    sensors: Mapping[str, Mapping[str, float]]
+    sensor_every: Mapping[str, int]
+
+    @property
+    def dt(self) -> float:
+        return 1.0 / self.rate
 
 
 def _divisor(name: str, rate: float, r: float, problems: list[str]) -> int:
@@ -321,88 +316,86 @@ def validate(values: Mapping[str, Any], specs: list[Spec] | None = None) -> Node
         problems.append(record_problem)
     if problems:
         raise ParameterError(problems)
-    sensors = {sensor: {f.key: v[f"{sensor}.{f.key}"] for f in fields}
-               for sensor, fields in SENSOR_FIELDS.items()}
+    sensors = {sensor: {f.key: v[f"{sensor}.{f.key}"] for f in sensor_fields}
+               for sensor, sensor_fields in SENSOR_FIELDS.items()}
+    v["integration_step"] = dt / substeps
+    by_name = {s.name: s for s in specs}
+    for name, s in by_name.items():
+        if s.parse is not None:
+            v[name] = s.parse(v[name])
     return NodeConfig(
-        vehicle=v["vehicle"], rate=rate, integration_step=dt / substeps, substeps=substeps,
-        real_time_factor=v["real_time_factor"], command_mode=v["command_mode"],
-        command_timeout=v["command_timeout"], frame_convention=v["frame_convention"],
-        frame_prefix=v["frame_prefix"], current=v["current"], initial_pose=v["initial_pose"],
-        water_density=v["water_density"], gravity=v["gravity"], seed=v["seed"],
-        seabed_depth=v["seabed_depth"], seabed_slope=tuple(v["seabed_slope"]),
-        seabed_friction=v["seabed_friction"],
-        backend=v["backend"], hardware=v["hardware"], autopilot=v["autopilot"],
-        autopilot_port=v["autopilot_port"], autopilot_map=v["autopilot_map"],
-        px4_pressure=v["px4_pressure"],
-        px4_odometry_rate=v["px4_odometry_rate"],
-        record=v["record"],
-        publish_clock=v["publish_clock"],
-        clock_every=clock_every, diagnostics_every=diag_every, lockstep=v["lockstep"],
-        lockstep_every=lock_every, lockstep_timeout=v["lockstep_timeout"],
-        lockstep_inputs=tuple(x.strip() for x in v["lockstep_inputs"].split(",") if x.strip()),
-        command_qos=v["command_qos"], duration=v["duration"], sensor_qos=v["sensor_qos"],
-        sensors=sensors, sensor_every=every)
+        **{f.name: v[f.name] for f in fields(NodeConfig) if f.name in v},
+        substeps=substeps, clock_every=clock_every, diagnostics_every=diag_every,
+        lockstep_every=lock_every, sensors=sensors, sensor_every=every)
 
 
 # ------------------------------------------------------------------------------- rclpy side
 def declare(node, specs: list[Spec]) -> dict[str, Any]:
-    """Declare every spec on ``node`` (descriptions, ranges, read-only); return the values.
+    """Declare every spec on ``node`` (descriptions, ranges, read-only); return the values,
+    or raise ParameterError naming every bad one.
 
-    Declared with dynamic typing so that a wrong type reaches :func:`validate` (one clear
-    message) instead of an rclpy type exception.
+    Public rclpy API only, in two passes: each parameter is first declared writable, with
+    dynamic typing and without its range, so that a wrong type or an out-of-range value given
+    on the command line is read and reported by :func:`check_value` (one clear message)
+    instead of refused by an rclpy exception; once every value passed, ``set_descriptor``
+    gives each its range and read-only flag (what ``ros2 param describe`` shows).
     """
-    from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
-                                    ParameterType)
+    from rcl_interfaces.msg import ParameterDescriptor
 
-    overrides = getattr(node, "_parameter_overrides", {}) or {}
-    problems = []
+    values, problems = {}, []
     for s in specs:
-        if s.name in overrides:
-            val = overrides[s.name].value
-            if hasattr(val, "tolist"):
-                val = val.tolist()
-            problems += check_value(s, list(val) if isinstance(val, tuple) else val)[1]
-    if problems:
-        raise ParameterError(problems)
-    values = {}
-    for s in specs:
-        desc = ParameterDescriptor(description=s.description, read_only=not s.runtime,
-                                   dynamic_typing=True)
-        if s.choices:
-            desc.additional_constraints = "one of: " + ", ".join(s.choices)
-        d = s.default
-        if isinstance(d, float) and s.minimum is not None:
-            desc.floating_point_range = [FloatingPointRange(from_value=float(s.minimum),
-                                                            to_value=float(s.maximum))]
-        elif isinstance(d, int) and not isinstance(d, bool) and s.minimum is not None:
-            desc.integer_range = [IntegerRange(from_value=int(s.minimum),
-                                               to_value=int(s.maximum), step=1)]
-        desc.type = {bool: ParameterType.PARAMETER_BOOL, str: ParameterType.PARAMETER_STRING,
-                     int: ParameterType.PARAMETER_INTEGER, float: ParameterType.PARAMETER_DOUBLE,
-                     list: ParameterType.PARAMETER_DOUBLE_ARRAY}[type(d)]
-        p = node.declare_parameter(s.name, d, desc)
+        p = node.declare_parameter(s.name, s.default, ParameterDescriptor(
+            description=s.description, dynamic_typing=True))
         val = p.value
         if isinstance(val, (list, tuple)) or hasattr(val, "tolist"):
             val = list(val.tolist() if hasattr(val, "tolist") else val)
         values[s.name] = val
+        problems += check_value(s, val)[1]
+    if problems:
+        raise ParameterError(problems)
+    for s in specs:
+        node.set_descriptor(s.name, descriptor(s))
     return values
 
 
+def descriptor(s: Spec):
+    """The rcl ParameterDescriptor of ``s``: description, choices, range, read-only."""
+    from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
+                                    ParameterType)
+
+    desc = ParameterDescriptor(description=s.description, read_only=not s.runtime,
+                               dynamic_typing=True)
+    if s.choices:
+        desc.additional_constraints = "one of: " + ", ".join(s.choices)
+    d = s.default
+    if isinstance(d, float) and s.minimum is not None:
+        desc.floating_point_range = [FloatingPointRange(from_value=float(s.minimum),
+                                                        to_value=float(s.maximum))]
+    elif isinstance(d, int) and not isinstance(d, bool) and s.minimum is not None:
+        desc.integer_range = [IntegerRange(from_value=int(s.minimum),
+                                           to_value=int(s.maximum), step=1)]
+    desc.type = {bool: ParameterType.PARAMETER_BOOL, str: ParameterType.PARAMETER_STRING,
+                 int: ParameterType.PARAMETER_INTEGER, float: ParameterType.PARAMETER_DOUBLE,
+                 list: ParameterType.PARAMETER_DOUBLE_ARRAY}[type(d)]
+    return desc
+
+
 def runner_config(cfg: NodeConfig):
-    """The ROS-free runner's configuration from the validated node parameters."""
+    """The ROS-free runner's configuration from the validated node parameters: every
+    RunnerConfig field is the NodeConfig field of the same name except the few below, whose
+    units or "off" values differ (a RunnerConfig field the node lacks is an AttributeError
+    here, not a silent default)."""
     from marine_sim.runner import RunnerConfig
 
     events = dict(cfg.sensor_every)
     events["diagnostics"] = cfg.diagnostics_every
     if cfg.publish_clock:
         events["clock"] = cfg.clock_every
-    return RunnerConfig(
-        rate=cfg.rate, integration_step=cfg.integration_step, command_mode=cfg.command_mode,
-        command_timeout=cfg.command_timeout, real_time_factor=cfg.real_time_factor,
-        events=events, lockstep_every=cfg.lockstep_every if cfg.lockstep else 0,
-        lockstep_timeout=cfg.lockstep_timeout, lockstep_inputs=cfg.lockstep_inputs,
-        duration=cfg.duration, initial_pose=cfg.initial_pose, current=cfg.current,
-        water_density=cfg.water_density, gravity=cfg.gravity,
-        seed=None if cfg.seed < 0 else cfg.seed, sensors=cfg.sensors,
-        seabed_depth=cfg.seabed_depth if cfg.seabed_depth > 0 else math.inf,
-        seabed_slope=cfg.seabed_slope, seabed_friction=cfg.seabed_friction)
+    translated = {
+        "events": events,
+        "lockstep_every": cfg.lockstep_every if cfg.lockstep else 0,
+        "seed": None if cfg.seed < 0 else cfg.seed,
+        "seabed_depth": cfg.seabed_depth if cfg.seabed_depth > 0 else math.inf,
+    }
+    return RunnerConfig(**{f.name: translated[f.name] if f.name in translated
+                           else getattr(cfg, f.name) for f in fields(RunnerConfig)})
