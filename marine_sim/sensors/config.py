@@ -234,6 +234,18 @@ def _field_model_values(sect: Mapping[str, Any], gnss: Mapping[str, float], skey
     return {"intensity": total, "inclination": inc, "declination": dec}
 
 
+def mount_keys(sensor: str) -> tuple:
+    """The mounting keys of a vehicle file's ``sensors.<sensor>`` section (position,
+    orientation) and any keys besides its fields (the magnetometer's field_ned, field_model)."""
+    return _MOUNTED[sensor] + _EXTRA_KEYS.get(sensor, ())
+
+
+def section_keys(sensor: str) -> list:
+    """Every key a vehicle file's ``sensors.<sensor>`` section may hold."""
+    return [*_MOUNTED[sensor], *(f.key for f in SENSOR_FIELDS[sensor]),
+            *_EXTRA_KEYS.get(sensor, ())]
+
+
 def parse_sensors(raw: Any, source: str, key: str = "sensors") -> SensorConfig:
     """Validate a ``sensors:`` mapping (``{}``/None = all defaults); raises VehicleFileError."""
     raw = {} if raw is None else raw
@@ -243,8 +255,7 @@ def parse_sensors(raw: Any, source: str, key: str = "sensors") -> SensorConfig:
     for sensor, fields in SENSOR_FIELDS.items():
         sect = raw.get(sensor) or {}
         skey = join(key, sensor)
-        check_keys(sect, skey, source, optional=list(_MOUNTED[sensor]) + [f.key for f in fields]
-                   + list(_EXTRA_KEYS.get(sensor, ())))
+        check_keys(sect, skey, source, optional=section_keys(sensor))
         vals = {}
         for f in fields:
             if f.key in sect:
