@@ -15,7 +15,7 @@ OUT ?= out
 # demo, tests, benchmarks and the colcon check; set it in the environment to override.
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 
-.PHONY: setup run simulate test sitl-test bench colcon-check clean
+.PHONY: setup run simulate test sitl-test bench colcon-check reference clean
 
 setup: $(STAMP)
 
@@ -66,6 +66,10 @@ bench: setup
 # Build the package the way a ROS 2 workspace does and check the install layout.
 colcon-check: setup
 	bash .ci/colcon_check.sh
+
+# Regenerate docs/reference.md from the parameter, sensor, mode and key tables.
+reference: setup
+	$(BIN)/python -m marine_sim.ros.reference > docs/reference.md.new && mv docs/reference.md.new docs/reference.md
 
 clean:
 	rm -rf build install log $(OUT)
