@@ -318,11 +318,10 @@ def validate(values: Mapping[str, Any], specs: list[Spec] | None = None) -> Node
         raise ParameterError(problems)
     sensors = {sensor: {f.key: v[f"{sensor}.{f.key}"] for f in sensor_fields}
                for sensor, sensor_fields in SENSOR_FIELDS.items()}
-    v["integration_step"] = dt / substeps
-    by_name = {s.name: s for s in specs}
-    for name, s in by_name.items():
+    v["integration_step"] = dt / substeps          # the step used, not the 0 = "1/rate"
+    for s in specs:
         if s.parse is not None:
-            v[name] = s.parse(v[name])
+            v[s.name] = s.parse(v[s.name])
     return NodeConfig(
         **{f.name: v[f.name] for f in fields(NodeConfig) if f.name in v},
         substeps=substeps, clock_every=clock_every, diagnostics_every=diag_every,
