@@ -17,13 +17,14 @@ from pymavlink.dialects.v20 import ardupilotmega as mav2
 sys.path.insert(0, str(Path(__file__).parent))
 from mavlink_peer import ArduSubPeer  # noqa: E402
 
-TRACES = Path(__file__).resolve().parents[1].parent / "shared" / "reference" / "traces"
+# copies of ../shared/reference/traces/ (the real binary's recordings) kept in the repository
+TRACES = Path(__file__).resolve().parent / "data" / "traces"
 
 
 def trace(name):
     path = TRACES / name
     if not path.is_file():
-        pytest.skip(f"no trace {path} (../shared/reference/traces/ beside the clone)")
+        pytest.skip(f"no trace {path}")
     with gzip.open(path, "rt") as f:
         return [json.loads(line) for line in f]
 
