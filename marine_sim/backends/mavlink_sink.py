@@ -271,7 +271,7 @@ class MavlinkSink(GuardedSink):
                 self.autopilot_armed = bool(msg.base_mode & _SAFETY_ARMED)
                 self._ack.notify_all()
                 if self.armed and not self.autopilot_armed and now > self._arm_t:
-                    self.armed, self.disarm_reason = False, "autopilot reports disarmed"
+                    self.drop_arm("autopilot reports disarmed")
             elif kind == "SERVO_OUTPUT_RAW" and msg.port == 0:
                 self._servo[:] = [getattr(msg, f"servo{k}_raw", 0) for k in range(1, 17)]
                 self._servo_t = now

@@ -115,8 +115,9 @@ class GuardedSink(OutputSink):
         raise NotImplementedError
 
     def _receive(self, timeout: float) -> None:
-        """Read what arrived (block at most ``timeout`` s); report through ``_merge``,
-        ``_heard``. Must not raise for malformed input (count it)."""
+        """Read what arrived (block at most ``timeout`` s); ESC reports go to ``_merge``, what
+        proves the far end alive to ``_last_heard``. Must not raise for malformed input (count
+        it)."""
         raise NotImplementedError
 
     def _last_heard(self) -> float:
