@@ -65,13 +65,31 @@ def servo_pulses_to_thrusters(pwm, channels, directions, window):
     thrusters without a valid pulse.  ``window`` (m, 4): pwm_min, neutral, pwm_max, deadband.
     Outside [pwm_min, pwm_max] (0 and ArduSub's 1000 us boot value included) -> neutral;
     direction -1 mirrors the pulse about neutral."""
-    lo, neutral, hi = window[:, 0], window[:, 1], window[:, 2]
-    idx = np.minimum(channels, len(pwm) - 1)
-    raw = pwm[idx].astype(float)
-    raw[channels >= len(pwm)] = 0.0
-    valid = (raw >= lo) & (raw <= hi)
-    cmd = np.where(valid, neutral + directions * (raw - neutral), neutral)
-    return cmd, int(len(valid) - np.count_nonzero(valid))
+    cmd, missing = _pulses_to_thrusters(tuple(np.asarray(pwm).tolist()),
+                                        _thruster_table(channels, directions, window))
+    return np.array(cmd), missing
+
+
+def _thruster_table(channels, directions, window) -> list:
+    """[(channel, direction, pwm_min, neutral, pwm_max)] per thruster, as Python scalars."""
+    w = np.asarray(window, dtype=float)
+    return list(zip(np.asarray(channels).tolist(), np.asarray(directions, dtype=float).tolist(),
+                    w[:, 0].tolist(), w[:, 1].tolist(), w[:, 2].tolist()))
+
+
+def _pulses_to_thrusters(pulses: tuple, table: list):
+    """:func:`servo_pulses_to_thrusters` on Python scalars (per frame: a handful of outputs,
+    where numpy's per-call cost was most of the time); the same float operations."""
+    n = len(pulses)
+    cmd, missing = [], 0
+    for channel, direction, lo, neutral, hi in table:
+        raw = float(pulses[channel]) if channel < n else 0.0   # numpy's indexing, -1 = last
+        if lo <= raw <= hi:
+            cmd.append(neutral + direction * (raw - neutral))
+        else:
+            cmd.append(neutral)
+            missing += 1
+    return cmd, missing
 
 
 class ArduPilotJsonLink:
@@ -88,6 +106,13 @@ class ArduPilotJsonLink:
         self._buf = bytearray(2048)
         self._view = memoryview(self._buf)
         self._window = plant.pwm_window
+        self._thrusters = _thruster_table(channel_map.thruster_channel,
+                                          channel_map.thruster_direction, self._window)
+        self._fin_table = [(j, c, *(float(v) for v in channel_map.fin_pwm[j]),
+                            float(channel_map.fin_direction[j]), float(plant.fin_limits[j]))
+                           for j, c in enumerate(channel_map.fin_channel.tolist()) if c >= 0]
+        self._pulse_format = {magic: struct.Struct(f"<{(size - 8) // 2}H")
+                              for magic, size in PACKET_SIZE.items()}
         self._last_reply = b""
         self._last_rx = None
 
@@ -138,9 +163,8 @@ class ArduPilotJsonLink:
                 st.restarts += 1
             elif fc > st.last_frame_count + 1:
                 st.missed_frames += fc - st.last_frame_count - 1
-        pwm = np.frombuffer(self._buf, dtype="<u2", count=(n - 8) // 2, offset=8)
-        cmd, missing = servo_pulses_to_thrusters(pwm, self.map.thruster_channel,
-                                                 self.map.thruster_direction, self._window)
+        pwm = self._pulse_format[magic].unpack_from(self._buf, 8)
+        cmd, missing = _pulses_to_thrusters(pwm, self._thrusters)
         st.no_pulse += missing
         dt = 1.0 / rate
         self.plant.set_sample_period(dt)
@@ -154,16 +178,15 @@ class ArduPilotJsonLink:
     def _fins(self, pwm):
         """Fin pulses -> deflections [rad] (trim = 0, linear to +-max each side); a fin whose
         pulse is invalid holds zero.  None when the map drives no fin."""
-        if not np.any(self.map.fin_channel >= 0):
+        if not self._fin_table:
             return None
         fins = np.zeros(len(self.map.fin_channel))
-        for j, c in enumerate(self.map.fin_channel):
-            if 0 <= c < len(pwm):
-                lo, trim, hi = self.map.fin_pwm[j]
+        for j, c, lo, trim, hi, direction, limit in self._fin_table:
+            if c < len(pwm):
                 p = float(pwm[c])
                 if lo <= p <= hi:
                     s = (p - trim) / ((hi - trim) if p >= trim else (trim - lo))
-                    fins[j] = self.map.fin_direction[j] * s * self.plant.fin_limits[j]
+                    fins[j] = direction * s * limit
         return fins
 
     def state_json(self) -> str:
