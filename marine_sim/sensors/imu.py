@@ -48,6 +48,11 @@ def specific_force_body(quaternion, nu, nu_dot, r_sensor, gravity: float) -> np.
     quaternion: body FRD -> NED (w, x, y, z); nu = [u v w p q r] (m/s, rad/s, FRD);
     nu_dot its time derivative; gravity [m/s^2] along +z NED.
     """
+    return np.array(_specific_force_list(quaternion, nu, nu_dot, r_sensor, gravity))
+
+
+def _specific_force_list(quaternion, nu, nu_dot, r_sensor, gravity: float) -> list:
+    """:func:`specific_force_body` as a list of Python floats."""
     # a = v_dot + w x v + w_dot x r + w x (w x r), written out on scalars: np.cross costs
     # ~20 us a call, four of them were a quarter of the node's time per IMU sample
     u, v, w_, p, q, r_ = np.asarray(nu, dtype=float).tolist()
@@ -57,8 +62,12 @@ def specific_force_body(quaternion, nu, nu_dot, r_sensor, gravity: float) -> np.
     ax = ud + (q * w_ - r_ * v) + (qd * z - rd * y) + (q * cz - r_ * cy)
     ay = vd + (r_ * u - p * w_) + (rd * x - pd * z) + (r_ * cx - p * cz)
     az = wd + (p * v - q * u) + (pd * y - qd * x) + (p * cy - q * cx)
-    gx, gy, gz = (gravity * rotation_matrix(np.asarray(quaternion, dtype=float))[2]).tolist()
-    return np.array([ax - gx, ay - gy, az - gz])            # minus gravity seen in the body
+    # gravity times the last row of R(q) (core.kinematics.rotation_matrix_into's terms)
+    qw, qx, qy, qz = np.asarray(quaternion, dtype=float).tolist()
+    gx = gravity * (2.0 * (qx * qz - qw * qy))
+    gy = gravity * (2.0 * (qy * qz + qw * qx))
+    gz = gravity * (1.0 - 2.0 * (qx * qx + qy * qy))
+    return [ax - gx, ay - gy, az - gz]                      # minus gravity seen in the body
 
 
 class ImuModel:
@@ -127,9 +136,9 @@ class ImuModel:
     def _sample_square(self, quaternion, nu, nu_dot) -> ImuSample:
         """:meth:`sample` for a square mount, on scalars (the autopilot links sample every
         frame): the same values and the same draws from the same generators."""
-        f = self._accel.apply(specific_force_body(quaternion, nu, nu_dot, self.mount.position,
-                                                  self.gravity))
-        w = self._gyro.apply(np.asarray(nu, dtype=float)[3:])
+        f = np.array(self._accel.apply_list(_specific_force_list(
+            quaternion, nu, nu_dot, self.mount.position, self.gravity)))
+        w = np.array(self._gyro.apply_list(np.asarray(nu, dtype=float)[3:].tolist()))
         qw, qx, qy, qz = np.asarray(quaternion, dtype=float).tolist()
         if self.orientation_noise > 0:
             px, py, pz = self._orng.normal(0.0, self.orientation_noise, 3).tolist()

@@ -90,14 +90,47 @@ class NoiseProcess:
         self.drift = np.zeros(self.n)
 
     @property
+    def turn_on(self) -> np.ndarray:
+        return np.array(self._turn_on)
+
+    @turn_on.setter
+    def turn_on(self, value) -> None:
+        self._turn_on = np.asarray(value, dtype=float).reshape(self.n).tolist()
+
+    @property
+    def drift(self) -> np.ndarray:
+        return np.array(self._drift)
+
+    @drift.setter
+    def drift(self, value) -> None:
+        self._drift = np.asarray(value, dtype=float).reshape(self.n).tolist()
+
+    @property
     def bias(self) -> np.ndarray:
         return self.turn_on + self.drift
 
     def apply(self, true_value) -> np.ndarray:
         """One sample: saturate(quantise(true + bias + white)); then advance the bias by dt."""
-        x = np.asarray(true_value, dtype=float) + self.turn_on + self.drift
-        if self._sigma_w > 0:
-            x += self.rng.normal(0.0, self._sigma_w, self.n)
-        if self._sigma_b > 0:
-            self.drift = self._phi * self.drift + self.rng.normal(0.0, self._sigma_b, self.n)
-        return saturate(quantise(x, self.spec.resolution), self.spec.range)
+        return np.array(self.apply_list(np.asarray(true_value, dtype=float).tolist()))
+
+    def apply_list(self, true_value: list) -> list:
+        """:meth:`apply` on a list of Python floats (the per-frame path: an autopilot link
+        samples the IMU every frame, where numpy's per-call cost on 3 values dominated); the
+        same float operations in the same order and the same draws."""
+        x = [(t + on) + d for t, on, d in zip(true_value, self._turn_on, self._drift)]
+        n, sw, sb = self.n, self._sigma_w, self._sigma_b
+        # one call for both draws: rng.normal(0, s, n) is 0.0 + s * standard_normal, element
+        # by element from the same stream, so white-then-bias in one standard_normal(2n)
+        # gives the very same numbers
+        z = self.rng.standard_normal((sw > 0) * n + (sb > 0) * n).tolist() if sw > 0 or sb > 0 \
+            else ()
+        if sw > 0:
+            x = [v + (0.0 + sw * w) for v, w in zip(x, z[:n])]
+            z = z[n:]
+        if sb > 0:
+            phi = self._phi
+            self._drift = [phi * d + (0.0 + sb * b) for d, b in zip(self._drift, z)]
+        if self.spec.resolution > 0.0 or self.spec.range > 0.0:
+            return saturate(quantise(np.array(x), self.spec.resolution),
+                            self.spec.range).tolist()
+        return x
