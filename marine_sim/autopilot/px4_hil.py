@@ -41,6 +41,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
+from marine_sim.autopilot.mavlink_frames import FramePacker
 from marine_sim.autopilot.px4_outputs import OutputGuard
 from marine_sim.sensors.geodesy import GeodeticOrigin, ned_to_geodetic
 
@@ -115,6 +116,9 @@ class Px4HilLink:
         self.address = self.server.getsockname()
         self.mav = mavlink.MAVLink(None, srcSystem=1, srcComponent=51)
         self.mav.robust_parsing = True
+        # the messages sent every frame, packed as pymavlink packs them (mavlink_frames.py)
+        self._packers = {name: FramePacker(self.mav, mavlink, name) for name in
+                         ("HIL_SENSOR", "HIL_GPS", "HIL_STATE_QUATERNION", "ODOMETRY")}
         self.conn = None
         self._cmd = np.zeros(plant.n_thrusters)
         self._fins = np.zeros(plant.n_fins) if plant.n_fins else None
@@ -252,17 +256,17 @@ class Px4HilLink:
     def _send_frame(self, frame: int) -> int:
         """Send frame ``frame`` (sampled now, stamped sim time + one period); its time_usec."""
         t_us = int(round(self.plant.t * 1e6)) + self.period_us
-        plant, mav = self.plant, self.mav
+        plant = self.plant
         f, w = plant.imu_sample()
-        mag = plant.magnetic_field_gauss()
+        mag = plant.magnetic_field_gauss().tolist()
         p_pa = plant.pressure_pa()
         depth = (p_pa - plant.depth_meter.p_atm) / plant.depth_meter.rho_g
         altitude = self.origin.alt_m - depth
         if not self.water_pressure:
             p_pa = air_equivalent_pressure_pa(altitude)
-        out = [mav.hil_sensor_encode(t_us, f[0], f[1], f[2], w[0], w[1], w[2], mag[0], mag[1],
-                                     mag[2], p_pa / 100.0, 0.0, altitude,
-                                     plant.config.water_temperature, FIELDS_ALL, 0)]
+        out = [self._packers["HIL_SENSOR"].pack(t_us, *f.tolist(), *w.tolist(), *mag,
+                                                p_pa / 100.0, 0.0, altitude,
+                                                plant.config.water_temperature, FIELDS_ALL, 0)]
         if frame % self.gps_every == 0:
             fix = plant.gnss_sample()
             if fix.fix:
@@ -275,7 +279,7 @@ class Px4HilLink:
                 out.append(self._ground_truth(t_us, pos, vel, quat, rates, f))
             if odometry:
                 out.append(self._odometry(t_us, pos, quat, rates))
-        self.conn.sendall(b"".join(m.pack(mav) for m in out))
+        self.conn.sendall(b"".join(out))
         return t_us
 
     def _ground_truth_due(self, t_us: int) -> bool:
@@ -293,7 +297,7 @@ class Px4HilLink:
         element), so PX4 uses its EKF2_EVP/EVV/EVA noise parameters."""
         unknown = [math.nan] + [0.0] * 20
         self.status.odometry_sent += 1
-        return self.mav.odometry_encode(t_us, mavlink.MAV_FRAME_LOCAL_NED,
+        return self._packers["ODOMETRY"].pack(t_us, mavlink.MAV_FRAME_LOCAL_NED,
                                         mavlink.MAV_FRAME_BODY_FRD, *pos, quat,
                                         *self.plant.body_velocity(), *rates,
                                         unknown, unknown, 0, mavlink.MAV_ESTIMATOR_TYPE_VISION,
@@ -305,7 +309,7 @@ class Px4HilLink:
         cog = int(round(math.degrees(math.atan2(vel[1], vel[0])) * 100)) % 36000 \
             if ground > 0.05 else 65535
         self.status.gps_sent += 1
-        return self.mav.hil_gps_encode(t_us, 3, int(round(fix.lat_deg * 1e7)),
+        return self._packers["HIL_GPS"].pack(t_us, 3, int(round(fix.lat_deg * 1e7)),
                                        int(round(fix.lon_deg * 1e7)),
                                        int(round(fix.alt_m * 1000)), self._eph, self._epv,
                                        int(round(ground * 100)), *(int(round(v * 100))
@@ -315,7 +319,7 @@ class Px4HilLink:
     def _ground_truth(self, t_us, pos, vel, quat, rates, f):
         lat, lon, alt = ned_to_geodetic(self.origin, pos)
         mg = [int(round(v / self.plant.config.gravity * 1000)) for v in f]
-        return self.mav.hil_state_quaternion_encode(
+        return self._packers["HIL_STATE_QUATERNION"].pack(
             t_us, quat, rates[0], rates[1], rates[2], int(round(lat * 1e7)),
             int(round(lon * 1e7)), int(round(alt * 1000)), *(int(round(v * 100)) for v in vel),
             0, 0, *mg)

@@ -16,7 +16,6 @@ import numpy as np
 
 from marine_sim.core.kinematics import rotation_matrix
 from marine_sim.sensors.config import Mount
-from marine_sim.sensors.noise import quantise
 
 
 @dataclass(frozen=True)
@@ -50,6 +49,9 @@ class DepthMeter:
         p = self.p_atm + self.rho_g * max(d, 0.0) + self.bias
         if self.noise > 0:
             p += self.rng.normal(0.0, self.noise)
-        p = float(quantise(p, self.resolution))
+        # quantise() on a Python float: round() is round-half-even like np.round, and the
+        # integer it returns is exact, so the same value without numpy's per-call cost
+        p = float(round(p / self.resolution)) * self.resolution if self.resolution > 0 \
+            else float(p)
         return DepthSample(p, self.pressure_variance, (p - self.p_atm) / self.rho_g,
                            self.depth_variance, d)

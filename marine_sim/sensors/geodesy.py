@@ -15,6 +15,7 @@ Near the origin this reduces to the familiar tangent-plane form
 """
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -94,9 +95,19 @@ def ned_to_geodetic(origin: GeodeticOrigin, ned) -> tuple[float, float, float]:
     """Geodetic (lat_deg, lon_deg, alt_m) of the point ``ned`` [m] (north, east, down) of the
     local NED frame anchored at ``origin``; exact NED -> ECEF -> geodetic (module docstring)."""
     d = np.asarray(ned, dtype=float)
-    ecef = (geodetic_to_ecef(origin.lat_deg, origin.lon_deg, origin.alt_m)
-            + ned_to_ecef_rotation(origin.lat_deg, origin.lon_deg) @ d)
+    origin_ecef, rotation = _origin_frame(origin.lat_deg, origin.lon_deg, origin.alt_m)
+    ecef = origin_ecef + rotation @ d
     return ecef_to_geodetic(ecef)
+
+
+@functools.lru_cache(maxsize=8)
+def _origin_frame(lat_deg: float, lon_deg: float, alt_m: float):
+    """(ECEF position, NED -> ECEF rotation) of an origin, computed once per origin (the PX4
+    link converts every ground-truth frame); read-only arrays, as they are shared."""
+    ecef, rotation = geodetic_to_ecef(lat_deg, lon_deg, alt_m), ned_to_ecef_rotation(lat_deg,
+                                                                                      lon_deg)
+    ecef.flags.writeable = rotation.flags.writeable = False
+    return ecef, rotation
 
 
 def geodetic_to_ned(origin: GeodeticOrigin, lat_deg: float, lon_deg: float,
