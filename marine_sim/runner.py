@@ -379,6 +379,9 @@ class Runner:
         A t before the current one (the autopilot restarted and reset the vehicle) starts the
         count again."""
         k_new = int(math.floor(t * self.cfg.rate + 1e-9))
+        if k_new == self.k:      # most autopilot frames: no step boundary crossed, no event
+            self.t = t
+            return
         if k_new < self.k:
             self.k, self.t = k_new, t
             self.sensors.reset()
