@@ -5,7 +5,7 @@ import random
 import pytest
 from pymavlink.dialects.v20 import common as mavlink
 
-from marine_sim.autopilot.mavlink_frames import FramePacker
+from marine_sim.autopilot.mavlink_frames import FrameDecoder, FramePacker
 
 
 def _cases(r):
@@ -45,3 +45,31 @@ def test_signed_connection_goes_through_pymavlink():
     args = _cases(random.Random(0))["HIL_SENSOR"]
     packed = FramePacker(mav, mavlink, "HIL_SENSOR").pack(*args)
     assert packed[2] & mavlink.MAVLINK_IFLAG_SIGNED and len(packed) > 13 + 6
+
+
+def test_decodes_what_pymavlink_decodes():
+    px4 = mavlink.MAVLink(None, srcSystem=1, srcComponent=1)
+    ours = mavlink.MAVLink(None, srcSystem=1, srcComponent=51)
+    decoder = FrameDecoder(ours, mavlink, "HIL_ACTUATOR_CONTROLS")
+    r = random.Random(3)
+    for k in range(300):
+        controls = [r.choice([0.0, -1.0, -3.0, r.uniform(-1, 1)]) for _ in range(16)]
+        mode, flags = r.choice([0, 1, 129]), r.choice([0, 1])   # 0, 0: trailing zeros stripped
+        data = px4.hil_actuator_controls_encode(k * 4000, controls, mode, flags).pack(px4)
+        fast = decoder.decode(data)
+        (slow,) = mavlink.MAVLink(None).parse_buffer(data)
+        assert fast.get_type() == "HIL_ACTUATOR_CONTROLS"
+        assert fast.to_dict() == slow.to_dict()
+
+
+def test_anything_but_one_clean_answer_is_left_to_pymavlink():
+    px4 = mavlink.MAVLink(None, srcSystem=1, srcComponent=1)
+    ours = mavlink.MAVLink(None, srcSystem=1, srcComponent=51)
+    decoder = FrameDecoder(ours, mavlink, "HIL_ACTUATOR_CONTROLS")
+    answer = px4.hil_actuator_controls_encode(4000, [0.1] * 16, 129, 1).pack(px4)
+    heartbeat = px4.heartbeat_encode(0, 12, 129, 0, 0).pack(px4)
+    corrupt = answer[:-1] + bytes([answer[-1] ^ 1])
+    for data in (answer + heartbeat, heartbeat, corrupt, answer[:20], b""):
+        assert decoder.decode(data) is None
+    ours.parse_buffer(answer[:20])         # a partial frame waits in pymavlink's buffer
+    assert decoder.decode(answer) is None

@@ -56,3 +56,39 @@ class FramePacker:
         crc = self.dialect.x25crc(frame[1:])
         crc.accumulate(self._extra)
         return frame + _CRC.pack(crc.crc)
+
+
+class FrameDecoder:
+    """``FrameDecoder(mav, dialect, "HIL_ACTUATOR_CONTROLS").decode(data)``: the message when
+    ``data`` is exactly one unsigned MAVLink 2 frame of that type with a good CRC and ``mav``
+    holds no partial frame; else None, and the caller parses with pymavlink (which also
+    counts and reports what is wrong).  PX4 answers every lockstep frame with one such frame;
+    pymavlink's byte-by-byte parser took ~10 us of it.  The message is pymavlink's own class,
+    built from the same fields as its decoder gives (arrays as lists)."""
+
+    def __init__(self, mav, dialect, name: str):
+        cls = dialect.mavlink_map[getattr(dialect, f"MAVLINK_MSG_ID_{name}")]
+        self.mav, self.dialect, self.cls = mav, dialect, cls
+        self.msg_id, self._extra = cls.id, bytes([cls.crc_extra])
+        self._size = cls.unpacker.size
+        self._fields = list(zip(cls.ordered_fieldnames, cls.array_lengths))
+
+    def decode(self, data: bytes):
+        plen = len(data) - 12
+        if (plen < 1 or plen > self._size or data[0] != MAVLINK2_MAGIC or data[1] != plen
+                or data[2] != 0 or (data[7] | data[8] << 8 | data[9] << 16) != self.msg_id
+                or self.mav.buf_len()):
+            return None
+        crc = self.dialect.x25crc(data[1:10 + plen])
+        crc.accumulate(self._extra)
+        if crc.crc != data[-2] | data[-1] << 8:
+            return None
+        # MAVLink 2 strips trailing zero bytes: put them back before unpacking
+        values = self.cls.unpacker.unpack(data[10:10 + plen] + bytes(self._size - plen))
+        fields, i = {}, 0
+        for name, n in self._fields:
+            if n:
+                fields[name], i = list(values[i:i + n]), i + n
+            else:
+                fields[name], i = values[i], i + 1
+        return self.cls(**fields)

@@ -41,7 +41,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from pymavlink.dialects.v20 import common as mavlink
 
-from marine_sim.autopilot.mavlink_frames import FramePacker
+from marine_sim.autopilot.mavlink_frames import FrameDecoder, FramePacker
 from marine_sim.autopilot.px4_outputs import OutputGuard
 from marine_sim.sensors.geodesy import GeodeticOrigin, ned_to_geodetic
 
@@ -119,6 +119,7 @@ class Px4HilLink:
         # the messages sent every frame, packed as pymavlink packs them (mavlink_frames.py)
         self._packers = {name: FramePacker(self.mav, mavlink, name) for name in
                          ("HIL_SENSOR", "HIL_GPS", "HIL_STATE_QUATERNION", "ODOMETRY")}
+        self._answer = FrameDecoder(self.mav, mavlink, "HIL_ACTUATOR_CONTROLS")
         self.conn = None
         self._cmd = np.zeros(plant.n_thrusters)
         self._fins = np.zeros(plant.n_fins) if plant.n_fins else None
@@ -214,8 +215,9 @@ class Px4HilLink:
     # ------------------------------------------------------------------------- receiving
     def _handle_bytes(self, data: bytes, t_us: int) -> bool:
         """Parse PX4's bytes; True when they hold the answer to the frame at ``t_us``."""
+        answer = self._answer.decode(data)   # one clean answer frame: the fast path
         try:
-            msgs = self.mav.parse_buffer(data) or []
+            msgs = [answer] if answer is not None else self.mav.parse_buffer(data) or []
         except mavlink.MAVError:
             self.status.bad_packets += 1
             return False
