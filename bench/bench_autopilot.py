@@ -7,7 +7,9 @@ Simulator.advance loop.  Goal (issue 16): each link >= 0.8 of its trivial physic
 
 ArduSub JSON at 1200 Hz: peer and link interleaved in one thread (send, link.poll, parse the
 reply with ArduPilot's rules).  PX4 at 250 Hz: link serving in a thread, pymavlink peer
-answering every HIL_SENSOR.  Targets: ArduSub >= 8,400 frames/s (7x real time), PX4 >= 2,500
+answering every HIL_SENSOR.  Ours and the baseline both live, measured in 10 alternating
+blocks (this machine's load changes within seconds: one figure each, taken one after the
+other, swung the ratios by 2x).  Targets: ArduSub >= 8,400 frames/s (7x real time), PX4 >= 2,500
 frames/s (10x real time).
 """
 import argparse
@@ -66,28 +68,6 @@ TRIVIAL_STATE = (b'\n{"timestamp":%.9f,"imu":{"gyro":[0,0,0],"accel_body":[0,0,-
                  b'"quaternion":[1,0,0,0]}\n')
 
 
-def ardusub_trivial(frames, strict=True):
-    server = TrivialJson()
-    peer = ArduPilotPeer(server.address, frame_rate=1200)
-    pwm = [1550] * 8 + [0] * 8
-    receive = peer.receive if strict else peer.receive_raw
-    for _ in range(100):
-        peer.send(pwm)
-        server.poll(1.0)
-        receive()
-        peer.frame_count += 1
-    t0 = time.perf_counter()
-    for _ in range(frames):
-        peer.send(pwm)
-        server.poll(1.0)
-        receive()
-        peer.frame_count += 1
-    rate = frames / (time.perf_counter() - t0)
-    peer.close()
-    server.close()
-    return rate
-
-
 def px4_trivial_server(server, stop, count=None):
     """PX4 HIL physics that never moves: a constant HIL_SENSOR per frame (pymavlink, with
     small noise on every field, as PX4 ignores constant data), then wait for the
@@ -130,113 +110,175 @@ def px4_trivial_server(server, stop, count=None):
         conn.close()
 
 
-def px4_trivial(frames):
-    server = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
-    server.bind(("127.0.0.1", 0))
-    server.listen(1)
-    stop = threading.Event()
-    th = threading.Thread(target=px4_trivial_server, args=(server, stop), daemon=True)
-    th.start()
-    peer = Px4Peer(server.getsockname(), boot_frames=0, driven=8)
-    out = [0.1] * 8
-    for _ in range(100):
-        peer.frame(out)
-    t0 = time.perf_counter()
-    for _ in range(frames):
-        peer.frame(out)
-    rate = frames / (time.perf_counter() - t0)
-    stop.set()
-    peer.close()
-    th.join(3)
-    server.close()
-    return rate
+class JsonSession:
+    """One ArduPilot JSON lockstep: the in-process peer and ``physics`` (ours: the link; or
+    the trivial physics), stepped a block of frames at a time."""
+
+    def __init__(self, physics, strict, pwm=None):
+        self.physics = physics
+        self.peer = ArduPilotPeer(physics.address, frame_rate=1200)
+        self.pwm = pwm or [1550] * 8 + [0] * 8
+        self.receive = self.peer.receive if strict else self.peer.receive_raw
+        self.run(100)
+
+    def run(self, frames) -> float:
+        """frames/s over ``frames`` lockstep frames."""
+        peer, physics, pwm, receive = self.peer, self.physics, self.pwm, self.receive
+        t0 = time.perf_counter()
+        for _ in range(frames):
+            peer.send(pwm)
+            physics.poll(1.0)
+            receive()
+            peer.frame_count += 1
+        return frames / (time.perf_counter() - t0)
+
+    def close(self):
+        self.peer.close()
+        self.physics.close()
+
+
+class Px4Session:
+    """One PX4 HIL lockstep: the in-process PX4 peer and, in a thread, our link (``link``) or
+    the trivial physics (``link`` None)."""
+
+    def __init__(self, link=None):
+        self.stop = threading.Event()
+        self.link = link
+        if link is None:
+            self.server = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+            self.server.bind(("127.0.0.1", 0))
+            self.server.listen(1)
+            address, target = self.server.getsockname(), px4_trivial_server
+            args, kwargs = (self.server, self.stop), {}
+        else:
+            address, target = link.address, link.serve
+            args, kwargs = (), dict(should_stop=self.stop.is_set)
+        self.th = threading.Thread(target=target, args=args, kwargs=kwargs, daemon=True)
+        self.th.start()
+        self.peer = Px4Peer(address, boot_frames=0, driven=8)
+        self.run(100)
+
+    def run(self, frames) -> float:
+        out, peer = [0.1] * 8, self.peer
+        t0 = time.perf_counter()
+        for _ in range(frames):
+            peer.frame(out)
+        return frames / (time.perf_counter() - t0)
+
+    def close(self):
+        self.stop.set()
+        self.peer.close()
+        self.th.join(3)
+        (self.server if self.link is None else self.link).close()
+
+
+def interleaved(ours, baseline, frames, blocks=10):
+    """Alternate blocks of frames between two live sessions (the machine's load then weighs
+    on both alike); (median frames/s of ours, of the baseline, min and max of the ratio of
+    each pair of neighbouring blocks)."""
+    a, b = [], []
+    for _ in range(blocks):
+        a.append(ours.run(frames // blocks))
+        b.append(baseline.run(frames // blocks))
+    ratios = [x / y for x, y in zip(a, b)]
+    return float(np.median(a)), float(np.median(b)), min(ratios), max(ratios)
 
 
 def ardusub(vehicle, frames, strict=True):
     plant = SimPlant(vehicle, seed=1)
     link = ArduPilotJsonLink(plant, load_channel_map("bluerov2_heavy", "ardupilot", vehicle),
                              port=0)
-    peer = ArduPilotPeer(link.address, frame_rate=1200)
-    pwm = [1550] * 8 + [0] * 8
-    for _ in range(100):
-        peer.send(pwm)
-        link.poll(1.0)
-        peer.receive()
-        peer.frame_count += 1
-    receive = peer.receive if strict else peer.receive_raw
-    t0 = time.perf_counter()
-    for _ in range(frames):
-        peer.send(pwm)
-        link.poll(1.0)
-        receive()
-        peer.frame_count += 1
-    rate = frames / (time.perf_counter() - t0)
-    peer.close()
-    link.close()
-    return rate
+    ours, trivial = JsonSession(link, strict), JsonSession(TrivialJson(), strict)
+    try:
+        return interleaved(ours, trivial, frames)
+    finally:
+        ours.close()
+        trivial.close()
 
 
 def px4(vehicle, frames):
     plant = SimPlant(vehicle, seed=1)
-    link = Px4HilLink(plant, load_channel_map("bluerov2_heavy", "px4", vehicle), port=0)
-    stop = threading.Event()
-    th = threading.Thread(target=link.serve, kwargs=dict(should_stop=stop.is_set), daemon=True)
-    th.start()
-    peer = Px4Peer(link.address, boot_frames=0, driven=8)
-    out = [0.1] * 8
-    for _ in range(100):
-        peer.frame(out)
-    t0 = time.perf_counter()
-    for _ in range(frames):
-        peer.frame(out)
-    rate = frames / (time.perf_counter() - t0)
-    stop.set()
-    peer.close()
-    th.join(3)
-    link.close()
-    return rate
-
-
-def node_ardusub(frames, cli=False):
-    """frames/s of the `simulator` node (subprocess) with autopilot:=ardupilot: the same JSON
-    lockstep with every ROS topic (odom, imu, depth, /tf, /clock, ...) published as well;
-    ``cli``: of `marine-sim hil` (no ROS) instead, the node's baseline."""
-    import random
-    import signal
-    import subprocess
-
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        port = s.getsockname()[1]
-    env = dict(os.environ, ROS_DOMAIN_ID=str(random.SystemRandom().randint(1, 100)),
-               ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")        # loopback only, no multicast
-    bindir = os.path.dirname(sys.executable)
-    argv = ([os.path.join(bindir, "marine-sim"), "hil", "bluerov2_heavy", "--autopilot",
-             "ardupilot", "--port", str(port)] if cli else
-            [os.path.join(bindir, "simulator"), "--ros-args", "-p", "vehicle:=bluerov2_heavy",
-             "-p", "autopilot:=ardupilot", "-p", f"autopilot_port:={port}"])
-    proc = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env)
-    peer = ArduPilotPeer(("127.0.0.1", port), frame_rate=1200, timeout=0.5)
-    pwm = [1550] * 8 + [0] * 8
+    ours = Px4Session(Px4HilLink(plant, load_channel_map("bluerov2_heavy", "px4", vehicle),
+                                 port=0))
+    trivial = Px4Session()
     try:
-        deadline = time.monotonic() + 60
-        while time.monotonic() < deadline:       # until the node's link answers
+        return interleaved(ours, trivial, frames)
+    finally:
+        ours.close()
+        trivial.close()
+
+
+class ProcessSession:
+    """The `simulator` node (subprocess) with autopilot:=ardupilot, publishing every ROS topic
+    (odom, imu, depth, /tf, /clock, ...), or with ``cli`` `marine-sim hil` (no ROS, the node's
+    baseline), each answering its own in-process ArduSub peer."""
+
+    def __init__(self, cli=False):
+        import random
+        import subprocess
+
+        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+            s.bind(("127.0.0.1", 0))
+            port = s.getsockname()[1]
+        env = dict(os.environ, ROS_DOMAIN_ID=str(random.SystemRandom().randint(1, 100)),
+                   ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")     # loopback only, no multicast
+        bindir = os.path.dirname(sys.executable)
+        argv = ([os.path.join(bindir, "marine-sim"), "hil", "bluerov2_heavy", "--autopilot",
+                 "ardupilot", "--port", str(port)] if cli else
+                [os.path.join(bindir, "simulator"), "--ros-args", "-p",
+                 "vehicle:=bluerov2_heavy", "-p", "autopilot:=ardupilot", "-p",
+                 f"autopilot_port:={port}"])
+        self.proc = subprocess.Popen(argv, stdout=subprocess.DEVNULL,
+                                     stderr=subprocess.DEVNULL, env=env)
+        self.peer = ArduPilotPeer(("127.0.0.1", port), frame_rate=1200, timeout=0.5)
+        self.pwm = [1550] * 8 + [0] * 8
+        deadline = time.monotonic() + 90
+        while True:                     # until the process's link answers
             try:
-                peer.send(pwm)
-                peer.receive_raw()
+                self.peer.send(self.pwm)
+                self.peer.receive_raw()
                 break
             except socket.timeout:
-                continue
+                if time.monotonic() > deadline:
+                    self.close()
+                    raise
+        self.run(100)
+
+    def run(self, frames) -> float:
+        peer, pwm = self.peer, self.pwm
         t0 = time.perf_counter()
         for _ in range(frames):
             peer.frame_count += 1
             peer.send(pwm)
             peer.receive_raw()
         return frames / (time.perf_counter() - t0)
+
+    def close(self):
+        import signal
+        import subprocess
+
+        self.peer.close()
+        self.proc.send_signal(signal.SIGINT)
+        try:
+            self.proc.wait(20)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            self.proc.wait(5)
+
+
+def node_ardusub(frames):
+    """The ROS node beside `marine-sim hil`, both running, in alternating blocks."""
+    node = ProcessSession()
+    try:
+        cli = ProcessSession(cli=True)
+    except BaseException:
+        node.close()
+        raise
+    try:
+        return interleaved(node, cli, frames)
     finally:
-        peer.close()
-        proc.send_signal(signal.SIGINT)
-        proc.wait(20)
+        node.close()
+        cli.close()
 
 
 def main(argv=None):
@@ -246,24 +288,26 @@ def main(argv=None):
     args = ap.parse_args(argv)
     v = load_vehicle("bluerov2_heavy")
     print("bluerov2_heavy lockstep frames/s (one process, 127.0.0.1), beside a trivial physics "
-          "speaking the same protocol; goal: link >= 0.8 x trivial")
+          "speaking the same protocol, in 10 alternating blocks each (medians; ratio: of the "
+          "medians, [min-max] over neighbouring blocks); goal: link >= 0.8 x trivial")
     b = bare_advance(v, 1200, args.frames)
     for strict in (False, True):
-        t = ardusub_trivial(args.frames, strict)
-        a = ardusub(v, args.frames, strict)
+        a, t, lo, hi = ardusub(v, args.frames, strict)
         what = "peer parses like SITL" if strict else "peer only receives  "
         print(f"  ArduSub JSON 1200 Hz, {what}: {a:7.0f} frames/s = {a / 1200:4.1f}x real "
-              f"time; trivial physics {t:7.0f}/s: ratio {a / t:4.2f} (bare Simulator.advance "
-              f"{b:7.0f}/s)")
+              f"time; trivial physics {t:7.0f}/s: ratio {a / t:4.2f} [{lo:4.2f}-{hi:4.2f}] "
+              f"(bare Simulator.advance {b:7.0f}/s)")
     if not args.skip_node:
-        n, c = node_ardusub(args.frames), node_ardusub(args.frames, cli=True)
+        n, c, lo, hi = node_ardusub(args.frames)
         print(f"  ArduSub JSON 1200 Hz, the ROS node publishing every topic: {n:7.0f} frames/s "
               f"= {n / 1200:4.1f}x real time; marine-sim hil (no ROS) {c:7.0f}/s: ratio "
-              f"{n / c:4.2f} (goal >= 0.8)")
-    t = px4_trivial(args.frames // 4)
-    p, b = px4(v, args.frames // 4), bare_advance(v, 250, args.frames)
+              f"{n / c:4.2f} [{lo:4.2f}-{hi:4.2f}] (goal >= 0.8)")
+    p, t, lo, hi = px4(v, args.frames // 4)
+    b = bare_advance(v, 250, args.frames)
     print(f"  PX4 HIL       250 Hz : {p:9.0f} frames/s = {p / 250:5.1f}x real time; trivial "
-          f"physics {t:7.0f}/s: ratio {p / t:4.2f} (bare Simulator.advance {b:9.0f}/s)")
+          f"physics {t:7.0f}/s: ratio {p / t:4.2f} [{lo:4.2f}-{hi:4.2f}] (bare "
+          f"Simulator.advance {b:9.0f}/s)")
+
 
 if __name__ == "__main__":
     main()
