@@ -48,7 +48,7 @@ def test_allocate_cli_exits_2_with_a_clear_message():
 def test_allocator_node_rejects_and_keeps_previous_command(ros):
     from geometry_msgs.msg import WrenchStamped
     from std_msgs.msg import Float64MultiArray
-    from test_ros_tools import SIMULATOR, TIME_FACTOR, wait_for
+    from test_ros_tools import SIMULATOR, terminate, wait_for
 
     proc = subprocess.Popen([str(SIMULATOR.parent / "allocator")],
                             env=dict(os.environ, PYTHONUNBUFFERED="1",
@@ -83,5 +83,4 @@ def test_allocator_node_rejects_and_keeps_previous_command(ros):
         assert all(list(m.data) == previous for m in cmds.msgs())
     finally:
         ros.unsubscribe_all()
-        proc.terminate()
-        proc.wait(10 * TIME_FACTOR)
+        terminate(proc)

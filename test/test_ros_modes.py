@@ -15,7 +15,7 @@ from rosgraph_msgs.msg import Clock  # noqa: E402
 from sensor_msgs.msg import Imu  # noqa: E402
 from std_msgs.msg import Float64MultiArray  # noqa: E402
 
-from test_ros_tools import SIMULATOR, TIME_FACTOR, SimProcess, wait_for  # noqa: E402
+from test_ros_tools import SIMULATOR, SimProcess, terminate, wait_for  # noqa: E402
 
 G = 9.81
 
@@ -161,5 +161,4 @@ def test_allocator_node_maps_wrench_to_thrusters(ros):
         assert np.allclose(cmds.last().data, [3.0, 3.0, 5.0, 5.0], atol=1e-6)
     finally:
         ros.unsubscribe_all()
-        proc.terminate()
-        proc.wait(10 * TIME_FACTOR)
+        terminate(proc)

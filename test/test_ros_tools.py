@@ -146,6 +146,18 @@ class RosHarness:
 LIVE: list = []               # every SimProcess started in this run (stopped by reap_all)
 
 
+def terminate(proc, timeout=10.0) -> int:
+    """SIGTERM a node subprocess and wait (stretched by TIME_FACTOR); SIGKILL if it hangs, so a
+    failed stop never leaves it running. Its return code."""
+    proc.terminate()
+    try:
+        return proc.wait(timeout * TIME_FACTOR)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.wait(5)
+        raise
+
+
 def reap_all() -> int:
     """Stop every SimProcess still running (a fixture or test that failed before its own stop);
     how many there were."""
