@@ -10,26 +10,18 @@ contact and Gauss-Markov current, which the batch does not model).
 """
 from __future__ import annotations
 
-from typing import NamedTuple
-
 import numpy as np
 
 from marine_sim.core.dynamics import rk4_steps
 from marine_sim.core.model import pack_environment, pack_hull
+from marine_sim.core.simulator import KernelArgs
 from marine_sim.jit import jit, prange
 
 
-class BatchArgs(NamedTuple):
-    """Stacked kernel parameters: hull_matrices (N, 7, 6, 6), hull_values (N, HV_SIZE),
-    environment (N, EV_SIZE), thrusters (N, m, cols), fins (N, k, cols); modes (m,) int64,
-    shared (one command mode per thruster for the whole batch)."""
-
-    hull_matrices: np.ndarray
-    hull_values: np.ndarray
-    environment: np.ndarray
-    thrusters: np.ndarray
-    fins: np.ndarray
-    modes: np.ndarray
+# The kernel's parameter arrays, each stacked over N vehicles: hull_matrices (N, 7, 6, 6),
+# hull_values (N, HV_SIZE), environment (N, EV_SIZE), thrusters (N, m, cols), fins (N, k,
+# cols); modes (m,) int64 shared (one command mode per thruster for the whole batch).
+BatchArgs = KernelArgs
 
 
 def pack_batch(vehicles, environments, mode: str | None = None) -> BatchArgs:
