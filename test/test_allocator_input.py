@@ -83,4 +83,4 @@ def test_allocator_node_rejects_and_keeps_previous_command(ros):
         assert all(list(m.data) == previous for m in cmds.msgs())
     finally:
         ros.unsubscribe_all()
-        terminate(proc)
+        assert terminate(proc) == 0            # SIGTERM: a clean exit

@@ -161,4 +161,4 @@ def test_allocator_node_maps_wrench_to_thrusters(ros):
         assert np.allclose(cmds.last().data, [3.0, 3.0, 5.0, 5.0], atol=1e-6)
     finally:
         ros.unsubscribe_all()
-        terminate(proc)
+        assert terminate(proc) == 0            # SIGTERM: a clean exit

@@ -20,7 +20,9 @@ the previous command stays in force.
 from __future__ import annotations
 
 import math
+import signal
 import sys
+import threading
 import time
 
 import numpy as np
@@ -135,22 +137,46 @@ class AllocatorNode:
             self.fin_pub.publish(self._Array(data=[float(x) for x in fins]))
 
 
+_STOP = threading.Event()     # set by SIGINT/SIGTERM at any moment, start-up included
+
+
+def _on_signal(signum, frame) -> None:
+    _STOP.set()
+
+
 def main(args=None) -> int:
+    """Console script ``allocator``: exit 0 on SIGINT/SIGTERM (at any moment, start-up
+    included), 2 on invalid parameters. Our own signal handling, as the simulator's: a flag the
+    spin loop checks every 0.1 s (rclpy's handler could leave the process waiting in shutdown,
+    seen as a 10 s hang on SIGTERM under test)."""
+    signal.signal(signal.SIGINT, _on_signal)
+    signal.signal(signal.SIGTERM, _on_signal)
     import rclpy
+    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from rclpy.signals import SignalHandlerOptions
 
     from marine_sim.errors import MarineSimError
 
-    rclpy.init(args=args if args is not None else sys.argv)
+    rclpy.init(args=args if args is not None else sys.argv,
+               signal_handler_options=SignalHandlerOptions.NO)
     try:
+        if _STOP.is_set():
+            return 0
         try:
             a = AllocatorNode()
         except (P.ParameterError, MarineSimError, ValueError) as e:
+            if _STOP.is_set():
+                return 0
             print(f"allocator: {e}\nallocator: refusing to start", file=sys.stderr, flush=True)
             return 2
+        executor = SingleThreadedExecutor()
+        executor.add_node(a.node)
         try:
-            rclpy.spin(a.node)
-        except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
+            while not _STOP.is_set():
+                executor.spin_once(timeout_sec=0.1)
+        except (KeyboardInterrupt, ExternalShutdownException):
             pass
+        executor.shutdown(timeout_sec=2.0)
         a.node.destroy_node()
     finally:
         rclpy.try_shutdown()
