@@ -45,7 +45,7 @@ setup(
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
-            "marine-sim = marine_sim.cli:main",
+            "marine-sim = marine_sim.cli.main:main",
             "simulator = marine_sim.ros.simulator_node:main",
             "allocator = marine_sim.ros.allocator_node:main",
         ],

@@ -45,7 +45,7 @@ if kill -0 "$sim_pid" 2>/dev/null; then echo "simulator ignored SIGTERM for 10 s
 wait "$sim_pid" 2>/dev/null || true
 if [ "$status" != 0 ]; then echo "installed simulator did not publish odometry:"; tail -n 30 "$ws/sim.log"; exit 1; fi
 python - "$install_prefix" <<'PY'
-import sys, marine_sim, marine_sim.vehicle_file as vf
+import sys, marine_sim, marine_sim.vehicle.file as vf
 prefix = sys.argv[1]
 assert marine_sim.__file__.startswith(prefix), f"imported {marine_sim.__file__}, not the install"
 assert str(vf.config_dir()).startswith(prefix), f"config from {vf.config_dir()}, not the install"

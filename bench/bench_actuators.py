@@ -13,7 +13,7 @@ from marine_sim.actuators import kernel as K
 from marine_sim.actuators import parse_actuators
 from marine_sim.core.simulator import Simulator
 from marine_sim.core.dynamics import WORK_SHAPE, derivative, rk4_steps
-from marine_sim.vehicle_file import load_vehicle
+from marine_sim.vehicle.file import load_vehicle
 
 
 def per_call(fn, n):

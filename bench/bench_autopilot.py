@@ -30,7 +30,7 @@ from marine_sim.autopilot import SimPlant, load_channel_map  # noqa: E402
 from marine_sim.autopilot.ardupilot_json import ArduPilotJsonLink  # noqa: E402
 from marine_sim.autopilot.px4_hil import Px4HilLink  # noqa: E402
 from marine_sim.core.simulator import Simulator  # noqa: E402
-from marine_sim.vehicle_file import load_vehicle  # noqa: E402
+from marine_sim.vehicle.file import load_vehicle  # noqa: E402
 
 
 def bare_advance(vehicle, rate, frames):

@@ -26,7 +26,7 @@ from sitl_tools import Gcs, SitlProcess  # noqa: E402
 from marine_sim.autopilot import PlantConfig, SimPlant, load_channel_map  # noqa: E402
 from marine_sim.autopilot.ardupilot_json import ArduPilotJsonLink  # noqa: E402
 from marine_sim.autopilot.px4_hil import Px4HilLink  # noqa: E402
-from marine_sim.vehicle_file import load_vehicle  # noqa: E402
+from marine_sim.vehicle.file import load_vehicle  # noqa: E402
 
 
 def ardusub_rate(physics, seconds, workdir):

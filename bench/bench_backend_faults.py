@@ -26,11 +26,11 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "test"))
 from mavlink_peer import ArduSubPeer  # noqa: E402
 
-from marine_sim.actuation.setpoints import setpoints_for_commands  # noqa: E402
+from marine_sim.runtime.setpoints import setpoints_for_commands  # noqa: E402
 from marine_sim.backends import make_sink  # noqa: E402
 from marine_sim.backends.esc_sim import esc_sim_for_hardware  # noqa: E402
 from marine_sim.backends.hardware import parse_hardware  # noqa: E402
-from marine_sim.vehicle_file import load_vehicle  # noqa: E402
+from marine_sim.vehicle.file import load_vehicle  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_backends import Recorder  # noqa: E402
@@ -141,7 +141,7 @@ def dronecan_faults(repeats):
 
 
 def mavlink_faults(repeats):
-    from marine_sim.actuation.sink import Setpoints
+    from marine_sim.runtime.sink import Setpoints
     out = {"stale": [], "link": [], "close_disarm": []}
     vehicle = load_vehicle("bluerov2_heavy")
     for _ in range(repeats):

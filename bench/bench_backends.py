@@ -19,11 +19,11 @@ import uuid
 import can
 import numpy as np
 
-from marine_sim.actuation.setpoints import setpoints_for_commands
+from marine_sim.runtime.setpoints import setpoints_for_commands
 from marine_sim.backends import make_sink
 from marine_sim.backends.esc_sim import esc_sim_for_hardware
 from marine_sim.backends.hardware import parse_hardware
-from marine_sim.vehicle_file import load_vehicle
+from marine_sim.vehicle.file import load_vehicle
 
 DISTINCT = 20      # distinct t1 setpoints cycled through, so each write is recognisable
 

@@ -24,10 +24,10 @@ from pymavlink.dialects.v20 import ardupilotmega as mav2
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "test"))
 from mavlink_peer import ArduSubPeer  # noqa: E402
 
-from marine_sim.actuation.sink import Setpoints  # noqa: E402
+from marine_sim.runtime.sink import Setpoints  # noqa: E402
 from marine_sim.backends.hardware import HardwareConfig, MavlinkLink, ThrusterChannel  # noqa: E402
 from marine_sim.backends.mavlink_sink import MavlinkSink  # noqa: E402
-from marine_sim.vehicle_file import load_vehicle  # noqa: E402
+from marine_sim.vehicle.file import load_vehicle  # noqa: E402
 
 SAMPLES = 400
 RATE = 50.0

@@ -23,7 +23,7 @@ import numpy as np
 from marine_sim.core.simulator import Simulator
 from marine_sim.identification import make_experiment
 from marine_sim.identification.data import write_csv
-from marine_sim.vehicle_file import load_vehicle
+from marine_sim.vehicle.file import load_vehicle
 
 
 def simulate_surge_log(duration: float = 60.0, dt: float = 0.05, noise: float = 0.005,

@@ -28,7 +28,7 @@ from marine_sim.actuators import inverse, parse_actuators
 from marine_sim.core.simulator import Simulator
 from marine_sim.identification import identify, make_experiment, pool
 from marine_sim.sensors.depth import DepthMeter
-from marine_sim.vehicle_file import load_vehicle, parse_vehicle
+from marine_sim.vehicle.file import load_vehicle, parse_vehicle
 
 RHO, G = 1025.0, 9.81            # the simulator's default environment
 SAMPLE = 0.1                     # s: the seed's depth meter at 10 Hz

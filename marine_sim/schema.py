@@ -2,7 +2,7 @@
 
 Every function takes the file (``source``) and the dotted key it is checking, and raises
 :class:`~marine_sim.errors.VehicleFileError` naming both plus what is wrong and how to fix it.
-Used by :mod:`marine_sim.vehicle_file` and by the actuator/sensor section parsers.
+Used by :mod:`marine_sim.vehicle.file` and by the actuator/sensor section parsers.
 """
 from __future__ import annotations
 

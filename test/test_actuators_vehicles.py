@@ -13,7 +13,7 @@ import pytest
 from marine_sim.actuators import allocate
 from marine_sim.actuators import inverse as inv
 from marine_sim.actuators import t200
-from marine_sim.vehicle_file import load_vehicle
+from marine_sim.vehicle.file import load_vehicle
 
 RHO = 1025.0
 
@@ -185,7 +185,7 @@ def test_t200_fit_matches_shipped_parameters(vehicles):
 
 # ----------------------------------------------------------------------------- CLI
 def test_allocate_cli_json():
-    from marine_sim import allocate_cli as cli
+    from marine_sim.cli import allocate as cli
 
     parser = argparse.ArgumentParser()
     cli.register(parser.add_subparsers())
@@ -208,7 +208,7 @@ def test_allocate_cli_json():
 @pytest.mark.parametrize("mode, unit", [("thrust", "N"), ("rpm", "rev/min"), ("voltage", "V"),
                                         ("pwm", "us"), ("normalized", "1")])
 def test_allocate_cli_table_in_every_mode(mode, unit):
-    from marine_sim import allocate_cli as cli
+    from marine_sim.cli import allocate as cli
 
     parser = argparse.ArgumentParser()
     cli.register(parser.add_subparsers())
@@ -264,7 +264,7 @@ def test_remus_lift_angle_effective_vs_deflection():
     import copy
 
     from marine_sim.core.simulator import Simulator
-    from marine_sim.vehicle_file import parse_vehicle
+    from marine_sim.vehicle.file import parse_vehicle
 
     base = load_vehicle("remus100")
     raw = copy.deepcopy(base.raw)

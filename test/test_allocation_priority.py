@@ -8,7 +8,7 @@ import pytest
 from marine_sim.actuators import allocate
 from marine_sim.actuators import inverse as inv
 from marine_sim.core.simulator import Simulator
-from marine_sim.vehicle_file import load_vehicle
+from marine_sim.vehicle.file import load_vehicle
 
 RHO = 1025.0
 

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from marine_sim.actuators.allocation import MAX_WRENCH, allocate, check_wrench
-from marine_sim.vehicle_file import load_vehicle
+from marine_sim.vehicle.file import load_vehicle
 
 
 def test_check_wrench_accepts_the_bound_and_refuses_beyond():

@@ -20,7 +20,7 @@ from ardupilot_peer import (ArduPilotPeer, ParseError, RunningLink,  # noqa: E40
 from marine_sim.autopilot import PlantConfig, SimPlant, load_channel_map  # noqa: E402
 from marine_sim.errors import VehicleFileError  # noqa: E402
 from marine_sim.sensors import specific_force_body  # noqa: E402
-from marine_sim.vehicle_file import load_vehicle  # noqa: E402
+from marine_sim.vehicle.file import load_vehicle  # noqa: E402
 
 G = 9.81
 NEUTRAL = [1500] * 8
@@ -221,7 +221,7 @@ def test_cli_serves_ardupilot_for_a_duration(vehicle):
     s.bind(("127.0.0.1", 0))
     port = s.getsockname()[1]
     s.close()
-    proc = subprocess.Popen([sys.executable, "-m", "marine_sim.autopilot.cli", "bluerov2_heavy",
+    proc = subprocess.Popen([sys.executable, "-m", "marine_sim.cli.hil", "bluerov2_heavy",
                              "--autopilot", "ardupilot", "--port", str(port), "--duration",
                              "0.5"], stdout=subprocess.PIPE, text=True)
     try:
@@ -245,7 +245,7 @@ def test_cli_runs_on_the_runner_with_a_seabed_and_ends_at_its_duration(vehicle):
     s.bind(("127.0.0.1", 0))
     port = s.getsockname()[1]
     s.close()
-    proc = subprocess.Popen([sys.executable, "-m", "marine_sim.autopilot.cli", "bluerov2_heavy",
+    proc = subprocess.Popen([sys.executable, "-m", "marine_sim.cli.hil", "bluerov2_heavy",
                              "--autopilot", "ardupilot", "--port", str(port), "--duration", "4",
                              "--seabed", "1.0"], stdout=subprocess.PIPE, text=True)
     try:

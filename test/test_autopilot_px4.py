@@ -19,7 +19,7 @@ from marine_sim.autopilot import PlantConfig, SimPlant, load_channel_map  # noqa
 from marine_sim.autopilot.px4_hil import Px4HilLink  # noqa: E402
 from marine_sim.core.kinematics import rotation_matrix  # noqa: E402
 from marine_sim.sensors import GnssModel, earth_field_ned, ned_to_geodetic  # noqa: E402
-from marine_sim.vehicle_file import load_vehicle  # noqa: E402
+from marine_sim.vehicle.file import load_vehicle  # noqa: E402
 
 RHO, G = 1025.0, 9.81
 

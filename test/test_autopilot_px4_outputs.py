@@ -25,7 +25,7 @@ from marine_sim.autopilot import PlantConfig, SimPlant, load_channel_map  # noqa
 from marine_sim.autopilot.px4_hil import Px4HilLink  # noqa: E402
 from marine_sim.core.dynamics import X_NU  # noqa: E402
 from marine_sim.errors import VehicleFileError  # noqa: E402
-from marine_sim.vehicle_file import load_vehicle  # noqa: E402
+from marine_sim.vehicle.file import load_vehicle  # noqa: E402
 
 TRACE = Path(__file__).parent / "data" / "traces" / "px4_uuv_boot_arm_manual.jsonl.gz"
 
@@ -276,7 +276,7 @@ def test_cli_flies_the_hippocampus_with_px4_and_names_its_map(answers):
     first line), PX4's recorded boot and arming answered, no refusal, ends at --duration."""
     import subprocess
     port = _free_tcp_port()
-    proc = subprocess.Popen([sys.executable, "-m", "marine_sim.cli", "hil", "hippocampus",
+    proc = subprocess.Popen([sys.executable, "-m", "marine_sim.cli.main", "hil", "hippocampus",
                              "--autopilot", "px4", "--port", str(port), "--duration", "2"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
@@ -297,7 +297,7 @@ def test_cli_flies_the_hippocampus_with_px4_and_names_its_map(answers):
 
 def test_cli_without_a_map_for_the_vehicle_says_what_to_do():
     import subprocess
-    r = subprocess.run([sys.executable, "-m", "marine_sim.cli", "hil", "uris", "--autopilot",
+    r = subprocess.run([sys.executable, "-m", "marine_sim.cli.main", "hil", "uris", "--autopilot",
                         "px4", "--port", "0", "--duration", "0.1"], capture_output=True,
                        text=True, timeout=60)
     assert r.returncode == 2

@@ -25,7 +25,7 @@ from px4_peer import Px4Peer  # noqa: E402
 from marine_sim.autopilot import PlantConfig, SimPlant, load_channel_map  # noqa: E402
 from marine_sim.autopilot.px4_hil import Px4HilLink  # noqa: E402
 from marine_sim.errors import VehicleFileError  # noqa: E402
-from marine_sim.vehicle_file import load_vehicle  # noqa: E402
+from marine_sim.vehicle.file import load_vehicle  # noqa: E402
 
 N_MAX, T_LAG = 25.4167, 1.0          # rev/s, s (config/remus100.yaml)
 START = (0.0, 0.0, 5.0)              # well below the surface

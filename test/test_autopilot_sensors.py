@@ -19,8 +19,8 @@ from px4_peer import Px4Peer  # noqa: E402
 from marine_sim.autopilot import PlantConfig, SimPlant, load_channel_map  # noqa: E402
 from marine_sim.autopilot.ardupilot_json import ArduPilotJsonLink  # noqa: E402
 from marine_sim.autopilot.px4_hil import Px4HilLink  # noqa: E402
-from marine_sim.runner import Runner, RunnerConfig  # noqa: E402
-from marine_sim.vehicle_file import load_vehicle  # noqa: E402
+from marine_sim.runtime.runner import Runner, RunnerConfig  # noqa: E402
+from marine_sim.vehicle.file import load_vehicle  # noqa: E402
 
 
 def runner_and_plant(name, every):

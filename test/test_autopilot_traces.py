@@ -16,7 +16,7 @@ import pytest
 
 from marine_sim.autopilot import PlantConfig, SimPlant, load_channel_map
 from marine_sim.autopilot.ardupilot_json import ArduPilotJsonLink
-from marine_sim.vehicle_file import load_vehicle
+from marine_sim.vehicle.file import load_vehicle
 
 TRACE = Path(__file__).parent / "data" / "traces" / "ardusub_boot_arm_manual.jsonl.gz"
 START = (0.0, 0.0, 3.0)

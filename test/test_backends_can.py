@@ -20,12 +20,12 @@ import pytest
 dronecan = pytest.importorskip("dronecan")
 from dronecan import transport  # noqa: E402
 
-from marine_sim.actuation.setpoints import setpoints_for_commands  # noqa: E402
+from marine_sim.runtime.setpoints import setpoints_for_commands  # noqa: E402
 from marine_sim.backends import make_sink  # noqa: E402
 from marine_sim.backends.esc_sim import esc_sim_for_hardware  # noqa: E402
 from marine_sim.backends.hardware import load_hardware  # noqa: E402
 from marine_sim.errors import VehicleFileError  # noqa: E402
-from marine_sim.vehicle_file import config_dir, load_vehicle  # noqa: E402
+from marine_sim.vehicle.file import config_dir, load_vehicle  # noqa: E402
 
 RAW_COMMAND_DTID = 1030
 SLACK = 0.015        # [s] scheduling slack on a loaded 2-core machine

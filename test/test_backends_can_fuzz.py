@@ -17,7 +17,7 @@ pytest.importorskip("dronecan")
 from dronecan import transport  # noqa: E402
 
 import dronecan  # noqa: E402
-from marine_sim.actuation.setpoints import setpoints_for_commands  # noqa: E402
+from marine_sim.runtime.setpoints import setpoints_for_commands  # noqa: E402
 from test_backends_can import Rig, dronecan_hw, expected_wire, vesc_hw  # noqa: E402
 
 N_FRAMES = 10_000

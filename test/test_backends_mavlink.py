@@ -18,17 +18,16 @@ import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mav2
 
 sys.path.insert(0, str(Path(__file__).parent))
-from mavlink_peer import ArduSubPeer, ardusub_manual_control_rc, ardusub_rig_file  # noqa: E402
+from mavlink_peer import ArduSubPeer, ardusub_rig_file  # noqa: E402
 
-from marine_sim.actuation.sink import Setpoints  # noqa: E402
-from marine_sim.actuators import inverse  # noqa: E402
+from marine_sim.runtime.sink import Setpoints  # noqa: E402
 from marine_sim.backends.hardware import (HardwareConfig, MavlinkLink, ThrusterChannel,  # noqa: E402
                                           parse_hardware)
 from marine_sim.backends.mavlink_sink import MavlinkSink  # noqa: E402
 from marine_sim.backends.mavlink_wire import pulses  # noqa: E402
 from marine_sim.backends.shaping import limit_fractions, wire_fractions  # noqa: E402
 from marine_sim.errors import MarineSimError  # noqa: E402
-from marine_sim.vehicle_file import load_vehicle  # noqa: E402
+from marine_sim.vehicle.file import load_vehicle  # noqa: E402
 
 RATE, STALE, LINK = 50.0, 0.2, 0.4
 SLACK = 0.08
@@ -356,7 +355,7 @@ def allocated_setpoints(vehicle, wrench, dof_mask="XYZN"):
     """The setpoints the runner sends for ``wrench`` [N, N m, FRD]: the allocation's thrusts
     through the backward chain (ESC pulses of the T200 model). The default mask asks only for
     the DOF MANUAL_CONTROL has (X, Y, Z, N; ArduSub keeps roll and pitch at trim)."""
-    from marine_sim.actuation.setpoints import setpoints_for_commands
+    from marine_sim.runtime.setpoints import setpoints_for_commands
     from marine_sim.actuators.allocation import allocate
 
     act = vehicle.actuators
@@ -531,7 +530,7 @@ def test_thruster_test_spins_one_thruster_through_ardusub(peer, tmp_path, capsys
     """`marine-sim thruster-test` on a MAVLink file: waits for the heartbeat, arms, puts the
     one pulse on its output (SERVO2 for t2: motor test param1 1, ArduSub's 0-based index),
     checks the read-back and ends with neutral and an acknowledged DISARM."""
-    from marine_sim.cli import main
+    from marine_sim.cli.main import main
 
     path = ardusub_rig_file(tmp_path, peer.port, output)
     t0 = time.monotonic()
@@ -578,7 +577,7 @@ class MisbehavingPeer(ArduSubPeer):
 def test_thruster_test_fails_when_the_autopilot_did_not_do_it(tmp_path, capsys, mode, says):
     """It printed "link up (armed)" and exited 0 while its own read-back disagreed, every motor
     test was refused, or the autopilot was not armed: now exit 1 saying which."""
-    from marine_sim.cli import main
+    from marine_sim.cli.main import main
 
     peer = MisbehavingPeer(mode).start()
     try:
@@ -592,7 +591,7 @@ def test_thruster_test_fails_when_the_autopilot_did_not_do_it(tmp_path, capsys, 
 
 
 def test_thruster_test_without_an_autopilot_is_a_clear_error(tmp_path, capsys):
-    from marine_sim.cli import main
+    from marine_sim.cli.main import main
 
     import socket
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:   # a port nobody answers on

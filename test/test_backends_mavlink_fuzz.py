@@ -22,10 +22,10 @@ from mavlink_peer import ArduSubPeer  # noqa: E402
 from test_backends_mavlink import wait_for  # noqa: E402
 from pymavlink.dialects.v20 import ardupilotmega as mav2  # noqa: E402
 
-from marine_sim.actuation.sink import Setpoints  # noqa: E402
+from marine_sim.runtime.sink import Setpoints  # noqa: E402
 from marine_sim.backends.hardware import HardwareConfig, MavlinkLink, ThrusterChannel  # noqa: E402
 from marine_sim.backends.mavlink_sink import MavlinkSink  # noqa: E402
-from marine_sim.vehicle_file import load_vehicle  # noqa: E402
+from marine_sim.vehicle.file import load_vehicle  # noqa: E402
 
 N_PER_PHASE = 6000
 COMMANDED = [1600, 1400, 1650, 1350, 1550, 1450, 1700, 1300]

@@ -17,11 +17,11 @@ import pytest
 pytest.importorskip("serial")       # python-can's slcan interface needs pyserial
 pytest.importorskip("dronecan")
 
-from marine_sim.actuation.setpoints import setpoints_for_commands  # noqa: E402
+from marine_sim.runtime.setpoints import setpoints_for_commands  # noqa: E402
 from marine_sim.backends.esc_sim import esc_sim_for_hardware  # noqa: E402
 from marine_sim.backends.hardware import load_hardware  # noqa: E402
 from marine_sim.errors import MarineSimError  # noqa: E402
-from marine_sim.vehicle_file import load_vehicle  # noqa: E402
+from marine_sim.vehicle.file import load_vehicle  # noqa: E402
 
 
 BRIDGE = r"""
@@ -99,7 +99,7 @@ def test_thruster_test_subprocess_over_slcan_pty():
     wire = PtyWire()
     bus = can.Bus(interface="slcan", channel=wire.paths[1], bitrate=hw.can.bitrate)
     sim = esc_sim_for_hardware(hw, bus, status_rate=SLCAN_STATUS_RATE).start()
-    cmd = [sys.executable, "-m", "marine_sim.backends.cli", "thruster-test",
+    cmd = [sys.executable, "-m", "marine_sim.cli.hardware", "thruster-test",
            "bluerov2_heavy_dronecan", "--thruster", "t2", "--thrust", "10", "--duration",
            "30", "--arm", "--interface", "slcan", "--channel", wire.paths[0]]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
@@ -140,7 +140,7 @@ def test_thruster_test_subprocess_over_slcan_pty():
 def test_thruster_test_refuses_without_arm(capsys):
     import argparse
 
-    from marine_sim.backends.cli import register
+    from marine_sim.cli.hardware import register
 
     parser = argparse.ArgumentParser()
     register(parser.add_subparsers(dest="command"))
@@ -154,7 +154,7 @@ def test_thruster_test_refuses_a_mixer_output():
     """manual_control goes through ArduSub's mixer, which would spin several thrusters."""
     import argparse
 
-    from marine_sim.backends.cli import register
+    from marine_sim.cli.hardware import register
 
     parser = argparse.ArgumentParser()
     register(parser.add_subparsers(dest="command"))
@@ -168,7 +168,7 @@ def test_hardware_check_lists_escs_and_sends_nothing(capsys):
     import argparse
     import uuid
 
-    from marine_sim.backends.cli import register
+    from marine_sim.cli.hardware import register
 
     hw = load_hardware("bluerov2_heavy_dronecan")
     channel = f"check-{uuid.uuid4().hex}"
@@ -199,7 +199,7 @@ def test_hardware_check_lists_escs_and_sends_nothing(capsys):
 def test_thruster_test_says_when_it_clips(capsys):
     """`--rpm 3000` on the VESC bench file (max_magnitude 0.5 of duty): it printed "cmd 50
     rev/s" and sent about 1966 rpm without a word; now it says which limit clipped."""
-    from marine_sim.backends.cli import clipping, one_thruster_setpoints
+    from marine_sim.cli.hardware import clipping, one_thruster_setpoints
 
     hw = load_hardware("vesc_bench")
     act = load_vehicle(hw.vehicle).actuators

@@ -10,7 +10,7 @@ from marine_sim.core.batch import pack_batch, rk4_steps_batch_params
 from marine_sim.core.dynamics import rk4_steps_batch
 from marine_sim.core.environment import Environment
 from marine_sim.core.simulator import Simulator
-from marine_sim.vehicle_file import load_vehicle, parse_vehicle
+from marine_sim.vehicle.file import load_vehicle, parse_vehicle
 
 
 def variants(name, n):

@@ -7,14 +7,14 @@ import numpy as np
 import pytest
 from scipy.linalg import expm
 
-from marine_sim.benchmark import baseline_derivative
+from marine_sim.core.reference import reference_derivative
 from marine_sim.core.dynamics import WORK_SHAPE, derivative
 from marine_sim.core.environment import Environment, GaussMarkovCurrent
 from marine_sim.core.kinematics import (euler_to_quaternion, quaternion_to_euler,
                                         rotation_matrix, skew, transformation_matrix)
 from marine_sim.core.simulator import Simulator
 from marine_sim.errors import NonFiniteStateError
-from marine_sim.vehicle_file import load_vehicle
+from marine_sim.vehicle.file import load_vehicle
 from vehicle_factory import make_vehicle
 
 URIS_MASS_SURGE = 30.0 + 5.2112
@@ -171,7 +171,7 @@ def test_compiled_derivative_matches_textbook_numpy_model(name):
         xdot = np.empty_like(x)
         derivative(x, sim.input_vector, *sim.kernel_args,
                    xdot, np.empty(WORK_SHAPE))
-        expected = baseline_derivative(veh.hull, np.concatenate([eta, nu]), tau)
+        expected = reference_derivative(veh.hull, np.concatenate([eta, nu]), tau)
         np.testing.assert_allclose(xdot[7:13], expected[6:], rtol=1e-9, atol=1e-9)
         np.testing.assert_allclose(xdot[0:3], expected[:3], rtol=1e-9, atol=1e-12)
 

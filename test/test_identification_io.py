@@ -84,8 +84,8 @@ def test_mcap_reader_converts_frames_and_thrusts(tmp_path):
 
 
 def test_cli_json_keys_and_write_vehicle(tmp_path, capsys):
-    from marine_sim.cli import main
-    from marine_sim.vehicle_file import load_vehicle
+    from marine_sim.cli.main import main
+    from marine_sim.vehicle.file import load_vehicle
 
     t, tau, nu = _exact()
     rng = np.random.default_rng(0)

@@ -29,7 +29,7 @@ from marine_sim.core.simulator import Simulator
 from marine_sim.identification import IdentificationError, identify, make_experiment
 from marine_sim.identification.data import dof_index
 from marine_sim.identification.vehicle_writer import rigid_term
-from marine_sim.vehicle_file import load_vehicle, parse_vehicle
+from marine_sim.vehicle.file import load_vehicle, parse_vehicle
 
 DT, T = 0.01, 40.0
 

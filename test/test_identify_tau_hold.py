@@ -6,7 +6,7 @@ import json
 import numpy as np
 import pytest
 
-from marine_sim.cli import main
+from marine_sim.cli.main import main
 from marine_sim.identification.data import make_experiment, write_csv
 from marine_sim.identification.models import detect_tau_hold
 

@@ -1,8 +1,8 @@
 """The import graph reads bottom-up in layers: no cycle between the packages and top-level
 modules of marine_sim (imports inside functions included), and nothing outside ros/ imports
-it. Layers (README "Layout"): errors/schema/jit -> actuators -> core -> sensors, frames,
-vehicle_file, actuation -> pacing, runner -> adapters (ros, cli, identification, backends,
-autopilot, campaign, ...)."""
+it. Layers (README "Layout"): errors/schema/jit/plotting -> actuators -> core -> sensors,
+frames, vehicle -> runtime -> adapters (ros, identification, backends, autopilot, campaign)
+-> cli."""
 import ast
 from pathlib import Path
 
@@ -11,13 +11,13 @@ import marine_sim
 PACKAGE = Path(marine_sim.__file__).parent
 
 LAYERS = [
-    {"errors", "schema", "jit", "cli_types", "plotting"},
+    {"errors", "schema", "jit", "plotting"},
     {"actuators"},
     {"core"},
-    {"sensors", "frames", "vehicle_file", "actuation"},
-    {"pacing", "runner", "robot_description"},
-    {"ros", "cli", "allocate_cli", "identification", "backends", "autopilot", "benchmark",
-     "campaign"},
+    {"sensors", "frames", "vehicle"},
+    {"runtime"},
+    {"ros", "identification", "backends", "autopilot", "campaign"},
+    {"cli"},
 ]
 
 

@@ -18,7 +18,7 @@ from marine_sim.sensors import (ALTIMETER_FIELDS, DVL_FIELDS, GNSS_FIELDS, MAG_F
                                 tilt_compensated_heading)
 from marine_sim.sensors.geodesy import (WGS84_A, WGS84_B, geodetic_to_ecef, meridian_radius,
                                         prime_vertical_radius)
-from marine_sim.vehicle_file import load_vehicle
+from marine_sim.vehicle.file import load_vehicle
 
 LEVEL = np.array([1.0, 0.0, 0.0, 0.0])
 DOWN = Mount(quaternion=euler_to_quaternion(0.0, -math.pi / 2, 0.0))   # sensor x -> body z

@@ -79,8 +79,8 @@ def test_no_slew_limit_and_no_time_between_cycles_is_not_nan():
 
 def test_seabed_slope_and_friction_reach_the_simulator():
     from marine_sim.core.seabed import Seabed
-    from marine_sim.runner import Runner
-    from marine_sim.vehicle_file import load_vehicle
+    from marine_sim.runtime.runner import Runner
+    from marine_sim.vehicle.file import load_vehicle
 
     cfg = P.validate({"seabed_depth": 20.0, "seabed_slope": [0.1, -0.05],
                       "seabed_friction": 0.5})
@@ -102,7 +102,7 @@ def test_every_runner_setting_is_the_parameter_of_its_name():
     a changed parameter arrives changed (none is left at RunnerConfig's default)."""
     from dataclasses import fields
 
-    from marine_sim.runner import RunnerConfig
+    from marine_sim.runtime.runner import RunnerConfig
 
     changed = {"rate": 400.0, "integration_step": 0.00125, "command_mode": "rpm",
                "command_timeout": 0.25, "real_time_factor": 2.0, "lockstep": True,

@@ -16,7 +16,7 @@ import pvs_reference as ref
 from marine_sim.core.environment import Environment
 from marine_sim.core.simulator import Simulator
 from marine_sim.errors import VehicleFileError
-from marine_sim.vehicle_file import load_vehicle, parse_vehicle
+from marine_sim.vehicle.file import load_vehicle, parse_vehicle
 
 H, T_END, EVERY = 0.02, 200.0, 50          # PVS's sample time; 200 s; compare once a second
 ALL_ON = {"fin_lift_from_deflection": True, "fin_flow_at_origin": True,

@@ -14,7 +14,7 @@ import pytest
 
 from marine_sim.actuators import inverse
 from marine_sim.core.simulator import Simulator
-from marine_sim.vehicle_file import load_vehicle
+from marine_sim.vehicle.file import load_vehicle
 
 ROOT = Path(__file__).resolve().parents[1]
 RHO = 1025.0

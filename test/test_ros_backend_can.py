@@ -18,10 +18,10 @@ from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from std_msgs.msg import Float64MultiArray  # noqa: E402
 from std_srvs.srv import SetBool  # noqa: E402
 
-from marine_sim.actuation.setpoints import setpoints_for_commands  # noqa: E402
+from marine_sim.runtime.setpoints import setpoints_for_commands  # noqa: E402
 from marine_sim.backends.esc_sim import esc_sim_for_hardware  # noqa: E402
 from marine_sim.backends.hardware import load_hardware  # noqa: E402
-from marine_sim.vehicle_file import load_vehicle  # noqa: E402
+from marine_sim.vehicle.file import load_vehicle  # noqa: E402
 from test_backends_slcan import SLCAN_STATUS_RATE, PtyWire  # noqa: E402
 from test_ros_tools import TIME_FACTOR, SimProcess, wait_for  # noqa: E402
 

@@ -73,9 +73,9 @@ def test_node_sends_cmd_wrench_through_ardusubs_mixer(ros, tmp_path):
     put out the allocation's pulses: 30 N of surge gives the horizontals at least 0.9 of the
     bollard allocation's pulses (not the ~1/4 of a stick scaling that ignored the pilot gain);
     neutral sticks once the command is stale."""
-    from marine_sim.actuation.setpoints import setpoints_for_commands
+    from marine_sim.runtime.setpoints import setpoints_for_commands
     from marine_sim.actuators.allocation import allocate
-    from marine_sim.vehicle_file import load_vehicle
+    from marine_sim.vehicle.file import load_vehicle
 
     act = load_vehicle("bluerov2_heavy").actuators
     surge = 30.0

@@ -1,6 +1,6 @@
 """Lockstep you can trust: two identical lockstep runs record bit-identical /odom.
 
-The rule under test (marine_sim.runner): the simulator waits for the controller before time
+The rule under test (marine_sim.runtime.runner): the simulator waits for the controller before time
 starts; a period ends only when the controller's reply for it has arrived (every topic of
 `lockstep_inputs`, or any one; cmd_wrench stamped with the period's sim time); commands are
 taken in only at that release, so surplus messages never buy steps.
@@ -59,7 +59,7 @@ class EightMessageController:
     def __init__(self, node):
         from marine_sim.actuators import allocate
         from marine_sim.frames import frame_set, quaternion_to_euler
-        from marine_sim.vehicle_file import load_vehicle
+        from marine_sim.vehicle.file import load_vehicle
 
         self.act = load_vehicle("bluerov2_heavy").actuators
         self.allocate, self.q2e, self.fs = allocate, quaternion_to_euler, frame_set("enu")

@@ -6,13 +6,13 @@ import time
 import numpy as np
 import pytest
 
-from marine_sim.actuation.sink import SimSink, ThrusterReport
-from marine_sim.actuation.commands import (CommandBuffer, check_command, neutral_command,
+from marine_sim.runtime.sink import SimSink, ThrusterReport
+from marine_sim.runtime.commands import (CommandBuffer, check_command, neutral_command,
                                            saturated_thrusters, thruster_limits)
 from marine_sim.core.restoring import rest_depth
-from marine_sim.pacing import LockstepGate
-from marine_sim.runner import Runner, RunnerConfig
-from marine_sim.vehicle_file import load_vehicle, shipped_vehicles
+from marine_sim.runtime.pacing import LockstepGate
+from marine_sim.runtime.runner import Runner, RunnerConfig
+from marine_sim.vehicle.file import load_vehicle, shipped_vehicles
 
 G, RHO = 9.81, 1025.0
 
@@ -134,7 +134,7 @@ def test_a_simulator_behind_the_clock_still_sends_neutral_on_time():
 def test_setpoints_hold_the_speed_their_command_settles_to(mode, commands):
     """Every form of one setpoint is the same steady state: the voltage and the ESC pulse, fed
     forward, settle to the setpoint's speed, which gives its thrust; at 0.5 m/s advance too."""
-    from marine_sim.actuation.setpoints import setpoints_for_commands
+    from marine_sim.runtime.setpoints import setpoints_for_commands
     from marine_sim.actuators import inverse
 
     act = load_vehicle("bluerov2_heavy").actuators

@@ -7,7 +7,7 @@ import pytest
 from marine_sim.core.kinematics import euler_to_quaternion, quaternion_to_euler, rotation_matrix
 from marine_sim.core.seabed import Seabed, seabed_contact
 from marine_sim.core.simulator import Simulator
-from marine_sim.vehicle_file import load_vehicle
+from marine_sim.vehicle.file import load_vehicle
 
 LEVEL = np.array([1.0, 0.0, 0.0, 0.0])
 

@@ -15,7 +15,7 @@ from marine_sim.sensors.dvl import DvlSample
 from marine_sim.sensors.gnss import GnssSample
 from marine_sim.sensors.magnetometer import MagSample
 from marine_sim.sensors.suite import SensorSuite
-from marine_sim.vehicle_file import load_vehicle
+from marine_sim.vehicle.file import load_vehicle
 
 SEABED_DEPTH = 10.0
 ALL_SENSORS = frozenset({"imu", "depth", "odometry", "dvl", "altimeter", "gnss", "magnetometer"})

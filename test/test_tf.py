@@ -16,8 +16,8 @@ import numpy as np
 import pytest
 
 from marine_sim.frames import frame_set
-from marine_sim.robot_description import urdf_for_vehicle
-from marine_sim.vehicle_file import load_vehicle, shipped_vehicles
+from marine_sim.vehicle.urdf import urdf_for_vehicle
+from marine_sim.vehicle.file import load_vehicle, shipped_vehicles
 from vehicle_factory import make_vehicle
 
 FLU = np.array([1.0, -1.0, -1.0])  # FRD -> FLU component signs

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from marine_sim.errors import VehicleFileError
-from marine_sim.vehicle_file import load_vehicle, shipped_vehicles
+from marine_sim.vehicle.file import load_vehicle, shipped_vehicles
 from vehicle_factory import write_vehicle
 
 

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import yaml
 
-from marine_sim.vehicle_file import load_vehicle
+from marine_sim.vehicle.file import load_vehicle
 
 BASE = {
     "name": "testhull",

@@ -43,7 +43,7 @@ import yaml
 
 from marine_sim import schema
 from marine_sim.errors import VehicleFileError
-from marine_sim.vehicle_file import config_dir
+from marine_sim.vehicle.file import config_dir
 
 AUTOPILOTS = ("ardupilot", "px4")
 _CHANNEL_KEY = {"ardupilot": "channel", "px4": "control"}

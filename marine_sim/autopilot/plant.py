@@ -13,7 +13,7 @@ when it has no runner), so each sensor is modelled once, with one noise stream:
 * ``pressure_pa()``, ``magnetic_field_gauss()``, ``gnss_sample()``, ``t``, ``state`` (the
   core VehicleState);
 * ``taken``: {sensor: sample} drawn since the last step, for
-  :meth:`marine_sim.runner.Runner.follow` to publish the very samples the autopilot got.
+  :meth:`marine_sim.runtime.runner.Runner.follow` to publish the very samples the autopilot got.
 
 The IMU is the suite's :class:`~marine_sim.sensors.imu.ImuModel`, re-discretised for the
 autopilot's frame (``set_sample_period``) with a noise floor (``noise_floor``, per-sample std:
@@ -38,7 +38,7 @@ from marine_sim.core.kinematics import quaternion_to_euler, rotation_matrix
 from marine_sim.core.simulator import Simulator
 from marine_sim.sensors import GAUSS_PER_TESLA, GnssModel, MagnetometerModel
 from marine_sim.sensors.suite import SensorSuite, nav_rngs
-from marine_sim.vehicle_file import load_vehicle
+from marine_sim.vehicle.file import load_vehicle
 
 
 @dataclass(frozen=True)

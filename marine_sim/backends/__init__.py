@@ -11,7 +11,7 @@ from marine_sim.errors import MarineSimError
 
 
 def make_sink(hw, vehicle):
-    """The :class:`~marine_sim.actuation.sink.OutputSink` for ``hw`` (a HardwareConfig) and
+    """The :class:`~marine_sim.runtime.sink.OutputSink` for ``hw`` (a HardwareConfig) and
     ``vehicle`` (the loaded Vehicle it names). Not opened, not armed."""
     if vehicle.name != hw.vehicle and str(vehicle.source) != hw.vehicle_path:
         names = set(vehicle.actuators.thruster_names)

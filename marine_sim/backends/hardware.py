@@ -16,7 +16,7 @@ from typing import Any
 
 from marine_sim import schema
 from marine_sim.errors import VehicleFileError
-from marine_sim.vehicle_file import config_dir
+from marine_sim.vehicle.file import config_dir
 
 COMMAND_FORMS = ("raw", "duty", "rpm", "current", "pwm")
 
@@ -196,7 +196,7 @@ def parse_hardware(raw: Any, source: str, base_dir: Path | None = None) -> Hardw
 
 
 def _load_vehicle(ref: str, source: str, base_dir: Path | None):
-    from marine_sim.vehicle_file import load_vehicle
+    from marine_sim.vehicle.file import load_vehicle
 
     candidate = Path(ref).expanduser()
     if base_dir is not None and not candidate.is_absolute() and (os.sep in ref or

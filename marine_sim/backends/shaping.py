@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from marine_sim.actuation.sink import Setpoints
+from marine_sim.runtime.sink import Setpoints
 
 NEUTRAL_US, FULL_SCALE_US = 1500.0, 400.0   # ESC pulse law 1500 + 400 u (ArduSub, T200 ESCs)
 

@@ -20,7 +20,7 @@ neutral) on it, its periodic frames, and read what comes back. Everything else i
 * **per-thruster shaping in one unit**, the fraction of full scale: sign flip for
   ``reversed``, ``max_magnitude``, ``max_slew`` [full scale / s].
 * **reports**: each thruster's speed, current, voltage and temperature is checked against the
-  thruster's and supply's limits (:func:`~marine_sim.actuation.sink.plausible_report`); an
+  thruster's and supply's limits (:func:`~marine_sim.runtime.sink.plausible_report`); an
   implausible value is dropped (NaN), counted and never shown as truth.
 * **one set of health keys** for ``/diagnostics`` (``HEALTH_KEYS`` plus the counters and
   whatever the adapter adds).
@@ -39,7 +39,7 @@ from collections import Counter
 
 import numpy as np
 
-from marine_sim.actuation.sink import (OutputSink, ReportLimits, Setpoints, ThrusterReport,
+from marine_sim.runtime.sink import (OutputSink, ReportLimits, Setpoints, ThrusterReport,
                                        plausible_report)
 from marine_sim.backends.shaping import describe, limit_fractions, wire_fractions
 

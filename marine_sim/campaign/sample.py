@@ -72,7 +72,7 @@ def build(spec: CampaignSpec, values: dict):
     """(Vehicle, Environment, initial 12-vector) of one sample's drawn values."""
     from marine_sim.core.environment import Environment
     from marine_sim.core.restoring import rest_depth
-    from marine_sim.vehicle_file import parse_vehicle
+    from marine_sim.vehicle.file import parse_vehicle
 
     raw = copy.deepcopy(spec.vehicle_raw)
     env_kw = {"current_ned": [0.0] * 3, "disturbance_ned": [0.0] * 6}

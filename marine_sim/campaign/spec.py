@@ -198,7 +198,7 @@ def assign(raw: Any, parts: list, value: float) -> None:
 def _vehicle(value: Any, source: str, base: Path):
     from marine_sim.errors import VehicleFileError
     from marine_sim.schema import load_yaml
-    from marine_sim.vehicle_file import load_vehicle, resolve_vehicle_path
+    from marine_sim.vehicle.file import load_vehicle, resolve_vehicle_path
 
     if not isinstance(value, str) or not value:
         raise SpecError(source, "vehicle", f"must be a vehicle name or file, got {value!r}")
@@ -292,7 +292,7 @@ def _identified(item: Any, where: str, vehicle_raw: dict, source: str, base: Pat
     mass_eff is m_eff = M_RB,ii + M_A,ii, so the drawn added mass is m_eff - M_RB,ii. Default
     terms: those the identification found significant (gamma, alpha, beta)."""
     from marine_sim.errors import VehicleFileError
-    from marine_sim.vehicle_file import parse_vehicle
+    from marine_sim.vehicle.file import parse_vehicle
 
     cfg = check_mapping(item, where, source, required=("file", "dof"),
                          optional=("method", "terms"))

@@ -3,7 +3,7 @@
 The copy is made by targeted text edits of the `added_mass:` and `damping: linear:/quadratic:`
 flow lists (``[a, b, c, d, e, f]`` on one line), so every comment and all other formatting of
 the file are kept; a header comment records what was changed and from which log. The result is
-re-loaded with :func:`marine_sim.vehicle_file.load_vehicle` and checked. Files whose entries are
+re-loaded with :func:`marine_sim.vehicle.file.load_vehicle` and checked. Files whose entries are
 not one-line 6-vectors (a 6x6 matrix, a block list) fall back to a full YAML rewrite, which
 loses the comments (the returned notes say so).
 """
@@ -106,7 +106,7 @@ def write_vehicle(vehicle_in, out_path, dof: str, physical: dict, physical_std: 
     ``terms`` picks which damping entries are written (a dropped/insignificant term can be left
     as it is). Returns notes (clipping, comment loss).
     """
-    from marine_sim.vehicle_file import load_vehicle
+    from marine_sim.vehicle.file import load_vehicle
 
     i = dof_index(dof)
     veh = load_vehicle(vehicle_in)

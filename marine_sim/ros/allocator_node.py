@@ -1,7 +1,7 @@
 """The ``allocator`` node: cmd_wrench (geometry_msgs/WrenchStamped) -> thrusters/cmd (+ fins/cmd).
 
 Uses the same vehicle file and the same allocation (:func:`marine_sim.actuators.allocate`,
-via :class:`marine_sim.actuation.wrench.WrenchAllocator`) as the simulator's built-in cmd_wrench
+via :class:`marine_sim.runtime.wrench.WrenchAllocator`) as the simulator's built-in cmd_wrench
 path, so a controller can sit in front of this node and drive the simulator or a real vehicle.
 The wrench's frame is resolved by :mod:`marine_sim.frames` ('' = the convention's body
 frame, base_link = FLU, base_link_frd = FRD).  The surge speed used for the propellers' advance
@@ -54,9 +54,9 @@ class AllocatorNode:
         from rclpy.qos import QoSProfile, ReliabilityPolicy
         from std_msgs.msg import Float64, Float64MultiArray
 
-        from marine_sim.actuation.wrench import WrenchAllocator
+        from marine_sim.runtime.wrench import WrenchAllocator
         from marine_sim.frames import frame_prefix_for, frame_set
-        from marine_sim.vehicle_file import load_vehicle
+        from marine_sim.vehicle.file import load_vehicle
 
         self.node = rclpy.create_node("allocator", context=context)
         node = self.node

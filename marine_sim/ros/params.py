@@ -7,7 +7,7 @@ parameter and how to fix it.  The validation is ROS-free so it is tested without
 
 The table is the one source: :class:`NodeConfig` has one field per entry of
 :func:`core_specs` (generated from it) plus what :func:`validate` derives, and
-:func:`runner_config` fills every :class:`~marine_sim.runner.RunnerConfig` field of the same
+:func:`runner_config` fills every :class:`~marine_sim.runtime.runner.RunnerConfig` field of the same
 name from it; docs/reference.md is generated from it (``python -m marine_sim.ros.reference``).
 
 Integers are accepted where a float is expected (``-p rate:=500``), since users type them.
@@ -384,7 +384,7 @@ def runner_config(cfg: NodeConfig):
     RunnerConfig field is the NodeConfig field of the same name except the few below, whose
     units or "off" values differ (a RunnerConfig field the node lacks is an AttributeError
     here, not a silent default)."""
-    from marine_sim.runner import RunnerConfig
+    from marine_sim.runtime.runner import RunnerConfig
 
     events = dict(cfg.sensor_every)
     events["diagnostics"] = cfg.diagnostics_every

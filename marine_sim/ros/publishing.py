@@ -1,6 +1,6 @@
 """The simulator node's outputs: one runner hook that packs and publishes the due topics.
 
-At each runner :class:`~marine_sim.runner.Tick` it publishes /clock, odom + thrusters/state
+At each runner :class:`~marine_sim.runtime.runner.Tick` it publishes /clock, odom + thrusters/state
 (+ fins/state), imu/data, pressure + depth and /diagnostics as they are due, and writes each to
 the MCAP recorder (except the repeated t = 0 outputs of a lockstep start).
 """

@@ -6,7 +6,7 @@ Sources: the simulator's parameters (:func:`marine_sim.ros.params.core_specs`), 
 settings (:data:`marine_sim.sensors.config.SENSOR_FIELDS`, each both a vehicle-file key and a
 node parameter), the allocator's parameters (:data:`marine_sim.ros.allocator_node.SPECS`), the
 command modes (:data:`marine_sim.actuators.modes.COMMAND_MODES`) and the vehicle-file key
-tables of :mod:`marine_sim.vehicle_file` and :mod:`marine_sim.actuators.parse`.  ROS-free.
+tables of :mod:`marine_sim.vehicle.file` and :mod:`marine_sim.actuators.parse`.  ROS-free.
 """
 from __future__ import annotations
 
@@ -127,7 +127,7 @@ def _keys(keys: Iterable[str]) -> str:
 
 def vehicle_file_keys() -> list[str]:
     from marine_sim.actuators import parse as A
-    from marine_sim.vehicle_file import PVS_HULL_SWITCHES, PVS_PART_SWITCHES, TOP_LEVEL_KEYS
+    from marine_sim.vehicle.file import PVS_HULL_SWITCHES, PVS_PART_SWITCHES, TOP_LEVEL_KEYS
 
     out = ["## Vehicle-file keys", "",
            "From the key tables the parsers check against (an unknown key is refused with the "
@@ -142,7 +142,7 @@ def vehicle_file_keys() -> list[str]:
     out += [f"  * `limits`: {_keys(A.LIMIT_KEYS)}",
             f"  * `esc`: {_keys(A.ESC_KEYS)}",
             f"* `fins[]`: {_keys(A.FIN_KEYS)}",
-            f"* `sensors`: see *Sensor settings*",
+            "* `sensors`: see *Sensor settings*",
             "* `pvs_compatibility` switches (true/false): "
             + _keys([*PVS_HULL_SWITCHES, *PVS_PART_SWITCHES])
             + "; the actuator ones set, on every part: "

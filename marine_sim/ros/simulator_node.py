@@ -1,4 +1,4 @@
-"""The ``simulator`` node: ROS I/O over the ROS-free :class:`~marine_sim.runner.Runner`.
+"""The ``simulator`` node: ROS I/O over the ROS-free :class:`~marine_sim.runtime.runner.Runner`.
 
 Run ``simulator --ros-args -p vehicle:=uris -r __ns:=/uris`` (console script) or
 ``ros2 run marine_sim simulator``.  All names are relative, so a namespace applies.
@@ -7,7 +7,7 @@ Threads: an rclpy executor spins the subscriptions, services and the graph check
 background thread; the runner's physics loop runs in the main thread.  Callbacks only convert
 messages and hand them to the runner, which validates them (a problem gets a throttled warning
 naming the topic; the previous valid command stays until it times out) and applies them at a
-step boundary.  Pacing, lockstep (the rule is in :mod:`marine_sim.runner`), sensors and the
+step boundary.  Pacing, lockstep (the rule is in :mod:`marine_sim.runtime.runner`), sensors and the
 command timeout are the runner's.
 """
 from __future__ import annotations
@@ -46,10 +46,10 @@ class SimulatorNode:
         from marine_sim.frames import frame_prefix_for, frame_set
         from marine_sim.ros import links
         from marine_sim.ros import params as P
-        from marine_sim.ros.inputs import CommandInputs
+        from marine_sim.ros.subscriptions import CommandSubscriptions
         from marine_sim.ros.publishing import Publishers
-        from marine_sim.runner import Runner
-        from marine_sim.vehicle_file import load_vehicle
+        from marine_sim.runtime.runner import Runner
+        from marine_sim.vehicle.file import load_vehicle
 
         node = self.node
         specs = P.core_specs()
@@ -86,7 +86,7 @@ class SimulatorNode:
                                   cfg.publish_clock, self.recorder, cfg.backend, self.tf)
         self.outputs.autopilot = self.link
         self.runner.add_hook(self.outputs)
-        self.inputs = CommandInputs(node, self.runner, self.frames, cfg, veh, self.recorder)
+        self.inputs = CommandSubscriptions(node, self.runner, self.frames, cfg, veh, self.recorder)
         self.srv = [node.create_service(Trigger, "reset", self._on_reset),
                     node.create_service(SetBool, "pause", self._on_pause)]
         if cfg.backend != "sim":

@@ -4,10 +4,10 @@
   for ned, with the frame prefix), one ``tf2_msgs/TFMessage`` per odometry sample, from the
   same state as ``odom``.
 * ``/tf_static`` (reliable, transient local, depth 1, as tf2's StaticTransformBroadcaster):
-  body -> every mounted part of ``marine_sim.robot_description.mounted_parts`` (sensors at
+  body -> every mounted part of ``marine_sim.vehicle.urdf.mounted_parts`` (sensors at
   their vehicle-file mounting, thrusters with x along the thrust, fins), all in one message.
 * ``robot_description`` (std_msgs/String, reliable, transient local, depth 1, as
-  robot_state_publisher): the URDF of :func:`marine_sim.robot_description.urdf_for_vehicle`.
+  robot_state_publisher): the URDF of :func:`marine_sim.vehicle.urdf.urdf_for_vehicle`.
 
 ``tf2_msgs`` is not among the PyPI ROS 2 wheels: ``tools/build_ros_messages.sh`` builds it into
 the venv; a ROS 2 install has its own.  :func:`available` tells whether it imports; without it
@@ -18,7 +18,7 @@ Frame conversions are ``marine_sim.frames``' (through the FrameSet and robot_des
 from __future__ import annotations
 
 from marine_sim.frames import FrameSet
-from marine_sim.robot_description import (mount_quat_out, mounted_parts, part_frame_id,
+from marine_sim.vehicle.urdf import (mount_quat_out, mounted_parts, part_frame_id,
                                           urdf_for_vehicle)
 from marine_sim.ros.messages import stamp
 

@@ -12,7 +12,7 @@ from sitl_tools import Gcs
 
 from marine_sim.autopilot import PlantConfig, SimPlant, load_channel_map
 from marine_sim.autopilot.ardupilot_json import ArduPilotJsonLink
-from marine_sim.vehicle_file import load_vehicle
+from marine_sim.vehicle.file import load_vehicle
 
 MANUAL, STABILIZE, ALT_HOLD = 19, 0, 2
 FRAME_RATE = 1200                    # ArduSub SITL's SIM_RATE_HZ default

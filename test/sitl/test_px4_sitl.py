@@ -15,7 +15,7 @@ from sitl_tools import Gcs
 from marine_sim.autopilot import PlantConfig, SimPlant, load_channel_map
 from marine_sim.autopilot.px4_hil import Px4HilLink
 from marine_sim.core.dynamics import X_NU
-from marine_sim.vehicle_file import load_vehicle
+from marine_sim.vehicle.file import load_vehicle
 
 START = (0.0, 0.0, 3.0)
 MAV_PARAM_TYPE_INT32 = 6

@@ -20,11 +20,11 @@ import pytest
 
 pytest.importorskip("pymavlink")
 
-from marine_sim.actuation.setpoints import setpoints_for_commands  # noqa: E402
+from marine_sim.runtime.setpoints import setpoints_for_commands  # noqa: E402
 from marine_sim.actuators.allocation import allocate  # noqa: E402
 from marine_sim.backends.hardware import parse_hardware  # noqa: E402
 from marine_sim.backends.mavlink_sink import MavlinkSink  # noqa: E402
-from marine_sim.vehicle_file import load_vehicle  # noqa: E402
+from marine_sim.vehicle.file import load_vehicle  # noqa: E402
 
 
 class StillPhysics(threading.Thread):

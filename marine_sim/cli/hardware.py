@@ -1,7 +1,7 @@
 """Bench commands for real thrusters: ``thruster-test`` and ``hardware-check``.
 
 ``register(sub)`` adds both to an argparse sub-parser set (``marine-sim`` hooks it in);
-``python -m marine_sim.backends.cli ...`` runs them without the main CLI.
+``python -m marine_sim.cli.hardware ...`` runs them without the main CLI.
 
 * ``thruster-test HARDWARE --thruster NAME (--thrust N | --rpm R | --pwm P) --duration S
   --arm``: spins one thruster through the backward chain (``setpoints_for_commands``), says
@@ -63,7 +63,7 @@ def _link_options(p) -> None:
 
 def _load(args):
     from marine_sim.backends.hardware import load_hardware
-    from marine_sim.vehicle_file import load_vehicle
+    from marine_sim.vehicle.file import load_vehicle
 
     hw = load_hardware(args.hardware)
     if hw.backend == "can":
@@ -78,7 +78,7 @@ def _load(args):
 def one_thruster_setpoints(act, index: int, mode: str, value: float):
     """Setpoints with thruster ``index`` at ``value`` (unit of ``mode``) through the backward
     chain, every other thruster at neutral."""
-    from marine_sim.actuation.setpoints import neutral_setpoints, setpoints_for_commands
+    from marine_sim.runtime.setpoints import neutral_setpoints, setpoints_for_commands
     from marine_sim.actuators import inverse
 
     commands = [inverse.esc_neutral(act, i) if mode == "pwm" else 0.0
@@ -357,7 +357,7 @@ def _where(hw) -> str:
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m marine_sim.backends.cli")
+    parser = argparse.ArgumentParser(prog="python -m marine_sim.cli.hardware")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
     register(sub)

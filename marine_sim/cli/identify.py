@@ -119,7 +119,7 @@ def run(args) -> int:
         raise IdentificationError("--write-vehicle needs --vehicle IN (the file to copy)")
     vehicle = None
     if args.vehicle:
-        from marine_sim.vehicle_file import load_vehicle
+        from marine_sim.vehicle.file import load_vehicle
 
         vehicle = load_vehicle(args.vehicle)
     exps = [load_log(path, args.dof, vehicle=vehicle) for path in args.logs]

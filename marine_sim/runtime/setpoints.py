@@ -1,4 +1,4 @@
-"""Thruster commands (any command mode) -> :class:`~marine_sim.actuation.sink.Setpoints`.
+"""Thruster commands (any command mode) -> :class:`~marine_sim.runtime.sink.Setpoints`.
 
 The backward chain the sinks put on the wire: the command settles to a steady propeller speed
 n at the thruster's advance speed Va (the forward steady state of the same actuator
@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 
-from marine_sim.actuation.sink import Setpoints
+from marine_sim.runtime.sink import Setpoints
 from marine_sim.actuators import inverse
 
 # A steady speed below this fraction of the limit (0.04 rpm on a T200; thrust ~1e-10 of full)

@@ -18,7 +18,6 @@ in this process.
 from __future__ import annotations
 
 import dataclasses
-import math
 import time
 
 import numpy as np
@@ -26,73 +25,15 @@ import numpy as np
 from marine_sim.actuators import ActuatorSet
 from marine_sim.jit import JIT_ENABLED
 from marine_sim.core.dynamics import X_NU, rk4_steps, rk4_steps_batch
+from marine_sim.core.reference import reference_rk4_step
 from marine_sim.core.simulator import Simulator
-from marine_sim.vehicle_file import load_vehicle, shipped_vehicles
-
-
-def _skew(a):
-    return np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
-
-
-def _coriolis_matrix(m, nu):
-    a1 = m[:3, :3] @ nu[:3] + m[:3, 3:] @ nu[3:]
-    a2 = m[3:, :3] @ nu[:3] + m[3:, 3:] @ nu[3:]
-    c = np.zeros((6, 6))
-    c[:3, 3:] = -_skew(a1)
-    c[3:, :3] = -_skew(a1)
-    c[3:, 3:] = -_skew(a2)
-    return c
-
-
-def _rotation(phi, theta, psi):
-    cf, sf, ct, st, cp, sp = (math.cos(phi), math.sin(phi), math.cos(theta), math.sin(theta),
-                              math.cos(psi), math.sin(psi))
-    return np.array([[cp * ct, -sp * cf + cp * st * sf, sp * sf + cp * cf * st],
-                     [sp * ct, cp * cf + sf * st * sp, -cp * sf + st * sp * cf],
-                     [-st, ct * sf, ct * cf]])
-
-
-def baseline_derivative(hull, x, tau, gravity=9.81, rho=1025.0):
-    """Textbook numpy f(x, tau) for a submerged hull with no optional terms and no current.
-
-    x = [x, y, z, roll, pitch, yaw, u, v, w, p, q, r] (Euler angles, NED/FRD). Hull terms only:
-    M_RB + M_A, C_RB(nu) + C_A(nu) (no zeroed entries), D_l + D_q |nu| (no speed schedule),
-    submerged restoring (no free surface); no cross-flow, lift/drag or actuators.
-    """
-    eta, nu = x[:6], x[6:]
-    m, r_g, i_g = hull.mass, hull.center_of_gravity, hull.inertia
-    s = _skew(r_g)
-    m_rb = np.block([[m * np.eye(3), -m * s], [m * s, i_g - m * s @ s]])
-    m_total = m_rb + hull.added_mass
-    c = _coriolis_matrix(m_rb, nu) + _coriolis_matrix(hull.added_mass, nu)
-    d = hull.linear_damping + hull.quadratic_damping @ np.diag(np.abs(nu))
-    w, b = hull.weight_and_buoyancy(gravity, rho)
-    r = _rotation(*eta[3:])
-    f_g = r.T @ np.array([0.0, 0.0, w])
-    f_b = r.T @ np.array([0.0, 0.0, -b])
-    g = -np.concatenate([f_g + f_b, np.cross(r_g, f_g) + np.cross(hull.center_of_buoyancy, f_b)])
-    nu_dot = np.linalg.solve(m_total, tau - c @ nu - d @ nu - g)
-    phi, theta = eta[3], eta[4]
-    t = np.array([[1.0, math.sin(phi) * math.tan(theta), math.cos(phi) * math.tan(theta)],
-                  [0.0, math.cos(phi), -math.sin(phi)],
-                  [0.0, math.sin(phi) / math.cos(theta), math.cos(phi) / math.cos(theta)]])
-    j = np.zeros((6, 6))
-    j[:3, :3] = r
-    j[3:, 3:] = t
-    return np.concatenate([j @ nu, nu_dot])
-
-
-def baseline_rk4_step(hull, x, tau, h):
-    k1 = baseline_derivative(hull, x, tau)
-    k2 = baseline_derivative(hull, x + 0.5 * h * k1, tau)
-    k3 = baseline_derivative(hull, x + 0.5 * h * k2, tau)
-    k4 = baseline_derivative(hull, x + h * k3, tau)
-    return x + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+from marine_sim.vehicle.file import load_vehicle, shipped_vehicles
 
 
 def baseline_omits(veh) -> list:
-    """What the core runs for ``veh`` that :func:`baseline_derivative` leaves out (read from the
-    vehicle file's sections; an empty list: the same hull equations)."""
+    """What the core runs for ``veh`` that the numpy reference
+    (:func:`~marine_sim.core.reference.reference_derivative`) leaves out, read from the vehicle
+    file's sections; an empty list: the same hull equations."""
     raw = veh.raw
     omits = []
     if raw.get("cross_flow_drag"):
@@ -177,7 +118,7 @@ def _batch_params_rate(veh, seconds, h, batch):
 
     from marine_sim.core.batch import pack_batch, rk4_steps_batch_params
     from marine_sim.core.environment import Environment
-    from marine_sim.vehicle_file import parse_vehicle
+    from marine_sim.vehicle.file import parse_vehicle
 
     vehicles, envs = [], []
     for f in np.linspace(0.9, 1.1, batch):
@@ -220,7 +161,7 @@ def run(seconds: float = 1.0, batch: int = 1000) -> dict:
         def base(n, x=x, hull=veh.hull):
             y = x
             for _ in range(n):
-                y = baseline_rk4_step(hull, y, tau, h)
+                y = reference_rk4_step(hull, y, tau, h)
         base_rate = _rate(base, seconds / 2)
         results[name] = (core_rate, base_rate)
         print(f"{name:16s} {states:6d} {core_rate:14,.0f} {base_rate:17,.0f} "

@@ -48,7 +48,7 @@ def config_dir() -> Path:
     env = os.environ.get("MARINE_SIM_CONFIG_DIR")
     if env:
         return Path(env)
-    source_tree = Path(__file__).resolve().parent.parent / "config"
+    source_tree = Path(__file__).resolve().parents[2] / "config"
     if source_tree.is_dir():
         return source_tree
     try:  # installed by colcon: found through the ament index

@@ -8,7 +8,7 @@ import math
 import numpy as np
 
 from marine_sim.actuators.modes import MODES, UNITS, mode_help
-from marine_sim.cli_types import comma_floats
+from marine_sim.cli.args import comma_floats
 from marine_sim.errors import MarineSimError
 
 NAME = "allocate"
@@ -52,7 +52,7 @@ def _clean(a):
 
 def run(args) -> int:
     from marine_sim.actuators.allocation import allocate, check_wrench
-    from marine_sim.vehicle_file import load_vehicle
+    from marine_sim.vehicle.file import load_vehicle
 
     problem = check_wrench(args.wrench)
     if problem:

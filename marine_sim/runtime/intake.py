@@ -1,11 +1,11 @@
 """One vehicle's command intake: what the runner was told to apply, validated and timed.
 
-:class:`CommandInputs` holds the latest valid thruster, fin and direct-wrench commands
-(:class:`~marine_sim.actuation.commands.CommandBuffer`), refuses and counts bad ones per
+:class:`CommandIntake` holds the latest valid thruster, fin and direct-wrench commands
+(:class:`~marine_sim.runtime.commands.CommandBuffer`), refuses and counts bad ones per
 input name, allocates a body wrench to the thrusters and fins, and answers three questions:
-which commands are live at sim time t (:meth:`CommandInputs.effective`), how old each source
-is (:meth:`CommandInputs.ages`) and which thruster commands may still go to a hardware wire
-on the wall clock (:meth:`CommandInputs.for_the_wire`). Safe to feed from any thread.
+which commands are live at sim time t (:meth:`CommandIntake.effective`), how old each source
+is (:meth:`CommandIntake.ages`) and which thruster commands may still go to a hardware wire
+on the wall clock (:meth:`CommandIntake.for_the_wire`). Safe to feed from any thread.
 """
 from __future__ import annotations
 
@@ -15,13 +15,13 @@ import time
 
 import numpy as np
 
-from marine_sim.actuation.commands import (CommandBuffer, check_command, fin_limits,
+from marine_sim.runtime.commands import (CommandBuffer, check_command, fin_limits,
                                            neutral_command, thruster_limits)
-from marine_sim.actuation.wrench import WrenchAllocator
+from marine_sim.runtime.wrench import WrenchAllocator
 
 
-class CommandInputs:
-    """``CommandInputs(actuators, command_mode, rho, clock)``; ``clock`` () -> s is the wall
+class CommandIntake:
+    """``CommandIntake(actuators, command_mode, rho, clock)``; ``clock`` () -> s is the wall
     clock (monotonic) that times commands out on a hardware wire."""
 
     def __init__(self, act, mode: str, rho: float = 1025.0, clock=time.monotonic):

@@ -33,15 +33,15 @@ from typing import Callable, Mapping
 
 import numpy as np
 
-from marine_sim.actuation.commands import check_wrench, saturated_thrusters
-from marine_sim.actuation.inputs import CommandInputs
-from marine_sim.actuation.setpoints import setpoints_for_commands
-from marine_sim.actuation.sink import ReportLimits, SimSink
+from marine_sim.runtime.commands import check_wrench, saturated_thrusters
+from marine_sim.runtime.intake import CommandIntake
+from marine_sim.runtime.setpoints import setpoints_for_commands
+from marine_sim.runtime.sink import ReportLimits, SimSink
 from marine_sim.core.environment import Environment
 from marine_sim.core.restoring import rest_depth
 from marine_sim.core.seabed import Seabed
 from marine_sim.core.simulator import Simulator
-from marine_sim.pacing import LockstepGate, Pacer
+from marine_sim.runtime.pacing import LockstepGate, Pacer
 from marine_sim.sensors.suite import NAV_SENSORS, SensorSuite
 
 START_REPEAT = 0.5      # s (wall) between repeats of the t = 0 outputs while waiting to start
@@ -120,7 +120,7 @@ class Runner:
         self.sim.reset(**self._initial)
         self.sensors = SensorSuite(vehicle.sensor_config, cfg.sensors, cfg.events, cfg.rate,
                                    cfg.seed, cfg.water_density, cfg.gravity)
-        self.inputs = CommandInputs(act, cfg.command_mode, cfg.water_density, clock)
+        self.inputs = CommandIntake(act, cfg.command_mode, cfg.water_density, clock)
         self.allocator = self.inputs.allocator
         self.sink = sink if sink is not None else SimSink(act.thruster_names)
         self.gate = LockstepGate(cfg.lockstep_inputs) if cfg.lockstep_every else None

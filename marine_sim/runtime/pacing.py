@@ -4,7 +4,7 @@
   drift) and records the step-period error for diagnostics.
 * :class:`LockstepGate`: counts the controller's reply for the current lockstep boundary: one
   message on every awaited input (or any one), a stamped one only with the boundary's stamp
-  (the rule is stated in :mod:`marine_sim.runner`).
+  (the rule is stated in :mod:`marine_sim.runtime.runner`).
 """
 from __future__ import annotations
 

@@ -13,7 +13,7 @@ import time
 import numpy as np
 
 from marine_sim.actuators.modes import MODES, mode_help
-from marine_sim.cli_types import comma_floats
+from marine_sim.cli.args import comma_floats
 from marine_sim.errors import MarineSimError
 
 CSV_HEADER = ["t", "x", "y", "z", "roll", "pitch", "yaw", "u", "v", "w", "p", "q", "r"]
@@ -35,9 +35,9 @@ def build_parser() -> argparse.ArgumentParser:
     _register_simulate(sub)
     _register_vehicles(sub)
     _register_bench(sub)
-    for module in ("marine_sim.allocate_cli", "marine_sim.identification.cli",
-                   "marine_sim.backends.cli", "marine_sim.autopilot.cli",
-                   "marine_sim.campaign.cli"):
+    for module in ("marine_sim.cli.allocate", "marine_sim.cli.identify",
+                   "marine_sim.cli.hardware", "marine_sim.cli.hil",
+                   "marine_sim.cli.sweep"):
         _register_optional(sub, module)
     return parser
 
@@ -128,7 +128,7 @@ def _register_bench(sub) -> None:
 
 
 def run_vehicles(args) -> int:
-    from marine_sim.vehicle_file import load_vehicle, shipped_vehicles
+    from marine_sim.vehicle.file import load_vehicle, shipped_vehicles
 
     for name in shipped_vehicles():
         veh = load_vehicle(name)
@@ -138,7 +138,7 @@ def run_vehicles(args) -> int:
 
 
 def run_bench(args) -> int:
-    from marine_sim.benchmark import run
+    from marine_sim.cli.bench import run
 
     run(seconds=args.seconds, batch=args.batch)
     return 0
@@ -149,7 +149,7 @@ def run_simulate(args) -> int:
     from marine_sim.core.seabed import Seabed
     from marine_sim.core.simulator import Simulator
     from marine_sim.sensors.suite import SensorSuite
-    from marine_sim.vehicle_file import load_vehicle
+    from marine_sim.vehicle.file import load_vehicle
 
     if not (args.duration > 0 and math.isfinite(args.duration)):
         raise MarineSimError(f"--duration must be > 0 s, got {args.duration}")
@@ -208,7 +208,7 @@ def _start(sim, veh, args) -> None:
         if args.wrench is not None:
             sim.set_body_wrench(args.wrench)
         if args.thrusters is not None:
-            from marine_sim.actuation.commands import check_command, thruster_limits
+            from marine_sim.runtime.commands import check_command, thruster_limits
 
             mode = args.mode or veh.actuators.default_mode
             _, problem = check_command(args.thrusters, thruster_limits(veh.actuators, mode))

@@ -8,7 +8,7 @@ import math
 import sys
 import time
 
-from marine_sim.cli_types import comma_floats
+from marine_sim.cli.args import comma_floats
 from marine_sim.errors import MarineSimError
 
 DEFAULT_PORT = {"px4": 4560, "ardupilot": 9002}
@@ -47,8 +47,8 @@ def run(args) -> int:
     import threading
 
     from marine_sim.autopilot import PlantConfig, SimPlant, load_channel_map
-    from marine_sim.runner import Runner, RunnerConfig
-    from marine_sim.vehicle_file import load_vehicle
+    from marine_sim.runtime.runner import Runner, RunnerConfig
+    from marine_sim.vehicle.file import load_vehicle
 
     if not args.seabed > 0:
         raise MarineSimError(f"--seabed must be a depth > 0 m, got {args.seabed}")
@@ -129,7 +129,7 @@ class StatusLine:
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m marine_sim.autopilot.cli")
+    parser = argparse.ArgumentParser(prog="python -m marine_sim.cli.hil")
     register(parser.add_subparsers(dest="command", required=True))
     args = parser.parse_args(["hil"] + list(sys.argv[1:] if argv is None else argv))
     return args.func(args)

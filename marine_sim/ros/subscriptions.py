@@ -14,7 +14,7 @@ from marine_sim.actuators.allocation import check_wrench as wrench_problem
 WARN_PERIOD = 2.0        # s (wall) between repeated warnings for the same topic and problem
 
 
-class CommandInputs:
+class CommandSubscriptions:
     """thrusters/cmd, thrusters/<name>/cmd, fins/cmd, fins/<name>/cmd, cmd_wrench."""
 
     def __init__(self, node, runner, frames, cfg, vehicle, recorder=None):
