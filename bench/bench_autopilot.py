@@ -23,8 +23,8 @@ import time
 import numpy as np
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "test"))
-from ardupilot_peer import ArduPilotPeer  # noqa: E402
-from px4_peer import Px4Peer  # noqa: E402
+from peers.ardupilot_peer import ArduPilotPeer  # noqa: E402
+from peers.px4_peer import Px4Peer  # noqa: E402
 
 from marine_sim.autopilot import SimPlant, load_channel_map  # noqa: E402
 from marine_sim.autopilot.ardupilot_json import ArduPilotJsonLink  # noqa: E402

@@ -24,7 +24,7 @@ import can
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "test"))
-from mavlink_peer import ArduSubPeer  # noqa: E402
+from peers.mavlink_peer import ArduSubPeer  # noqa: E402
 
 from marine_sim.runtime.setpoints import setpoints_for_commands  # noqa: E402
 from marine_sim.backends import make_sink  # noqa: E402

@@ -1,7 +1,7 @@
 """MAVLink sink: setpoints-in -> datagram-on-the-wire latency and sustained output rate,
 BlueROV2 Heavy (8 thrusters), rc_override and motor_test, over UDP on 127.0.0.1.
 
-Latency: ``sink.write()`` to the moment the ArduSub peer (test/mavlink_peer.py, its own
+Latency: ``sink.write()`` to the moment the ArduSub peer (test/peers/mavlink_peer.py, its own
 thread) has received and parsed the frame that carries that write (a unique pulse on the last
 thruster; for motor_test the 8th COMMAND_LONG of the frame). Baseline: the same frame sent with
 raw pymavlink ``mav.send`` from this thread to the same peer, measured the same way; the
@@ -22,7 +22,7 @@ from pymavlink import mavutil
 from pymavlink.dialects.v20 import ardupilotmega as mav2
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "test"))
-from mavlink_peer import ArduSubPeer  # noqa: E402
+from peers.mavlink_peer import ArduSubPeer  # noqa: E402
 
 from marine_sim.runtime.sink import Setpoints  # noqa: E402
 from marine_sim.backends.hardware import HardwareConfig, MavlinkLink, ThrusterChannel  # noqa: E402

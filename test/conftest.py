@@ -22,16 +22,16 @@ sys.path.insert(0, str(Path(__file__).parent))
 HAVE_RCLPY = importlib.util.find_spec("rclpy") is not None
 # before any rclpy context or simulator subprocess exists: tests never leave the machine
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-collect_ignore_glob = [] if HAVE_RCLPY else ["test_ros_*.py"]
+collect_ignore_glob = [] if HAVE_RCLPY else ["ros/test_ros_*.py"]
 # every process this run starts inherits the run's mark (process_reaper.RUN_MARK)
-from process_reaper import marked_processes  # noqa: E402
+from support.process_reaper import marked_processes  # noqa: E402
 
 
 def pytest_sessionfinish(session, exitstatus):
     """No process outlives the run: stop the simulators still registered, then kill whatever
     else carries the mark, and fail the run naming them (a test that leaks is a defect)."""
     try:
-        from test_ros_tools import reap_all
+        from support.ros_tools import reap_all
         reap_all()
     except ImportError:
         pass
@@ -58,7 +58,7 @@ def pytest_sessionfinish(session, exitstatus):
 
 def pytest_report_header(config):
     if not HAVE_RCLPY:
-        return ("marine_sim: rclpy not importable -> the ROS 2 node tests (test/test_ros_*.py) "
+        return ("marine_sim: rclpy not importable -> the ROS 2 node tests (test/ros/test_ros_*.py) "
                 "are NOT run; use Python 3.11 (PyPI ROS 2 wheels) or source a ROS 2 Jazzy install")
     return None
 
@@ -75,8 +75,8 @@ def ros_domain_id():
 
 @pytest.fixture(scope="session")
 def ros(ros_domain_id):
-    """An rclpy context with one test node spun in a background thread (see test/test_ros_tools.py)."""
-    from test_ros_tools import RosHarness
+    """An rclpy context with one test node spun in a background thread (see test/support/ros_tools.py)."""
+    from support.ros_tools import RosHarness
 
     h = RosHarness()
     yield h

@@ -1,0 +1,260 @@
+"""ArduSub SITL JSON link against a peer that speaks and parses like ArduPilot (test/peers/ardupilot_peer.py).
+
+Closed forms used: the floating depth of a vehicle with the free-surface buoyancy fade,
+W = B (1/2 + z_cb / height) -> z = height (W/B - 1/2) - r_b,z (level); specific force at rest
+f = -g on body z; ArduSub's Vectored_6DOF factors (M5..M8 throttle factor -1, so a pulse
+above neutral on them pushes the vehicle down; M1..M4 forward factors -1, -1, +1, +1).
+"""
+import socket
+import struct
+import sys
+
+import numpy as np
+import pytest
+
+from peers.ardupilot_peer import (ArduPilotPeer, ParseError, RunningLink,  # noqa: E402
+                            parse_like_ardupilot)
+
+from marine_sim.autopilot import PlantConfig, SimPlant, load_channel_map  # noqa: E402
+from marine_sim.errors import VehicleFileError  # noqa: E402
+from marine_sim.sensors import specific_force_body  # noqa: E402
+from marine_sim.vehicle.file import load_vehicle  # noqa: E402
+
+G = 9.81
+NEUTRAL = [1500] * 8
+
+
+def floating_depth(vehicle) -> float:
+    raw = vehicle.raw
+    w = raw["rigid_body"]["mass"] * G
+    b = 1025.0 * G * raw["hydrostatics"]["displaced_volume"]
+    height = raw["hydrostatics"]["height"]
+    return height * (w / b - 0.5) - raw["hydrostatics"]["center_of_buoyancy"][2]
+
+
+@pytest.fixture(scope="module")
+def vehicle():
+    return load_vehicle("bluerov2_heavy")
+
+
+class Running(RunningLink):
+    """BlueROV2 Heavy's plant and ArduSub map behind a served link, and a peer."""
+
+    def __init__(self, vehicle, start=(0.0, 0.0, 0.5), channels=16, frame_rate=1200, **kw):
+        plant = SimPlant(vehicle, seed=3, config=PlantConfig(start_position=start))
+        super().__init__(plant, load_channel_map("bluerov2_heavy", "ardupilot", vehicle),
+                         frame_rate=frame_rate, channels=channels, **kw)
+
+
+@pytest.fixture
+def running(vehicle):
+    made = []
+
+    def make(**kw):
+        made.append(Running(vehicle, **kw))
+        return made[-1]
+    yield make
+    for r in made:
+        r.close()
+
+
+def test_timestamp_steps_one_frame_and_accel_reads_minus_g_at_rest(running, vehicle):
+    r = running(start=(0.0, 0.0, floating_depth(vehicle)))
+    states = [r.peer.step(NEUTRAL) for _ in range(1200)]
+    ts = np.array([s["timestamp"] for s in states])
+    assert ts[0] == pytest.approx(1 / 1200, abs=1e-9)
+    np.testing.assert_allclose(np.diff(ts), 1 / 1200, atol=2e-9)
+    acc = np.array([s["accel_body"] for s in states])
+    gyro = np.array([s["gyro"] for s in states])
+    np.testing.assert_allclose(acc.mean(axis=0), [0.0, 0.0, -G], atol=0.03)
+    assert acc[:, 2].std() > 1e-3          # noise is on
+    np.testing.assert_allclose(gyro.mean(axis=0), 0.0, atol=0.01)
+    np.testing.assert_allclose(states[-1]["quaternion"], [1, 0, 0, 0], atol=1e-6)
+    assert r.link.status.frames == 1200 and r.link.status.frame_rate == 1200
+
+
+def test_ardusub_boot_outputs_leave_the_vehicle_undriven(running, vehicle):
+    z0 = floating_depth(vehicle)
+    r = running(start=(0.0, 0.0, z0))
+    state = r.peer.boot(900)              # 1000 us on all 16 for 0.75 s, then 1500 / 0
+    assert state["position"][2] == pytest.approx(z0, abs=2e-3)
+    assert max(abs(state["position"][0]), abs(state["position"][1])) < 1e-3
+    assert r.link.status.no_pulse == 8 * 900     # every thruster, every 1000 us frame
+    assert r.link.status.bad_packets == 0
+
+
+def test_neutral_floats_where_buoyancy_puts_it(running, vehicle):
+    r = running(frame_rate=400)           # from 0.5 m deep: rises and settles at the surface
+    for _ in range(400 * 25):
+        state = r.peer.step(NEUTRAL)
+    assert state["position"][2] == pytest.approx(floating_depth(vehicle), abs=5e-3)
+    assert abs(state["velocity"][2]) < 5e-3
+
+
+def test_vertical_thrusters_above_neutral_dive_below_neutral_rise(running):
+    r = running(start=(0.0, 0.0, 2.0), frame_rate=400)
+    for _ in range(400):
+        down = r.peer.step([1500] * 4 + [1700] * 4)
+    assert down["position"][2] > 2.3 and down["velocity"][2] > 0.1
+    r.peer.restart()
+    for _ in range(400):
+        up = r.peer.step([1500] * 4 + [1300] * 4)
+    assert up["position"][2] < 1.7 and up["velocity"][2] < -0.1
+    for s in (down, up):
+        assert max(abs(s["position"][0]), abs(s["position"][1])) < 0.01
+
+
+def test_forward_through_the_vectored_frame_goes_north(running):
+    # ArduSub forward factors M1..M4 = -1, -1, +1, +1: forward 0.25 -> 1400, 1400, 1600, 1600
+    r = running(start=(0.0, 0.0, 2.0), frame_rate=400)
+    for _ in range(800):
+        s = r.peer.step([1400, 1400, 1600, 1600] + [1500] * 4)
+    assert s["position"][0] > 0.2 and abs(s["position"][1]) < 0.02
+    assert abs(s["attitude"][2]) < 0.01
+
+
+def test_restart_resets_the_vehicle(running):
+    r = running(start=(0.0, 0.0, 2.0), channels=32, frame_rate=400)   # 32-channel form
+    for _ in range(300):
+        s = r.peer.step([1500] * 4 + [1800] * 4)
+    assert s["position"][2] > 2.1
+    r.peer.restart()
+    s = r.peer.step(NEUTRAL)
+    assert s["timestamp"] == pytest.approx(1 / 400, abs=1e-9)
+    assert s["position"][2] == pytest.approx(2.0, abs=1e-3)
+    assert r.link.status.restarts == 1
+
+
+def test_resent_frame_is_answered_without_stepping(running):
+    r = running()
+    a = r.peer.step(NEUTRAL)
+    r.peer.send(NEUTRAL, frame_count=0)   # SITL resending frame 0
+    b = r.peer.sock.recvfrom(65536)[0].decode()
+    assert parse_like_ardupilot(b.strip())["timestamp"] == a["timestamp"]
+    assert r.link.status.duplicates == 1 and r.link.status.frames == 1
+
+
+def test_garbage_is_counted_and_never_steps(running):
+    r = running()
+    rng = np.random.default_rng(7)
+    bad = [bytes(rng.integers(0, 256, rng.integers(0, 100), dtype=np.uint8))
+           for _ in range(9400)]
+    bad += [struct.pack("<HHI16H", 18458, 0, 5, *[1500] * 16)] * 300      # frame_rate 0
+    bad += [struct.pack("<HHI16H", 18458, 1200, 5, *[1500] * 16)[:39]] * 300  # short
+    bad += [struct.pack("<HHI32H", 18458, 1200, 5, *[1500] * 32)] * 400   # magic/size mismatch
+    valid = {(40, 18458), (72, 29569)}
+    bad = [b for b in bad if len(b) < 2 or (len(b), struct.unpack_from("<H", b)[0]) not in valid]
+    for start in range(0, len(bad), 200):   # in chunks, so the loopback buffer never drops
+        for b in bad[start:start + 200]:
+            r.peer.sock.sendto(b, r.link.address)
+        _wait_for(lambda: r.link.status.bad_packets >= min(start + 200, len(bad)))
+    assert r.plant.t == 0.0 and r.link.status.frames == 0
+    r.peer.sock.settimeout(0.2)
+    with pytest.raises(socket.timeout):
+        r.peer.sock.recvfrom(65536)       # nothing was answered
+    r.peer.sock.settimeout(2.0)
+    assert r.peer.step(NEUTRAL)["timestamp"] == pytest.approx(1 / 1200, abs=1e-9)
+    assert len(bad) >= 10000
+
+
+def test_silent_autopilot_pauses(running):
+    r = running(silence_timeout=0.05)
+    r.peer.step(NEUTRAL)
+    t = r.plant.t
+    _wait_for(lambda: r.link.status.state == "paused")
+    assert r.plant.t == t
+
+
+def test_reply_format_is_what_old_and_new_parsers_accept(running):
+    r = running()
+    r.peer.step(NEUTRAL)
+    text = r.link.state_json()
+    assert ": " not in text and " " not in text
+    assert text.startswith("\n{") and text.endswith("}\n") and text.count("\n") == 2
+    with pytest.raises(ParseError):       # the peer's parser is as strict as SITL's
+        parse_like_ardupilot(text.strip().replace('"gyro":', '"gyro": '))
+
+
+def test_specific_force_is_the_imu_model_formula(vehicle):
+    plant = SimPlant(vehicle, seed=1, config=PlantConfig(start_position=(0, 0, 3.0)),
+                     sample_period=1 / 1200)
+    cmd = np.array([1600, 1400, 1700, 1550, 1650, 1450, 1500, 1600], dtype=float)
+    for _ in range(600):
+        plant.step(1 / 1200, cmd, "pwm")
+    st = plant.state
+    ref = specific_force_body(st.quaternion, st.nu, st.nu_dot,
+                              vehicle.sensor_config.imu_mount.position, G)
+    f, w = plant.imu_true()
+    np.testing.assert_allclose(f, ref, atol=0.02)
+    np.testing.assert_allclose(w, st.nu[3:], atol=1e-12)
+
+
+def test_channel_map_errors_name_the_key(tmp_path, vehicle):
+    p = tmp_path / "m.yaml"
+    p.write_text("vehicle: bluerov2_heavy\nardupilot:\n  thrusters:\n"
+                 + "".join(f"    t{i}: {{channel: {i}}}\n" for i in range(1, 8))
+                 + "    t8: {chanel: 8}\n")
+    with pytest.raises(VehicleFileError, match=r"ardupilot\.thrusters\.t8\.chanel"):
+        load_channel_map(str(p), "ardupilot", vehicle)
+    p.write_text("vehicle: bluerov2_heavy\nardupilot:\n  thrusters:\n"
+                 + "".join(f"    t{i}: {{channel: 1}}\n" for i in range(1, 9)))
+    with pytest.raises(VehicleFileError, match="used twice"):
+        load_channel_map(str(p), "ardupilot", vehicle)
+
+
+def _wait_for(pred, timeout=10.0):
+    import time
+    end = time.monotonic() + timeout
+    while not pred():
+        if time.monotonic() > end:
+            raise AssertionError("condition not reached")
+        time.sleep(0.002)
+    return True
+
+
+
+def test_cli_serves_ardupilot_for_a_duration(vehicle):
+    import subprocess
+    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    s.bind(("127.0.0.1", 0))
+    port = s.getsockname()[1]
+    s.close()
+    proc = subprocess.Popen([sys.executable, "-m", "marine_sim.cli.hil", "bluerov2_heavy",
+                             "--autopilot", "ardupilot", "--port", str(port), "--duration",
+                             "0.5"], stdout=subprocess.PIPE, text=True)
+    try:
+        assert "marine-sim hil" in proc.stdout.readline()     # bound and listening
+        peer = ArduPilotPeer(("127.0.0.1", port), frame_rate=400, timeout=20.0)
+        for _ in range(200):
+            state = peer.step(NEUTRAL)
+        assert state["timestamp"] == pytest.approx(0.5, abs=1e-9)
+        out, _ = proc.communicate(timeout=30)
+    finally:
+        proc.kill()
+    assert proc.returncode == 0 and "frames 200" in out and "depth" in out
+
+
+def test_cli_runs_on_the_runner_with_a_seabed_and_ends_at_its_duration(vehicle):
+    """`marine-sim hil --seabed 1.0 --duration 4`: the runner's simulator, so an autopilot
+    diving the Heavy for 4 s (1600 frames at 400 Hz; 0.0025 s steps do not sum to exactly 4)
+    rests on the seabed, not 3 m down, and the command ends on its own."""
+    import subprocess
+    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    s.bind(("127.0.0.1", 0))
+    port = s.getsockname()[1]
+    s.close()
+    proc = subprocess.Popen([sys.executable, "-m", "marine_sim.cli.hil", "bluerov2_heavy",
+                             "--autopilot", "ardupilot", "--port", str(port), "--duration", "4",
+                             "--seabed", "1.0"], stdout=subprocess.PIPE, text=True)
+    try:
+        first = proc.stdout.readline()
+        assert "marine-sim hil" in first and "starts at rest" in first
+        peer = ArduPilotPeer(("127.0.0.1", port), frame_rate=400, timeout=20.0)
+        dive = [1500] * 4 + [1800] * 4          # ArduSub: M5..M8 above neutral dive
+        for _ in range(1600):
+            state = peer.step(dive)
+        out, _ = proc.communicate(timeout=30)
+    finally:
+        proc.kill()
+    assert proc.returncode == 0 and "frames 1600" in out
+    assert 0.7 < state["position"][2] < 1.0      # the body origin, its hull on the seabed

@@ -1,0 +1,280 @@
+"""The simulator node over real DDS: started as a subprocess via the `simulator` console script,
+observed from a test node (random ROS_DOMAIN_ID per run, see conftest.py).
+
+One simulator process serves the tests of this module in file order (start-up costs seconds);
+each test checks one behaviour.  Expected values come from physics/units (rho g depth, g, the
+frame definitions), not from the node's code.
+"""
+import math
+import time
+
+import numpy as np
+import pytest
+
+pytest.importorskip("rclpy")
+
+from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
+from geometry_msgs.msg import PoseWithCovarianceStamped, WrenchStamped  # noqa: E402
+from nav_msgs.msg import Odometry  # noqa: E402
+from rosgraph_msgs.msg import Clock  # noqa: E402
+from sensor_msgs.msg import FluidPressure, Imu, JointState  # noqa: E402
+from std_msgs.msg import Float64, Float64MultiArray  # noqa: E402
+from std_srvs.srv import SetBool, Trigger  # noqa: E402
+
+from support.ros_tools import SimProcess, wait_for  # noqa: E402
+
+G, RHO, P_ATM = 9.81, 1025.0, 101325.0
+
+
+def t_of(msg):
+    return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+
+
+def diag_values(msg):
+    return {kv.key: kv.value for kv in msg.status[0].values}
+
+
+@pytest.fixture(scope="module")
+def sim(ros, tmp_path_factory):
+    rec = tmp_path_factory.mktemp("rec") / "run.mcap"
+    p = SimProcess("vehicle:=uris", "rate:=500.0", "real_time_factor:=1.0", "seed:=7",
+                   "diagnostics_rate:=10.0", "command_timeout:=0.5", f"record:={rec}")
+    subs = {
+        "odom": ros.subscribe(Odometry, "odom"),
+        "imu": ros.subscribe(Imu, "imu/data"),
+        "pressure": ros.subscribe(FluidPressure, "pressure"),
+        "depth": ros.subscribe(PoseWithCovarianceStamped, "depth"),
+        "thrusters": ros.subscribe(JointState, "thrusters/state"),
+        "diag": ros.subscribe(DiagnosticArray, "/diagnostics"),
+        "clock": ros.subscribe(Clock, "/clock"),
+    }
+    try:                               # stopped on every path, a failed start included
+        wait_for(lambda: len(subs["depth"]) >= 3 or not p.alive(), 30,
+                 what="first depth messages")
+        assert p.alive(), p.output()
+        yield p, subs, rec
+    finally:
+        ros.unsubscribe_all()
+        rc = p.stop()
+    assert rc == 0, p.output()
+
+
+def test_topic_types(ros, sim):
+    types = dict(ros.node.get_topic_names_and_types())
+    expected = {"/odom": "nav_msgs/msg/Odometry", "/imu/data": "sensor_msgs/msg/Imu",
+                "/pressure": "sensor_msgs/msg/FluidPressure",
+                "/depth": "geometry_msgs/msg/PoseWithCovarianceStamped",
+                "/thrusters/state": "sensor_msgs/msg/JointState",
+                "/diagnostics": "diagnostic_msgs/msg/DiagnosticArray",
+                "/clock": "rosgraph_msgs/msg/Clock",
+                "/cmd_wrench": "geometry_msgs/msg/WrenchStamped",
+                "/thrusters/cmd": "std_msgs/msg/Float64MultiArray",
+                "/fins/cmd": "std_msgs/msg/Float64MultiArray"}
+    for topic, typ in expected.items():
+        assert typ in types.get(topic, []), (topic, types.get(topic))
+    services = dict(ros.node.get_service_names_and_types())
+    assert "std_srvs/srv/Trigger" in services["/reset"]
+    assert "std_srvs/srv/SetBool" in services["/pause"]
+
+
+def test_rates_stamps_and_frames(sim):
+    _, subs, _ = sim
+    for c in subs.values():
+        c.clear()
+    wait_for(lambda: len(subs["depth"]) >= 26, 20, what="2.5 s of depth messages")
+    for key, rate in (("imu", 100.0), ("odom", 50.0), ("depth", 10.0), ("pressure", 10.0)):
+        msgs = subs[key].msgs()
+        stamps = np.array([t_of(m) for m in msgs])
+        assert np.all(np.diff(stamps) > 0), f"{key} stamps not strictly increasing"
+        # on sim time the period is exact (integer number of physics steps)
+        periods = np.diff(stamps) * rate
+        assert np.allclose(periods, np.round(periods), atol=1e-6) and round(periods.min()) == 1, key
+        # on the wall clock (real_time_factor 1) within +-10 %: publication periods covered
+        # by the received stamps per wall second between their arrivals (robust to a sample
+        # lost by the busy test process); and nearly all samples arrive
+        times = subs[key].times()
+        wall_rate = (stamps[-1] - stamps[0]) * rate / (times[-1] - times[0])
+        assert abs(wall_rate / rate - 1.0) < 0.10, (key, wall_rate)
+        assert len(stamps) >= 0.8 * ((stamps[-1] - stamps[0]) * rate + 1), key
+    odom = subs["odom"].last()
+    assert (odom.header.frame_id, odom.child_frame_id) == ("odom", "base_link")
+    assert subs["imu"].last().header.frame_id == "imu_link"
+    assert subs["depth"].last().header.frame_id == "odom"
+    clocks = [c.clock.sec + c.clock.nanosec * 1e-9 for c in subs["clock"].msgs()]
+    assert np.all(np.diff(clocks) > 0)
+    assert np.allclose(np.diff(clocks) * 100, np.round(np.diff(clocks) * 100), atol=1e-6)
+
+
+def test_imu_at_rest_reads_plus_g_up(sim):
+    _, subs, _ = sim
+    acc = np.array([[m.linear_acceleration.x, m.linear_acceleration.y, m.linear_acceleration.z]
+                    for m in subs["imu"].msgs()[-100:]])
+    # URIS is neutrally buoyant and starts at rest, level: specific force = +g on FLU z
+    assert np.allclose(acc.mean(axis=0), [0, 0, G], atol=0.05)
+    imu = subs["imu"].last()
+    sigma2 = (0.004 / math.sqrt(0.01)) ** 2            # default density, 100 Hz
+    assert math.isclose(imu.linear_acceleration_covariance[0], sigma2, rel_tol=1e-6)
+    assert math.isclose(imu.linear_acceleration_covariance[8], sigma2, rel_tol=1e-6)
+    q = imu.orientation   # level, heading north: FLU in ENU is a +90 deg yaw
+    assert math.isclose(abs(q.w), math.cos(math.pi / 4), abs_tol=0.02)
+    assert math.isclose(abs(q.z), math.sin(math.pi / 4), abs_tol=0.02)
+
+
+def _publish_wrench(ros, pub, fz, duration, frame_id=""):
+    wait_for(lambda: pub.get_subscription_count() > 0, 20, what="cmd_wrench subscription")
+    end = time.monotonic() + duration
+    msg = WrenchStamped()
+    msg.header.frame_id = frame_id
+    msg.wrench.force.z = fz
+    while time.monotonic() < end:
+        pub.publish(msg)
+        time.sleep(0.02)
+
+
+def test_dive_depth_sign_and_pressure(ros, sim):
+    _, subs, _ = sim
+    pub = ros.publisher(WrenchStamped, "cmd_wrench")
+    # 30 N downwards = -z in FLU, through the allocator to URIS's two vertical thrusters;
+    # terminal heave speed 30 / 16.5 = 1.8 m/s, ~1.9 m in 2.5 s (tau = 35.2 / 16.5 = 2.1 s)
+    _publish_wrench(ros, pub, -30.0, 2.5)
+    odom = subs["odom"].last()
+    assert odom.pose.pose.position.z < -1.0, odom.pose.pose.position   # ENU: below = negative
+    assert odom.twist.twist.linear.z < -0.5                              # sinking, body FLU
+    subs["depth"].clear()
+    subs["pressure"].clear()
+    subs["odom"].clear()
+    wait_for(lambda: len(subs["depth"]) >= 2 and len(subs["pressure"]) >= 2, 5,
+             what="depth after the dive")
+    d, p = subs["depth"].last(), subs["pressure"].last()
+    odoms = {round(t_of(m), 3): m for m in subs["odom"].msgs()}
+    wait_for(lambda: any(round(t_of(m), 3) == round(t_of(p), 3) for m in subs["odom"].msgs()),
+             5, what="odometry at the pressure stamp")
+    odoms = {round(t_of(m), 3): m for m in subs["odom"].msgs()}
+    depth_true = -odoms[round(t_of(p), 3)].pose.pose.position.z
+    assert d.pose.pose.position.z < -1.0                                # ENU z = -depth
+    tol = 4 * math.sqrt(p.variance)
+    assert abs(p.fluid_pressure - (P_ATM + RHO * G * depth_true)) < tol + 1.0
+    assert math.isclose(d.pose.covariance[14], p.variance / (RHO * G) ** 2, rel_tol=1e-6)
+
+
+def _thruster_commands(subs):
+    return [float(x) for x in diag_values(subs["diag"].last())["thruster_commands"].split()]
+
+
+def test_command_timeout_decays_to_zero(ros, sim):
+    _, subs, _ = sim
+    pub = ros.publisher(WrenchStamped, "cmd_wrench")
+    _publish_wrench(ros, pub, -10.0, 0.3)
+    # 10 N down (FLU -z) = FRD Z +10 N: the two vertical thrusters (direction -z) push -5 N each
+    wait_for(lambda: np.allclose(_thruster_commands(subs), [0, 0, -5, -5], atol=1e-6), 5,
+             what="allocated thruster commands")
+    wait_for(lambda: np.allclose(subs["thrusters"].last().effort, [0, 0, -5, -5], atol=0.05),
+             5, what="thrust to follow the command")
+    t_stop = time.monotonic()
+    wait_for(lambda: _thruster_commands(subs) == [0.0] * 4, 5,
+             what="commands back to zero after the timeout")
+    assert time.monotonic() - t_stop > 0.3     # not before ~0.5 s (timeout) at RTF 1
+    m = subs["diag"].last()
+    assert m.status[0].level == b"\x01" and "timed out" in m.status[0].message
+    wait_for(lambda: np.allclose(subs["thrusters"].last().effort, 0, atol=0.05), 5,
+             what="thrust to decay to zero")
+
+
+def test_pause_freezes_sim_time_and_resume(ros, sim):
+    _, subs, _ = sim
+    r = ros.call(SetBool, "pause", SetBool.Request(data=True))
+    assert r.success and "paused" in r.message
+    time.sleep(0.1)    # let in-flight messages land (not an assertion)
+    frozen = t_of(subs["odom"].last())
+    n = len(subs["odom"])
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < 0.5:
+        time.sleep(0.05)
+    assert len(subs["odom"]) == n and t_of(subs["odom"].last()) == frozen
+    r = ros.call(SetBool, "pause", SetBool.Request(data=False))
+    assert r.success and "running" in r.message
+    wait_for(lambda: t_of(subs["odom"].last()) > frozen + 0.1, 5, what="time to resume")
+
+
+def test_reset_returns_to_initial_state_with_monotonic_time(ros, sim):
+    _, subs, _ = sim
+    assert subs["odom"].last().pose.pose.position.z < -1.0      # still deep from the dive
+    before = t_of(subs["odom"].last())
+    r = ros.call(Trigger, "reset", Trigger.Request())
+    assert r.success, r.message
+    subs["odom"].clear()
+    wait_for(lambda: len(subs["odom"]) >= 3, 5, what="odometry after reset")
+    o = subs["odom"].last()
+    # the start pose: URIS (W = B, height 0.35 m, z_b = -0.03 m) starts 1 m below the depth
+    # where its hull is just fully submerged, 0.35/2 + 0.03 + 1 = 1.205 m (ENU z = -1.205)
+    assert abs(o.pose.pose.position.z + 1.205) < 1e-3 and abs(o.twist.twist.linear.z) < 1e-3
+    assert t_of(subs["odom"].msgs()[0]) > before                   # sim time did not jump back
+
+
+def test_bad_input_rejected_node_survives(ros, sim):
+    proc, subs, _ = sim
+    wpub = ros.publisher(WrenchStamped, "cmd_wrench")
+    tpub = ros.publisher(Float64MultiArray, "thrusters/cmd")
+    one = ros.publisher(Float64, "thrusters/t1_port/cmd")
+    bogus = ros.publisher(Float64, "thrusters/bogus/cmd")
+    good = WrenchStamped()
+    good.wrench.force.x = 5.0        # surge: 2.5 N on each of the two horizontal thrusters
+    bad_wrench = []
+    for value, frame in ((math.nan, ""), (math.inf, ""), (5e7, ""), (1.0, "map")):
+        m = WrenchStamped()
+        m.header.frame_id = frame
+        m.wrench.force.x = value
+        bad_wrench.append(m)
+    wait_for(lambda: min(wpub.get_subscription_count(), tpub.get_subscription_count(),
+                         one.get_subscription_count()) > 0, 20,
+             what="the node subscribed to the command topics")
+    end = time.monotonic() + 1.2
+    while time.monotonic() < end:           # a valid command interleaved with bad ones
+        wpub.publish(good)
+        for m in bad_wrench:
+            wpub.publish(m)
+        tpub.publish(Float64MultiArray(data=[1.0, 2.0]))                  # wrong length
+        tpub.publish(Float64MultiArray(data=[1.0, math.nan, 0.0, 0.0]))   # NaN
+        tpub.publish(Float64MultiArray(data=[500.0, 0.0, 0.0, 0.0]))      # beyond 20.6 N
+        one.publish(Float64(data=math.inf))
+        bogus.publish(Float64(data=1.0))                                  # unknown thruster
+        time.sleep(0.03)
+        assert proc.alive()
+    assert np.allclose(_thruster_commands(subs), [2.5, 2.5, 0, 0], atol=1e-6)
+    out = wait_for(lambda: ("thrusters/bogus/cmd" in proc.output()) and proc.output(), 5,
+                   what="unknown-thruster warning")
+    assert "/cmd_wrench: rejected message (non-finite value" in out
+    assert "/cmd_wrench: rejected message (component beyond" in out
+    assert "unsupported wrench frame_id 'map'" in out
+    assert "/thrusters/cmd: rejected message (expected 4 values" in out
+    assert "/thrusters/cmd: rejected message (non-finite value" in out
+    assert "/thrusters/cmd: rejected message (t1_port = 500 N outside" in out
+    assert "/thrusters/t1_port/cmd: rejected message (non-finite" in out
+    assert "no thruster named `bogus` on vehicle `uris`" in out
+    assert "keeping the previous valid command until it times out" in out
+    # throttled: 40 bad wrenches of each kind were sent, a few warnings printed
+    assert out.count("/cmd_wrench: rejected message (non-finite") <= 2
+    assert proc.alive()
+
+
+def test_recording_is_a_ros2_mcap(sim):
+    proc, _, rec = sim
+    rc = proc.stop()
+    assert rc == 0, proc.output()
+    from mcap.reader import make_reader
+
+    from marine_sim.ros.recorder import read_messages
+    with open(rec, "rb") as f:
+        summary = make_reader(f).get_summary()
+        header = make_reader(open(rec, "rb")).get_header()
+    assert header.profile == "ros2"
+    assert {s.encoding for s in summary.schemas.values()} == {"ros2msg"}
+    assert {c.message_encoding for c in summary.channels.values()} == {"cdr"}
+    topics = {}
+    for topic, schema, msg, _t in read_messages(rec):
+        topics.setdefault(topic, (schema, msg))
+    for t in ("/odom", "/imu/data", "/pressure", "/depth", "/clock", "/diagnostics",
+              "/thrusters/state", "/cmd_wrench", "/thrusters/cmd"):
+        assert t in topics, (t, sorted(topics))
+    assert topics["/odom"][0] == "nav_msgs/msg/Odometry"
+    assert topics["/odom"][1].header.frame_id == "odom"
