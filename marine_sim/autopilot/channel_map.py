@@ -31,7 +31,7 @@ drives it: a value outside it is no output (neutral, counted by the link), which
 becomes of PX4's fill values for outputs its airframe does not drive (-1 / -3, see
 :mod:`marine_sim.autopilot.px4_outputs`).
 Every thruster of the vehicle must be mapped once; channels must be distinct.  Mistakes
-raise :class:`marine_sim.errors.VehicleFileError` naming the file and the dotted key.
+raise :class:`marine_sim.errors.ChannelMapError` naming the file and the dotted key.
 """
 from __future__ import annotations
 
@@ -39,10 +39,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 from marine_sim import schema
-from marine_sim.errors import VehicleFileError
+from marine_sim.errors import ChannelMapError, ConfigFileError
 from marine_sim.vehicle.file import config_dir
 
 AUTOPILOTS = ("ardupilot", "px4")
@@ -75,11 +74,6 @@ class ChannelMap:
     thruster_range: np.ndarray | None = None   # (m, 2) output interval of each thruster
     fin_range: np.ndarray | None = None        # (k, 2) likewise for each fin
 
-    @property
-    def n_channels_used(self) -> int:
-        used = list(self.thruster_channel) + [c for c in self.fin_channel if c >= 0]
-        return int(max(used) + 1) if used else 0
-
 
 def map_path(vehicle_name: str) -> Path:
     """The shipped map file named after a vehicle: ``config/autopilot/<name>.yaml``."""
@@ -91,14 +85,15 @@ def shipped_maps(autopilot: str) -> dict:
     found: dict = {}
     for path in sorted((config_dir() / "autopilot").glob("*.yaml")):
         try:
-            raw = yaml.safe_load(path.read_text())
-        except (OSError, yaml.YAMLError):
+            raw = schema.load_yaml(path)
+        except (OSError, ConfigFileError):
             continue
         if isinstance(raw, dict) and autopilot in raw and isinstance(raw.get("vehicle"), str):
             found.setdefault(raw["vehicle"], []).append(path)
     return found
 
 
+@schema.reading(ChannelMapError)
 def default_map_path(vehicle_name: str, autopilot: str) -> Path:
     """The shipped map of a vehicle for ``autopilot``: ``config/autopilot/<name>.yaml`` if it
     exists, else the one shipped map file that names the vehicle; a clear error otherwise."""
@@ -111,18 +106,19 @@ def default_map_path(vehicle_name: str, autopilot: str) -> Path:
         return mine[0]
     if mine:
         names = ", ".join(p.name for p in mine)
-        raise VehicleFileError(str(path.parent), "", f"several {autopilot} channel maps for "
-                               f"`{vehicle_name}` ({names}): pick one with --map (node: "
-                               "parameter autopilot_map)")
+        raise ChannelMapError(str(path.parent), "", f"several {autopilot} channel maps for "
+                              f"`{vehicle_name}` ({names}): pick one with --map (node: "
+                              "parameter autopilot_map)")
     have = ", ".join(sorted(maps)) or "none"
-    raise VehicleFileError(str(path), "", f"no {autopilot} channel map for vehicle "
-                           f"`{vehicle_name}`: the autopilot's outputs cannot be assigned to "
-                           f"its thrusters. Shipped {autopilot} maps exist for: {have}. Write "
-                           "one for your airframe (schema: marine_sim/autopilot/channel_map.py; "
-                           "e.g. config/autopilot/hippocampus_uuv_x.yaml) and pass it with "
-                           "--map FILE (node: parameter autopilot_map)")
+    raise ChannelMapError(str(path), "", f"no {autopilot} channel map for vehicle "
+                          f"`{vehicle_name}`: the autopilot's outputs cannot be assigned to "
+                          f"its thrusters. Shipped {autopilot} maps exist for: {have}. Write "
+                          "one for your airframe (schema: marine_sim/autopilot/channel_map.py; "
+                          "e.g. config/autopilot/hippocampus_uuv_x.yaml) and pass it with "
+                          "--map FILE (node: parameter autopilot_map)")
 
 
+@schema.reading(ChannelMapError)
 def load_channel_map(path_or_vehicle, autopilot: str, vehicle) -> ChannelMap:
     """Load and validate the ``autopilot`` section of a map file (a path, or a vehicle name
     for the shipped file) against ``vehicle`` (its thruster and fin names)."""
@@ -133,23 +129,20 @@ def load_channel_map(path_or_vehicle, autopilot: str, vehicle) -> ChannelMap:
             else default_map_path(text, autopilot))
     source = str(path)
     if not path.is_file():
-        raise VehicleFileError(source, "", f"no channel map file `{text}`; write one "
-                               "(schema: marine_sim/autopilot/channel_map.py)")
-    try:
-        raw = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as exc:
-        raise VehicleFileError(source, "", f"not valid YAML: {exc}") from None
-    return parse_channel_map(raw, source, autopilot, vehicle)
+        raise ChannelMapError(source, "", f"no channel map file `{text}`; write one "
+                              "(schema: marine_sim/autopilot/channel_map.py)")
+    return parse_channel_map(schema.load_yaml(path), source, autopilot, vehicle)
 
 
+@schema.reading(ChannelMapError)
 def parse_channel_map(raw, source: str, autopilot: str, vehicle) -> ChannelMap:
-    """Validate a map mapping (see module docstring); raises VehicleFileError."""
+    """Validate a map mapping (see module docstring); raises ChannelMapError."""
     schema.check_keys(raw, "", source, required=["vehicle"], optional=list(AUTOPILOTS))
     if raw["vehicle"] != vehicle.name:
-        raise VehicleFileError(source, "vehicle", f"map is for `{raw['vehicle']}`, "
-                               f"the vehicle is `{vehicle.name}`")
+        raise ChannelMapError(source, "vehicle", f"map is for `{raw['vehicle']}`, "
+                              f"the vehicle is `{vehicle.name}`")
     if autopilot not in raw:
-        raise VehicleFileError(source, autopilot, "no section for this autopilot")
+        raise ChannelMapError(source, autopilot, "no section for this autopilot")
     px4 = autopilot == "px4"
     sect = schema.check_keys(raw[autopilot], autopilot, source,
                              required=["thrusters"] + (["airframe", "px4_version"] if px4 else []),
@@ -169,12 +162,12 @@ def parse_channel_map(raw, source: str, autopilot: str, vehicle) -> ChannelMap:
     used = [c for c in list(ch_t) + list(ch_f) if c >= 0]
     if len(set(used)) != len(used):
         dup = sorted({c + _base(autopilot) for c in used if used.count(c) > 1})
-        raise VehicleFileError(source, autopilot, f"{_CHANNEL_KEY[autopilot]} {dup} used twice")
+        raise ChannelMapError(source, autopilot, f"{_CHANNEL_KEY[autopilot]} {dup} used twice")
     mav_type = sect.get("mav_type")
     if mav_type is not None and (isinstance(mav_type, bool) or not isinstance(mav_type, int)
                                  or not 0 <= mav_type < 256):
-        raise VehicleFileError(source, f"{autopilot}.mav_type",
-                               f"must be a MAV_TYPE number (0..255), got {mav_type!r}")
+        raise ChannelMapError(source, f"{autopilot}.mav_type",
+                              f"must be a MAV_TYPE number (0..255), got {mav_type!r}")
     return ChannelMap(autopilot, ch_t, dir_t, ch_f, dir_f, fin_pwm, source, functions,
                       airframe=str(sect.get("airframe") or sect.get("frame") or ""),
                       version=str(sect.get("px4_version", "")), mav_type=mav_type,
@@ -203,19 +196,19 @@ def _entries(sect, key, source, autopilot, names, functions, *, required):
         c = schema.number(entry[ck], schema.join(ekey, ck), source, minimum=base,
                           maximum=base + _MAX_CHANNELS[autopilot] - 1)
         if c != int(c):
-            raise VehicleFileError(source, schema.join(ekey, ck), f"must be an integer, got {c}")
+            raise ChannelMapError(source, schema.join(ekey, ck), f"must be an integer, got {c}")
         channels[i] = int(c) - base
         d = entry.get("direction", 1)
         if d not in (1, -1):
-            raise VehicleFileError(source, schema.join(ekey, "direction"),
-                                   f"must be 1 or -1, got {d!r}")
+            raise ChannelMapError(source, schema.join(ekey, "direction"),
+                                  f"must be 1 or -1, got {d!r}")
         directions[i] = float(d)
         if "function" in entry:
             fn = entry["function"]
             if isinstance(fn, bool) or not isinstance(fn, int) or fn < 1:
-                raise VehicleFileError(source, schema.join(ekey, "function"),
-                                       f"must be a positive integer (the autopilot's output "
-                                       f"function number), got {fn!r}")
+                raise ChannelMapError(source, schema.join(ekey, "function"),
+                                      f"must be a positive integer (the autopilot's output "
+                                      f"function number), got {fn!r}")
             functions[name] = fn
         if "range" in entry:
             ranges[i] = _output_range(entry["range"], schema.join(ekey, "range"), source)
@@ -225,10 +218,10 @@ def _entries(sect, key, source, autopilot, names, functions, *, required):
 def _output_range(value, key, source):
     """[low, high] of a PX4 output, within [-1, 1] and low < high."""
     if not isinstance(value, (list, tuple)) or len(value) != 2:
-        raise VehicleFileError(source, key, f"must be [low, high], got {value!r}")
+        raise ChannelMapError(source, key, f"must be [low, high], got {value!r}")
     low, high = (schema.number(v, key, source, minimum=-1.0, maximum=1.0) for v in value)
     if not low < high:
-        raise VehicleFileError(source, key, f"need low < high, got {[low, high]}")
+        raise ChannelMapError(source, key, f"need low < high, got {[low, high]}")
     return low, high
 
 
@@ -237,5 +230,5 @@ def _fin_pulses(entry, key, source):
                           maximum=2500)
             for k, dflt in zip(_FIN_PWM_KEYS, (1100, 1500, 1900))]
     if not vals[0] < vals[1] < vals[2]:
-        raise VehicleFileError(source, key, f"need pwm_min < pwm_trim < pwm_max, got {vals}")
+        raise ChannelMapError(source, key, f"need pwm_min < pwm_trim < pwm_max, got {vals}")
     return vals

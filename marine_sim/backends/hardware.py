@@ -15,7 +15,7 @@ from typing import Any
 
 
 from marine_sim import schema
-from marine_sim.errors import VehicleFileError
+from marine_sim.errors import HardwareFileError, VehicleFileError
 from marine_sim.vehicle.file import config_dir
 
 COMMAND_FORMS = ("raw", "duty", "rpm", "current", "pwm")
@@ -125,20 +125,21 @@ def resolve_hardware_path(name_or_path: str | os.PathLike) -> Path:
     path = Path(text).expanduser()
     if path.suffix in (".yaml", ".yml") or os.sep in text or path.exists():
         if not path.is_file():
-            raise VehicleFileError(text, "", "no such hardware file")
+            raise HardwareFileError(text, "", "no such hardware file")
         return path
     candidate = hardware_dir() / f"{text}.yaml"
     if not candidate.is_file():
         names = sorted(p.stem for p in hardware_dir().glob("*.yaml"))
-        raise VehicleFileError(text, "", f"unknown hardware file{schema.closest(text, names)}; "
-                               f"shipped: {', '.join(names)} (or give a path)")
+        raise HardwareFileError(text, "", f"unknown hardware file{schema.closest(text, names)}; "
+                                f"shipped: {', '.join(names)} (or give a path)")
     return candidate
 
 
+@schema.reading(HardwareFileError)
 def load_hardware(path_or_name: str | os.PathLike) -> HardwareConfig:
     """Load and validate a hardware file (by path or shipped name) against its vehicle file.
 
-    Raises :class:`~marine_sim.errors.VehicleFileError` (a MarineSimError) with one message
+    Raises :class:`~marine_sim.errors.HardwareFileError` (a MarineSimError) with one message
     naming the file and the dotted key."""
     path = resolve_hardware_path(path_or_name)
     source = str(path)
@@ -146,6 +147,7 @@ def load_hardware(path_or_name: str | os.PathLike) -> HardwareConfig:
     return parse_hardware(raw, source, base_dir=path.parent)
 
 
+@schema.reading(HardwareFileError)
 def parse_hardware(raw: Any, source: str, base_dir: Path | None = None) -> HardwareConfig:
     """Validate an already-parsed hardware mapping (see :func:`load_hardware`)."""
     schema.check_keys(raw, "", source, required=("vehicle", "backend", "thrusters"),
@@ -163,32 +165,32 @@ def parse_hardware(raw: Any, source: str, base_dir: Path | None = None) -> Hardw
     can_link = mav_link = None
     if backend == "can":
         if "can" not in raw:
-            raise VehicleFileError(source, "can", "missing; backend `can` needs a `can:` "
-                                   "section (interface, channel, bitrate, protocol, node_id)")
+            raise HardwareFileError(source, "can", "missing; backend `can` needs a `can:` "
+                                    "section (interface, channel, bitrate, protocol, node_id)")
         can_link = _parse_can(raw["can"], source)
         protocol = can_link.protocol
     else:
         if "mavlink" not in raw:
-            raise VehicleFileError(source, "mavlink", "missing; backend `mavlink` needs a "
-                                   "`mavlink:` section")
+            raise HardwareFileError(source, "mavlink", "missing; backend `mavlink` needs a "
+                                    "`mavlink:` section")
         mav_link = _parse_mavlink(raw["mavlink"], source)
         protocol = "mavlink"
     for other in ("can", "mavlink"):
         if other != backend and other in raw:
-            raise VehicleFileError(source, other, f"section for backend `{other}` in a file "
-                                   f"with backend `{backend}`; remove it or change `backend`")
+            raise HardwareFileError(source, other, f"section for backend `{other}` in a file "
+                                    f"with backend `{backend}`; remove it or change `backend`")
     thrusters = _parse_thrusters(raw["thrusters"], source, vehicle, protocol,
                                  rc_override=mav_link is not None
                                  and mav_link.output == "rc_override")
     if mav_link is not None and mav_link.output == "manual_control":
         flipped = [k for k, ch in enumerate(thrusters) if ch.reversed]
         if flipped:
-            raise VehicleFileError(source, f"thrusters[{flipped[0]}].reversed", "output "
-                                   "manual_control goes through ArduSub's mixer: set the "
-                                   "motor's MOT_n_DIRECTION on the autopilot instead")
+            raise HardwareFileError(source, f"thrusters[{flipped[0]}].reversed", "output "
+                                    "manual_control goes through ArduSub's mixer: set the "
+                                    "motor's MOT_n_DIRECTION on the autopilot instead")
     if mav_link is not None and mav_link.output == "motor_test" and rate < 4.0:
-        raise VehicleFileError(source, "command_rate", "motor_test must refresh faster than "
-                               f"ArduSub's 500 ms motor-test gap: >= 4 Hz, got {rate:g}")
+        raise HardwareFileError(source, "command_rate", "motor_test must refresh faster than "
+                                f"ArduSub's 500 ms motor-test gap: >= 4 Hz, got {rate:g}")
     return HardwareConfig(source=source, vehicle=vehicle_ref, backend=backend,
                           command_rate=rate, stale_timeout=stale, link_timeout=link,
                           thrusters=thrusters, can=can_link, mavlink=mav_link,
@@ -207,7 +209,7 @@ def _load_vehicle(ref: str, source: str, base_dir: Path | None):
     try:
         return load_vehicle(ref)
     except VehicleFileError as exc:
-        raise VehicleFileError(source, "vehicle", str(exc)) from None
+        raise HardwareFileError(source, "vehicle", str(exc)) from None
 
 
 def _parse_can(section: Any, source: str) -> CanLink:
@@ -233,8 +235,8 @@ def _parse_mavlink(section: Any, source: str) -> MavlinkLink:
                       optional=[k for k in fields if k != "connection"])
     kw = {"connection": schema.string(section["connection"], "mavlink.connection", source)}
     if not kw["connection"].strip():
-        raise VehicleFileError(source, "mavlink.connection", "a pymavlink connection string, "
-                               "e.g. udpout:127.0.0.1:14550")
+        raise HardwareFileError(source, "mavlink.connection", "a pymavlink connection string, "
+                                "e.g. udpout:127.0.0.1:14550")
     kw["baud"] = _integer(section.get("baud", fields["baud"].default), "mavlink.baud", source,
                           1, 10**8)
     for k in ("system_id", "component_id", "target_system", "target_component"):
@@ -252,8 +254,8 @@ def _parse_mavlink(section: Any, source: str) -> MavlinkLink:
 def _parse_thrusters(section: Any, source: str, vehicle, protocol: str,
                      rc_override: bool = False) -> tuple:
     if not isinstance(section, list) or not section:
-        raise VehicleFileError(source, "thrusters", "must be a non-empty list of "
-                               "{name, index, ...} entries")
+        raise HardwareFileError(source, "thrusters", "must be a non-empty list of "
+                                "{name, index, ...} entries")
     names = vehicle.actuators.thruster_names
     seen_names: dict[str, str] = {}
     seen_index: dict[int, str] = {}
@@ -262,28 +264,28 @@ def _parse_thrusters(section: Any, source: str, vehicle, protocol: str,
         key = f"thrusters[{k}]"
         number_key = INDEX_KEY[protocol]
         if protocol == "mavlink" and isinstance(entry, dict) and "index" in entry:
-            raise VehicleFileError(source, f"{key}.index", "a MAVLink thruster is numbered by "
-                                   "`servo: N`, the autopilot's SERVOn output (1-based, as "
-                                   "SERVO_OUTPUT_RAW numbers it); the motor test sends ArduSub "
-                                   "motor N-1 (0-based)")
+            raise HardwareFileError(source, f"{key}.index", "a MAVLink thruster is numbered by "
+                                    "`servo: N`, the autopilot's SERVOn output (1-based, as "
+                                    "SERVO_OUTPUT_RAW numbers it); the motor test sends ArduSub "
+                                    "motor N-1 (0-based)")
         schema.check_keys(entry, key, source, required=("name", number_key),
                           optional=[n for n in THRUSTER_KEYS if n not in ("name", "index", "servo")])
         name = schema.string(entry["name"], f"{key}.name", source)
         if name not in names:
-            raise VehicleFileError(source, f"{key}.name", f"no thruster `{name}` in vehicle "
-                                   f"{vehicle.name}{schema.closest(name, names)}; its "
-                                   f"thrusters: {', '.join(names)}")
+            raise HardwareFileError(source, f"{key}.name", f"no thruster `{name}` in vehicle "
+                                    f"{vehicle.name}{schema.closest(name, names)}; its "
+                                    f"thrusters: {', '.join(names)}")
         if name in seen_names:
-            raise VehicleFileError(source, f"{key}.name", f"thruster `{name}` already mapped "
-                                   f"at {seen_names[name]}")
+            raise HardwareFileError(source, f"{key}.name", f"thruster `{name}` already mapped "
+                                    f"at {seen_names[name]}")
         seen_names[name] = key
         lo, hi = INDEX_RANGE[protocol]
         if rc_override:
             hi = 18                # RC_CHANNELS_OVERRIDE carries 18 channels
         index = _integer(entry[number_key], f"{key}.{number_key}", source, lo, hi)
         if index in seen_index:
-            raise VehicleFileError(source, f"{key}.{number_key}", f"{number_key} {index} "
-                                   f"already used by {seen_index[index]}; must be unique")
+            raise HardwareFileError(source, f"{key}.{number_key}", f"{number_key} {index} "
+                                    f"already used by {seen_index[index]}; must be unique")
         seen_index[index] = key
         out.append(_parse_channel(entry, key, source, vehicle, name, index, protocol))
     return tuple(out)
@@ -313,15 +315,15 @@ def _full_scale(entry, key, source, vehicle, name, command) -> float:
     current -> A (required); 1 for the normalised forms (raw, duty, pwm)."""
     if command not in ("rpm", "current"):
         if "full_scale" in entry:
-            raise VehicleFileError(source, f"{key}.full_scale", f"only used with command rpm "
-                                   f"or current, not `{command}`; remove it")
+            raise HardwareFileError(source, f"{key}.full_scale", f"only used with command rpm "
+                                    f"or current, not `{command}`; remove it")
         return 1.0
     if "full_scale" in entry:
         return schema.number(entry["full_scale"], f"{key}.full_scale", source,
                              strictly_positive=True)
     if command == "current":
-        raise VehicleFileError(source, f"{key}.full_scale", "missing; command `current` "
-                               "needs the motor current at full scale [A]")
+        raise HardwareFileError(source, f"{key}.full_scale", "missing; command `current` "
+                                "needs the motor current at full scale [A]")
     from marine_sim.actuators import inverse
 
     i = vehicle.actuators.thruster_names.index(name)
@@ -331,7 +333,7 @@ def _full_scale(entry, key, source, vehicle, name, command) -> float:
 
 def _integer(value: Any, key: str, source: str, lo: int, hi: int) -> int:
     if isinstance(value, bool) or not isinstance(value, int):
-        raise VehicleFileError(source, key, f"must be an integer, got {value!r}")
+        raise HardwareFileError(source, key, f"must be an integer, got {value!r}")
     if not lo <= value <= hi:
-        raise VehicleFileError(source, key, f"must be in {lo}..{hi}, got {value}")
+        raise HardwareFileError(source, key, f"must be in {lo}..{hi}, got {value}")
     return value

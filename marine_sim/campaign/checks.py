@@ -4,25 +4,18 @@ from __future__ import annotations
 
 import math
 
-from marine_sim.errors import MarineSimError
+from marine_sim.errors import ConfigFileError
 
 
-class SpecError(MarineSimError, ValueError):
+class SpecError(ConfigFileError):
     """A campaign spec is malformed: names the spec file, the dotted key and the fix."""
-
-    def __init__(self, source: str, key: str, problem: str):
-        self.source, self.key, self.problem = str(source), key, problem
-        super().__init__(f"{source}: {key}: {problem}" if key else f"{source}: {problem}")
 
 
 def check_mapping(value, key, source, required=(), optional=()) -> dict:
-    from marine_sim.errors import VehicleFileError
     from marine_sim import schema
 
-    try:
+    with schema.reading(SpecError):
         return dict(schema.check_keys(value, key, source, required=required, optional=optional))
-    except VehicleFileError as exc:
-        raise SpecError(source, exc.key, exc.problem) from None
 
 
 def finite(value, key, source) -> float:

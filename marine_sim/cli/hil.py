@@ -104,10 +104,6 @@ class StatusLine:
         self.frames0, self.sim0 = 0, 0.0
         self.mismatch = ""
 
-    def maybe_print(self, _link=None) -> None:
-        if time.monotonic() - self.last >= 1.0:
-            self.print()
-
     def print(self) -> None:
         now = time.monotonic()
         st, plant = self.link.status, self.link.plant

@@ -106,6 +106,7 @@ def resolve_vehicle_path(name_or_path: str | os.PathLike) -> Path:
     return candidate
 
 
+@schema.reading(VehicleFileError)
 def load_vehicle(name_or_path: str | os.PathLike) -> Vehicle:
     """Load and validate a vehicle by shipped name or by path to a YAML file."""
     path = resolve_vehicle_path(name_or_path)
@@ -114,6 +115,7 @@ def load_vehicle(name_or_path: str | os.PathLike) -> Vehicle:
     return parse_vehicle(raw, source, path)
 
 
+@schema.reading(VehicleFileError)
 def parse_vehicle(raw: Any, source: str, path: Path | None = None) -> Vehicle:
     """Validate an already-parsed YAML mapping (``source`` names it in error messages)."""
     schema.check_keys(raw, "", source, required=("name", "rigid_body", "hydrostatics",

@@ -16,7 +16,7 @@ from peers.ardupilot_peer import (ArduPilotPeer, ParseError, RunningLink,  # noq
                             parse_like_ardupilot)
 
 from marine_sim.autopilot import PlantConfig, SimPlant, load_channel_map  # noqa: E402
-from marine_sim.errors import VehicleFileError  # noqa: E402
+from marine_sim.errors import ChannelMapError  # noqa: E402
 from marine_sim.sensors import specific_force_body  # noqa: E402
 from marine_sim.vehicle.file import load_vehicle  # noqa: E402
 
@@ -194,11 +194,11 @@ def test_channel_map_errors_name_the_key(tmp_path, vehicle):
     p.write_text("vehicle: bluerov2_heavy\nardupilot:\n  thrusters:\n"
                  + "".join(f"    t{i}: {{channel: {i}}}\n" for i in range(1, 8))
                  + "    t8: {chanel: 8}\n")
-    with pytest.raises(VehicleFileError, match=r"ardupilot\.thrusters\.t8\.chanel"):
+    with pytest.raises(ChannelMapError, match=r"ardupilot\.thrusters\.t8\.chanel"):
         load_channel_map(str(p), "ardupilot", vehicle)
     p.write_text("vehicle: bluerov2_heavy\nardupilot:\n  thrusters:\n"
                  + "".join(f"    t{i}: {{channel: 1}}\n" for i in range(1, 9)))
-    with pytest.raises(VehicleFileError, match="used twice"):
+    with pytest.raises(ChannelMapError, match="used twice"):
         load_channel_map(str(p), "ardupilot", vehicle)
 
 

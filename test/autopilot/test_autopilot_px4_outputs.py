@@ -22,7 +22,7 @@ from peers.px4_peer import Px4Peer  # noqa: E402
 from marine_sim.autopilot import PlantConfig, SimPlant, load_channel_map  # noqa: E402
 from marine_sim.autopilot.px4_hil import Px4HilLink  # noqa: E402
 from marine_sim.core.dynamics import X_NU  # noqa: E402
-from marine_sim.errors import VehicleFileError  # noqa: E402
+from marine_sim.errors import ChannelMapError  # noqa: E402
 from marine_sim.vehicle.file import load_vehicle  # noqa: E402
 
 TRACE = Path(__file__).resolve().parents[1] / "data" / "traces" / "px4_uuv_boot_arm_manual.jsonl.gz"
@@ -238,7 +238,7 @@ def test_hil_state_quaternion_at_the_interval_px4_asks_for(serving):
 
 def test_vehicle_without_a_px4_map_gets_a_clear_error():
     """uris has no PX4 map: the message says so, lists the shipped ones and the fix."""
-    with pytest.raises(VehicleFileError) as err:
+    with pytest.raises(ChannelMapError) as err:
         load_channel_map("uris", "px4", load_vehicle("uris"))
     text = str(err.value)
     assert "no px4 channel map for vehicle `uris`" in text
@@ -249,12 +249,12 @@ def test_map_must_declare_airframe_and_version():
     vehicle = load_vehicle("hippocampus")
     from marine_sim.autopilot.channel_map import parse_channel_map
     thr = {f"t{i}": {"control": i - 1} for i in range(1, 5)}
-    with pytest.raises(VehicleFileError, match="px4_version"):
+    with pytest.raises(ChannelMapError, match="px4_version"):
         parse_channel_map({"vehicle": "hippocampus", "px4": {"airframe": "x",
                                                               "thrusters": thr}},
                           "m.yaml", "px4", vehicle)
     bad = dict(thr, t1={"control": 0, "range": [1, 0]})
-    with pytest.raises(VehicleFileError, match=r"px4.thrusters.t1.range"):
+    with pytest.raises(ChannelMapError, match=r"px4.thrusters.t1.range"):
         parse_channel_map({"vehicle": "hippocampus", "px4": {"airframe": "x", "px4_version": "1",
                                                               "thrusters": bad}},
                           "m.yaml", "px4", vehicle)

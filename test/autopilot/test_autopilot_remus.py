@@ -21,7 +21,7 @@ from peers.px4_peer import Px4Peer  # noqa: E402
 
 from marine_sim.autopilot import PlantConfig, SimPlant, load_channel_map  # noqa: E402
 from marine_sim.autopilot.px4_hil import Px4HilLink  # noqa: E402
-from marine_sim.errors import VehicleFileError  # noqa: E402
+from marine_sim.errors import ChannelMapError  # noqa: E402
 from marine_sim.vehicle.file import load_vehicle  # noqa: E402
 
 N_MAX, T_LAG = 25.4167, 1.0          # rev/s, s (config/remus100.yaml)
@@ -136,11 +136,11 @@ def test_bad_function_and_unknown_fin_keys_are_named(tmp_path, vehicle):
     p = tmp_path / "m.yaml"
     p.write_text("vehicle: remus100\nardupilot:\n  thrusters:\n"
                  "    propeller: {channel: 3, function: throttle}\n")
-    with pytest.raises(VehicleFileError, match=r"ardupilot\.thrusters\.propeller\.function"):
+    with pytest.raises(ChannelMapError, match=r"ardupilot\.thrusters\.propeller\.function"):
         load_channel_map(str(p), "ardupilot", vehicle)
     p.write_text("vehicle: remus100\nardupilot:\n  thrusters:\n    propeller: {channel: 3}\n"
                  "  fins:\n    rudder: {channel: 4, pwm_mid: 1500}\n")
-    with pytest.raises(VehicleFileError, match=r"ardupilot\.fins\.rudder\.pwm_mid"):
+    with pytest.raises(ChannelMapError, match=r"ardupilot\.fins\.rudder\.pwm_mid"):
         load_channel_map(str(p), "ardupilot", vehicle)
 
 

@@ -24,7 +24,7 @@ from marine_sim.runtime.setpoints import setpoints_for_commands  # noqa: E402
 from marine_sim.backends import make_sink  # noqa: E402
 from marine_sim.backends.esc_sim import esc_sim_for_hardware  # noqa: E402
 from marine_sim.backends.hardware import load_hardware  # noqa: E402
-from marine_sim.errors import VehicleFileError  # noqa: E402
+from marine_sim.errors import HardwareFileError  # noqa: E402
 from marine_sim.vehicle.file import config_dir, load_vehicle  # noqa: E402
 
 RAW_COMMAND_DTID = 1030
@@ -516,7 +516,7 @@ def test_loader_rejects_unknown_key_with_closest_name(tmp_path):
         can: {interface: virtual, channel: x}
         thrusters: [{name: t1, index: 0}]
         """))
-    with pytest.raises(VehicleFileError, match=r"hw.yaml: comand_rate: unknown key \(did you "
+    with pytest.raises(HardwareFileError, match=r"hw.yaml: comand_rate: unknown key \(did you "
                                                r"mean `command_rate`\?\)"):
         load_hardware(p)
 
@@ -533,7 +533,7 @@ def test_loader_thruster_errors(tmp_path, thrusters, key, message):
     p = tmp_path / "hw.yaml"
     p.write_text("vehicle: bluerov2_heavy\nbackend: can\ncan: {interface: virtual, channel: "
                  f"x}}\nthrusters: {thrusters}\n")
-    with pytest.raises(VehicleFileError, match=rf"hw.yaml: {key}: .*{message}"):
+    with pytest.raises(HardwareFileError, match=rf"hw.yaml: {key}: .*{message}"):
         load_hardware(p)
 
 
