@@ -1,6 +1,8 @@
 """docs/reference.md is generated from the tables (marine_sim.ros.reference) and current."""
 from pathlib import Path
 
+import pytest
+
 from marine_sim.ros import reference
 from marine_sim.ros.allocator_node import SPECS as ALLOCATOR_SPECS
 from marine_sim.ros.params import all_specs
@@ -31,3 +33,40 @@ def test_the_reference_names_every_parameter_setting_and_mode():
 
 def test_the_readme_points_to_the_reference():
     assert "docs/reference.md" in (ROOT / "README.md").read_text()
+
+
+def test_the_reference_lists_every_topic_of_both_nodes():
+    from marine_sim.ros import topics as T
+
+    text = reference.render()
+    for t in (T.SIMULATOR_TICK + T.SIMULATOR_TF + T.SIMULATOR_INPUTS + T.ALLOCATOR_OUTPUTS
+              + T.ALLOCATOR_INPUTS):
+        assert f"| `{t.name}` | `{t.type}` |" in text, t.name
+        assert t.qos in T.QOS, t.name
+
+
+def test_the_topic_frames_are_the_ones_the_packers_stamp():
+    """Each published topic's frame template, filled with the FrameSet ids, is the header
+    frame_id (and child frame) of the message the node's packer fills."""
+    pytest.importorskip("sensor_msgs")
+    from marine_sim.frames import frame_set
+    from marine_sim.ros.messages import NavPacker, Packer
+    from marine_sim.ros.topics import SIMULATOR_TICK
+
+    attr = {"odom": "odom", "imu": "imu", "pressure": "pressure", "depth": "depth",
+            "thrusters": "thrusters", "fins": "fins", "dvl": "dvl",
+            "dvl_altitude": "dvl_altitude", "altimeter": "range", "gnss": "fix",
+            "gnss_velocity": "gnss_velocity", "magnetometer": "mag"}
+    for convention in ("enu", "ned"):
+        ids = reference.frame_ids(convention)
+        frames = frame_set(convention)
+        packers = (Packer(frames), NavPacker(frames, ()))
+        for t in SIMULATOR_TICK:
+            if t.key not in attr:           # /clock, /diagnostics: no header frame
+                assert not t.frame, t.key
+                continue
+            msg = next(getattr(p, attr[t.key]) for p in packers if hasattr(p, attr[t.key]))
+            stamped = msg.header.frame_id
+            if getattr(msg, "child_frame_id", ""):
+                stamped += f", child {msg.child_frame_id}"
+            assert t.frame.format(**ids) == stamped, (convention, t.key)

@@ -77,6 +77,33 @@ def test_topic_types(ros, sim):
     assert "std_srvs/srv/SetBool" in services["/pause"]
 
 
+def test_the_node_creates_exactly_the_topics_of_the_reference_table(ros, sim):
+    """docs/reference.md's topic tables (marine_sim.ros.topics) are what the node creates:
+    URIS has no fins and no navigation sensors; /clock is on; one command topic per thruster."""
+    from marine_sim.ros.topics import SIMULATOR_INPUTS, SIMULATOR_TF, SIMULATOR_TICK
+    from marine_sim.vehicle.file import load_vehicle
+
+    def full(name):
+        return name if name.startswith("/") else "/" + name
+
+    def of(types_by_node):
+        return {(n, t) for n, ts in types_by_node for t in ts
+                if n not in ("/rosout", "/parameter_events")}
+
+    thrusters = load_vehicle("uris").actuators.thruster_names
+    pubs = {(full(t.name), t.type.replace("/", "/msg/"))
+            for t in SIMULATOR_TICK + SIMULATOR_TF if t.when in ("", "clock")}
+    subs = {(full(t.name.format(name=n)), t.type.replace("/", "/msg/"))
+            for t in SIMULATOR_INPUTS if t.key != "fin"
+            for n in (thrusters if "{name}" in t.name else [""])}
+    def publishers():
+        return of(ros.node.get_publisher_names_and_types_by_node("simulator", "/"))
+
+    wait_for(lambda: publishers() >= pubs, 10, what="the simulator's publishers")
+    assert publishers() == pubs
+    assert of(ros.node.get_subscriber_names_and_types_by_node("simulator", "/")) == subs
+
+
 def test_rates_stamps_and_frames(sim):
     _, subs, _ = sim
     for c in subs.values():

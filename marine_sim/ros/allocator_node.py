@@ -49,11 +49,9 @@ SPECS = [
 class AllocatorNode:
     def __init__(self, context=None):
         import rclpy
-        from geometry_msgs.msg import WrenchStamped
-        from nav_msgs.msg import Odometry
-        from rclpy.qos import QoSProfile, ReliabilityPolicy
-        from std_msgs.msg import Float64, Float64MultiArray
 
+        from marine_sim.ros.topics import (ALLOCATOR_INPUTS, ALLOCATOR_OUTPUTS, by_key,
+                                           create_publishers, msg_class, qos_profile)
         from marine_sim.runtime.wrench import WrenchAllocator
         from marine_sim.frames import frame_prefix_for, frame_set
         from marine_sim.vehicle.file import load_vehicle
@@ -82,19 +80,24 @@ class AllocatorNode:
                                 frame_prefix_for(v["frame_prefix"], node.get_namespace()))
         self.alloc = WrenchAllocator(act, v["command_mode"])
         self.alloc(np.zeros(6))
-        self._Float64, self._Array = Float64, Float64MultiArray
-        cmd_qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE
-                             if v["command_qos"] == "reliable" else ReliabilityPolicy.BEST_EFFORT)
-        # best effort matches every odometry publisher, reliable or not
-        odom_qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
-        self.pub = node.create_publisher(Float64MultiArray, "thrusters/cmd", 10)
-        self.fin_pub = (node.create_publisher(Float64MultiArray, "fins/cmd", 10)
-                        if act.n_fins else None)
-        self.one = ([node.create_publisher(Float64, f"thrusters/{n}/cmd", 10)
+        # names, types, QoS: the tables docs/reference.md lists
+        out, inp = by_key(ALLOCATOR_OUTPUTS), by_key(ALLOCATOR_INPUTS)
+        self._Float64 = msg_class(out["thruster"].type)
+        self._Array = msg_class(out["thrusters"].type)
+        pub = create_publishers(node, [t for t in ALLOCATOR_OUTPUTS if t.key != "thruster"],
+                                {"fins"} if act.n_fins else set())
+        self.pub, self.fin_pub = pub["thrusters"], pub.get("fins")
+        one = out["thruster"]
+        self.one = ([node.create_publisher(self._Float64, one.name.format(name=n),
+                                           qos_profile(one.qos))
                      for n in act.thruster_names] if v["per_thruster"] else [])
-        self.sub = node.create_subscription(WrenchStamped, "cmd_wrench", self._on_wrench,
-                                            cmd_qos)
-        self.odom = node.create_subscription(Odometry, "odom", self._on_odom, odom_qos)
+        w, o = inp["wrench"], inp["odom"]
+        self.sub = node.create_subscription(
+            msg_class(w.type), w.name, self._on_wrench,
+            qos_profile(w.qos, command_qos=v["command_qos"]))
+        # best effort matches every odometry publisher, reliable or not
+        self.odom = node.create_subscription(msg_class(o.type), o.name, self._on_odom,
+                                             qos_profile(o.qos))
         self.speed = 0.0
         self.rejected = 0
         self._last_warn = {}

@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 
 from marine_sim.ros.messages import NavPacker, Packer, diagnostics
+from marine_sim.ros.topics import SIMULATOR_TICK, create_publishers
 
 
 def _autopilot_diagnostics(status, values: dict, level: int, msg: str):
@@ -32,54 +33,21 @@ class Publishers:
 
     def __init__(self, node, runner, frames, sensor_qos: str, publish_clock: bool,
                  recorder=None, backend: str = "sim", tf=None):
-        from diagnostic_msgs.msg import DiagnosticArray
-        from geometry_msgs.msg import PoseWithCovarianceStamped
-        from nav_msgs.msg import Odometry
-        from rclpy.qos import QoSProfile, qos_profile_sensor_data
-        from rosgraph_msgs.msg import Clock
-        from sensor_msgs.msg import FluidPressure, Imu, JointState
-
         self.node, self.runner, self.recorder, self.backend = node, runner, recorder, backend
         self.tf = tf
         self.autopilot = None      # the autopilot link, whose counters go to /diagnostics
         sim = runner.sim
         self.packer = Packer(frames, sim.thruster_names, sim.fin_names)
-        sq = qos_profile_sensor_data if sensor_qos == "sensor_data" else QoSProfile(depth=10)
-        pub = {"odom": node.create_publisher(Odometry, "odom", 10),
-               "imu": node.create_publisher(Imu, "imu/data", sq),
-               "pressure": node.create_publisher(FluidPressure, "pressure", sq),
-               "depth": node.create_publisher(PoseWithCovarianceStamped, "depth", sq),
-               "thrusters": node.create_publisher(JointState, "thrusters/state", 10),
-               "diagnostics": node.create_publisher(DiagnosticArray, "/diagnostics", 10)}
-        if sim.fin_names:
-            pub["fins"] = node.create_publisher(JointState, "fins/state", 10)
-        if publish_clock:
-            pub["clock"] = node.create_publisher(Clock, "/clock", 10)
         self.nav = NavPacker(frames, runner.sensors.present, runner.sensors.dvl)
-        self._nav_publishers(node, pub, sq)
+        present = {*self.nav.present, *(["fins"] if sim.fin_names else []),
+                   *(["clock"] if publish_clock else [])}
+        pub = create_publishers(node, SIMULATOR_TICK, present, sensor_qos=sensor_qos)
         self.pub = pub
         self.topic = {k: p.topic_name for k, p in pub.items()}
         self.topic["tf"] = "/tf"
         if recorder is not None:
             for p in pub.values():
                 recorder.add_topic(p.topic_name, p.msg_type)
-
-    def _nav_publishers(self, node, pub, qos) -> None:
-        from geometry_msgs.msg import TwistWithCovarianceStamped
-        from sensor_msgs.msg import MagneticField, NavSatFix, Range
-
-        have = self.nav.present
-        if "dvl" in have:
-            pub["dvl"] = node.create_publisher(TwistWithCovarianceStamped, "dvl/twist", qos)
-            pub["dvl_altitude"] = node.create_publisher(Range, "dvl/altitude", qos)
-        if "altimeter" in have:
-            pub["altimeter"] = node.create_publisher(Range, "altimeter", qos)
-        if "gnss" in have:
-            pub["gnss"] = node.create_publisher(NavSatFix, "gnss/fix", qos)
-            pub["gnss_velocity"] = node.create_publisher(TwistWithCovarianceStamped,
-                                                         "gnss/velocity", qos)
-        if "magnetometer" in have:
-            pub["magnetometer"] = node.create_publisher(MagneticField, "magnetometer", qos)
 
     def _nav(self, t, due, s, out) -> None:
         nav = self.nav

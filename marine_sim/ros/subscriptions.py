@@ -18,27 +18,25 @@ class CommandSubscriptions:
     """thrusters/cmd, thrusters/<name>/cmd, fins/cmd, fins/<name>/cmd, cmd_wrench."""
 
     def __init__(self, node, runner, frames, cfg, vehicle, recorder=None):
-        from geometry_msgs.msg import WrenchStamped
-        from rclpy.qos import QoSProfile, ReliabilityPolicy
-        from std_msgs.msg import Float64, Float64MultiArray
+        from marine_sim.ros.topics import SIMULATOR_INPUTS, by_key, msg_class, qos_profile
 
         self.node, self.runner, self.frames, self.cfg = node, runner, frames, cfg
         self.vehicle, self.recorder = vehicle, recorder
         self._last_warn: dict = {}
         self._clock_warned = False
         r = runner
-        rel = (ReliabilityPolicy.RELIABLE if self.cfg.command_qos == "reliable"
-               else ReliabilityPolicy.BEST_EFFORT)
-        qos = QoSProfile(depth=10, reliability=rel)
-        inputs = [("thrusters/cmd", Float64MultiArray,
+        qos = qos_profile("command", command_qos=self.cfg.command_qos)
+        T = by_key(SIMULATOR_INPUTS)      # names and types: the table docs/reference.md lists
+        inputs = [(T["thrusters"].name, msg_class(T["thrusters"].type),
                    lambda m, s: r.submit_thrusters(m.data, source=s)),
-                  ("fins/cmd", Float64MultiArray, lambda m, s: r.submit_fins(m.data, source=s)),
-                  ("cmd_wrench", WrenchStamped, self._wrench)]
+                  (T["fins"].name, msg_class(T["fins"].type),
+                   lambda m, s: r.submit_fins(m.data, source=s)),
+                  (T["wrench"].name, msg_class(T["wrench"].type), self._wrench)]
         for i, n in enumerate(r.sim.thruster_names):
-            inputs.append((f"thrusters/{n}/cmd", Float64,
+            inputs.append((T["thruster"].name.format(name=n), msg_class(T["thruster"].type),
                            lambda m, s, i=i: r.submit_thrusters([m.data], i, source=s)))
         for j, n in enumerate(r.sim.fin_names):
-            inputs.append((f"fins/{n}/cmd", Float64,
+            inputs.append((T["fin"].name.format(name=n), msg_class(T["fin"].type),
                            lambda m, s, j=j: r.submit_fins([m.data], j, source=s)))
         from marine_sim.ros import params as P
 

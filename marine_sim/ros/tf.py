@@ -21,11 +21,12 @@ from marine_sim.frames import FrameSet
 from marine_sim.vehicle.urdf import (mount_quat_out, mounted_parts, part_frame_id,
                                           urdf_for_vehicle)
 from marine_sim.ros.messages import stamp
+from marine_sim.ros.topics import SIMULATOR_TF, by_key, msg_class, qos_profile
 
-TF_TOPIC = "/tf"
-TF_STATIC_TOPIC = "/tf_static"
-DESCRIPTION_TOPIC = "robot_description"
-TF_DEPTH = 100  # tf2_ros TransformBroadcaster's default queue depth
+_T = by_key(SIMULATOR_TF)   # names, types, QoS: the table docs/reference.md lists
+TF_TOPIC = _T["tf"].name
+TF_STATIC_TOPIC = _T["tf_static"].name
+DESCRIPTION_TOPIC = _T["description"].name
 
 
 def available() -> bool:
@@ -35,13 +36,6 @@ def available() -> bool:
     except ImportError:
         return False
     return True
-
-
-def _latched_qos():
-    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-
-    return QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
 def _set_transform(ts, translation, q_wxyz) -> None:
@@ -55,10 +49,9 @@ class RobotDescriptionPublisher:
     """Publishes the vehicle's URDF once on ``robot_description`` (latched for late joiners)."""
 
     def __init__(self, node, frames: FrameSet, vehicle, topic: str = DESCRIPTION_TOPIC):
-        from std_msgs.msg import String
-
+        String = msg_class(_T["description"].type)
         self.urdf = urdf_for_vehicle(vehicle, frames)
-        self._pub = node.create_publisher(String, topic, _latched_qos())
+        self._pub = node.create_publisher(String, topic, qos_profile(_T["description"].qos))
         self._pub.publish(String(data=self.urdf))
 
 
@@ -77,8 +70,10 @@ class TfBroadcaster:
 
         self._frames = frames
         self._parts = mounted_parts(vehicle)
-        self._pub = node.create_publisher(TFMessage, tf_topic, TF_DEPTH)
-        self._static_pub = node.create_publisher(TFMessage, static_topic, _latched_qos())
+        self._pub = node.create_publisher(msg_class(_T["tf"].type), tf_topic,
+                                          qos_profile(_T["tf"].qos))
+        self._static_pub = node.create_publisher(msg_class(_T["tf_static"].type), static_topic,
+                                                 qos_profile(_T["tf_static"].qos))
         self._dynamic = TransformStamped()
         self._dynamic.header.frame_id = frames.world
         self._dynamic.child_frame_id = frames.body
