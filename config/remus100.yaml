@@ -14,7 +14,7 @@
 #    rudder angle. `lift_angle: deflection` on both fins takes PVS's lift angle; the fin's
 #    flow speed stays the local one (body rotation included; PVS: sqrt(u_r^2 + v_r^2) at the
 #    origin, about 0.3 % apart in a 0.2 rad/s turn), and the differences above remain.
-#  Each of these PVS choices can be switched on by a `pvs_compatibility:` section (README);
+#  Each of these PVS choices can be switched on by a `pvs_compatibility:` section (docs/vehicles.md);
 #  with all of them this file follows PVS's REMUS within millimetres over 200 s.
 # Kept from PVS on purpose: mass 31.03 kg from the spheroid formula (PVS-compatible; MSS uses
 # 31.9 kg), the zeroed Munk-moment/pitch entries of C_A (PVS tuned its damping with them

@@ -1,4 +1,4 @@
-"""The README's example scripts run as documented and give what they claim."""
+"""The example scripts (docs/usage.md) run as documented and give what they claim."""
 from __future__ import annotations
 
 import re

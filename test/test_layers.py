@@ -1,6 +1,6 @@
 """The import graph reads bottom-up in layers: no cycle between the packages and top-level
 modules of marine_sim (imports inside functions included), and nothing outside ros/ imports
-it. Layers (README "Layout"): errors/schema/jit/plotting -> actuators -> core -> sensors,
+it. Layers (docs/architecture.md): errors/schema/jit/plotting -> actuators -> core -> sensors,
 frames, vehicle -> runtime -> adapters (ros, identification, backends, autopilot, campaign)
 -> cli."""
 import ast

@@ -12,7 +12,7 @@ mavlink:
   component_id: 190
   target_system: 1
   target_component: 1
-  output: manual_control  # cmd_wrench through ArduSub's own mixer (see the README)
+  output: manual_control  # cmd_wrench through ArduSub's own mixer (see docs/hardware.md)
   frame: vectored_6dof    # FRAME_CONFIG 2 (BlueROV2 Heavy): the mixer the sticks are solved for
   heartbeat_rate: 1.0
 thrusters:                # servo: the SERVOn output (1-based); the motor test sends motor n-1

@@ -1,4 +1,4 @@
-# 1,000 turning circles of REMUS 100 (README "Sweeps"): the rudder at its 15 deg limit after
+# 1,000 turning circles of REMUS 100 (docs/usage.md, "Sweeps"): the rudder at its 15 deg limit after
 # 20 s of approach at 1200 rpm, yaw damping N_r and added mass N_rdot varied by about 10 %, and
 # a random horizontal current.
 vehicle: remus100

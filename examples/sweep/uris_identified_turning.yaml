@@ -1,5 +1,5 @@
 # 1,000 URIS turning circles with the surge added mass and damping that `marine-sim identify`
-# found, drawn jointly from its covariance (README "Sweeps", worked example), and the yaw
+# found, drawn jointly from its covariance (docs/usage.md, "Sweeps", worked example), and the yaw
 # damping N_r uncertain by 10 %. The turn: a constant 8 N surge force and, after 5 s, a 0.6 N m
 # yaw moment (35 deg of "rudder" at 1 N m per rad).
 vehicle: uris

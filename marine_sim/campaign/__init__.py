@@ -7,7 +7,7 @@ Python API::
     rows = run_campaign(spec, "results.parquet", workers=2)   # LocalCluster on 127.0.0.1
     print(summary_text(spec, rows))
 
-The command line is ``marine-sim sweep SPEC.yaml --out results.parquet`` (README "Sweeps").
+The command line is ``marine-sim sweep SPEC.yaml --out results.parquet`` (docs/usage.md, "Sweeps").
 """
 from marine_sim.campaign.spec import CampaignSpec, SpecError, load_spec, parse_spec  # noqa: F401
 

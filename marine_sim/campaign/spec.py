@@ -1,7 +1,7 @@
 """The campaign spec (``marine-sim sweep SPEC.yaml``): parsed and validated into typed parts.
 
 A bad spec raises :class:`SpecError` naming the spec file and the dotted key, as vehicle files
-do. Layout (README "Sweeps")::
+do. Layout (docs/usage.md, "Sweeps")::
 
     vehicle: uris                  # shipped name, or a path relative to the spec file
     samples: 1000                  # N random draws (per grid point when there are grids)

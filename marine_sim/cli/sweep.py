@@ -14,7 +14,7 @@ def register(sub) -> None:
                     "row per sample, print a summary (quantiles, mean ± std, standardized "
                     "regression coefficients) and optionally plots. Runs on a Dask "
                     "LocalCluster on 127.0.0.1 by default, or on an existing cluster.")
-    p.add_argument("spec", help="campaign spec YAML (see README 'Sweeps')")
+    p.add_argument("spec", help="campaign spec YAML (see docs/usage.md, 'Sweeps')")
     p.add_argument("--out", required=True, help="results Parquet file")
     p.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT",
                    help="an existing Dask scheduler (its workers need marine_sim installed)")

@@ -6,7 +6,7 @@ what is wrong and the fix. Units SI, body frame FRD (x forward, y starboard, z d
 body origin where the file says; coefficients are positive magnitudes (SNAME derivatives
 without their minus sign: ``added_mass: [X_udot, ...]`` means M_A = diag(|X_udot|, ...)).
 
-Sections (see README "Vehicle files"): ``name``, ``type`` (submerged | surface),
+Sections (see docs/vehicles.md): ``name``, ``type`` (submerged | surface),
 ``description``, ``rigid_body``, ``hydrostatics``, ``added_mass``, ``damping``, optional
 ``cross_flow_drag``, ``lift_drag``, ``added_mass_coriolis``, and ``thrusters``, ``fins``
 (parsed by :mod:`marine_sim.actuators`), ``sensors`` (read by the ROS node), and

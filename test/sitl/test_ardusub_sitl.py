@@ -1,7 +1,7 @@
 """The real ArduSub SITL (JSON physics) driving the BlueROV2 Heavy through our link.
 
 Needs MARINE_SIM_ARDUSUB_SITL (see conftest.py); `make sitl-test`. ArduSub 4.1-dev with
-FRAME_CONFIG 2 (vectored 6DOF) was run; figures in the README's autopilot section.
+FRAME_CONFIG 2 (vectored 6DOF) was run; figures in docs/autopilots.md.
 """
 import math
 
