@@ -5,7 +5,7 @@ ROS-free at import: a record names its message type as ``package/Message`` and i
 key of :data:`QOS`; :func:`msg_class` and :func:`qos_profile` turn them into rclpy objects
 when a node is built.  ``frame`` is the header's ``frame_id`` as a template over the
 :class:`~marine_sim.frames.FrameSet` ids (``{world}``, ``{body}``, ``{imu}``, ``{depth}``,
-``{dvl}`` = ``frames.link("dvl")`` ...); test/test_reference.py checks it against the
+``{dvl}`` = ``frames.link("dvl")`` ...); test/ros/test_reference.py checks it against the
 message packers.  ``rate`` names the parameter that sets how often it is published ("" =
 once, or on receipt); ``when`` the condition for it to exist ("" = always): a sensor the
 vehicle carries, ``fins`` (the vehicle has fins), ``clock`` (``publish_clock``),
