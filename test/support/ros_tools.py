@@ -39,10 +39,20 @@ MAX_TIME_FACTOR = 8.0
 TIME_FACTOR = _time_factor()
 
 
+def load_factor() -> float:
+    """The load per core now (1-minute average), >= 1: free to read before every wait."""
+    try:
+        return max(1.0, os.getloadavg()[0] / (os.cpu_count() or 1))
+    except OSError:
+        return 1.0
+
+
 def wait_for(pred, timeout=10.0, period=0.02, what="condition"):
     """Poll ``pred`` until true; ``timeout`` [s] is for a quiet machine and is stretched by
-    TIME_FACTOR (measured once per run), so a loaded machine is slow, not failing."""
-    timeout *= TIME_FACTOR
+    TIME_FACTOR (measured once per run) or by the load when this wait starts, whichever is
+    larger, so a machine that got busy during the run is slow, not failing."""
+    factor = min(MAX_TIME_FACTOR, max(TIME_FACTOR, load_factor()))
+    timeout *= factor
     end = time.monotonic() + timeout
     while time.monotonic() < end:
         v = pred()
@@ -50,7 +60,7 @@ def wait_for(pred, timeout=10.0, period=0.02, what="condition"):
             return v
         time.sleep(period)
     raise AssertionError(f"timed out after {timeout:.0f} s waiting for {what} (time factor "
-                         f"{TIME_FACTOR:.2f})")
+                         f"{factor:.2f})")
 
 
 class Collector:
