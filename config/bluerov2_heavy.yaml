@@ -37,7 +37,7 @@ damping:
 # Geometry: reference/vehicles.md §5.2 (clydemcqueen/bluerov2_gz model.sdf, in FRD); numbering
 # = ArduSub motor numbers M1..M8 of the Vectored_6DOF frame (FRAME_CONFIG 2). "direction" is
 # where a positive (PWM > 1500) command pushes the vehicle; signs of B reproduce the ArduSub
-# factors of §5.1 (checked in test/test_actuators_vehicles.py).
+# factors of §5.1 (checked in test/actuators/test_actuators_vehicles.py).
 # spin: CW prop -> +1, CCW prop -> -1 (right/left-handed about the thrust direction): OUR
 # reading of the "CW/CCW" labels (not stated in the sources); it only sets the sign of the
 # small reaction torques, which cancel in pairs.

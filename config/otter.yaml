@@ -6,7 +6,7 @@
 # pontoons, GM_T, GM_L and the centre of flotation 0.2 m aft. PVS's choices (payload force,
 # restoring linear in the angles, 1.05 L cross-flow at rho = 1026) can be switched on one by
 # one with a `pvs_compatibility:` section (docs/vehicles.md); with them and PVS's mass properties this
-# file follows PVS's Otter within millimetres over 200 s (test/test_pvs_compat.py).
+# file follows PVS's Otter within millimetres over 200 s (test/core/test_core_pvs_compat.py).
 #
 # Units SI; body frame FRD, origin midships on the centreline at the (loaded) equilibrium
 # waterline, so z = 0 is floating at rest. Coefficients are POSITIVE MAGNITUDES.

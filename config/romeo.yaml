@@ -37,7 +37,7 @@ hydrostatics:
 # V = 4/3 pi abc = 0.6126 m^3: X_udot = alpha0/(2 - alpha0) rho V, ... and
 # K_pdot = rho V/5 (b^2 - c^2)^2 (gamma0 - beta0) / (2 (b^2 - c^2) + (b^2 + c^2)(beta0 - gamma0))
 # (M_qdot, N_rdot cyclically). alpha0, beta0, gamma0 = 0.50717, 0.79190, 0.70093.
-# (test/test_romeo.py recomputes them.) An open frame has less, a faired one about this.
+# (test/identification/test_identification_romeo.py recomputes them.) An open frame has less, a faired one about this.
 added_mass: [213.33, 411.60, 338.81, 0.479, 3.373, 6.605]  # X_udot ... N_rdot [kg, kg m^2]
 
 damping:
