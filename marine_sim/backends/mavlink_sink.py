@@ -91,7 +91,7 @@ class MavlinkSink(GuardedSink):
             if self.link.output == "manual_control" else ())
         self.chain: wire.PilotChain | None = None
         self.mixer_error_us = 0.0
-        self.close_disarm = ""
+        self.disarm_ack = ""        # its answer to our last DISARM (at close or arm(False))
         self.autopilot_says = ""                  # its last STATUSTEXT
 
     # ------------------------------------------------------------------ adapter hooks
@@ -194,7 +194,7 @@ class MavlinkSink(GuardedSink):
                         "(still booting, or stuck after a motor-test timeout: reboot it)")
             self._arm_t = time.monotonic()
             return ""
-        self.close_disarm = result
+        self.disarm_ack = result
         if result != ACCEPTED:
             self._incident("disarm", f"DISARM not acknowledged by the autopilot ({result}): "
                            "check it is disarmed")
@@ -204,16 +204,16 @@ class MavlinkSink(GuardedSink):
         if self._conn is None or not math.isfinite(self._hb_t):
             return
         self._far_end_arm(False)
-        if self.close_disarm != ACCEPTED:
+        if self.disarm_ack != ACCEPTED:
             LOG.warning("mavlink sink: closing without an acknowledged DISARM (%s)",
-                        self.close_disarm)
+                        self.disarm_ack)
         time.sleep(CLOSE_DRAIN_S)
 
     def _extra_health(self) -> dict:
         now = time.monotonic()
         h = {"autopilot_armed": str(self.autopilot_armed).lower(),
              "heartbeat_age_s": "inf" if not math.isfinite(self._hb_t)
-             else f"{now - self._hb_t:.3f}", "close_disarm": self.close_disarm,
+             else f"{now - self._hb_t:.3f}", "disarm_ack": self.disarm_ack,
              "autopilot_says": self.autopilot_says}
         h.update({f"ack.{k}": v[0] for k, v in self._acks.items()})
         h.update({f"param.{k}": f"{v:g}" for k, v in self.params.items()})

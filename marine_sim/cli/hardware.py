@@ -157,11 +157,11 @@ def run_thruster_test(args) -> int:
         sink.close()
     closing = sink.health()
     print("stopped: neutral sent, " + ("link closed" if hw.mavlink is None else
-                                       f"DISARM {closing.get('close_disarm') or 'not sent'}"),
+                                       f"DISARM {closing.get('disarm_ack') or 'not sent'}"),
           flush=True)
-    if hw.mavlink is not None and closing.get("close_disarm") not in ("MAV_RESULT_ACCEPTED",):
+    if hw.mavlink is not None and closing.get("disarm_ack") not in ("MAV_RESULT_ACCEPTED",):
         problems.append(f"the closing DISARM was not acknowledged "
-                        f"({closing.get('close_disarm') or 'not sent'}): check the autopilot")
+                        f"({closing.get('disarm_ack') or 'not sent'}): check the autopilot")
     if problems:
         print("thruster-test FAILED: " + "; ".join(problems), file=sys.stderr, flush=True)
         return 1

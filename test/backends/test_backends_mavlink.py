@@ -484,7 +484,7 @@ def test_close_waits_for_the_disarm_ack_on_tcp(vehicle):
             sink.arm(True)
             stream(sink, 0.2)
             sink.close()
-            assert sink.close_disarm == "MAV_RESULT_ACCEPTED"
+            assert sink.disarm_ack == "MAV_RESULT_ACCEPTED"
             assert not peer.armed and not peer.arming_armed       # not the stuck state
         finally:
             sink.close()

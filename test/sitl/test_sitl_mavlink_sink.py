@@ -141,7 +141,7 @@ def test_motor_test_spins_exactly_the_asked_output_and_the_disarm_lands(still_ar
         assert h.get("motor_test_denied", "0") == "0" and h["ack.209"] == "MAV_RESULT_ACCEPTED"
     finally:
         sink.close()
-    assert sink.close_disarm == "MAV_RESULT_ACCEPTED"
+    assert sink.disarm_ack == "MAV_RESULT_ACCEPTED"
     # not stuck: a new session arms the motors (HEARTBEAT armed), then disarms cleanly
     time.sleep(1.0)
     again, _v = sink_for("rc_override")
@@ -152,7 +152,7 @@ def test_motor_test_spins_exactly_the_asked_output_and_the_disarm_lands(still_ar
             again.health()
     finally:
         again.close()
-    assert again.close_disarm == "MAV_RESULT_ACCEPTED"
+    assert again.disarm_ack == "MAV_RESULT_ACCEPTED"
 
 
 def test_manual_control_puts_out_the_allocations_pulses(still_ardusub):
@@ -184,4 +184,4 @@ def test_manual_control_puts_out_the_allocations_pulses(still_ardusub):
         assert sink.health()["pilot_gain"] == "0.5"
     finally:
         sink.close()
-    assert sink.close_disarm == "MAV_RESULT_ACCEPTED"
+    assert sink.disarm_ack == "MAV_RESULT_ACCEPTED"
