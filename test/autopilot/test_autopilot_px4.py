@@ -4,7 +4,6 @@ Closed forms: HIL_SENSOR pressure grows by rho g / 100 hPa per metre of depth; s
 -g on body z at rest; one sensor period per answered frame; no GPS below the surface.
 """
 import math
-import threading
 import time
 
 import numpy as np
@@ -13,7 +12,6 @@ import pytest
 from peers.px4_peer import Px4Peer  # noqa: E402
 
 from marine_sim.autopilot import PlantConfig, SimPlant, load_channel_map  # noqa: E402
-from marine_sim.autopilot.px4_hil import Px4HilLink  # noqa: E402
 from marine_sim.core.kinematics import rotation_matrix  # noqa: E402
 from marine_sim.sensors import GnssModel, earth_field_ned, ned_to_geodetic  # noqa: E402
 from marine_sim.vehicle.file import load_vehicle  # noqa: E402
@@ -27,23 +25,12 @@ def vehicle():
 
 
 @pytest.fixture
-def serving(vehicle):
-    made = []
-
+def serving(vehicle, px4_serving):
     def make(start=(0.0, 0.0, 0.5), sensors=None, **kw):
         plant = SimPlant(vehicle, seed=5, config=PlantConfig(start_position=start,
                                                              sensors=sensors))
-        link = Px4HilLink(plant, load_channel_map("bluerov2_heavy", "px4", vehicle), port=0, **kw)
-        stop = threading.Event()
-        th = threading.Thread(target=link.serve, kwargs=dict(should_stop=stop.is_set), daemon=True)
-        th.start()
-        made.append((link, stop, th))
-        return link
-    yield make
-    for link, stop, th in made:
-        stop.set()
-        th.join(3)
-        link.close()
+        return px4_serving(plant, load_channel_map("bluerov2_heavy", "px4", vehicle), **kw)
+    return make
 
 
 def test_boot_frames_unanswered_then_strict_lockstep(serving):

@@ -11,7 +11,6 @@ order, one per HIL_SENSOR of our link.
 import gzip
 import json
 import sys
-import threading
 from pathlib import Path
 
 import numpy as np
@@ -20,7 +19,6 @@ import pytest
 from peers.px4_peer import Px4Peer  # noqa: E402
 
 from marine_sim.autopilot import PlantConfig, SimPlant, load_channel_map  # noqa: E402
-from marine_sim.autopilot.px4_hil import Px4HilLink  # noqa: E402
 from marine_sim.core.dynamics import X_NU  # noqa: E402
 from marine_sim.errors import ChannelMapError  # noqa: E402
 from marine_sim.vehicle.file import load_vehicle  # noqa: E402
@@ -51,25 +49,13 @@ def answers():
 
 
 @pytest.fixture
-def serving():
-    made = []
-
+def serving(px4_serving):
     def make(vehicle_name, map_name=None, start=(0.0, 0.0, 2.0), **kw):
         vehicle = load_vehicle(vehicle_name)
         plant = SimPlant(vehicle, seed=3, config=PlantConfig(start_position=start))
         cmap = load_channel_map(map_name or vehicle_name, "px4", vehicle)
-        link = Px4HilLink(plant, cmap, port=0, boot_wait=0.001, **kw)
-        stop = threading.Event()
-        th = threading.Thread(target=link.serve, kwargs=dict(should_stop=stop.is_set),
-                              daemon=True)
-        th.start()
-        made.append((link, stop, th))
-        return link
-    yield make
-    for link, stop, th in made:
-        stop.set()
-        th.join(3)
-        link.close()
+        return px4_serving(plant, cmap, boot_wait=0.001, **kw)
+    return make
 
 
 def replay(link, answers, start=0, stop=None, on_frame=None):
