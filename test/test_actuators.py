@@ -381,6 +381,44 @@ def test_empty_set():
     assert act.thr_table.shape == (0, K.NT) and act.configuration_matrix.shape == (6, 0)
 
 
+def test_parser_builds_typed_parts_and_the_tables_come_from_them():
+    """Each section parser returns its typed part (values from the file, in SI); the kernels'
+    row holds exactly those values under the layout's names, the codes from the one code
+    table (actuators/layout.py)."""
+    from pathlib import Path
+
+    from marine_sim.actuators import layout as L
+    from marine_sim.schema import load_yaml
+
+    act = parse_actuators(load_yaml(Path(__file__).parent / "data/actuators_fixture.yaml"), SRC)
+    dc1, lag1, static1 = act.thrusters
+    assert (dc1.motor.model, dc1.motor.resistance, dc1.motor.inertia) == ("dc", 0.5, 2e-4)
+    assert dc1.propeller.thrust == (0.1 ** 4 * 0.45, 0.1 ** 4 * 0.35)       # D^4 K_T(0)
+    assert dc1.limits.current == 30.0 and dc1.esc.deadband == 20.0
+    assert lag1.motor.speed_per_volt == (40.0 / 12.0, 35.0 / 12.0)         # n_max / V_max
+    assert lag1.propeller.thrust == (0.02 / 1025.0, 0.015 / 1025.0)        # T_n|n| / rho
+    kv = 50.0 / 12.0                                                      # static: n = kv V
+    assert static1.motor.speed_per_volt == (kv, kv) and static1.propeller.diameter is None
+    assert static1.propeller.thrust == (0.2 / (kv * kv * 1025.0), 0.15 / (kv * kv * 1025.0))
+    for i, t in enumerate(act.thrusters):
+        row = act.thr_table[i]
+        assert row[K.T_MOTOR] == L.MOTOR_CODES[t.motor.model]
+        assert row[K.T_ESC_OUT] == L.ESC_OUTPUT_CODES[t.esc.output]
+        assert (row[K.T_KV_F], row[K.T_KV_R]) == t.motor.speed_per_volt
+        assert (row[K.T_CT_F], row[K.T_CT_R]) == t.propeller.thrust
+        assert (row[K.T_NMAX_F], row[K.T_VMAX], row[K.T_IMAX]) == \
+            (t.limits.speed[0], t.limits.voltage, t.limits.current)
+    assert [int(c) for c in act.thr_table[:, K.T_MOTOR]] == [K.MOTOR_DC, K.MOTOR_LAG,
+                                                             K.MOTOR_STATIC]
+    assert act.fins[0].lift_angle == "effective" and act.fins[0].area == 0.02
+    assert act.fin_table[0, K.F_LIFT_ANGLE] == K.LIFT_EFFECTIVE == L.LIFT_ANGLE_CODES["effective"]
+    assert (act.fin_table[0, K.F_AREA], act.fin_table[0, K.F_STALL]) == (0.02, 0.3)
+    # the parser's choices are the code tables' names
+    bad = dc_thruster(motor={"model": "dcc", "resistance": 0.5})
+    with pytest.raises(VehicleFileError, match="one of " + ", ".join(L.MOTOR_CODES)):
+        make([bad])
+
+
 # ----------------------------------------------------------------------------- JIT parity
 def _random_case(seed):
     rng = np.random.default_rng(seed)

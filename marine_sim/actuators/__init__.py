@@ -7,7 +7,7 @@
 * :mod:`marine_sim.actuators.inverse`: thrust -> n -> voltage / rpm / pwm (exact inverses);
 * :func:`allocate`: wanted body wrench -> per-thruster thrust, speed and command (+ fins).
 """
-from marine_sim.actuators import kernel  # noqa: F401  (first: config uses its constants)
+from marine_sim.actuators import kernel  # noqa: F401
 from marine_sim.actuators.config import (ActuatorSet, configuration_matrix,  # noqa: F401
                                          parse_actuators)
 from marine_sim.actuators.modes import MODES  # noqa: F401

@@ -39,7 +39,8 @@ from marine_sim.actuators import kernel as K
 from marine_sim.actuators.fin_kernel import fin_force
 from marine_sim.actuators import inverse as inv
 from marine_sim.actuators.bounded_lsq import exact_solve, prioritised_solve
-from marine_sim.actuators.config import MODE_CODES, ActuatorSet
+from marine_sim.actuators.config import ActuatorSet
+from marine_sim.actuators.modes import MODE_THRUST, mode_code
 
 DOF_LETTERS = "XYZKMN"
 # Largest wanted force / moment component accepted [N, N m] (the simulator node's bound): far
@@ -102,7 +103,7 @@ def actuator_wrench(act: ActuatorSet, thrust, fin_angle, nu_r, rho: float = 1025
     tab, ftab = act.thr_table, act.fin_table
     nu_r = np.asarray(nu_r, dtype=float)
     tau = np.zeros(6)
-    modes = np.full(act.n_thrusters, K.MODE_THRUST, dtype=np.int64)
+    modes = np.full(act.n_thrusters, MODE_THRUST, dtype=np.int64)
     state = np.zeros(act.n_thrusters + act.n_fins)
     cmd = np.zeros(act.n_thrusters + act.n_fins)
     cmd[:act.n_thrusters] = thrust
@@ -227,7 +228,7 @@ def _commands(act: ActuatorSet, mode: str, thrust, fin_angle, va, nu_r, rho):
     dot = np.zeros(m + k)
     state = np.concatenate([n, fin_angle])
     cmd = np.concatenate([command, fin_angle])
-    modes = np.full(m, MODE_CODES[mode], dtype=np.int64)
+    modes = np.full(m, mode_code(mode), dtype=np.int64)
     K.actuator_derivative(act.thr_table, act.fin_table, modes, state, cmd, nu_r, float(rho),
                           achieved, dot)
     return n, command, volt, achieved
@@ -236,8 +237,7 @@ def _commands(act: ActuatorSet, mode: str, thrust, fin_angle, va, nu_r, rho):
 def _checked_inputs(act, wrench6, speed, dof_mask, mode, nu_r) -> tuple:
     """(tau (6,), DOF mask (6,) bool, nu_r (6,)) of :func:`allocate`'s arguments; ValueError
     on a bad mode, wrench or mask."""
-    if mode not in MODE_CODES:
-        raise ValueError(f"unknown mode {mode!r}; use one of {', '.join(MODE_CODES)}")
+    mode_code(mode)         # ValueError on an unknown mode
     if act.n_thrusters:
         act.mode_code(mode)  # every thruster must support it
     problem = check_wrench(wrench6)

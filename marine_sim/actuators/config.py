@@ -104,7 +104,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from marine_sim import schema
-from marine_sim.actuators import kernel as K
+from marine_sim.actuators import layout
 from marine_sim.actuators.modes import MODE_CODES, MODES
 
 
@@ -113,14 +113,14 @@ class ActuatorSet:
     """Thrusters and fins of one vehicle (SI, FRD).
 
     ``thrusters`` / ``fins``: the typed parts (:mod:`marine_sim.actuators.parts`);
-    thr_table (m, kernel.NT) and fin_table (k, kernel.NF): the kernels' inputs built from
-    them; ``source`` names the file.
+    thr_table (m, THRUSTER_LAYOUT.size) and fin_table (k, FIN_LAYOUT.size): the kernels'
+    inputs computed from them (:mod:`marine_sim.actuators.layout`); ``source`` names the file.
     """
 
     thruster_names: tuple = ()
     fin_names: tuple = ()
-    thr_table: np.ndarray = field(default_factory=lambda: np.zeros((0, K.NT)))
-    fin_table: np.ndarray = field(default_factory=lambda: np.zeros((0, K.NF)))
+    thr_table: np.ndarray = field(default_factory=lambda: layout.thruster_table(()))
+    fin_table: np.ndarray = field(default_factory=lambda: layout.fin_table(()))
     thrusters: tuple = ()
     fins: tuple = ()
     source: str = ""
@@ -135,8 +135,8 @@ class ActuatorSet:
         return len(self.fin_names)
 
     def mode_code(self, mode: str) -> int:
-        """Kernel code of ``mode`` (thrust | rpm | voltage | pwm); ValueError if unknown or if a
-        thruster of this vehicle has no model for it."""
+        """Kernel code of ``mode`` (a name of :mod:`marine_sim.actuators.modes`); ValueError
+        if unknown or if a thruster of this vehicle has no model for it."""
         if mode not in MODE_CODES:
             raise ValueError(f"unknown thruster command mode {mode!r}"
                              f"{schema.closest(str(mode), MODES)}; use one of {', '.join(MODES)}")
@@ -185,15 +185,14 @@ def configuration_matrix(thrusters) -> np.ndarray:
 
 
 def parse_actuators(raw, source: str) -> ActuatorSet:
-    """Validate the ``thrusters:`` and ``fins:`` lists of a parsed vehicle YAML mapping
-    (:mod:`marine_sim.actuators.parse`); an empty set when neither is present."""
+    """Validate the ``thrusters:`` and ``fins:`` lists of a parsed vehicle YAML mapping into
+    typed parts (:mod:`marine_sim.actuators.parse`) and compute the kernels' tables from them
+    (:mod:`marine_sim.actuators.layout`); an empty set when neither is present."""
     from marine_sim.actuators.parse import parse_parts
 
     thrusters, fins = parse_parts(raw, str(source))
-    thr = np.array([t.row() for t in thrusters], dtype=float).reshape(len(thrusters), K.NT)
-    fin = np.array([f.row() for f in fins], dtype=float).reshape(len(fins), K.NF)
-    thr.setflags(write=False)
-    fin.setflags(write=False)
     return ActuatorSet(thruster_names=tuple(t.name for t in thrusters),
-                       fin_names=tuple(f.name for f in fins), thr_table=thr, fin_table=fin,
+                       fin_names=tuple(f.name for f in fins),
+                       thr_table=layout.thruster_table(thrusters),
+                       fin_table=layout.fin_table(fins),
                        thrusters=tuple(thrusters), fins=tuple(fins), source=str(source))

@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import math
 
-from marine_sim.actuators.layout import FIN_LAYOUT
+from marine_sim.actuators.layout import FIN_LAYOUT, LIFT_DEFLECTION, LIFT_EFFECTIVE  # noqa: F401
 from marine_sim.jit import jit
 
 # Column offsets, computed from the declared layout (numba reads them as constants).
@@ -34,8 +34,6 @@ F_KIND, F_DMAX, F_RATE = _F("induced_drag"), _F("max_deflection"), _F("max_rate"
 F_TSERVO, F_LIFT_ANGLE = _F("servo_time_constant"), _F("lift_angle")
 F_FLOW_ORIGIN = _F("flow_at_origin")
 NF = FIN_LAYOUT.size
-
-LIFT_EFFECTIVE, LIFT_DEFLECTION = 0, 1
 
 
 @jit

@@ -1,5 +1,6 @@
 """Inverse chain, per thruster: wanted force -> propeller speed n (at the current Va) ->
-command (rpm | voltage | pwm), and the forward steady state it inverts.
+command (rpm | voltage | pwm | normalized: :mod:`marine_sim.actuators.modes`), and the forward
+steady state it inverts.
 
 The arithmetic is the kernels' own scalar helpers (:mod:`marine_sim.actuators.kernel`), so
 ``steady_output(command_for_thrust(F))`` gives back F exactly (to rounding) whenever F and the
@@ -10,7 +11,8 @@ command are inside the thruster's limits:
 * n -> voltage: dc motor at steady state, V = R (b omega + Q(n, Va))/K + K omega, plus the dead
   zone; lag/static: V = n / kv (+ dead zone);
 * voltage -> pwm: the ESC map inverted, pwm = neutral +- (deadband + |u| (half range -
-  deadband)), u = V / V_supply; or u = n / n_max for an ESC that outputs speed.
+  deadband)), u = V / V_supply; or u = n / n_max for an ESC that outputs speed; normalized
+  mode is u itself.
 
 All functions take an :class:`~marine_sim.actuators.ActuatorSet`, the thruster index, and the
 advance speed ``va`` [m/s] (see :func:`advance_speed`); rho [kg/m^3].
@@ -24,13 +26,9 @@ import numpy as np
 
 from marine_sim.actuators import kernel as K
 from marine_sim.actuators import steady_kernel as SK
-from marine_sim.actuators.config import MODE_CODES, ActuatorSet
-
-
-def _code(mode: str) -> int:
-    if mode not in MODE_CODES:
-        raise ValueError(f"unknown mode {mode!r}; use one of {', '.join(MODE_CODES)}")
-    return MODE_CODES[mode]
+from marine_sim.actuators.config import ActuatorSet
+from marine_sim.actuators.modes import (MODE_NORMALIZED, MODE_PWM, MODE_THRUST, MODE_VOLTAGE,
+                                        mode_code)
 
 
 def advance_speed(act: ActuatorSet, i: int, nu_r, nu_g=None) -> float:
@@ -66,9 +64,10 @@ def speed_for_force(act: ActuatorSet, i: int, force: float, va: float,
 
 def command_for_speed(act: ActuatorSet, i: int, n: float, mode: str, va: float = 0.0,
                       rho: float = 1025.0) -> float:
-    """The ``mode`` command (rpm [rev/min] | voltage [V] | pwm [us]) whose steady state is n."""
-    code = _code(mode)
-    if code == K.MODE_THRUST:
+    """The ``mode`` command (thrust [N] | rpm [rev/min] | voltage [V] | pwm [us] | normalized
+    [1]) whose steady state is n."""
+    code = mode_code(mode)
+    if code == MODE_THRUST:
         return force_for_speed(act, i, n, va, rho)
     return float(SK.command_for_speed(act.thr_table, i, code, float(n), float(va), float(rho)))
 
@@ -76,17 +75,17 @@ def command_for_speed(act: ActuatorSet, i: int, n: float, mode: str, va: float =
 def steady_speed(act: ActuatorSet, i: int, command: float, mode: str, va: float = 0.0,
                  rho: float = 1025.0) -> float:
     """Forward steady state: the speed n [rev/s] that ``command`` settles to (limits applied)."""
-    return float(SK.steady_speed(act.thr_table, i, _code(mode), float(command), float(va),
+    return float(SK.steady_speed(act.thr_table, i, mode_code(mode), float(command), float(va),
                                  float(rho)))
 
 
 def steady_output(act: ActuatorSet, i: int, command: float, mode: str, va: float = 0.0,
                   rho: float = 1025.0) -> tuple[float, float, float]:
     """Forward steady state (force on the hull [N], shaft torque Q [N m], n [rev/s])."""
-    code = _code(mode)
+    code = mode_code(mode)
     tab = act.thr_table
     n = SK.steady_speed(tab, i, code, float(command), float(va), float(rho))
-    if code == K.MODE_THRUST:
+    if code == MODE_THRUST:
         lo, hi = K.thrust_limits(tab, i, float(va), float(rho))
         force = min(max(float(command), lo), hi)
     else:
@@ -98,11 +97,11 @@ def speed_range(act: ActuatorSet, i: int, mode: str, va: float = 0.0,
                 rho: float = 1025.0) -> tuple[float, float]:
     """(lowest, highest) steady speed [rev/s] reachable in ``mode``: the speed limits, and for
     voltage / pwm also what +-V_max (+-V_supply), the current limit and the load allow."""
-    code = _code(mode)
+    code = mode_code(mode)
     tab, t = act.thr_table, act.thrusters[i]
     lo, hi = -t.limits.speed[1], t.limits.speed[0]
-    ends = {K.MODE_VOLTAGE: (-t.limits.voltage, t.limits.voltage),
-            K.MODE_PWM: (t.esc.pwm_min, t.esc.pwm_max), K.MODE_NORMALIZED: (-1.0, 1.0)}
+    ends = {MODE_VOLTAGE: (-t.limits.voltage, t.limits.voltage),
+            MODE_PWM: (t.esc.pwm_min, t.esc.pwm_max), MODE_NORMALIZED: (-1.0, 1.0)}
     if code in ends:
         lo, hi = (SK.steady_speed(tab, i, code, c, float(va), float(rho)) for c in ends[code])
     return float(min(lo, 0.0)), float(max(hi, 0.0))

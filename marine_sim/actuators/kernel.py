@@ -32,16 +32,19 @@ Thruster model, per thruster i (seed 000 pp. 33-34; seed 001 "Propulsion"):
   thrust mode is ideal: the commanded force (clamped to what +-n_max gives at this Va) acts at
   once; the state n follows the speed that produces it (time constant T_n) for reporting.
 * voltage chain:  V -> clamp +-V_max -> dead zone (|V| <= dz gives 0, else V - dz sign V).
-* ESC (pwm mode): pwm <= 0 (no pulse) stops; else pwm clamped to [pwm_min, pwm_max]; u = 0 inside neutral +- deadband, else
-  (pwm - neutral -+ deadband) / (half range - deadband) in [-1, 1]; output u V_supply [V]
-  (into the voltage chain) or u n_max (speed command).
+* ESC (pwm mode): pwm <= 0 (no pulse) stops; else pwm clamped to [pwm_min, pwm_max]; u = 0
+  inside neutral +- deadband, else (pwm - neutral -+ deadband) / (half range - deadband) in
+  [-1, 1]; normalized mode gives u directly (clamped to [-1, 1]); output u V_supply [V] (into
+  the voltage chain) or u n_max (speed command).
 
 Fins: :mod:`marine_sim.actuators.fin_kernel`. Steady state and inverse helpers:
 :mod:`marine_sim.actuators.steady_kernel`.
 
 Table layouts: the columns T_* of thr_table and F_* of fin_table are computed from the
-declared fields of :mod:`marine_sim.actuators.layout`; the tables are built by
-:func:`marine_sim.actuators.parse_actuators` from each actuator's typed parts.
+declared fields of :mod:`marine_sim.actuators.layout`, where the tables are computed from each
+actuator's typed parts and the integer codes stored in them (MOTOR_*, ESC_*, LIFT_*) are
+declared; the command-mode codes MODE_* are the mode table's
+(:mod:`marine_sim.actuators.modes`).
 """
 from __future__ import annotations
 
@@ -49,7 +52,10 @@ import math
 
 import numpy as np
 
-from marine_sim.actuators.layout import THRUSTER_LAYOUT
+from marine_sim.actuators.layout import (ESC_SPEED, ESC_VOLTAGE, MOTOR_DC,  # noqa: F401
+                                         MOTOR_LAG, MOTOR_STATIC, THRUSTER_LAYOUT)
+from marine_sim.actuators.modes import (MODE_NORMALIZED, MODE_PWM, MODE_RPM,  # noqa: F401
+                                        MODE_THRUST, MODE_VOLTAGE)
 from marine_sim.jit import jit
 
 # ----------------------------------------------------------------------------- tables
@@ -76,11 +82,6 @@ from marine_sim.actuators.fin_kernel import (F_AREA, F_AXIS, F_CD0, F_CHORD,  # 
                                              F_CLA, F_DMAX, F_KIND, F_LIFT_ANGLE, F_NORMAL,
                                              F_POS, F_RATE, F_STALL, F_TSERVO, LIFT_DEFLECTION,
                                              LIFT_EFFECTIVE, NF, fin_force, fin_rate)
-
-MOTOR_STATIC, MOTOR_LAG, MOTOR_DC = 0, 1, 2
-ESC_VOLTAGE, ESC_SPEED = 0, 1
-from marine_sim.actuators.modes import (MODE_NORMALIZED, MODE_PWM, MODE_RPM,  # noqa: E402,F401
-                                        MODE_THRUST, MODE_VOLTAGE)
 
 TWO_PI = 2.0 * math.pi
 

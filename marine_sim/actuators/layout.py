@@ -1,16 +1,30 @@
-"""The kernels' flat parameter tables, declared as (name, width) fields; offsets are computed.
+"""The kernels' flat parameter tables, computed from the typed parts in this one place.
 
 A thruster or fin is parsed into typed parts (:mod:`marine_sim.actuators.parts`); the
 compiled kernels read one float64 row per actuator. :data:`THRUSTER_LAYOUT` and
-:data:`FIN_LAYOUT` are the one declaration of those rows: :mod:`marine_sim.actuators.kernel`
-takes its column constants from them and :func:`build_row` fills a row from named values, so
-no column number is typed anywhere.
+:data:`FIN_LAYOUT` declare those rows as (name, width) fields with computed offsets
+(:mod:`marine_sim.actuators.kernel` and :mod:`marine_sim.actuators.fin_kernel` take their
+column constants from them), :func:`thruster_row` and :func:`fin_row` fill a row from a part,
+and the integer codes stored in the rows (motor model, ESC output, lift angle) are declared
+here once: the parser's choices, the rows and the kernels (numba reads the module-level ints
+as constants) all take them from this module. The command-mode codes live in the mode table,
+:mod:`marine_sim.actuators.modes`.
 """
 from __future__ import annotations
 
+import math
 from typing import Mapping
 
 import numpy as np
+
+# ----------------------------------------------------------------------------- codes
+# motor model (Motor.model), ESC output (Esc.output), fin lift angle (Fin.lift_angle)
+MOTOR_STATIC, MOTOR_LAG, MOTOR_DC = 0, 1, 2
+MOTOR_CODES = {"static": MOTOR_STATIC, "lag": MOTOR_LAG, "dc": MOTOR_DC}
+ESC_VOLTAGE, ESC_SPEED = 0, 1
+ESC_OUTPUT_CODES = {"voltage": ESC_VOLTAGE, "speed": ESC_SPEED}
+LIFT_EFFECTIVE, LIFT_DEFLECTION = 0, 1
+LIFT_ANGLE_CODES = {"effective": LIFT_EFFECTIVE, "deflection": LIFT_DEFLECTION}
 
 
 class TableLayout:
@@ -67,3 +81,58 @@ FIN_LAYOUT = TableLayout((
     ("max_deflection", 1), ("max_rate", 1), ("servo_time_constant", 1), ("lift_angle", 1),
     ("flow_at_origin", 1),
 ))
+
+
+def thruster_row(t) -> np.ndarray:
+    """The kernels' row of a :class:`~marine_sim.actuators.parts.Thruster`."""
+    p, m, lim, esc = t.propeller, t.motor, t.limits, t.esc
+    r, j, tc = m.resistance, m.inertia, m.time_constant
+    kf, kr = t.hull_factor
+    return THRUSTER_LAYOUT.build_row({
+        "direction": t.direction, "position": t.position, "reaction": t.reaction,
+        "ct_f": p.thrust[0], "ct_r": p.thrust[1],
+        "ctv_f": p.thrust_advance[0], "ctv_r": p.thrust_advance[1],
+        "cq_f": p.torque[0], "cq_r": p.torque[1],
+        "cqv_f": p.torque_advance[0], "cqv_r": p.torque_advance[1],
+        "wake": p.wake_fraction, "deduction": p.thrust_deduction,
+        "hull_f": kf, "hull_r": kr, "inv_hull_f": 1.0 / kf, "inv_hull_r": 1.0 / kr,
+        "motor": MOTOR_CODES[m.model], "resistance": r, "motor_constant": m.motor_constant,
+        "inertia": j, "friction": m.friction, "time_constant": tc,
+        "kv_f": m.speed_per_volt[0], "kv_r": m.speed_per_volt[1],
+        "inv_r": 1.0 / r if r > 0 else 0.0,
+        "inv_2pij": 1.0 / (2.0 * math.pi * j) if j > 0 else 0.0,
+        "inv_tc": 1.0 / tc if tc > 0 else math.inf,
+        "nmax_f": lim.speed[0], "nmax_r": lim.speed[1], "vmax": lim.voltage,
+        "imax": lim.current, "dead_zone": lim.dead_zone,
+        "pwm_min": esc.pwm_min, "pwm_max": esc.pwm_max, "pwm_neutral": esc.neutral,
+        "pwm_deadband": esc.deadband, "esc_output": ESC_OUTPUT_CODES[esc.output],
+        "esc_supply": esc.supply_voltage,
+        "va_over_ground": 1.0 if t.advance_over_ground else 0.0})
+
+
+def fin_row(f) -> np.ndarray:
+    """The kernels' row of a :class:`~marine_sim.actuators.parts.Fin`."""
+    return FIN_LAYOUT.build_row({
+        "position": f.position, "axis": f.axis, "chord": f.chord,
+        "normal": np.cross(f.axis, f.chord), "area": f.area,
+        "cl_alpha": f.cl_alpha, "stall": f.stall_angle, "cd0": f.cd0,
+        "induced_drag": f.induced_drag, "max_deflection": f.max_deflection,
+        "max_rate": f.max_rate, "servo_time_constant": f.time_constant,
+        "lift_angle": LIFT_ANGLE_CODES[f.lift_angle],
+        "flow_at_origin": 1.0 if f.flow_at_origin else 0.0})
+
+
+def thruster_table(thrusters) -> np.ndarray:
+    """(m, THRUSTER_LAYOUT.size) read-only table of a sequence of thrusters."""
+    return _table([thruster_row(t) for t in thrusters], THRUSTER_LAYOUT.size)
+
+
+def fin_table(fins) -> np.ndarray:
+    """(k, FIN_LAYOUT.size) read-only table of a sequence of fins."""
+    return _table([fin_row(f) for f in fins], FIN_LAYOUT.size)
+
+
+def _table(rows, width) -> np.ndarray:
+    tab = np.array(rows, dtype=float).reshape(len(rows), width)
+    tab.setflags(write=False)
+    return tab

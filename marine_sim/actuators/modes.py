@@ -32,6 +32,13 @@ MODE_CODES = {m.name: m.code for m in COMMAND_MODES}
 UNITS = {m.name: m.unit for m in COMMAND_MODES}
 
 
+def mode_code(name: str) -> int:
+    """The kernels' code of mode ``name``; ValueError naming the valid modes if unknown."""
+    if name not in MODE_CODES:
+        raise ValueError(f"unknown mode {name!r}; use one of {', '.join(MODE_CODES)}")
+    return MODE_CODES[name]
+
+
 def mode_help() -> str:
     """'thrust [N] | rpm [rev/min] | ...' for parameter and option descriptions."""
     return " | ".join(f"{m.name} [{m.unit}]" for m in COMMAND_MODES)

@@ -1,5 +1,9 @@
 """Parsing and validation of a vehicle file's ``thrusters:`` and ``fins:`` into typed parts.
 
+Each section parser returns its typed part (:mod:`marine_sim.actuators.parts`: Limits, Motor,
+Propeller, Esc, then the Thruster or Fin); the kernels' tables are computed from those parts
+(:mod:`marine_sim.actuators.layout`), never here.
+
 The schema (keys, units, defaults) is the docstring of :mod:`marine_sim.actuators.config`.
 Every bad entry raises :class:`~marine_sim.errors.VehicleFileError` naming the file, the dotted
 key (``thrusters[2].propeller.diameter``) and the fix.
@@ -13,11 +17,14 @@ from typing import Any, Mapping
 import numpy as np
 
 from marine_sim import schema
-from marine_sim.actuators.parts import (LIFT_ANGLE_CODES, MOTOR_CODES, Esc, Fin, Limits, Motor,
-                                        Propeller, Thruster)
+from marine_sim.actuators.layout import ESC_OUTPUT_CODES, LIFT_ANGLE_CODES, MOTOR_CODES
+from marine_sim.actuators.parts import Esc, Fin, Limits, Motor, Propeller, Thruster
 from marine_sim.errors import VehicleFileError
 
+# the choices are the code tables' names (one declaration of each code: actuators/layout.py)
 MOTOR_MODELS = tuple(MOTOR_CODES)
+ESC_OUTPUTS = tuple(ESC_OUTPUT_CODES)
+LIFT_ANGLES = tuple(LIFT_ANGLE_CODES)
 _NAME_RE = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 DEFAULT_TIME_CONSTANT = 0.05  # s, dc speed loop / static reporting lag
 
@@ -110,60 +117,47 @@ def _coeffs(value, key, source, *, first_positive=False):
     return float(v[0]), float(v[1])
 
 
-def _parse_thruster(entry, key, source):
+def _parse_thruster(entry, key, source) -> Thruster:
     if not isinstance(entry, Mapping):
         raise VehicleFileError(source, key, "must be a mapping (name, position, direction, ...)")
     schema.check_keys(entry, key, source, required=("name", "position", "direction", "motor",
                                                      "limits"),
                       optional=[k for k in THRUSTER_KEYS if k not in
                                 ("name", "position", "direction", "motor", "limits")])
-    f: dict = {}   # named values of the thruster's parts (layout field names)
     name = _name(entry, key, source)
     pos = schema.vector(entry["position"], 3, f"{key}.position", source)
     d = _unit(entry["direction"], f"{key}.direction", source)
-    f["direction"] = d
-    f["position"] = pos
     spin = entry.get("spin", 0)
     if spin not in (-1, 0, 1) or isinstance(spin, bool):
         raise VehicleFileError(source, f"{key}.spin", f"must be +1, -1 or 0, got {spin!r}")
     scale = schema.number(entry.get("reaction_torque_scale", 1.0),
                           f"{key}.reaction_torque_scale", source, minimum=0.0)
-    f["reaction"] = spin * scale
     weight = schema.number(entry.get("allocation_weight", 1.0),
-                                    f"{key}.allocation_weight", source, strictly_positive=True)
+                           f"{key}.allocation_weight", source, strictly_positive=True)
     efficiency = _parse_efficiency(entry, key, source)
     over_ground = schema.string(entry.get("advance_speed", "water"), f"{key}.advance_speed",
                                 source, choices=("water", "over_ground")) == "over_ground"
-
-    vmax = _parse_limits(entry, key, source, f)
-    model, voltage_ok = _parse_motor(entry, key, source, f, vmax)
-
-    # ---- propeller
-    diameter = None
-    if model != "static":
+    limits = _parse_limits(entry, key, source)
+    motor, prop = _parse_motor(entry, key, source, limits)
+    if prop is None:        # a static map is its own propeller; dc and lag need one
         if "propeller" not in entry:
             raise VehicleFileError(source, f"{key}.propeller", "missing; give diameter + kt "
                                    "(+ kq), or thrust_coefficient [N/(rev/s)^2]")
-        diameter = _parse_propeller(entry["propeller"], f"{key}.propeller", source, f)
-
-    esc_part, modes = _parse_esc(entry, key, source, vmax, voltage_ok)
-    g = f.get
-    prop = Propeller(thrust=(g("ct_f", 0.0), g("ct_r", 0.0)),
-                     thrust_advance=(g("ctv_f", 0.0), g("ctv_r", 0.0)),
-                     torque=(g("cq_f", 0.0), g("cq_r", 0.0)),
-                     torque_advance=(g("cqv_f", 0.0), g("cqv_r", 0.0)),
-                     wake_fraction=g("wake", 0.0), thrust_deduction=g("deduction", 0.0),
-                     diameter=diameter)
-    motor = Motor(model=model, time_constant=f["time_constant"],
-                  resistance=g("resistance", 0.0), motor_constant=g("motor_constant", 0.0),
-                  inertia=g("inertia", 0.0), friction=g("friction", 0.0),
-                  speed_per_volt=(g("kv_f", 0.0), g("kv_r", 0.0)))
-    limits = Limits(speed=(f["nmax_f"], f["nmax_r"]), voltage=vmax, current=f["imax"],
-                    dead_zone=f["dead_zone"])
-    return Thruster(name=name, position=pos, direction=d, reaction=f["reaction"],
-                    propeller=prop, motor=motor, limits=limits, esc=esc_part,
+        prop = _parse_propeller(entry["propeller"], f"{key}.propeller", source)
+    voltage_ok = _takes_voltage(motor, limits)
+    esc, modes = _parse_esc(entry, key, source, limits.voltage, voltage_ok)
+    return Thruster(name=name, position=pos, direction=d, reaction=spin * scale,
+                    propeller=prop, motor=motor, limits=limits, esc=esc,
                     allocation_weight=weight, modes=tuple(modes), efficiency=efficiency,
                     advance_over_ground=over_ground)
+
+
+def _takes_voltage(motor: Motor, limits: Limits) -> bool:
+    """Whether the motor takes a terminal voltage: a dc motor with a voltage limit, or a lag or
+    static motor with a speed per volt (given, or n_max / V_max)."""
+    if motor.model == "dc":
+        return math.isfinite(limits.voltage)
+    return motor.speed_per_volt[0] > 0.0
 
 
 def _parse_efficiency(entry, key, source) -> tuple:
@@ -181,26 +175,25 @@ def _parse_efficiency(entry, key, source) -> tuple:
     return etas
 
 
-def _parse_limits(entry, key, source, f) -> float:
-    """The thruster's ``limits:`` and ``dead_zone`` into ``f``; returns the voltage limit [V]
-    (inf = none)."""
+def _parse_limits(entry, key, source) -> Limits:
+    """The thruster's ``limits:`` (voltage and current inf = none) and ``dead_zone``."""
     lim = schema.check_keys(entry["limits"], f"{key}.limits", source, required=("speed",),
                             optional=("voltage", "current"))
-    f["nmax_f"], f["nmax_r"] = _pair(lim["speed"], f"{key}.limits.speed", source,
-                                     positive=True)
+    speed = _pair(lim["speed"], f"{key}.limits.speed", source, positive=True)
     vmax = (schema.number(lim["voltage"], f"{key}.limits.voltage", source,
                           strictly_positive=True) if "voltage" in lim else math.inf)
-    f["vmax"] = vmax
-    f["imax"] = (schema.number(lim["current"], f"{key}.limits.current", source,
-                               strictly_positive=True) if "current" in lim else math.inf)
-    f["dead_zone"] = schema.number(entry.get("dead_zone", 0.0), f"{key}.dead_zone", source,
-                                   minimum=0.0)
-    return vmax
+    imax = (schema.number(lim["current"], f"{key}.limits.current", source,
+                          strictly_positive=True) if "current" in lim else math.inf)
+    dead_zone = schema.number(entry.get("dead_zone", 0.0), f"{key}.dead_zone", source,
+                              minimum=0.0)
+    return Limits(speed=speed, voltage=vmax, current=imax, dead_zone=dead_zone)
 
 
-def _parse_static_map(entry, mot, key, source, f, vmax) -> None:
-    """A ``static`` motor: thrust = C_t V|V| (the propeller included) into ``f``."""
+def _parse_static_map(entry, mot, key, source, limits: Limits, time_constant: float) -> tuple:
+    """A ``static`` motor: thrust = C_t V|V| (the propeller included) -> (Motor, Propeller):
+    n = kv V with kv = n_max / V_max, and the propeller coefficients that give C_t V|V|."""
     mk = f"{key}.motor"
+    vmax = limits.voltage
     if "thrust_per_volt_squared" not in mot:
         raise VehicleFileError(source, f"{mk}.thrust_per_volt_squared", "missing; the static "
                                "map thrust = C_t V|V| needs [C_t, C_t_reverse] [N/V^2]")
@@ -213,58 +206,50 @@ def _parse_static_map(entry, mot, key, source, f, vmax) -> None:
                                "propeller section or use motor model lag/dc")
     ctf, ctr = _pair(mot["thrust_per_volt_squared"], f"{mk}.thrust_per_volt_squared",
                      source, positive=True)
-    kvf, kvr = f["nmax_f"] / vmax, f["nmax_r"] / vmax
-    f["kv_f"], f["kv_r"] = kvf, kvr
+    kvf, kvr = limits.speed[0] / vmax, limits.speed[1] / vmax
     rho_ref = 1025.0  # any value: T = rho (C_t/(kv^2 rho_ref)) n|n| at rho = rho_ref
-    f["ct_f"] = ctf / (kvf * kvf * rho_ref)
-    f["ct_r"] = ctr / (kvr * kvr * rho_ref)
+    prop = Propeller(thrust=(ctf / (kvf * kvf * rho_ref), ctr / (kvr * kvr * rho_ref)),
+                     thrust_advance=(0.0, 0.0), torque=(0.0, 0.0), torque_advance=(0.0, 0.0))
+    return Motor(model="static", time_constant=time_constant, speed_per_volt=(kvf, kvr)), prop
 
 
-def _parse_motor(entry, key, source, f, vmax) -> tuple:
-    """The thruster's ``motor:`` section into the table fields ``f`` (time constant, dc
-    constants, speed per volt, the static map's thrust coefficients). Returns (model,
-    voltage_ok): whether the motor takes a terminal voltage."""
+def _parse_motor(entry, key, source, limits: Limits) -> tuple:
+    """The thruster's ``motor:`` section -> (Motor, the Propeller of a static map, else
+    None)."""
     mot = entry["motor"]
     if not isinstance(mot, Mapping) or "model" not in mot:
         raise VehicleFileError(source, f"{key}.motor.model", "missing; set model: dc | lag | "
                                "static")
     model = schema.string(mot["model"], f"{key}.motor.model", source,
-                          choices=tuple(MOTOR_MODELS))
+                          choices=MOTOR_MODELS)
     schema.check_keys(mot, f"{key}.motor", source, required=("model",),
                       optional=MOTOR_KEYS[model][1:])
     mk = f"{key}.motor"
-    tc_default = None if model == "lag" else DEFAULT_TIME_CONSTANT
     if "time_constant" in mot:
-        f["time_constant"] = schema.number(mot["time_constant"], f"{mk}.time_constant", source,
-                                    strictly_positive=True)
-    elif tc_default is None:
+        tc = schema.number(mot["time_constant"], f"{mk}.time_constant", source,
+                           strictly_positive=True)
+    elif model == "lag":
         raise VehicleFileError(source, f"{mk}.time_constant", "missing; a lag motor needs its "
                                "time constant [s]")
     else:
-        f["time_constant"] = tc_default
-    voltage_ok = False
+        tc = DEFAULT_TIME_CONSTANT
+    if model == "static":
+        return _parse_static_map(entry, mot, key, source, limits, tc)
     if model == "dc":
-        for k, col, pos_ in (("resistance", "resistance", True),
-                             ("motor_constant", "motor_constant", True),
-                             ("inertia", "inertia", True)):
+        dc = {}
+        for k in ("resistance", "motor_constant", "inertia"):
             if k not in mot:
                 raise VehicleFileError(source, f"{mk}.{k}", f"missing; a dc motor needs {k}")
-            f[col] = schema.number(mot[k], f"{mk}.{k}", source, strictly_positive=pos_)
-        f["friction"] = schema.number(mot.get("friction", 0.0), f"{mk}.friction", source,
-                                   minimum=0.0)
-        voltage_ok = math.isfinite(vmax)
-    elif model == "lag":
-        if "speed_per_volt" in mot:
-            f["kv_f"], f["kv_r"] = _pair(mot["speed_per_volt"], f"{mk}.speed_per_volt",
-                                                 source, positive=True)
-            voltage_ok = True
-        elif math.isfinite(vmax):
-            f["kv_f"], f["kv_r"] = f["nmax_f"] / vmax, f["nmax_r"] / vmax
-            voltage_ok = True
-    else:
-        _parse_static_map(entry, mot, key, source, f, vmax)
-        voltage_ok = True
-    return model, voltage_ok
+            dc[k] = schema.number(mot[k], f"{mk}.{k}", source, strictly_positive=True)
+        dc["friction"] = schema.number(mot.get("friction", 0.0), f"{mk}.friction", source,
+                                       minimum=0.0)
+        return Motor(model="dc", time_constant=tc, **dc), None
+    kv = (0.0, 0.0)             # lag: no voltage input without a speed per volt
+    if "speed_per_volt" in mot:
+        kv = _pair(mot["speed_per_volt"], f"{mk}.speed_per_volt", source, positive=True)
+    elif math.isfinite(limits.voltage):
+        kv = limits.speed[0] / limits.voltage, limits.speed[1] / limits.voltage
+    return Motor(model="lag", time_constant=tc, speed_per_volt=kv), None
 
 
 def _parse_esc(entry, key, source, vmax, voltage_ok) -> tuple:
@@ -282,7 +267,7 @@ def _parse_esc(entry, key, source, vmax, voltage_ok) -> tuple:
         raise VehicleFileError(source, f"{ek}.deadband", f"{db} us leaves no range between "
                                "neutral and the PWM limits; make it smaller")
     out = schema.string(esc.get("output", "voltage" if voltage_ok else "speed"),
-                        f"{ek}.output", source, choices=("voltage", "speed"))
+                        f"{ek}.output", source, choices=ESC_OUTPUTS)
     supply = vmax
     if "supply_voltage" in esc:
         supply = schema.number(esc["supply_voltage"], f"{ek}.supply_voltage", source,
@@ -301,7 +286,8 @@ def _parse_esc(entry, key, source, vmax, voltage_ok) -> tuple:
     return esc_part, modes
 
 
-def _parse_propeller(prop, key, source, f):
+def _parse_propeller(prop, key, source) -> Propeller:
+    """The ``propeller:`` section, either form, as T/rho and Q/rho coefficients."""
     if not isinstance(prop, Mapping):
         raise VehicleFileError(source, key, "must be a mapping (diameter + kt, or "
                                "thrust_coefficient)")
@@ -319,10 +305,8 @@ def _parse_propeller(prop, key, source, f):
         qar, qbr = (_coeffs(prop["kq_reverse"], f"{key}.kq_reverse", source)
                     if "kq_reverse" in prop else (qa, qb))
         d4, d3, d5 = dia ** 4, dia ** 3, dia ** 5
-        f["ct_f"], f["ctv_f"] = d4 * a, d3 * b
-        f["ct_r"], f["ctv_r"] = d4 * ar, d3 * br
-        f["cq_f"], f["cqv_f"] = d5 * qa, d4 * qb
-        f["cq_r"], f["cqv_r"] = d5 * qar, d4 * qbr
+        coeffs = dict(thrust=(d4 * a, d4 * ar), thrust_advance=(d3 * b, d3 * br),
+                      torque=(d5 * qa, d5 * qar), torque_advance=(d4 * qb, d4 * qbr))
     elif "thrust_coefficient" in prop:
         schema.check_keys(prop, key, source, required=("thrust_coefficient",),
                           optional=[k for k in PROP_DIM_KEYS if k != "thrust_coefficient"])
@@ -337,34 +321,31 @@ def _parse_propeller(prop, key, source, f):
                        source, nonnegative=True)
         qcf, qcr = _pair(prop.get("torque_advance_coefficient", 0.0),
                          f"{key}.torque_advance_coefficient", source)
-        f["ct_f"], f["ctv_f"] = kf / rho, -cf / rho
-        f["ct_r"], f["ctv_r"] = kr / rho, -cr / rho
-        f["cq_f"], f["cqv_f"] = qf / rho, -qcf / rho
-        f["cq_r"], f["cqv_r"] = qr / rho, -qcr / rho
+        coeffs = dict(thrust=(kf / rho, kr / rho), thrust_advance=(-cf / rho, -cr / rho),
+                      torque=(qf / rho, qr / rho), torque_advance=(-qcf / rho, -qcr / rho))
     else:
         unknown = [k for k in prop if k not in PROP_ND_KEYS + PROP_DIM_KEYS]
         if unknown:
             schema.check_keys(prop, key, source, optional=PROP_ND_KEYS + PROP_DIM_KEYS)
         raise VehicleFileError(source, key, "give either diameter + kt [a, b] (K_T = a + b J0) "
                                "or thrust_coefficient [N/(rev/s)^2]")
-    f["wake"] = schema.number(prop.get("wake_fraction", 0.0), f"{key}.wake_fraction", source,
-                                  minimum=0.0)
-    if f["wake"] >= 1.0:
+    wake = schema.number(prop.get("wake_fraction", 0.0), f"{key}.wake_fraction", source,
+                         minimum=0.0)
+    if wake >= 1.0:
         raise VehicleFileError(source, f"{key}.wake_fraction", "must be in [0, 1)")
-    f["deduction"] = schema.number(prop.get("thrust_deduction", 0.0),
-                                    f"{key}.thrust_deduction", source, minimum=0.0)
-    if f["deduction"] >= 1.0:
+    deduction = schema.number(prop.get("thrust_deduction", 0.0), f"{key}.thrust_deduction",
+                              source, minimum=0.0)
+    if deduction >= 1.0:
         raise VehicleFileError(source, f"{key}.thrust_deduction", "must be in [0, 1)")
-    return dia
+    return Propeller(**coeffs, wake_fraction=wake, thrust_deduction=deduction, diameter=dia)
 
 
-def _parse_fin(entry, key, source):
+def _parse_fin(entry, key, source) -> Fin:
     if not isinstance(entry, Mapping):
         raise VehicleFileError(source, key, "must be a mapping (name, position, axis, ...)")
     req = ("name", "position", "axis", "area", "cl_alpha", "max_deflection", "time_constant")
     schema.check_keys(entry, key, source, required=req,
                       optional=[k for k in FIN_KEYS if k not in req])
-    f: dict = {}
     name = _name(entry, key, source)
     pos = schema.vector(entry["position"], 3, f"{key}.position", source)
     a = _unit(entry["axis"], f"{key}.axis", source)
@@ -374,31 +355,30 @@ def _parse_fin(entry, key, source):
                                f"{a.tolist()}; got {c.tolist()} (dot {float(a @ c):.3g})")
     c = c - (a @ c) * a
     c /= np.linalg.norm(c)
-    num = lambda k, **kw: schema.number(entry[k], f"{key}.{k}", source, **kw)  # noqa: E731
-    f["area"] = num("area", strictly_positive=True)
-    f["cl_alpha"] = num("cl_alpha", strictly_positive=True)
-    stall = (schema.number(entry["stall_angle"], f"{key}.stall_angle", source,
-                           strictly_positive=True) if "stall_angle" in entry else math.pi / 4)
+
+    def num(k, default=None, **kw):
+        value = entry[k] if default is None else entry.get(k, default)
+        return schema.number(value, f"{key}.{k}", source, **kw)
+
+    area = num("area", strictly_positive=True)
+    cl_alpha = num("cl_alpha", strictly_positive=True)
+    stall = num("stall_angle", strictly_positive=True) if "stall_angle" in entry else math.pi / 4
     if stall > math.pi / 4 + 1e-12:
         raise VehicleFileError(source, f"{key}.stall_angle", f"must be <= pi/4 rad (45 deg), got "
                                f"{stall!r}; angles are in radians")
-    f["stall"] = stall
-    f["cd0"] = schema.number(entry.get("cd0", 0.0), f"{key}.cd0", source, minimum=0.0)
-    f["induced_drag"] = schema.number(entry.get("induced_drag", 0.0), f"{key}.induced_drag", source,
-                                  minimum=0.0)
+    cd0 = num("cd0", 0.0, minimum=0.0)
+    induced_drag = num("induced_drag", 0.0, minimum=0.0)
     dmax = num("max_deflection", strictly_positive=True)
     if dmax > math.pi / 2:
         raise VehicleFileError(source, f"{key}.max_deflection", f"must be <= pi/2 rad, got "
                                f"{dmax!r}; angles are in radians")
-    f["max_deflection"] = dmax
-    f["max_rate"] = (schema.number(entry["max_rate"], f"{key}.max_rate", source,
-                                   strictly_positive=True) if "max_rate" in entry else math.inf)
-    f["servo_time_constant"] = num("time_constant", strictly_positive=True)
+    max_rate = num("max_rate", strictly_positive=True) if "max_rate" in entry else math.inf
+    servo = num("time_constant", strictly_positive=True)
     lift = schema.string(entry.get("lift_angle", "effective"), f"{key}.lift_angle", source,
-                         choices=tuple(LIFT_ANGLE_CODES))
-    return Fin(name=name, position=pos, axis=a, chord=c, area=f["area"],
-               cl_alpha=f["cl_alpha"], stall_angle=f["stall"], cd0=f["cd0"],
-               induced_drag=f["induced_drag"], max_deflection=dmax, max_rate=f["max_rate"],
-               time_constant=f["servo_time_constant"], lift_angle=lift,
-               flow_at_origin=schema.string(entry.get("flow_at", "fin"), f"{key}.flow_at", source,
-                                            choices=("fin", "origin")) == "origin")
+                         choices=LIFT_ANGLES)
+    at_origin = schema.string(entry.get("flow_at", "fin"), f"{key}.flow_at", source,
+                              choices=("fin", "origin")) == "origin"
+    return Fin(name=name, position=pos, axis=a, chord=c, area=area, cl_alpha=cl_alpha,
+               stall_angle=stall, cd0=cd0, induced_drag=induced_drag, max_deflection=dmax,
+               max_rate=max_rate, time_constant=servo, lift_angle=lift,
+               flow_at_origin=at_origin)

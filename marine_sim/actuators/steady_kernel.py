@@ -10,15 +10,15 @@ from __future__ import annotations
 
 import math
 
-from marine_sim.actuators.kernel import (ESC_SPEED, MODE_NORMALIZED, MODE_PWM, MODE_RPM,
-                                         MODE_THRUST, MODE_VOLTAGE, MOTOR_DC, T_B, T_CQ_F,
-                                         T_CQ_R, T_CQV_F, T_CQV_R, T_DEADZONE,
+from marine_sim.actuators.kernel import (T_B, T_CQ_F, T_CQ_R, T_CQV_F, T_CQV_R, T_DEADZONE,
                                          T_ESC_OUT, T_ESC_SUPPLY, T_IMAX, T_K, T_KV_F, T_KV_R,
                                          T_MOTOR, T_NMAX_F, T_NMAX_R, T_PWM_DEADBAND, T_PWM_MAX,
                                          T_PWM_MIN, T_PWM_NEUTRAL, T_R, TWO_PI, clamp_speed,
                                          decode_command, propeller_torque, speed_for_thrust,
-                                         thrust_for_hull_force,
-                                         speed_per_volt, thrust_limits)
+                                         speed_per_volt, thrust_for_hull_force, thrust_limits)
+from marine_sim.actuators.layout import ESC_SPEED, MOTOR_DC
+from marine_sim.actuators.modes import (MODE_NORMALIZED, MODE_PWM, MODE_RPM, MODE_THRUST,
+                                        MODE_VOLTAGE)
 from marine_sim.jit import jit
 
 
