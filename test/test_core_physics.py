@@ -8,7 +8,7 @@ import pytest
 from scipy.linalg import expm
 
 from marine_sim.core.reference import reference_derivative
-from marine_sim.core.dynamics import WORK_SHAPE, derivative
+from marine_sim.core.dynamics import TERMS, WORK_SHAPE, derivative
 from marine_sim.core.environment import Environment, GaussMarkovCurrent
 from marine_sim.core.kinematics import (euler_to_quaternion, quaternion_to_euler,
                                         rotation_matrix, skew, transformation_matrix)
@@ -306,3 +306,41 @@ def test_free_surface_changes_nothing_when_deep(tmp_path):
         sim.step(5.0)
         states.append(sim.state_vector)
     np.testing.assert_array_equal(states[0], states[1])
+
+
+def test_each_named_force_term_row_holds_that_term():
+    """The term rows of the dynamics' scratch array are computed from TERMS: each name holds its
+    own closed form (input wrench, NED disturbance rotated into the body, damping, the
+    actuators' B T at bollard), and M nu_dot is the sum of all of them (the sum row is apart
+    from every term row)."""
+    veh = load_vehicle("bluerov2_heavy")
+    hull = veh.hull
+    dist = np.array([3.0, -2.0, 1.5, 0.4, -0.3, 0.2])
+    sim = Simulator(veh, environment=Environment(disturbance_ned=tuple(dist)))
+    euler = (0.3, -0.2, 1.1)
+    rot = rotation_matrix(euler_to_quaternion(*euler))
+    tau = np.array([1.0, -2.0, 3.0, -0.4, 0.5, -0.6])
+    thrust = np.linspace(1.0, 8.0, veh.actuators.n_thrusters)     # B: the forward branch
+
+    sim.reset(position=(0.0, 0.0, 5.0), euler=euler, nu=np.zeros(6))
+    sim.set_body_wrench(tau)
+    sim.set_thruster_commands(thrust, mode="thrust")
+    terms = sim.force_terms()
+    np.testing.assert_array_equal(terms["input_wrench"], tau)
+    np.testing.assert_allclose(terms["disturbance"],
+                               np.concatenate([rot.T @ dist[:3], rot.T @ dist[3:]]), atol=1e-12)
+    np.testing.assert_allclose(terms["actuators"], veh.actuators.configuration_matrix @ thrust,
+                               atol=1e-9)
+    assert not np.any(terms["damping"]) and not np.any(terms["coriolis_rigid_body"])
+
+    nu = np.array([0.4, -0.2, 0.3, 0.1, -0.2, 0.25])
+    sim.reset(position=(0.0, 0.0, 5.0), euler=euler, nu=nu)
+    sim.set_thruster_commands(np.zeros(veh.actuators.n_thrusters), mode="thrust")
+    terms = sim.force_terms()
+    np.testing.assert_allclose(terms["damping"], -(hull.linear_damping @ nu
+                                                   + hull.quadratic_damping @ (np.abs(nu) * nu)),
+                               rtol=1e-12, atol=1e-12)
+    assert list(terms) == list(TERMS)
+    nu_dot = sim.state.nu_dot
+    np.testing.assert_allclose(hull.mass_matrix @ nu_dot, sum(terms.values()), rtol=1e-9,
+                               atol=1e-9)

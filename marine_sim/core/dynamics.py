@@ -19,6 +19,7 @@ import math
 import numpy as np
 
 from marine_sim.actuators.kernel import actuator_rates
+from marine_sim.actuators.layout import TableLayout
 from marine_sim.jit import jit, prange
 from marine_sim.core.hydrodynamics import cross_flow_drag, damping_force, hull_lift_drag
 from marine_sim.core.kinematics import quaternion_rate, rotation_matrix_into
@@ -39,22 +40,32 @@ N_WRENCH = 6  # leading body-wrench entries of the input vector
 X_POSITION, X_QUATERNION, X_NU = slice(0, 3), slice(3, 7), slice(7, 13)
 X_VELOCITY, X_RATES = slice(7, 10), slice(10, 13)          # nu's linear (u, v, w), (p, q, r)
 
-# Term indices of `generalized_forces` (for diagnostics and tests).
+# The force terms of `generalized_forces`, each one row of the scratch array (diagnostics:
+# Simulator.force_terms; tests).
 TERMS = ("input_wrench", "disturbance", "coriolis_rigid_body", "coriolis_added_mass",
          "current_added_mass", "damping", "cross_flow_drag", "hull_lift_drag", "restoring",
          "actuators")
 
-
 # Scratch rows (a (WORK_ROWS, 6) array) shared by the kernels, so the hot path neither allocates
-# nor reshapes: rows 0..9 are the force terms (TERMS order), then the sum, nu_r, nu, the current
-# in the body frame (columns 0..2), and R(q) in rows W_ROT..W_ROT+2, columns 0..2.
-W_TAU, W_NUR, W_NU, W_VC, W_ROT = 10, 11, 12, 13, 14
-WORK_ROWS = 17
+# nor reshapes: one row per force term (TERMS order), then the sum, nu_r, nu, the current in
+# the body frame (columns 0..2), and R(q) in rows W_ROT..W_ROT+2, columns 0..2. The row
+# numbers are computed from this declaration (numba reads the module-level ints as constants).
+WORK_LAYOUT = TableLayout([(term, 1) for term in TERMS]
+                          + [("tau", 1), ("nu_r", 1), ("nu", 1), ("current", 1), ("rotation", 3)])
+_W = WORK_LAYOUT.offset
+N_TERMS = len(TERMS)
+ROW_INPUT, ROW_DISTURBANCE = _W("input_wrench"), _W("disturbance")
+ROW_CORIOLIS_RB, ROW_CORIOLIS_AM = _W("coriolis_rigid_body"), _W("coriolis_added_mass")
+ROW_CURRENT_AM, ROW_DAMPING = _W("current_added_mass"), _W("damping")
+ROW_CROSS_FLOW, ROW_LIFT_DRAG = _W("cross_flow_drag"), _W("hull_lift_drag")
+ROW_RESTORING, ROW_ACTUATORS = _W("restoring"), _W("actuators")
+W_TAU, W_NUR, W_NU, W_VC, W_ROT = _W("tau"), _W("nu_r"), _W("nu"), _W("current"), _W("rotation")
+WORK_ROWS = WORK_LAYOUT.size
 WORK_SHAPE = (WORK_ROWS, 6)
 
 # Hot-path calling convention: kernels take whole arrays plus row indices or offsets
-# (``coriolis_force(mats, MAT_MRB, work, W_NU, 2)``: mass matrix mats[MAT_MRB], nu in
-# work[W_NU], result added into work[2]) rather than sub-array views. numba reference-counts
+# (``coriolis_force(mats, MAT_MRB, work, W_NU, ROW_CORIOLIS_RB)``: mass matrix mats[MAT_MRB],
+# nu in work[W_NU], result added into work[ROW_CORIOLIS_RB]) rather than sub-array views. numba reference-counts
 # every view it creates, and a dozen views per evaluation cost more than the arithmetic
 # (measured: URIS hull RK4 step 2.3 us with views as locals, 1.0 us without).
 
@@ -63,11 +74,11 @@ WORK_SHAPE = (WORK_ROWS, 6)
 def generalized_forces(x, u, mats, hv, ev, thr, fin, modes, work, xdot):
     """Each term of the right-hand side M nu_dot = sum(terms), body FRD [N, N m].
 
-    Fills rows 0..9 of work (WORK_SHAPE) with the terms (TERMS order), R(q) into
+    Fills the term rows of work (WORK_SHAPE; row ROW_* = TERMS order) with the terms, R(q) into
     work[W_ROT:W_ROT+3, :3], nu and nu_r into work[W_NU] and work[W_NUR], and writes the
     actuator-state derivative into xdot[N_RIGID:].
     """
-    for i in range(10):
+    for i in range(N_TERMS):
         for j in range(6):
             work[i, j] = 0.0
     rotation_matrix_into(x, 3, work, W_ROT)
@@ -80,51 +91,53 @@ def generalized_forces(x, u, mats, hv, ev, thr, fin, modes, work, xdot):
         work[W_NUR, i] = x[7 + i] - work[W_VC, i]
         work[W_NUR, i + 3] = x[10 + i]
     for j in range(6):
-        work[0, j] = u[j]
+        work[ROW_INPUT, j] = u[j]
     for i in range(3):  # NED force and moment rotated into the body
-        work[1, i] = (work[W_ROT, i] * ev[EV_DISTURBANCE] + work[W_ROT + 1, i] *
-                      ev[EV_DISTURBANCE + 1] + work[W_ROT + 2, i] * ev[EV_DISTURBANCE + 2])
-        work[1, i + 3] = (work[W_ROT, i] * ev[EV_DISTURBANCE + 3] + work[W_ROT + 1, i] *
-                          ev[EV_DISTURBANCE + 4] + work[W_ROT + 2, i] * ev[EV_DISTURBANCE + 5])
+        work[ROW_DISTURBANCE, i] = (work[W_ROT, i] * ev[EV_DISTURBANCE]
+                                    + work[W_ROT + 1, i] * ev[EV_DISTURBANCE + 1]
+                                    + work[W_ROT + 2, i] * ev[EV_DISTURBANCE + 2])
+        work[ROW_DISTURBANCE, i + 3] = (work[W_ROT, i] * ev[EV_DISTURBANCE + 3]
+                                        + work[W_ROT + 1, i] * ev[EV_DISTURBANCE + 4]
+                                        + work[W_ROT + 2, i] * ev[EV_DISTURBANCE + 5])
     relative = hv[HV_CRB_RELATIVE] != 0.0      # PVS REMUS: C_RB(nu_r) nu_r, M_RB nu_r_dot
-    coriolis_force(mats, MAT_MRB, work, W_NUR if relative else W_NU, 2)
+    coriolis_force(mats, MAT_MRB, work, W_NUR if relative else W_NU, ROW_CORIOLIS_RB)
     if hv[HV_MASKED] != 0.0:
-        masked_coriolis_force(mats, MAT_MA, MAT_MASK, work, W_NUR, 3)
+        masked_coriolis_force(mats, MAT_MA, MAT_MASK, work, W_NUR, ROW_CORIOLIS_AM)
     else:
-        coriolis_force(mats, MAT_MA, work, W_NUR, 3)
+        coriolis_force(mats, MAT_MA, work, W_NUR, ROW_CORIOLIS_AM)
     if work[W_VC, 0] != 0.0 or work[W_VC, 1] != 0.0 or work[W_VC, 2] != 0.0:
         # -M_A (omega x v_c,b, 0): the current's rate of change seen from the rotating body
         w0 = x[11] * work[W_VC, 2] - x[12] * work[W_VC, 1]
         w1 = x[12] * work[W_VC, 0] - x[10] * work[W_VC, 2]
         w2 = x[10] * work[W_VC, 1] - x[11] * work[W_VC, 0]
         for i in range(6):
-            work[4, i] = -(mats[MAT_MA, i, 0] * w0 + mats[MAT_MA, i, 1] * w1 +
+            work[ROW_CURRENT_AM, i] = -(mats[MAT_MA, i, 0] * w0 + mats[MAT_MA, i, 1] * w1 +
                            mats[MAT_MA, i, 2] * w2)
             if relative:    # and -M_RB (omega x v_c,b, 0) with M_RB nu_r_dot
-                work[4, i] -= (mats[MAT_MRB, i, 0] * w0 + mats[MAT_MRB, i, 1] * w1 +
+                work[ROW_CURRENT_AM, i] -= (mats[MAT_MRB, i, 0] * w0 + mats[MAT_MRB, i, 1] * w1 +
                                mats[MAT_MRB, i, 2] * w2)
-    damping_force(mats, MAT_DLIN, MAT_DQUAD, hv, HV_SCHEDULE, work, W_NUR, 5)
+    damping_force(mats, MAT_DLIN, MAT_DQUAD, hv, HV_SCHEDULE, work, W_NUR, ROW_DAMPING)
     rho_drag = hv[HV_DRAG_RHO] if hv[HV_DRAG_RHO] > 0.0 else ev[EV_RHO]
     if hv[HV_CF] != 0.0:
         cross_flow_drag(hv[HV_CF_LENGTH], hv[HV_CF_DRAFT], hv[HV_CF_CD], int(hv[HV_CF_STRIPS]),
-                        hv[HV_CF_ENDS] != 0.0, rho_drag, work, W_NUR, 6)
+                        hv[HV_CF_ENDS] != 0.0, rho_drag, work, W_NUR, ROW_CROSS_FLOW)
     if hv[HV_LD] != 0.0:
         hull_lift_drag(hv[HV_LD_SPAN], hv[HV_LD_AREA], hv[HV_LD_CD0], hv[HV_LD_CLA],
-                       hv[HV_LD_E], rho_drag, work, W_NUR, 7)
+                       hv[HV_LD_E], rho_drag, work, W_NUR, ROW_LIFT_DRAG)
     if hv[HV_SURFACE] != 0.0:
         roll = math.atan2(work[W_ROT + 2, 1], work[W_ROT + 2, 2])
         s = -work[W_ROT + 2, 0]
         pitch = math.asin(1.0 if s > 1.0 else (-1.0 if s < -1.0 else s))
         restoring_surface(mats, MAT_G, x[2], roll, pitch, hv[HV_RESTORE_LINEAR] != 0.0, work,
-                          8)
+                          ROW_RESTORING)
     else:
         restoring_submerged(hv[HV_WEIGHT], hv[HV_BUOYANCY], hv, HV_RG, HV_RB, work, W_ROT,
-                            x[2], hv[HV_HEIGHT], 8)
+                            x[2], hv[HV_HEIGHT], ROW_RESTORING)
     if hv[HV_PAYLOAD_M] != 0.0:
-        payload_force(hv[HV_PAYLOAD_M] * ev[EV_G], hv, HV_PAYLOAD_R, work, W_ROT, 8)
+        payload_force(hv[HV_PAYLOAD_M] * ev[EV_G], hv, HV_PAYLOAD_R, work, W_ROT, ROW_RESTORING)
     if x.shape[0] > N_RIGID:
-        actuator_rates(thr, fin, modes, x, N_RIGID, u, N_WRENCH, work, W_NUR, W_NU, 9,
-                       ev[EV_RHO], xdot)
+        actuator_rates(thr, fin, modes, x, N_RIGID, u, N_WRENCH, work, W_NUR, W_NU,
+                       ROW_ACTUATORS, ev[EV_RHO], xdot)
 
 
 @jit
@@ -136,7 +149,7 @@ def derivative(x, u, mats, hv, ev, thr, fin, modes, xdot, work):
     generalized_forces(x, u, mats, hv, ev, thr, fin, modes, work, xdot)
     for j in range(6):
         s = 0.0
-        for i in range(10):
+        for i in range(N_TERMS):
             s += work[i, j]
         work[W_TAU, j] = s
     for i in range(6):

@@ -2,7 +2,9 @@
 
 ``HullParams`` holds what a vehicle file says (SI, FRD body frame, positive magnitudes);
 ``pack_hull`` turns it plus an :class:`Environment` into the flat float64 arrays that the
-compiled dynamics read (the layout is private to :mod:`marine_sim.core.dynamics`).
+compiled dynamics read: :data:`HULL_LAYOUT` and :data:`ENVIRONMENT_LAYOUT` declare them as
+named fields, the HV_* / EV_* offsets :mod:`marine_sim.core.dynamics` indexes with are computed
+from those (as :mod:`marine_sim.actuators.layout` does for the actuator tables).
 """
 from __future__ import annotations
 
@@ -10,6 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from marine_sim.actuators.layout import TableLayout
 from marine_sim.core.environment import Environment
 from marine_sim.core.rigid_body import rigid_body_mass_matrix
 
@@ -126,17 +129,43 @@ class HullParams:
         return w, b
 
 
-# indices into the packed hull vector
-HV_WEIGHT, HV_BUOYANCY, HV_RG, HV_RB, HV_SURFACE = 0, 1, 2, 5, 8
-HV_CF, HV_CF_LENGTH, HV_CF_DRAFT, HV_CF_CD, HV_CF_STRIPS = 9, 10, 11, 12, 13
-HV_LD, HV_LD_SPAN, HV_LD_AREA, HV_LD_CD0, HV_LD_CLA, HV_LD_E = 14, 15, 16, 17, 18, 19
-HV_SCHEDULE, HV_MASKED, HV_HEIGHT = 20, 26, 27
-HV_CF_ENDS, HV_CRB_RELATIVE, HV_DRAG_RHO = 28, 29, 30                # PvsCompatibility
-HV_RESTORE_LINEAR, HV_PAYLOAD_M, HV_PAYLOAD_R, HV_SIZE = 31, 32, 33, 36
+# The packed hull vector and environment vector, declared as (name, width) fields; the HV_* and
+# EV_* offsets the compiled dynamics index with are computed from them (numba reads the
+# module-level ints as constants), and pack_hull / pack_environment fill them by name.
+HULL_LAYOUT = TableLayout((
+    ("weight", 1), ("buoyancy", 1), ("center_of_gravity", 3), ("center_of_buoyancy", 3),
+    ("surface", 1),
+    ("cross_flow", 1), ("cross_flow_length", 1), ("cross_flow_draft", 1),
+    ("cross_flow_cd", 1), ("cross_flow_strips", 1),
+    ("lift_drag", 1), ("lift_drag_span", 1), ("lift_drag_area", 1), ("lift_drag_cd0", 1),
+    ("lift_drag_cla", 1), ("lift_drag_oswald", 1),
+    ("damping_schedule", 6), ("masked_coriolis", 1), ("height", 1),
+    # PvsCompatibility
+    ("cross_flow_end_strips", 1), ("crb_relative", 1), ("drag_density", 1),
+    ("restoring_linear", 1), ("payload_mass", 1), ("payload_position", 3),
+))
+_H = HULL_LAYOUT.offset
+HV_WEIGHT, HV_BUOYANCY, HV_RG, HV_RB = (_H("weight"), _H("buoyancy"), _H("center_of_gravity"),
+                                        _H("center_of_buoyancy"))
+HV_SURFACE, HV_CF, HV_CF_LENGTH = _H("surface"), _H("cross_flow"), _H("cross_flow_length")
+HV_CF_DRAFT, HV_CF_CD, HV_CF_STRIPS = (_H("cross_flow_draft"), _H("cross_flow_cd"),
+                                       _H("cross_flow_strips"))
+HV_LD, HV_LD_SPAN, HV_LD_AREA = _H("lift_drag"), _H("lift_drag_span"), _H("lift_drag_area")
+HV_LD_CD0, HV_LD_CLA, HV_LD_E = _H("lift_drag_cd0"), _H("lift_drag_cla"), _H("lift_drag_oswald")
+HV_SCHEDULE, HV_MASKED, HV_HEIGHT = _H("damping_schedule"), _H("masked_coriolis"), _H("height")
+HV_CF_ENDS, HV_CRB_RELATIVE = _H("cross_flow_end_strips"), _H("crb_relative")
+HV_DRAG_RHO, HV_RESTORE_LINEAR = _H("drag_density"), _H("restoring_linear")
+HV_PAYLOAD_M, HV_PAYLOAD_R = _H("payload_mass"), _H("payload_position")
+HV_SIZE = HULL_LAYOUT.size
+
+ENVIRONMENT_LAYOUT = TableLayout((("water_density", 1), ("gravity", 1), ("current", 3),
+                                  ("disturbance", 6)))
+_E = ENVIRONMENT_LAYOUT.offset
+EV_RHO, EV_G, EV_CURRENT = _E("water_density"), _E("gravity"), _E("current")
+EV_DISTURBANCE, EV_SIZE = _E("disturbance"), ENVIRONMENT_LAYOUT.size
+
 # indices into the stacked matrices
 MAT_MINV, MAT_MRB, MAT_MA, MAT_DLIN, MAT_DQUAD, MAT_G, MAT_MASK, MAT_COUNT = range(8)
-# environment vector
-EV_RHO, EV_G, EV_CURRENT, EV_DISTURBANCE, EV_SIZE = 0, 1, 2, 5, 11
 
 
 def surface_restoring_matrix(hull: HullParams, rho: float, gravity: float) -> np.ndarray:
@@ -156,7 +185,7 @@ def surface_restoring_matrix(hull: HullParams, rho: float, gravity: float) -> np
 
 
 def pack_hull(hull: HullParams, env: Environment) -> tuple[np.ndarray, np.ndarray]:
-    """(mats (7,6,6), hull_vector (HV_SIZE,)) for the compiled dynamics."""
+    """(mats (MAT_COUNT, 6, 6), hull_vector (HV_SIZE,)) for the compiled dynamics."""
     mats = np.zeros((MAT_COUNT, 6, 6))
     m = hull.mass_matrix
     mats[MAT_MINV] = np.linalg.inv(m)
@@ -166,36 +195,38 @@ def pack_hull(hull: HullParams, env: Environment) -> tuple[np.ndarray, np.ndarra
     mats[MAT_DQUAD] = hull.quadratic_damping
     mats[MAT_G] = surface_restoring_matrix(hull, env.water_density, env.gravity)
     mats[MAT_MASK] = hull.added_mass_coriolis_mask
-    hv = np.zeros(HV_SIZE)
     w, b = hull.weight_and_buoyancy(env.gravity, env.water_density)
-    hv[HV_WEIGHT], hv[HV_BUOYANCY] = w, b
-    hv[HV_RG:HV_RG + 3] = hull.center_of_gravity
-    hv[HV_RB:HV_RB + 3] = hull.center_of_buoyancy
-    hv[HV_SURFACE] = 1.0 if hull.surface is not None else 0.0
-    if hull.cross_flow is not None:
-        cf = hull.cross_flow
-        hv[HV_CF], hv[HV_CF_LENGTH], hv[HV_CF_DRAFT] = 1.0, cf.length, cf.draft
-        hv[HV_CF_CD], hv[HV_CF_STRIPS] = cf.drag_coefficient, cf.strips
-    if hull.lift_drag is not None:
-        ld = hull.lift_drag
-        hv[HV_LD], hv[HV_LD_SPAN], hv[HV_LD_AREA] = 1.0, ld.span, ld.area
-        hv[HV_LD_CD0], hv[HV_LD_CLA], hv[HV_LD_E] = ld.cd0, ld.lift_slope, ld.oswald
-    hv[HV_SCHEDULE:HV_SCHEDULE + 6] = hull.damping_speed_schedule
-    hv[HV_MASKED] = 0.0 if np.all(hull.added_mass_coriolis_mask == 1.0) else 1.0
-    hv[HV_HEIGHT] = hull.height if hull.height is not None else 0.0
-    pvs = hull.pvs
-    hv[HV_CF_ENDS] = 1.0 if pvs.cross_flow_end_strips else 0.0
-    hv[HV_CRB_RELATIVE] = 1.0 if pvs.rigid_body_coriolis_relative else 0.0
-    hv[HV_DRAG_RHO] = 0.0 if pvs.drag_density is None else pvs.drag_density  # 0: environment
-    hv[HV_RESTORE_LINEAR] = 1.0 if pvs.restoring_angles_linear else 0.0
-    hv[HV_PAYLOAD_M] = pvs.payload_mass
-    hv[HV_PAYLOAD_R:HV_PAYLOAD_R + 3] = pvs.payload_position
+    cf, ld, pvs = hull.cross_flow, hull.lift_drag, hull.pvs
+    hv = HULL_LAYOUT.build_row({
+        "weight": w, "buoyancy": b, "center_of_gravity": hull.center_of_gravity,
+        "center_of_buoyancy": hull.center_of_buoyancy,
+        "surface": 1.0 if hull.surface is not None else 0.0,
+        "cross_flow": 0.0 if cf is None else 1.0,
+        "cross_flow_length": 0.0 if cf is None else cf.length,
+        "cross_flow_draft": 0.0 if cf is None else cf.draft,
+        "cross_flow_cd": 0.0 if cf is None else cf.drag_coefficient,
+        "cross_flow_strips": 0.0 if cf is None else cf.strips,
+        "lift_drag": 0.0 if ld is None else 1.0,
+        "lift_drag_span": 0.0 if ld is None else ld.span,
+        "lift_drag_area": 0.0 if ld is None else ld.area,
+        "lift_drag_cd0": 0.0 if ld is None else ld.cd0,
+        "lift_drag_cla": 0.0 if ld is None else ld.lift_slope,
+        "lift_drag_oswald": 0.0 if ld is None else ld.oswald,
+        "damping_schedule": hull.damping_speed_schedule,
+        "masked_coriolis": 0.0 if np.all(hull.added_mass_coriolis_mask == 1.0) else 1.0,
+        "height": hull.height if hull.height is not None else 0.0,
+        "cross_flow_end_strips": 1.0 if pvs.cross_flow_end_strips else 0.0,
+        "crb_relative": 1.0 if pvs.rigid_body_coriolis_relative else 0.0,
+        "drag_density": 0.0 if pvs.drag_density is None else pvs.drag_density,  # 0: env's
+        "restoring_linear": 1.0 if pvs.restoring_angles_linear else 0.0,
+        "payload_mass": pvs.payload_mass, "payload_position": pvs.payload_position})
     return mats, hv
 
 
 def pack_environment(env: Environment, current_ned: np.ndarray | None = None) -> np.ndarray:
-    ev = np.zeros(EV_SIZE)
-    ev[EV_RHO], ev[EV_G] = env.water_density, env.gravity
-    ev[EV_CURRENT:EV_CURRENT + 3] = env.current if current_ned is None else current_ned
-    ev[EV_DISTURBANCE:EV_DISTURBANCE + 6] = env.disturbance
-    return ev
+    """The environment vector (EV_SIZE,): water density, gravity, current (NED) and the NED
+    disturbance wrench."""
+    return ENVIRONMENT_LAYOUT.build_row({
+        "water_density": env.water_density, "gravity": env.gravity,
+        "current": env.current if current_ned is None else current_ned,
+        "disturbance": env.disturbance})
