@@ -4,7 +4,8 @@
   :mod:`marine_sim.actuators.config`) into an immutable :class:`ActuatorSet` of typed parts
   (:class:`Thruster`, :class:`Fin`);
 * :mod:`marine_sim.actuators.kernel`: the compiled forward chain the core's RK4 calls;
-* :mod:`marine_sim.actuators.inverse`: thrust -> n -> voltage / rpm / pwm (exact inverses);
+* :mod:`marine_sim.actuators.inverse`: thrust -> n -> rpm / voltage / pwm / normalized
+  (exact inverses; the modes: :mod:`marine_sim.actuators.modes`);
 * :func:`allocate`: wanted body wrench -> per-thruster thrust, speed and command (+ fins).
 """
 from marine_sim.actuators import kernel  # noqa: F401

@@ -8,8 +8,8 @@ The ROS allocator node and the hardware backends call :func:`allocate`. Method:
    d(fin wrench)/d(delta) at delta = 0 for the given water-relative velocity. Fins with no
    authority there (U = 0) are left out (k' <= k).
 2. Bounds per variable: the force range each thruster reaches in the chosen command mode at
-   its advance speed (speed limits; for voltage/pwm also V_max, i_max and the load), and
-   +-min(max deflection, stall angle) per fin.
+   its advance speed (speed limits; for voltage/pwm/normalized also V_max, i_max and the
+   load), and +-min(max deflection, stall angle) per fin.
 3. Weighted minimum-norm solution on the requested DOF: min sum w_i (u_i/s_i)^2 subject to
    A_mask u = tau_mask (s_i the variable's range, w_i its ``allocation_weight``), by the
    pseudo-inverse of the scaled matrix; the part of tau outside the range of A_mask (DOF the
@@ -53,7 +53,7 @@ class Allocation:
     """Result of :func:`allocate` (thrusters in vehicle-file order, then fins).
 
     thrust (m,) force on the hull along each thruster's direction [N]; n (m,) propeller speed
-    [rev/s]; rpm (m,) = 60 n; command (m,) in ``mode`` units (N | rev/min | V | us);
+    [rev/s]; rpm (m,) = 60 n; command (m,) in ``mode`` units (N | rev/min | V | us | 1);
     voltage (m,) steady terminal voltage [V] (nan where the motor has no voltage model);
     fin_angle (k,) [rad]; achieved (6,) wrench [N, N m] (FRD) the forward chain produces at
     steady state with these commands; unachieved (6,) = wanted - achieved on the requested DOF
@@ -270,7 +270,8 @@ def allocate(actuators: ActuatorSet, wrench6, speed: float = 0.0, dof_mask=None,
     water [m/s] (sets the propellers' advance speed and the fins' authority) unless ``nu_r``
     (6,) gives the full relative velocity; dof_mask: which DOF to meet (None = all six; six
     booleans; or letters like "XZMN"); the others are left free; mode: command returned per
-    thruster: "thrust" [N] | "rpm" [rev/min] | "voltage" [V] | "pwm" [us]; rho [kg/m^3];
+    thruster: "thrust" [N] | "rpm" [rev/min] | "voltage" [V] | "pwm" [us] | "normalized" [1]
+    (:mod:`marine_sim.actuators.modes`); rho [kg/m^3];
     use_fins: let fins take part (only where the flow gives them authority); priority: which
     DOF are served first when the actuators cannot meet the whole wrench -- "auto" (default:
     "X", surge first, when fins take part; else none), "" (none) or SNAME letters.

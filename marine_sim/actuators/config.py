@@ -50,7 +50,8 @@ show their default)::
           thrust_per_volt_squared: [C_t, C_t_reverse]   # [N/V^2] > 0
         limits:
           speed: 50.0                 # n_max [rev/s] > 0 (required; scalar or [fwd, rev])
-          voltage: 16.0               # V_max [V] (required for voltage/pwm with dc or static)
+          voltage: 16.0               # V_max [V] (required for voltage/pwm/normalized with
+                                      #   dc or static)
           current: 25.0               # i_max [A] (dc; default unlimited)
         dead_zone: 0.0                # [V]: |V| <= dz gives 0, above it V - dz sign(V)
         esc:                          # PWM mode (ArduSub-style; protocols.md §2.5)

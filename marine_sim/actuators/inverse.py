@@ -96,7 +96,8 @@ def steady_output(act: ActuatorSet, i: int, command: float, mode: str, va: float
 def speed_range(act: ActuatorSet, i: int, mode: str, va: float = 0.0,
                 rho: float = 1025.0) -> tuple[float, float]:
     """(lowest, highest) steady speed [rev/s] reachable in ``mode``: the speed limits, and for
-    voltage / pwm also what +-V_max (+-V_supply), the current limit and the load allow."""
+    voltage / pwm / normalized also what +-V_max (+-V_supply), the current limit and the load
+    allow."""
     code = mode_code(mode)
     tab, t = act.thr_table, act.thrusters[i]
     lo, hi = -t.limits.speed[1], t.limits.speed[0]

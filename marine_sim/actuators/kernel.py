@@ -337,7 +337,7 @@ def actuator_derivative(thr_table, fin_table, modes, act_state, command, nu_r, r
     writes d(act_state)/dt into act_dot_out (m+k,). thr_table (m, NT) and fin_table (k, NF) are
     float64 parameter tables (layout: T_* / F_* above), modes (m,) int64 MODE_* codes,
     act_state (m+k,) = [n_i rev/s..., delta_j rad...], command (m+k,) in each thruster's mode
-    units (N | rev/min | V | us) then fin angles in rad, nu_r (6,) body velocity relative to the
+    units (N | rev/min | V | us | 1) then fin angles in rad, nu_r (6,) body velocity relative to the
     water (FRD), rho [kg/m^3]. The convenient form of :func:`actuator_rates`."""
     rows = np.zeros((2, 6))
     for j in range(6):
