@@ -126,12 +126,12 @@ def test_node_follows_px4_frames_and_sends_odometry(ros):
 
 def test_autopilot_counters_and_a_refused_map_reach_diagnostics():
     from marine_sim.autopilot.px4_hil import Px4LinkStatus
-    from marine_sim.ros.publishing import _autopilot_diagnostics
+    from marine_sim.ros.publishing import autopilot_diagnostics
 
     st = Px4LinkStatus(out_of_range=56, fill_values=3)
     values = {}
-    assert _autopilot_diagnostics(st, values, 0, "running") == (0, "running")
+    assert autopilot_diagnostics(st, values, 0, "running") == (0, "running")
     assert values["autopilot_out_of_range"] == 56 and values["autopilot_fill_values"] == 3
     st.mismatch = "channel map m.yaml (airframe x, PX4 >=1.14) does not fit this PX4"
-    level, msg = _autopilot_diagnostics(st, values, 0, "running")
+    level, msg = autopilot_diagnostics(st, values, 0, "running")
     assert level == 2 and "REFUSED" in msg and "m.yaml" in msg

@@ -28,8 +28,8 @@ from marine_sim.identification import filters
 from marine_sim.identification.data import Experiment
 from marine_sim.identification.errors import IdentificationError
 from marine_sim.identification.least_squares import chi2_sf, f_sf, solve
-from marine_sim.identification.regressors import (_near_jumps, _tau_parts, _whiten, cum_hold,
-                                                  cumtrapz, jump_mask)
+from marine_sim.identification.regressors import (cum_hold, cumtrapz, jump_mask, near_jumps,
+                                                  tau_parts, whiten)
 
 #: what to do when a parameter's regressor is singular (the least-squares error's hint)
 HINTS = {
@@ -63,7 +63,7 @@ def _core_names(model: str, terms) -> tuple:
 
 
 # --------------------------------------------------------------------------- direct method
-def _direct_fit(exp: Experiment, model: str, terms, window: int, order: int, tau_hold: str,
+def direct_fit(exp: Experiment, model: str, terms, window: int, order: int, tau_hold: str,
                 iterations: int = 2):
     """Returns (LSFit, row times, settings, smoothed nu at the first row)."""
     dt, n = exp.dt, exp.n
@@ -84,9 +84,9 @@ def _direct_fit(exp: Experiment, model: str, terms, window: int, order: int, tau
     tau = exp.tau
     if tau_hold == "zoh":  # best point value at t_k of a held input: mean over t_k +- dt/2
         tau = 0.5 * (tau + np.concatenate([tau[:1], tau[:-1]]))
-    parts = [filters.savgol(p, window, order, 0, dt) for p in _tau_parts(tau, model)]
+    parts = [filters.savgol(p, window, order, 0, dt) for p in tau_parts(tau, model)]
     rows = np.arange(half, n - half, window)
-    near = _near_jumps(n, jump_mask(exp.tau), half + 1)
+    near = near_jumps(n, jump_mask(exp.tau), half + 1)
     keep = rows[~near[rows]]
     dropped = rows.size - keep.size
     names = _core_names(model, terms)
@@ -133,7 +133,7 @@ def candidate_windows(n: int, order: int, n_params: int) -> list:
 LEPSKI_K = 3.0
 
 
-def _choose_window(exp, model, terms, order, tau_hold, sigma_ref, ref_dof, source):
+def choose_window(exp, model, terms, order, tau_hold, sigma_ref, ref_dof, source):
     """The Savitzky-Golay window of the direct method, chosen among :func:`candidate_windows`.
 
     Larger windows give less noisy derivatives but smooth the dynamics away (bias). Lepski's
@@ -146,7 +146,7 @@ def _choose_window(exp, model, terms, order, tau_hold, sigma_ref, ref_dof, sourc
     tried = []
     for w in candidate_windows(exp.n, order, len(names)):
         try:
-            fit, _, _, _ = _direct_fit(exp, model, terms, w, order, tau_hold)
+            fit, _, _, _ = direct_fit(exp, model, terms, w, order, tau_hold)
         except IdentificationError:
             continue
         p = None
@@ -172,11 +172,13 @@ def _choose_window(exp, model, terms, order, tau_hold, sigma_ref, ref_dof, sourc
 
 
 # --------------------------------------------------------------------------- integral method
-def _integral_fit(exp: Experiment, model: str, terms, tau_hold: str, smooth_window: int,
+def integral_fit(exp: Experiment, model: str, terms, tau_hold: str, smooth_window: int,
                   iterations: int = 2):
+    """The integral method's fit. Returns (LSFit, settings, nuisance estimates {name: value},
+    number of core parameters)."""
     dt, n, t = exp.dt, exp.n, exp.t - exp.t[0]
     names = _core_names(model, terms)
-    parts = _tau_parts(exp.tau, model)
+    parts = tau_parts(exp.tau, model)
     if exp.vel is not None:
         nu_s = filters.savgol(exp.vel, smooth_window, 3, 0, dt)
         cols = {"alpha": cumtrapz(exp.vel, dt), "beta": cumtrapz(nu_s * np.abs(nu_s), dt),
@@ -200,7 +202,7 @@ def _integral_fit(exp: Experiment, model: str, terms, tau_hold: str, smooth_wind
     a = np.zeros(n)
     fit = None
     for it in range(iterations + 1):
-        z = _whiten(v, a, dt) if it else v
+        z = whiten(v, a, dt) if it else v
         fit = solve(z[:, 1:], z[:, 0], all_names, where=exp.name, hints=HINTS)
         al = fit.value("alpha") if "alpha" in names else 0.0
         be = fit.value("beta") if "beta" in names else 0.0
@@ -218,7 +220,7 @@ def _integral_fit(exp: Experiment, model: str, terms, tau_hold: str, smooth_wind
     return fit, settings, nuisance, len(names)
 
 
-def _gcv_window(x: np.ndarray, order: int = 3) -> int:
+def gcv_window(x: np.ndarray, order: int = 3) -> int:
     """Smoothing window minimising generalised cross-validation RSS/N / (1 - c_0)^2."""
     best = None
     for w in candidate_windows(x.size, order, 4):

@@ -32,9 +32,9 @@ from marine_sim.identification import filters
 from marine_sim.identification.data import Experiment, dof_index
 from marine_sim.identification.errors import IdentificationError
 from marine_sim.identification.least_squares import LSFit, chi2_sf, f_sf, is_significant
-from marine_sim.identification.methods import (HINTS, _choose_window, _direct_fit, _gcv_window,
-                                               _integral_fit)
-from marine_sim.identification.regressors import (_near_jumps, cumtrapz, jump_mask,
+from marine_sim.identification.methods import (HINTS, choose_window, direct_fit, gcv_window,
+                                               integral_fit)
+from marine_sim.identification.regressors import (cumtrapz, jump_mask, near_jumps,
                                                   simulate_velocity)
 
 MODELS = ("standard", "eta")
@@ -140,8 +140,8 @@ def choose_tau_hold(exp: Experiment, model: str, terms) -> tuple[str, str]:
         return hold, reason
     sig = exp.vel if exp.vel is not None else exp.pos
     try:
-        window = _gcv_window(sig)
-        j = {h: _integral_fit(exp, model, terms, h, window)[0].J for h in TAU_HOLDS}
+        window = gcv_window(sig)
+        j = {h: integral_fit(exp, model, terms, h, window)[0].J for h in TAU_HOLDS}
     except IdentificationError as exc:
         return hold, f"{reason}; the hold test fit failed ({exc})"
     best = min(TAU_HOLDS, key=lambda h: j[h])
@@ -271,7 +271,7 @@ def identify(exp: Experiment, *, model: str = "standard", method: str = "direct"
             raise IdentificationError(f"noise std must be > 0, got {noise_std}")
         sigma_ref, ref_dof, source = float(noise_std), math.inf, "given"
     else:
-        sigma_ref, ref_dof = filters.noise_std(sig, mask=~_near_jumps(exp.n, jumps, 5))
+        sigma_ref, ref_dof = filters.noise_std(sig, mask=~near_jumps(exp.n, jumps, 5))
         source = "estimated"
         if not sigma_ref > 0:
             sigma_ref = None
@@ -282,17 +282,17 @@ def identify(exp: Experiment, *, model: str = "standard", method: str = "direct"
     if method == "direct":
         tried = None
         if sg_window is None:
-            sg_window, tried = _choose_window(exp, model, terms, sg_order, tau_hold,
+            sg_window, tried = choose_window(exp, model, terms, sg_order, tau_hold,
                                               sigma_ref, ref_dof, source)
-        fit, rt, settings, nu0 = _direct_fit(exp, model, terms, int(sg_window), sg_order,
+        fit, rt, settings, nu0 = direct_fit(exp, model, terms, int(sg_window), sg_order,
                                              tau_hold)
         if tried is not None:
             settings["sg_window_chosen_from"] = [c[0] for c in tried]
         n_core = fit.m
         nuisance = {"v0_smoothed": nu0}
     else:
-        fit, settings, nuisance, n_core = _integral_fit(exp, model, terms, tau_hold,
-                                                        _gcv_window(sig))
+        fit, settings, nuisance, n_core = integral_fit(exp, model, terms, tau_hold,
+                                                        gcv_window(sig))
         rt = exp.t
     settings["tau_hold_choice"] = choice
     res = _finish(fit, exp.name, exp.dof, model, method, n_core, sigma_ref, ref_dof, source,

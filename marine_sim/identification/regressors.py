@@ -23,7 +23,7 @@ def jump_mask(tau: np.ndarray) -> np.ndarray:
     return (d > JUMP_FRACTION * span) & (d > JUMP_RATIO * float(np.median(d)))
 
 
-def _near_jumps(n: int, jumps: np.ndarray, half: int) -> np.ndarray:
+def near_jumps(n: int, jumps: np.ndarray, half: int) -> np.ndarray:
     """Boolean (n,): samples within ``half`` samples of a step of tau."""
     near = np.zeros(n + 1)
     for j in np.flatnonzero(jumps):
@@ -32,7 +32,9 @@ def _near_jumps(n: int, jumps: np.ndarray, half: int) -> np.ndarray:
     return np.cumsum(near)[:n] > 0
 
 
-def _tau_parts(tau: np.ndarray, model: str) -> list:
+def tau_parts(tau: np.ndarray, model: str) -> list:
+    """The input's regressor columns: [tau], or for the ``eta`` model (a thrust efficiency per
+    direction) [max(tau, 0), min(tau, 0)]."""
     if model == "eta":
         return [np.maximum(tau, 0.0), np.minimum(tau, 0.0)]
     return [tau]
@@ -55,7 +57,7 @@ def cum_hold(f: np.ndarray, dt: float, tau_hold: str) -> np.ndarray:
 
 
 @jit
-def _whiten(v, a, dt):  # pragma: no cover - compiled; exercised through identify()
+def whiten(v, a, dt):  # pragma: no cover - compiled; exercised through identify()
     """z = (I - C diag(a))^-1 v column by column (C: cumulative trapezoid matrix)."""
     n, q = v.shape
     z = np.empty((n, q))

@@ -11,7 +11,7 @@ import math
 from marine_sim.ros.messages import NavPacker, Packer, diagnostics
 
 
-def _autopilot_diagnostics(status, values: dict, level: int, msg: str):
+def autopilot_diagnostics(status, values: dict, level: int, msg: str):
     """The link's counters as ``autopilot_<name>`` (outputs it turned to neutral: out of the
     map's range, fill values, refused frames); a refused channel map is an ERROR."""
     for key, v in vars(status).items():
@@ -153,7 +153,7 @@ class Publishers:
                   "implausible_speed_reports": r.implausible_speeds,
                   "lockstep_late_replies": r.late_replies, "paused": r.paused}
         if self.autopilot is not None:
-            level, msg = _autopilot_diagnostics(self.autopilot.status, values, level, msg)
+            level, msg = autopilot_diagnostics(self.autopilot.status, values, level, msg)
         names = r.vehicle.actuators.thruster_names
         values.update({f"command_age_{n}": _age(a)
                        for n, a in zip(names, r.inputs.thruster_ages(r.t))})
