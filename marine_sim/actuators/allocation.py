@@ -132,7 +132,9 @@ def check_wrench(values) -> str | None:
 
     values: [X, Y, Z, K, M, N] [N, N m] (any frame). Acceptable: six finite numbers, each within
     +-MAX_WRENCH. The one input check of the allocator node, ``marine-sim allocate`` and the
-    simulator node's cmd_wrench, so all three refuse the same messages.
+    simulator node's cmd_wrench (``Runner.submit_wrench``), so all three refuse the same
+    messages; each makes it once, where the wrench enters (then ``allocate(...,
+    wrench_checked=True)``), and :func:`allocate` makes it for any other caller.
     """
     try:
         tau = np.asarray(values, dtype=float).reshape(-1)
@@ -234,13 +236,13 @@ def _commands(act: ActuatorSet, mode: str, thrust, fin_angle, va, nu_r, rho):
     return n, command, volt, achieved
 
 
-def _checked_inputs(act, wrench6, speed, dof_mask, mode, nu_r) -> tuple:
+def _checked_inputs(act, wrench6, speed, dof_mask, mode, nu_r, wrench_checked) -> tuple:
     """(tau (6,), DOF mask (6,) bool, nu_r (6,)) of :func:`allocate`'s arguments; ValueError
-    on a bad mode, wrench or mask."""
+    on a bad mode, wrench (unless the caller checked it) or mask."""
     mode_code(mode)         # ValueError on an unknown mode
     if act.n_thrusters:
         act.mode_code(mode)  # every thruster must support it
-    problem = check_wrench(wrench6)
+    problem = None if wrench_checked else check_wrench(wrench6)
     if problem:
         raise ValueError(problem)
     if nu_r is None:
@@ -262,7 +264,8 @@ def _saturation(u, lo, hi, span, active, fin_idx, dlim, m: int, k: int) -> np.nd
 
 def allocate(actuators: ActuatorSet, wrench6, speed: float = 0.0, dof_mask=None,
              mode: str = "thrust", *, nu_r=None, rho: float = 1025.0,
-             use_fins: bool = True, priority: str = "auto") -> Allocation:
+             use_fins: bool = True, priority: str = "auto",
+             wrench_checked: bool = False) -> Allocation:
     """Allocate a wanted body wrench to the thrusters (and fins).
 
     actuators: the vehicle's :class:`ActuatorSet` (``load_vehicle(...).actuators``);
@@ -274,7 +277,10 @@ def allocate(actuators: ActuatorSet, wrench6, speed: float = 0.0, dof_mask=None,
     (:mod:`marine_sim.actuators.modes`); rho [kg/m^3];
     use_fins: let fins take part (only where the flow gives them authority); priority: which
     DOF are served first when the actuators cannot meet the whole wrench -- "auto" (default:
-    "X", surge first, when fins take part; else none), "" (none) or SNAME letters.
+    "X", surge first, when fins take part; else none), "" (none) or SNAME letters;
+    wrench_checked: the caller already refused a bad wrench with :func:`check_wrench` where it
+    entered (the runner, the allocator node, ``marine-sim allocate``), so it is not checked
+    twice.
 
     Returns an :class:`Allocation`. Inside the limits, B thrust (+ fins) = wrench on the
     requested DOF (to rounding). Under saturation, with no priority (fully actuated vehicles
@@ -285,10 +291,10 @@ def allocate(actuators: ActuatorSet, wrench6, speed: float = 0.0, dof_mask=None,
     without taking any of it back (direction kept among them), so a yaw moment beyond the fins'
     authority at low speed no longer scales the surge thrust down to nothing; ``scale`` is then
     the smallest level's fraction. The rest is in ``unachieved``. Raises ValueError on a bad
-    mode, mask, priority or wrench (:func:`check_wrench`).
+    mode, mask, priority or (unless ``wrench_checked``) wrench (:func:`check_wrench`).
     """
     act = actuators
-    tau, mask, nu_r = _checked_inputs(act, wrench6, speed, dof_mask, mode, nu_r)
+    tau, mask, nu_r = _checked_inputs(act, wrench6, speed, dof_mask, mode, nu_r, wrench_checked)
     m, k = act.n_thrusters, act.n_fins
     va, a_full, fin_idx, dlim, lo, hi, weights = _variables(act, mode, nu_r, rho, use_fins)
     span = np.maximum(np.abs(lo), np.abs(hi))

@@ -66,7 +66,8 @@ def run(args) -> int:
     try:
         res = allocate(act, args.wrench, speed=args.speed, dof_mask=args.dof, mode=args.mode,
                        rho=args.water_density, use_fins=not args.no_fins,
-                       priority="" if args.priority == "none" else args.priority)
+                       priority="" if args.priority == "none" else args.priority,
+                       wrench_checked=True)      # --wrench: checked above
     except ValueError as exc:
         raise MarineSimError(str(exc)) from None
     m = act.n_thrusters

@@ -9,8 +9,6 @@ from __future__ import annotations
 import math
 import time
 
-from marine_sim.actuators.allocation import check_wrench as wrench_problem
-
 WARN_PERIOD = 2.0        # s (wall) between repeated warnings for the same topic and problem
 
 
@@ -64,9 +62,10 @@ class CommandSubscriptions:
     def _wrench(self, msg, source):
         f, tq = msg.wrench.force, msg.wrench.torque
         vals = [f.x, f.y, f.z, tq.x, tq.y, tq.z]
-        problem = wrench_problem(vals)     # the shared check, on the values as received
-        if problem is not None:
-            return self.runner.count_rejected(source, problem)
+        # A wrench is checked once, where it enters the runtime: Runner.submit_wrench
+        # (allocation.check_wrench: finite, +-MAX_WRENCH), the entry every source goes through;
+        # the allocator behind it is told so (WrenchAllocator). wrench_in before it only flips
+        # signs (FLU -> FRD), so the runner refuses exactly the messages a check here would.
         try:
             tau = self.frames.wrench_in(vals[:3], vals[3:], msg.header.frame_id)
         except ValueError as e:

@@ -95,7 +95,8 @@ def check_command(values, limits: CommandLimits, index: int | None = None):
 
 def check_wrench(values):
     """(array, None) for an acceptable body wrench, else (None, problem): the allocator's own
-    check (:func:`marine_sim.actuators.allocation.check_wrench`: finite, +-MAX_WRENCH)."""
+    check (:func:`marine_sim.actuators.allocation.check_wrench`: finite, +-MAX_WRENCH), made
+    once, by ``Runner.submit_wrench`` where a wrench enters the runtime."""
     problem = wrench_problem(values)
     if problem is not None:
         return None, problem
