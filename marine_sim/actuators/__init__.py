@@ -4,10 +4,11 @@
   :mod:`marine_sim.actuators.config`) into an immutable :class:`ActuatorSet` of typed parts
   (:class:`Thruster`, :class:`Fin`);
 * :mod:`marine_sim.actuators.kernel`: the compiled forward chain the core's RK4 calls;
-* :mod:`marine_sim.actuators.inverse`: thrust -> n -> voltage / rpm / pwm (exact inverses);
+* :mod:`marine_sim.actuators.inverse`: thrust -> n -> rpm / voltage / pwm / normalized
+  (exact inverses; the modes: :mod:`marine_sim.actuators.modes`);
 * :func:`allocate`: wanted body wrench -> per-thruster thrust, speed and command (+ fins).
 """
-from marine_sim.actuators import kernel  # noqa: F401  (first: config uses its constants)
+from marine_sim.actuators import kernel  # noqa: F401
 from marine_sim.actuators.config import (ActuatorSet, configuration_matrix,  # noqa: F401
                                          parse_actuators)
 from marine_sim.actuators.modes import MODES  # noqa: F401

@@ -8,8 +8,8 @@ The ROS allocator node and the hardware backends call :func:`allocate`. Method:
    d(fin wrench)/d(delta) at delta = 0 for the given water-relative velocity. Fins with no
    authority there (U = 0) are left out (k' <= k).
 2. Bounds per variable: the force range each thruster reaches in the chosen command mode at
-   its advance speed (speed limits; for voltage/pwm also V_max, i_max and the load), and
-   +-min(max deflection, stall angle) per fin.
+   its advance speed (speed limits; for voltage/pwm/normalized also V_max, i_max and the
+   load), and +-min(max deflection, stall angle) per fin.
 3. Weighted minimum-norm solution on the requested DOF: min sum w_i (u_i/s_i)^2 subject to
    A_mask u = tau_mask (s_i the variable's range, w_i its ``allocation_weight``), by the
    pseudo-inverse of the scaled matrix; the part of tau outside the range of A_mask (DOF the
@@ -39,7 +39,8 @@ from marine_sim.actuators import kernel as K
 from marine_sim.actuators.fin_kernel import fin_force
 from marine_sim.actuators import inverse as inv
 from marine_sim.actuators.bounded_lsq import exact_solve, prioritised_solve
-from marine_sim.actuators.config import MODE_CODES, ActuatorSet
+from marine_sim.actuators.config import ActuatorSet
+from marine_sim.actuators.modes import MODE_THRUST, mode_code
 
 DOF_LETTERS = "XYZKMN"
 # Largest wanted force / moment component accepted [N, N m] (the simulator node's bound): far
@@ -52,7 +53,7 @@ class Allocation:
     """Result of :func:`allocate` (thrusters in vehicle-file order, then fins).
 
     thrust (m,) force on the hull along each thruster's direction [N]; n (m,) propeller speed
-    [rev/s]; rpm (m,) = 60 n; command (m,) in ``mode`` units (N | rev/min | V | us);
+    [rev/s]; rpm (m,) = 60 n; command (m,) in ``mode`` units (N | rev/min | V | us | 1);
     voltage (m,) steady terminal voltage [V] (nan where the motor has no voltage model);
     fin_angle (k,) [rad]; achieved (6,) wrench [N, N m] (FRD) the forward chain produces at
     steady state with these commands; unachieved (6,) = wanted - achieved on the requested DOF
@@ -102,7 +103,7 @@ def actuator_wrench(act: ActuatorSet, thrust, fin_angle, nu_r, rho: float = 1025
     tab, ftab = act.thr_table, act.fin_table
     nu_r = np.asarray(nu_r, dtype=float)
     tau = np.zeros(6)
-    modes = np.full(act.n_thrusters, K.MODE_THRUST, dtype=np.int64)
+    modes = np.full(act.n_thrusters, MODE_THRUST, dtype=np.int64)
     state = np.zeros(act.n_thrusters + act.n_fins)
     cmd = np.zeros(act.n_thrusters + act.n_fins)
     cmd[:act.n_thrusters] = thrust
@@ -131,7 +132,9 @@ def check_wrench(values) -> str | None:
 
     values: [X, Y, Z, K, M, N] [N, N m] (any frame). Acceptable: six finite numbers, each within
     +-MAX_WRENCH. The one input check of the allocator node, ``marine-sim allocate`` and the
-    simulator node's cmd_wrench, so all three refuse the same messages.
+    simulator node's cmd_wrench (``Runner.submit_wrench``), so all three refuse the same
+    messages; each makes it once, where the wrench enters (then ``allocate(...,
+    wrench_checked=True)``), and :func:`allocate` makes it for any other caller.
     """
     try:
         tau = np.asarray(values, dtype=float).reshape(-1)
@@ -227,20 +230,19 @@ def _commands(act: ActuatorSet, mode: str, thrust, fin_angle, va, nu_r, rho):
     dot = np.zeros(m + k)
     state = np.concatenate([n, fin_angle])
     cmd = np.concatenate([command, fin_angle])
-    modes = np.full(m, MODE_CODES[mode], dtype=np.int64)
+    modes = np.full(m, mode_code(mode), dtype=np.int64)
     K.actuator_derivative(act.thr_table, act.fin_table, modes, state, cmd, nu_r, float(rho),
                           achieved, dot)
     return n, command, volt, achieved
 
 
-def _checked_inputs(act, wrench6, speed, dof_mask, mode, nu_r) -> tuple:
+def _checked_inputs(act, wrench6, speed, dof_mask, mode, nu_r, wrench_checked) -> tuple:
     """(tau (6,), DOF mask (6,) bool, nu_r (6,)) of :func:`allocate`'s arguments; ValueError
-    on a bad mode, wrench or mask."""
-    if mode not in MODE_CODES:
-        raise ValueError(f"unknown mode {mode!r}; use one of {', '.join(MODE_CODES)}")
+    on a bad mode, wrench (unless the caller checked it) or mask."""
+    mode_code(mode)         # ValueError on an unknown mode
     if act.n_thrusters:
         act.mode_code(mode)  # every thruster must support it
-    problem = check_wrench(wrench6)
+    problem = None if wrench_checked else check_wrench(wrench6)
     if problem:
         raise ValueError(problem)
     if nu_r is None:
@@ -262,7 +264,8 @@ def _saturation(u, lo, hi, span, active, fin_idx, dlim, m: int, k: int) -> np.nd
 
 def allocate(actuators: ActuatorSet, wrench6, speed: float = 0.0, dof_mask=None,
              mode: str = "thrust", *, nu_r=None, rho: float = 1025.0,
-             use_fins: bool = True, priority: str = "auto") -> Allocation:
+             use_fins: bool = True, priority: str = "auto",
+             wrench_checked: bool = False) -> Allocation:
     """Allocate a wanted body wrench to the thrusters (and fins).
 
     actuators: the vehicle's :class:`ActuatorSet` (``load_vehicle(...).actuators``);
@@ -270,10 +273,14 @@ def allocate(actuators: ActuatorSet, wrench6, speed: float = 0.0, dof_mask=None,
     water [m/s] (sets the propellers' advance speed and the fins' authority) unless ``nu_r``
     (6,) gives the full relative velocity; dof_mask: which DOF to meet (None = all six; six
     booleans; or letters like "XZMN"); the others are left free; mode: command returned per
-    thruster: "thrust" [N] | "rpm" [rev/min] | "voltage" [V] | "pwm" [us]; rho [kg/m^3];
+    thruster: "thrust" [N] | "rpm" [rev/min] | "voltage" [V] | "pwm" [us] | "normalized" [1]
+    (:mod:`marine_sim.actuators.modes`); rho [kg/m^3];
     use_fins: let fins take part (only where the flow gives them authority); priority: which
     DOF are served first when the actuators cannot meet the whole wrench -- "auto" (default:
-    "X", surge first, when fins take part; else none), "" (none) or SNAME letters.
+    "X", surge first, when fins take part; else none), "" (none) or SNAME letters;
+    wrench_checked: the caller already refused a bad wrench with :func:`check_wrench` where it
+    entered (the runner, the allocator node, ``marine-sim allocate``), so it is not checked
+    twice.
 
     Returns an :class:`Allocation`. Inside the limits, B thrust (+ fins) = wrench on the
     requested DOF (to rounding). Under saturation, with no priority (fully actuated vehicles
@@ -284,10 +291,10 @@ def allocate(actuators: ActuatorSet, wrench6, speed: float = 0.0, dof_mask=None,
     without taking any of it back (direction kept among them), so a yaw moment beyond the fins'
     authority at low speed no longer scales the surge thrust down to nothing; ``scale`` is then
     the smallest level's fraction. The rest is in ``unachieved``. Raises ValueError on a bad
-    mode, mask, priority or wrench (:func:`check_wrench`).
+    mode, mask, priority or (unless ``wrench_checked``) wrench (:func:`check_wrench`).
     """
     act = actuators
-    tau, mask, nu_r = _checked_inputs(act, wrench6, speed, dof_mask, mode, nu_r)
+    tau, mask, nu_r = _checked_inputs(act, wrench6, speed, dof_mask, mode, nu_r, wrench_checked)
     m, k = act.n_thrusters, act.n_fins
     va, a_full, fin_idx, dlim, lo, hi, weights = _variables(act, mode, nu_r, rho, use_fins)
     span = np.maximum(np.abs(lo), np.abs(hi))
