@@ -390,7 +390,8 @@ def test_parser_builds_typed_parts_and_the_tables_come_from_them():
     from marine_sim.actuators import layout as L
     from marine_sim.schema import load_yaml
 
-    act = parse_actuators(load_yaml(Path(__file__).parent / "data/actuators_fixture.yaml"), SRC)
+    fixture = Path(__file__).resolve().parents[1] / "data" / "actuators_fixture.yaml"
+    act = parse_actuators(load_yaml(fixture), SRC)
     dc1, lag1, static1 = act.thrusters
     assert (dc1.motor.model, dc1.motor.resistance, dc1.motor.inertia) == ("dc", 0.5, 2e-4)
     assert dc1.propeller.thrust == (0.1 ** 4 * 0.45, 0.1 ** 4 * 0.35)       # D^4 K_T(0)
