@@ -56,6 +56,17 @@ def pytest_sessionfinish(session, exitstatus):
         session.exitstatus = pytest.ExitCode.TESTS_FAILED
 
 
+def pytest_terminal_summary(terminalreporter):
+    """Say when the test node's executor raised (RosHarness keeps spinning past it)."""
+    try:
+        from support.ros_tools import SPIN_ERRORS
+    except ImportError:
+        return
+    if SPIN_ERRORS:
+        terminalreporter.write_line(f"marine_sim: the test node's executor raised "
+                                    f"{len(SPIN_ERRORS)} times, first: {SPIN_ERRORS[0]}")
+
+
 def pytest_report_header(config):
     if not HAVE_RCLPY:
         return ("marine_sim: rclpy not importable -> the ROS 2 node tests (test/ros/test_ros_*.py) "

@@ -39,6 +39,9 @@ MAX_TIME_FACTOR = 8.0
 TIME_FACTOR = _time_factor()
 
 
+SPIN_ERRORS: list = []        # exceptions the test node's executor raised (RosHarness._spin)
+
+
 def load_factor() -> float:
     """The load per core now (1-minute average), >= 1: free to read before every wait."""
     try:
@@ -59,8 +62,9 @@ def wait_for(pred, timeout=10.0, period=0.02, what="condition"):
         if v:
             return v
         time.sleep(period)
+    spin = f"; the test node's executor raised {SPIN_ERRORS[-3:]}" if SPIN_ERRORS else ""
     raise AssertionError(f"timed out after {timeout:.0f} s waiting for {what} (time factor "
-                         f"{factor:.2f})")
+                         f"{factor:.2f}{spin})")
 
 
 class Collector:
@@ -106,15 +110,25 @@ class RosHarness:
         self.node = rclpy.create_node("marine_sim_test", context=self.context)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
+        self._stop = threading.Event()
         self.thread = threading.Thread(target=self._spin, daemon=True)
         self.thread.start()
         self._subs = []
 
     def _spin(self):
-        try:
-            self.executor.spin()
-        except Exception:  # noqa: BLE001 - shutdown
-            pass
+        """Spin until closed. An exception from one wait (rclpy is not thread-safe when the
+        test thread destroys a subscription the executor is waiting on, a window that load
+        widens) is recorded and spinning goes on: a dead spin thread silently starved every
+        later test of messages."""
+        from rclpy.executors import ExternalShutdownException
+
+        while not self._stop.is_set() and self.context.ok():
+            try:
+                self.executor.spin_once(timeout_sec=0.05)
+            except ExternalShutdownException:
+                break
+            except Exception as exc:  # noqa: BLE001 - recorded, reported by wait_for
+                SPIN_ERRORS.append(f"{type(exc).__name__}: {exc}")
 
     def subscribe(self, msg_type, topic, best_effort=True, latched=False):
         """Collect ``topic``; ``latched``: reliable + transient local, like a tf2 static
@@ -148,6 +162,8 @@ class RosHarness:
             self.node.destroy_client(cli)
 
     def close(self):
+        self._stop.set()
+        self.thread.join(2.0)
         self.executor.shutdown(timeout_sec=2.0)
         self.node.destroy_node()
         self.context.try_shutdown()
