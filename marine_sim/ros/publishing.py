@@ -1,14 +1,19 @@
 """The simulator node's outputs: one runner hook that packs and publishes the due topics.
 
-At each runner :class:`~marine_sim.runner.Tick` it publishes /clock, odom + thrusters/state
-(+ fins/state), imu/data, pressure + depth and /diagnostics as they are due, and writes each to
-the MCAP recorder (except the repeated t = 0 outputs of a lockstep start).
+At each runner :class:`~marine_sim.runner.Tick` it publishes /clock, odom + /tf +
+thrusters/state (+ fins/state), imu/data, pressure + depth and /diagnostics as they are due,
+and writes each to the MCAP recorder (except the repeated t = 0 outputs of a lockstep start).
+The per-tick topics go out as CDR bytes packed in place (:mod:`marine_sim.ros.wire`: the same
+bytes as their message objects, without rclpy's per-field conversion); /diagnostics (1 Hz,
+strings) and the navigation sensors' topics as message objects.
 """
 from __future__ import annotations
 
 import math
 
 from marine_sim.ros.messages import NavPacker, Packer, diagnostics
+from marine_sim.ros.recorder import type_name_of
+from marine_sim.ros.wire import WirePacker
 
 
 def _autopilot_diagnostics(status, values: dict, level: int, msg: str):
@@ -43,7 +48,7 @@ class Publishers:
         self.tf = tf
         self.autopilot = None      # the autopilot link, whose counters go to /diagnostics
         sim = runner.sim
-        self.packer = Packer(frames, sim.thruster_names, sim.fin_names)
+        self.packer = WirePacker(Packer(frames, sim.thruster_names, sim.fin_names), tf)
         sq = qos_profile_sensor_data if sensor_qos == "sensor_data" else QoSProfile(depth=10)
         pub = {"odom": node.create_publisher(Odometry, "odom", 10),
                "imu": node.create_publisher(Imu, "imu/data", sq),
@@ -60,6 +65,8 @@ class Publishers:
         self.pub = pub
         self.topic = {k: p.topic_name for k, p in pub.items()}
         self.topic["tf"] = "/tf"
+        self.type = {k: type_name_of(p.msg_type) for k, p in pub.items()}
+        self.type["tf"] = "tf2_msgs/msg/TFMessage"
         if recorder is not None:
             for p in pub.values():
                 recorder.add_topic(p.topic_name, p.msg_type)
@@ -105,8 +112,8 @@ class Publishers:
             st = s["state"]
             out.append(("odom", pk.pack_odom(t, s["odometry"])))
             if self.tf is not None:   # the same sample as odom
-                out.append(("tf", self.tf.transform_msg(t, s["odometry"].position,
-                                                        s["odometry"].quaternion)))
+                out.append(("tf", pk.pack_tf(t, s["odometry"].position,
+                                             s["odometry"].quaternion)))
             out.append(("thrusters", pk.pack_thrusters(t, st.propeller_speed, st.thrust)))
             if "fins" in self.pub:
                 out.append(("fins", pk.pack_fins(t, st.fin_angle)))
@@ -122,7 +129,11 @@ class Publishers:
         tns = int(round(t * 1e9))
         for key, msg in out:
             (self.tf if key == "tf" else self.pub[key]).publish(msg)
-            if rec is not None:
+            if rec is None:
+                continue
+            if isinstance(msg, bytes):      # already zero-padded CDR (wire.WirePacker)
+                rec.write_cdr(self.topic[key], self.type[key], msg, tns)
+            else:
                 rec.write(self.topic[key], msg, tns)
 
     def diagnostics(self, t, st):

@@ -194,14 +194,18 @@ class McapRecorder:
 
     def write(self, topic: str, msg, t_ns: int) -> None:
         """Record ``msg`` on ``topic`` at sim time ``t_ns`` [ns] (log and publish time)."""
-        data = zero_padding(self._serialize(msg), msg)
+        self.write_cdr(topic, type_name_of(msg), zero_padding(self._serialize(msg), msg), t_ns)
+
+    def write_cdr(self, topic: str, type_name: str, data: bytes, t_ns: int) -> None:
+        """Record serialized CDR ``data`` (padding zeroed) of a ``type_name`` message
+        ('nav_msgs/msg/Odometry') on ``topic`` at sim time ``t_ns`` [ns]."""
         with self._lock:
             if self._flush_error is not None:   # the disk failed in the flusher: fail here
                 raise self._flush_error
             if self._closed:
                 return
             self._pending = True
-            ch = self._channel(topic, type_name_of(msg))
+            ch = self._channel(topic, type_name)
             self._seq[topic] += 1
             self._writer.add_message(ch, log_time=int(t_ns), publish_time=int(t_ns),
                                      data=data, sequence=self._seq[topic])
