@@ -133,3 +133,18 @@ def test_frame_prefix_auto_is_the_namespace():
     assert frame_prefix_for("auto", "/fleet/uris/") == "fleet/uris/"
     assert frame_prefix_for("", "/uris") == ""                 # explicitly none
     assert frame_prefix_for("rov1/", "/uris") == "rov1/"
+
+
+def test_quat_ned_frd_to_enu_flu_is_bit_for_bit_the_two_hamilton_products():
+    """The written-out conversion gives the very bits of Q_ENU_NED (x) q (x) Q_FRD_FLU by
+    quaternion_multiply, canonical (what the node published before it was written out)."""
+    from marine_sim.core.kinematics import canonical_quaternion, quaternion_multiply
+    from marine_sim.frames import Q_ENU_NED, Q_FRD_FLU, quat_ned_frd_to_enu_flu
+
+    rng = np.random.default_rng(3)
+    qs = list(rng.normal(size=(2000, 4))) + [np.array([1.0, 0, 0, 0]), np.array([0, 0, 0, 1.0]),
+                                             np.array([-1.0, 0, 0, 0]), [0.5, -0.5, 0.5, -0.5]]
+    for q in qs:
+        ref = canonical_quaternion(quaternion_multiply(
+            quaternion_multiply(Q_ENU_NED, np.asarray(q, dtype=float)), Q_FRD_FLU))
+        assert quat_ned_frd_to_enu_flu(q).tobytes() == ref.tobytes(), q

@@ -41,7 +41,8 @@ class _Topic:
 class WirePacker:
     """``pack_clock``, ``pack_odom``, ``pack_imu``, ``pack_pressure``, ``pack_depth``,
     ``pack_thrusters``, ``pack_fins`` and ``pack_tf`` as the Packer's (and TfBroadcaster's
-    ``transform_msg``), returning the serialized message (bytes, padding zeroed)."""
+    ``transform_msg``), returning the serialized message (bytes, padding zeroed).  ``pack_tf``
+    of the arrays of the odometry sample just packed reuses its converted pose."""
 
     def __init__(self, packer: Packer, tf=None):
         self.slow, self.tf, self.frames = packer, tf, packer.frames
@@ -54,6 +55,7 @@ class WirePacker:
         self._thrusters = _Topic("header.stamp", "velocity", "effort")
         self._fins = _Topic("header.stamp", "position")
         self._tf = _Topic("transforms.0.header.stamp", "transforms.0.transform")
+        self._pose = (None, None, None)   # (odometry sample, position out, quaternion out)
 
     def pack_clock(self, t: float) -> bytes:
         c = self._clock
@@ -68,6 +70,7 @@ class WirePacker:
         if o.tpl is None or key != o.key:
             return o.remake(self.slow.pack_odom(t, s), key)
         p, q = f.world_vec_out(s.position), f.quat_out(s.quaternion)
+        self._pose = (s, p, q)          # /tf of the same sample reuses the conversions
         v, w = f.body_vec_out(s.linear), f.body_vec_out(s.angular)
         o.set(*_sec_ns(t), p[0], p[1], p[2], q[1], q[2], q[3], q[0],
               v[0], v[1], v[2], w[0], w[1], w[2])
@@ -117,6 +120,8 @@ class WirePacker:
         m, f = self._tf, self.frames
         if m.tpl is None:
             return m.remake(self.tf.transform_msg(t, position_ned, quaternion_ned_frd))
-        p, q = f.world_vec_out(position_ned), f.quat_out(quaternion_ned_frd)
+        s, p, q = self._pose
+        if s is None or s.position is not position_ned or s.quaternion is not quaternion_ned_frd:
+            p, q = f.world_vec_out(position_ned), f.quat_out(quaternion_ned_frd)
         m.set(*_sec_ns(t), p[0], p[1], p[2], q[1], q[2], q[3], q[0])
         return m.tpl.data()
