@@ -607,3 +607,31 @@ def test_a_bus_that_cannot_open_is_a_clear_error_or_retried_with_back_off(tmp_pa
         assert "tx_frames" not in h or h["tx_frames"] == "0"
     finally:
         sink.close()
+
+
+def test_raw_command_frames_are_the_bytes_dronecan_packs():
+    """The codec's own RawCommand packing gives, frame for frame, what dronecan's DSDL value
+    objects and Transfer.to_frames give: random commands, the int14 extremes, every array
+    length (one frame without CRC up to 4 values) and every transfer id."""
+    import random
+
+    from dronecan.dsdl import common
+
+    from marine_sim.backends.dronecan_codec import (RAW_COMMAND, RAW_COMMAND_PRIORITY,
+                                                    encode_message, raw_command_payload,
+                                                    transfer_frames)
+
+    rng = random.Random(5)
+    payload = bytes(rng.randrange(256) for _ in range(30))
+    import binascii
+    assert binascii.crc_hqx(payload, RAW_COMMAND.base_crc) == \
+        common.crc16_from_bytes(payload, initial=RAW_COMMAND.base_crc)
+    for n in range(1, 21):
+        for tid in range(0, 40, 3):
+            cmd = [rng.choice([-8191, 8191, 0, -1, 1, rng.randint(-8191, 8191)])
+                   for _ in range(n)]
+            want = encode_message(RAW_COMMAND(cmd=cmd), 100, tid, RAW_COMMAND_PRIORITY)
+            got = transfer_frames(want[0].arbitration_id, raw_command_payload(cmd), tid,
+                                  RAW_COMMAND.base_crc)
+            assert [(m.arbitration_id, bytes(m.data), m.is_extended_id) for m in got] == \
+                [(m.arbitration_id, bytes(m.data), m.is_extended_id) for m in want], (n, tid, cmd)

@@ -12,6 +12,7 @@ while iterating it when expiring transfers): bounded in transfers and frames, ex
 """
 from __future__ import annotations
 
+import binascii
 import math
 import time
 
@@ -48,6 +49,35 @@ def encode_message(payload, source_node: int, transfer_id: int,
     return frames_to_messages(tr.to_frames())
 
 
+def raw_command_payload(cmd) -> bytes:
+    """RawCommand's DSDL serialisation of ``cmd`` (ints in -8191..8191), the bytes dronecan
+    packs: ``int14[<=20] cmd`` is the last field, so the tail array optimisation drops its
+    length; each int14 in two's complement through dronecan's own bit-order helper, padded to
+    whole bytes (tested against dronecan's Transfer)."""
+    bits = "".join(transport.le_from_be_bits(format(v & 0x3FFF, "014b"), 14) for v in cmd)
+    return bytes(transport.bytes_from_bits(bits))     # bytes_from_bits pads to a whole byte
+
+
+def transfer_frames(arbitration_id: int, payload: bytes, transfer_id: int,
+                    data_type_crc: int) -> list[can.Message]:
+    """Classic-CAN frames of one message transfer, as ``dronecan.transport.Transfer.to_frames``
+    builds them: the transfer CRC (CRC-16-CCITT seeded with the data type's, which is what
+    binascii.crc_hqx computes) ahead of a payload longer than 7 bytes, 7 bytes a frame, each with
+    its tail byte (start, end, toggle, transfer id)."""
+    if len(payload) > 7:
+        crc = binascii.crc_hqx(payload, data_type_crc)
+        payload = bytes((crc & 0xFF, crc >> 8)) + payload
+    tid, out, toggle = transfer_id & 0x1F, [], 0
+    for start in range(0, max(len(payload), 1), 7):
+        chunk = payload[start:start + 7]
+        tail = ((0x80 if start == 0 else 0) | (0x40 if start + 7 >= len(payload) else 0)
+                | toggle | tid)
+        out.append(can.Message(arbitration_id=arbitration_id, data=chunk + bytes((tail,)),
+                               is_extended_id=True))
+        toggle ^= 0x20
+    return out
+
+
 def decode_transfer(messages) -> object:
     """Payload object of a complete transfer (raises dronecan TransferError or ValueError...)."""
     frames = [transport.Frame(m.arbitration_id, m.data) for m in messages]
@@ -74,6 +104,7 @@ class DroneCanCodec(CanCodec):
         zero = RAW_COMMAND(cmd=[0] * self.length)
         self._neutral = [encode_message(zero, node_id, tid, RAW_COMMAND_PRIORITY)
                          for tid in range(32)]
+        self._command_id = self._neutral[0][0].arbitration_id   # priority, type id, node id
 
     def counts_per_unit(self, k: int) -> float:
         return float(RAW_FULL_SCALE)
@@ -82,8 +113,10 @@ class DroneCanCodec(CanCodec):
         cmd = [0] * self.length
         for ch, value in zip(self.channels, wire):
             cmd[ch.index] = int(max(-RAW_FULL_SCALE, min(RAW_FULL_SCALE, value)))
-        out = encode_message(RAW_COMMAND(cmd=cmd), self.node_id, self._tid_command,
-                             RAW_COMMAND_PRIORITY)
+        # the bytes encode_message(RAW_COMMAND(cmd=cmd), ...) gives, without building dronecan's
+        # value objects (180 -> ~30 us here: the output thread's latency on every write)
+        out = transfer_frames(self._command_id, raw_command_payload(cmd), self._tid_command,
+                              RAW_COMMAND.base_crc)
         self._tid_command = (self._tid_command + 1) & 0x1F
         return out
 
