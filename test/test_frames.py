@@ -148,3 +148,16 @@ def test_quat_ned_frd_to_enu_flu_is_bit_for_bit_the_two_hamilton_products():
         ref = canonical_quaternion(quaternion_multiply(
             quaternion_multiply(Q_ENU_NED, np.asarray(q, dtype=float)), Q_FRD_FLU))
         assert quat_ned_frd_to_enu_flu(q).tobytes() == ref.tobytes(), q
+
+
+def test_canonical_quaternion_divides_by_exactly_np_linalg_norm():
+    from marine_sim.core.kinematics import canonical_quaternion
+
+    rng = np.random.default_rng(4)
+    block = rng.normal(size=(500, 8)) * rng.uniform(0.1, 10, size=(500, 1))
+    for row in block:
+        for q in (row[:4], row[::2], list(row[4:])):       # contiguous, strided, a list
+            a = np.asarray(q, dtype=float)
+            ref = a / np.linalg.norm(a)
+            ref = -ref if ref[0] < 0 else ref
+            assert canonical_quaternion(q).tobytes() == ref.tobytes()

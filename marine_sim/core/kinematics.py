@@ -138,5 +138,8 @@ def quaternion_from_rotation_vector(phi) -> np.ndarray:
 def canonical_quaternion(q) -> np.ndarray:
     """The unit quaternion with w >= 0 among q and -q (the same rotation)."""
     q = np.asarray(q, dtype=float)
-    q = q / np.linalg.norm(q)
+    v = q.ravel(order="K")
+    # np.linalg.norm's own definition for a real vector (sqrt of the dot product), without its
+    # argument checks: the same bits, a third of the time (every published orientation)
+    q = q / math.sqrt(v.dot(v))
     return -q if q[0] < 0 else q

@@ -65,6 +65,9 @@ class Publishers:
         self.pub = pub
         self.topic = {k: p.topic_name for k, p in pub.items()}
         self.topic["tf"] = "/tf"
+        self._send = {k: p.publish for k, p in pub.items()}     # bound once, called per tick
+        if tf is not None:
+            self._send["tf"] = tf.publish
         self.type = {k: type_name_of(p.msg_type) for k, p in pub.items()}
         self.type["tf"] = "tf2_msgs/msg/TFMessage"
         if recorder is not None:
@@ -127,8 +130,9 @@ class Publishers:
         self._nav(t, due, s, out)
         rec = None if tick.repeat else self.recorder
         tns = int(round(t * 1e9))
+        send = self._send
         for key, msg in out:
-            (self.tf if key == "tf" else self.pub[key]).publish(msg)
+            send[key](msg)
             if rec is None:
                 continue
             if isinstance(msg, bytes):      # already zero-padded CDR (wire.WirePacker)
