@@ -54,14 +54,10 @@ sitl-test: setup
 	  $(BIN)/python -m pytest -q -rs -s test/sitl; \
 	fi
 
+# every published figure beside its same-run baseline, also written to docs/benchmarks.md;
+# BENCH_ARGS=--quick for the short variants
 bench: setup
-	$(BIN)/marine-sim bench
-	$(BIN)/python bench/bench_ros.py
-	$(BIN)/python bench/bench_autopilot.py
-	$(BIN)/python bench/bench_backends.py
-	$(BIN)/python bench/bench_backends_mavlink.py
-	$(BIN)/python bench/bench_backend_faults.py
-	$(BIN)/python bench/bench_sweep.py
+	$(BIN)/python bench/report.py $(BENCH_ARGS)
 
 # Build the package the way a ROS 2 workspace does and check the install layout.
 colcon-check: setup

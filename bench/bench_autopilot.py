@@ -26,6 +26,7 @@ sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "test"))
 from ardupilot_peer import ArduPilotPeer  # noqa: E402
 from px4_peer import Px4Peer  # noqa: E402
 
+from marine_sim.benchmark import machine_line  # noqa: E402
 from marine_sim.autopilot import SimPlant, load_channel_map  # noqa: E402
 from marine_sim.autopilot.ardupilot_json import ArduPilotJsonLink  # noqa: E402
 from marine_sim.autopilot.px4_hil import Px4HilLink  # noqa: E402
@@ -286,6 +287,7 @@ def main(argv=None):
     ap.add_argument("--frames", type=int, default=20000, help="frames per measurement")
     ap.add_argument("--skip-node", action="store_true", help="leave out the ROS node run")
     args = ap.parse_args(argv)
+    print(machine_line())
     v = load_vehicle("bluerov2_heavy")
     print("bluerov2_heavy lockstep frames/s (one process, 127.0.0.1), beside a trivial physics "
           "speaking the same protocol, in 10 alternating blocks each (medians; ratio: of the "

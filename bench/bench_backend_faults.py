@@ -13,11 +13,9 @@ Run: .venv/bin/python bench/bench_backend_faults.py [--repeats 5]
 from __future__ import annotations
 
 import argparse
-import platform
 import sys
 import time
 import uuid
-from datetime import date
 from pathlib import Path
 
 import can
@@ -30,6 +28,7 @@ from marine_sim.actuation.setpoints import setpoints_for_commands  # noqa: E402
 from marine_sim.backends import make_sink  # noqa: E402
 from marine_sim.backends.esc_sim import esc_sim_for_hardware  # noqa: E402
 from marine_sim.backends.hardware import parse_hardware  # noqa: E402
+from marine_sim.benchmark import machine_line  # noqa: E402
 from marine_sim.vehicle_file import load_vehicle  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -200,8 +199,8 @@ def main(argv=None):
     p = argparse.ArgumentParser()
     p.add_argument("--repeats", type=int, default=5)
     a = p.parse_args(argv)
-    print(f"backend faults on {platform.node()} ({platform.processor() or platform.machine()}), "
-          f"{date.today()}, {a.repeats} repeats; bounds from the hardware file: stale_timeout "
+    print(machine_line())
+    print(f"backend faults, {a.repeats} repeats; bounds from the hardware file: stale_timeout "
           f"{STALE * 1e3:.0f} ms, link_timeout {LINK * 1e3:.0f} ms, period {1e3 / RATE:.0f} ms")
     d = dronecan_faults(a.repeats)
     print(f"DroneCAN stale -> neutral at the ESCs   {ms(d['stale'])}   bound {STALE * 1e3:.0f} ms"

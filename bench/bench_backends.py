@@ -4,8 +4,12 @@ All 8 BlueROV2 Heavy thrusters, DroneCAN and VESC, on python-can's in-process vi
 with the simulated ESCs answering (the link must be up for non-neutral output). Latency is
 from ``sink.write`` to the arrival, in a recorder on the same channel, of the first frame
 carrying that write's value (for DroneCAN the last of the 3 frames of the RawCommand
-transfer). Baseline, same process and recorder: ``bus.send`` of pre-encoded frames (no sink,
-no encoding). Goal: p99 < 2 ms.
+transfer). Baselines, same process, pacing and recorder: ``bus.send`` of pre-encoded frames (no
+sink, no encoding) on the bus alone, and the same beside the simulated ESCs answering as they
+do for the sink (their decoding and status replies share this process's GIL with the recorder:
+in the sink's run they delay the recorder's timestamps too, which real ESCs would not), so the
+difference to the second is what the sink adds. Goal: p99 < 2 ms, and within 1 ms of the
+pre-encoded send.
 
     .venv/bin/python bench/bench_backends.py [--writes 200] [--rate 100]
 """
@@ -23,6 +27,7 @@ from marine_sim.actuation.setpoints import setpoints_for_commands
 from marine_sim.backends import make_sink
 from marine_sim.backends.esc_sim import esc_sim_for_hardware
 from marine_sim.backends.hardware import parse_hardware
+from marine_sim.benchmark import machine_line
 from marine_sim.vehicle_file import load_vehicle
 
 DISTINCT = 20      # distinct t1 setpoints cycled through, so each write is recognisable
@@ -132,12 +137,16 @@ def _rate(protocol, frames, write_times):
     return n / (t1 - t0)
 
 
-def run_baseline(protocol: str, writes: int, rate: float):
-    """bus.send of pre-encoded frames, same pacing and recorder."""
+def run_baseline(protocol: str, writes: int, rate: float, escs: bool = False):
+    """bus.send of pre-encoded frames, same pacing and recorder; ``escs``: with the simulated
+    ESCs on the bus, answering as in :func:`run_sink`."""
     channel = f"bench-{uuid.uuid4().hex}"
     tx, rx = (can.Bus(interface="virtual", channel=channel) for _ in range(2))
     rec = Recorder()
     notifier = can.Notifier(rx, [rec], timeout=0.01)
+    esc_bus = can.Bus(interface="virtual", channel=channel) if escs else None
+    sim = (esc_sim_for_hardware(hardware(protocol, rate, channel), esc_bus, status_rate=20.0)
+           .start() if escs else None)
     if protocol == "dronecan":
         from marine_sim.backends.dronecan_codec import DroneCanCodec
         chans = hardware("dronecan", rate, channel).thrusters
@@ -150,12 +159,16 @@ def run_baseline(protocol: str, writes: int, rate: float):
             tx.send(m)
     sent = paced(writes, rate, send_frames)
     time.sleep(0.05)
+    if sim is not None:
+        sim.stop()
+        esc_bus.shutdown()
     notifier.stop()
     tx.shutdown()
     rx.shutdown()
     per = len(frames)
     key = per - 1 if protocol == "dronecan" else 0   # DroneCAN: the transfer's last frame
-    arrivals = [t for t, _m in rec.frames][key::per]
+    ours = {(m.arbitration_id, bytes(m.data)) for m in frames}    # not the ESCs' replies
+    arrivals = [t for t, m in rec.frames if (m.arbitration_id, bytes(m.data)) in ours][key::per]
     return np.array(arrivals[:len(sent)]) - np.array(sent[:len(arrivals)])
 
 
@@ -171,13 +184,21 @@ def main(argv=None) -> int:
     p.add_argument("--writes", type=int, default=200)
     p.add_argument("--rate", type=float, default=100.0, help="command_rate and write rate [Hz]")
     args = p.parse_args(argv)
+    print(machine_line())
     print(f"CAN backends, 8 thrusters, virtual bus, {args.writes} writes at {args.rate:g} Hz")
     for protocol in ("dronecan", "vesc"):
         lat, rate = run_sink(protocol, args.writes, args.rate)
         base = run_baseline(protocol, args.writes, args.rate)
+        beside = run_baseline(protocol, args.writes, args.rate, escs=True)
         print(f"{protocol:8s} sink     write->wire {fmt(lat)}  output {rate:6.1f} frames/s "
               f"(of {args.rate:g})")
         print(f"{protocol:8s} baseline send->wire  {fmt(base)}  (pre-encoded bus.send)")
+        print(f"{protocol:8s} baseline send->wire  {fmt(beside)}  (the same beside the simulated "
+              "ESCs)")
+        if len(lat) and len(beside):
+            gap = (np.percentile(lat, 99) - np.percentile(beside, 99)) * 1e3
+            print(f"{protocol:8s} sink p99 - pre-encoded p99 beside the ESCs: {gap:+.3f} ms "
+                  "(goal <= 1 ms)")
     return 0
 
 

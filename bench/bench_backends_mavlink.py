@@ -27,6 +27,7 @@ from mavlink_peer import ArduSubPeer  # noqa: E402
 from marine_sim.actuation.sink import Setpoints  # noqa: E402
 from marine_sim.backends.hardware import HardwareConfig, MavlinkLink, ThrusterChannel  # noqa: E402
 from marine_sim.backends.mavlink_sink import MavlinkSink  # noqa: E402
+from marine_sim.benchmark import machine_line  # noqa: E402
 from marine_sim.vehicle_file import load_vehicle  # noqa: E402
 
 SAMPLES = 400
@@ -140,6 +141,7 @@ def run(output, vehicle):
 
 
 def main():
+    print(machine_line())
     vehicle = load_vehicle("bluerov2_heavy")
     for output in ("rc_override", "motor_test"):
         run(output, vehicle)

@@ -2,9 +2,12 @@
 
     .venv/bin/python bench/bench_ros.py [--seconds 10]
 
-1. real_time_factor 0: the real-time factor achieved with 1 kHz physics and IMU 100 Hz /
-   odom 50 Hz / depth 10 Hz (+ /clock 100 Hz, thrusters/state 50 Hz) published (target >= 20x).
-   The node runs in-process (the real SimulatorNode class, executor thread + physics loop).
+1. real_time_factor 0: the real-time factor achieved with 1 kHz physics and every default
+   topic (IMU 100 Hz, odom + /tf + thrusters/state 50 Hz, pressure + depth 10 Hz, /clock
+   100 Hz, /diagnostics 1 Hz; goal >= 60x), beside the baseline: the ROS-free Runner built
+   from the same parameters (the node's own validation, so the same sensors and rates), in
+   alternating runs in this process. The node runs in-process (the real SimulatorNode class,
+   executor thread + physics loop).
 2. real_time_factor 1: p50/p99/max of |physics step period - 1 ms| measured by the node's loop
    (target p99 < 1 ms).
 3. command -> odometry latency at real_time_factor 1 with the node as a separate process (the
@@ -26,6 +29,7 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+from marine_sim.benchmark import machine_line  # noqa: E402
 
 
 def in_process(params: list[str], seconds: float):
@@ -53,6 +57,28 @@ def in_process(params: list[str], seconds: float):
     sim.close()
     ctx.try_shutdown()
     return sim.runner.t, wall, errs
+
+
+def runner_only(params: list[str], seconds: float):
+    """(sim s, wall s) of the ROS-free Runner configured from the same node parameters."""
+    from marine_sim.ros import params as P
+    from marine_sim.runner import Runner
+    from marine_sim.vehicle_file import load_vehicle
+
+    specs = P.core_specs()
+    values = {s.name: s.default for s in specs}
+    for p in params + [f"duration:={seconds}"]:
+        name, text = p.split(":=")
+        values[name] = type(values[name])(float(text)) if name in values else float(text)
+    veh = load_vehicle(values["vehicle"])
+    sspecs = P.sensor_specs(veh.sensor_config.values)
+    values.update({s.name: values.get(s.name, s.default) for s in sspecs})
+    runner = Runner(veh, P.runner_config(P.validate(values, specs + sspecs)))
+    w0 = time.perf_counter()
+    runner.run()
+    wall = time.perf_counter() - w0
+    runner.close()
+    return runner.t, wall
 
 
 def _spin(ex):
@@ -116,18 +142,29 @@ def latency(trials: int = 15):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--seconds", type=float, default=10.0, help="sim seconds per run")
+    ap.add_argument("--seconds", type=float, default=30.0,
+                    help="sim seconds per real_time_factor 0 run")
+    ap.add_argument("--repeats", type=int, default=3, help="alternating node / runner runs")
     a = ap.parse_args()
+    print(machine_line())
     os.environ.setdefault("ROS_DOMAIN_ID", str(random.SystemRandom().randint(1, 100)))
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"     # loopback only, no multicast
-    rates = ["rate:=1000.0", "imu.rate:=100.0", "odometry.rate:=50.0", "depth.rate:=10.0",
-             "seed:=1"]
+    rates = ["rate:=1000.0", "seed:=1"]     # every other parameter at its default
     print(f"bench_ros: vehicle uris, ROS_DOMAIN_ID {os.environ['ROS_DOMAIN_ID']}, "
           f"{os.cpu_count()} CPUs")
-    in_process(rates + ["real_time_factor:=0.0"], 0.5)   # warm-up (numba cache, imports)
-    t, wall, _ = in_process(rates + ["real_time_factor:=0.0"], a.seconds)
-    print(f"  real_time_factor 0   : {t:.1f} s sim in {wall:.2f} s wall = {t / wall:.1f}x "
-          f"real time (1 kHz physics, IMU 100 / odom 50 / depth 10 Hz; target >= 20x)")
+    fast = rates + ["real_time_factor:=0.0"]
+    in_process(fast, 0.5)                    # warm-up (numba cache, imports)
+    runner_only(fast, 0.5)
+    ratios = []
+    for _ in range(a.repeats):
+        t, wall, _ = in_process(fast, a.seconds)
+        tr, wr = runner_only(fast, a.seconds)
+        ratios.append((t / wall) / (tr / wr))
+        print(f"  real_time_factor 0   : node {t / wall:5.1f}x real time ({t:.0f} s sim in "
+              f"{wall:.2f} s wall); ROS-free runner, same parameters {tr / wr:5.1f}x: node/runner"
+              f" {ratios[-1]:.2f} (1 kHz physics, every default topic; goal node >= 60x)")
+    print(f"  real_time_factor 0   : node/runner median {np.median(ratios):.2f} over "
+          f"{a.repeats} alternating pairs")
     t, wall, errs = in_process(rates + ["real_time_factor:=1.0"], min(a.seconds, 5.0))
     e = np.abs(errs) * 1e3
     print(f"  real_time_factor 1   : step period error |dT - 1 ms| p50 {np.percentile(e, 50):.3f}"

@@ -13,6 +13,7 @@ import pickle
 import time
 
 from marine_sim.campaign.execute import client_for, run_campaign, run_local
+from marine_sim.benchmark import machine_line
 from marine_sim.campaign.spec import parse_spec
 
 SPEC = {"vehicle": "uris", "seed": 1, "integration_step": 0.001, "dt": 0.1,
@@ -41,6 +42,7 @@ def main() -> None:
     ap.add_argument("--samples", type=int, default=40)
     ap.add_argument("--workers", type=int, default=2)
     args = ap.parse_args()
+    print(machine_line())
     spec = parse_spec(dict(SPEC, samples=args.samples), "bench")
     run_local(spec, [0])                                     # JIT / cache load, not timed
     run_local(spec, [0, 1], chunk=2)

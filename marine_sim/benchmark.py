@@ -19,7 +19,10 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
+import platform
 import time
+from datetime import datetime, timezone
 
 import numpy as np
 
@@ -28,6 +31,28 @@ from marine_sim.jit import JIT_ENABLED
 from marine_sim.core.dynamics import X_NU, rk4_steps, rk4_steps_batch
 from marine_sim.core.simulator import Simulator
 from marine_sim.vehicle_file import load_vehicle, shipped_vehicles
+
+
+def cpu_model() -> str:
+    """The CPU's model name (/proc/cpuinfo), else what the platform module knows."""
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                if line.startswith("model name"):
+                    return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
+def machine_line() -> str:
+    """Where and when a benchmark ran: CPU model, cores, load average now, date (UTC). Every
+    figure a benchmark prints stands beside a baseline from the same run; this line says how
+    busy the machine was while both ran."""
+    load = "/".join(f"{x:.2f}" for x in os.getloadavg())
+    when = datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
+    return (f"machine: {cpu_model()}, {os.cpu_count()} cores, load average {load} "
+            f"(1/5/15 min) at start; {when}")
 
 
 def _skew(a):
@@ -203,6 +228,7 @@ def run(seconds: float = 1.0, batch: int = 1000) -> dict:
     """Print and return the figures (steps/s); everything runs in this process."""
     h = 1e-3
     results = {}
+    print(machine_line())
     print(f"marine-sim bench: RK4 steps/s, h = {h} s, one step per call from Python, numba "
           f"JIT {'on' if JIT_ENABLED else 'OFF (pure Python fallback)'}")
     print("core: the vehicle's full model (quaternions, its hull terms, actuator states, "
