@@ -81,9 +81,30 @@ def serve_autopilot(node, runner, link, cfg, ok) -> None:
         f"autopilot {cfg.autopilot} on {link.address[0]}:{link.address[1]}: it drives the "
         "thrusters (the command topics are ignored); time follows its frames")
     watch = _StateWatch(node.get_logger(), link, cfg.autopilot)
-    link.serve(duration=cfg.duration or None,
-               should_stop=lambda: watch() or runner.stopped or not ok(),
+    link.serve(duration=cfg.duration or None, should_stop=_stop_check(runner, watch, ok),
                on_frame=lambda _link: runner.follow(plant.t, plant.taken))
+
+
+STOP_CHECK_PERIOD = 0.01   # [s wall] between checks of rclpy's context and the link's state
+
+
+def _stop_check(runner, watch, ok):
+    """The link's ``should_stop``, called after every frame (thousands a second): the
+    runner's stop flag (set by SIGINT/SIGTERM and on errors) at every call; the state watch
+    and rclpy's ``ok()`` (a lock and a call into rcl: 2 % of the node's time when checked per
+    frame) at most every STOP_CHECK_PERIOD."""
+    next_check = 0.0
+
+    def should_stop() -> bool:
+        nonlocal next_check
+        if runner.stopped:
+            return True
+        now = time.monotonic()
+        if now < next_check:
+            return False
+        next_check = now + STOP_CHECK_PERIOD
+        return watch() or not ok()
+    return should_stop
 
 
 class _StateWatch:
