@@ -635,3 +635,55 @@ def test_raw_command_frames_are_the_bytes_dronecan_packs():
                                   RAW_COMMAND.base_crc)
             assert [(m.arbitration_id, bytes(m.data), m.is_extended_id) for m in got] == \
                 [(m.arbitration_id, bytes(m.data), m.is_extended_id) for m in want], (n, tid, cmd)
+
+
+def test_status_decode_is_dronecans_field_for_field_and_refuses_what_it_refuses():
+    """decode_status_frames against dronecan's Transfer.from_frames + DSDL unpacking: real
+    Status transfers, arbitrary payload bits under a valid CRC (every float16 pattern class,
+    negative rpm), and broken CRC, transfer ids, start/end flags and toggles."""
+    import random
+
+    from marine_sim.backends.can_codec import EscStatus
+    from marine_sim.backends.dronecan_codec import (STATUS, decode_status_frames,
+                                                    decode_transfer, status_messages,
+                                                    transfer_frames)
+
+    rng = random.Random(11)
+
+    def same(a, b):
+        return (math.isnan(a) and math.isnan(b)) or a == b
+
+    checked = refused = 0
+    for k in range(600):
+        if k % 3 == 0:
+            st = EscStatus(esc_id=rng.randrange(32), source=0, rpm=rng.uniform(-9e4, 9e4),
+                           current=rng.uniform(-50, 50), voltage=rng.uniform(0, 60),
+                           temperature=rng.uniform(250, 400), error_count=rng.randrange(2**32))
+            frames = status_messages(st, rng.randrange(1, 128), rng.randrange(32))
+        else:
+            payload = bytes(rng.randrange(256) for _ in range(14))
+            frames = transfer_frames(frames_id(rng), payload, rng.randrange(32), STATUS.base_crc)
+        frames = [can.Message(arbitration_id=m.arbitration_id, data=bytearray(m.data),
+                              is_extended_id=True) for m in frames]
+        if k % 5 == 4:                                     # break one tail or CRC bit
+            m = rng.choice(frames)
+            m.data[rng.choice([-1, -1, 0])] ^= 1 << rng.randrange(8)
+        try:
+            want = decode_transfer(frames).payload
+        except Exception:  # noqa: BLE001 - dronecan refuses: so must we
+            with pytest.raises(Exception):
+                decode_status_frames(frames)
+            refused += 1
+            continue
+        got = decode_status_frames(frames)
+        for name in ("error_count", "voltage", "current", "temperature", "rpm",
+                     "power_rating_pct", "esc_index"):
+            assert same(float(got[name]), float(getattr(want, name))), (k, name)
+        checked += 1
+    assert checked > 300 and refused > 30
+
+
+def frames_id(rng):
+    """A Status message's CAN id from a random source node (priority 8, type id 1034)."""
+    from marine_sim.backends.dronecan_codec import STATUS
+    return (8 << 24) | (STATUS.default_dtid << 8) | rng.randrange(1, 128)
