@@ -687,3 +687,32 @@ def frames_id(rng):
     """A Status message's CAN id from a random source node (priority 8, type id 1034)."""
     from marine_sim.backends.dronecan_codec import STATUS
     return (8 << 24) | (STATUS.default_dtid << 8) | rng.randrange(1, 128)
+
+
+def test_status_frames_of_the_simulated_esc_are_the_bytes_dronecan_packs():
+    """status_messages packs, frame for frame, what dronecan's STATUS value object and
+    Transfer give: in-range values, saturation beyond each field's range, negative rpm."""
+    import random
+
+    from marine_sim.backends.can_codec import EscStatus
+    from marine_sim.backends.dronecan_codec import (RAW_COMMAND_PRIORITY, STATUS, ZERO_CELSIUS,
+                                                    _finite, encode_message, status_messages)
+
+    rng = random.Random(12)
+    for k in range(300):
+        big = k % 4 == 0
+        st = EscStatus(esc_id=rng.randrange(40 if big else 32), source=0,
+                       rpm=rng.uniform(-3e5, 3e5) if big else rng.uniform(-9e4, 9e4),
+                       current=rng.uniform(-1e5, 1e5) if big else rng.uniform(-50, 50),
+                       voltage=rng.uniform(0, 1e5) if big else rng.uniform(0, 60),
+                       temperature=rng.choice([math.nan, rng.uniform(250, 400)]),
+                       error_count=rng.choice([math.inf, rng.randrange(2**33 if big else 2**32)]))
+        node, tid, pct = rng.randrange(1, 128), rng.randrange(32), rng.randrange(150 if big else 101)
+        p = STATUS(error_count=int(st.error_count) if math.isfinite(st.error_count) else 0,
+                   voltage=_finite(st.voltage), current=_finite(st.current),
+                   temperature=_finite(st.temperature, ZERO_CELSIUS + 25.0),
+                   rpm=int(round(_finite(st.rpm))), power_rating_pct=pct, esc_index=st.esc_id)
+        want = encode_message(p, node, tid, RAW_COMMAND_PRIORITY + 1)
+        got = status_messages(st, node, tid, pct)
+        assert [(m.arbitration_id, bytes(m.data)) for m in got] == \
+            [(m.arbitration_id, bytes(m.data)) for m in want], (k, st)

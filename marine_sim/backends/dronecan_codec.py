@@ -58,6 +58,24 @@ def raw_command_payload(cmd) -> bytes:
     return bytes(transport.bytes_from_bits(bits))     # bytes_from_bits pads to a whole byte
 
 
+def pack_primitive_fields(dtype, **values) -> bytes:
+    """The DSDL serialisation of a message type whose fields are all primitives (esc.Status,
+    NodeStatus) as dronecan's value objects pack it: each value through dronecan's ``cast``
+    (its cast mode: saturation), two's complement or float16 (``f16_from_f32``), its bit-order
+    helper, padded to whole bytes (tested against dronecan)."""
+    bits = []
+    for f in dtype.fields:
+        t, v = f.type, transport.cast(values[f.name], f.type)
+        if t.kind == _BOOLEAN:
+            raw = 1 if v else 0
+        elif t.kind == _FLOAT:
+            raw = transport.f16_from_f32(v)
+        else:
+            raw = v + (1 << t.bitlen) if v < 0 else v
+        bits.append(transport.le_from_be_bits(format(raw, f"0{t.bitlen}b"), t.bitlen))
+    return bytes(transport.bytes_from_bits("".join(bits)))
+
+
 def transfer_frames(arbitration_id: int, payload: bytes, transfer_id: int,
                     data_type_crc: int) -> list[can.Message]:
     """Classic-CAN frames of one message transfer, as ``dronecan.transport.Transfer.to_frames``
@@ -190,8 +208,9 @@ class DroneCanCodec(CanCodec):
 
 # Status's fields in DSDL order: (name, bits, kind), read from dronecan's own type definition
 _STATUS_LAYOUT = tuple((f.name, f.type.bitlen, f.type.kind) for f in STATUS.fields)
-_SIGNED, _FLOAT = (dronecan.dsdl.PrimitiveType.KIND_SIGNED_INT,
-                   dronecan.dsdl.PrimitiveType.KIND_FLOAT)
+_SIGNED, _FLOAT, _BOOLEAN = (dronecan.dsdl.PrimitiveType.KIND_SIGNED_INT,
+                             dronecan.dsdl.PrimitiveType.KIND_FLOAT,
+                             dronecan.dsdl.PrimitiveType.KIND_BOOLEAN)
 if any(kind == _FLOAT and bits != 16 for _n, bits, kind in _STATUS_LAYOUT):
     raise ImportError("esc.Status with a float wider than float16: decode_status_frames "
                       "reads float16 only")
@@ -288,13 +307,16 @@ def decode_raw_command(frames) -> tuple[int, list[int]]:
 
 def status_messages(status: EscStatus, source_node: int, transfer_id: int,
                     power_pct: int = 0) -> list[can.Message]:
-    """Frames of one ``uavcan.equipment.esc.Status`` (used by the simulated ESC)."""
-    p = STATUS(error_count=int(status.error_count) if math.isfinite(status.error_count) else 0,
-               voltage=_finite(status.voltage), current=_finite(status.current),
-               temperature=_finite(status.temperature, ZERO_CELSIUS + 25.0),
-               rpm=int(round(_finite(status.rpm))), power_rating_pct=int(power_pct),
-               esc_index=int(status.esc_id))
-    return encode_message(p, source_node, transfer_id, RAW_COMMAND_PRIORITY + 1)
+    """Frames of one ``uavcan.equipment.esc.Status`` (used by the simulated ESC): what
+    ``encode_message(STATUS(...), ...)`` gives, packed without dronecan's value objects."""
+    payload = pack_primitive_fields(
+        STATUS, error_count=int(status.error_count) if math.isfinite(status.error_count) else 0,
+        voltage=_finite(status.voltage), current=_finite(status.current),
+        temperature=_finite(status.temperature, ZERO_CELSIUS + 25.0),
+        rpm=int(round(_finite(status.rpm))), power_rating_pct=int(power_pct),
+        esc_index=int(status.esc_id))
+    can_id = ((RAW_COMMAND_PRIORITY + 1) << 24) | (STATUS.default_dtid << 8) | source_node
+    return transfer_frames(can_id, payload, transfer_id, STATUS.base_crc)
 
 
 def node_status_messages(node_id: int, uptime: int, transfer_id: int) -> list[can.Message]:
