@@ -716,3 +716,41 @@ def test_status_frames_of_the_simulated_esc_are_the_bytes_dronecan_packs():
         got = status_messages(st, node, tid, pct)
         assert [(m.arbitration_id, bytes(m.data)) for m in got] == \
             [(m.arbitration_id, bytes(m.data)) for m in want], (k, st)
+
+
+def test_raw_command_decode_is_dronecans():
+    """decode_raw_command (the simulated ESC's) against dronecan's Transfer.from_frames and
+    DSDL unpacking: every length, arbitrary payload bytes, broken tail and CRC bits."""
+    import random
+
+    from marine_sim.backends.dronecan_codec import (RAW_COMMAND, RAW_COMMAND_PRIORITY,
+                                                    decode_raw_command, decode_transfer,
+                                                    encode_message, transfer_frames)
+
+    rng = random.Random(13)
+    checked = refused = 0
+    for k in range(600):
+        if k % 2:
+            cmd = [rng.randint(-8191, 8191) for _ in range(rng.randint(1, 20))]
+            frames = encode_message(RAW_COMMAND(cmd=cmd), rng.randrange(1, 128),
+                                    rng.randrange(32), RAW_COMMAND_PRIORITY)
+        else:
+            cid = (7 << 24) | (RAW_COMMAND.default_dtid << 8) | rng.randrange(1, 128)
+            payload = bytes(rng.randrange(256) for _ in range(rng.randint(1, 36)))
+            frames = transfer_frames(cid, payload, rng.randrange(32), RAW_COMMAND.base_crc)
+        frames = [can.Message(arbitration_id=m.arbitration_id, data=bytearray(m.data),
+                              is_extended_id=True) for m in frames]
+        if k % 5 == 4:
+            m = rng.choice(frames)
+            m.data[rng.choice([-1, -1, 0])] ^= 1 << rng.randrange(8)
+        try:
+            tr = decode_transfer(frames)
+            want = (int(tr.source_node_id), [int(v) for v in tr.payload.cmd])
+        except Exception:  # noqa: BLE001 - dronecan refuses: so must we
+            with pytest.raises(Exception):
+                decode_raw_command(frames)
+            refused += 1
+            continue
+        assert decode_raw_command(frames) == want, k
+        checked += 1
+    assert checked > 300 and refused > 30

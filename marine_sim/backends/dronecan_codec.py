@@ -298,7 +298,25 @@ class Reassembler:
 
 
 def decode_raw_command(frames) -> tuple[int, list[int]]:
-    """(source node, cmd list) of a complete RawCommand transfer (raises on bad CRC/tail)."""
+    """(source node, cmd list) of a complete RawCommand transfer (raises on bad CRC/tail).
+    A message frame of RawCommand's type id is decoded here as dronecan decodes it (tail
+    rules, CRC of a multi-frame transfer, int14s to the end of the payload: the tail array
+    optimisation; tested against it), anything else by dronecan itself."""
+    cid = frames[0].arbitration_id
+    if not (cid & 0x80 or cid & 0x7F == 0 or (cid >> 8) & 0xFFFF != RAW_COMMAND.default_dtid):
+        check_tails(frames)
+        data = b"".join(bytes(m.data[:-1]) for m in frames)
+        if len(frames) > 1:
+            crc, data = data[0] | (data[1] << 8), data[2:]
+            if binascii.crc_hqx(data, RAW_COMMAND.base_crc) != crc:
+                raise transport.TransferError(f"CRC mismatch for payload {data!r}")
+        bits, cmd = transport.bits_from_bytes(data), []
+        for pos in range(0, len(bits) - 7, 14):
+            if len(bits) - pos < 14:
+                raise ValueError(f"Not enough bits; need 14 but got {len(bits) - pos}")
+            raw = int(transport.be_from_le_bits(bits[pos:pos + 14], 14), 2)
+            cmd.append(raw - (1 << 14) if raw >= 1 << 13 else raw)
+        return cid & 0x7F, cmd
     tr = decode_transfer(frames)
     if tr.data_type_id != RAW_COMMAND.default_dtid:
         raise ValueError(f"data type {tr.data_type_id} is not RawCommand")
