@@ -6,10 +6,11 @@ run, printed and written to docs/benchmarks.md (generated; the README quotes it)
 Runs each benchmark below as its own process, one after the other (they would share the 2
 cores otherwise), echoes its output and records it; each benchmark's first line is the machine
 line (CPU model, cores, load average at its start, date: ``marine_sim.benchmark.machine_line``,
-the one helper every script prints).  The baselines: the RK4 rows beside the numpy hull, the node beside the ROS-free runner
-with the same parameters, each autopilot link beside a trivial physics speaking its protocol
-(and the node beside ``marine-sim hil``), each sink beside a pre-encoded send.  A figure from a
-shared machine means little on its own: read the ratios, and the load average beside them.
+the one helper every script prints). The baselines: the RK4 rows beside the numpy hull, the
+node beside the ROS-free runner with the same parameters, each autopilot link beside a trivial
+physics speaking its protocol (and the node beside ``marine-sim hil``), each sink beside a
+pre-encoded send. A figure from a shared machine means little on its own: read the ratios, and
+the load average beside them.
 ``--quick`` runs the short variants (about half the time; fewer samples, wider spread).
 """
 from __future__ import annotations

@@ -707,7 +707,8 @@ def test_status_frames_of_the_simulated_esc_are_the_bytes_dronecan_packs():
                        voltage=rng.uniform(0, 1e5) if big else rng.uniform(0, 60),
                        temperature=rng.choice([math.nan, rng.uniform(250, 400)]),
                        error_count=rng.choice([math.inf, rng.randrange(2**33 if big else 2**32)]))
-        node, tid, pct = rng.randrange(1, 128), rng.randrange(32), rng.randrange(150 if big else 101)
+        node, tid = rng.randrange(1, 128), rng.randrange(32)
+        pct = rng.randrange(150 if big else 101)
         p = STATUS(error_count=int(st.error_count) if math.isfinite(st.error_count) else 0,
                    voltage=_finite(st.voltage), current=_finite(st.current),
                    temperature=_finite(st.temperature, ZERO_CELSIUS + 25.0),
