@@ -12,6 +12,7 @@ while iterating it when expiring transfers): bounded in transfers and frames, ex
 """
 from __future__ import annotations
 
+import binascii
 import math
 import time
 
@@ -48,6 +49,53 @@ def encode_message(payload, source_node: int, transfer_id: int,
     return frames_to_messages(tr.to_frames())
 
 
+def raw_command_payload(cmd) -> bytes:
+    """RawCommand's DSDL serialisation of ``cmd`` (ints in -8191..8191), the bytes dronecan
+    packs: ``int14[<=20] cmd`` is the last field, so the tail array optimisation drops its
+    length; each int14 in two's complement through dronecan's own bit-order helper, padded to
+    whole bytes (tested against dronecan's Transfer)."""
+    bits = "".join(transport.le_from_be_bits(format(v & 0x3FFF, "014b"), 14) for v in cmd)
+    return bytes(transport.bytes_from_bits(bits))     # bytes_from_bits pads to a whole byte
+
+
+def pack_primitive_fields(dtype, **values) -> bytes:
+    """The DSDL serialisation of a message type whose fields are all primitives (esc.Status,
+    NodeStatus) as dronecan's value objects pack it: each value through dronecan's ``cast``
+    (its cast mode: saturation), two's complement or float16 (``f16_from_f32``), its bit-order
+    helper, padded to whole bytes (tested against dronecan)."""
+    bits = []
+    for f in dtype.fields:
+        t, v = f.type, transport.cast(values[f.name], f.type)
+        if t.kind == _BOOLEAN:
+            raw = 1 if v else 0
+        elif t.kind == _FLOAT:
+            raw = transport.f16_from_f32(v)
+        else:
+            raw = v + (1 << t.bitlen) if v < 0 else v
+        bits.append(transport.le_from_be_bits(format(raw, f"0{t.bitlen}b"), t.bitlen))
+    return bytes(transport.bytes_from_bits("".join(bits)))
+
+
+def transfer_frames(arbitration_id: int, payload: bytes, transfer_id: int,
+                    data_type_crc: int) -> list[can.Message]:
+    """Classic-CAN frames of one message transfer, as ``dronecan.transport.Transfer.to_frames``
+    builds them: the transfer CRC (CRC-16-CCITT seeded with the data type's, which is what
+    binascii.crc_hqx computes) ahead of a payload longer than 7 bytes, 7 bytes a frame, each with
+    its tail byte (start, end, toggle, transfer id)."""
+    if len(payload) > 7:
+        crc = binascii.crc_hqx(payload, data_type_crc)
+        payload = bytes((crc & 0xFF, crc >> 8)) + payload
+    tid, out, toggle = transfer_id & 0x1F, [], 0
+    for start in range(0, max(len(payload), 1), 7):
+        chunk = payload[start:start + 7]
+        tail = ((0x80 if start == 0 else 0) | (0x40 if start + 7 >= len(payload) else 0)
+                | toggle | tid)
+        out.append(can.Message(arbitration_id=arbitration_id, data=chunk + bytes((tail,)),
+                               is_extended_id=True))
+        toggle ^= 0x20
+    return out
+
+
 def decode_transfer(messages) -> object:
     """Payload object of a complete transfer (raises dronecan TransferError or ValueError...)."""
     frames = [transport.Frame(m.arbitration_id, m.data) for m in messages]
@@ -74,6 +122,7 @@ class DroneCanCodec(CanCodec):
         zero = RAW_COMMAND(cmd=[0] * self.length)
         self._neutral = [encode_message(zero, node_id, tid, RAW_COMMAND_PRIORITY)
                          for tid in range(32)]
+        self._command_id = self._neutral[0][0].arbitration_id   # priority, type id, node id
 
     def counts_per_unit(self, k: int) -> float:
         return float(RAW_FULL_SCALE)
@@ -82,8 +131,10 @@ class DroneCanCodec(CanCodec):
         cmd = [0] * self.length
         for ch, value in zip(self.channels, wire):
             cmd[ch.index] = int(max(-RAW_FULL_SCALE, min(RAW_FULL_SCALE, value)))
-        out = encode_message(RAW_COMMAND(cmd=cmd), self.node_id, self._tid_command,
-                             RAW_COMMAND_PRIORITY)
+        # the bytes encode_message(RAW_COMMAND(cmd=cmd), ...) gives, without building dronecan's
+        # value objects (180 -> ~30 us here: the output thread's latency on every write)
+        out = transfer_frames(self._command_id, raw_command_payload(cmd), self._tid_command,
+                              RAW_COMMAND.base_crc)
         self._tid_command = (self._tid_command + 1) & 0x1F
         return out
 
@@ -144,15 +195,70 @@ class DroneCanCodec(CanCodec):
             return Decoded("malformed", reason=f"Status payload {size} bytes, "
                                                f"expected {STATUS_PAYLOAD_BYTES}")
         try:
-            tr = decode_transfer(frames)
-            p = tr.payload
-            status = EscStatus(esc_id=int(p.esc_index), source=int(tr.source_node_id),
-                               rpm=float(p.rpm), current=float(p.current),
-                               voltage=float(p.voltage), temperature=float(p.temperature),
-                               error_count=float(p.error_count))
-        except Exception as exc:  # CRC, toggle, tail: dronecan raises TransferError & co.
+            p = decode_status_frames(frames)
+            status = EscStatus(esc_id=int(p["esc_index"]),
+                               source=frames[0].arbitration_id & 0x7F, rpm=float(p["rpm"]),
+                               current=float(p["current"]), voltage=float(p["voltage"]),
+                               temperature=float(p["temperature"]),
+                               error_count=float(p["error_count"]))
+        except Exception as exc:  # CRC, toggle, tail: TransferError & co.
             return Decoded("malformed", reason=f"Status: {exc}")
         return Decoded("status", status=status)
+
+
+# Status's fields in DSDL order: (name, bits, kind), read from dronecan's own type definition
+_STATUS_LAYOUT = tuple((f.name, f.type.bitlen, f.type.kind) for f in STATUS.fields)
+_SIGNED, _FLOAT, _BOOLEAN = (dronecan.dsdl.PrimitiveType.KIND_SIGNED_INT,
+                             dronecan.dsdl.PrimitiveType.KIND_FLOAT,
+                             dronecan.dsdl.PrimitiveType.KIND_BOOLEAN)
+if any(kind == _FLOAT and bits != 16 for _n, bits, kind in _STATUS_LAYOUT):
+    raise ImportError("esc.Status with a float wider than float16: decode_status_frames "
+                      "reads float16 only")
+
+
+def check_tails(frames) -> None:
+    """The tail-byte rules of ``dronecan.transport.Transfer.from_frames`` (one transfer id,
+    start on the first frame only, end on the last only, toggle from 0, alternating); raises
+    dronecan's TransferError with its wording."""
+    tid, toggle, last = frames[0].data[-1] & 0x1F, 0, len(frames) - 1
+    for i, m in enumerate(frames):
+        tail = m.data[-1]
+        if tail & 0x1F != tid:
+            raise transport.TransferError(f"Transfer ID {tail & 0x1F} incorrect, expected {tid}")
+        if i == 0 and not tail & 0x80:
+            raise transport.TransferError("Start of transmission not set on frame 0")
+        if i > 0 and tail & 0x80:
+            raise transport.TransferError(f"Start of transmission set unexpectedly on frame {i}")
+        if i == last and not tail & 0x40:
+            raise transport.TransferError("End of transmission not set on last frame")
+        if i < last and tail & 0x40:
+            raise transport.TransferError(f"End of transmission set unexpectedly on frame {i}")
+        if tail & 0x20 != toggle:
+            raise transport.TransferError(f"Toggle bit value {tail & 0x20} incorrect on frame {i}")
+        toggle ^= 0x20
+
+
+def decode_status_frames(frames) -> dict:
+    """{field: value} of a multi-frame ``esc.Status`` transfer, as dronecan's from_frames and
+    DSDL unpacking give it (tested field for field, and on the same frames they refuse): tails
+    checked, the transfer CRC (binascii.crc_hqx = dronecan's CRC-16-CCITT) over the payload,
+    then each field through dronecan's own bit-order helper, without dronecan's value objects
+    (151 -> ~30 us a Status, on the sink's receive thread for every ESC report)."""
+    check_tails(frames)
+    data = b"".join(bytes(m.data[:-1]) for m in frames)
+    crc, payload = data[0] | (data[1] << 8), data[2:]
+    if binascii.crc_hqx(payload, STATUS.base_crc) != crc:
+        raise transport.TransferError(f"CRC mismatch for payload {payload!r}")
+    bits, pos, out = transport.bits_from_bytes(payload), 0, {}
+    for name, bitlen, kind in _STATUS_LAYOUT:
+        if len(bits) - pos < bitlen:
+            raise ValueError(f"Not enough bits; need {bitlen} but got {len(bits) - pos}")
+        raw = int(transport.be_from_le_bits(bits[pos:pos + bitlen], bitlen), 2)
+        pos += bitlen
+        if kind == _SIGNED and raw >= 1 << (bitlen - 1):
+            raw -= 1 << bitlen
+        out[name] = transport.f32_from_f16(raw) if kind == _FLOAT else raw
+    return out
 
 
 class Reassembler:
@@ -192,7 +298,25 @@ class Reassembler:
 
 
 def decode_raw_command(frames) -> tuple[int, list[int]]:
-    """(source node, cmd list) of a complete RawCommand transfer (raises on bad CRC/tail)."""
+    """(source node, cmd list) of a complete RawCommand transfer (raises on bad CRC/tail).
+    A message frame of RawCommand's type id is decoded here as dronecan decodes it (tail
+    rules, CRC of a multi-frame transfer, int14s to the end of the payload: the tail array
+    optimisation; tested against it), anything else by dronecan itself."""
+    cid = frames[0].arbitration_id
+    if not (cid & 0x80 or cid & 0x7F == 0 or (cid >> 8) & 0xFFFF != RAW_COMMAND.default_dtid):
+        check_tails(frames)
+        data = b"".join(bytes(m.data[:-1]) for m in frames)
+        if len(frames) > 1:
+            crc, data = data[0] | (data[1] << 8), data[2:]
+            if binascii.crc_hqx(data, RAW_COMMAND.base_crc) != crc:
+                raise transport.TransferError(f"CRC mismatch for payload {data!r}")
+        bits, cmd = transport.bits_from_bytes(data), []
+        for pos in range(0, len(bits) - 7, 14):
+            if len(bits) - pos < 14:
+                raise ValueError(f"Not enough bits; need 14 but got {len(bits) - pos}")
+            raw = int(transport.be_from_le_bits(bits[pos:pos + 14], 14), 2)
+            cmd.append(raw - (1 << 14) if raw >= 1 << 13 else raw)
+        return cid & 0x7F, cmd
     tr = decode_transfer(frames)
     if tr.data_type_id != RAW_COMMAND.default_dtid:
         raise ValueError(f"data type {tr.data_type_id} is not RawCommand")
@@ -201,13 +325,16 @@ def decode_raw_command(frames) -> tuple[int, list[int]]:
 
 def status_messages(status: EscStatus, source_node: int, transfer_id: int,
                     power_pct: int = 0) -> list[can.Message]:
-    """Frames of one ``uavcan.equipment.esc.Status`` (used by the simulated ESC)."""
-    p = STATUS(error_count=int(status.error_count) if math.isfinite(status.error_count) else 0,
-               voltage=_finite(status.voltage), current=_finite(status.current),
-               temperature=_finite(status.temperature, ZERO_CELSIUS + 25.0),
-               rpm=int(round(_finite(status.rpm))), power_rating_pct=int(power_pct),
-               esc_index=int(status.esc_id))
-    return encode_message(p, source_node, transfer_id, RAW_COMMAND_PRIORITY + 1)
+    """Frames of one ``uavcan.equipment.esc.Status`` (used by the simulated ESC): what
+    ``encode_message(STATUS(...), ...)`` gives, packed without dronecan's value objects."""
+    payload = pack_primitive_fields(
+        STATUS, error_count=int(status.error_count) if math.isfinite(status.error_count) else 0,
+        voltage=_finite(status.voltage), current=_finite(status.current),
+        temperature=_finite(status.temperature, ZERO_CELSIUS + 25.0),
+        rpm=int(round(_finite(status.rpm))), power_rating_pct=int(power_pct),
+        esc_index=int(status.esc_id))
+    can_id = ((RAW_COMMAND_PRIORITY + 1) << 24) | (STATUS.default_dtid << 8) | source_node
+    return transfer_frames(can_id, payload, transfer_id, STATUS.base_crc)
 
 
 def node_status_messages(node_id: int, uptime: int, transfer_id: int) -> list[can.Message]:

@@ -607,3 +607,151 @@ def test_a_bus_that_cannot_open_is_a_clear_error_or_retried_with_back_off(tmp_pa
         assert "tx_frames" not in h or h["tx_frames"] == "0"
     finally:
         sink.close()
+
+
+def test_raw_command_frames_are_the_bytes_dronecan_packs():
+    """The codec's own RawCommand packing gives, frame for frame, what dronecan's DSDL value
+    objects and Transfer.to_frames give: random commands, the int14 extremes, every array
+    length (one frame without CRC up to 4 values) and every transfer id."""
+    import random
+
+    from dronecan.dsdl import common
+
+    from marine_sim.backends.dronecan_codec import (RAW_COMMAND, RAW_COMMAND_PRIORITY,
+                                                    encode_message, raw_command_payload,
+                                                    transfer_frames)
+
+    rng = random.Random(5)
+    payload = bytes(rng.randrange(256) for _ in range(30))
+    import binascii
+    assert binascii.crc_hqx(payload, RAW_COMMAND.base_crc) == \
+        common.crc16_from_bytes(payload, initial=RAW_COMMAND.base_crc)
+    for n in range(1, 21):
+        for tid in range(0, 40, 3):
+            cmd = [rng.choice([-8191, 8191, 0, -1, 1, rng.randint(-8191, 8191)])
+                   for _ in range(n)]
+            want = encode_message(RAW_COMMAND(cmd=cmd), 100, tid, RAW_COMMAND_PRIORITY)
+            got = transfer_frames(want[0].arbitration_id, raw_command_payload(cmd), tid,
+                                  RAW_COMMAND.base_crc)
+            assert [(m.arbitration_id, bytes(m.data), m.is_extended_id) for m in got] == \
+                [(m.arbitration_id, bytes(m.data), m.is_extended_id) for m in want], (n, tid, cmd)
+
+
+def test_status_decode_is_dronecans_field_for_field_and_refuses_what_it_refuses():
+    """decode_status_frames against dronecan's Transfer.from_frames + DSDL unpacking: real
+    Status transfers, arbitrary payload bits under a valid CRC (every float16 pattern class,
+    negative rpm), and broken CRC, transfer ids, start/end flags and toggles."""
+    import random
+
+    from marine_sim.backends.can_codec import EscStatus
+    from marine_sim.backends.dronecan_codec import (STATUS, decode_status_frames,
+                                                    decode_transfer, status_messages,
+                                                    transfer_frames)
+
+    rng = random.Random(11)
+
+    def same(a, b):
+        return (math.isnan(a) and math.isnan(b)) or a == b
+
+    checked = refused = 0
+    for k in range(600):
+        if k % 3 == 0:
+            st = EscStatus(esc_id=rng.randrange(32), source=0, rpm=rng.uniform(-9e4, 9e4),
+                           current=rng.uniform(-50, 50), voltage=rng.uniform(0, 60),
+                           temperature=rng.uniform(250, 400), error_count=rng.randrange(2**32))
+            frames = status_messages(st, rng.randrange(1, 128), rng.randrange(32))
+        else:
+            payload = bytes(rng.randrange(256) for _ in range(14))
+            frames = transfer_frames(frames_id(rng), payload, rng.randrange(32), STATUS.base_crc)
+        frames = [can.Message(arbitration_id=m.arbitration_id, data=bytearray(m.data),
+                              is_extended_id=True) for m in frames]
+        if k % 5 == 4:                                     # break one tail or CRC bit
+            m = rng.choice(frames)
+            m.data[rng.choice([-1, -1, 0])] ^= 1 << rng.randrange(8)
+        try:
+            want = decode_transfer(frames).payload
+        except Exception:  # noqa: BLE001 - dronecan refuses: so must we
+            with pytest.raises(Exception):
+                decode_status_frames(frames)
+            refused += 1
+            continue
+        got = decode_status_frames(frames)
+        for name in ("error_count", "voltage", "current", "temperature", "rpm",
+                     "power_rating_pct", "esc_index"):
+            assert same(float(got[name]), float(getattr(want, name))), (k, name)
+        checked += 1
+    assert checked > 300 and refused > 30
+
+
+def frames_id(rng):
+    """A Status message's CAN id from a random source node (priority 8, type id 1034)."""
+    from marine_sim.backends.dronecan_codec import STATUS
+    return (8 << 24) | (STATUS.default_dtid << 8) | rng.randrange(1, 128)
+
+
+def test_status_frames_of_the_simulated_esc_are_the_bytes_dronecan_packs():
+    """status_messages packs, frame for frame, what dronecan's STATUS value object and
+    Transfer give: in-range values, saturation beyond each field's range, negative rpm."""
+    import random
+
+    from marine_sim.backends.can_codec import EscStatus
+    from marine_sim.backends.dronecan_codec import (RAW_COMMAND_PRIORITY, STATUS, ZERO_CELSIUS,
+                                                    _finite, encode_message, status_messages)
+
+    rng = random.Random(12)
+    for k in range(300):
+        big = k % 4 == 0
+        st = EscStatus(esc_id=rng.randrange(40 if big else 32), source=0,
+                       rpm=rng.uniform(-3e5, 3e5) if big else rng.uniform(-9e4, 9e4),
+                       current=rng.uniform(-1e5, 1e5) if big else rng.uniform(-50, 50),
+                       voltage=rng.uniform(0, 1e5) if big else rng.uniform(0, 60),
+                       temperature=rng.choice([math.nan, rng.uniform(250, 400)]),
+                       error_count=rng.choice([math.inf, rng.randrange(2**33 if big else 2**32)]))
+        node, tid = rng.randrange(1, 128), rng.randrange(32)
+        pct = rng.randrange(150 if big else 101)
+        p = STATUS(error_count=int(st.error_count) if math.isfinite(st.error_count) else 0,
+                   voltage=_finite(st.voltage), current=_finite(st.current),
+                   temperature=_finite(st.temperature, ZERO_CELSIUS + 25.0),
+                   rpm=int(round(_finite(st.rpm))), power_rating_pct=pct, esc_index=st.esc_id)
+        want = encode_message(p, node, tid, RAW_COMMAND_PRIORITY + 1)
+        got = status_messages(st, node, tid, pct)
+        assert [(m.arbitration_id, bytes(m.data)) for m in got] == \
+            [(m.arbitration_id, bytes(m.data)) for m in want], (k, st)
+
+
+def test_raw_command_decode_is_dronecans():
+    """decode_raw_command (the simulated ESC's) against dronecan's Transfer.from_frames and
+    DSDL unpacking: every length, arbitrary payload bytes, broken tail and CRC bits."""
+    import random
+
+    from marine_sim.backends.dronecan_codec import (RAW_COMMAND, RAW_COMMAND_PRIORITY,
+                                                    decode_raw_command, decode_transfer,
+                                                    encode_message, transfer_frames)
+
+    rng = random.Random(13)
+    checked = refused = 0
+    for k in range(600):
+        if k % 2:
+            cmd = [rng.randint(-8191, 8191) for _ in range(rng.randint(1, 20))]
+            frames = encode_message(RAW_COMMAND(cmd=cmd), rng.randrange(1, 128),
+                                    rng.randrange(32), RAW_COMMAND_PRIORITY)
+        else:
+            cid = (7 << 24) | (RAW_COMMAND.default_dtid << 8) | rng.randrange(1, 128)
+            payload = bytes(rng.randrange(256) for _ in range(rng.randint(1, 36)))
+            frames = transfer_frames(cid, payload, rng.randrange(32), RAW_COMMAND.base_crc)
+        frames = [can.Message(arbitration_id=m.arbitration_id, data=bytearray(m.data),
+                              is_extended_id=True) for m in frames]
+        if k % 5 == 4:
+            m = rng.choice(frames)
+            m.data[rng.choice([-1, -1, 0])] ^= 1 << rng.randrange(8)
+        try:
+            tr = decode_transfer(frames)
+            want = (int(tr.source_node_id), [int(v) for v in tr.payload.cmd])
+        except Exception:  # noqa: BLE001 - dronecan refuses: so must we
+            with pytest.raises(Exception):
+                decode_raw_command(frames)
+            refused += 1
+            continue
+        assert decode_raw_command(frames) == want, k
+        checked += 1
+    assert checked > 300 and refused > 30
