@@ -54,7 +54,8 @@ def serving(px4_serving):
         vehicle = load_vehicle(vehicle_name)
         plant = SimPlant(vehicle, seed=3, config=PlantConfig(start_position=start))
         cmap = load_channel_map(map_name or vehicle_name, "px4", vehicle)
-        return px4_serving(plant, cmap, boot_wait=0.001, **kw)
+        kw.setdefault("boot_wait", 0.001)     # replay's 50 unanswered boot frames: fast
+        return px4_serving(plant, cmap, **kw)
     return make
 
 
@@ -142,7 +143,9 @@ def test_replayed_px4_with_the_bluerov2_map_is_refused_and_never_dives(serving, 
 def test_fill_value_on_a_mapped_output_is_no_thrust_until_it_moves(serving):
     """-1 exactly on a mapped output from arming on is taken for a fill (neutral, counted);
     once the output has moved, -1 is full reverse as PX4 means it."""
-    link = serving("hippocampus", start=(0.0, 0.0, 3.0))
+    # the peer answers from the first frame: a long boot wait so that a loaded machine's late
+    # first answer is not taken for PX4's unanswered boot (each of the 100 fills counts)
+    link = serving("hippocampus", start=(0.0, 0.0, 3.0), boot_wait=1.0)
     peer = Px4Peer(link.address, boot_frames=0)
     for _ in range(100):
         peer.frame(outputs=[-1.0, 0.0, 0.0, 0.0])

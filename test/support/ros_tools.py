@@ -15,46 +15,17 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[2]
 SIMULATOR = Path(sys.executable).parent / "simulator"
 
-
-def _time_factor() -> float:
-    """How much slower than a quiet 2-core machine this one runs now, >= 1: the larger of the
-    load per core (a process gets 1/load of a core once load > cores) and a short CPU probe
-    timed against its quiet figure. MARINE_SIM_TEST_TIME_FACTOR overrides it."""
-    if os.environ.get("MARINE_SIM_TEST_TIME_FACTOR"):
-        return max(1.0, float(os.environ["MARINE_SIM_TEST_TIME_FACTOR"]))
-    try:
-        load = os.getloadavg()[0] / (os.cpu_count() or 1)
-    except OSError:
-        load = 1.0
-    t0 = time.perf_counter()
-    x = 0
-    for k in range(200_000):
-        x += k * k
-    probe = (time.perf_counter() - t0) / PROBE_QUIET_S
-    return min(MAX_TIME_FACTOR, max(1.0, load, probe))
-
-
-PROBE_QUIET_S = 0.015        # the probe above on a quiet 2-core machine (Python 3.11)
-MAX_TIME_FACTOR = 8.0
-TIME_FACTOR = _time_factor()
+from support.timing import TIME_FACTOR, time_factor_now  # noqa: E402,F401
 
 
 SPIN_ERRORS: list = []        # exceptions the test node's executor raised (RosHarness._spin)
-
-
-def load_factor() -> float:
-    """The load per core now (1-minute average), >= 1: free to read before every wait."""
-    try:
-        return max(1.0, os.getloadavg()[0] / (os.cpu_count() or 1))
-    except OSError:
-        return 1.0
 
 
 def wait_for(pred, timeout=10.0, period=0.02, what="condition"):
     """Poll ``pred`` until true; ``timeout`` [s] is for a quiet machine and is stretched by
     TIME_FACTOR (measured once per run) or by the load when this wait starts, whichever is
     larger, so a machine that got busy during the run is slow, not failing."""
-    factor = min(MAX_TIME_FACTOR, max(TIME_FACTOR, load_factor()))
+    factor = time_factor_now()
     timeout *= factor
     end = time.monotonic() + timeout
     while time.monotonic() < end:
