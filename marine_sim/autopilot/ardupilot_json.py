@@ -40,6 +40,7 @@ STATE_TEMPLATE = ('\n{"timestamp":%.9f,"imu":{"gyro":[%.9g,%.9g,%.9g],'
                   '"accel_body":[%.9g,%.9g,%.9g]},"position":[%.9g,%.9g,%.9g],'
                   '"velocity":[%.9g,%.9g,%.9g],"attitude":[%.9g,%.9g,%.9g],'
                   '"quaternion":[%.9g,%.9g,%.9g,%.9g]}\n')
+_STATE_BYTES = STATE_TEMPLATE.encode()   # bytes % floats: the same text, no str -> bytes step
 
 
 @dataclass
@@ -169,7 +170,7 @@ class ArduPilotJsonLink:
         dt = 1.0 / rate
         self.plant.set_sample_period(dt)
         self.plant.step(dt, cmd, "pwm", self._fins(pwm))
-        self._last_reply = self.state_json().encode()
+        self._last_reply = self.state_bytes()
         st.frames += 1
         st.frame_rate, st.last_frame_count, st.peer, st.state = rate, fc, addr, "running"
         self.sock.sendto(self._last_reply, addr)
@@ -190,12 +191,16 @@ class ArduPilotJsonLink:
         return fins
 
     def state_json(self) -> str:
-        """The current plant state as one SITL JSON line (module docstring)."""
+        """The current plant state as one SITL JSON line (module docstring); draws an IMU
+        sample, as every reply does."""
+        return self.state_bytes().decode("ascii")
+
+    def state_bytes(self) -> bytes:
+        """:meth:`state_json` as the datagram's bytes."""
         plant = self.plant
         pos, vel, quat, _ = plant.kinematics()
         f, w = plant.imu_sample()
-        return STATE_TEMPLATE % (plant.t, *w.tolist(), *f.tolist(), *pos, *vel,
-                                 *plant.euler(), *quat)
+        return _STATE_BYTES % (plant.t, *w, *f, *pos, *vel, *plant.euler(), *quat)
 
     def _check_silence(self) -> None:
         st = self.status

@@ -32,9 +32,11 @@ from typing import Mapping
 
 import numpy as np
 
-from marine_sim.core.dynamics import X_POSITION, X_QUATERNION, X_RATES, X_VELOCITY
+from marine_sim.core.dynamics import (F_EULER, F_NU, F_NU_DOT, F_POSITION, F_QUATERNION,
+                                      F_VELOCITY_NED, X_POSITION, X_QUATERNION, X_RATES,
+                                      X_VELOCITY)
 from marine_sim.core.environment import Environment
-from marine_sim.core.kinematics import quaternion_to_euler, rotation_matrix
+from marine_sim.core.kinematics import rotation_matrix
 from marine_sim.core.simulator import Simulator
 from marine_sim.sensors import GAUSS_PER_TESLA, GnssModel, MagnetometerModel
 from marine_sim.sensors.suite import SensorSuite, nav_rngs
@@ -115,7 +117,7 @@ class SimPlant:
         self.sensors.reset()
         if self.gnss is not self.sensors.gnss:
             self.gnss.reset()
-        self._x = self.sim.state_vector
+        self._xv = None
         self._st = None
         self.taken = {}
         self._mode = None
@@ -126,6 +128,7 @@ class SimPlant:
                 self._set_thrusters(np.zeros(self.n_thrusters), "thrust")
         if self.n_fins:
             self.sim.set_fin_commands(np.zeros(self.n_fins))
+        self._frame = self.sim.frame()
 
     # ------------------------------------------------------------------------- running
     @property
@@ -148,10 +151,17 @@ class SimPlant:
             self._set_thrusters(thruster_cmd, mode)
         if fin_cmd is not None and self.n_fins:
             self.sim.set_fin_commands(fin_cmd)
-        self.sim.advance(dt)
-        self._x = self.sim.state_vector
+        self._frame = self.sim.advance_frame(dt)   # physics + what the sensors read, one call
+        self._xv = None
         self._st = None
         self.taken = {}
+
+    @property
+    def _x(self) -> np.ndarray:
+        """The kernel state now (a copy, taken once per step when a sensor needs it)."""
+        if self._xv is None:
+            self._xv = self.sim.state_vector
+        return self._xv
 
     def _set_thrusters(self, cmd, mode: str) -> None:
         if mode != self._mode:
@@ -169,19 +179,16 @@ class SimPlant:
     def kinematics(self):
         """True (position NED [m], velocity NED [m/s], quaternion w,x,y,z body->NED,
         body rates p,q,r [rad/s]) as Python float lists (no array churn for the wire)."""
-        x = self._x
-        rot = rotation_matrix(x[X_QUATERNION])
-        vel = rot @ x[X_VELOCITY]
-        return (x[X_POSITION].tolist(), vel.tolist(), x[X_QUATERNION].tolist(),
-                x[X_RATES].tolist())
+        f = self._frame
+        return f[F_POSITION], f[F_VELOCITY_NED], f[F_QUATERNION], f[F_NU][3:]
 
     def body_velocity(self) -> list:
         """True body velocity (u, v, w) FRD [m/s] as Python floats."""
-        return self._x[X_VELOCITY].tolist()
+        return self._frame[F_NU][:3]
 
     def euler(self) -> tuple:
         """ZYX (roll, pitch, yaw) [rad] of the body."""
-        return tuple(float(v) for v in quaternion_to_euler(self._x[X_QUATERNION]))
+        return tuple(self._frame[F_EULER])
 
     def imu_true(self):
         """Noise-free (specific force [m/s^2], angular rate [rad/s]) at the IMU, IMU axes."""
@@ -192,11 +199,11 @@ class SimPlant:
     def imu_sample(self):
         """(specific force [m/s^2], angular rate [rad/s]) of the suite's IMU with its noise
         (one sample per step, noise discretised for ``sample_period``)."""
-        st = self.state
-        sample = self.sensors.imu.sample(st.quaternion, st.nu, st.nu_dot)
-        self.taken["state"] = st
-        self.taken["imu"] = sample
-        return sample.specific_force, sample.angular_velocity
+        f = self._frame
+        sample, force, rate = self.sensors.imu.sample_values(f[F_QUATERNION], f[F_NU],
+                                                             f[F_NU_DOT])
+        self.taken["imu"] = sample   # the runner takes the state at this instant from the sim
+        return force, rate
 
     def pressure_pa(self) -> float:
         """Absolute pressure at the depth port [Pa]: atmosphere + rho g depth, with noise."""

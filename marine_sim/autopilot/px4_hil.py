@@ -266,7 +266,7 @@ class Px4HilLink:
         altitude = self.origin.alt_m - depth
         if not self.water_pressure:
             p_pa = air_equivalent_pressure_pa(altitude)
-        out = [self._packers["HIL_SENSOR"].pack(t_us, *f.tolist(), *w.tolist(), *mag,
+        out = [self._packers["HIL_SENSOR"].pack(t_us, *f, *w, *mag,
                                                 p_pa / 100.0, 0.0, altitude,
                                                 plant.config.water_temperature, FIELDS_ALL, 0)]
         if frame % self.gps_every == 0:

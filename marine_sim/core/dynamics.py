@@ -185,6 +185,55 @@ def rk4_steps(x, u, mats, hv, ev, thr, fin, modes, h, nsteps):
     return True
 
 
+# The frame vector of :func:`rk4_steps_frame` / :func:`state_frame` (what a lockstep link reads
+# every frame, one array instead of a VehicleState): position NED [m], velocity NED [m/s] (the
+# derivative's own R(q) v), quaternion w, x, y, z, ZYX Euler [rad], nu (6), nu_dot (6).
+F_POSITION, F_VELOCITY_NED, F_QUATERNION, F_EULER = (slice(0, 3), slice(3, 6), slice(6, 10),
+                                                     slice(10, 13))
+F_NU, F_NU_DOT = slice(13, 19), slice(19, 25)
+FRAME_SIZE = 25
+
+
+@jit
+def state_frame(x, u, mats, hv, ev, thr, fin, modes, frame):
+    """The frame vector (layout above) of state x under input u: nu_dot is ``derivative``'s
+    own (as :attr:`Simulator.state` gives it), the Euler angles
+    :func:`~marine_sim.core.kinematics.quaternion_to_euler`'s formulas."""
+    xdot = np.empty(x.shape[0])
+    work = np.empty(WORK_SHAPE)
+    derivative(x, u, mats, hv, ev, thr, fin, modes, xdot, work)
+    for i in range(3):
+        frame[i] = x[i]
+        frame[3 + i] = xdot[i]
+    for i in range(4):
+        frame[6 + i] = x[3 + i]
+    w, qx, qy, qz = x[3], x[4], x[5], x[6]
+    frame[10] = math.atan2(2.0 * (w * qx + qy * qz), 1.0 - 2.0 * (qx * qx + qy * qy))
+    s = 2.0 * (w * qy - qz * qx)
+    if s > 1.0:
+        s = 1.0
+    elif s < -1.0:
+        s = -1.0
+    frame[11] = math.asin(s)
+    frame[12] = math.atan2(2.0 * (w * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
+    for i in range(6):
+        frame[13 + i] = x[7 + i]
+        frame[19 + i] = xdot[7 + i]
+
+
+@jit
+def rk4_steps_frame(x, u, mats, hv, ev, thr, fin, modes, h, nsteps, before, frame):
+    """:func:`rk4_steps` (``before`` gets x first, for the caller's error report), then the
+    frame vector of the new state into ``frame``: one call per lockstep frame.  Returns
+    False (frame not written) when the state stopped being finite."""
+    for i in range(x.shape[0]):
+        before[i] = x[i]
+    if not rk4_steps(x, u, mats, hv, ev, thr, fin, modes, h, nsteps):
+        return False
+    state_frame(x, u, mats, hv, ev, thr, fin, modes, frame)
+    return True
+
+
 @jit(parallel=True)
 def rk4_steps_batch(xs, us, mats, hv, ev, thr, fin, modes, h, nsteps, ok):
     """Advance N vehicles (rows of xs, inputs rows of us) that share one parameter set; ok[i]

@@ -18,9 +18,10 @@ import numpy as np
 
 from marine_sim.actuators import inverse
 from marine_sim.actuators.kernel import thruster_outputs_over_ground
-from marine_sim.core.dynamics import (N_RIGID, N_WRENCH, TERMS, W_NU, W_NUR, WORK_SHAPE, X_NU,
-                                      X_POSITION, X_QUATERNION, derivative, generalized_forces,
-                                      rk4_steps)
+from marine_sim.core.dynamics import (FRAME_SIZE, N_RIGID, N_WRENCH, TERMS, W_NU, W_NUR,
+                                      WORK_SHAPE, X_NU, X_POSITION, X_QUATERNION, derivative,
+                                      generalized_forces, rk4_steps, rk4_steps_frame,
+                                      state_frame)
 from marine_sim.core.environment import Environment, gauss_markov_update
 from marine_sim.core.kinematics import euler_to_quaternion, quaternion_to_euler, rotation_matrix
 from marine_sim.core.model import EV_CURRENT, EV_RHO, pack_environment, pack_hull
@@ -117,6 +118,8 @@ class Simulator:
             self._modes[:] = act.mode_code(act.default_mode)
         self._u = np.zeros(N_WRENCH + self._m + self._k)
         self._x = np.zeros(N_RIGID + self._m + self._k)
+        self._before = np.empty_like(self._x)     # advance_frame's copy for an error report
+        self._frame = np.empty(FRAME_SIZE)
         seabed = self.environment.seabed
         self._seabed = seabed if seabed.present else None   # None: the hot path's early-out
         self._seabed_cos = -float(seabed.normal[2])          # cos(slope angle)
@@ -191,7 +194,10 @@ class Simulator:
     def set_thruster_commands(self, values, mode: str | None = None) -> None:
         """One command per thruster (vehicle-file order) in the unit of ``mode``
         (thrust N | rpm rev/min | voltage V | pwm us); ``mode`` None keeps the current one."""
-        vals = _vec(values, self._m, "thruster commands")
+        if type(values) is list and len(values) == self._m and _all_finite(values):
+            vals = values     # the links' per-frame list of floats: checked without numpy
+        else:
+            vals = _vec(values, self._m, "thruster commands")
         if mode is not None:
             self._modes[:] = self.vehicle.actuators.mode_code(mode)
         self._u[N_WRENCH:N_WRENCH + self._m] = vals
@@ -223,6 +229,32 @@ class Simulator:
             self._current = gauss_markov_update(self._current, self.environment.current, gm,
                                                 dt, self._rng)
             self._ev[EV_CURRENT:EV_CURRENT + 3] = self._current
+
+    def advance_frame(self, dt: float) -> list:
+        """:meth:`advance`, then :meth:`frame`: the autopilot links' per-frame path, one
+        compiled call (:func:`~marine_sim.core.dynamics.rk4_steps_frame`) where nothing acts
+        after the integration (no seabed, no Gauss-Markov current), else the two in turn;
+        the same numbers either way."""
+        if self._seabed is not None or self.environment.current_gauss_markov is not None:
+            self.advance(dt)
+            return self.frame()
+        if not (dt > 0 and math.isfinite(dt)):
+            raise ValueError(f"step dt must be > 0 s, got {dt}")
+        n = max(1, math.ceil(dt / self.integration_step - 1e-9))
+        if not rk4_steps_frame(self._x, self._u, self._mats, self._hv, self._ev, self._thr,
+                               self._fin, self._modes, dt / n, n, self._before, self._frame):
+            self._raise_non_finite(self._before.copy(), dt)
+        self._t += dt
+        return self._frame.tolist()
+
+    def frame(self) -> list:
+        """The state now as the frame vector (Python floats; layout
+        :data:`marine_sim.core.dynamics.F_POSITION` ... ``F_NU_DOT``): position NED [m],
+        velocity NED [m/s], quaternion, ZYX Euler [rad], nu, nu_dot (as :attr:`state` has
+        them; the NED velocity is R(q) v summed as the dynamics sum it)."""
+        state_frame(self._x, self._u, self._mats, self._hv, self._ev, self._thr, self._fin,
+                    self._modes, self._frame)
+        return self._frame.tolist()
 
     @property
     def state(self) -> VehicleState:
@@ -313,6 +345,14 @@ class Simulator:
         raise NonFiniteStateError(
             f"vehicle `{self.vehicle.name}`: state became non-finite ({', '.join(bad_entries)}) "
             f"between t = {self._t:.6f} s and t = {self._t + dt:.6f} s; {culprit}")
+
+
+def _all_finite(values: list) -> bool:
+    """Every entry a finite int or float (anything else goes through :func:`_vec`)."""
+    for v in values:
+        if type(v) is not float and type(v) is not int or not math.isfinite(v):
+            return False
+    return True
 
 
 def _vec(value, n: int, what: str) -> np.ndarray:

@@ -53,17 +53,26 @@ def specific_force_body(quaternion, nu, nu_dot, r_sensor, gravity: float) -> np.
 
 def _specific_force_list(quaternion, nu, nu_dot, r_sensor, gravity: float) -> list:
     """:func:`specific_force_body` as a list of Python floats."""
+    return _specific_force_values(np.asarray(quaternion, dtype=float).tolist(),
+                                  np.asarray(nu, dtype=float).tolist(),
+                                  np.asarray(nu_dot, dtype=float).tolist(),
+                                  np.asarray(r_sensor, dtype=float).tolist(), gravity)
+
+
+def _specific_force_values(quaternion, nu, nu_dot, r_sensor, gravity: float) -> list:
+    """:func:`specific_force_body` on sequences of Python floats (quaternion 4, nu 6,
+    nu_dot 6, r_sensor 3), as a list of Python floats."""
     # a = v_dot + w x v + w_dot x r + w x (w x r), written out on scalars: np.cross costs
     # ~20 us a call, four of them were a quarter of the node's time per IMU sample
-    u, v, w_, p, q, r_ = np.asarray(nu, dtype=float).tolist()
-    ud, vd, wd, pd, qd, rd = np.asarray(nu_dot, dtype=float).tolist()
-    x, y, z = np.asarray(r_sensor, dtype=float).tolist()
+    u, v, w_, p, q, r_ = nu
+    ud, vd, wd, pd, qd, rd = nu_dot
+    x, y, z = r_sensor
     cx, cy, cz = q * z - r_ * y, r_ * x - p * z, p * y - q * x          # w x r
     ax = ud + (q * w_ - r_ * v) + (qd * z - rd * y) + (q * cz - r_ * cy)
     ay = vd + (r_ * u - p * w_) + (rd * x - pd * z) + (r_ * cx - p * cz)
     az = wd + (p * v - q * u) + (pd * y - qd * x) + (p * cy - q * cx)
     # gravity times the last row of R(q) (core.kinematics.rotation_matrix_into's terms)
-    qw, qx, qy, qz = np.asarray(quaternion, dtype=float).tolist()
+    qw, qx, qy, qz = quaternion
     gx = gravity * (2.0 * (qx * qz - qw * qy))
     gy = gravity * (2.0 * (qy * qz + qw * qx))
     gz = gravity * (1.0 - 2.0 * (qx * qx + qy * qy))
@@ -86,6 +95,7 @@ class ImuModel:
         self._R_bs = rotation_matrix(mount.quaternion)
         # mounted square (sensor axes = body axes): the per-sample path skips the rotations
         self._square = bool(np.allclose(mount.quaternion, (1.0, 0.0, 0.0, 0.0)))
+        self._r = np.asarray(mount.position, dtype=float).tolist()
         self._accel = NoiseProcess(accel, dt, 3, rngs[0])
         self._gyro = NoiseProcess(gyro, dt, 3, rngs[1])
         self._orng = rngs[2]
@@ -123,7 +133,9 @@ class ImuModel:
 
     def sample(self, quaternion, nu, nu_dot) -> ImuSample:
         if self._square:
-            return self._sample_square(quaternion, nu, nu_dot)
+            return self.sample_values(np.asarray(quaternion, dtype=float).tolist(),
+                                      np.asarray(nu, dtype=float).tolist(),
+                                      np.asarray(nu_dot, dtype=float).tolist())[0]
         f, w, q = self.true_outputs(quaternion, nu, nu_dot)
         f = self._accel.apply(f)
         w = self._gyro.apply(w)
@@ -133,13 +145,18 @@ class ImuModel:
         return ImuSample(f, w, q, self.accel_variance, self.gyro_variance,
                          self.orientation_variance)
 
-    def _sample_square(self, quaternion, nu, nu_dot) -> ImuSample:
-        """:meth:`sample` for a square mount, on scalars (the autopilot links sample every
-        frame): the same values and the same draws from the same generators."""
-        f = np.array(self._accel.apply_list(_specific_force_list(
-            quaternion, nu, nu_dot, self.mount.position, self.gravity)))
-        w = np.array(self._gyro.apply_list(np.asarray(nu, dtype=float)[3:].tolist()))
-        qw, qx, qy, qz = np.asarray(quaternion, dtype=float).tolist()
+    def sample_values(self, quaternion, nu, nu_dot):
+        """:meth:`sample` of Python float sequences (quaternion 4, nu 6, nu_dot 6: an
+        autopilot link's frame): (ImuSample, specific force, angular velocity), the two also
+        as lists of floats.  A square mount is sampled on scalars (the links sample every
+        frame): the same values and the same draws from the same generators as any mount."""
+        if not self._square:
+            s = self.sample(quaternion, nu, nu_dot)
+            return s, s.specific_force.tolist(), s.angular_velocity.tolist()
+        f = self._accel.apply_list(_specific_force_values(quaternion, nu, nu_dot, self._r,
+                                                          self.gravity))
+        w = self._gyro.apply_list(list(nu[3:]))
+        qw, qx, qy, qz = quaternion
         if self.orientation_noise > 0:
             px, py, pz = self._orng.normal(0.0, self.orientation_noise, 3).tolist()
             angle = math.sqrt(px * px + py * py + pz * pz)
@@ -155,5 +172,5 @@ class ImuModel:
         n = math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
         sign = -1.0 / n if qw < 0 else 1.0 / n
         q = np.array([qw * sign, qx * sign, qy * sign, qz * sign])
-        return ImuSample(f, w, q, self.accel_variance, self.gyro_variance,
-                         self.orientation_variance)
+        return (ImuSample(np.array(f), np.array(w), q, self.accel_variance, self.gyro_variance,
+                          self.orientation_variance), f, w)
