@@ -81,6 +81,10 @@ class NoiseProcess:
         else:
             self._phi = 1.0
             self._sigma_b = spec.bias_random_walk * math.sqrt(dt)
+        # a triad with white noise and a drifting bias, no quantisation or saturation (every
+        # IMU axis set): apply_list's operations written out per axis
+        self._triad = (self.n == 3 and self._sigma_w > 0 and self._sigma_b > 0
+                       and spec.resolution <= 0.0 and spec.range <= 0.0)
         self.reset()
 
     def reset(self) -> None:
@@ -117,6 +121,8 @@ class NoiseProcess:
         """:meth:`apply` on a list of Python floats (the per-frame path: an autopilot link
         samples the IMU every frame, where numpy's per-call cost on 3 values dominated); the
         same float operations in the same order and the same draws."""
+        if self._triad:
+            return self._apply_triad(true_value)
         x = [(t + on) + d for t, on, d in zip(true_value, self._turn_on, self._drift)]
         n, sw, sb = self.n, self._sigma_w, self._sigma_b
         # one call for both draws: rng.normal(0, s, n) is 0.0 + s * standard_normal, element
@@ -134,3 +140,16 @@ class NoiseProcess:
             return saturate(quantise(np.array(x), self.spec.resolution),
                             self.spec.range).tolist()
         return x
+
+    def _apply_triad(self, true_value) -> list:
+        """:meth:`apply_list` for a triad with white noise and bias drift only (``_triad``):
+        the general path's operations axis by axis, in its order, on its one draw of six."""
+        t0, t1, t2 = true_value
+        o0, o1, o2 = self._turn_on
+        d0, d1, d2 = self._drift
+        w0, w1, w2, b0, b1, b2 = self.rng.standard_normal(6).tolist()
+        sw, sb, phi = self._sigma_w, self._sigma_b, self._phi
+        self._drift = [phi * d0 + (0.0 + sb * b0), phi * d1 + (0.0 + sb * b1),
+                       phi * d2 + (0.0 + sb * b2)]
+        return [((t0 + o0) + d0) + (0.0 + sw * w0), ((t1 + o1) + d1) + (0.0 + sw * w1),
+                ((t2 + o2) + d2) + (0.0 + sw * w2)]
