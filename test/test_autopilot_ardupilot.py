@@ -260,3 +260,34 @@ def test_cli_runs_on_the_runner_with_a_seabed_and_ends_at_its_duration(vehicle):
         proc.kill()
     assert proc.returncode == 0 and "frames 1600" in out
     assert 0.7 < state["position"][2] < 1.0      # the body origin, its hull on the seabed
+
+
+def test_reply_is_the_generic_path_state_and_imu_sample(running, vehicle):
+    """The link's per-frame path (one compiled call, the IMU on the frame's floats, bytes
+    formatting) replies what the generic path gives on a twin: Simulator.advance, .state and
+    ImuModel.sample on arrays, the template filled from those (NED velocity R(q) v by numpy,
+    which may round the last bit differently: compared to 1e-12)."""
+    import json
+
+    from marine_sim.autopilot.ardupilot_json import STATE_TEMPLATE, servo_pulses_to_thrusters
+    r = running()
+    twin = SimPlant(vehicle, seed=3, config=PlantConfig(start_position=(0.0, 0.0, 0.5)))
+    twin.set_sample_period(1 / 1200)     # as the link does on its first packet
+    sim, imu = twin.sim, twin.sensors.imu
+    for k in range(200):
+        pwm = [int(1500 + 350 * np.sin(0.05 * k + i)) for i in range(8)] + [0] * 8
+        r.peer.send(pwm)
+        got = json.loads(r.peer.receive_raw())
+        cmd, _ = servo_pulses_to_thrusters(pwm, r.link.map.thruster_channel,
+                                           r.link.map.thruster_direction, twin.pwm_window)
+        sim.set_thruster_commands(cmd, "pwm")
+        sim.advance(1 / 1200)
+        st = sim.state
+        s = imu.sample(st.quaternion, st.nu, st.nu_dot)
+        ref = json.loads(STATE_TEMPLATE % (sim.time, *s.angular_velocity, *s.specific_force,
+                                           *st.position, *(st.rotation @ st.nu[:3]),
+                                           *st.euler, *st.quaternion))
+        np.testing.assert_allclose(got.pop("velocity"), ref.pop("velocity"), rtol=1e-12,
+                                   atol=1e-15)
+        assert got == ref
+        r.peer.frame_count += 1

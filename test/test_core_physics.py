@@ -306,3 +306,48 @@ def test_free_surface_changes_nothing_when_deep(tmp_path):
         sim.step(5.0)
         states.append(sim.state_vector)
     np.testing.assert_array_equal(states[0], states[1])
+
+
+@pytest.mark.parametrize("environment", [None, "seabed", "gauss_markov"])
+def test_advance_frame_is_advance_then_state(environment):
+    """The links' one-call path (RK4 then the frame vector of the new state) gives what
+    advance + state give on a twin; with a seabed or a Gauss-Markov current (which act after
+    the integration) it takes the two-call path and still agrees."""
+    from marine_sim.core.dynamics import (F_EULER, F_NU, F_NU_DOT, F_POSITION, F_QUATERNION,
+                                          F_VELOCITY_NED)
+    from marine_sim.core.seabed import Seabed
+    env = {None: {}, "seabed": {"seabed": Seabed(depth=0.6)},
+           "gauss_markov": {"current_ned": (0.2, 0.1, 0.0), "current_gauss_markov":
+                            GaussMarkovCurrent(time_constant=5.0, sigma=0.1)}}[environment]
+    veh = load_vehicle("bluerov2_heavy")
+    fast, generic = (Simulator(veh, Environment(**env), integration_step=1e-3, seed=4)
+                     for _ in range(2))
+    for sim in (fast, generic):
+        sim.reset(position=(0.0, 0.0, 0.5), euler=(0.1, -0.2, 0.3))
+    touched = False
+    for k in range(300):
+        cmd = [1500.0 + 300.0 * math.sin(0.02 * k + i) for i in range(8)]
+        fast.set_thruster_commands(cmd, "pwm")
+        generic.set_thruster_commands(np.array(cmd), "pwm")
+        frame = fast.advance_frame(1.0 / 1200)
+        generic.advance(1.0 / 1200)
+        st = generic.state
+        assert frame[F_POSITION] == st.position.tolist()
+        assert frame[F_QUATERNION] == st.quaternion.tolist()
+        assert frame[F_EULER] == st.euler.tolist()
+        assert frame[F_NU] == st.nu.tolist() and frame[F_NU_DOT] == st.nu_dot.tolist()
+        np.testing.assert_allclose(frame[F_VELOCITY_NED], st.rotation @ st.nu[:3], rtol=0,
+                                   atol=1e-15)
+        assert fast.time == generic.time and fast.frame() == frame
+        touched |= fast.in_contact
+    assert touched == (environment == "seabed")
+
+
+def test_thruster_command_list_is_checked_like_an_array():
+    sim = Simulator(load_vehicle("bluerov2_heavy"))
+    for bad in ([1500.0] * 7, [1500.0] * 7 + [math.nan], [1500.0] * 7 + [math.inf],
+                [1500.0] * 7 + ["x"]):
+        with pytest.raises(ValueError):
+            sim.set_thruster_commands(bad, "pwm")
+    sim.set_thruster_commands([1500] * 7 + [True], "pwm")   # numpy's reading of a bool: 1.0
+    assert sim.input_vector[6:].tolist() == [1500.0] * 7 + [1.0]

@@ -196,3 +196,32 @@ def test_square_mounted_imu_fast_path_gives_the_general_path_values():
         for x, y in ((a.specific_force, b.specific_force), (a.angular_velocity,
                      b.angular_velocity), (a.quaternion, b.quaternion)):
             assert np.abs(x - y).max() < 1e-12
+
+
+def test_imu_sample_values_is_sample_and_the_triad_path_the_general_one():
+    """The links' path (ImuModel.sample_values on the frame's floats, NoiseProcess's written
+    out triad) gives bit for bit what sample() on arrays and the general noise loop give,
+    drawing the same numbers from the same generators (one model, one noise stream)."""
+    from marine_sim.sensors.config import Mount
+    from marine_sim.sensors.imu import ImuModel
+    from marine_sim.sensors.noise import NoiseSpec
+
+    def make(mount=Mount(position=np.array([0.1, -0.05, 0.2]))):
+        rngs = [np.random.default_rng(i) for i in range(3)]
+        return ImuModel(mount, NoiseSpec(0.004, 0.006, 300, 0.01),
+                        NoiseSpec(3e-4, 1e-4, 0, 1e-3), 0.01, 0.004, rngs)
+    fast, general = make(), make()
+    assert fast._accel._triad and fast._gyro._triad
+    general._accel._triad = general._gyro._triad = False
+    q = np.array([0.9, 0.1, -0.3, 0.2]) / np.linalg.norm([0.9, 0.1, -0.3, 0.2])
+    for k in range(50):
+        nu, nu_dot = np.sin(np.arange(6) + 0.1 * k), np.cos(np.arange(6) + k)
+        a, f, w = fast.sample_values(q.tolist(), nu.tolist(), nu_dot.tolist())
+        b = general.sample(q, nu, nu_dot)
+        assert f == a.specific_force.tolist() == b.specific_force.tolist()
+        assert w == a.angular_velocity.tolist() == b.angular_velocity.tolist()
+        assert a.quaternion.tolist() == b.quaternion.tolist()
+    rotated = Mount(quaternion=np.array([0.0, 1.0, 0.0, 0.0]))
+    r1, r2 = make(rotated), make(rotated)
+    a, f, w = r1.sample_values(q.tolist(), nu.tolist(), nu_dot.tolist())
+    assert f == a.specific_force.tolist() == r2.sample(q, nu, nu_dot).specific_force.tolist()
