@@ -74,6 +74,12 @@ class FrameDecoder:
         self._fields = list(zip(cls.ordered_fieldnames, cls.array_lengths))
 
     def decode(self, data: bytes):
+        fields = self.fields(data)
+        return None if fields is None else self.cls(**fields)
+
+    def fields(self, data: bytes):
+        """:meth:`decode`'s fields {name: value} (arrays as lists), without the message
+        object (the PX4 link's per-frame path reads three of them); None as decode."""
         plen = len(data) - 12
         if (plen < 1 or plen > self._size or data[0] != MAVLINK2_MAGIC or data[1] != plen
                 or data[2] != 0 or (data[7] | data[8] << 8 | data[9] << 16) != self.msg_id
@@ -91,4 +97,4 @@ class FrameDecoder:
                 fields[name], i = list(values[i:i + n]), i + n
             else:
                 fields[name], i = values[i], i + 1
-        return self.cls(**fields)
+        return fields

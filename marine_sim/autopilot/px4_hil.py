@@ -121,7 +121,8 @@ class Px4HilLink:
                          ("HIL_SENSOR", "HIL_GPS", "HIL_STATE_QUATERNION", "ODOMETRY")}
         self._answer = FrameDecoder(self.mav, mavlink, "HIL_ACTUATOR_CONTROLS")
         self.conn = None
-        self._cmd = np.zeros(plant.n_thrusters)
+        self._cmd = [0.0] * plant.n_thrusters       # normalised thruster commands
+        self._thr_dir = np.asarray(control_map.thruster_direction, dtype=float).tolist()
         self._fins = np.zeros(plant.n_fins) if plant.n_fins else None
         plant.set_sample_period(self.dt)
 
@@ -156,7 +157,7 @@ class Px4HilLink:
     def _run_connection(self, duration, stop, on_frame) -> None:
         st = self.status
         st.state, self._booting, self.gt_interval_us = "booting", True, 0
-        self._cmd[:] = 0.0
+        self._cmd = [0.0] * self.plant.n_thrusters
         if self._fins is not None:
             self._fins[:] = 0.0
         self.guard.reset()
@@ -215,9 +216,15 @@ class Px4HilLink:
     # ------------------------------------------------------------------------- receiving
     def _handle_bytes(self, data: bytes, t_us: int) -> bool:
         """Parse PX4's bytes; True when they hold the answer to the frame at ``t_us``."""
-        answer = self._answer.decode(data)   # one clean answer frame: the fast path
+        answer = self._answer.fields(data)   # one clean answer frame: the fast path
+        if answer is not None:
+            if answer["time_usec"] == t_us:
+                self._apply_controls(answer["controls"], answer["mode"])
+                return True
+            self.status.stale_answers += 1
+            return False
         try:
-            msgs = [answer] if answer is not None else self.mav.parse_buffer(data) or []
+            msgs = self.mav.parse_buffer(data) or []
         except mavlink.MAVError:
             self.status.bad_packets += 1
             return False
@@ -226,7 +233,7 @@ class Px4HilLink:
             kind = m.get_type()
             if kind == "HIL_ACTUATOR_CONTROLS":
                 if m.time_usec == t_us:
-                    self._apply_controls(m)
+                    self._apply_controls(m.controls, m.mode)
                     answered = True
                 else:
                     self.status.stale_answers += 1
@@ -242,16 +249,19 @@ class Px4HilLink:
                 self.status.bad_packets += 1
         return answered
 
-    def _apply_controls(self, m) -> None:
-        armed = bool(m.mode & MODE_ARMED)
+    def _apply_controls(self, controls, mode: int) -> None:
+        """HIL_ACTUATOR_CONTROLS ``controls`` (16) and ``mode`` -> the next step's commands:
+        the guard's outputs times the map's direction, clipped to [-1, 1] (on floats, as
+        np.clip does it)."""
+        armed = bool(mode & MODE_ARMED)
         self.status.armed = armed
-        out = self.guard.outputs(m.controls, armed)
+        out = self.guard.outputs(controls, armed)
         n = self.plant.n_thrusters
-        self._cmd[:] = np.clip(out[:n] * self.map.thruster_direction, -1.0, 1.0)
+        self._cmd = [min(max(v * d, -1.0), 1.0) for v, d in zip(out[:n], self._thr_dir)]
         if self._fins is not None:
             self._fins[:] = 0.0
             used = np.flatnonzero(self.map.fin_channel >= 0)
-            v = np.clip(out[n:] * self.map.fin_direction[used], -1.0, 1.0)
+            v = np.clip(np.array(out[n:]) * self.map.fin_direction[used], -1.0, 1.0)
             self._fins[used] = v * self.plant.fin_limits[used]
 
     # ------------------------------------------------------------------------- sending

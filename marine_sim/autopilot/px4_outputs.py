@@ -59,7 +59,7 @@ class OutputGuard:
         self._rules = [(int(c), float(lo) - RANGE_TOLERANCE, float(hi) + RANGE_TOLERANCE)
                        for c, (lo, hi) in zip(self.channels, rng)]
         self.unmapped = np.setdiff1d(np.arange(16), self.channels)
-        self._zeros = np.zeros(len(self.channels))
+        self._zeros = [0.0] * len(self.channels)
         self.reset()
 
     def reset(self) -> None:
@@ -70,12 +70,12 @@ class OutputGuard:
         self.status.mismatch = ""
         self._warned_unmapped = False
 
-    def outputs(self, controls, armed: bool) -> np.ndarray:
-        """The mapped outputs (thrusters, then the driven fins; un-signed) this frame may
-        use: 0 where the rules say no output."""
+    def outputs(self, controls, armed: bool) -> list:
+        """The mapped outputs (thrusters, then the driven fins; un-signed; a new list of
+        floats) this frame may use: 0 where the rules say no output."""
         if not armed:
             self.armed_frames = 0
-            return self._zeros
+            return list(self._zeros)
         st, moved = self.status, self.moved
         self.armed_frames += 1
         out = []
@@ -103,8 +103,8 @@ class OutputGuard:
             self._check_unmapped(controls)
         if self.refusing:
             st.refused_frames += 1
-            return self._zeros
-        return np.array(out)
+            return list(self._zeros)
+        return out
 
     def heartbeat(self, mav_type: int, autopilot: int) -> None:
         """Compare PX4's HEARTBEAT on the simulator link with the map."""
