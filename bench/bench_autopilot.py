@@ -63,6 +63,32 @@ class TrivialJson:
         self.sock.close()
 
 
+class FloorJson(TrivialJson):
+    """The trivial physics plus one physics step: the servo pulses set the simulator's
+    thruster commands (the link's own mapping), one ``Simulator.advance_frame`` call, and the
+    reply's 20 numbers from its frame (no IMU noise, no frame bookkeeping, no checks).  What
+    any Python link with this compiled step costs at least: the floor under ours."""
+
+    def __init__(self, vehicle, thruster_table):
+        super().__init__()
+        from marine_sim.autopilot.ardupilot_json import _STATE_BYTES, _pulses_to_thrusters
+        self.sim = Simulator(vehicle, integration_step=1e-3)
+        self.sim.set_thruster_commands([1500.0] * vehicle.actuators.n_thrusters, "pwm")
+        self.buf, self.table, self.pulses = bytearray(2048), thruster_table, struct.Struct("<16H")
+        self.reply, self.to_thrusters = _STATE_BYTES, _pulses_to_thrusters
+
+    def poll(self, timeout):
+        self.sock.settimeout(timeout)
+        _n, addr = self.sock.recvfrom_into(self.buf)
+        _magic, rate, _fc = struct.unpack_from("<HHI", self.buf)
+        cmd, _ = self.to_thrusters(self.pulses.unpack_from(self.buf, 8), self.table)
+        self.sim.set_thruster_commands(cmd)
+        f = self.sim.advance_frame(1.0 / rate)
+        # gyro = rates, accel = nu_dot (stand-ins for the IMU: same count of numbers)
+        self.sock.sendto(self.reply % (self.sim.time, *f[16:19], *f[19:22], *f[0:3], *f[3:6],
+                                       *f[10:13], *f[6:10]), addr)
+
+
 TRIVIAL_STATE = (b'\n{"timestamp":%.9f,"imu":{"gyro":[0,0,0],"accel_body":[0,0,-9.80665]},'
                  b'"position":[0,0,0.5],"velocity":[0,0,0],"attitude":[0,0,0],'
                  b'"quaternion":[1,0,0,0]}\n')
@@ -172,28 +198,37 @@ class Px4Session:
         (self.server if self.link is None else self.link).close()
 
 
-def interleaved(ours, baseline, frames, blocks=10):
-    """Alternate blocks of frames between two live sessions (the machine's load then weighs
-    on both alike); (median frames/s of ours, of the baseline, min and max of the ratio of
-    each pair of neighbouring blocks)."""
-    a, b = [], []
+def interleaved(ours, baseline, frames, blocks=10, floor=None):
+    """Alternate blocks of frames between two (three, with ``floor``) live sessions (the
+    machine's load then weighs on all alike); (median frames/s of ours, of the baseline, min
+    and max of the ratio of each pair of neighbouring blocks), and with ``floor`` also its
+    median and neighbouring-block ratio range to the baseline."""
+    a, b, c = [], [], []
     for _ in range(blocks):
         a.append(ours.run(frames // blocks))
         b.append(baseline.run(frames // blocks))
+        if floor is not None:
+            c.append(floor.run(frames // blocks))
     ratios = [x / y for x, y in zip(a, b)]
-    return float(np.median(a)), float(np.median(b)), min(ratios), max(ratios)
+    out = float(np.median(a)), float(np.median(b)), min(ratios), max(ratios)
+    if floor is None:
+        return out
+    fr = [x / y for x, y in zip(c, b)]
+    return out + (float(np.median(c)), min(fr), max(fr))
 
 
-def ardusub(vehicle, frames, strict=True):
+def ardusub(vehicle, frames, strict=True, floor=False):
     plant = SimPlant(vehicle, seed=1)
     link = ArduPilotJsonLink(plant, load_channel_map("bluerov2_heavy", "ardupilot", vehicle),
                              port=0)
     ours, trivial = JsonSession(link, strict), JsonSession(TrivialJson(), strict)
+    low = JsonSession(FloorJson(vehicle, link._thrusters), strict) if floor else None
     try:
-        return interleaved(ours, trivial, frames)
+        return interleaved(ours, trivial, frames, floor=low)
     finally:
-        ours.close()
-        trivial.close()
+        for s in (ours, trivial, low):
+            if s is not None:
+                s.close()
 
 
 def px4(vehicle, frames):
@@ -285,6 +320,8 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--frames", type=int, default=20000, help="frames per measurement")
     ap.add_argument("--skip-node", action="store_true", help="leave out the ROS node run")
+    ap.add_argument("--floor", action="store_true", help="ArduSub: also the floor, the "
+                    "trivial physics plus one Simulator.advance_frame step (FloorJson)")
     args = ap.parse_args(argv)
     v = load_vehicle("bluerov2_heavy")
     print("bluerov2_heavy lockstep frames/s (one process, 127.0.0.1), beside a trivial physics "
@@ -292,11 +329,16 @@ def main(argv=None):
           "medians, [min-max] over neighbouring blocks); goal: link >= 0.8 x trivial")
     b = bare_advance(v, 1200, args.frames)
     for strict in (False, True):
-        a, t, lo, hi = ardusub(v, args.frames, strict)
+        a, t, lo, hi, *low = ardusub(v, args.frames, strict, args.floor)
         what = "peer parses like SITL" if strict else "peer only receives  "
         print(f"  ArduSub JSON 1200 Hz, {what}: {a:7.0f} frames/s = {a / 1200:4.1f}x real "
               f"time; trivial physics {t:7.0f}/s: ratio {a / t:4.2f} [{lo:4.2f}-{hi:4.2f}] "
               f"(bare Simulator.advance {b:7.0f}/s)")
+        if low:
+            f, flo, fhi = low
+            print(f"    floor (trivial physics + one Simulator.advance_frame step, no sensors): "
+                  f"{f:7.0f}/s: ratio to trivial {f / t:4.2f} [{flo:4.2f}-{fhi:4.2f}], "
+                  f"ours / floor {a / f:4.2f}")
     if not args.skip_node:
         n, c, lo, hi = node_ardusub(args.frames)
         print(f"  ArduSub JSON 1200 Hz, the ROS node publishing every topic: {n:7.0f} frames/s "
