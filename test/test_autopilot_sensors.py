@@ -110,3 +110,26 @@ def test_imu_reads_the_dynamics_nu_dot_not_a_finite_difference():
     f_plant, w_plant = plant.imu_true()
     assert np.abs(f_plant - f).max() < 1e-12 and np.abs(w_plant - w).max() < 1e-12
     assert abs(st.nu_dot[:3]).max() > 0.01                    # it is accelerating
+
+
+def test_imu_sample_is_finished_once_in_order_whether_or_not_taken_is_read():
+    """The plant sends the IMU triads first and builds the ImuSample (orientation noise)
+    after the reply: whether the runner reads ``taken`` every frame, sometimes or never,
+    across a reset and a new sample period, the samples it reads are the same."""
+    def run(read_every):
+        plant = SimPlant(load_vehicle("bluerov2_heavy"), seed=5)
+        got = []
+        for k in range(60):
+            if k == 20:
+                plant.reset()
+            plant.set_sample_period(1 / 1200 if k < 40 else 1 / 400)
+            plant.step(plant.sample_period, [1600.0] * 8, "pwm")
+            plant.imu_sample()
+            if k % read_every == 0:
+                s = plant.taken["imu"]
+                got.append((k, s.specific_force.tolist(), s.angular_velocity.tolist(),
+                            s.quaternion.tolist(), s.accel_variance))
+        return got
+    every = run(1)
+    assert [g for g in every if g[0] % 3 == 0] == run(3)
+    assert len({g[3][0] for g in every}) > 1          # orientation noise is on

@@ -168,12 +168,14 @@ class ArduPilotJsonLink:
         cmd, missing = _pulses_to_thrusters(pwm, self._thrusters)
         st.no_pulse += missing
         dt = 1.0 / rate
-        self.plant.set_sample_period(dt)
-        self.plant.step(dt, cmd, "pwm", self._fins(pwm))
-        self._last_reply = self.state_bytes()
-        st.frames += 1
+        plant = self.plant
+        plant.set_sample_period(dt)
+        plant.step(dt, cmd, "pwm", self._fins(pwm))
+        self._last_reply = reply = self.state_bytes()
+        st.frames += 1     # counted before the reply: a peer that has it sees the count
         st.frame_rate, st.last_frame_count, st.peer, st.state = rate, fc, addr, "running"
-        self.sock.sendto(self._last_reply, addr)
+        self.sock.sendto(reply, addr)
+        plant.finish_samples()   # what the reply did not need, while ArduPilot works on it
         return True
 
     def _fins(self, pwm):

@@ -99,7 +99,8 @@ class SimPlant:
                              dtype=float).reshape(-1, 4)   # rows: pwm_min, neutral, max, db
         self._mode = None
         self.sample_period = 0.0
-        self.taken: dict = {}
+        self._taken: dict = {}
+        self._pending: dict = {}   # "imu": (quaternion, f, w) of a sample not yet built
         self.set_sample_period(sample_period)
         self.reset()
 
@@ -108,18 +109,20 @@ class SimPlant:
         """(Re)discretise the IMU noise for a step of ``dt`` seconds (the autopilot frame)."""
         if dt == self.sample_period:
             return
+        self.finish_samples()   # a drawn sample keeps the variances it was drawn with
         self.sensors.imu.set_sample_period(dt, self.config.noise_floor)
         self.sample_period = float(dt)
 
     def reset(self) -> None:
         """t = 0, level, at rest at ``start_position``, thrusters stopped, neutral commands."""
+        self.finish_samples()
         self.sim.reset(position=self.config.start_position)
         self.sensors.reset()
         if self.gnss is not self.sensors.gnss:
             self.gnss.reset()
         self._xv = None
         self._st = None
-        self.taken = {}
+        self._taken = {}
         self._mode = None
         if self.n_thrusters:   # stopped: neutral pulses, or zero thrust without an ESC
             if np.all(np.isfinite(self._pwm)):
@@ -147,6 +150,7 @@ class SimPlant:
     def step(self, dt: float, thruster_cmd, mode: str = "pwm", fin_cmd=None) -> None:
         """Hold ``thruster_cmd`` (vehicle-file order; ``mode`` "pwm" [us] | "normalized"
         [-1, 1]) and ``fin_cmd`` [rad] for ``dt`` [s]; advance the physics by exactly dt."""
+        self.finish_samples()
         if self.n_thrusters:
             self._set_thrusters(thruster_cmd, mode)
         if fin_cmd is not None and self.n_fins:
@@ -154,7 +158,22 @@ class SimPlant:
         self._frame = self.sim.advance_frame(dt)   # physics + what the sensors read, one call
         self._xv = None
         self._st = None
-        self.taken = {}
+        self._taken = {}
+
+    @property
+    def taken(self) -> dict:
+        """{sensor: sample} drawn since the last step (module docstring)."""
+        self.finish_samples()
+        return self._taken
+
+    def finish_samples(self) -> None:
+        """Complete what the autopilot's reply did not need of the samples drawn this step
+        (the IMU's orientation noise and its ImuSample): a link calls it once its reply is
+        sent, so the autopilot works on the reply meanwhile; ``taken``, ``step`` and
+        ``reset`` call it too, so every sample is completed once, in order."""
+        pending = self._pending.pop("imu", None)   # one C call: finished once, any thread
+        if pending is not None:
+            self._taken["imu"] = self.sensors.imu.finish(*pending)
 
     @property
     def _x(self) -> np.ndarray:
@@ -200,16 +219,21 @@ class SimPlant:
         """(specific force [m/s^2], angular rate [rad/s]) of the suite's IMU with its noise
         (one sample per step, noise discretised for ``sample_period``)."""
         f = self._frame
-        sample, force, rate = self.sensors.imu.sample_values(f[F_QUATERNION], f[F_NU],
-                                                             f[F_NU_DOT])
-        self.taken["imu"] = sample   # the runner takes the state at this instant from the sim
-        return force, rate
+        imu = self.sensors.imu
+        self.finish_samples()
+        if imu.mount_is_square:    # the ImuSample is built by finish_samples, after the reply
+            force, rate = imu.sample_triads(f[F_QUATERNION], f[F_NU], f[F_NU_DOT])
+            self._pending["imu"] = (f[F_QUATERNION], force, rate)
+        else:
+            self._taken["imu"], force, rate = imu.sample_values(f[F_QUATERNION], f[F_NU],
+                                                                f[F_NU_DOT])
+        return force, rate   # the runner takes the state at this instant from the sim
 
     def pressure_pa(self) -> float:
         """Absolute pressure at the depth port [Pa]: atmosphere + rho g depth, with noise."""
         x = self._x
         sample = self.depth_meter.sample(x[X_POSITION], x[X_QUATERNION])
-        self.taken["depth"] = sample
+        self._taken["depth"] = sample
         return sample.pressure
 
     def magnetic_field_gauss(self) -> np.ndarray:
@@ -217,7 +241,7 @@ class SimPlant:
         its noise and hard iron."""
         sample = self.magnetometer.sample(self._x[X_QUATERNION])
         if self.magnetometer is self.sensors.magnetometer:
-            self.taken["magnetometer"] = sample
+            self._taken["magnetometer"] = sample
         return sample.field * GAUSS_PER_TESLA
 
     def gnss_sample(self):
@@ -228,7 +252,7 @@ class SimPlant:
         sample = self.gnss.sample(x[X_POSITION], x[X_QUATERNION], rot @ x[X_VELOCITY],
                                   x[X_RATES])
         if self.gnss is self.sensors.gnss:
-            self.taken["gnss"] = sample
+            self._taken["gnss"] = sample
         return sample
 
 

@@ -104,6 +104,11 @@ class ImuModel:
         self.gyro_variance = gyro.sample_variance(dt)
         self.orientation_variance = self.orientation_noise ** 2
 
+    @property
+    def mount_is_square(self) -> bool:
+        """Sensor axes = body axes (the scalar path: :meth:`sample_triads`, :meth:`finish`)."""
+        return self._square
+
     def reset(self) -> None:
         self._accel.reset()
         self._gyro.reset()
@@ -149,13 +154,26 @@ class ImuModel:
         """:meth:`sample` of Python float sequences (quaternion 4, nu 6, nu_dot 6: an
         autopilot link's frame): (ImuSample, specific force, angular velocity), the two also
         as lists of floats.  A square mount is sampled on scalars (the links sample every
-        frame): the same values and the same draws from the same generators as any mount."""
+        frame): the same values and the same draws from the same generators as any mount.
+        It is :meth:`sample_triads` then :meth:`finish`."""
         if not self._square:
             s = self.sample(quaternion, nu, nu_dot)
             return s, s.specific_force.tolist(), s.angular_velocity.tolist()
+        f, w = self.sample_triads(quaternion, nu, nu_dot)
+        return self.finish(quaternion, f, w), f, w
+
+    def sample_triads(self, quaternion, nu, nu_dot):
+        """The first half of :meth:`sample_values` for a square mount: (specific force,
+        angular velocity) as lists, their noise drawn; :meth:`finish` with them, before the
+        next sample, draws the orientation noise and builds the ImuSample (a link sends the
+        two triads first and finishes after its reply is out)."""
         f = self._accel.apply_list(_specific_force_values(quaternion, nu, nu_dot, self._r,
                                                           self.gravity))
-        w = self._gyro.apply_list(list(nu[3:]))
+        return f, self._gyro.apply_list(list(nu[3:]))
+
+    def finish(self, quaternion, f, w) -> ImuSample:
+        """The ImuSample of :meth:`sample_triads`' ``f``, ``w`` at body ``quaternion``, with
+        the orientation noise (square mount)."""
         qw, qx, qy, qz = quaternion
         if self.orientation_noise > 0:
             px, py, pz = self._orng.normal(0.0, self.orientation_noise, 3).tolist()
@@ -172,5 +190,5 @@ class ImuModel:
         n = math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
         sign = -1.0 / n if qw < 0 else 1.0 / n
         q = np.array([qw * sign, qx * sign, qy * sign, qz * sign])
-        return (ImuSample(np.array(f), np.array(w), q, self.accel_variance, self.gyro_variance,
-                          self.orientation_variance), f, w)
+        return ImuSample(np.array(f), np.array(w), q, self.accel_variance, self.gyro_variance,
+                         self.orientation_variance)
