@@ -225,3 +225,27 @@ def test_imu_sample_values_is_sample_and_the_triad_path_the_general_one():
     r1, r2 = make(rotated), make(rotated)
     a, f, w = r1.sample_values(q.tolist(), nu.tolist(), nu_dot.tolist())
     assert f == a.specific_force.tolist() == r2.sample(q, nu, nu_dot).specific_force.tolist()
+
+
+@pytest.mark.parametrize("unfinished", [1, 7, 1500])   # 1500: past OWED_LIMIT
+def test_imu_samples_never_finished_still_take_their_orientation_draws(unfinished):
+    """A sample whose ImuSample nobody builds (an autopilot frame no topic publishes) still
+    takes its orientation noise from the stream: the next built sample is the one it would
+    be had every sample been built."""
+    from marine_sim.sensors.config import Mount
+    from marine_sim.sensors.imu import ImuModel
+    from marine_sim.sensors.noise import NoiseSpec
+
+    def make():
+        rngs = [np.random.default_rng(i) for i in range(3)]
+        return ImuModel(Mount(), NoiseSpec(0.004, 0.006, 300, 0.01),
+                        NoiseSpec(3e-4, 1e-4, 0, 1e-3), 0.01, 0.004, rngs)
+    lazy, eager = make(), make()
+    q, nu, nu_dot = [1.0, 0.0, 0.0, 0.0], [0.1] * 6, [0.2] * 6
+    for _ in range(unfinished):
+        lazy.sample_triads(q, nu, nu_dot)
+        eager.sample_values(q, nu, nu_dot)
+    for _ in range(3):
+        a, b = lazy.sample_values(q, nu, nu_dot)[0], eager.sample(np.array(q), nu, nu_dot)
+        assert a.quaternion.tolist() == b.quaternion.tolist()
+        assert a.specific_force.tolist() == b.specific_force.tolist()

@@ -175,7 +175,6 @@ class ArduPilotJsonLink:
         st.frames += 1     # counted before the reply: a peer that has it sees the count
         st.frame_rate, st.last_frame_count, st.peer, st.state = rate, fc, addr, "running"
         self.sock.sendto(reply, addr)
-        plant.finish_samples()   # what the reply did not need, while ArduPilot works on it
         return True
 
     def _fins(self, pwm):

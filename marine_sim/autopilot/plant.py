@@ -27,6 +27,7 @@ topics have none, so there is still one model of each).
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping as MappingABC
 from dataclasses import dataclass
 from typing import Mapping
 
@@ -100,7 +101,7 @@ class SimPlant:
         self._mode = None
         self.sample_period = 0.0
         self._taken: dict = {}
-        self._pending: dict = {}   # "imu": (quaternion, f, w) of a sample not yet built
+        self._pending: dict = {}   # "imu": True while the IMU's sample is not yet built
         self.set_sample_period(sample_period)
         self.reset()
 
@@ -109,13 +110,11 @@ class SimPlant:
         """(Re)discretise the IMU noise for a step of ``dt`` seconds (the autopilot frame)."""
         if dt == self.sample_period:
             return
-        self.finish_samples()   # a drawn sample keeps the variances it was drawn with
         self.sensors.imu.set_sample_period(dt, self.config.noise_floor)
         self.sample_period = float(dt)
 
     def reset(self) -> None:
         """t = 0, level, at rest at ``start_position``, thrusters stopped, neutral commands."""
-        self.finish_samples()
         self.sim.reset(position=self.config.start_position)
         self.sensors.reset()
         if self.gnss is not self.sensors.gnss:
@@ -123,6 +122,7 @@ class SimPlant:
         self._xv = None
         self._st = None
         self._taken = {}
+        self._pending.clear()
         self._mode = None
         if self.n_thrusters:   # stopped: neutral pulses, or zero thrust without an ESC
             if np.all(np.isfinite(self._pwm)):
@@ -150,7 +150,6 @@ class SimPlant:
     def step(self, dt: float, thruster_cmd, mode: str = "pwm", fin_cmd=None) -> None:
         """Hold ``thruster_cmd`` (vehicle-file order; ``mode`` "pwm" [us] | "normalized"
         [-1, 1]) and ``fin_cmd`` [rad] for ``dt`` [s]; advance the physics by exactly dt."""
-        self.finish_samples()
         if self.n_thrusters:
             self._set_thrusters(thruster_cmd, mode)
         if fin_cmd is not None and self.n_fins:
@@ -159,21 +158,19 @@ class SimPlant:
         self._xv = None
         self._st = None
         self._taken = {}
+        self._pending.clear()
 
     @property
-    def taken(self) -> dict:
-        """{sensor: sample} drawn since the last step (module docstring)."""
-        self.finish_samples()
-        return self._taken
+    def taken(self) -> Mapping:
+        """{sensor: sample} drawn since the last step (module docstring), read-only; the
+        IMU's ImuSample is built when it is first read (:meth:`ImuModel.finish`): a frame
+        nobody publishes never builds it, and the noise streams are the same either way."""
+        return _Taken(self)
 
-    def finish_samples(self) -> None:
-        """Complete what the autopilot's reply did not need of the samples drawn this step
-        (the IMU's orientation noise and its ImuSample): a link calls it once its reply is
-        sent, so the autopilot works on the reply meanwhile; ``taken``, ``step`` and
-        ``reset`` call it too, so every sample is completed once, in order."""
-        pending = self._pending.pop("imu", None)   # one C call: finished once, any thread
-        if pending is not None:
-            self._taken["imu"] = self.sensors.imu.finish(*pending)
+    def _built(self) -> dict:
+        if self._pending.pop("imu", None):      # one C call: built once, from any thread
+            self._taken["imu"] = self.sensors.imu.finish()
+        return self._taken
 
     @property
     def _x(self) -> np.ndarray:
@@ -220,10 +217,9 @@ class SimPlant:
         (one sample per step, noise discretised for ``sample_period``)."""
         f = self._frame
         imu = self.sensors.imu
-        self.finish_samples()
-        if imu.mount_is_square:    # the ImuSample is built by finish_samples, after the reply
+        if imu.mount_is_square:    # the ImuSample: built when ``taken`` is read
             force, rate = imu.sample_triads(f[F_QUATERNION], f[F_NU], f[F_NU_DOT])
-            self._pending["imu"] = (f[F_QUATERNION], force, rate)
+            self._pending["imu"] = True
         else:
             self._taken["imu"], force, rate = imu.sample_values(f[F_QUATERNION], f[F_NU],
                                                                 f[F_NU_DOT])
@@ -262,3 +258,31 @@ def _esc_pulse_map(thruster) -> tuple:
         return (math.nan,) * 4
     esc = thruster.esc
     return float(esc.pwm_min), float(esc.neutral), float(esc.pwm_max), float(esc.deadband)
+
+
+class _Taken(MappingABC):
+    """:attr:`SimPlant.taken`: the plant's samples of this step, the IMU's built on first
+    read (``len``, ``in`` and ``keys`` do not build it)."""
+
+    def __init__(self, plant: SimPlant):
+        self._plant = plant
+
+    def __getitem__(self, name):
+        plant = self._plant
+        return (plant._built() if name == "imu" else plant._taken)[name]
+
+    def __iter__(self):
+        return iter(self._names())
+
+    def __len__(self) -> int:
+        return len(self._names())
+
+    def __contains__(self, name) -> bool:
+        return name in self._names()
+
+    def _names(self) -> list:
+        plant = self._plant
+        names = list(plant._taken)
+        if "imu" in plant._pending and "imu" not in names:
+            names.append("imu")
+        return names

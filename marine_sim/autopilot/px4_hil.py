@@ -292,7 +292,6 @@ class Px4HilLink:
             if odometry:
                 out.append(self._odometry(t_us, pos, quat, rates))
         self.conn.sendall(b"".join(out))
-        plant.finish_samples()   # what the frame did not need, while PX4 works on it
         return t_us
 
     def _ground_truth_due(self, t_us: int) -> bool:

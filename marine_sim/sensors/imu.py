@@ -79,6 +79,9 @@ def _specific_force_values(quaternion, nu, nu_dot, r_sensor, gravity: float) -> 
     return [ax - gx, ay - gy, az - gz]                      # minus gravity seen in the body
 
 
+OWED_LIMIT = 1024   # unfinished samples whose orientation draws are made in one call
+
+
 class ImuModel:
     """Seeded IMU: true kinematics + :class:`NoiseProcess` per accelerometer/gyro triad.
 
@@ -99,6 +102,10 @@ class ImuModel:
         self._accel = NoiseProcess(accel, dt, 3, rngs[0])
         self._gyro = NoiseProcess(gyro, dt, 3, rngs[1])
         self._orng = rngs[2]
+        # sample_triads' sample until finish() builds it; the orientation draws (3 each) owed
+        # by samples never finished, drawn before the stream's next use
+        self._open = None
+        self._owed = 0
         self.orientation_noise = float(orientation_noise)
         self.accel_variance = accel.sample_variance(dt)
         self.gyro_variance = gyro.sample_variance(dt)
@@ -145,6 +152,7 @@ class ImuModel:
         f = self._accel.apply(f)
         w = self._gyro.apply(w)
         if self.orientation_noise > 0:
+            self._settle()
             dq = quaternion_from_rotation_vector(self._orng.normal(0.0, self.orientation_noise, 3))
             q = canonical_quaternion(quaternion_multiply(q, dq))
         return ImuSample(f, w, q, self.accel_variance, self.gyro_variance,
@@ -160,22 +168,31 @@ class ImuModel:
             s = self.sample(quaternion, nu, nu_dot)
             return s, s.specific_force.tolist(), s.angular_velocity.tolist()
         f, w = self.sample_triads(quaternion, nu, nu_dot)
-        return self.finish(quaternion, f, w), f, w
+        return self.finish(), f, w
 
     def sample_triads(self, quaternion, nu, nu_dot):
         """The first half of :meth:`sample_values` for a square mount: (specific force,
-        angular velocity) as lists, their noise drawn; :meth:`finish` with them, before the
-        next sample, draws the orientation noise and builds the ImuSample (a link sends the
-        two triads first and finishes after its reply is out)."""
+        angular velocity) as lists, their noise drawn.  :meth:`finish` builds the ImuSample
+        (orientation noise drawn then); a sample never finished, by the next sample_triads,
+        still takes its orientation draw from the stream (owed, drawn before the stream's
+        next use), so every later sample has the values it would have had."""
+        if self._open is not None and self.orientation_noise > 0:
+            self._owed += 1
+            if self._owed >= OWED_LIMIT:
+                self._settle()
         f = self._accel.apply_list(_specific_force_values(quaternion, nu, nu_dot, self._r,
                                                           self.gravity))
-        return f, self._gyro.apply_list(list(nu[3:]))
+        w = self._gyro.apply_list(list(nu[3:]))
+        self._open = (quaternion, f, w, self.accel_variance, self.gyro_variance)
+        return f, w
 
-    def finish(self, quaternion, f, w) -> ImuSample:
-        """The ImuSample of :meth:`sample_triads`' ``f``, ``w`` at body ``quaternion``, with
-        the orientation noise (square mount)."""
-        qw, qx, qy, qz = quaternion
+    def finish(self) -> ImuSample:
+        """The ImuSample of the last :meth:`sample_triads` (square mount), with the
+        orientation noise and the variances it was drawn with."""
+        (qw, qx, qy, qz), f, w, accel_var, gyro_var = self._open
+        self._open = None
         if self.orientation_noise > 0:
+            self._settle()
             px, py, pz = self._orng.normal(0.0, self.orientation_noise, 3).tolist()
             angle = math.sqrt(px * px + py * py + pz * pz)
             if angle < 1e-12:
@@ -190,5 +207,12 @@ class ImuModel:
         n = math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
         sign = -1.0 / n if qw < 0 else 1.0 / n
         q = np.array([qw * sign, qx * sign, qy * sign, qz * sign])
-        return ImuSample(np.array(f), np.array(w), q, self.accel_variance, self.gyro_variance,
+        return ImuSample(np.array(f), np.array(w), q, accel_var, gyro_var,
                          self.orientation_variance)
+
+    def _settle(self) -> None:
+        """Draw the owed orientation noise: k calls of normal(0, s, 3) take one standard
+        normal each, as standard_normal(3k) does, so the stream ends where they leave it."""
+        if self._owed:
+            self._orng.standard_normal(3 * self._owed)
+            self._owed = 0
