@@ -13,6 +13,21 @@ from __future__ import annotations
 import struct
 
 _HEADER = struct.Struct("<BBBBBBBHB")
+
+
+def _crc_function(dialect):
+    """crc(data, extra) -> the X.25 CRC pymavlink's ``dialect.x25crc(data)`` then
+    ``.accumulate(extra)`` gives: its C function (fastcrc's mcrf4xx) called directly where
+    pymavlink uses it, else through pymavlink's class."""
+    fast = getattr(dialect, "mcrf4xx", None)
+    if fast is not None and dialect.x25crc is getattr(dialect, "_x25crc_fast", None):
+        return lambda data, extra: fast(extra, fast(data, 0xFFFF))
+
+    def slow(data, extra):
+        crc = dialect.x25crc(data)
+        crc.accumulate(extra)
+        return crc.crc
+    return slow
 _CRC = struct.Struct("<H")
 MAVLINK2_MAGIC = 253
 
@@ -31,6 +46,7 @@ class FramePacker:
                       for f, n in zip(cls.ordered_fieldnames, cls.array_lengths)]
         self._scalar = all(n == 0 for _, n in self._plan)
         self._order = [i for i, _ in self._plan]
+        self._crc = _crc_function(dialect)
 
     def pack(self, *args) -> bytes:
         mav = self.mav
@@ -53,9 +69,7 @@ class FramePacker:
         msg_id = self.msg_id
         frame = _HEADER.pack(MAVLINK2_MAGIC, plen, 0, 0, mav.seq, mav.srcSystem,
                              mav.srcComponent, msg_id & 0xFFFF, msg_id >> 16) + payload[:plen]
-        crc = self.dialect.x25crc(frame[1:])
-        crc.accumulate(self._extra)
-        return frame + _CRC.pack(crc.crc)
+        return frame + _CRC.pack(self._crc(frame[1:], self._extra))
 
 
 class FrameDecoder:
@@ -72,6 +86,7 @@ class FrameDecoder:
         self.msg_id, self._extra = cls.id, bytes([cls.crc_extra])
         self._size = cls.unpacker.size
         self._fields = list(zip(cls.ordered_fieldnames, cls.array_lengths))
+        self._crc = _crc_function(dialect)
 
     def decode(self, data: bytes):
         fields = self.fields(data)
@@ -85,9 +100,7 @@ class FrameDecoder:
                 or data[2] != 0 or (data[7] | data[8] << 8 | data[9] << 16) != self.msg_id
                 or self.mav.buf_len()):
             return None
-        crc = self.dialect.x25crc(data[1:10 + plen])
-        crc.accumulate(self._extra)
-        if crc.crc != data[-2] | data[-1] << 8:
+        if self._crc(data[1:10 + plen], self._extra) != data[-2] | data[-1] << 8:
             return None
         # MAVLink 2 strips trailing zero bytes: put them back before unpacking
         values = self.cls.unpacker.unpack(data[10:10 + plen] + bytes(self._size - plen))
