@@ -84,9 +84,10 @@ class FloorJson(TrivialJson):
         cmd, _ = self.to_thrusters(self.pulses.unpack_from(self.buf, 8), self.table)
         self.sim.set_thruster_commands(cmd)
         f = self.sim.advance_frame(1.0 / rate)
-        # gyro = rates, accel = nu_dot (stand-ins for the IMU: same count of numbers)
-        self.sock.sendto(self.reply % (self.sim.time, *f[16:19], *f[19:22], *f[0:3], *f[3:6],
-                                       *f[10:13], *f[6:10]), addr)
+        # gyro = the body rates, accel = the trivial physics' -g (a real ArduSub must see
+        # a plausible specific force): the same count of numbers as the IMU's
+        self.sock.sendto(self.reply % (self.sim.time, *f[16:19], 0.0, 0.0, -9.80665, *f[0:3],
+                                       *f[3:6], *f[10:13], *f[6:10]), addr)
 
 
 TRIVIAL_STATE = (b'\n{"timestamp":%.9f,"imu":{"gyro":[0,0,0],"accel_body":[0,0,-9.80665]},'
