@@ -116,6 +116,7 @@ class ArduPilotJsonLink:
                               for magic, size in PACKET_SIZE.items()}
         self._last_reply = b""
         self._last_rx = None
+        self._timeout = None    # the socket's (blocking until poll sets one)
 
     def close(self) -> None:
         self.status.state = "stopped"
@@ -133,7 +134,9 @@ class ArduPilotJsonLink:
 
     def poll(self, timeout: float) -> bool:
         """Wait up to ``timeout`` s for one packet and handle it; True if the physics stepped."""
-        self.sock.settimeout(timeout)
+        if timeout != self._timeout:   # settimeout is a syscall (and a GIL release) each call
+            self.sock.settimeout(timeout)
+            self._timeout = timeout
         try:
             n, addr = self.sock.recvfrom_into(self._buf)
         except socket.timeout:

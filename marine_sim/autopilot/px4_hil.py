@@ -120,7 +120,7 @@ class Px4HilLink:
         self._packers = {name: FramePacker(self.mav, mavlink, name) for name in
                          ("HIL_SENSOR", "HIL_GPS", "HIL_STATE_QUATERNION", "ODOMETRY")}
         self._answer = FrameDecoder(self.mav, mavlink, "HIL_ACTUATOR_CONTROLS")
-        self.conn = None
+        self.conn, self._conn_timeout = None, None
         self._cmd = [0.0] * plant.n_thrusters       # normalised thruster commands
         self._thr_dir = np.asarray(control_map.thruster_direction, dtype=float).tolist()
         self._fins = np.zeros(plant.n_fins) if plant.n_fins else None
@@ -143,7 +143,7 @@ class Px4HilLink:
                 self.status.restarts += 1
             connections += 1
             conn.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
-            self.conn = conn
+            self.conn, self._conn_timeout = conn, None
             self._run_connection(duration, stop, on_frame)
             conn.close()
             self.conn = None
@@ -192,7 +192,9 @@ class Px4HilLink:
         start = time.monotonic()
         while not stop():
             timeout = self.boot_wait if self._booting else 0.1
-            self.conn.settimeout(timeout)
+            if timeout != self._conn_timeout:   # a syscall (and a GIL release) each call
+                self.conn.settimeout(timeout)
+                self._conn_timeout = timeout
             try:
                 data = self.conn.recv(65536)
             except socket.timeout:
