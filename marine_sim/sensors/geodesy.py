@@ -65,7 +65,7 @@ def geodetic_to_ecef(lat_deg: float, lon_deg: float, alt_m: float) -> np.ndarray
 def ecef_to_geodetic(ecef) -> tuple[float, float, float]:
     """(lat_deg, lon_deg, alt_m) of an ECEF point [m]: Bowring's iteration on the parametric
     latitude (three passes; converges far below a millimetre outside the Earth's core)."""
-    x, y, z = (float(v) for v in ecef)
+    x, y, z = ecef.tolist() if isinstance(ecef, np.ndarray) else (float(v) for v in ecef)
     lon = math.atan2(y, x)
     p = math.hypot(x, y)
     beta = math.atan2(z, p * (1.0 - WGS84_F))
