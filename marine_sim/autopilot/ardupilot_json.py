@@ -33,6 +33,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from marine_sim.core.dynamics import F_EULER, F_POSITION, F_QUATERNION, F_VELOCITY_NED
+
 MAGIC_16, MAGIC_32 = 18458, 29569
 PACKET_SIZE = {MAGIC_16: 8 + 2 * 16, MAGIC_32: 8 + 2 * 32}
 _HEADER = struct.Struct("<HHI")
@@ -173,7 +175,7 @@ class ArduPilotJsonLink:
         dt = 1.0 / rate
         plant = self.plant
         plant.set_sample_period(dt)
-        plant.step(dt, cmd, "pwm", self._fins(pwm))
+        plant.step(dt, cmd, "pwm", self._fins(pwm) if self._fin_table else None)
         self._last_reply = reply = self.state_bytes()
         st.frames += 1     # counted before the reply: a peer that has it sees the count
         st.frame_rate, st.last_frame_count, st.peer, st.state = rate, fc, addr, "running"
@@ -202,9 +204,10 @@ class ArduPilotJsonLink:
     def state_bytes(self) -> bytes:
         """:meth:`state_json` as the datagram's bytes."""
         plant = self.plant
-        pos, vel, quat, _ = plant.kinematics()
+        x = plant.frame
         f, w = plant.imu_sample()
-        return _STATE_BYTES % (plant.t, *w, *f, *pos, *vel, *plant.euler(), *quat)
+        return _STATE_BYTES % (plant.t, *w, *f, *x[F_POSITION], *x[F_VELOCITY_NED],
+                               *x[F_EULER], *x[F_QUATERNION])
 
     def _check_silence(self) -> None:
         st = self.status

@@ -198,6 +198,12 @@ class SimPlant:
         f = self._frame
         return f[F_POSITION], f[F_VELOCITY_NED], f[F_QUATERNION], f[F_NU][3:]
 
+    @property
+    def frame(self) -> list:
+        """The state now as :meth:`Simulator.frame` lays it out (Python floats; slices
+        :data:`marine_sim.core.dynamics.F_POSITION` ... ``F_NU_DOT``)."""
+        return self._frame
+
     def body_velocity(self) -> list:
         """True body velocity (u, v, w) FRD [m/s] as Python floats."""
         return self._frame[F_NU][:3]

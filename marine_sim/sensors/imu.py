@@ -182,7 +182,7 @@ class ImuModel:
                 self._settle()
         f = self._accel.apply_list(_specific_force_values(quaternion, nu, nu_dot, self._r,
                                                           self.gravity))
-        w = self._gyro.apply_list(list(nu[3:]))
+        w = self._gyro.apply_list(nu[3:])
         self._open = (quaternion, f, w, self.accel_variance, self.gyro_variance)
         return f, w
 
