@@ -69,10 +69,11 @@ class FloorJson(TrivialJson):
     reply's 20 numbers from its frame (no IMU noise, no frame bookkeeping, no checks).  What
     any Python link with this compiled step costs at least: the floor under ours."""
 
-    def __init__(self, vehicle, thruster_table):
-        super().__init__()
+    def __init__(self, vehicle, thruster_table, port=0, start=(0.0, 0.0, 0.0)):
+        super().__init__(port)
         from marine_sim.autopilot.ardupilot_json import _STATE_BYTES, _pulses_to_thrusters
         self.sim = Simulator(vehicle, integration_step=1e-3)
+        self.sim.reset(position=start)
         self.sim.set_thruster_commands([1500.0] * vehicle.actuators.n_thrusters, "pwm")
         self.buf, self.table, self.pulses = bytearray(2048), thruster_table, struct.Struct("<16H")
         self.reply, self.to_thrusters = _STATE_BYTES, _pulses_to_thrusters

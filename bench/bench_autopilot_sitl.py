@@ -20,7 +20,7 @@ import time
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "test", "sitl"))
 sys.path.insert(0, os.path.dirname(__file__))
-from bench_autopilot import TrivialJson, px4_trivial_server  # noqa: E402
+from bench_autopilot import FloorJson, TrivialJson, px4_trivial_server  # noqa: E402
 from sitl_tools import Gcs, SitlProcess  # noqa: E402
 
 from marine_sim.autopilot import PlantConfig, SimPlant, load_channel_map  # noqa: E402
@@ -30,7 +30,8 @@ from marine_sim.vehicle_file import load_vehicle  # noqa: E402
 
 
 def ardusub_rate(physics, seconds, workdir):
-    """Frames/s of the real ArduSub against ``physics`` ("ours" | "trivial")."""
+    """Frames/s of the real ArduSub against ``physics`` ("ours" | "trivial" | "floor": the
+    trivial physics plus one physics step, bench_autopilot.FloorJson)."""
     binary = os.environ["MARINE_SIM_ARDUSUB_SITL"]
     argv = [binary, "--model", "JSON:127.0.0.1", "--home", "33.810313,-118.393867,0,0", "-I0",
             "--speedup", "100", "--defaults", os.environ["MARINE_SIM_ARDUSUB_DEFAULTS"]]
@@ -48,7 +49,14 @@ def ardusub_rate(physics, seconds, workdir):
                     count[0] += 1
         close = link.close
     else:
-        server = TrivialJson(port=9002)
+        if physics == "floor":
+            v = load_vehicle("bluerov2_heavy")
+            link = ArduPilotJsonLink(SimPlant(v), load_channel_map("bluerov2_heavy",
+                                                                   "ardupilot", v), port=0)
+            link.close()
+            server = FloorJson(v, link._thrusters, port=9002, start=(0, 0, 5.0))
+        else:
+            server = TrivialJson(port=9002)
 
         def loop():
             while not stop.is_set():
@@ -121,6 +129,8 @@ def px4_rate(physics, seconds, workdir):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=10.0, help="wall time per measurement")
+    ap.add_argument("--floor", action="store_true", help="ArduSub: also the floor (the "
+                    "trivial physics plus one Simulator.advance_frame step)")
     args = ap.parse_args(argv)
     with tempfile.TemporaryDirectory() as tmp:
         if os.environ.get("MARINE_SIM_ARDUSUB_SITL"):
@@ -129,6 +139,11 @@ def main(argv=None):
             print(f"real ArduSub, BlueROV2 Heavy 1200 Hz: ours {ours:7.0f} frames/s "
                   f"({ours / 1200:4.1f}x real time), trivial physics {trivial:7.0f}/s: ratio "
                   f"{ours / trivial:4.2f} (goal >= 0.8)", flush=True)
+            if args.floor:
+                floor = ardusub_rate("floor", args.seconds, os.path.join(tmp, "a3"))
+                print(f"  floor (trivial physics + one Simulator.advance_frame step) "
+                      f"{floor:7.0f}/s: ratio to trivial {floor / trivial:4.2f}, ours / floor "
+                      f"{ours / floor:4.2f}", flush=True)
         if os.environ.get("MARINE_SIM_PX4_SITL"):
             ours = px4_rate("ours", args.seconds, os.path.join(tmp, "p1"))
             trivial = px4_rate("trivial", args.seconds, os.path.join(tmp, "p2"))
