@@ -9,17 +9,19 @@ when it has no runner), so each sensor is modelled once, with one noise stream:
   advance the physics by exactly ``dt`` (one ``Simulator.advance``); ``mode`` is ``"pwm"``
   [us] or ``"normalized"`` (ESC unit in [-1, 1], 0 = neutral);
 * ``imu_sample()``: (specific force [m/s^2], angular rate [rad/s]) in the IMU axes (FRD),
-  noise on; ``kinematics()``: true position NED, velocity NED, quaternion body->NED, rates;
+  noise on, as lists of floats; ``kinematics()``: true position NED, velocity NED, quaternion body->NED, rates;
 * ``pressure_pa()``, ``magnetic_field_gauss()``, ``gnss_sample()``, ``t``, ``state`` (the
   core VehicleState);
-* ``taken``: {sensor: sample} drawn since the last step, for
-  :meth:`marine_sim.runner.Runner.follow` to publish the very samples the autopilot got.
+* ``taken``: {sensor: sample} drawn since the last step (a read-only view: the IMU's
+  ImuSample is built when first read), for :meth:`marine_sim.runner.Runner.follow` to
+  publish the very samples the autopilot got.
 
 The IMU is the suite's :class:`~marine_sim.sensors.imu.ImuModel`, re-discretised for the
 autopilot's frame (``set_sample_period``) with a noise floor (``noise_floor``, per-sample std:
 accel m/s^2, gyro rad/s) so it is never exactly constant (PX4 stalls on constant IMU data,
 protocols.md §1.2); its inertial acceleration is the dynamics' own nu_dot at the sample
-instant (:attr:`Simulator.state`), not a finite difference.  The depth meter and, where the
+instant (the frame of :meth:`Simulator.advance_frame`, as :attr:`Simulator.state` has it),
+not a finite difference.  The depth meter and, where the
 vehicle file has them, the magnetometer and GNSS receiver are the suite's; a vehicle without a
 magnetometer or GNSS section gets one from the settings' defaults for the autopilot only (the
 topics have none, so there is still one model of each).
@@ -219,8 +221,9 @@ class SimPlant:
         return f, w
 
     def imu_sample(self):
-        """(specific force [m/s^2], angular rate [rad/s]) of the suite's IMU with its noise
-        (one sample per step, noise discretised for ``sample_period``)."""
+        """(specific force [m/s^2], angular rate [rad/s]) of the suite's IMU with its noise,
+        as lists of floats (one sample per step, noise discretised for ``sample_period``),
+        from this step's frame (no VehicleState)."""
         f = self._frame
         imu = self.sensors.imu
         if imu.mount_is_square:    # the ImuSample: built when ``taken`` is read
