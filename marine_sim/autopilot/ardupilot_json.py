@@ -33,6 +33,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from marine_sim.core.dynamics import F_EULER, F_POSITION, F_QUATERNION, F_VELOCITY_NED
+
 MAGIC_16, MAGIC_32 = 18458, 29569
 PACKET_SIZE = {MAGIC_16: 8 + 2 * 16, MAGIC_32: 8 + 2 * 32}
 _HEADER = struct.Struct("<HHI")
@@ -40,6 +42,7 @@ STATE_TEMPLATE = ('\n{"timestamp":%.9f,"imu":{"gyro":[%.9g,%.9g,%.9g],'
                   '"accel_body":[%.9g,%.9g,%.9g]},"position":[%.9g,%.9g,%.9g],'
                   '"velocity":[%.9g,%.9g,%.9g],"attitude":[%.9g,%.9g,%.9g],'
                   '"quaternion":[%.9g,%.9g,%.9g,%.9g]}\n')
+_STATE_BYTES = STATE_TEMPLATE.encode()   # bytes % floats: the same text, no str -> bytes step
 
 
 @dataclass
@@ -115,6 +118,7 @@ class ArduPilotJsonLink:
                               for magic, size in PACKET_SIZE.items()}
         self._last_reply = b""
         self._last_rx = None
+        self._timeout = None    # the socket's (blocking until poll sets one)
 
     def close(self) -> None:
         self.status.state = "stopped"
@@ -132,7 +136,9 @@ class ArduPilotJsonLink:
 
     def poll(self, timeout: float) -> bool:
         """Wait up to ``timeout`` s for one packet and handle it; True if the physics stepped."""
-        self.sock.settimeout(timeout)
+        if timeout != self._timeout:   # settimeout is a syscall (and a GIL release) each call
+            self.sock.settimeout(timeout)
+            self._timeout = timeout
         try:
             n, addr = self.sock.recvfrom_into(self._buf)
         except socket.timeout:
@@ -167,12 +173,13 @@ class ArduPilotJsonLink:
         cmd, missing = _pulses_to_thrusters(pwm, self._thrusters)
         st.no_pulse += missing
         dt = 1.0 / rate
-        self.plant.set_sample_period(dt)
-        self.plant.step(dt, cmd, "pwm", self._fins(pwm))
-        self._last_reply = self.state_json().encode()
-        st.frames += 1
+        plant = self.plant
+        plant.set_sample_period(dt)
+        plant.step(dt, cmd, "pwm", self._fins(pwm) if self._fin_table else None)
+        self._last_reply = reply = self.state_bytes()
+        st.frames += 1     # counted before the reply: a peer that has it sees the count
         st.frame_rate, st.last_frame_count, st.peer, st.state = rate, fc, addr, "running"
-        self.sock.sendto(self._last_reply, addr)
+        self.sock.sendto(reply, addr)
         return True
 
     def _fins(self, pwm):
@@ -190,12 +197,17 @@ class ArduPilotJsonLink:
         return fins
 
     def state_json(self) -> str:
-        """The current plant state as one SITL JSON line (module docstring)."""
+        """The current plant state as one SITL JSON line (module docstring); draws an IMU
+        sample, as every reply does."""
+        return self.state_bytes().decode("ascii")
+
+    def state_bytes(self) -> bytes:
+        """:meth:`state_json` as the datagram's bytes."""
         plant = self.plant
-        pos, vel, quat, _ = plant.kinematics()
+        x = plant.frame
         f, w = plant.imu_sample()
-        return STATE_TEMPLATE % (plant.t, *w.tolist(), *f.tolist(), *pos, *vel,
-                                 *plant.euler(), *quat)
+        return _STATE_BYTES % (plant.t, *w, *f, *x[F_POSITION], *x[F_VELOCITY_NED],
+                               *x[F_EULER], *x[F_QUATERNION])
 
     def _check_silence(self) -> None:
         st = self.status

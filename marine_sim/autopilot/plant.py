@@ -9,17 +9,19 @@ when it has no runner), so each sensor is modelled once, with one noise stream:
   advance the physics by exactly ``dt`` (one ``Simulator.advance``); ``mode`` is ``"pwm"``
   [us] or ``"normalized"`` (ESC unit in [-1, 1], 0 = neutral);
 * ``imu_sample()``: (specific force [m/s^2], angular rate [rad/s]) in the IMU axes (FRD),
-  noise on; ``kinematics()``: true position NED, velocity NED, quaternion body->NED, rates;
+  noise on, as lists of floats; ``kinematics()``: true position NED, velocity NED, quaternion body->NED, rates;
 * ``pressure_pa()``, ``magnetic_field_gauss()``, ``gnss_sample()``, ``t``, ``state`` (the
   core VehicleState);
-* ``taken``: {sensor: sample} drawn since the last step, for
-  :meth:`marine_sim.runtime.runner.Runner.follow` to publish the very samples the autopilot got.
+* ``taken``: {sensor: sample} drawn since the last step (a read-only view: the IMU's
+  ImuSample is built when first read), for :meth:`marine_sim.runtime.runner.Runner.follow` to
+  publish the very samples the autopilot got.
 
 The IMU is the suite's :class:`~marine_sim.sensors.imu.ImuModel`, re-discretised for the
 autopilot's frame (``set_sample_period``) with a noise floor (``noise_floor``, per-sample std:
 accel m/s^2, gyro rad/s) so it is never exactly constant (PX4 stalls on constant IMU data,
 protocols.md §1.2); its inertial acceleration is the dynamics' own nu_dot at the sample
-instant (:attr:`Simulator.state`), not a finite difference.  The depth meter and, where the
+instant (the frame of :meth:`Simulator.advance_frame`, as :attr:`Simulator.state` has it),
+not a finite difference.  The depth meter and, where the
 vehicle file has them, the magnetometer and GNSS receiver are the suite's; a vehicle without a
 magnetometer or GNSS section gets one from the settings' defaults for the autopilot only (the
 topics have none, so there is still one model of each).
@@ -27,14 +29,17 @@ topics have none, so there is still one model of each).
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping as MappingABC
 from dataclasses import dataclass
 from typing import Mapping
 
 import numpy as np
 
-from marine_sim.core.dynamics import X_POSITION, X_QUATERNION, X_RATES, X_VELOCITY
+from marine_sim.core.dynamics import (F_EULER, F_NU, F_NU_DOT, F_POSITION, F_QUATERNION,
+                                      F_VELOCITY_NED, X_POSITION, X_QUATERNION, X_RATES,
+                                      X_VELOCITY)
 from marine_sim.core.environment import Environment
-from marine_sim.core.kinematics import quaternion_to_euler, rotation_matrix
+from marine_sim.core.kinematics import rotation_matrix
 from marine_sim.core.simulator import Simulator
 from marine_sim.sensors import GAUSS_PER_TESLA, GnssModel, MagnetometerModel
 from marine_sim.sensors.suite import SensorSuite, nav_rngs
@@ -97,7 +102,8 @@ class SimPlant:
                              dtype=float).reshape(-1, 4)   # rows: pwm_min, neutral, max, db
         self._mode = None
         self.sample_period = 0.0
-        self.taken: dict = {}
+        self._taken: dict = {}
+        self._pending: dict = {}   # "imu": True while the IMU's sample is not yet built
         self.set_sample_period(sample_period)
         self.reset()
 
@@ -115,9 +121,10 @@ class SimPlant:
         self.sensors.reset()
         if self.gnss is not self.sensors.gnss:
             self.gnss.reset()
-        self._x = self.sim.state_vector
+        self._xv = None
         self._st = None
-        self.taken = {}
+        self._taken = {}
+        self._pending.clear()
         self._mode = None
         if self.n_thrusters:   # stopped: neutral pulses, or zero thrust without an ESC
             if np.all(np.isfinite(self._pwm)):
@@ -126,6 +133,7 @@ class SimPlant:
                 self._set_thrusters(np.zeros(self.n_thrusters), "thrust")
         if self.n_fins:
             self.sim.set_fin_commands(np.zeros(self.n_fins))
+        self._frame = self.sim.frame()
 
     # ------------------------------------------------------------------------- running
     @property
@@ -148,10 +156,30 @@ class SimPlant:
             self._set_thrusters(thruster_cmd, mode)
         if fin_cmd is not None and self.n_fins:
             self.sim.set_fin_commands(fin_cmd)
-        self.sim.advance(dt)
-        self._x = self.sim.state_vector
+        self._frame = self.sim.advance_frame(dt)   # physics + what the sensors read, one call
+        self._xv = None
         self._st = None
-        self.taken = {}
+        self._taken = {}
+        self._pending.clear()
+
+    @property
+    def taken(self) -> Mapping:
+        """{sensor: sample} drawn since the last step (module docstring), read-only; the
+        IMU's ImuSample is built when it is first read (:meth:`ImuModel.finish`): a frame
+        nobody publishes never builds it, and the noise streams are the same either way."""
+        return _Taken(self)
+
+    def _built(self) -> dict:
+        if self._pending.pop("imu", None):      # one C call: built once, from any thread
+            self._taken["imu"] = self.sensors.imu.finish()
+        return self._taken
+
+    @property
+    def _x(self) -> np.ndarray:
+        """The kernel state now (a copy, taken once per step when a sensor needs it)."""
+        if self._xv is None:
+            self._xv = self.sim.state_vector
+        return self._xv
 
     def _set_thrusters(self, cmd, mode: str) -> None:
         if mode != self._mode:
@@ -169,19 +197,22 @@ class SimPlant:
     def kinematics(self):
         """True (position NED [m], velocity NED [m/s], quaternion w,x,y,z body->NED,
         body rates p,q,r [rad/s]) as Python float lists (no array churn for the wire)."""
-        x = self._x
-        rot = rotation_matrix(x[X_QUATERNION])
-        vel = rot @ x[X_VELOCITY]
-        return (x[X_POSITION].tolist(), vel.tolist(), x[X_QUATERNION].tolist(),
-                x[X_RATES].tolist())
+        f = self._frame
+        return f[F_POSITION], f[F_VELOCITY_NED], f[F_QUATERNION], f[F_NU][3:]
+
+    @property
+    def frame(self) -> list:
+        """The state now as :meth:`Simulator.frame` lays it out (Python floats; slices
+        :data:`marine_sim.core.dynamics.F_POSITION` ... ``F_NU_DOT``)."""
+        return self._frame
 
     def body_velocity(self) -> list:
         """True body velocity (u, v, w) FRD [m/s] as Python floats."""
-        return self._x[X_VELOCITY].tolist()
+        return self._frame[F_NU][:3]
 
     def euler(self) -> tuple:
         """ZYX (roll, pitch, yaw) [rad] of the body."""
-        return tuple(float(v) for v in quaternion_to_euler(self._x[X_QUATERNION]))
+        return tuple(self._frame[F_EULER])
 
     def imu_true(self):
         """Noise-free (specific force [m/s^2], angular rate [rad/s]) at the IMU, IMU axes."""
@@ -190,19 +221,24 @@ class SimPlant:
         return f, w
 
     def imu_sample(self):
-        """(specific force [m/s^2], angular rate [rad/s]) of the suite's IMU with its noise
-        (one sample per step, noise discretised for ``sample_period``)."""
-        st = self.state
-        sample = self.sensors.imu.sample(st.quaternion, st.nu, st.nu_dot)
-        self.taken["state"] = st
-        self.taken["imu"] = sample
-        return sample.specific_force, sample.angular_velocity
+        """(specific force [m/s^2], angular rate [rad/s]) of the suite's IMU with its noise,
+        as lists of floats (one sample per step, noise discretised for ``sample_period``),
+        from this step's frame (no VehicleState)."""
+        f = self._frame
+        imu = self.sensors.imu
+        if imu.mount_is_square:    # the ImuSample: built when ``taken`` is read
+            force, rate = imu.sample_triads(f[F_QUATERNION], f[F_NU], f[F_NU_DOT])
+            self._pending["imu"] = True
+        else:
+            self._taken["imu"], force, rate = imu.sample_values(f[F_QUATERNION], f[F_NU],
+                                                                f[F_NU_DOT])
+        return force, rate   # the runner takes the state at this instant from the sim
 
     def pressure_pa(self) -> float:
         """Absolute pressure at the depth port [Pa]: atmosphere + rho g depth, with noise."""
         x = self._x
         sample = self.depth_meter.sample(x[X_POSITION], x[X_QUATERNION])
-        self.taken["depth"] = sample
+        self._taken["depth"] = sample
         return sample.pressure
 
     def magnetic_field_gauss(self) -> np.ndarray:
@@ -210,7 +246,7 @@ class SimPlant:
         its noise and hard iron."""
         sample = self.magnetometer.sample(self._x[X_QUATERNION])
         if self.magnetometer is self.sensors.magnetometer:
-            self.taken["magnetometer"] = sample
+            self._taken["magnetometer"] = sample
         return sample.field * GAUSS_PER_TESLA
 
     def gnss_sample(self):
@@ -221,7 +257,7 @@ class SimPlant:
         sample = self.gnss.sample(x[X_POSITION], x[X_QUATERNION], rot @ x[X_VELOCITY],
                                   x[X_RATES])
         if self.gnss is self.sensors.gnss:
-            self.taken["gnss"] = sample
+            self._taken["gnss"] = sample
         return sample
 
 
@@ -231,3 +267,31 @@ def _esc_pulse_map(thruster) -> tuple:
         return (math.nan,) * 4
     esc = thruster.esc
     return float(esc.pwm_min), float(esc.neutral), float(esc.pwm_max), float(esc.deadband)
+
+
+class _Taken(MappingABC):
+    """:attr:`SimPlant.taken`: the plant's samples of this step, the IMU's built on first
+    read (``len``, ``in`` and ``keys`` do not build it)."""
+
+    def __init__(self, plant: SimPlant):
+        self._plant = plant
+
+    def __getitem__(self, name):
+        plant = self._plant
+        return (plant._built() if name == "imu" else plant._taken)[name]
+
+    def __iter__(self):
+        return iter(self._names())
+
+    def __len__(self) -> int:
+        return len(self._names())
+
+    def __contains__(self, name) -> bool:
+        return name in self._names()
+
+    def _names(self) -> list:
+        plant = self._plant
+        names = list(plant._taken)
+        if "imu" in plant._pending and "imu" not in names:
+            names.append("imu")
+        return names
