@@ -193,7 +193,8 @@ class Simulator:
 
     def set_thruster_commands(self, values, mode: str | None = None) -> None:
         """One command per thruster (vehicle-file order) in the unit of ``mode``
-        (thrust N | rpm rev/min | voltage V | pwm us); ``mode`` None keeps the current one."""
+        (thrust N | rpm rev/min | voltage V | pwm us | normalized 1); ``mode`` None keeps the
+        current one."""
         if type(values) is list and len(values) == self._m and _all_finite(values):
             vals = values     # the links' per-frame list of floats: checked without numpy
         else:
