@@ -141,7 +141,7 @@ def dronecan_faults(repeats):
 
 def mavlink_faults(repeats):
     from marine_sim.runtime.sink import Setpoints
-    out = {"stale": [], "link": [], "close_disarm": []}
+    out = {"stale": [], "link": [], "disarm_ack": []}
     vehicle = load_vehicle("bluerov2_heavy")
     for _ in range(repeats):
         peer = ArduSubPeer().start()
@@ -182,7 +182,7 @@ def mavlink_faults(repeats):
             sink.arm(True)
             drive(sink, sp, 0.2)
             sink.close()
-            out["close_disarm"].append(sink.close_disarm == "MAV_RESULT_ACCEPTED"
+            out["disarm_ack"].append(sink.disarm_ack == "MAV_RESULT_ACCEPTED"
                                        and not peer.armed)
         finally:
             sink.close()
@@ -215,7 +215,7 @@ def main(argv=None):
     print(f"MAVLink heartbeats stop -> outputs 1500 {ms(m['link'])}   bound {LINK * 1e3:.0f} ms"
           " + one heartbeat period (200 ms)")
     print(f"MAVLink close: DISARM acknowledged and the autopilot disarmed in "
-          f"{sum(m['close_disarm'])} of {len(m['close_disarm'])}")
+          f"{sum(m['disarm_ack'])} of {len(m['disarm_ack'])}")
 
 
 if __name__ == "__main__":
