@@ -46,6 +46,47 @@ BENCHES = [
 ]
 
 
+# the lines the README quotes (between its bench-figures markers), picked from each output
+README_QUOTES = {
+    "rk4": ("vehicle          states", "uris ", "inside the kernel", "one parameter set per vehicle"),
+    "ros": ("real_time_factor 0   : node", "real_time_factor 1", "cmd_wrench -> odom"),
+    "autopilot": ("frames/s =",),
+    "can": ("sink     write", "baseline send->wire  p50", "goal <= 1 ms"),
+    "mavlink": ("rc_override", "motor_test", "->  peer", "-> peer"),
+    "faults": ("bound", "DISARM acknowledged"),
+    "sweep": ("batch kernel", "LocalCluster"),
+}
+README_MARKERS = ("<!-- bench-figures -->", "<!-- /bench-figures -->")
+
+
+def readme_quote(sections: list, commit: str) -> str:
+    """The README's quoted figures: each section's machine line's date and load, then its
+    picked lines verbatim (so the README cannot say what the bench did not print)."""
+    out = [README_MARKERS[0],
+           f"From `make bench` on code {commit} (the whole output, with the machine line of each "
+           "section: [docs/benchmarks.md](docs/benchmarks.md)):", "", "```text"]
+    for name, _what, _cmd, text, _code, _wall in sections:
+        lines = text.splitlines()
+        picked = [ln for ln in lines[1:] if any(k in ln for k in README_QUOTES.get(name, ()))]
+        if lines and picked:
+            out.append(f"[{name}] {lines[0].removeprefix('machine: ')}")
+            out += picked
+    out += ["```", README_MARKERS[1]]
+    return "\n".join(out)
+
+
+def update_readme(path: Path, quote: str) -> bool:
+    """Replace the README's marked block with ``quote``; False when the markers are missing."""
+    text = path.read_text()
+    start = text.find(README_MARKERS[0])
+    end = text.find(README_MARKERS[1])
+    if start < 0:
+        return False
+    end = end + len(README_MARKERS[1]) if end > start else start + len(README_MARKERS[0])
+    path.write_text(text[:start] + quote + text[end:])
+    return True
+
+
 def _commit() -> str:
     try:
         out = subprocess.run(["git", "-C", str(ROOT), "log", "-1", "--format=%h %cd",
@@ -112,6 +153,9 @@ def main(argv=None) -> int:
     if a.out:
         Path(a.out).write_text(markdown(sections, a.quick, commit) + "\n")
         print(f"\nwrote {a.out}")
+        if not a.only and not a.quick and update_readme(ROOT / "README.md",
+                                                        readme_quote(sections, commit)):
+            print("quoted its figures in README.md")
     return 1 if failed else 0
 
 
