@@ -22,7 +22,8 @@ from marine_sim.actuators.kernel import actuator_rates
 from marine_sim.actuators.layout import TableLayout
 from marine_sim.jit import jit, prange
 from marine_sim.core.hydrodynamics import cross_flow_drag, damping_force, hull_lift_drag
-from marine_sim.core.kinematics import quaternion_rate, rotation_matrix_into
+from marine_sim.core.kinematics import (quaternion_rate, quaternion_to_euler_into,
+                                        rotation_matrix_into)
 from marine_sim.core.model import (EV_CURRENT, EV_DISTURBANCE, EV_G, EV_RHO, HV_BUOYANCY,
                                    HV_CF, HV_CF_CD, HV_CF_DRAFT, HV_CF_ENDS, HV_CF_LENGTH,
                                    HV_CF_STRIPS, HV_CRB_RELATIVE, HV_DRAG_RHO,
@@ -220,15 +221,7 @@ def state_frame(x, u, mats, hv, ev, thr, fin, modes, frame):
         frame[3 + i] = xdot[i]
     for i in range(4):
         frame[6 + i] = x[3 + i]
-    w, qx, qy, qz = x[3], x[4], x[5], x[6]
-    frame[10] = math.atan2(2.0 * (w * qx + qy * qz), 1.0 - 2.0 * (qx * qx + qy * qy))
-    s = 2.0 * (w * qy - qz * qx)
-    if s > 1.0:
-        s = 1.0
-    elif s < -1.0:
-        s = -1.0
-    frame[11] = math.asin(s)
-    frame[12] = math.atan2(2.0 * (w * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
+    quaternion_to_euler_into(x[3], x[4], x[5], x[6], frame, 10)
     for i in range(6):
         frame[13 + i] = x[7 + i]
         frame[19 + i] = xdot[7 + i]

@@ -84,17 +84,23 @@ def euler_to_quaternion(roll, pitch, yaw):
 @jit
 def quaternion_to_euler(q):
     """ZYX Euler angles (roll, pitch, yaw) [rad] of a unit quaternion; yaw in (-pi, pi]."""
-    w, x, y, z = q[0], q[1], q[2], q[3]
     out = np.empty(3)
-    out[0] = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
+    quaternion_to_euler_into(q[0], q[1], q[2], q[3], out, 0)
+    return out
+
+
+@jit(inline=True)
+def quaternion_to_euler_into(w, x, y, z, out, at):
+    """:func:`quaternion_to_euler` of (w, x, y, z), written to ``out[at:at + 3]`` (the lockstep
+    frame kernel's way: no array allocated)."""
+    out[at] = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
     s = 2.0 * (w * y - z * x)
     if s > 1.0:
         s = 1.0
     elif s < -1.0:
         s = -1.0
-    out[1] = math.asin(s)
-    out[2] = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-    return out
+    out[at + 1] = math.asin(s)
+    out[at + 2] = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
 def euler_rate_matrix(roll: float, pitch: float) -> np.ndarray:
