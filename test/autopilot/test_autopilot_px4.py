@@ -89,7 +89,9 @@ def test_odometry_for_px4s_vision_input_when_configured(serving):
     for _ in range(50):
         peer.frame(outputs=[0.3, 0.3, 0.3, 0.3, 0, 0, 0, 0])         # some surge
     odo = [m for m in peer.other if m.get_type() == "ODOMETRY"]
-    assert len(odo) == 10 == link.status.odometry_sent
+    # the link sends frame 51 (an odometry frame) as soon as it applied our 50th answer: under
+    # load it may already have when we look
+    assert len(odo) == 10 and link.status.odometry_sent in (10, 11)
     assert [m.time_usec for m in odo] == [4000 * (5 * k + 1) for k in range(10)]
     first = odo[0]
     assert (first.frame_id, first.child_frame_id) == (mav.MAV_FRAME_LOCAL_NED,
