@@ -5,20 +5,11 @@ import csv
 import io
 import os
 import subprocess
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-CLI = [str(Path(sys.executable).with_name("marine-sim"))]
-
-
-def run(*args, check=True):
-    proc = subprocess.run(CLI + list(args), capture_output=True, text=True, timeout=120)
-    if check and proc.returncode != 0:
-        raise AssertionError(f"exit {proc.returncode}: {proc.stderr}")
-    return proc
+from support.cli import CLI, run
 
 
 def read_csv(text):

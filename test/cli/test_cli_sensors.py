@@ -5,25 +5,17 @@ from __future__ import annotations
 import csv
 import io
 import math
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 import yaml
 
-CLI = [str(Path(sys.executable).with_name("marine-sim"))]
+from support.cli import run
+
 ROOT = Path(__file__).resolve().parents[2]
 SENSOR_HEADER = ["dvl_vx", "dvl_vy", "dvl_vz", "dvl_altitude", "dvl_valid", "alt_range",
                  "gnss_fix", "gnss_lat", "gnss_lon", "mag_x", "mag_y", "mag_z"]
-
-
-def run(*args, check=True):
-    proc = subprocess.run(CLI + list(args), capture_output=True, text=True, timeout=120)
-    if check and proc.returncode != 0:
-        raise AssertionError(f"exit {proc.returncode}: {proc.stderr}")
-    return proc
 
 
 def table(text):
