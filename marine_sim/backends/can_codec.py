@@ -46,7 +46,10 @@ class NodeSeen:
 @dataclass
 class Decoded:
     """What one received frame meant: kind is status | node | partial (a multi-frame transfer
-    in progress) | unknown (valid but not ours) | malformed; ``reason`` says why."""
+    in progress) | unknown (valid but not ours) | malformed | command (another node commanding
+    ESCs on this bus: ``extra["source"]`` its node / the controller id it commands) | conflict
+    (a frame claiming our own DroneCAN node id, which we never receive from ourselves);
+    ``reason`` says why."""
 
     kind: str
     status: EscStatus | None = None

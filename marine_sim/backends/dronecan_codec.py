@@ -165,6 +165,16 @@ class DroneCanCodec(CanCodec):
         source, dtid = can_id & 0x7F, (can_id >> 8) & 0xFFFF
         if source == 0:
             return Decoded("unknown", reason="anonymous frame")
+        if dtid in (RAW_COMMAND.default_dtid, NODE_STATUS.default_dtid) and data[-1] & 0x80:
+            what = "RawCommand" if dtid == RAW_COMMAND.default_dtid else "NodeStatus"
+            if source == self.node_id:      # a bus never hands a node its own frames back
+                return Decoded("conflict", reason=f"{what} from node {source}: another node "
+                                                  f"on this bus uses our node id {source}",
+                               extra={"source": source})
+            if dtid == RAW_COMMAND.default_dtid:
+                return Decoded("command", reason=f"RawCommand from node {source}: another "
+                                                 "node commands the ESCs on this bus",
+                               extra={"source": source})
         if dtid == STATUS.default_dtid:
             return self._status_frame(msg, data, now)
         if dtid == NODE_STATUS.default_dtid:

@@ -15,13 +15,25 @@ neutral) on it, its periodic frames, and read what comes back. Everything else i
 * **link loss** closes the link and reopens it with one back-off (``BACKOFF_FIRST`` doubling
   to ``BACKOFF_MAX``); where the far end has arming (an autopilot) our arm is dropped too:
   it may have disarmed in a failsafe, so re-arming is explicit.
-* **write errors**: counted, logged once per incident (WARN), neutral sent where the link
-  still takes it, then the link is reopened at once (no device settling wait on a reopen).
+* **an outage** runs from the link leaving "up" to the link being up again, which takes both
+  the far end heard within ``link_timeout`` and a frame that actually went out since the last
+  (re)open: ``link_losses`` counts it once, one WARN says why it began, one INFO line when it
+  ends says how long it lasted and how many sends and opens failed meanwhile.
+* **write errors**: counted, neutral sent where the link still takes it, then the link is
+  reopened at once (no device settling wait on a reopen); the first one of an outage is its
+  WARN, the rest are counted.
 * **per-thruster shaping in one unit**, the fraction of full scale: sign flip for
   ``reversed``, ``max_magnitude``, ``max_slew`` [full scale / s].
 * **reports**: each thruster's speed, current, voltage and temperature is checked against the
-  thruster's and supply's limits (:func:`~marine_sim.runtime.sink.plausible_report`); an
-  implausible value is dropped (NaN), counted and never shown as truth.
+  thruster's and supply's limits (:func:`~marine_sim.runtime.sink.plausible_report`, the one
+  plausibility rule); an implausible value is dropped (NaN), counted (``implausible_<field>``)
+  and never shown as truth. A thruster whose last report held an implausible value is named
+  in ``implausible`` and makes ``ok`` false; it stays driven (a report still proves the ESC
+  alive, and stopping a vehicle for a broken sensor is not safer than telling the operator).
+* **clipping**: a channel whose setpoint asks more than its ``max_magnitude`` of full scale is
+  clipped there and counted per output cycle (``clipped_<thruster>``).
+* **close**: how many of the closing neutral frames went out (``close_neutral`` "k/5"), so a
+  caller can say whether the last thing on the wire was neutral.
 * **one set of health keys** for ``/diagnostics`` (``HEALTH_KEYS`` plus the counters and
   whatever the adapter adds).
 
@@ -40,7 +52,7 @@ from collections import Counter
 import numpy as np
 
 from marine_sim.runtime.sink import (OutputSink, ReportLimits, Setpoints, ThrusterReport,
-                                       plausible_report)
+                                       plausible_report, stale)
 from marine_sim.backends.shaping import describe, limit_fractions, wire_fractions
 
 LOG = logging.getLogger("marine_sim.backends")
@@ -50,7 +62,8 @@ FRESH_MIN_GAP = 0.5            # [periods] between two cycles triggered by new s
 REFRESH_AFTER_FRESH = 1.5      # [periods] from a fresh send to the next refresh
 BACKOFF_FIRST, BACKOFF_MAX = 0.1, 2.0   # [s] reopen back-off, every sink
 HEALTH_KEYS = ("ok", "link", "protocol", "armed", "neutral_reason", "disarm_reason",
-               "arm_failure", "silent", "alive", "last_error")
+               "arm_failure", "silent", "implausible", "conflict", "close_neutral", "alive",
+               "last_error")
 
 
 class GuardedSink(OutputSink):
@@ -82,6 +95,13 @@ class GuardedSink(OutputSink):
         self.neutral_reason = "disarmed"
         self.disarm_reason, self.arm_failure = "start", ""
         self._incidents: set = set()
+        self.conflicts: dict = {}               # another node on our bus / id: key -> text
+        self._implausible: set = set()          # slots whose last report held a wild value
+        self._outage_since: float | None = None  # monotonic start of the outage in progress
+        self._outage_failed = Counter()         # sends / opens failed during it
+        self._sent_since_open = False           # a frame went out since the last (re)open
+        self.last_sent = -math.inf              # monotonic time of the last frame that went out
+        self.close_neutral_sent = 0             # closing neutral frames that went out
         self._report = ThrusterReport.empty(self.m)
         self._seen = np.full(self.m, -math.inf)
         self.fractions = np.zeros(len(self.channels))   # last fractions on the wire
@@ -205,12 +225,17 @@ class GuardedSink(OutputSink):
         with self._state:
             silent = [ch.name for ch, i in zip(self.channels, self.slots)
                       if now - self._seen[i] > self.hw.link_timeout]
-            out = {"ok": str(self.link_state == "up" and not self.arm_failure).lower(),
+            wild = [self.thruster_names[i] for i in sorted(self._implausible)
+                    if now - self._seen[i] <= self.hw.link_timeout]
+            ok = self.link_state == "up" and not (self.arm_failure or wild or self.conflicts)
+            out = {"ok": str(ok).lower(),
                    "link": self.link_state, "protocol": self.protocol,
                    "armed": str(self.armed).lower(), "neutral_reason": self.neutral_reason,
                    "disarm_reason": self.disarm_reason, "arm_failure": self.arm_failure,
-                   "silent": ",".join(silent), "alive": str(self.alive).lower(),
-                   "last_error": self.last_error}
+                   "silent": ",".join(silent), "implausible": ",".join(wild),
+                   "conflict": "; ".join(self.conflicts.values()),
+                   "close_neutral": f"{self.close_neutral_sent}/{CLOSE_NEUTRAL_REPEATS}",
+                   "alive": str(self.alive).lower(), "last_error": self.last_error}
             out.update({k: str(v) for k, v in sorted(self.counters.items())})
             out.update(self._extra_health())
         return out
@@ -230,10 +255,11 @@ class GuardedSink(OutputSink):
         out = [t for t in self._threads if t.name.endswith("-out")]
         for t in out:
             t.join(timeout=2.0)
+        self.close_neutral_sent = 0
         if self.link_open:
             # still armed here, so an armed-only form (ArduSub motor tests) goes to neutral too
             for _ in range(CLOSE_NEUTRAL_REPEATS):
-                self._send_neutral(time.monotonic())
+                self.close_neutral_sent += self._send_neutral(time.monotonic())
                 time.sleep(min(self.period, 0.005))
         with self._state:
             self.armed, self.disarm_reason = False, "close"
@@ -258,26 +284,42 @@ class GuardedSink(OutputSink):
                                   voltage=voltage, temperature=temperature)
         with self._state:
             r = self._report
+            wild = False
             for name, value in values.items():
                 if value is None:
+                    wild = True
                     self.counters[f"implausible_{name}"] += 1
                     self._incident(f"implausible_{name}_{slot}",
                                    f"{self.thruster_names[slot]}: implausible {name} report "
                                    "dropped (outside the thruster's limits)")
                 elif math.isfinite(value):
                     getattr(r, name)[slot] = value
+            if wild:
+                self._implausible.add(slot)
+            elif any(math.isfinite(v) for v in values.values()):
+                self._implausible.discard(slot)
             if math.isfinite(errors):
                 r.errors[slot] = errors
             self._seen[slot] = now
 
-    def _incident(self, key: str, text: str, cause: bool = True) -> None:
-        """Log ``text`` once (WARN) until the link is up again; ``cause``: it is also the last
-        error (a consequence, like the link loss a write error brings, is not)."""
-        if cause:
-            self.last_error = text
+    def _incident(self, key: str, text: str, log: bool = True) -> None:
+        """``text`` is the last error; logged once (WARN) until the link is up again, and not
+        at all when ``log`` is False (it belongs to an outage whose WARN has been given)."""
+        self.last_error = text
         if key not in self._incidents:
             self._incidents.add(key)
-            LOG.warning("%s sink: %s", self.protocol, text)
+            if log:
+                LOG.warning("%s sink: %s", self.protocol, text)
+
+    def _conflict(self, key: str, text: str) -> None:
+        """Another node on our bus or with our identity: logged once for the sink's life as
+        an ERROR (two controllers fight over the thrusters: a person must act), kept in
+        health()'s ``conflict`` and ``ok`` false from then on."""
+        with self._state:
+            if key in self.conflicts:
+                return
+            self.conflicts[key] = text
+        LOG.error("%s sink: %s", self.protocol, text)
 
     # ------------------------------------------------------------------ output thread
     def _output_loop(self) -> None:
@@ -353,22 +395,36 @@ class GuardedSink(OutputSink):
             if bad.any():          # this form is not available for that thruster: stop it
                 self.counters["nan_setpoints"] += int(bad.sum())
                 f[bad] = 0.0
+            self._count_clipped(f)
             fractions = limit_fractions(f, self._prev, self._max_mag, self._max_slew, dt)
         frames = self._frames(fractions, now) + self._periodic(now)
         self._prev = np.zeros(len(self.channels)) if fractions is None else fractions
         self.counters["cycles"] += 1
         if self._send_safely(frames, fractions is None, now):
             self.fractions = self._prev.copy()
+            self._update_link(time.monotonic())     # a frame went out: the link may be up now
         if self.link_state == "lost":
             self._drop_link(reopen_in=self._backoff)
             self._backoff = min(max(BACKOFF_FIRST, 2 * self._backoff), BACKOFF_MAX)
+
+    def _count_clipped(self, f: np.ndarray) -> None:
+        """Count, per thruster, an output cycle whose setpoint asks more than the channel's
+        max_magnitude (the wire gets max_magnitude; limit_fractions clips it)."""
+        over = np.flatnonzero(np.abs(f) > self._max_mag * (1.0 + 1e-9))
+        for k in over:
+            name = self.channels[k].name
+            self.counters[f"clipped_{name}"] += 1
+            if f"clipped_{name}" not in self._incidents:
+                self._incidents.add(f"clipped_{name}")
+                LOG.info("%s sink: %s clipped: the setpoint asks %.3f of full scale, "
+                         "max_magnitude %g", self.protocol, name, abs(f[k]), self._max_mag[k])
 
     def _neutral_reason(self, sp, sp_t, now) -> str:
         if not self.armed:
             return "disarmed"
         if sp is None or not sp.armed:
             return "no setpoints"
-        if now - sp_t > self.hw.stale_timeout:
+        if stale(sp_t, now, self.hw.stale_timeout):
             return "stale"
         if self.link_state != "up":
             return f"link {self.link_state}"
@@ -385,49 +441,75 @@ class GuardedSink(OutputSink):
         return self._send_safely(frames, True, now)
 
     def _send_safely(self, frames: list, neutral: bool, now: float) -> bool:
-        """Transmit; on a write error: counted, logged once, neutral tried once where the link
-        still takes it, the link marked lost and reopened at once. True if it went out."""
+        """Transmit; on a write error: counted, neutral tried once where the link still takes
+        it, the link marked lost (its WARN, once an outage) and reopened at once. True if it
+        went out."""
         try:
             self._transmit(frames)
-            return True
         except Exception as exc:  # noqa: BLE001 -- CanError, OSError, SerialException, ...
             self.counters["tx_errors"] += 1
-            self._incident("tx", f"send: {describe(exc)}")
+            text = f"write error: {describe(exc)}"
+        else:
+            self.last_sent = time.monotonic()
+            self._sent_since_open = True
+            return True
         if not neutral:
             try:
                 self._transmit(self._frames(None, now))
                 self.counters["neutral_after_tx_error"] += 1
+                self.last_sent = time.monotonic()
             except Exception:  # noqa: BLE001 -- the link takes nothing: nothing more to do
                 pass
-        if self.link_state in ("up", "waiting", "reconnecting"):
-            self._lose_link("write error")
+        if self._outage_since is not None:
+            self._outage_failed["sends"] += 1
+            self._incident("tx", text, log=False)
+        self._lose_link(text)
         self._backoff = 0.0             # a write error is not the far end gone: reopen now
         return False
 
     def _update_link(self, now: float) -> None:
+        """Up while the far end was heard within link_timeout, once a frame has gone out
+        since the last (re)open; lost when it falls silent (a fresh open gets link_timeout
+        for the far end to answer)."""
         if now - self._last_heard() <= self.hw.link_timeout:
-            if self.link_state != "up":
+            if self.link_state != "up" and self._sent_since_open:
                 self._backoff = BACKOFF_FIRST
                 self._incidents.clear()
-                if self.link_state in ("lost", "reconnecting"):
-                    LOG.warning("%s sink: link up again", self.protocol)
-            self.link_state = "up"
+                self._end_outage(now)
+                self.link_state = "up"
         elif now - self._opened_at <= self.hw.link_timeout \
                 and self.link_state in ("waiting", "reconnecting"):
             pass                   # just opened: give the far end link_timeout to answer
         elif self.link_state != "lost":
-            self._lose_link("silent")
+            self._lose_link("silent: nothing heard for link_timeout")
 
     def _lose_link(self, why: str) -> None:
-        if self.link_state in ("up", "waiting", "reconnecting"):
-            self.counters["link_losses"] += 1
-            self._incident("link", f"link lost ({why}): neutral, reopening",
-                           cause=why == "silent")
+        """The link is lost (or never came up): neutral, reopen. The first loss of an outage
+        is counted (``link_losses``, when the link was up) and is its one WARN."""
+        if self._outage_since is None:
+            self._outage_since = time.monotonic()
+            self._outage_failed.clear()
+            if self.link_state == "up":
+                self.counters["link_losses"] += 1
+                self._incident("link", f"link lost ({why}): neutral, reopening")
+            else:
+                self._incident("link", f"link not up ({why}): neutral, retrying")
+        else:
+            self.last_error = f"link down ({why})"
         self.link_state = "lost"
         if self.far_end_arming:
             with self._state:
                 if self.armed:
                     self.armed, self.disarm_reason = False, "link lost"
+
+    def _end_outage(self, now: float) -> None:
+        if self._outage_since is None:
+            return
+        failed, self._outage_failed = self._outage_failed, Counter()
+        LOG.info("%s sink: link up again after %.3f s (%d more sends and %d opens failed "
+                 "meanwhile)", self.protocol, now - self._outage_since, failed["sends"],
+                 failed["opens"])
+        self._outage_since = None
 
     # ------------------------------------------------------------------ link handling
     def _try_open(self, now: float, reopen: bool) -> bool:
@@ -436,7 +518,9 @@ class GuardedSink(OutputSink):
         except Exception as exc:  # noqa: BLE001 -- OSError, CanError, ImportError, ...
             self._open_error = exc
             self.counters["open_errors"] += 1
-            self._incident("open", f"open: {describe(exc)}")
+            if self._outage_since is not None:
+                self._outage_failed["opens"] += 1
+            self._incident("open", f"open: {describe(exc)}", log=self._outage_since is None)
             self.link_state = "no link"
             self._reopen_at = now + self._backoff
             self._backoff = min(max(BACKOFF_FIRST, 2 * self._backoff), BACKOFF_MAX)
@@ -444,6 +528,7 @@ class GuardedSink(OutputSink):
         self.counters["opens"] += 1
         self._opened_at = time.monotonic()
         self._generation += 1
+        self._sent_since_open = False
         self.link_open = True
         self.link_state = "reconnecting" if self.counters["opens"] > 1 else "waiting"
         return True
@@ -471,5 +556,6 @@ class GuardedSink(OutputSink):
             except Exception as exc:  # noqa: BLE001 -- closed under us, adapter gone, ...
                 if self.link_open and generation == self._generation:   # not a closed one
                     self.counters["rx_errors"] += 1
-                    self._incident("rx", f"receive: {describe(exc)}")
+                    self._incident("rx", f"receive: {describe(exc)}",
+                                   log=self._outage_since is None)
                 self._stop_rx.wait(0.01)

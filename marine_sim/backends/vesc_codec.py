@@ -96,6 +96,11 @@ class VescCodec(CanCodec):
             return Decoded("malformed", reason="not an extended data frame")
         command, controller = msg.arbitration_id >> 8, msg.arbitration_id & 0xFF
         data = bytes(msg.data)
+        if command in COMMAND_IDS.values() and len(data) in (4, 6):
+            # VESC frames name no sender: a command for a controller is someone else's
+            return Decoded("command", reason=f"VESC command {command} for controller "
+                                             f"{controller} from another node on this bus",
+                           extra={"source": controller})
         if command not in (STATUS_1, STATUS_4, STATUS_5):
             return Decoded("unknown", reason=f"VESC packet {command}")
         if len(data) < 8:

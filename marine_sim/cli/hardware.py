@@ -7,12 +7,20 @@
   --arm``: spins one thruster through the backward chain (``setpoints_for_commands``), says
   when the thruster's limits or the channel's ``max_magnitude`` clip the command, prints
   commanded vs measured every 0.5 s, and stops at neutral at the end, on Ctrl-C (SIGINT) or
-  SIGTERM. Without ``--arm`` it refuses (exit 2). Over MAVLink it checks what the autopilot
-  did: every COMMAND_ACK accepted, the autopilot armed, SERVO_OUTPUT_RAW of the chosen output
-  at the pulse sent and every other driven output at neutral; exit 1 with a plain message
-  when any of them disagrees.
+  SIGTERM. Without ``--arm`` it refuses (exit 2). It says what went out: exit 1 with a plain
+  message when the link was lost while driving (a write error, an adapter unplugged, the
+  ESCs silent: how long it drove, what failed) or when not every closing neutral frame could
+  be written (the ESC then holds its last command until its own timeout). Over MAVLink it
+  also checks what the autopilot did: every COMMAND_ACK accepted, the autopilot armed,
+  SERVO_OUTPUT_RAW of the chosen output at the pulse sent and every other driven output at
+  neutral. A run stopped by SIGINT / SIGTERM exits 130 / 143 (128 + the signal) once neutral
+  is out, or 1 when the checks above failed.
 * ``hardware-check HARDWARE``: listens for a few seconds and lists what answers (DroneCAN
-  nodes and ESC indices, VESC controller ids, with their status). It sends nothing.
+  nodes and ESC indices, VESC controller ids, with their status). Values outside the
+  thruster's plausible limits (:func:`~marine_sim.runtime.sink.plausible_report`, the sinks'
+  rule) are withheld and flagged, never printed as a measurement; another node commanding
+  the ESCs, or using our DroneCAN node id, is flagged too (exit 1 for either). It sends
+  nothing.
 """
 from __future__ import annotations
 
@@ -96,17 +104,23 @@ def one_thruster_setpoints(act, index: int, mode: str, value: float):
 
 
 class _StopFlag:
-    """Set by SIGINT / SIGTERM; restores the previous handlers on exit."""
+    """Set by SIGINT / SIGTERM (``signum`` says which); restores the previous handlers on
+    exit."""
 
     def __init__(self):
         self.event = threading.Event()
+        self.signum = 0
         self._old = {}
 
     def __enter__(self):
         if threading.current_thread() is threading.main_thread():
             for sig in (signal.SIGINT, signal.SIGTERM):
-                self._old[sig] = signal.signal(sig, lambda *_: self.event.set())
+                self._old[sig] = signal.signal(sig, self._handle)
         return self
+
+    def _handle(self, signum, _frame) -> None:
+        self.signum = self.signum or signum
+        self.event.set()
 
     def __exit__(self, *exc):
         for sig, handler in self._old.items():
@@ -146,18 +160,24 @@ def run_thruster_test(args) -> int:
         raise MarineSimError(f"cannot open {_where(hw)}: {exc}") from None
     period = 1.0 / hw.command_rate
     problems = []
+    stop = _StopFlag()
+    t_armed = math.nan
     try:
-        with _StopFlag() as stop:
+        with stop:
             _arm_when_up(sink, hw, stop.event)
             if not stop.event.is_set():
+                t_armed = time.monotonic()
                 _spin(sink, sp, index, args.duration, period, stop.event)
                 problems = _verify(sink, sp, args.thruster, period, stop.event) \
                     if hw.mavlink else []
     finally:
         sink.close()
     closing = sink.health()
-    print("stopped: neutral sent, " + ("link closed" if hw.mavlink is None else
-                                       f"DISARM {closing.get('disarm_ack') or 'not sent'}"),
+    problems = link_problems(closing, sink, t_armed) + problems
+    sent, repeats = (int(x) for x in closing["close_neutral"].split("/"))
+    print(f"stopped: neutral {'sent' if sent == repeats else 'NOT sent'} ({sent} of {repeats} "
+          "closing frames went out), " + ("link closed" if hw.mavlink is None else
+                                          f"DISARM {closing.get('disarm_ack') or 'not sent'}"),
           flush=True)
     if hw.mavlink is not None and closing.get("disarm_ack") not in ("MAV_RESULT_ACCEPTED",):
         problems.append(f"the closing DISARM was not acknowledged "
@@ -165,7 +185,33 @@ def run_thruster_test(args) -> int:
     if problems:
         print("thruster-test FAILED: " + "; ".join(problems), file=sys.stderr, flush=True)
         return 1
+    if stop.signum:
+        print(f"thruster-test: stopped by {signal.Signals(stop.signum).name}", flush=True)
+        return 128 + stop.signum
     return 0
+
+
+def link_problems(health: dict, sink, t_armed: float) -> list:
+    """What did not go out, from the sink's health after close(): the link lost while
+    driving (how long after arming, the last frame that went out, how many sends / opens
+    failed), and closing neutral frames that could not be written."""
+    out = []
+    losses, tx_errors = int(health.get("link_losses", 0)), int(health.get("tx_errors", 0))
+    open_errors = int(health.get("open_errors", 0))
+    if losses or tx_errors:
+        last = sink.last_sent - t_armed if math.isfinite(t_armed) else math.nan
+        out.append(f"the link was lost {losses} time(s) while driving ({health['last_error']}); "
+                   f"{tx_errors} send(s) and {open_errors} reopen(s) failed; the last frame "
+                   f"went out {last:.2f} s after arming; neutral was sent while the link was "
+                   "down only where a frame could still be written")
+    sent, repeats = (int(x) for x in health["close_neutral"].split("/"))
+    if sent == 0:
+        out.append(f"none of the {repeats} closing neutral frames could be written: the ESC "
+                   "holds the last command it received until its own command timeout (if it "
+                   "has one); check the thruster by hand")
+    elif sent < repeats:
+        out.append(f"only {sent} of {repeats} closing neutral frames could be written")
+    return out
 
 
 def clipping(hw, act, index, mode, value, sp) -> list:
@@ -296,23 +342,21 @@ def _telemetry(sink, sp, index) -> str:
 
 
 def run_hardware_check(args) -> int:
-    import can
+    from marine_sim.backends.can_sink import make_codec, open_bus
 
-    from marine_sim.backends.can_sink import make_codec
-
-    hw, _vehicle = _load(args)
+    hw, vehicle = _load(args)
     if hw.backend != "can":
         raise MarineSimError(f"{hw.source}: hardware-check lists CAN buses; backend is "
                              f"{hw.backend}")
     codec = make_codec(hw)
     try:
-        bus = can.Bus(interface=hw.can.interface, channel=hw.can.channel,
-                      bitrate=hw.can.bitrate)
+        bus = open_bus(hw.can)
     except Exception as exc:  # noqa: BLE001
         raise MarineSimError(f"cannot open {_where(hw)}: {exc}") from None
     print(f"hardware-check: listening {args.listen:g} s on {_where(hw)} "
           f"({hw.can.protocol}); sending nothing", flush=True)
-    escs, nodes, counts = {}, {}, {}
+    escs, nodes, counts, conflicts = {}, {}, {}, {}
+    check = StatusCheck(hw, vehicle.actuators)
     try:
         end = time.monotonic() + args.listen
         while (left := end - time.monotonic()) > 0:
@@ -322,21 +366,71 @@ def run_hardware_check(args) -> int:
             d = codec.decode(msg, time.monotonic())
             counts[d.kind] = counts.get(d.kind, 0) + 1
             if d.kind == "status":
-                merged = escs.setdefault(d.status.esc_id, {"frames": 0})
+                merged = escs.setdefault(d.status.esc_id, {"frames": 0, "implausible": {}})
                 merged["frames"] += 1
-                for k, v in dataclasses.asdict(d.status).items():
-                    if not (isinstance(v, float) and math.isnan(v)):
+                for k, v in check.fields(d.status).items():
+                    if isinstance(v, str):
+                        merged["implausible"][k] = v
+                        merged.pop(k, None)
+                    elif not (isinstance(v, float) and math.isnan(v)):
                         merged[k] = v
+                        merged["implausible"].pop(k, None)
             elif d.kind == "node":
                 nodes[d.node.node_id] = d.node
+            elif d.kind in ("command", "conflict"):
+                conflicts.setdefault(d.reason.split(":")[0], d.reason)
     finally:
         bus.shutdown()
-    _print_check(hw, escs, nodes, counts)
-    return 0
+    _print_check(hw, escs, nodes, counts, conflicts)
+    return 1 if conflicts or any(e["implausible"] for e in escs.values()) else 0
 
 
-def _print_check(hw, escs, nodes, counts) -> None:
+class StatusCheck:
+    """An ESC status as hardware-check shows it: the fields of the frame, with each report
+    value the sinks would drop (:func:`~marine_sim.runtime.sink.plausible_report` on the
+    thruster the hardware file maps to that ESC) replaced by the text that says why."""
+
+    FIELD = {"rpm": "speed", "current": "current", "voltage": "voltage",
+             "temperature": "temperature"}
+
+    def __init__(self, hw, act):
+        from marine_sim.runtime.sink import ReportLimits
+
+        self.limits = ReportLimits.of(act)
+        self.channels = {ch.index: (ch, act.thruster_names.index(ch.name))
+                         for ch in hw.thrusters}
+
+    def fields(self, status) -> dict:
+        from marine_sim.backends.can_sink import report_values
+        from marine_sim.runtime.sink import plausible_report
+
+        out = dataclasses.asdict(status)
+        if status.esc_id not in self.channels:
+            return out
+        ch, slot = self.channels[status.esc_id]
+        checked = plausible_report(self.limits, slot, **report_values(status, ch))
+        for field, name in self.FIELD.items():
+            if checked[name] is None:
+                out[field] = (f"{field} {out[field]:g} IMPLAUSIBLE for {ch.name}, withheld "
+                              f"({self._bound(name, slot)})")
+        return out
+
+    def _bound(self, name: str, slot: int) -> str:
+        from marine_sim.runtime.sink import TEMPERATURE_RANGE_K
+
+        if name == "temperature":
+            return f"outside {TEMPERATURE_RANGE_K[0]:g}..{TEMPERATURE_RANGE_K[1]:g} K"
+        if name == "voltage":
+            return f"outside 0..{self.limits.voltage[slot]:g} V"
+        if name == "speed":
+            return f"beyond {60 * self.limits.speed[slot]:.0f} rpm"
+        return f"beyond {self.limits.current[slot]:g} A"
+
+
+def _print_check(hw, escs, nodes, counts, conflicts) -> None:
     names = {ch.index: ch.name for ch in hw.thrusters}
+    for text in conflicts.values():
+        print(f"WARNING: {text}", flush=True)
     for node in sorted(nodes.values(), key=lambda n: n.node_id):
         print(f"node {node.node_id}: uptime {node.uptime} s, health {node.health}, "
               f"mode {node.mode}")
@@ -345,8 +439,10 @@ def _print_check(hw, escs, nodes, counts) -> None:
         fields = ", ".join(f"{k} {e[k]:g}" for k in ("rpm", "current", "voltage",
                                                        "temperature", "error_count", "duty")
                            if k in e)
-        print(f"esc {esc_id} ({names.get(esc_id, 'not in the hardware file')}): from "
-              f"{e.get('source')}, {e['frames']} frames; {fields}")
+        wild = "; ".join(e["implausible"].values())
+        print(f"esc {esc_id} ({names.get(esc_id, 'not in the hardware file, values unchecked')}"
+              f"): from {e.get('source')}, {e['frames']} frames; {fields}"
+              + (f"; {wild}" if wild else ""))
     missing = [f"{ch.name} (index {ch.index})" for ch in hw.thrusters if ch.index not in escs]
     print(f"frames: {counts or 'none'}")
     print(f"missing: {', '.join(missing) if missing else 'none'}", flush=True)

@@ -133,7 +133,6 @@ class Publishers:
                   "rejected_messages": sum(r.rejected.values()),
                   "lockstep_timeouts": r.lockstep_timeouts,
                   "command_wall_timeouts": r.wall_timeouts,
-                  "implausible_speed_reports": r.implausible_speeds,
                   "lockstep_late_replies": r.late_replies, "paused": r.paused}
         if self.autopilot is not None:
             level, msg = autopilot_diagnostics(self.autopilot.status, values, level, msg)

@@ -19,6 +19,7 @@ import numpy as np
 from marine_sim.actuators import inverse
 from marine_sim.actuators.allocation import check_wrench as wrench_problem
 from marine_sim.actuators.modes import UNITS
+from marine_sim.runtime.sink import stale
 
 NO_PULSE = 0.0            # pwm: "no pulse" is the one valid value outside the ESC range
 
@@ -136,9 +137,7 @@ class CommandBuffer:
     def wall_stale(self, timeout: float) -> np.ndarray:
         """Mask of the entries that arrived more than ``timeout`` [s] of wall-clock time ago
         (never-set entries included); none when timeout is 0 (never)."""
-        if timeout <= 0:
-            return np.zeros(self.values.size, dtype=bool)
-        return (self.clock() - self.wall) > timeout
+        return stale(self.wall, self.clock(), timeout)
 
     def age(self, t: float) -> float:
         """Sim seconds since the newest entry (inf = never set)."""

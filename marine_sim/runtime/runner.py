@@ -36,7 +36,7 @@ import numpy as np
 from marine_sim.runtime.commands import check_wrench, saturated_thrusters
 from marine_sim.runtime.intake import CommandIntake
 from marine_sim.runtime.setpoints import setpoints_for_commands
-from marine_sim.runtime.sink import ReportLimits, SimSink
+from marine_sim.runtime.sink import SimSink
 from marine_sim.core.environment import Environment
 from marine_sim.core.restoring import rest_depth
 from marine_sim.core.seabed import Seabed
@@ -137,8 +137,6 @@ class Runner:
         self.wall_timeouts = 0            # sink updates that sent neutral for a wall-stale command
         self.late_replies = 0             # stamped lockstep replies for another period
         self.measured_max_age = 0.5       # s: a hardware speed report older than this is unused
-        self.implausible_speeds = 0       # speed reports beyond what the propeller can turn
-        self._speed_plausible = ReportLimits.of(act).speed
         self.report = self.sink.read()
         self.speed_gap = np.full(act.n_thrusters, math.nan)   # model - measured [rev/s]
         self.applied_thrusters = self.inputs.thrusters.neutral.copy()
@@ -286,13 +284,9 @@ class Runner:
         self.sink.write(sp, self.t)
         rep = self.sink.read()
         self.report = rep
+        # the sink has checked every report (runtime.sink.plausible_report, counted there):
+        # a value beyond what the propeller can turn reads NaN and never reaches the hull
         fresh = np.isfinite(rep.speed) & (rep.age <= self.measured_max_age)
-        # a report beyond what the propeller can turn (a corrupt frame: VESC frames carry no
-        # CRC) is counted and never fed to the hull, whose state it would blow up
-        wild = fresh & (np.abs(np.nan_to_num(rep.speed)) > self._speed_plausible)
-        if wild.any():
-            self.implausible_speeds += int(wild.sum())
-            fresh &= ~wild
         if fresh.any():
             self.speed_gap = np.where(fresh, st.propeller_speed - rep.speed, math.nan)
             self.sim.set_propeller_speeds(rep.speed, fresh)

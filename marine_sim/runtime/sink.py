@@ -16,7 +16,8 @@ Contract (every sink):
 * ``neutral()`` puts neutral/zero on the wire now (stale commands, link loss, shutdown,
   exception); the runner calls it and so does ``close()``.
 * ``read()`` returns what the hardware reported, each value with its age; NaN where a
-  thruster reports nothing.
+  thruster reports nothing, and NaN for a value :func:`plausible_report` refuses (the sink
+  checks and counts it, once: the runner feeds what it reads to the hull unchecked).
 * ``health()`` is a flat ``{key: str}`` dictionary for ``/diagnostics``; ``ok`` is False while
   the link is lost.
 """
@@ -122,6 +123,17 @@ def plausible_report(limits: ReportLimits, i: int, **values) -> dict:
         else:
             out[name] = v if abs(v) <= bound[name] else None
     return out
+
+
+def stale(arrived, now: float, timeout: float):
+    """The one wall-clock stale rule for what may reach a hardware wire: a command or setpoint
+    that arrived at ``arrived`` [s, monotonic; an array or a number] is stale at ``now`` once
+    it is more than ``timeout`` [s] old; never when timeout <= 0. The command buffer applies it
+    to each command's arrival (the node's command_timeout), the sinks' safety core to the
+    runner's last write (the hardware file's stale_timeout); neither has its own copy."""
+    if timeout <= 0:
+        return np.zeros(np.shape(arrived), dtype=bool) if np.ndim(arrived) else False
+    return np.asarray(now) - arrived > timeout
 
 
 class OutputSink(ABC):

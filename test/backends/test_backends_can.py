@@ -258,8 +258,9 @@ def test_nothing_but_neutral_before_arm(rig):
     assert any(v != 0 for _t, c in rig.commands(since=t_arm) for v in rig.wire_of(c))
     rig.sink.arm(False)
     t_disarm = time.monotonic()
-    time.sleep(0.1)
-    after = rig.commands(since=t_disarm + 1.0 / rig.hw.command_rate + slack(SLACK))
+    settle = 1.0 / rig.hw.command_rate + slack(SLACK)
+    time.sleep(settle + 5.0 / rig.hw.command_rate * time_factor_now())   # five refreshes after
+    after = rig.commands(since=t_disarm + settle)
     assert after and all(v == 0 for _t, c in after for v in rig.wire_of(c))
 
 

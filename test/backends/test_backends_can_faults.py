@@ -1,0 +1,375 @@
+"""The CAN sink under the faults a bench makes, over slcan on a pty pair (python-can's slcan
+interface at both ends, a byte bridge as the wire) against DroneCAN ESCs that speak like real
+ones (test/peers/dronecan_esc_peer.py: dronecan's DSDL and transport, no marine_sim code):
+garbage on the serial line, a send that keeps failing, an ESC bus that goes silent and comes
+back, a broken sensor, another node with our node id. Each test measures its bound on the
+wire and asserts it (stretched by the machine's load, support.timing)."""
+from __future__ import annotations
+
+import dataclasses
+import logging
+import random
+import threading
+import time
+
+import can
+import pytest
+
+pytest.importorskip("serial")
+pytest.importorskip("dronecan")
+from dronecan import transport  # noqa: E402
+
+from marine_sim.runtime.setpoints import setpoints_for_commands  # noqa: E402
+from marine_sim.backends import make_sink  # noqa: E402
+from marine_sim.backends.hardware import load_hardware  # noqa: E402
+from marine_sim.vehicle.file import load_vehicle  # noqa: E402
+from peers.dronecan_esc_peer import FULL_SCALE, STATUS, DroneCanEscPeer  # noqa: E402
+from support.slcan_pty import SLCAN_STATUS_RATE, PtyWire  # noqa: E402
+from support.timing import slack, time_factor_now  # noqa: E402
+
+THRUSTS = [-20.0, -10.0, -4.0, 2.0, 4.0, 10.0, 15.0, 20.0]
+LOG_NAME = "marine_sim.backends"
+
+
+def wait_until(cond, timeout, what=""):
+    end = time.monotonic() + timeout
+    while not cond():
+        assert time.monotonic() < end, f"timed out waiting for {what}"
+        time.sleep(0.01)
+
+
+def expected_cmd(act, hw, sp):
+    """RawCommand per ESC index from the physics, not from the sink's scale: the ESC's duty
+    is the motor voltage over its supply, and the DSDL's int14 range gives full scale."""
+    out = {}
+    for ch in hw.thrusters:
+        i = act.thruster_names.index(ch.name)
+        supply = act.thrusters[i].esc.supply_voltage
+        sign = -1 if ch.reversed else 1
+        out[ch.index] = round(sign * sp.voltage[i] / supply * FULL_SCALE)
+    return out
+
+
+class SlcanRig:
+    """The CAN sink on one end of an slcan pty wire, the ESC peer on the other; a writer
+    thread feeds the sink fresh setpoints at its command rate while ``driving``."""
+
+    def __init__(self, node_id=100, **hw_changes):
+        self.wire = PtyWire()
+        f = time_factor_now()
+        hw = load_hardware("bluerov2_heavy_dronecan")
+        self.hw = dataclasses.replace(
+            hw, can=dataclasses.replace(hw.can, channel=self.wire.paths[0], node_id=node_id),
+            link_timeout=0.5 * f, stale_timeout=0.25 * f, **hw_changes)
+        self.vehicle = load_vehicle(self.hw.vehicle_path)
+        self.act = self.vehicle.actuators
+        self.sink = make_sink(self.hw, self.vehicle)
+        self.sink.open(strict=True)         # first: the peer's frames all reach an open port
+        self.peer = DroneCanEscPeer(self.wire.paths[1], [ch.index for ch in self.hw.thrusters],
+                                    status_rate=SLCAN_STATUS_RATE).start()
+        self.sp = setpoints_for_commands(self.act, THRUSTS, "thrust")
+        self.want = expected_cmd(self.act, self.hw, self.sp)
+        self.driving = threading.Event()
+        self._stop = threading.Event()
+        self._writer = threading.Thread(target=self._write, daemon=True)
+        self._writer.start()
+
+    def _write(self):
+        while not self._stop.is_set():
+            if self.driving.is_set():
+                self.sink.write(self.sp, 0.0)
+            self._stop.wait(1.0 / self.hw.command_rate)
+
+    def up(self, timeout=None):
+        wait_until(lambda: self.sink.health()["link"] == "up",
+                   timeout or 5.0 * time_factor_now(), "link up")
+
+    def arm_and_drive(self):
+        self.up()
+        self.sink.arm(True)
+        self.driving.set()
+        wait_until(lambda: self.driven(self.peer.commands_since(0.0, self.hw.can.node_id)[-1:]),
+                   2.0 * time_factor_now(), "the setpoints at the ESCs")
+
+    def driven(self, commands) -> bool:
+        return bool(commands) and all(self.values(c) == self.want for c in commands)
+
+    def values(self, command):
+        return {i: command[2][i] for i in self.want}
+
+    def ours(self, t0):
+        return self.peer.commands_since(t0, self.hw.can.node_id)
+
+    def close(self):
+        self._stop.set()
+        self._writer.join(timeout=2.0)
+        self.sink.close()
+        self.peer.stop()
+        self.wire.close()
+
+
+@pytest.fixture
+def rig():
+    r = SlcanRig()
+    yield r
+    r.close()
+
+
+def slcan_line(msg: can.Message) -> bytes:
+    return f"T{msg.arbitration_id:08X}{len(msg.data)}{bytes(msg.data).hex().upper()}\r".encode()
+
+
+def garbage(rng, n):
+    """(slcan lines, how many frames are malformed by construction): lines python-can's
+    parser refuses (bad hex, cut short, bytes that are not ASCII), frames whose DLC lies, and
+    esc.Status transfers from node 21 with a broken CRC or toggle bit (three frames each, one
+    malformed transfer)."""
+    status = STATUS(error_count=0, voltage=16.0, current=1.0, temperature=300.0, rpm=100,
+                    power_rating_pct=0, esc_index=0)
+    lines, malformed = [], 0
+    ascii_junk = bytes(b for b in range(0x80, 0x100))
+    while len(lines) < n:
+        kind = rng.randrange(6)
+        malformed += 1                                  # one per line, one per transfer
+        if kind == 0:                                   # not hex
+            lines.append(b"T" + bytes(rng.choice(b"GHXZ") for _ in range(8)) + b"8" +
+                         b"00" * 8 + b"\r")
+        elif kind == 1:                                 # cut short
+            lines.append(b"T" + f"{rng.getrandbits(29):08X}"[:rng.randrange(1, 9)].encode()
+                         + b"\r")
+        elif kind == 2:                                 # not ASCII at all
+            lines.append(bytes(rng.choice(ascii_junk) for _ in range(rng.randint(1, 20)))
+                         + b"\r")
+        elif kind == 3:                                 # DLC 8, four bytes of data
+            lines.append(f"T{rng.getrandbits(29):08X}8{rng.randbytes(4).hex()}\r".encode())
+        else:                                           # a Status with a broken CRC / toggle
+            tr = transport.Transfer(transfer_id=rng.randrange(32), source_node_id=21,
+                                    payload=status, transfer_priority=16)
+            parts = tr.to_frames()
+            frames = [bytearray(f.bytes) for f in parts]
+            if kind == 4:
+                frames[0][rng.randrange(2)] ^= 1 << rng.randrange(8)
+            else:
+                frames[1][-1] ^= 0x20
+            lines += [slcan_line(can.Message(arbitration_id=parts[0].message_id,
+                                             data=bytes(f), is_extended_id=True))
+                      for f in frames]
+    return lines, malformed
+
+
+def test_garbage_on_the_slcan_line_costs_only_itself(rig, caplog):
+    """Bad slcan lines, lying DLCs, non-ASCII bytes and broken DroneCAN transfers between the
+    ESCs' status frames: python-can's slcan parser raised on each bad line and the sink slept
+    and reopened (17-21 link losses, gaps up to 858 ms, 7k of 20k frames accounted). Now the
+    link stays up, every command at the ESCs is the setpoint, and every frame is counted once
+    (rx_frames = what the peer put on the line)."""
+    rng = random.Random(23)
+    rig.arm_and_drive()
+    lines, malformed = garbage(rng, 3000)
+    t0 = time.monotonic()
+    with caplog.at_level(logging.WARNING, logger=LOG_NAME):
+        for k in range(0, len(lines), 30):
+            rig.peer.write_raw(lines[k:k + 30])
+            assert rig.sink.health()["link"] == "up", rig.sink.health()
+            time.sleep(0.005)
+        time.sleep(0.2)
+    t1 = time.monotonic()
+    h = rig.sink.health()
+    assert h["link"] == "up" and h.get("link_losses", "0") == "0", h
+    cmds = rig.ours(t0)
+    assert rig.driven(cmds), [rig.values(c) for c in cmds if rig.values(c) != rig.want][:3]
+    gaps = [b[0] - a[0] for a, b in zip(cmds, cmds[1:])]
+    bound = 2.0 / rig.hw.command_rate + slack(0.05)
+    assert cmds[-1][0] > t1 - bound and max(gaps) <= bound, (max(gaps), bound)
+    assert not [r for r in caplog.records if r.levelno >= logging.WARNING], caplog.text
+    rig.peer.replying = False                            # now count: nothing more comes
+    sent = lambda: rig.peer.frames_sent + rig.peer.raw_lines          # noqa: E731
+    wait_until(lambda: int(rig.sink.health()["rx_frames"]) >= sent(), slack(1.0),
+               "every frame at the sink")
+    time.sleep(slack(0.05))
+    h = rig.sink.health()
+    kinds = sum(int(h.get(f"rx_{k}", 0)) for k in ("status", "node", "partial", "unknown",
+                                                    "malformed", "command", "conflict"))
+    assert int(h["rx_frames"]) == sent() == kinds, (h, sent())
+    assert int(h["rx_malformed"]) == malformed, (h["rx_malformed"], malformed)
+    assert h.get("rx_errors", "0") == "0"
+
+
+def failing_sends(monkeypatch, seconds):
+    """Every send on every slcan bus (reopened ones too) raises for ``seconds`` from the
+    first call after arming; returns a dict with the window and the first send that went
+    out after it."""
+    from marine_sim.backends.can_sink import tolerant_slcan_bus
+
+    cls = tolerant_slcan_bus()
+    real = cls.send
+    state = {"start": None, "end": None, "first_ok": None, "failed": 0}
+
+    def send(self, msg, timeout=None):
+        now = time.monotonic()
+        if state["start"] is not None and now < state["end"]:
+            state["failed"] += 1
+            raise can.CanOperationError("Could not write to serial device (injected)")
+        real(self, msg, timeout=timeout)
+        if state["end"] is not None and now >= state["end"] and state["first_ok"] is None:
+            state["first_ok"], state["first_ok_wall"] = time.monotonic(), time.time()
+
+    def begin():
+        state["start"] = time.monotonic()
+        state["end"] = state["start"] + seconds
+    monkeypatch.setattr(cls, "send", send)
+    state["begin"] = begin
+    return state
+
+
+def test_persistent_write_errors_one_warn_and_up_only_after_a_frame_went_out(
+        rig, monkeypatch, caplog):
+    """Every send raising for 300 ms: it gave 36 x "link lost" and 36 x "link up again" (108
+    WARN lines) while sends still failed. Now: one WARN, one link loss, and "link up again"
+    (INFO, with the count) only after a frame actually went out; the wire is silent for the
+    outage and at most a period or two after it."""
+    rig.arm_and_drive()
+    fail = failing_sends(monkeypatch, 0.3)
+    with caplog.at_level(logging.INFO, logger=LOG_NAME):
+        t0 = time.monotonic()
+        fail["begin"]()
+        wait_until(lambda: fail["first_ok"] is not None, slack(2.0), "a send after the fault")
+        wait_until(lambda: rig.sink.health()["link"] == "up" and rig.driven(rig.ours(
+            time.monotonic() - 0.1)[-1:]), slack(2.0), "driving again")
+    warns = [r for r in caplog.records if r.levelno >= logging.WARNING]
+    ups = [r for r in caplog.records if "up again" in r.getMessage()]
+    assert len(warns) == 1 and "write error" in warns[0].getMessage(), caplog.text
+    assert len(ups) == 1 and ups[0].levelno == logging.INFO, caplog.text
+    assert warns[0].created < ups[0].created
+    assert ups[0].created >= fail["first_ok_wall"]          # after a frame went out
+    h = rig.sink.health()
+    assert h["link_losses"] == "1" and int(h["tx_errors"]) == fail["failed"] >= 5, h
+    cmds = rig.ours(t0 - 0.2)
+    gap = max(b[0] - a[0] for a, b in zip(cmds, cmds[1:]))
+    assert gap <= 0.3 + 2.0 / rig.hw.command_rate + slack(0.05), gap
+
+
+def test_one_outage_is_one_link_loss_and_one_warn(rig, caplog):
+    """The ESCs silent for three link timeouts (several reopen attempts with back-off), then
+    back: one link loss counted (it counted one outage twice), one WARN, neutral from
+    link_timeout after the last status until the link is up again, then driving."""
+    rig.arm_and_drive()
+    with caplog.at_level(logging.INFO, logger=LOG_NAME):
+        rig.peer.replying = False
+        t_off = time.monotonic()
+        time.sleep(3 * rig.hw.link_timeout)
+        during = rig.ours(t_off + rig.hw.link_timeout + 1.0 / rig.hw.command_rate + slack(0.015))
+        rig.peer.replying = True
+        wait_until(lambda: rig.sink.health()["link"] == "up", slack(5.0), "link up again")
+        wait_until(lambda: rig.driven(rig.ours(time.monotonic() - 0.1)[-1:]), slack(2.0),
+                   "driving again")
+    h = rig.sink.health()
+    assert h["link_losses"] == "1" and int(h["opens"]) >= 2, h
+    assert during and all(set(rig.values(c).values()) == {0} for c in during)
+    warns = [r.getMessage() for r in caplog.records if r.levelno >= logging.WARNING]
+    assert len(warns) == 1 and "link lost" in warns[0], warns
+    assert sum("up again" in r.getMessage() for r in caplog.records) == 1
+
+
+def test_a_broken_sensor_is_withheld_flagged_and_the_thruster_stays_driven(rig):
+    """A CRC-valid Status of 99 A, 99 V, 99999 rpm, 500 K on a 16 V T200 is no measurement:
+    read() gives NaN, health() names the thruster under ``implausible`` with ok false and
+    counts each field; the ESC still answers, so the link stays up and the thruster driven
+    (the chosen behaviour: stopping a vehicle for a sensor fault is not safer)."""
+    rig.arm_and_drive()
+    rig.peer.reported = dict(current=99.0, voltage=99.0, rpm=99999, temperature=500.0)
+    t0 = time.monotonic()
+    wait_until(lambda: int(rig.sink.health().get("implausible_temperature", 0)) >= 8,
+               slack(2.0), "implausible reports")
+    r, h = rig.sink.read(), rig.sink.health()
+    assert all(n != n for n in (*r.speed, *r.current, *r.voltage, *r.temperature)), r
+    assert h["ok"] == "false" and h["link"] == "up" and h["neutral_reason"] == "none", h
+    assert set(h["implausible"].split(",")) == set(rig.act.thruster_names)
+    for field in ("speed", "current", "voltage", "temperature"):
+        assert int(h[f"implausible_{field}"]) >= 8
+    assert rig.driven(rig.ours(t0)[-5:])
+    rig.peer.reported = {}
+    wait_until(lambda: rig.sink.health()["implausible"] == "", slack(2.0), "plausible again")
+    assert rig.sink.health()["ok"] == "true"
+
+
+def test_a_node_status_claiming_our_node_id_is_an_error_once(rig, caplog):
+    """Another node's NodeStatus with our DroneCAN node id: one ERROR naming it, ``conflict``
+    in health() and ok false (it was received and not warned)."""
+    rig.up()
+    with caplog.at_level(logging.WARNING, logger=LOG_NAME):
+        rig.peer.extra_node_ids = [rig.hw.can.node_id]
+        wait_until(lambda: rig.sink.health()["conflict"], slack(3.0), "the conflict")
+        time.sleep(2.2)                                  # two more of its NodeStatus
+    errors = [r for r in caplog.records if r.levelno >= logging.ERROR]
+    assert len(errors) == 1 and f"our node id {rig.hw.can.node_id}" in errors[0].getMessage()
+    assert rig.sink.health()["ok"] == "false"
+
+
+def test_two_sinks_with_one_node_id_on_one_bus_each_say_so_once(caplog):
+    """Two simulators on one hardware file both transmit as node 100 (python-can's virtual
+    bus: several parties on one wire): each sees the other's RawCommand from our own id and
+    says so in one ERROR; a third controller with id 101 is named by both as another node
+    commanding the ESCs, and names node 100 likewise. Each once, however long it goes on."""
+    import uuid
+
+    channel = f"two-{uuid.uuid4().hex}"
+    hw = load_hardware("bluerov2_heavy_dronecan")
+    hw = dataclasses.replace(hw, can=dataclasses.replace(hw.can, interface="virtual",
+                                                         channel=channel))
+    vehicle = load_vehicle(hw.vehicle_path)
+    sinks = [make_sink(hw, vehicle), make_sink(hw, vehicle),
+             make_sink(dataclasses.replace(hw, can=dataclasses.replace(hw.can, node_id=101)),
+                       vehicle)]
+    try:
+        with caplog.at_level(logging.WARNING, logger=LOG_NAME):
+            for s in sinks:
+                s.open(strict=True)
+            wait_until(lambda: [len(s.conflicts) for s in sinks] == [2, 2, 1], slack(3.0),
+                       "the conflicts")
+            time.sleep(1.2)                      # a NodeStatus of each and many commands more
+        errors = [r.getMessage() for r in caplog.records if r.levelno >= logging.ERROR]
+        assert len(errors) == 5, errors
+        assert sum("uses our node id 100" in e for e in errors) == 2, errors
+        assert sum("another node commands the ESCs" in e for e in errors) == 3, errors
+        assert all(s.health()["conflict"] for s in sinks)
+    finally:
+        for s in sinks:
+            s.close()
+
+
+def test_clipped_setpoints_are_counted_per_thruster():
+    """A setpoint beyond a channel's max_magnitude is clipped there: counted per thruster in
+    health() (``clipped_<name>``, in /diagnostics as backend_clipped_<name>), and only there;
+    the wire carries max_magnitude."""
+    import uuid
+
+    from marine_sim.backends.esc_sim import esc_sim_for_hardware
+
+    channel = f"clip-{uuid.uuid4().hex}"
+    hw = load_hardware("bluerov2_heavy_dronecan")
+    chans = tuple(dataclasses.replace(ch, max_magnitude=0.3 if ch.name == "t8" else 1.0)
+                  for ch in hw.thrusters)
+    hw = dataclasses.replace(hw, thrusters=chans, can=dataclasses.replace(
+        hw.can, interface="virtual", channel=channel), link_timeout=0.5 * time_factor_now())
+    vehicle = load_vehicle(hw.vehicle_path)
+    esc_bus = can.Bus(interface="virtual", channel=channel)
+    esc = esc_sim_for_hardware(hw, esc_bus).start()
+    sink = make_sink(hw, vehicle)
+    sink.open(strict=True)
+    try:
+        wait_until(lambda: sink.health()["link"] == "up", slack(2.0), "link up")
+        sink.arm(True)
+        sp = setpoints_for_commands(vehicle.actuators, THRUSTS, "thrust")
+        assert sp.voltage[7] / vehicle.actuators.thrusters[7].esc.supply_voltage > 0.3
+        for _ in range(10):
+            sink.write(sp, 0.0)
+            time.sleep(1.0 / hw.command_rate)
+        h = sink.health()
+        assert int(h["clipped_t8"]) >= 5, h
+        assert not [k for k in h if k.startswith("clipped_") and k != "clipped_t8"], h
+        assert esc.last_values[7] == round(0.3 * FULL_SCALE)
+    finally:
+        sink.close()
+        esc.stop()
+        esc_bus.shutdown()
