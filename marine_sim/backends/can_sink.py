@@ -201,12 +201,12 @@ class CanSink(GuardedSink):
             return
         self.counters[f"rx_{d.kind}"] += 1
         if d.kind == "conflict":
-            self._conflict(f"id {d.extra.get('source')}", d.reason)
+            self._conflict("our id", d.reason)
             return
         if d.kind == "command":
-            source = d.extra.get("source")
-            if self.protocol != "vesc" or source in self._by_esc:
-                self._conflict(f"command {source}", d.reason)
+            # one ERROR for foreign controllers however many (garbage names any source)
+            if self.protocol != "vesc" or d.extra.get("source") in self._by_esc:
+                self._conflict("command", d.reason)
             return
         if d.kind != "status":
             return

@@ -278,24 +278,26 @@ class GuardedSink(OutputSink):
     # ------------------------------------------------------------------ reports (adapters)
     def _merge(self, slot: int, now: float, speed=math.nan, current=math.nan,
                voltage=math.nan, temperature=math.nan, errors=math.nan) -> None:
-        """One thruster's report (vehicle-file slot; speed [rev/s] after reversal): values
-        outside the thruster's limits are dropped and counted (``implausible_<field>``)."""
+        """One thruster's report (vehicle-file slot; speed [rev/s] after reversal): a value
+        outside the thruster's limits is withheld (NaN), counted (``implausible_<field>``),
+        the thruster named in ``implausible`` until a report of it is plausible again."""
         values = plausible_report(self._limits, slot, speed=speed, current=current,
                                   voltage=voltage, temperature=temperature)
         with self._state:
             r = self._report
-            wild = False
+            wild = [name for name, value in values.items() if value is None]
             for name, value in values.items():
                 if value is None:
-                    wild = True
+                    # withheld: the field's earlier value would read as fresh beside this age
+                    getattr(r, name)[slot] = math.nan
                     self.counters[f"implausible_{name}"] += 1
-                    self._incident(f"implausible_{name}_{slot}",
-                                   f"{self.thruster_names[slot]}: implausible {name} report "
-                                   "dropped (outside the thruster's limits)")
                 elif math.isfinite(value):
                     getattr(r, name)[slot] = value
             if wild:
                 self._implausible.add(slot)
+                self._incident(f"implausible_{slot}",
+                               f"{self.thruster_names[slot]}: implausible {', '.join(wild)} "
+                               "withheld (outside the thruster's limits)")
             elif any(math.isfinite(v) for v in values.values()):
                 self._implausible.discard(slot)
             if math.isfinite(errors):

@@ -316,11 +316,17 @@ def _brief(health: dict) -> str:
 
 
 def _spin(sink, sp, index, duration, period, stop) -> None:
+    """Write the setpoints for ``duration`` s, printing telemetry; stops early, and for
+    good, when the link is lost (a reconnected adapter must not start a propeller again
+    behind the operator's back)."""
     t0 = time.monotonic()
     next_print = t0
     while not stop.is_set():
         now = time.monotonic()
         if now - t0 >= duration:
+            break
+        if sink.counters["link_losses"] or sink.counters["tx_errors"]:
+            print(f"t {now - t0:5.2f} s  link lost ({sink.last_error}): stopping", flush=True)
             break
         sink.write(sp, now - t0)
         if now >= next_print:

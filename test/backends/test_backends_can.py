@@ -1,7 +1,8 @@
 """CAN backends on python-can's in-process ``virtual`` bus: the sink, a simulated ESC peer and
 a recorder share one channel. Commands are decoded independently (dronecan's own
 Transfer.from_frames for DroneCAN, struct for VESC) and compared with the backward chain and
-the protocol scales (RawCommand = unit x 8191, SET_DUTY = duty x 1e5, SET_RPM = rpm x pole
+the protocol scales as the protocols define them (RawCommand and SET_DUTY carry the ESC's
+duty, motor voltage / supply, at the DSDL's int14 full scale and x 1e5; SET_RPM = rpm x pole
 pairs, SET_CURRENT = A x 1e3)."""
 from __future__ import annotations
 
@@ -176,16 +177,24 @@ def rig(request, tmp_path):
 THRUSTS = [-20.0, -10.0, -4.0, 0.0, 4.0, 10.0, 15.0, 20.0]
 
 
+# full scale from the protocols' own definitions, not from marine_sim: RawCommand.cmd's int14
+# range in dronecan's DSDL, SET_DUTY's duty x 100000 in the VESC firmware (comm_can.c
+# comm_can_set_duty)
+RAW_FULL_SCALE = dronecan.uavcan.equipment.esc.RawCommand.fields[0].type.value_type \
+    .value_range[1]
+VESC_DUTY_SCALE = 100_000
+
+
 def expected_wire(rig, sp):
-    """Protocol scale x the backward chain's value, sign flipped where reversed."""
+    """What an ESC must be told: its duty is the motor voltage over its supply (the vehicle
+    file's ESC), in the protocol's full scale, sign flipped where reversed."""
     out = []
     for ch in rig.hw.thrusters:
         i = rig.act.thruster_names.index(ch.name)
+        duty = sp.voltage[i] / rig.act.thrusters[i].esc.supply_voltage
         sign = -1 if ch.reversed else 1
-        if rig.hw.can.protocol == "dronecan":
-            out.append(round(sign * sp.unit[i] * 8191))
-        else:
-            out.append(round(sign * sp.duty[i] * 100000))
+        scale = RAW_FULL_SCALE if rig.hw.can.protocol == "dronecan" else VESC_DUTY_SCALE
+        out.append(round(sign * duty * scale))
     return out
 
 
@@ -365,6 +374,7 @@ def test_slcan_reopens_without_the_settling_wait(monkeypatch):
 
     seen = []
     monkeypatch.setattr(can_sink.can, "Bus", lambda **kw: seen.append(kw))
+    monkeypatch.setattr(can_sink, "tolerant_slcan_bus", lambda: lambda **kw: seen.append(kw))
     link = dronecan_hw().can
     can_sink.open_bus(dataclasses.replace(link, interface="slcan"), reopen=False)
     can_sink.open_bus(dataclasses.replace(link, interface="slcan"), reopen=True)
@@ -373,25 +383,59 @@ def test_slcan_reopens_without_the_settling_wait(monkeypatch):
     assert "sleep_after_open" not in seen[2]
 
 
-def test_implausible_reports_are_dropped_and_counted(rig):
-    """A CRC-valid status with 99 A, 99 V, 999 K on a 30 A / 16 V T200 is no measurement."""
-    from marine_sim.backends.can_codec import EscStatus
+def status_frames(rig, esc_id, rpm, current, voltage, temperature):
+    """One ESC status as the ESC sends it, built without marine_sim: dronecan's esc.Status
+    through its Transfer, or VESC STATUS 1/4/5 by the firmware's layout (comm_can.c)."""
+    if rig.hw.can.protocol == "dronecan":
+        st = dronecan.uavcan.equipment.esc.Status(
+            error_count=0, voltage=voltage, current=current, temperature=temperature,
+            rpm=int(rpm), power_rating_pct=0, esc_index=esc_id)
+        tr = transport.Transfer(transfer_id=7, source_node_id=21, payload=st,
+                                transfer_priority=16)
+        return [can.Message(arbitration_id=f.message_id, data=bytes(f.bytes),
+                            is_extended_id=True) for f in tr.to_frames()]
+    pole_pairs = rig.hw.thrusters[0].pole_pairs
+    return [can.Message(arbitration_id=(packet << 8) | esc_id, data=data, is_extended_id=True)
+            for packet, data in (
+                (9, struct.pack(">ihh", int(rpm * pole_pairs), int(current * 10), 0)),
+                (16, struct.pack(">hhhh", int((temperature - 273.15) * 10), 0, 0, 0)),
+                (27, struct.pack(">ih", 0, int(voltage * 10)) + bytes(2)))]
 
+
+def test_implausible_reports_are_withheld_and_counted(rig):
+    """A status on the bus with 99 A, 99 V, 999 K on a 30 A / 16 V T200 is no measurement:
+    withheld (NaN, not the last plausible value beside a fresh age), counted per field, the
+    thruster named under ``implausible``; a plausible status after it is taken."""
     rig.sim.replying = False
-    k = 0
-    status = EscStatus(esc_id=rig.hw.thrusters[k].index, source=1, rpm=600.0, current=99.0,
-                       voltage=99.0, temperature=999.0)
-    rig.sink._merge(rig.sink.slots[k], time.monotonic(), speed=10.0, current=status.current,
-                    voltage=status.voltage, temperature=status.temperature)
-    r, h = rig.sink.read(), rig.sink.health()
-    i = rig.sink.slots[k]
-    assert r.speed[i] == 10.0
-    assert math.isnan(r.current[i]) and math.isnan(r.voltage[i]) and math.isnan(r.temperature[i])
-    assert h["implausible_current"] == h["implausible_voltage"] == \
-        h["implausible_temperature"] == "1"
-    rig.sink._merge(i, time.monotonic(), current=12.0, voltage=15.8, temperature=310.0)
-    r = rig.sink.read()
-    assert (r.current[i], r.voltage[i], r.temperature[i]) == (12.0, 15.8, 310.0)
+    time.sleep(slack(0.05))                      # its last frames are in
+    ch = rig.hw.thrusters[0]
+    i = rig.sink.slots[0]
+    bus = can.Bus(interface="virtual", channel=rig.hw.can.channel)
+    try:
+        for m in status_frames(rig, ch.index, 600.0, 99.0, 99.0, 999.0):
+            bus.send(m)
+        end = time.monotonic() + slack(1.0)
+        while rig.sink.health().get("implausible_temperature") != "1":
+            assert time.monotonic() < end, rig.sink.health()
+            time.sleep(0.005)
+        r, h = rig.sink.read(), rig.sink.health()
+        assert r.speed[i] == pytest.approx(600.0 / 60.0)
+        assert math.isnan(r.current[i]) and math.isnan(r.voltage[i]) and \
+            math.isnan(r.temperature[i])
+        assert h["implausible_current"] == h["implausible_voltage"] == "1"
+        assert h["implausible"] == ch.name and h["ok"] == "false"
+        for m in status_frames(rig, ch.index, 600.0, 12.0, 15.8, 310.0):
+            bus.send(m)
+        end = time.monotonic() + slack(1.0)
+        while math.isnan(rig.sink.read().temperature[i]):
+            assert time.monotonic() < end, rig.sink.health()
+            time.sleep(0.005)
+        r = rig.sink.read()
+        assert (r.current[i], r.voltage[i], r.temperature[i]) == pytest.approx(
+            (12.0, 15.8, 310.0), abs=0.13)          # float16 on DroneCAN
+        assert rig.sink.health()["implausible"] == ""
+    finally:
+        bus.shutdown()
 
 
 def test_close_sends_neutral_last(rig):
@@ -439,8 +483,8 @@ def test_measured_speed_comes_back_with_ages(rig):
     for k, ch in enumerate(rig.hw.thrusters):
         i = rig.act.thruster_names.index(ch.name)
         # the simulated ESC runs at fraction x 3900 rpm; reversed: the sink flips it back
-        fraction = expected_wire(rig, sp)[k] / (8191 if rig.hw.can.protocol == "dronecan"
-                                                else 100000)
+        fraction = expected_wire(rig, sp)[k] / (RAW_FULL_SCALE if rig.hw.can.protocol ==
+                                                "dronecan" else VESC_DUTY_SCALE)
         sign = -1 if ch.reversed else 1
         assert r.speed[i] == pytest.approx(sign * fraction * 3900 / 60, abs=0.05)
         assert 0 <= r.age[i] < 0.1

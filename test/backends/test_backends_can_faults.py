@@ -55,8 +55,14 @@ class SlcanRig:
     thread feeds the sink fresh setpoints at its command rate while ``driving``."""
 
     def __init__(self, node_id=100, **hw_changes):
+        from marine_sim.backends import can_sink
+
         self.wire = PtyWire()
         f = time_factor_now()
+        # a write stuck this long is a write error: the bridge process of a loaded machine
+        # may not run for as long, so it stretches with the load like the timeouts
+        self._send_timeout = can_sink.SEND_TIMEOUT
+        can_sink.SEND_TIMEOUT = self._send_timeout * f
         hw = load_hardware("bluerov2_heavy_dronecan")
         self.hw = dataclasses.replace(
             hw, can=dataclasses.replace(hw.can, channel=self.wire.paths[0], node_id=node_id),
@@ -101,11 +107,14 @@ class SlcanRig:
         return self.peer.commands_since(t0, self.hw.can.node_id)
 
     def close(self):
+        from marine_sim.backends import can_sink
+
         self._stop.set()
         self._writer.join(timeout=2.0)
         self.sink.close()
         self.peer.stop()
         self.wire.close()
+        can_sink.SEND_TIMEOUT = self._send_timeout
 
 
 @pytest.fixture
@@ -168,10 +177,10 @@ def test_garbage_on_the_slcan_line_costs_only_itself(rig, caplog):
     lines, malformed = garbage(rng, 3000)
     t0 = time.monotonic()
     with caplog.at_level(logging.WARNING, logger=LOG_NAME):
-        for k in range(0, len(lines), 30):
-            rig.peer.write_raw(lines[k:k + 30])
+        for k in range(0, len(lines), 20):          # ~2,000 lines/s: a CAN bus carries 8,000
+            rig.peer.write_raw(lines[k:k + 20])
             assert rig.sink.health()["link"] == "up", rig.sink.health()
-            time.sleep(0.005)
+            time.sleep(0.01)
         time.sleep(0.2)
     t1 = time.monotonic()
     h = rig.sink.health()
@@ -243,7 +252,8 @@ def test_persistent_write_errors_one_warn_and_up_only_after_a_frame_went_out(
     assert warns[0].created < ups[0].created
     assert ups[0].created >= fail["first_ok_wall"]          # after a frame went out
     h = rig.sink.health()
-    assert h["link_losses"] == "1" and int(h["tx_errors"]) == fail["failed"] >= 5, h
+    # every failed cycle's send counts; the neutral tried after it fails uncounted
+    assert h["link_losses"] == "1" and 5 <= int(h["tx_errors"]) <= fail["failed"], h
     cmds = rig.ours(t0 - 0.2)
     gap = max(b[0] - a[0] for a, b in zip(cmds, cmds[1:]))
     assert gap <= 0.3 + 2.0 / rig.hw.command_rate + slack(0.05), gap

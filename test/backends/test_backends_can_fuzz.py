@@ -150,8 +150,10 @@ def check_counts(h, n, malformed):
     # VESC frames carry no CRC: garbage with a controller's id decodes, and what lies outside
     # the thruster's limits is dropped as implausible (the only incident allowed here)
     assert h["alive"] == "true" and (h["last_error"] == "" or "implausible" in h["last_error"]), h
+    # another node's RawCommand (garbage of kind 7 includes them) is counted as a command
     kinds = sum(int(v) for k, v in h.items() if k in ("rx_status", "rx_node", "rx_partial",
-                                                       "rx_unknown", "rx_malformed"))
+                                                       "rx_unknown", "rx_malformed",
+                                                       "rx_command", "rx_conflict"))
     assert kinds == int(h["rx_frames"]) >= n
     assert int(h["rx_malformed"]) >= malformed
     return h

@@ -1,7 +1,8 @@
 """Across processes without root or kernel modules: python-can's ``slcan`` interface on two
 pseudo-terminals joined by a byte bridge (an slcan adapter is a serial line speaking ASCII
 frames; the bridge plays the CAN wire). ``marine-sim thruster-test`` runs as a subprocess on
-one pty, the simulated ESC in this process on the other; SIGINT must leave neutral last."""
+one pty, DroneCAN ESCs that speak like real ones (test/peers/dronecan_esc_peer.py) in this
+process on the other; a signal must leave neutral last, a pulled adapter a plain failure."""
 from __future__ import annotations
 
 import signal
@@ -17,6 +18,7 @@ pytest.importorskip("dronecan")
 
 from marine_sim.runtime.setpoints import setpoints_for_commands  # noqa: E402
 from marine_sim.backends.esc_sim import esc_sim_for_hardware  # noqa: E402
+from peers.dronecan_esc_peer import FULL_SCALE, DroneCanEscPeer  # noqa: E402
 from marine_sim.backends.hardware import load_hardware  # noqa: E402
 from marine_sim.errors import MarineSimError  # noqa: E402
 from marine_sim.vehicle.file import load_vehicle  # noqa: E402
@@ -30,47 +32,85 @@ def wait_until(cond, timeout):
     return cond()
 
 
-def test_thruster_test_subprocess_over_slcan_pty():
+def start_thruster_test(wire, duration=30):
+    cmd = [sys.executable, "-m", "marine_sim.cli.hardware", "thruster-test",
+           "bluerov2_heavy_dronecan", "--thruster", "t2", "--thrust", "10", "--duration",
+           str(duration), "--arm", "--interface", "slcan", "--channel", wire.paths[0]]
+    return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+
+def wait_spinning(proc, lines, timeout=20.0):
+    """Read the CLI's telemetry until the ESC reports the thruster turning."""
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        line = proc.stdout.readline()
+        if not line:
+            break
+        lines.append(line)
+        if line.startswith("t ") and "link up (driving)" in line:
+            if float(line.split("measured")[1].split()[0]) > 1.0:
+                return True
+    return False
+
+
+@pytest.mark.parametrize("stop_signal", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_thruster_test_subprocess_over_slcan_pty(stop_signal):
+    """thruster-test on one end of an slcan wire, DroneCAN ESCs that speak like real ones on
+    the other: the command arrives as the backward chain gives it; a signal leaves neutral
+    last and exits 128 + the signal (130 / 143, as a shell expects; it was 0)."""
     hw = load_hardware("bluerov2_heavy_dronecan")
     act = load_vehicle(hw.vehicle).actuators
     wire = PtyWire()
-    bus = can.Bus(interface="slcan", channel=wire.paths[1], bitrate=hw.can.bitrate)
-    sim = esc_sim_for_hardware(hw, bus, status_rate=SLCAN_STATUS_RATE).start()
-    cmd = [sys.executable, "-m", "marine_sim.cli.hardware", "thruster-test",
-           "bluerov2_heavy_dronecan", "--thruster", "t2", "--thrust", "10", "--duration",
-           "30", "--arm", "--interface", "slcan", "--channel", wire.paths[0]]
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    peer = DroneCanEscPeer(wire.paths[1], range(8), status_rate=SLCAN_STATUS_RATE).start()
+    proc = start_thruster_test(wire)
     lines = []
     try:
-        spinning = False
-        end = time.monotonic() + 20.0
-        while time.monotonic() < end:
-            line = proc.stdout.readline()
-            if not line:
-                break
-            lines.append(line)
-            if line.startswith("t ") and "link up (driving)" in line:
-                measured = float(line.split("measured")[1].split()[0])
-                if measured > 1.0:
-                    spinning = True
-                    break
-        assert spinning, "".join(lines)
+        assert wait_spinning(proc, lines), "".join(lines)
         sp = setpoints_for_commands(act, [0, 10, 0, 0, 0, 0, 0, 0], "thrust")
-        assert sim.last_values[1] == round(sp.unit[1] * 8191)        # frames arrived intact
-        assert all(sim.last_values[i] == 0 for i in (0, 2, 3, 4, 5, 6, 7))
-        proc.send_signal(signal.SIGINT)
-        out, _ = proc.communicate(timeout=10.0)
-        lines.append(out)
-        assert proc.returncode == 0, "".join(lines)
-        assert "stopped: neutral sent" in out
-        # the process is gone, so nothing can follow what the ESC holds last: wait for it
-        assert wait_until(lambda: sim.last_values[1] == 0, 5.0), sim.last_values   # neutral
+        _t, source, cmd = peer.commands_since(0.0, hw.can.node_id)[-1]
+        duty = sp.voltage[1] / act.thrusters[1].esc.supply_voltage
+        assert cmd[1] == round(duty * FULL_SCALE) and set(cmd[:1] + cmd[2:8]) == {0}
+        proc.send_signal(stop_signal)
+        out, err = proc.communicate(timeout=10.0)
+        lines += [out, err]
+        assert proc.returncode == 128 + stop_signal, "".join(lines)
+        assert "stopped: neutral sent (5 of 5 closing frames went out)" in out
+        assert f"stopped by {signal.Signals(stop_signal).name}" in out
+        # the process is gone, so nothing can follow what the ESC got last
+        assert wait_until(lambda: peer.commands[-1][2][1] == 0, 5.0), peer.commands[-1]
     finally:
         if proc.poll() is None:
             proc.kill()
             proc.wait()
-        sim.stop()
-        bus.shutdown()
+        peer.stop()
+        wire.close()
+
+
+def test_thruster_test_with_its_adapter_unplugged_fails_saying_what_went_out():
+    """The pty of thruster-test's adapter closed after it drove for a while: it logged the
+    EIO and "link lost", printed "stopped: neutral sent" and exited 0. Now it stops driving
+    at once, exits 1, and says what went out (how long it drove) and what did not (none of
+    the closing neutral frames: the ESC holds its last command until its own timeout)."""
+    wire = PtyWire()
+    peer = DroneCanEscPeer(wire.paths[1], range(8), status_rate=SLCAN_STATUS_RATE).start()
+    proc = start_thruster_test(wire)
+    lines = []
+    try:
+        assert wait_spinning(proc, lines), "".join(lines)
+        wire.unplug(0)
+        t_unplug = time.monotonic()
+        out, err = proc.communicate(timeout=30.0)
+        lines += [out, err]
+        assert proc.returncode == 1, "".join(lines)
+        assert "stopped: neutral NOT sent (0 of 5 closing frames went out)" in out, out
+        assert "thruster-test FAILED: the link was lost 1 time(s) while driving" in err, err
+        assert "none of the 5 closing neutral frames could be written" in err, err
+        assert time.monotonic() - t_unplug < 30.0
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+        peer.stop()
         wire.close()
 
 
@@ -148,3 +188,36 @@ def test_thruster_test_says_when_it_clips(capsys):
                for s in clipping(hw, act, 0, "rpm", 9000.0, sp))
     sp = one_thruster_setpoints(act, 0, "rpm", 300.0)             # well inside both
     assert clipping(hw, act, 0, "rpm", 300.0, sp) == []
+
+
+def test_hardware_check_withholds_implausible_values_and_flags_our_node_id(capsys):
+    """Over slcan, ESCs reporting 99 A / 99 V / 99999 rpm / 500 K (it printed them as truth)
+    and a NodeStatus from our own node id: each value is flagged IMPLAUSIBLE and withheld,
+    the node id is named, and the check exits 1."""
+    import argparse
+
+    from marine_sim.cli.hardware import register
+
+    wire = PtyWire()
+    peer = DroneCanEscPeer(wire.paths[1], range(8), status_rate=SLCAN_STATUS_RATE)
+    peer.reported = dict(current=99.0, voltage=99.0, rpm=99999, temperature=500.0)
+    peer.extra_node_ids = [100]
+    peer.start()
+    try:
+        parser = argparse.ArgumentParser()
+        register(parser.add_subparsers(dest="command"))
+        args = parser.parse_args(["hardware-check", "bluerov2_heavy_dronecan", "--listen",
+                                  "2.5", "--interface", "slcan", "--channel", wire.paths[0]])
+        assert args.func(args) == 1
+        out = capsys.readouterr().out
+        esc = [line for line in out.splitlines() if line.startswith("esc 0 (t1)")]
+        assert esc, out
+        for field, value in (("rpm", "99999"), ("current", "99"), ("voltage", "99"),
+                             ("temperature", "500")):
+            assert f"{field} {value} IMPLAUSIBLE for t1, withheld" in esc[0], esc[0]
+            assert f", {field} {value}," not in esc[0] and f"; {field} {value}," not in esc[0]
+        assert "WARNING: NodeStatus from node 100: another node on this bus uses our node " \
+            "id 100" in out, out
+    finally:
+        peer.stop()
+        wire.close()

@@ -59,12 +59,23 @@ class PtyWire:
             [sys.executable, "-c", BRIDGE, *map(str, self.masters), str(self.MAX_QUEUED)],
             stdin=subprocess.PIPE, pass_fds=self.masters)
 
+    def unplug(self, side: int = 0):
+        """Pull the adapter at ``side``: the wire (bridge) goes and that side's master is
+        closed, so the process on its slave gets EIO on every read and write, and the
+        device can no longer be opened (as a USB adapter that is pulled)."""
+        self.bridge.kill()
+        self.bridge.wait()
+        os.close(self.masters[side])
+        self.masters[side] = None
+
     def close(self):
-        self.bridge.stdin.close()
-        try:
-            self.bridge.wait(timeout=2.0)
-        except subprocess.TimeoutExpired:
-            self.bridge.kill()
-            self.bridge.wait()
+        if self.bridge.poll() is None:
+            self.bridge.stdin.close()
+            try:
+                self.bridge.wait(timeout=2.0)
+            except subprocess.TimeoutExpired:
+                self.bridge.kill()
+                self.bridge.wait()
         for fd in self.masters + self.slaves:
-            os.close(fd)
+            if fd is not None:
+                os.close(fd)
