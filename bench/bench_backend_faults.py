@@ -8,11 +8,27 @@ hardware file's stale_timeout / link_timeout, one output period).
   first all-neutral frame (bound link_timeout);
 * write error (DroneCAN): one failing send -> the longest silence on the wire around it;
 * close: close() -> the last frame, and whether it was neutral (MAVLink: DISARM ACKed).
-Run: .venv/bin/python bench/bench_backend_faults.py [--repeats 5]
+
+Over slcan (python-can's slcan interface on a pty pair, DroneCAN ESCs that speak like real
+ones: test/peers/dronecan_esc_peer.py), each beside its promise:
+
+* garbage: bad slcan lines, lying DLCs, non-ASCII bytes and broken DroneCAN transfers between
+  the ESCs' status frames: link losses (0), the longest gap between commands at the ESCs (two
+  periods), frames the sink counted vs frames on the line (equal), WARN lines (0);
+* persistent write errors (every send raising for 300 ms): WARN lines (1), link losses (1),
+  "up again" logged after a frame went out (yes), the wire's silence (300 ms + two periods);
+* an ESC outage of 1.5 s: link losses (1), WARN lines (1);
+* the adapter unplugged: the time to the link lost (one period), closing neutral frames that
+  went out (reported as 0 of 5);
+* another node with our DroneCAN node id: ERROR lines (1) and the time to it (1 s, its
+  NodeStatus period).
+Run: .venv/bin/python bench/bench_backend_faults.py [--repeats 5] [--quick]
 """
 from __future__ import annotations
 
 import argparse
+import logging
+import random
 import sys
 import time
 import uuid
@@ -23,6 +39,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "test"))
 from peers.mavlink_peer import ArduSubPeer  # noqa: E402
+from support.slcan_rig import SlcanRig, garbage  # noqa: E402
 
 from marine_sim.runtime.setpoints import setpoints_for_commands  # noqa: E402
 from marine_sim.backends import make_sink  # noqa: E402
@@ -190,6 +207,169 @@ def mavlink_faults(repeats):
     return out
 
 
+class Lines(logging.Handler):
+    """The sink's log records while a fault runs."""
+
+    def __init__(self):
+        super().__init__(logging.INFO)
+        self.records = []
+
+    def emit(self, record):
+        self.records.append(record)
+
+    def count(self, level, text=""):
+        return sum(r.levelno == level and text in r.getMessage() for r in self.records)
+
+
+def logged(fn):
+    log = logging.getLogger("marine_sim.backends")
+    lines, level = Lines(), log.level
+    log.addHandler(lines)
+    log.setLevel(logging.INFO)
+    try:
+        return fn(lines)
+    finally:
+        log.removeHandler(lines)
+        log.setLevel(level)
+
+
+def wait(cond, timeout):
+    end = time.monotonic() + timeout
+    while not cond() and time.monotonic() < end:
+        time.sleep(0.002)
+    return cond()
+
+
+def slcan_garbage(n_lines):
+    rig = SlcanRig()
+    try:
+        rig.arm_and_drive()
+
+        def run(lines_log):
+            lines, _malformed = garbage(random.Random(23), n_lines)
+            t0 = time.monotonic()
+            for k in range(0, len(lines), 20):      # ~2,000 lines/s
+                rig.peer.write_raw(lines[k:k + 20])
+                time.sleep(0.01)
+            time.sleep(0.2)
+            cmds = rig.ours(t0)
+            rig.peer.replying = False
+            sent = rig.peer.frames_sent + rig.peer.raw_lines
+            wait(lambda: int(rig.sink.health()["rx_frames"]) >= sent, 10.0)
+            h = rig.sink.health()
+            gaps = np.diff([c[0] for c in cmds])
+            return dict(losses=int(h.get("link_losses", 0)), gap=float(gaps.max()),
+                        driven=rig.driven(cmds), counted=int(h["rx_frames"]), sent=sent,
+                        warns=lines_log.count(logging.WARNING), lines=len(lines))
+        return logged(run)
+    finally:
+        rig.close()
+
+
+def slcan_write_errors(seconds=0.3):
+    from marine_sim.backends.can_sink import tolerant_slcan_bus
+
+    rig = SlcanRig()
+    cls = tolerant_slcan_bus()
+    real = cls.send
+    window = {"end": -np.inf, "first_ok": None}
+
+    def send(self, msg, timeout=None):
+        now = time.monotonic()
+        if now < window["end"]:
+            raise can.CanOperationError("Could not write to serial device (injected)")
+        real(self, msg, timeout=timeout)
+        if window["first_ok"] is None and window["end"] > 0:
+            window["first_ok"] = time.time()
+    cls.send = send
+    try:
+        rig.arm_and_drive()
+
+        def run(lines_log):
+            t0 = time.monotonic()
+            window["end"] = t0 + seconds
+            wait(lambda: rig.sink.health()["link"] == "up" and rig.driven(
+                rig.ours(time.monotonic() - 0.1)[-1:]) and time.monotonic() > window["end"],
+                 10.0)
+            time.sleep(0.1)
+            cmds = rig.ours(t0 - 0.2)
+            ups = [r for r in lines_log.records if "up again" in r.getMessage()]
+            return dict(warns=lines_log.count(logging.WARNING),
+                        losses=int(rig.sink.health()["link_losses"]),
+                        up_after=bool(ups) and all(r.created >= window["first_ok"] for r in ups),
+                        ups=len(ups), gap=float(np.diff([c[0] for c in cmds]).max()))
+        return logged(run)
+    finally:
+        cls.send = real
+        rig.close()
+
+
+def slcan_outage(seconds=1.5):
+    rig = SlcanRig()
+    try:
+        rig.arm_and_drive()
+
+        def run(lines_log):
+            rig.peer.replying = False
+            time.sleep(seconds)
+            rig.peer.replying = True
+            wait(lambda: rig.sink.health()["link"] == "up", 10.0)
+            return dict(losses=int(rig.sink.health()["link_losses"]),
+                        warns=lines_log.count(logging.WARNING))
+        return logged(run)
+    finally:
+        rig.close()
+
+
+def slcan_unplugged():
+    rig = SlcanRig()
+    try:
+        rig.arm_and_drive()
+        rig.wire.unplug(0)
+        t0 = time.monotonic()
+        wait(lambda: rig.sink.health()["link"] != "up", 5.0)
+        lost = time.monotonic() - t0
+        rig.driving.clear()
+        rig.sink.close()
+        return dict(lost=lost, close=rig.sink.health()["close_neutral"])
+    finally:
+        rig.close()
+
+
+def slcan_node_id_conflict():
+    rig = SlcanRig()
+    try:
+        rig.up()
+
+        def run(lines_log):
+            t0 = time.monotonic()
+            rig.peer.extra_node_ids = [rig.hw.can.node_id]
+            wait(lambda: rig.sink.health()["conflict"], 5.0)
+            t = time.monotonic() - t0
+            time.sleep(2.1)
+            return dict(after=t, errors=lines_log.count(logging.ERROR))
+        return logged(run)
+    finally:
+        rig.close()
+
+
+def slcan_faults(repeats, n_lines):
+    out = {"garbage": [], "write": [], "outage": [], "unplug": [], "conflict": []}
+    for _ in range(repeats):
+        out["garbage"].append(slcan_garbage(n_lines))
+        out["write"].append(slcan_write_errors())
+        out["outage"].append(slcan_outage())
+        out["unplug"].append(slcan_unplugged())
+        out["conflict"].append(slcan_node_id_conflict())
+    return out
+
+
+def span(rows, key, scale=1.0, fmt="{:.0f}"):
+    v = [r[key] * scale for r in rows]
+    return (fmt.format(min(v)) + "-" + fmt.format(max(v))) if min(v) != max(v) \
+        else fmt.format(v[0])
+
+
 def ms(values):
     v = np.array(values, float) * 1e3
     return f"max {np.nanmax(v):6.1f} ms (median {np.nanmedian(v):6.1f})"
@@ -198,8 +378,34 @@ def ms(values):
 def main(argv=None):
     p = argparse.ArgumentParser()
     p.add_argument("--repeats", type=int, default=5)
+    p.add_argument("--quick", action="store_true", help="the slcan faults only, 2 repeats, "
+                                                         "2,000 garbage lines")
     a = p.parse_args(argv)
     print(machine_line())
+    n_lines = 2000 if a.quick else 20_000
+    s = slcan_faults(2 if a.quick else a.repeats, n_lines)
+    g, w, o, u, c = (s[k] for k in ("garbage", "write", "outage", "unplug", "conflict"))
+    period = 1e3 / RATE
+    print(f"slcan faults ({len(g)} repeats; DroneCAN ESC peer over a pty pair, {RATE:.0f} Hz, "
+          "link_timeout 500 ms x the machine's load factor)")
+    print(f"slcan garbage, {n_lines:,} lines    link losses {span(g, 'losses')} (promise 0); "
+          f"longest command gap {span(g, 'gap', 1e3)} ms (promise {2 * period:.0f} ms); "
+          f"commands all the setpoints: {all(r['driven'] for r in g)}; frames counted = on the "
+          f"line: {all(r['counted'] == r['sent'] for r in g)}; WARN lines {span(g, 'warns')} "
+          "(promise 0)")
+    print(f"slcan sends failing 300 ms         WARN lines {span(w, 'warns')} (promise 1); link "
+          f"losses {span(w, 'losses')} (1); 'up again' {span(w, 'ups')} x, after a frame went "
+          f"out: {all(r['up_after'] for r in w)}; silence {span(w, 'gap', 1e3)} ms (promise "
+          f"300 + {2 * period:.0f} ms)")
+    print(f"slcan ESCs silent 1.5 s            link losses {span(o, 'losses')} (promise 1); WARN "
+          f"lines {span(o, 'warns')} (promise 1)")
+    print(f"slcan adapter unplugged            link lost after {span(u, 'lost', 1e3)} ms "
+          f"(promise one period, {period:.0f} ms); closing neutral frames out: "
+          f"{', '.join(sorted({r['close'] for r in u}))} (reported, exit 1 in thruster-test)")
+    print(f"slcan NodeStatus with our node id  ERROR lines {span(c, 'errors')} (promise 1) "
+          f"after {span(c, 'after', 1e3)} ms (promise 1000 ms: its NodeStatus period)")
+    if a.quick:
+        return
     print(f"backend faults, {a.repeats} repeats; bounds from the hardware file: stale_timeout "
           f"{STALE * 1e3:.0f} ms, link_timeout {LINK * 1e3:.0f} ms, period {1e3 / RATE:.0f} ms")
     d = dronecan_faults(a.repeats)

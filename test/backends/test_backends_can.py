@@ -438,6 +438,43 @@ def test_implausible_reports_are_withheld_and_counted(rig):
         bus.shutdown()
 
 
+def test_a_corrupt_vesc_speed_report_never_reaches_the_hull(tmp_path):
+    """A VESC STATUS frame has no CRC: random ERPM bits read as ~5e6 rev/s. The sink's one
+    check withholds it (counted once, as implausible_speed); the runner, reading the sink,
+    feeds the hull only the plausible report of the other thruster."""
+    from marine_sim.runtime.runner import Runner, RunnerConfig
+
+    hw = vesc_hw(tmp_path)
+    channel = f"corrupt-{uuid.uuid4().hex}"
+    hw = dataclasses.replace(hw, can=dataclasses.replace(hw.can, channel=channel),
+                             link_timeout=60.0)
+    vehicle = load_vehicle(hw.vehicle_path)
+    sink = make_sink(hw, vehicle)
+    sink.open(strict=True)
+    bus = can.Bus(interface="virtual", channel=channel)
+    try:
+        for controller, erpm in ((10, 2**31 - 1), (11, 7 * 600)):    # 7 pole pairs
+            bus.send(can.Message(arbitration_id=(9 << 8) | controller, is_extended_id=True,
+                                 data=struct.pack(">ihh", erpm, 0, 0)))
+        end = time.monotonic() + slack(1.0)
+        while not math.isfinite(sink.read().speed[1]) or \
+                sink.health().get("implausible_speed") != "1":
+            assert time.monotonic() < end, sink.health()
+            time.sleep(0.005)
+        r = Runner(vehicle, RunnerConfig(rate=100.0, integration_step=0.01, duration=0.1,
+                                         real_time_factor=0.0,
+                                         events={"odometry": 1, "sink": 1}), sink=sink)
+        r.measured_max_age = 60.0             # the frames were sent once, above
+        r.run()
+        st = r.sim.state
+        assert np.all(np.isfinite(st.nu)) and st.propeller_speed[1] == pytest.approx(10.0)
+        assert math.isnan(r.speed_gap[0]) and math.isfinite(r.speed_gap[1])
+        assert sink.health()["implausible_speed"] == "1"            # counted once, there
+    finally:
+        bus.shutdown()
+        sink.close()
+
+
 def test_close_sends_neutral_last(rig):
     rig.sink.arm(True)
     rig.wait_link()

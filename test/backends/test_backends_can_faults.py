@@ -9,7 +9,6 @@ from __future__ import annotations
 import dataclasses
 import logging
 import random
-import threading
 import time
 
 import can
@@ -17,104 +16,16 @@ import pytest
 
 pytest.importorskip("serial")
 pytest.importorskip("dronecan")
-from dronecan import transport  # noqa: E402
 
 from marine_sim.runtime.setpoints import setpoints_for_commands  # noqa: E402
 from marine_sim.backends import make_sink  # noqa: E402
 from marine_sim.backends.hardware import load_hardware  # noqa: E402
 from marine_sim.vehicle.file import load_vehicle  # noqa: E402
-from peers.dronecan_esc_peer import FULL_SCALE, STATUS, DroneCanEscPeer  # noqa: E402
-from support.slcan_pty import SLCAN_STATUS_RATE, PtyWire  # noqa: E402
+from peers.dronecan_esc_peer import FULL_SCALE  # noqa: E402
+from support.slcan_rig import THRUSTS, SlcanRig, garbage, wait_until  # noqa: E402
 from support.timing import slack, time_factor_now  # noqa: E402
 
-THRUSTS = [-20.0, -10.0, -4.0, 2.0, 4.0, 10.0, 15.0, 20.0]
 LOG_NAME = "marine_sim.backends"
-
-
-def wait_until(cond, timeout, what=""):
-    end = time.monotonic() + timeout
-    while not cond():
-        assert time.monotonic() < end, f"timed out waiting for {what}"
-        time.sleep(0.01)
-
-
-def expected_cmd(act, hw, sp):
-    """RawCommand per ESC index from the physics, not from the sink's scale: the ESC's duty
-    is the motor voltage over its supply, and the DSDL's int14 range gives full scale."""
-    out = {}
-    for ch in hw.thrusters:
-        i = act.thruster_names.index(ch.name)
-        supply = act.thrusters[i].esc.supply_voltage
-        sign = -1 if ch.reversed else 1
-        out[ch.index] = round(sign * sp.voltage[i] / supply * FULL_SCALE)
-    return out
-
-
-class SlcanRig:
-    """The CAN sink on one end of an slcan pty wire, the ESC peer on the other; a writer
-    thread feeds the sink fresh setpoints at its command rate while ``driving``."""
-
-    def __init__(self, node_id=100, **hw_changes):
-        from marine_sim.backends import can_sink
-
-        self.wire = PtyWire()
-        f = time_factor_now()
-        # a write stuck this long is a write error: the bridge process of a loaded machine
-        # may not run for as long, so it stretches with the load like the timeouts
-        self._send_timeout = can_sink.SEND_TIMEOUT
-        can_sink.SEND_TIMEOUT = self._send_timeout * f
-        hw = load_hardware("bluerov2_heavy_dronecan")
-        self.hw = dataclasses.replace(
-            hw, can=dataclasses.replace(hw.can, channel=self.wire.paths[0], node_id=node_id),
-            link_timeout=0.5 * f, stale_timeout=0.25 * f, **hw_changes)
-        self.vehicle = load_vehicle(self.hw.vehicle_path)
-        self.act = self.vehicle.actuators
-        self.sink = make_sink(self.hw, self.vehicle)
-        self.sink.open(strict=True)         # first: the peer's frames all reach an open port
-        self.peer = DroneCanEscPeer(self.wire.paths[1], [ch.index for ch in self.hw.thrusters],
-                                    status_rate=SLCAN_STATUS_RATE).start()
-        self.sp = setpoints_for_commands(self.act, THRUSTS, "thrust")
-        self.want = expected_cmd(self.act, self.hw, self.sp)
-        self.driving = threading.Event()
-        self._stop = threading.Event()
-        self._writer = threading.Thread(target=self._write, daemon=True)
-        self._writer.start()
-
-    def _write(self):
-        while not self._stop.is_set():
-            if self.driving.is_set():
-                self.sink.write(self.sp, 0.0)
-            self._stop.wait(1.0 / self.hw.command_rate)
-
-    def up(self, timeout=None):
-        wait_until(lambda: self.sink.health()["link"] == "up",
-                   timeout or 5.0 * time_factor_now(), "link up")
-
-    def arm_and_drive(self):
-        self.up()
-        self.sink.arm(True)
-        self.driving.set()
-        wait_until(lambda: self.driven(self.peer.commands_since(0.0, self.hw.can.node_id)[-1:]),
-                   2.0 * time_factor_now(), "the setpoints at the ESCs")
-
-    def driven(self, commands) -> bool:
-        return bool(commands) and all(self.values(c) == self.want for c in commands)
-
-    def values(self, command):
-        return {i: command[2][i] for i in self.want}
-
-    def ours(self, t0):
-        return self.peer.commands_since(t0, self.hw.can.node_id)
-
-    def close(self):
-        from marine_sim.backends import can_sink
-
-        self._stop.set()
-        self._writer.join(timeout=2.0)
-        self.sink.close()
-        self.peer.stop()
-        self.wire.close()
-        can_sink.SEND_TIMEOUT = self._send_timeout
 
 
 @pytest.fixture
@@ -122,48 +33,6 @@ def rig():
     r = SlcanRig()
     yield r
     r.close()
-
-
-def slcan_line(msg: can.Message) -> bytes:
-    return f"T{msg.arbitration_id:08X}{len(msg.data)}{bytes(msg.data).hex().upper()}\r".encode()
-
-
-def garbage(rng, n):
-    """(slcan lines, how many frames are malformed by construction): lines python-can's
-    parser refuses (bad hex, cut short, bytes that are not ASCII), frames whose DLC lies, and
-    esc.Status transfers from node 21 with a broken CRC or toggle bit (three frames each, one
-    malformed transfer)."""
-    status = STATUS(error_count=0, voltage=16.0, current=1.0, temperature=300.0, rpm=100,
-                    power_rating_pct=0, esc_index=0)
-    lines, malformed = [], 0
-    ascii_junk = bytes(b for b in range(0x80, 0x100))
-    while len(lines) < n:
-        kind = rng.randrange(6)
-        malformed += 1                                  # one per line, one per transfer
-        if kind == 0:                                   # not hex
-            lines.append(b"T" + bytes(rng.choice(b"GHXZ") for _ in range(8)) + b"8" +
-                         b"00" * 8 + b"\r")
-        elif kind == 1:                                 # cut short
-            lines.append(b"T" + f"{rng.getrandbits(29):08X}"[:rng.randrange(1, 9)].encode()
-                         + b"\r")
-        elif kind == 2:                                 # not ASCII at all
-            lines.append(bytes(rng.choice(ascii_junk) for _ in range(rng.randint(1, 20)))
-                         + b"\r")
-        elif kind == 3:                                 # DLC 8, four bytes of data
-            lines.append(f"T{rng.getrandbits(29):08X}8{rng.randbytes(4).hex()}\r".encode())
-        else:                                           # a Status with a broken CRC / toggle
-            tr = transport.Transfer(transfer_id=rng.randrange(32), source_node_id=21,
-                                    payload=status, transfer_priority=16)
-            parts = tr.to_frames()
-            frames = [bytearray(f.bytes) for f in parts]
-            if kind == 4:
-                frames[0][rng.randrange(2)] ^= 1 << rng.randrange(8)
-            else:
-                frames[1][-1] ^= 0x20
-            lines += [slcan_line(can.Message(arbitration_id=parts[0].message_id,
-                                             data=bytes(f), is_extended_id=True))
-                      for f in frames]
-    return lines, malformed
 
 
 def test_garbage_on_the_slcan_line_costs_only_itself(rig, caplog):

@@ -23,6 +23,7 @@ from marine_sim.backends.hardware import load_hardware  # noqa: E402
 from marine_sim.errors import MarineSimError  # noqa: E402
 from marine_sim.vehicle.file import load_vehicle  # noqa: E402
 from support.slcan_pty import SLCAN_STATUS_RATE, PtyWire  # noqa: E402
+from support.timing import slack  # noqa: E402
 
 
 def wait_until(cond, timeout):
@@ -36,12 +37,14 @@ def start_thruster_test(wire, duration=30):
     cmd = [sys.executable, "-m", "marine_sim.cli.hardware", "thruster-test",
            "bluerov2_heavy_dronecan", "--thruster", "t2", "--thrust", "10", "--duration",
            str(duration), "--arm", "--interface", "slcan", "--channel", wire.paths[0]]
-    return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    # one pipe: an unread stderr pipe could fill and stop the process
+    return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
 
 
 def wait_spinning(proc, lines, timeout=20.0):
-    """Read the CLI's telemetry until the ESC reports the thruster turning."""
-    end = time.monotonic() + timeout
+    """Read the CLI's telemetry until the ESC reports the thruster turning (``timeout`` on
+    a quiet machine: the start-up imports stretch with the load)."""
+    end = time.monotonic() + slack(timeout)
     while time.monotonic() < end:
         line = proc.stdout.readline()
         if not line:
@@ -71,8 +74,8 @@ def test_thruster_test_subprocess_over_slcan_pty(stop_signal):
         duty = sp.voltage[1] / act.thrusters[1].esc.supply_voltage
         assert cmd[1] == round(duty * FULL_SCALE) and set(cmd[:1] + cmd[2:8]) == {0}
         proc.send_signal(stop_signal)
-        out, err = proc.communicate(timeout=10.0)
-        lines += [out, err]
+        out, _ = proc.communicate(timeout=slack(10.0))
+        lines.append(out)
         assert proc.returncode == 128 + stop_signal, "".join(lines)
         assert "stopped: neutral sent (5 of 5 closing frames went out)" in out
         assert f"stopped by {signal.Signals(stop_signal).name}" in out
@@ -99,13 +102,15 @@ def test_thruster_test_with_its_adapter_unplugged_fails_saying_what_went_out():
         assert wait_spinning(proc, lines), "".join(lines)
         wire.unplug(0)
         t_unplug = time.monotonic()
-        out, err = proc.communicate(timeout=30.0)
-        lines += [out, err]
-        assert proc.returncode == 1, "".join(lines)
-        assert "stopped: neutral NOT sent (0 of 5 closing frames went out)" in out, out
-        assert "thruster-test FAILED: the link was lost 1 time(s) while driving" in err, err
-        assert "none of the 5 closing neutral frames could be written" in err, err
-        assert time.monotonic() - t_unplug < 30.0
+        out, _ = proc.communicate(timeout=slack(30.0))
+        lines.append(out)
+        text = "".join(lines)
+        assert proc.returncode == 1, text
+        assert "link lost (write error" in text and ": stopping" in text, text
+        assert "stopped: neutral NOT sent (0 of 5 closing frames went out)" in out, text
+        assert "thruster-test FAILED: the link was lost 1 time(s) while driving" in out, text
+        assert "none of the 5 closing neutral frames could be written" in out, text
+        assert time.monotonic() - t_unplug < slack(10.0)       # it stopped by itself
     finally:
         if proc.poll() is None:
             proc.kill()

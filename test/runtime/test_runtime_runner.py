@@ -149,7 +149,8 @@ def test_setpoints_hold_the_speed_their_command_settles_to(mode, commands):
 
 
 class ReportingSink(SimSink):
-    """Hardware that reports fixed propeller speeds [rev/s], fresh at every read."""
+    """Hardware that reports fixed propeller speeds [rev/s], fresh at every read (NaN: a
+    value the sink withheld, as every sink does with one beyond plausible_report)."""
 
     def __init__(self, names, speeds):
         super().__init__(tuple(names))
@@ -161,13 +162,13 @@ class ReportingSink(SimSink):
         return r
 
 
-def test_a_corrupt_speed_report_is_counted_and_never_reaches_the_hull():
-    """A VESC STATUS frame has no CRC: random ERPM bits read as ~5e6 rev/s. That report is
-    refused (counted); a plausible one on another thruster is taken."""
+def test_fresh_speed_reports_are_taken_and_withheld_ones_are_not():
+    """The hull takes each fresh measured speed and its gap is kept; a thruster whose report
+    is NaN (none, or withheld as implausible by the sink's one check) keeps its own motor
+    state (a corrupt report through a real sink: test_backends_can)."""
     r = runner(duration=0.2, events={"odometry": 1, "sink": 1})
-    r.sink = ReportingSink(r.act.thruster_names, [2 ** 31 / 7 / 60, 10.0, math.nan, 0.0])
+    r.sink = ReportingSink(r.act.thruster_names, [math.nan, 10.0, math.nan, 0.0])
     r.run()
-    assert r.k == 20 and r.implausible_speeds == 20             # one per sink update
     st = r.sim.state
     assert np.all(np.isfinite(st.nu)) and st.propeller_speed[1] == pytest.approx(10.0)
     assert math.isnan(r.speed_gap[0]) and math.isfinite(r.speed_gap[1])
