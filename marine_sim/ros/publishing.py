@@ -149,5 +149,6 @@ class Publishers:
                 values[f"measured_voltage_{name}"] = f"{rep.voltage[i]:.3f}"
                 values[f"measured_temperature_{name}"] = f"{rep.temperature[i]:.1f}"
                 values[f"report_age_{name}"] = _age(rep.age[i])
-        return diagnostics(t, f"{self.node.get_name()}: {r.vehicle.name}", r.vehicle.name,
-                           level, msg, values)
+        # the namespace too: two vehicles' statuses must not read the same in a monitor
+        return diagnostics(t, f"{self.node.get_fully_qualified_name()}: {r.vehicle.name}",
+                           r.vehicle.name, level, msg, values)

@@ -21,7 +21,7 @@ class CommandSubscriptions:
         self.node, self.runner, self.frames, self.cfg = node, runner, frames, cfg
         self.vehicle, self.recorder = vehicle, recorder
         self._last_warn: dict = {}
-        self._clock_warned = False
+        self._clock_warned = self._tf_warned = False
         r = runner
         qos = qos_profile("command", command_qos=self.cfg.command_qos)
         T = by_key(SIMULATOR_INPUTS)      # names and types: the table docs/reference.md lists
@@ -109,5 +109,23 @@ class CommandSubscriptions:
                     "another node publishes /clock on this domain: two clocks make sim time "
                     "jump back and forth. Run one simulator with publish_clock:=true and every "
                     "other with publish_clock:=false")
+            if not self._tf_warned and self.frames.prefix == "":
+                self._check_tf_twin()
         except Exception as e:  # noqa: BLE001 - never die on a graph query
             self.node.get_logger().debug(f"graph check failed: {e}")
+
+    def _check_tf_twin(self) -> None:
+        """Frames without a prefix (``frame_prefix:=''``) are every simulator's ``odom ->
+        base_link``: another node of our name publishing /tf (a second simulator, in another
+        namespace) publishes the same transform, and TF takes both. Warned once."""
+        me = (self.node.get_name(), self.node.get_namespace())
+        twins = [f"{i.node_namespace.rstrip('/')}/{i.node_name}"
+                 for i in self.node.get_publishers_info_by_topic("/tf")
+                 if i.node_name == me[0] and (i.node_name, i.node_namespace) != me]
+        if twins:
+            self._tf_warned = True
+            self.node.get_logger().error(
+                f"another simulator ({', '.join(sorted(set(twins)))}) publishes /tf and this one "
+                f"publishes its frames without a prefix ({self.frames.world} -> "
+                f"{self.frames.body}): if it does too, TF gets one transform from two vehicles. "
+                "Leave frame_prefix at 'auto' (the namespace) or give each a prefix of its own")

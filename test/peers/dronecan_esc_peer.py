@@ -79,8 +79,8 @@ class DroneCanEscPeer:
         self._thread.join(timeout=5.0)
         try:
             self.bus.shutdown()
-        except Exception:  # noqa: BLE001 -- the adapter may be gone already
-            pass
+        except Exception:  # noqa: BLE001 -- the wire may be gone: its "close" cannot go out
+            self.bus.serialPortOrig.close()
 
     def commands_since(self, t0: float, source: int | None = None) -> list:
         with self._lock:
@@ -163,7 +163,8 @@ class DroneCanEscPeer:
         with self._lock:
             for m in frames:
                 try:
-                    self.bus.send(m)
+                    # a timeout: a wire nobody reads (unplugged) must not hang the peer
+                    self.bus.send(m, timeout=0.2)
                     self.frames_sent += 1
                 except Exception as exc:  # noqa: BLE001 -- adapter gone
                     self.errors.append(repr(exc))

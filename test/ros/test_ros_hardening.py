@@ -100,3 +100,28 @@ def test_two_vehicles_one_clock(ros):
         ros.unsubscribe_all()
         assert a.stop() == 0, a.output()
         assert b.stop() == 0, b.output()
+
+
+def test_two_simulators_without_frame_prefixes_are_told_and_named_apart(ros):
+    """Two simulators in two namespaces with ``frame_prefix:=''`` both publish ``odom ->
+    base_link`` on /tf (1,152 transforms from two sources, unwarned): each says so once,
+    naming the other; their /diagnostics statuses carry their namespaces (they read the same)."""
+    a = SimProcess("vehicle:=bluerov2_heavy", "real_time_factor:=1.0", "frame_prefix:=''",
+                   ns="/rov")
+    b = SimProcess("vehicle:=bluerov2_heavy", "real_time_factor:=1.0", "frame_prefix:=''",
+                   "publish_clock:=false", ns="/boat")
+    diag = ros.subscribe(DiagnosticArray, "/diagnostics", best_effort=False)
+    try:
+        for me, other in ((a, "/boat/simulator"), (b, "/rov/simulator")):
+            wait_for(lambda me=me, other=other: f"another simulator ({other}) publishes /tf"
+                     in me.output() or not me.alive(), 60, what="the TF warning")
+            assert me.alive(), me.output()
+        wait_for(lambda: {s.name for m in diag.msgs() for s in m.status} >= {
+            "/rov/simulator: bluerov2_heavy", "/boat/simulator: bluerov2_heavy"}, 30,
+            what="both diagnostics")
+        time.sleep(1.5)                                           # a graph check more
+        assert a.output().count("publishes /tf") == 1 == b.output().count("publishes /tf")
+    finally:
+        ros.unsubscribe_all()
+        assert a.stop() == 0, a.output()
+        assert b.stop() == 0, b.output()
