@@ -178,10 +178,10 @@ class CanSink(GuardedSink):
         finally:
             bad = getattr(bus, "bad_lines", 0)
             if bad != self._bad_lines and bus is self._bus:
-                # lines the interface could not parse: each one a frame, malformed
+                # lines the interface could not parse: each one a frame, malformed (like a
+                # malformed frame, not an error: it costs only itself)
                 self.counters["rx_frames"] += bad - self._bad_lines
                 self.counters["rx_malformed"] += bad - self._bad_lines
-                self.last_error = f"receive: malformed slcan line ({bus.last_bad})"
                 self._bad_lines = bad
         if msg is not None:
             self.handle_frame(msg, time.monotonic())
