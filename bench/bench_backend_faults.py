@@ -17,7 +17,7 @@ ones: test/peers/dronecan_esc_peer.py), each beside its promise:
   periods), frames the sink counted vs frames on the line (equal), WARN lines (0);
 * persistent write errors (every send raising for 300 ms): WARN lines (1), link losses (1),
   "up again" logged after a frame went out (yes), the wire's silence (300 ms + two periods);
-* an ESC outage of 1.5 s: link losses (1), WARN lines (1);
+* an ESC outage of three link timeouts: link losses (1), WARN lines (1);
 * the adapter unplugged: the time to the link lost (one period), closing neutral frames that
   went out (reported as 0 of 5);
 * another node with our DroneCAN node id: ERROR lines (1) and the time to it (1 s, its
@@ -295,7 +295,7 @@ def slcan_write_errors(seconds=0.3):
             cmds = rig.ours(t0 - 0.2)
             ups = [r for r in lines_log.records if "up again" in r.getMessage()]
             return dict(warns=lines_log.count(logging.WARNING),
-                        losses=int(rig.sink.health()["link_losses"]),
+                        losses=int(rig.sink.health().get("link_losses", 0)),
                         up_after=bool(ups) and all(r.created >= window["first_ok"] for r in ups),
                         ups=len(ups), gap=float(np.diff([c[0] for c in cmds]).max()))
         return logged(run)
@@ -304,18 +304,18 @@ def slcan_write_errors(seconds=0.3):
         rig.close()
 
 
-def slcan_outage(seconds=1.5):
+def slcan_outage():
     rig = SlcanRig()
     try:
         rig.arm_and_drive()
 
         def run(lines_log):
             rig.peer.replying = False
-            time.sleep(seconds)
+            time.sleep(3 * rig.hw.link_timeout)        # several reopen attempts
             rig.peer.replying = True
             wait(lambda: rig.sink.health()["link"] == "up", 10.0)
-            return dict(losses=int(rig.sink.health()["link_losses"]),
-                        warns=lines_log.count(logging.WARNING))
+            return dict(losses=int(rig.sink.health().get("link_losses", 0)),
+                        warns=lines_log.count(logging.WARNING), link=rig.hw.link_timeout)
         return logged(run)
     finally:
         rig.close()
@@ -387,7 +387,7 @@ def main(argv=None):
     g, w, o, u, c = (s[k] for k in ("garbage", "write", "outage", "unplug", "conflict"))
     period = 1e3 / RATE
     print(f"slcan faults ({len(g)} repeats; DroneCAN ESC peer over a pty pair, {RATE:.0f} Hz, "
-          "link_timeout 500 ms x the machine's load factor)")
+          f"link_timeout 500 ms x the machine's load factor = {o[0]['link'] * 1e3:.0f} ms)")
     print(f"slcan garbage, {n_lines:,} lines    link losses {span(g, 'losses')} (promise 0); "
           f"longest command gap {span(g, 'gap', 1e3)} ms (promise {2 * period:.0f} ms); "
           f"commands all the setpoints: {all(r['driven'] for r in g)}; frames counted = on the "
@@ -397,7 +397,7 @@ def main(argv=None):
           f"losses {span(w, 'losses')} (1); 'up again' {span(w, 'ups')} x, after a frame went "
           f"out: {all(r['up_after'] for r in w)}; silence {span(w, 'gap', 1e3)} ms (promise "
           f"300 + {2 * period:.0f} ms)")
-    print(f"slcan ESCs silent 1.5 s            link losses {span(o, 'losses')} (promise 1); WARN "
+    print(f"slcan ESCs silent 3 link_timeouts  link losses {span(o, 'losses')} (promise 1); WARN "
           f"lines {span(o, 'warns')} (promise 1)")
     print(f"slcan adapter unplugged            link lost after {span(u, 'lost', 1e3)} ms "
           f"(promise one period, {period:.0f} ms); closing neutral frames out: "

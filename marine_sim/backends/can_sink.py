@@ -125,6 +125,7 @@ class CanSink(GuardedSink):
     """Drive the thrusters of ``vehicle`` listed in the hardware file ``hw`` over CAN."""
 
     name = "can"
+    read_error_loses_link = True    # bad lines and frames are counted, so a raise is the bus
 
     def __init__(self, hw, vehicle, codec=None):
         super().__init__(hw, vehicle, hw.thrusters)

@@ -73,6 +73,9 @@ class GuardedSink(OutputSink):
 
     protocol = "sink"
     far_end_arming = False     # True: the far end arms itself (an autopilot); link loss disarms
+    # True: a read that raises is the adapter failing (malformed input is counted by the
+    # adapter, never raised), so the link is lost and reopened, with the outage's one WARN
+    read_error_loses_link = False
 
     def __init__(self, hw, vehicle, channels):
         super().__init__(vehicle.actuators.thruster_names)
@@ -487,7 +490,12 @@ class GuardedSink(OutputSink):
 
     def _lose_link(self, why: str) -> None:
         """The link is lost (or never came up): neutral, reopen. The first loss of an outage
-        is counted (``link_losses``, when the link was up) and is its one WARN."""
+        is counted (``link_losses``, when the link was up) and is its one WARN. Either
+        thread may call it (a write error, a read error)."""
+        with self._state:
+            self._lose_link_locked(why)
+
+    def _lose_link_locked(self, why: str) -> None:
         if self._outage_since is None:
             self._outage_since = time.monotonic()
             self._outage_failed.clear()
@@ -558,6 +566,9 @@ class GuardedSink(OutputSink):
             except Exception as exc:  # noqa: BLE001 -- closed under us, adapter gone, ...
                 if self.link_open and generation == self._generation:   # not a closed one
                     self.counters["rx_errors"] += 1
-                    self._incident("rx", f"receive: {describe(exc)}",
-                                   log=self._outage_since is None)
+                    if self.read_error_loses_link:
+                        self._lose_link(f"read error: {describe(exc)}")
+                    else:
+                        self._incident("rx", f"receive: {describe(exc)}",
+                                       log=self._outage_since is None)
                 self._stop_rx.wait(0.01)

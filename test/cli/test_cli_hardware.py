@@ -106,7 +106,9 @@ def test_thruster_test_with_its_adapter_unplugged_fails_saying_what_went_out():
         lines.append(out)
         text = "".join(lines)
         assert proc.returncode == 1, text
-        assert "link lost (write error" in text and ": stopping" in text, text
+        # the EIO on the adapter's read or write, whichever came first, and it stopped
+        assert "link lost (read error" in text or "link lost (write error" in text, text
+        assert ": stopping" in text, text
         assert "stopped: neutral NOT sent (0 of 5 closing frames went out)" in out, text
         assert "thruster-test FAILED: the link was lost 1 time(s) while driving" in out, text
         assert "none of the 5 closing neutral frames could be written" in out, text
