@@ -247,6 +247,10 @@ def slcan_garbage(n_lines):
 
         def run(lines_log):
             lines, _malformed = garbage(random.Random(23), n_lines)
+            # the baseline: the same time driving without garbage, same rig, same run
+            t_base = time.monotonic()
+            time.sleep(len(lines) / 20 * 0.01 + 0.2)
+            base = float(np.diff([c[0] for c in rig.ours(t_base)]).max())
             t0 = time.monotonic()
             for k in range(0, len(lines), 20):      # ~2,000 lines/s
                 rig.peer.write_raw(lines[k:k + 20])
@@ -258,7 +262,7 @@ def slcan_garbage(n_lines):
             wait(lambda: int(rig.sink.health()["rx_frames"]) >= sent, 10.0)
             h = rig.sink.health()
             gaps = np.diff([c[0] for c in cmds])
-            return dict(losses=int(h.get("link_losses", 0)), gap=float(gaps.max()),
+            return dict(losses=int(h.get("link_losses", 0)), gap=float(gaps.max()), base=base,
                         driven=rig.driven(cmds), counted=int(h["rx_frames"]), sent=sent,
                         warns=lines_log.count(logging.WARNING), lines=len(lines))
         return logged(run)
@@ -389,7 +393,8 @@ def main(argv=None):
     print(f"slcan faults ({len(g)} repeats; DroneCAN ESC peer over a pty pair, {RATE:.0f} Hz, "
           f"link_timeout 500 ms x the machine's load factor = {o[0]['link'] * 1e3:.0f} ms)")
     print(f"slcan garbage, {n_lines:,} lines    link losses {span(g, 'losses')} (promise 0); "
-          f"longest command gap {span(g, 'gap', 1e3)} ms (promise {2 * period:.0f} ms); "
+          f"longest command gap {span(g, 'gap', 1e3)} ms (promise {2 * period:.0f} ms; "
+          f"without garbage, same run: {span(g, 'base', 1e3)} ms); "
           f"commands all the setpoints: {all(r['driven'] for r in g)}; frames counted = on the "
           f"line: {all(r['counted'] == r['sent'] for r in g)}; WARN lines {span(g, 'warns')} "
           "(promise 0)")

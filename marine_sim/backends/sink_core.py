@@ -390,6 +390,14 @@ class GuardedSink(OutputSink):
             if now >= self._reopen_at:
                 self._try_open(now, reopen=True)
             return
+        if self.link_state == "lost":
+            # lost by the receive thread (a read error): neutral where the link still takes
+            # it, then reopened at once; the link is up again only on a reopened link
+            self.neutral_reason = "link lost"
+            self._prev = np.zeros(len(self.channels))
+            self._send_neutral(now)
+            self._drop_link(reopen_in=0.0)
+            return
         self._update_link(now)
         reason = self._neutral_reason(sp, sp_t, now)
         self.neutral_reason = reason or "none"
@@ -507,6 +515,7 @@ class GuardedSink(OutputSink):
         else:
             self.last_error = f"link down ({why})"
         self.link_state = "lost"
+        self._sent_since_open = False
         if self.far_end_arming:
             with self._state:
                 if self.armed:
