@@ -42,6 +42,10 @@ class TableLayout:
     def offset(self, name: str) -> int:
         return self._offset[name]
 
+    def slice(self, name: str) -> slice:
+        """The field's entries, for Python-side indexing (compiled kernels take the offset)."""
+        return slice(self._offset[name], self._offset[name] + self._width[name])
+
     def build_row(self, values: Mapping[str, object]) -> np.ndarray:
         """A row from {field: value} (scalars or sequences of the field's width); every
         field must be given."""

@@ -18,8 +18,8 @@ from marine_sim.core.simulator import KernelArgs
 from marine_sim.jit import jit, prange
 
 
-# The kernel's parameter arrays, each stacked over N vehicles: hull_matrices (N, 7, 6, 6),
-# hull_values (N, HV_SIZE), environment (N, EV_SIZE), thrusters (N, m, cols), fins (N, k,
+# The kernel's parameter arrays, each stacked over N vehicles: matrices (N, 7, 6, 6),
+# hull (N, HV_SIZE), env (N, EV_SIZE), thrusters (N, m, cols), fins (N, k,
 # cols); modes (m,) int64 shared (one command mode per thruster for the whole batch).
 BatchArgs = KernelArgs
 
@@ -54,10 +54,10 @@ def pack_batch(vehicles, environments, mode: str | None = None) -> BatchArgs:
 
 
 @jit(parallel=True)
-def rk4_steps_batch_params(xs, us, mats, hv, ev, thr, fin, modes, h, nsteps, ok):
+def rk4_steps_batch_params(xs, us, matrices, hull, env, thrusters, fins, modes, h, nsteps, ok):
     """Advance N vehicles in place, vehicle i with its own parameters (row i of every stacked
     array, see :class:`BatchArgs`) by nsteps RK4 steps of h seconds; ok[i] is set False where
     vehicle i's state stopped being finite (that row then holds the first non-finite state)."""
     for i in prange(xs.shape[0]):
-        ok[i] = rk4_steps(xs[i], us[i], mats[i], hv[i], ev[i], thr[i], fin[i], modes, h,
-                          nsteps)
+        ok[i] = rk4_steps(xs[i], us[i], matrices[i], hull[i], env[i], thrusters[i], fins[i],
+                          modes, h, nsteps)

@@ -40,20 +40,20 @@ def wing_lift_slope(span: float, area: float) -> float:
 
 
 @jit(inline=True)
-def damping_force(mats, k_lin, k_quad, p, sched0, work, src, dst):
+def damping_force(matrices, k_lin, k_quad, hull, sched0, work, src, dst):
     """Adds -D(nu_r) nu_r into work[dst] for nu_r = work[src]: linear D_l nu_r with D_l =
-    mats[k_lin] (row i scaled by exp(-k_i U_r), k = p[sched0:sched0+6]) plus the quadratic
-    sum_j D_q[i, j] |nu_r_j| nu_r_j with D_q = mats[k_quad]."""
+    matrices[k_lin] (row i scaled by exp(-k_i U_r), k = hull[sched0:sched0+6]) plus the quadratic
+    sum_j D_q[i, j] |nu_r_j| nu_r_j with D_q = matrices[k_quad]."""
     u_r = math.sqrt(work[src, 0] ** 2 + work[src, 1] ** 2 + work[src, 2] ** 2)
     for i in range(6):
         lin = 0.0
         quad = 0.0
         for j in range(6):
             nj = work[src, j]
-            lin += mats[k_lin, i, j] * nj
-            quad += mats[k_quad, i, j] * abs(nj) * nj
-        if p[sched0 + i] != 0.0:
-            lin *= math.exp(-p[sched0 + i] * u_r)
+            lin += matrices[k_lin, i, j] * nj
+            quad += matrices[k_quad, i, j] * abs(nj) * nj
+        if hull[sched0 + i] != 0.0:
+            lin *= math.exp(-hull[sched0 + i] * u_r)
         work[dst, i] -= lin + quad
 
 

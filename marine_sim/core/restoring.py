@@ -10,8 +10,8 @@ from marine_sim.jit import jit
 
 
 @jit(inline=True)
-def restoring_submerged(weight, buoyancy, p, rg0, rb0, work, rot0, depth, height, dst):
-    """Adds weight W at r_g = p[rg0:rg0+3] and buoyancy B at r_b = p[rb0:rb0+3] (body FRD, m)
+def restoring_submerged(weight, buoyancy, hull, rg0, rb0, work, rot0, depth, height, dst):
+    """Adds weight W at r_g = hull[rg0:rg0+3] and buoyancy B at r_b = hull[rb0:rb0+3] (body FRD, m)
     into work[dst]; R = R(q) is in work[rot0:rot0+3, 0:3].
 
     depth [m] is the body origin's z (NED); with height > 0 [m] the buoyancy is scaled by the
@@ -25,8 +25,8 @@ def restoring_submerged(weight, buoyancy, p, rg0, rb0, work, rot0, depth, height
     """
     # third row of R is the world "down" axis seen in the body frame
     dx, dy, dz = work[rot0 + 2, 0], work[rot0 + 2, 1], work[rot0 + 2, 2]
-    gx, gy, gz = p[rg0], p[rg0 + 1], p[rg0 + 2]
-    bx, by, bz = p[rb0], p[rb0 + 1], p[rb0 + 2]
+    gx, gy, gz = hull[rg0], hull[rg0 + 1], hull[rg0 + 2]
+    bx, by, bz = hull[rb0], hull[rb0 + 1], hull[rb0 + 2]
     if height > 0.0:  # free surface: the submerged fraction of a hull of that height
         z_cb = depth + dx * bx + dy * by + dz * bz
         fraction = 0.5 + z_cb / height
@@ -46,9 +46,9 @@ def restoring_submerged(weight, buoyancy, p, rg0, rb0, work, rot0, depth, height
 
 
 @jit(inline=True)
-def restoring_surface(mats, k, z, roll, pitch, linear, work, dst):
+def restoring_surface(matrices, k, z, roll, pitch, linear, work, dst):
     """Adds linear hydrostatic restoring of a surface craft about its equilibrium draft into
-    work[dst], with G = mats[k].
+    work[dst], with G = matrices[k].
 
     -G s with s = (0, 0, z, sin(roll), sin(pitch), 0): z [m] is the heave of the body origin
     below its equilibrium (NED), G (6x6) from the waterplane area and the metacentric heights
@@ -61,18 +61,18 @@ def restoring_surface(mats, k, z, roll, pitch, linear, work, dst):
     s3 = roll if linear else math.sin(roll)
     s4 = pitch if linear else math.sin(pitch)
     for i in range(6):
-        work[dst, i] -= mats[k, i, 2] * s2 + mats[k, i, 3] * s3 + mats[k, i, 4] * s4
+        work[dst, i] -= matrices[k, i, 2] * s2 + matrices[k, i, 3] * s3 + matrices[k, i, 4] * s4
 
 
 @jit(inline=True)
-def payload_force(mass_g, hv, rp0, work, rot0, dst):
+def payload_force(mass_g, hull, rp0, work, rot0, dst):
     """PVS's Otter payload (compatibility only): adds its weight f = R^T (0, 0, m_p g) and the
-    moment r_p x f into work[dst]; mass_g = m_p g [N], r_p = hv[rp0:rp0+3], R in
+    moment r_p x f into work[dst]; mass_g = m_p g [N], r_p = hull[rp0:rp0+3], R in
     work[rot0:rot0+3, :3]."""
     fx = mass_g * work[rot0 + 2, 0]
     fy = mass_g * work[rot0 + 2, 1]
     fz = mass_g * work[rot0 + 2, 2]
-    rx, ry, rz = hv[rp0], hv[rp0 + 1], hv[rp0 + 2]
+    rx, ry, rz = hull[rp0], hull[rp0 + 1], hull[rp0 + 2]
     work[dst, 0] += fx
     work[dst, 1] += fy
     work[dst, 2] += fz

@@ -23,9 +23,9 @@ def rigid_body_mass_matrix(mass: float, r_g: np.ndarray, inertia_cg: np.ndarray)
 
 
 @jit(inline=True)
-def coriolis_force(mats, k, work, src, dst):
+def coriolis_force(matrices, k, work, src, dst):
     """Adds -C(nu) nu into work[dst], for the skew-symmetric C(nu) of the symmetric 6x6 mass
-    matrix m = mats[k] and nu = work[src] (see :func:`coriolis_matrix` for the matrix).
+    matrix m = matrices[k] and nu = work[src] (see :func:`coriolis_matrix` for the matrix).
 
     C(nu) = [[0, -S(M11 nu1 + M12 nu2)], [-S(M11 nu1 + M12 nu2), -S(M21 nu1 + M22 nu2)]]
     (Fossen 2011, Thm 3.2), so C(nu) nu = [omega x a1 ; v x a1 + omega x a2] with
@@ -36,12 +36,12 @@ def coriolis_force(mats, k, work, src, dst):
     a10 = a11 = a12 = a20 = a21 = a22 = 0.0
     for j in range(6):
         nj = work[src, j]
-        a10 += mats[k, 0, j] * nj
-        a11 += mats[k, 1, j] * nj
-        a12 += mats[k, 2, j] * nj
-        a20 += mats[k, 3, j] * nj
-        a21 += mats[k, 4, j] * nj
-        a22 += mats[k, 5, j] * nj
+        a10 += matrices[k, 0, j] * nj
+        a11 += matrices[k, 1, j] * nj
+        a12 += matrices[k, 2, j] * nj
+        a20 += matrices[k, 3, j] * nj
+        a21 += matrices[k, 4, j] * nj
+        a22 += matrices[k, 5, j] * nj
     u, v, w = work[src, 0], work[src, 1], work[src, 2]
     p, q, r = work[src, 3], work[src, 4], work[src, 5]
     work[dst, 0] -= q * a12 - r * a11
@@ -73,13 +73,13 @@ def coriolis_matrix(m, nu):
 
 
 @jit
-def masked_coriolis_force(mats, k, kmask, work, src, dst):
-    """Adds -(C(nu) * mask) nu into work[dst]: C(nu) of :func:`coriolis_matrix` for mats[k]
-    and nu = work[src], with the entries where mats[kmask] == 0 removed (the PVS REMUS
+def masked_coriolis_force(matrices, k, kmask, work, src, dst):
+    """Adds -(C(nu) * mask) nu into work[dst]: C(nu) of :func:`coriolis_matrix` for matrices[k]
+    and nu = work[src], with the entries where matrices[kmask] == 0 removed (the PVS REMUS
     convention of dropping the Munk moment; opt-in only)."""
-    c = coriolis_matrix(mats[k], work[src])
+    c = coriolis_matrix(matrices[k], work[src])
     for i in range(6):
         s = 0.0
         for j in range(6):
-            s += c[i, j] * mats[kmask, i, j] * work[src, j]
+            s += c[i, j] * matrices[kmask, i, j] * work[src, j]
         work[dst, i] -= s
