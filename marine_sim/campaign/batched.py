@@ -1,8 +1,13 @@
-"""Several samples of an open-loop scenario stepped together by the per-vehicle batch kernel
+"""Several samples of a scenario stepped together by the per-vehicle batch kernel
 (:func:`marine_sim.core.batch.rk4_steps_batch_params`): one compiled call per control step for
 the whole chunk instead of one per sample. Each row runs the arithmetic of its own
-``Simulator.advance``, so the rows equal :func:`marine_sim.campaign.sample.run_sample`'s bit
-for bit (tested); a row whose state stops being finite gets the simulator's error class.
+``Simulator.advance``; the commands come from the same code as one sample's (the open-loop
+command of t, or the closed-loop controllers of :mod:`marine_sim.campaign.closed_loop`, there
+vectorised across the chunk's samples), so the rows equal
+:func:`marine_sim.campaign.sample.run_sample`'s (tested: bit for bit for the open-loop
+scenarios; within 1e-9 relative for the closed-loop ones, whose numpy transcendental
+functions may round differently across array lengths); a row whose state stops being finite
+gets the simulator's error class.
 """
 from __future__ import annotations
 
@@ -10,41 +15,46 @@ import math
 
 import numpy as np
 
+from marine_sim.campaign.closed_loop import CLOSED_LOOP, controller
 from marine_sim.campaign.open_loop import OPEN_LOOP, command, metrics
 from marine_sim.campaign.sample import NON_FINITE, finish, run_sample, start
 from marine_sim.campaign.spec import CampaignSpec
 
 
 def batchable(spec: CampaignSpec) -> bool:
-    return spec.scenario["type"] in OPEN_LOOP
+    return spec.scenario["type"] in OPEN_LOOP + CLOSED_LOOP
 
 
 def run_batch(spec: CampaignSpec, indices) -> list:
     """The result rows of ``indices`` (an open-loop scenario), in that order."""
     rows, sims = zip(*(start(spec, i) for i in indices))
     live = [k for k, sim in enumerate(sims) if sim is not None]
-    trajs = {}
+    trajs, ctrl = ({}, None)
     if live:
-        trajs = _step_together(spec, [sims[k] for k in live])
+        trajs, ctrl = _step_together(spec, [sims[k] for k in live])
     out = []
     for k, row in enumerate(rows):
-        traj = trajs.get(live.index(k)) if k in live else None
-        if k in live and traj is None:
+        j = live.index(k) if k in live else None
+        traj = trajs.get(j) if j is not None else None
+        if j is not None and traj is None:
             row["error"] = NON_FINITE
-        out.append(finish(spec, row, traj, _metrics(spec, traj) if traj is not None else {}))
+        out.append(finish(spec, row, traj,
+                          _metrics(spec, traj, ctrl, j) if traj is not None else {}))
     return out
 
 
-def _metrics(spec, traj) -> dict:
+def _metrics(spec, traj, ctrl, j) -> dict:
     from marine_sim.campaign.scenarios import final_state
 
-    out = metrics(spec.scenario, traj)
+    sc = spec.scenario
+    out = ctrl.metrics(sc, j, traj) if ctrl is not None else metrics(sc, traj)
     out.update(final_state(traj))
     return out
 
 
-def _step_together(spec, sims) -> dict:
-    """{position in sims: Trajectory} of the samples that stayed finite."""
+def _step_together(spec, sims) -> tuple:
+    """({position in sims: Trajectory} of the samples that stayed finite, the closed-loop
+    controller or None)."""
     from marine_sim.campaign.scenarios import Trajectory
     from marine_sim.core.batch import pack_batch, rk4_steps_batch_params
     from marine_sim.core.kinematics import quaternion_to_euler
@@ -60,12 +70,14 @@ def _step_together(spec, sims) -> dict:
     states = np.empty((n + 1, len(sims), 13))
     states[0] = xs[:, :13]
     sub = max(1, math.ceil(dt / spec.integration_step - 1e-9))   # as Simulator.advance
-    command_at = command(sc)
-    for i in range(1, n + 1):
-        us[:] = command_at(t[i - 1])
-        rk4_steps_batch_params(xs, us, *args, dt / sub, sub, ok)
-        alive &= ok
-        states[i] = xs[:, :13]
+    ctrl = controller(sc, dt, xs[:, :13]) if sc["type"] in CLOSED_LOOP else None
+    command_at = command(sc) if ctrl is None else None
+    with np.errstate(all="ignore"):       # a row gone non-finite only feeds itself
+        for i in range(1, n + 1):
+            us[:] = command_at(t[i - 1]) if ctrl is None else ctrl.command(t[i - 1], xs[:, :13])
+            rk4_steps_batch_params(xs, us, *args, dt / sub, sub, ok)
+            alive &= ok
+            states[i] = xs[:, :13]
     out = {}
     for k in np.flatnonzero(alive):
         eta = np.empty((n + 1, 6))
@@ -73,13 +85,12 @@ def _step_together(spec, sims) -> dict:
         for j in range(n + 1):
             eta[j, 3:] = quaternion_to_euler(states[j, k, 3:7])
         out[int(k)] = Trajectory(t, eta, states[:, k, 7:13].copy())
-    return out
+    return out, ctrl
 
 
 def run_chunk(spec: CampaignSpec, indices) -> list:
-    """The rows of several samples (one Dask task): an open-loop scenario's samples step
-    together in the per-vehicle batch kernel (:mod:`marine_sim.campaign.batched`, the same
-    numbers), the others one after the other."""
+    """The rows of several samples (one Dask task), stepped together in the per-vehicle batch
+    kernel (the same numbers as one after the other)."""
     indices = [int(i) for i in indices]
     if batchable(spec):
         _one_kernel_thread_in_a_dask_worker()

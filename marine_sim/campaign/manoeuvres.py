@@ -68,9 +68,11 @@ def turning_circle(t, north, east, psi, r, t_exec, steady_window):
 def zigzag(t, psi, t_exec, switch_times, heading_change):
     """Overshoot angles [deg] of a zig-zag: overshoot k is the largest |heading change|
     between the k-th rudder reversal (switch_times[k-1]) and the next one, less the
-    ``heading_change`` [rad] that triggered it; initial_turning_time [s]: execute to first
-    reversal; time_to_check [s]: execute to the first heading peak (the heading stops moving
-    away)."""
+    ``heading_change`` [rad] that triggered it. As ITTC Recommended Procedure 7.5-04-02-01
+    (Full Scale Manoeuvring Trials, 2017, 2.2.2) defines them: initial_turning_time [s] from
+    the first execute (``t_exec``) to the second execute (the first reversal);
+    time_to_check [s] ("time to check yaw") from the second execute to the first heading peak,
+    where the yaw is checked (so execute to peak is their sum)."""
     i0 = int(np.searchsorted(t, t_exec - 1e-9))
     dpsi = np.abs(np.unwrap(psi) - np.unwrap(psi)[i0])
     out = {"initial_turning_time": (switch_times[0] - t_exec) if switch_times else math.nan}
@@ -86,20 +88,21 @@ def zigzag(t, psi, t_exec, switch_times, heading_change):
                                      if np.any(sel) and complete else math.nan)
         if k == 1 and np.any(sel) and complete:
             peak_time = float(t[sel][np.argmax(dpsi[sel])])
-    out["time_to_check"] = peak_time - t_exec
+    out["time_to_check"] = peak_time - switch_times[0] if switch_times else math.nan
     return out
 
 
-def imo_zigzag_limits(length, speed, rudder_deg):
-    """IMO MSC.137(76) 5.4.2 limits [deg] on the first and second overshoot of the 10/10 test
-    and the first of 20/20, from L/V [s] (length [m] between perpendiculars, approach speed
-    [m/s]); (nan, nan) for another test."""
+def imo_zigzag_limits(length, speed, rudder_deg, heading_deg):
+    """IMO MSC.137(76) Annex 5.3.3 (yaw-checking and course-keeping) limits [deg] on the
+    first and second overshoot of the 10/10 zig-zag (rudder 10 deg, reversed at 10 deg of
+    heading change) and the first of the 20/20, from L/V [s] (length [m] between
+    perpendiculars, approach speed [m/s]); (nan, nan) for any other test."""
     lv = length / speed
-    if rudder_deg == 10:
+    if rudder_deg == 10 and heading_deg == 10:
         first = 10.0 if lv < 10 else (20.0 if lv >= 30 else 5.0 + 0.5 * lv)
         second = 25.0 if lv < 10 else (40.0 if lv >= 30 else 17.5 + 0.75 * lv)
         return first, second
-    if rudder_deg == 20:
+    if rudder_deg == 20 and heading_deg == 20:
         return 25.0, math.nan
     return math.nan, math.nan
 

@@ -127,7 +127,8 @@ def finish(spec: CampaignSpec, row: dict, traj, metrics: dict) -> dict:
         for col, data in (("track_t", traj.t if keep else None),
                           ("track_north", traj.eta[:, 0] if keep else None),
                           ("track_east", traj.eta[:, 1] if keep else None),
-                          ("track_depth", traj.eta[:, 2] if keep else None)):
+                          ("track_depth", traj.eta[:, 2] if keep else None),
+                          ("track_yaw", traj.eta[:, 5] if keep else None)):
             row[col] = [] if data is None else [float(v) for v in data]
     return row
 

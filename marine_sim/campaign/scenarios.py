@@ -13,9 +13,11 @@ Scenarios (``type``; keys; metrics: see :mod:`marine_sim.campaign.manoeuvres`):
   ``length`` L [m], imo_pass: advance <= 4.5 L and tactical diameter <= 5 L (MSC.137(76)).
 * ``zigzag``: rudder +-``rudder_deg`` (10) reversed each time the heading has changed by
   ``heading_deg`` (10) from the approach heading (IMO MSC.137(76) 10/10, 20/20); overshoots,
-  initial_turning_time, time_to_check, initial_turning_distance (track length to the first
-  reversal); with ``length`` [m] the IMO overshoot limits and imo_pass (1/0; 10/10 also
-  needs initial_turning_distance <= 2.5 L).
+  initial_turning_time (first to second execute), time_to_check (second execute to the first
+  heading peak, ITTC 7.5-04-02-01), initial_turning_distance (track length to the first
+  reversal); with ``length`` [m] the IMO overshoot limits of Annex 5.3.3 (10/10 and 20/20
+  only, keyed on both angles) and imo_pass (1/0; 10/10 also needs initial_turning_distance
+  <= 2.5 L, Annex 5.3.2).
 * ``stopping``: approach, then ``stop`` input (default all zero): track_reach, stopping_time;
   with ``length``, imo_pass: track reach <= 15 L.
 * ``pull_out``: rudder for ``turn_time`` s after the approach, then zero rudder.
@@ -69,6 +71,37 @@ SCENARIOS = {
                         ("max_error", "rms_error", "final_error", "time_outside")),
     "command_script": ({"steps": None}, ()),
 }
+
+
+_METRIC_UNITS = {
+    "advance": "m", "transfer": "m", "tactical_diameter": "m", "steady_turn_rate": "rad/s",
+    "steady_diameter": "m", "imo_pass": "1 = pass", "overshoot_1_deg": "deg",
+    "overshoot_2_deg": "deg", "initial_turning_time": "s", "time_to_check": "s",
+    "initial_turning_distance": "m", "imo_overshoot_1_limit_deg": "deg",
+    "imo_overshoot_2_limit_deg": "deg", "track_reach": "m", "lateral_deviation": "m",
+    "stopping_time": "s", "turn_rate_at_release": "rad/s", "residual_turn_rate": "rad/s",
+    "residual_ratio": "1", "overshoot": "m", "rise_time": "s", "settling_time": "s",
+    "steady_error": "m", "max_error": "m", "rms_error": "m", "final_error": "m",
+    "time_outside": "s", "max_depth": "m", "max_speed": "m/s"}
+_STATE_UNITS = dict(zip(("x", "y", "z", "roll", "pitch", "yaw", "u", "v", "w", "p", "q", "r"),
+                        ["m"] * 3 + ["rad"] * 3 + ["m/s"] * 3 + ["rad/s"] * 3))
+
+
+def unit_of(name: str) -> str:
+    """The unit of a results column: a metric, ``final_*``, ``init.*``, ``env.*``; a vehicle-file
+    key is in the vehicle file's SI unit for that entry."""
+    if name in _METRIC_UNITS:
+        return _METRIC_UNITS[name]
+    for prefix in ("final_", "init."):
+        if name.startswith(prefix) and name[len(prefix):] in _STATE_UNITS:
+            return _STATE_UNITS[name[len(prefix):]]
+    if name.startswith("env.current"):
+        return "m/s"
+    if name.startswith("env.disturbance"):
+        return "N" if int(name[-2]) < 3 else "N m"
+    if name == "env.water_density":
+        return "kg/m^3"
+    return "vehicle-file SI unit"
 
 
 def check_scenario(raw, metrics, source: str, n_thrusters: int, n_fins: int):
@@ -234,11 +267,6 @@ def _open_loop(run, command_at):
         run.step(i)
 
 
-def _rudder(sc, sign=1.0):
-    return np.asarray(sc["approach"]) + sign * math.radians(sc["rudder_deg"]) * \
-        np.asarray(sc["steer"])
-
-
 def _open_loop_scenario(run, sc):
     """A scenario whose commands are a function of time only (:mod:`.open_loop`)."""
     from marine_sim.campaign import open_loop
@@ -247,89 +275,18 @@ def _open_loop_scenario(run, sc):
     return open_loop.metrics(sc, run.trajectory())
 
 
-def _zigzag(run, sc):
-    from marine_sim.campaign import manoeuvres
+def _closed_loop_scenario(run, sc):
+    """A scenario whose controller reads the state (:mod:`.closed_loop`), for one sample."""
+    from marine_sim.campaign import closed_loop
 
-    t0, limit = sc["approach_time"], math.radians(sc["heading_deg"])
-    sign, switches, psi0, heading = 1.0, [], None, float(run.eta[0, 5])
+    ctrl = closed_loop.controller(sc, run.dt, run.sim.state_vector[None, :13])
     for i in range(1, run.n + 1):
-        t = run.t[i - 1]
-        if i > 1:   # unwrapped heading, one step at a time
-            heading += math.remainder(run.eta[i - 1, 5] - run.eta[i - 2, 5], 2 * math.pi)
-        if t >= t0 - 1e-9:
-            if psi0 is None:
-                psi0 = heading
-            if sign * (heading - psi0) >= limit:
-                sign = -sign
-                switches.append(float(t))
-        run.apply(_rudder(sc, sign) if psi0 is not None else sc["approach"])
+        run.apply(ctrl.command(run.t[i - 1], run.sim.state_vector[None, :13])[0])
         run.step(i)
-    out = manoeuvres.zigzag(run.t, run.eta[:, 5], t0, switches, limit)
-    first, second = math.nan, math.nan
-    if sc["length"] is not None:
-        i0 = int(np.searchsorted(run.t, t0 - 1e-9))
-        first, second = manoeuvres.imo_zigzag_limits(sc["length"],
-                                                     float(np.hypot(*run.nu[i0, :2])),
-                                                     sc["rudder_deg"])
-    i0 = int(np.searchsorted(run.t, t0 - 1e-9))
-    upto = run.t <= (switches[0] if switches else -1.0)
-    steps = np.hypot(np.diff(run.eta[:, 0]), np.diff(run.eta[:, 1]))
-    out["initial_turning_distance"] = (float(np.sum(steps[i0:][upto[i0 + 1:]]))
-                                       if switches else math.nan)
-    checks = [(out["overshoot_1_deg"], first), (out["overshoot_2_deg"], second)]
-    if sc["length"] is not None and sc["rudder_deg"] == 10:
-        checks.append((out["initial_turning_distance"], 2.5 * sc["length"]))
-    checked = [(o, lim) for o, lim in checks if math.isfinite(lim)]
-    out.update(imo_overshoot_1_limit_deg=first, imo_overshoot_2_limit_deg=second,
-               imo_pass=float(all(o <= lim for o, lim in checked)) if checked else math.nan)
-    return out
+    return ctrl.metrics(sc, 0, run.trajectory())
 
 
-def _depth_step(run, sc):
-    from marine_sim.campaign import manoeuvres
-
-    z0 = float(run.eta[0, 2])
-    z1, integral, prev = z0 + sc["step"], 0.0, None
-    base, heave = np.asarray(sc["approach"]), np.asarray(sc["heave"])
-    for i in range(1, run.n + 1):
-        t = run.t[i - 1]
-        ref = z1 if t >= sc["step_time"] - 1e-9 else z0
-        err = ref - run.eta[i - 1, 2]
-        integral += err * run.dt
-        deriv = 0.0 if prev is None else (err - prev) / run.dt
-        prev = err
-        run.apply(base + (sc["kp"] * err + sc["ki"] * integral + sc["kd"] * deriv) * heave)
-        run.step(i)
-    return manoeuvres.step_response(run.t, run.eta[:, 2], sc["step_time"], z0, z1, sc["band"])
-
-
-def _station_keeping(run, sc):
-    from marine_sim.campaign import manoeuvres
-
-    target = run.eta[0, :2].copy()
-    psi_ref, z_ref = float(run.eta[0, 5]), float(run.eta[0, 2])
-    integral = np.zeros(2)
-    base = np.asarray(sc["approach"])
-    surge, sway, yaw, heave = (np.asarray(sc[k]) for k in ("surge", "sway", "yaw", "heave"))
-    for i in range(1, run.n + 1):
-        e, nu = run.eta[i - 1], run.nu[i - 1]
-        err_ned = target - e[:2]
-        c, s = math.cos(e[5]), math.sin(e[5])
-        err_body = np.array([c * err_ned[0] + s * err_ned[1], -s * err_ned[0] + c * err_ned[1]])
-        integral += err_ned * run.dt
-        int_body = np.array([c * integral[0] + s * integral[1], -s * integral[0] + c * integral[1]])
-        force = sc["kp"] * err_body + sc["ki"] * int_body - sc["kd"] * nu[:2]
-        yaw_err = math.remainder(psi_ref - e[5], 2 * math.pi)
-        moment = sc["kp_yaw"] * yaw_err - sc["kd_yaw"] * nu[5]
-        lift = sc["kp_depth"] * (z_ref - e[2]) - sc["kd_depth"] * nu[2]
-        run.apply(base + force[0] * surge + force[1] * sway + moment * yaw + lift * heave)
-        run.step(i)
-    e = run.eta
-    return manoeuvres.station_error(run.t, e[:, 0], e[:, 1], target, sc["settle_time"],
-                                    sc["radius"])
-
-
-_RUNNERS = {"turning_circle": _open_loop_scenario, "zigzag": _zigzag,
+_RUNNERS = {"turning_circle": _open_loop_scenario, "zigzag": _closed_loop_scenario,
             "stopping": _open_loop_scenario, "pull_out": _open_loop_scenario,
-            "depth_step": _depth_step, "station_keeping": _station_keeping,
+            "depth_step": _closed_loop_scenario, "station_keeping": _closed_loop_scenario,
             "command_script": _open_loop_scenario}

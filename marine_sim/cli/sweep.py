@@ -15,9 +15,12 @@ def register(sub) -> None:
                     "regression coefficients) and optionally plots. Runs on a Dask "
                     "LocalCluster on 127.0.0.1 by default, or on an existing cluster.")
     p.add_argument("spec", help="campaign spec YAML (see docs/usage.md, 'Sweeps')")
-    p.add_argument("--out", required=True, help="results Parquet file")
-    p.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT",
-                   help="an existing Dask scheduler (its workers need marine_sim installed)")
+    p.add_argument("--out", required=True,
+                   help="results folder (a Parquet dataset: one part file per batch of rows, "
+                        "appended as chunks finish)")
+    p.add_argument("--scheduler", default=None, metavar="tcp://127.0.0.1:PORT",
+                   help="an existing Dask scheduler on this machine's loopback (its workers "
+                        "need marine_sim installed)")
     p.add_argument("--workers", type=int, default=None,
                    help="LocalCluster worker processes (default: all cores)")
     p.add_argument("--chunk", type=int, default=None,
@@ -30,6 +33,9 @@ def register(sub) -> None:
     p.add_argument("--plots", default=None, metavar="DIR",
                    help="write histograms.png, sensitivity.png (and tracks.png) here")
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    p.add_argument("--dashboard", nargs="?", const="127.0.0.1:8787", default=None,
+                   metavar="127.0.0.1:PORT",
+                   help="start the LocalCluster's Dask dashboard (default: none)")
     p.set_defaults(func=run)
 
 
@@ -45,18 +51,22 @@ def run(args) -> int:
         raise MarineSimError(f"--chunk must be >= 1, got {args.chunk}")
     spec = load_spec(args.spec)
     try:
-        rows = run_campaign(spec, args.out, scheduler=args.scheduler, workers=args.workers,
-                            chunk=args.chunk, resume=args.resume,
-                            progress=not args.no_progress)
+        run = run_campaign(spec, args.out, scheduler=args.scheduler, workers=args.workers,
+                           chunk=args.chunk, resume=args.resume, progress=not args.no_progress,
+                           keep_rows=False, dashboard=args.dashboard)
     except CampaignInterrupted as exc:
         print(f"marine-sim sweep: {exc}", file=sys.stderr)
         return 130
-    text = summary_text(spec, rows)
+    except KeyboardInterrupt:        # before the first chunk came back: nothing new on disk
+        print("marine-sim sweep: interrupted while starting (nothing new written; --resume "
+              "continues)", file=sys.stderr)
+        return 130
+    text = summary_text(spec, args.out)          # streamed from the folder
     print(text)
     if args.summary:
         Path(args.summary).write_text(text + "\n")
     if args.plots:
-        for path in plot(spec, rows, args.plots):
+        for path in plot(spec, args.out, args.plots):
             print(f"wrote {path}", file=sys.stderr)
-    print(f"wrote {args.out} ({len(rows)} samples)", file=sys.stderr)
+    print(f"wrote {args.out} ({run.samples} samples)", file=sys.stderr)
     return 0

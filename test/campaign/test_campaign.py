@@ -181,7 +181,8 @@ def test_imo_turning_criteria_on_a_circle(length, passes):
 
 def test_zigzag_overshoots_of_a_sinusoidal_heading():
     """psi = A sin(w t) with reversals at |psi| = psi0: overshoots A - psi0, initial turning
-    time asin(psi0/A)/w, first peak at pi/(2 w)."""
+    time asin(psi0/A)/w, first peak at pi/(2 w): time to check (ITTC: second execute to the
+    peak) pi/(2 w) - t1."""
     a, w, psi0 = math.radians(15.0), 0.2, math.radians(10.0)
     t = np.arange(0.0, 60.0, 0.001)
     psi = a * np.sin(w * t)
@@ -191,14 +192,19 @@ def test_zigzag_overshoots_of_a_sinusoidal_heading():
     assert m["overshoot_1_deg"] == pytest.approx(5.0, abs=1e-4)
     assert m["overshoot_2_deg"] == pytest.approx(5.0, abs=1e-4)
     assert m["initial_turning_time"] == pytest.approx(t1)
-    assert m["time_to_check"] == pytest.approx(math.pi / (2 * w), abs=1e-3)
+    assert m["time_to_check"] == pytest.approx(math.pi / (2 * w) - t1, abs=1e-3)
 
 
 def test_imo_zigzag_limits():
-    assert manoeuvres.imo_zigzag_limits(50.0, 10.0, 10) == (10.0, 25.0)      # L/V = 5 s
-    assert manoeuvres.imo_zigzag_limits(200.0, 10.0, 10) == (15.0, 32.5)     # L/V = 20 s
-    assert manoeuvres.imo_zigzag_limits(400.0, 10.0, 10) == (20.0, 40.0)
-    assert manoeuvres.imo_zigzag_limits(400.0, 10.0, 20)[0] == 25.0
+    """MSC.137(76) Annex 5.3.3: 10/10 limits from L/V, 20/20 first overshoot 25 deg; no
+    limits for another pair of angles (a 10 deg rudder reversed at 20 deg is no IMO test)."""
+    assert manoeuvres.imo_zigzag_limits(50.0, 10.0, 10, 10) == (10.0, 25.0)      # L/V = 5 s
+    assert manoeuvres.imo_zigzag_limits(200.0, 10.0, 10, 10) == (15.0, 32.5)     # L/V = 20 s
+    assert manoeuvres.imo_zigzag_limits(400.0, 10.0, 10, 10) == (20.0, 40.0)
+    assert manoeuvres.imo_zigzag_limits(400.0, 10.0, 20, 20)[0] == 25.0
+    for rudder, heading in ((10, 20), (20, 10), (15, 15)):
+        assert all(math.isnan(v) for v in manoeuvres.imo_zigzag_limits(400.0, 10.0, rudder,
+                                                                       heading))
 
 
 def test_stopping_metrics_of_an_exponential_decay():
