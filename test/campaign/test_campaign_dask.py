@@ -1,7 +1,9 @@
 """Campaigns on Dask distributed: the same numbers with any worker count and chunking, resume
-from the Parquet file, and a real `dask scheduler` + `dask worker` cluster on 127.0.0.1 that
-loses a worker (SIGKILL) mid-campaign without losing a sample, and a Ctrl-C'd sweep that keeps
-its finished rows and resumes."""
+from the results folder, rows on disk as chunks finish, and a real `dask scheduler` + `dask
+worker` cluster on 127.0.0.1 that loses a worker (SIGKILL) mid-campaign without losing a sample
+or recomputing a finished chunk, a Ctrl-C'd sweep (on that cluster and on the default
+LocalCluster) that keeps its finished rows quietly and resumes, and one-line errors for bad
+scheduler addresses."""
 from __future__ import annotations
 
 import math
@@ -20,7 +22,8 @@ import yaml
 pytest.importorskip("distributed")
 
 from marine_sim.campaign import results                              # noqa: E402
-from marine_sim.campaign.execute import run_campaign, run_local      # noqa: E402
+from marine_sim.campaign.execute import (check_scheduler, client_for,  # noqa: E402
+                                         run_campaign, run_local)
 from marine_sim.campaign.spec import parse_spec                      # noqa: E402
 from marine_sim.errors import MarineSimError                         # noqa: E402
 
@@ -45,10 +48,27 @@ def test_same_rows_in_process_on_one_worker_and_on_two_with_other_chunks(tmp_pat
     spec = make_spec()
     reference = run_local(spec)
     assert all(r["error"] == "" and math.isfinite(r["tactical_diameter"]) for r in reference)
-    one = run_campaign(spec, tmp_path / "one.parquet", workers=1, chunk=5, progress=False)
+    with client_for(workers=1) as client:
+        assert_no_dashboard(client)
+        one = run_campaign(spec, tmp_path / "one.parquet", chunk=5, progress=False,
+                           client=client)
     two = run_campaign(spec, tmp_path / "two.parquet", workers=2, chunk=2, progress=False)
     assert one == reference and two == reference
     assert results.read_rows(tmp_path / "two.parquet", spec) == reference
+
+
+def assert_no_dashboard(client):
+    """The scheduler's HTTP endpoint (health, metrics) is on a free loopback port, not 8787,
+    and serves no dashboard pages."""
+    import urllib.error
+    import urllib.request
+
+    port = client.scheduler_info().get("services", {}).get("dashboard")
+    assert port != 8787
+    if port:
+        with pytest.raises(urllib.error.HTTPError) as err:
+            urllib.request.urlopen(f"http://127.0.0.1:{port}/status", timeout=10)
+        assert err.value.code == 404
 
 
 def free_port() -> int:
@@ -95,13 +115,28 @@ def cluster():
         stop(procs)
 
 
-def finished(client, spec) -> int:
-    """Tasks of this spec's campaign done on the scheduler (not another test's, which the
-    scheduler may still hold while it releases them)."""
+def computed(client, spec):
+    """A counter of the times the scheduler saw a task of this spec's campaign finish (a
+    plugin installed on it now): counts a chunk run twice twice, and finished chunks that the
+    client has already released too."""
     prefix = f"sweep-{spec.digest}-"
-    return client.run_on_scheduler(lambda dask_scheduler: sum(
-        1 for k, ts in dask_scheduler.tasks.items()
-        if str(k).startswith(prefix) and ts.state == "memory"))
+    name = f"count-{prefix}{time.monotonic_ns()}"
+
+    def install(dask_scheduler):
+        from distributed.diagnostics.plugin import SchedulerPlugin
+
+        class Count(SchedulerPlugin):
+            def __init__(self):
+                self.name, self.n = name, 0
+
+            def transition(self, key, start, finish, *args, **kwargs):
+                if finish == "memory" and str(key).startswith(prefix):
+                    self.n += 1
+
+        dask_scheduler.add_plugin(Count())
+
+    client.run_on_scheduler(install)
+    return lambda: client.run_on_scheduler(lambda dask_scheduler: dask_scheduler.plugins[name].n)
 
 
 def test_resume_keeps_the_rows_it_has_and_runs_the_rest(cluster, tmp_path):
@@ -124,21 +159,24 @@ def test_a_worker_killed_mid_campaign_loses_no_sample(cluster):
     spec = make_spec(samples=80, integration_step=0.002, scenario=dict(
         RAW["scenario"], duration=40.0))
     done: dict = {}
+    received = threading.Event()
+    runs = computed(client, spec)
     thread = threading.Thread(target=lambda: done.update(rows=run_campaign(
-        spec, chunk=1, client=client, progress=False)))
+        spec, chunk=1, client=client, progress=False,
+        on_chunk=lambda n: n >= 4 and received.set())))
     thread.start()
-    deadline = time.monotonic() + 120
-    while finished(client, spec) < 4 and time.monotonic() < deadline and thread.is_alive():
-        time.sleep(0.02)
-    at_kill = finished(client, spec)
+    received.wait(timeout=120)
     os.kill(workers[0].pid, signal.SIGKILL)
     workers[0].wait(timeout=10)
     thread.join(timeout=180)
     assert not thread.is_alive()
-    assert 4 <= at_kill < 80                          # killed mid-campaign
+    assert received.is_set()
     assert len(client.scheduler_info()["workers"]) == 1
     rows = done["rows"]
     assert [r["sample"] for r in rows] == list(range(80))
+    # released once received: the dead worker's finished chunks are not run again; only
+    # those it was running, or had finished but the client had not fetched yet, may be
+    assert 80 <= runs() <= 80 + 2
     check = [0, 17, 42, 79]
     assert [rows[i] for i in check] == run_local(spec, check)
 
@@ -153,11 +191,12 @@ def test_an_interrupted_sweep_keeps_its_rows_and_resumes(cluster, tmp_path):
     cmd = [str(BIN / "marine-sim"), "sweep", str(path), "--out", str(out), "--scheduler",
            address, "--chunk", "1"]
     spec = parse_spec(yaml.safe_load(path.read_text()), str(path))
+    runs = computed(client, spec)
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         deadline = time.monotonic() + 120
-        while finished(client, spec) < 5 and time.monotonic() < deadline and proc.poll() is None:
-            time.sleep(0.02)
+        while runs() < 5 and time.monotonic() < deadline and proc.poll() is None:
+            time.sleep(0.05)
         time.sleep(0.3)         # the scheduler has them: give the sweep time to receive some
         proc.send_signal(signal.SIGINT)
         _, err = proc.communicate(timeout=60)
@@ -174,3 +213,101 @@ def test_an_interrupted_sweep_keeps_its_rows_and_resumes(cluster, tmp_path):
     assert [r["sample"] for r in rows] == list(range(100))
     assert {r["sample"]: r for r in rows}[kept[-1]["sample"]] == kept[-1]
     assert "tactical_diameter" in resumed.stdout and "SRC" in resumed.stdout
+
+
+def test_rows_reach_disk_as_chunks_finish_and_resume_reads_them(cluster, tmp_path):
+    """Every finished chunk is on disk within flush_rows rows (the client holds no more), in
+    part files; a resume of a complete folder runs nothing."""
+    _, client, _ = cluster
+    spec = make_spec(samples=20)
+    out = tmp_path / "r.parquet"
+    lag = []
+
+    def on_chunk(done):
+        on_disk = sum(len(results.read_table(p, ["sample"])) for p in results.parts(out))
+        lag.append(done - on_disk)
+
+    run = run_campaign(spec, out, chunk=2, client=client, progress=False, keep_rows=False,
+                       flush_rows=4, on_chunk=on_chunk)
+    assert run.samples == 20 and run.ran == 20 and len(lag) == 10
+    assert max(lag) < 4 and lag[-1] <= 2
+    assert len(results.parts(out)) == len(run.write_s) >= 5
+    assert results.read_rows(out, spec) == run_local(spec)
+    again = run_campaign(spec, out, resume=True, client=client, progress=False,
+                         keep_rows=False)
+    assert again.ran == 0 and again.samples == 20
+
+
+@pytest.mark.parametrize("address, words", [
+    ("127.0.0.1:notaport", "port 'notaport' is not a number"),
+    ("tcp://127.0.0.1:99999", "is not a number in 1-65535"),
+    ("tcp://10.1.2.3:8786", "loopback only"),
+    ("tls://127.0.0.1:8786", "only tcp://"),
+    ("nohost", "not HOST:PORT"),
+])
+def test_a_malformed_scheduler_address_is_one_line_naming_it(address, words):
+    with pytest.raises(MarineSimError) as err:
+        check_scheduler(address)
+    assert str(err.value).startswith(f"--scheduler {address}: ") and words in str(err.value)
+    assert "\n" not in str(err.value)
+
+
+def test_sweep_on_a_closed_port_fails_in_one_line_with_exit_2(tmp_path):
+    from support.timing import slack
+
+    path = tmp_path / "spec.yaml"
+    path.write_text(yaml.safe_dump(RAW))
+    port = free_port()                 # nothing listens there
+    t0 = time.monotonic()
+    proc = subprocess.run([str(BIN / "marine-sim"), "sweep", str(path), "--out",
+                           str(tmp_path / "r.parquet"), "--scheduler",
+                           f"tcp://127.0.0.1:{port}"], capture_output=True, text=True,
+                          timeout=120)
+    assert proc.returncode == 2
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1, proc.stderr
+    assert f"--scheduler tcp://127.0.0.1:{port}: cannot connect" in lines[0]
+    assert time.monotonic() - t0 < slack(30)   # not Dask's 30 s connect retry loop
+
+
+def test_ctrl_c_on_the_local_cluster_is_quiet_and_keeps_the_rows(tmp_path):
+    """SIGINT to the sweep's whole process group (as a terminal's Ctrl-C): exit 130, one
+    message (no worker tracebacks, no scheduler log), the received rows on disk."""
+    import re
+
+    raw = dict(RAW, samples=200, integration_step=0.002,
+               scenario=dict(RAW["scenario"], duration=40.0))
+    path = tmp_path / "spec.yaml"
+    path.write_text(yaml.safe_dump(raw))
+    out = tmp_path / "r.parquet"
+    proc = subprocess.Popen([str(BIN / "marine-sim"), "sweep", str(path), "--out", str(out),
+                             "--workers", "1", "--chunk", "1"], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, start_new_session=True)
+    err = bytearray()
+
+    def pump():
+        for part in iter(lambda: proc.stderr.read1(4096), b""):
+            err.extend(part)
+
+    reader = threading.Thread(target=pump)
+    reader.start()
+    try:
+        deadline = time.monotonic() + 180
+        while time.monotonic() < deadline and proc.poll() is None:
+            seen = [int(n) for n in re.findall(rb"\| *(\d+)/200", bytes(err))]
+            if seen and max(seen) >= 3:
+                break
+            time.sleep(0.05)
+        os.killpg(proc.pid, signal.SIGINT)
+        proc.wait(timeout=60)
+        reader.join(timeout=30)
+    finally:
+        stop([proc])
+    text = bytes(err).decode(errors="replace")
+    assert proc.returncode == 130, text
+    lines = [ln for ln in re.split(r"[\r\n]+", text) if ln.strip() and "sweep:" not in ln[:7]]
+    assert lines == [] or all("interrupted" in ln for ln in lines), text
+    assert "Traceback" not in text and "ERROR" not in text
+    assert "interrupted:" in text and "--resume" in text
+    kept = results.read_rows(out, parse_spec(yaml.safe_load(path.read_text()), str(path)))
+    assert 3 <= len(kept) < 200
