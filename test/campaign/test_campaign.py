@@ -371,3 +371,158 @@ def test_every_example_spec_validates_and_its_first_sample_runs(path, tmp_path):
     row = run_sample(load_spec(path), 0)
     assert row["error"] == "" and all(math.isfinite(row[m]) for m in load_spec(path).metrics
                                       if not m.startswith("imo_"))
+
+
+# ------------------------------------------------------------------------------ closed loops
+CLOSED = {
+    "zigzag": {"type": "zigzag", "duration": 40.0, "approach_time": 2.0, "rudder_deg": 20.0,
+               "heading_deg": 20.0, "approach": {"wrench": [8.0, 0, 0, 0, 0, 0]},
+               "steer": {"wrench": [0, 0, 0, 0, 0, 1.0]}, "length": 0.5},
+    "depth_step": {"type": "depth_step", "duration": 20.0, "step": 1.0, "step_time": 2.0,
+                   "kp": 60.0, "ki": 2.0, "kd": 40.0, "heave": {"wrench": [0, 0, 1, 0, 0, 0]}},
+    "station_keeping": {"type": "station_keeping", "duration": 20.0, "kp": 20.0, "ki": 1.0,
+                        "kd": 30.0, "kp_yaw": 5.0, "kd_yaw": 3.0, "kp_depth": 40.0,
+                        "kd_depth": 30.0, "approach": {"wrench": [0, 0, 0, 0, 0, 0.5]}},
+}
+TOL = 1e-9       # relative: the stated tolerance between the batch and one sample at a time
+
+
+def reference_metrics(spec, index) -> dict:
+    """The stated controllers one sample at a time in plain scalar Python (math, not numpy),
+    on a Simulator: an independent statement of each control law."""
+    from marine_sim.campaign.closed_loop import zigzag_metrics
+    from marine_sim.campaign.sample import start
+    from marine_sim.campaign.scenarios import Trajectory
+    from marine_sim.core.kinematics import quaternion_to_euler
+
+    sc, dt = spec.scenario, spec.dt
+    _, sim = start(spec, index)
+    n = int(round(sc["duration"] / dt))
+    t = np.round(np.arange(n + 1) * dt, 9)
+    eta, nu = np.empty((n + 1, 6)), np.empty((n + 1, 6))
+
+    def record(i):
+        x = sim.state_vector
+        eta[i, :3], eta[i, 3:], nu[i] = x[0:3], quaternion_to_euler(x[3:7]), x[7:13]
+
+    record(0)
+    a = np.asarray(sc["approach"])
+    sign, heading, psi0, switches, integral, prev = 1.0, eta[0, 5], None, [], 0.0, None
+    target, z0, psi_ref, i_ne = eta[0, :2].copy(), eta[0, 2], eta[0, 5], [0.0, 0.0]
+    for i in range(1, n + 1):
+        e, v = eta[i - 1], nu[i - 1]
+        if sc["type"] == "zigzag":
+            if i > 1:
+                heading += math.remainder(eta[i - 1, 5] - eta[i - 2, 5], 2 * math.pi)
+            u = a
+            if t[i - 1] >= sc["approach_time"] - 1e-9:
+                psi0 = heading if psi0 is None else psi0
+                if sign * (heading - psi0) >= math.radians(sc["heading_deg"]):
+                    sign = -sign
+                    switches.append(float(t[i - 1]))
+                u = a + sign * math.radians(sc["rudder_deg"]) * np.asarray(sc["steer"])
+        elif sc["type"] == "depth_step":
+            err = (z0 + sc["step"] if t[i - 1] >= sc["step_time"] - 1e-9 else z0) - e[2]
+            integral += err * dt
+            deriv = 0.0 if prev is None else (err - prev) / dt
+            prev = err
+            u = a + (sc["kp"] * err + sc["ki"] * integral + sc["kd"] * deriv) * \
+                np.asarray(sc["heave"])
+        else:
+            en, ee = target[0] - e[0], target[1] - e[1]
+            c, s = math.cos(e[5]), math.sin(e[5])
+            i_ne = [i_ne[0] + en * dt, i_ne[1] + ee * dt]
+            fx = sc["kp"] * (c * en + s * ee) + sc["ki"] * (c * i_ne[0] + s * i_ne[1]) \
+                - sc["kd"] * v[0]
+            fy = sc["kp"] * (-s * en + c * ee) + sc["ki"] * (-s * i_ne[0] + c * i_ne[1]) \
+                - sc["kd"] * v[1]
+            mz = sc["kp_yaw"] * math.remainder(psi_ref - e[5], 2 * math.pi) - \
+                sc["kd_yaw"] * v[5]
+            fz = sc["kp_depth"] * (z0 - e[2]) - sc["kd_depth"] * v[2]
+            u = a + fx * np.asarray(sc["surge"]) + fy * np.asarray(sc["sway"]) + \
+                mz * np.asarray(sc["yaw"]) + fz * np.asarray(sc["heave"])
+        sim.set_body_wrench(u[:6])
+        sim.advance(dt)
+        record(i)
+    traj = Trajectory(t, eta, nu)
+    if sc["type"] == "zigzag":
+        return zigzag_metrics(sc, traj, switches)
+    if sc["type"] == "depth_step":
+        return manoeuvres.step_response(t, eta[:, 2], sc["step_time"], z0, z0 + sc["step"],
+                                        sc["band"])
+    return manoeuvres.station_error(t, eta[:, 0], eta[:, 1], target, sc["settle_time"],
+                                    sc["radius"])
+
+
+def close(a, b) -> bool:
+    if isinstance(a, float) and isinstance(b, float):
+        return (math.isnan(a) and math.isnan(b)) or a == pytest.approx(b, rel=TOL, abs=1e-12)
+    if isinstance(a, list) and isinstance(b, list):
+        return len(a) == len(b) and all(close(x, y) for x, y in zip(a, b))
+    return a == b
+
+
+@pytest.mark.parametrize("kind", sorted(CLOSED))
+def test_a_closed_loop_chunk_in_the_batch_kernel_equals_the_stated_controller(kind):
+    """The controllers vectorised across a chunk: the rows equal one sample at a time
+    (run_sample) and the metrics equal the control law stated in scalar Python, within TOL."""
+    from marine_sim.campaign.batched import run_chunk
+
+    spec = spec_of(samples=4, seed=2, integration_step=0.005, trajectories=1,
+                   initial={"u": 0.5}, scenario=CLOSED[kind],
+                   parameters={"damping.linear[5]": {"dist": "normal", "std": 0.3},
+                               "damping.linear[2]": {"dist": "normal", "std": 3.0}})
+    rows = run_chunk(spec, range(4))
+    single = [run_sample(spec, i) for i in range(4)]
+    assert [sorted(r) for r in rows] == [sorted(r) for r in single]
+    for r, s in zip(rows, single):
+        assert r["error"] == "" and all(close(r[k], s[k]) for k in r), (r, s)
+    for i in (0, 3):
+        ref = reference_metrics(spec, i)
+        assert all(close(rows[i][m], ref[m]) for m in spec.metrics if m in ref), (rows[i], ref)
+    finite = [m for m in spec.metrics if all(math.isfinite(r[m]) for r in rows)]
+    assert len(finite) >= 3, finite          # the manoeuvre happened: metrics were measured
+
+
+def test_summary_streamed_from_the_folder_equals_the_whole_table_computed_at_once(tmp_path):
+    """n, mean, std, quantiles and SRC/R^2 from running moments over a folder of several parts
+    equal numpy on the whole table (lstsq on standardised variables); a large mean does not
+    cancel."""
+    pytest.importorskip("pyarrow")
+    from marine_sim.campaign import results
+
+    spec = spec_of(samples=60, seed=3, integration_step=0.02, metrics=["final_u", "final_x"],
+                   parameters={"damping.linear[0]": {"dist": "normal", "std": 1.0},
+                               "rigid_body.mass": {"dist": "uniform", "low": 29, "high": 31}},
+                   environment={"water_density": {"dist": "normal", "mean": 1025.0,
+                                                  "std": 1e-3}})
+    rows = [run_sample(spec, i) for i in range(60)]
+    out = tmp_path / "r.parquet"
+    writer = results.ResultsWriter(out, spec, fresh=True, flush_rows=7)
+    for k in range(0, 60, 5):
+        writer.add(rows[k:k + 5])
+    writer.flush()
+    assert len(results.parts(out)) == 6     # a part each time >= 7 rows wait: 10, 20, ..
+    names = ["damping.linear[0]", "rigid_body.mass", "env.water_density"]
+    x = np.array([[r[p] for p in names] for r in rows])
+    for source in (rows, out):
+        s = results.summary(spec, source)
+        assert s[""]["rows"] == 60 and s[""]["failed"] == 0
+        for m in spec.metrics:
+            y = np.array([r[m] for r in rows])
+            assert s[m]["n"] == 60
+            assert s[m]["mean"] == pytest.approx(y.mean(), rel=1e-12)
+            assert s[m]["std"] == pytest.approx(y.std(ddof=1), rel=1e-9)
+            assert s[m]["q05"] == pytest.approx(np.quantile(y, 0.05), rel=1e-12)
+            xs = (x - x.mean(0)) / x.std(0)
+            ys = (y - y.mean()) / y.std()
+            a = np.column_stack([np.ones(60), xs])
+            coef, *_ = np.linalg.lstsq(a, ys, rcond=None)
+            resid = ys - a @ coef
+            assert [s[m]["src"][p] for p in names] == pytest.approx(coef[1:], abs=1e-6)
+            assert s[m]["r2"] == pytest.approx(1 - resid @ resid / (ys @ ys), abs=1e-9)
+    text = results.summary_text(spec, out)
+    assert text.startswith("60 samples (0 failed) of command_script on uris, seed 3, control "
+                           "step dt 0.1 s, RK4 step 0.02 s")
+    header = text.splitlines()[1]
+    assert all(len(ln) == len(header) for ln in text.splitlines()[2:4])   # columns aligned
