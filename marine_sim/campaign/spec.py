@@ -6,7 +6,8 @@ do. Layout (docs/usage.md, "Sweeps")::
     vehicle: uris                  # shipped name, or a path relative to the spec file
     samples: 1000                  # N random draws (per grid point when there are grids)
     seed: 7
-    integration_step: 0.001        # RK4 step [s]; dt: output / control step [s]
+    integration_step: 0.001        # RK4 step [s]
+    dt: 0.1                        # control (and output) step [s]; zigzag default 0.01
     parameters:                    # dotted vehicle-file keys; list entries as key[i]
       damping.linear[0]: {dist: normal, std: 1.5}        # mean: the file's value by default
       added_mass[5]: {dist: uniform, low: 1.2, high: 1.8}
@@ -36,6 +37,10 @@ INITIAL_KEYS = ("x", "y", "z", "roll", "pitch", "yaw", "u", "v", "w", "p", "q", 
 ENVIRONMENT_KEYS = ("current", "disturbance", "water_density")
 TOP_KEYS = ("vehicle", "samples", "seed", "integration_step", "dt", "parameters", "identified",
             "environment", "initial", "scenario", "metrics", "trajectories")
+# The control step's default [s]: a zig-zag's reversal comes up to one step late, so its
+# overshoots change with dt (REMUS 100 10/10: up to 20 % from 0.1 s to 0.01 s, <= 4 % from
+# 0.01 s to 0.005 s; docs/usage.md); the open-loop scenarios' commands change only at set times.
+DEFAULT_DT = {"zigzag": 0.01}
 _KEY_PART = re.compile(r"^(?P<name>[A-Za-z_][A-Za-z0-9_]*)(?P<idx>(\[\d+\])*)$")
 
 
@@ -99,7 +104,8 @@ class CampaignSpec:
     @property
     def digest(self) -> str:
         """A hash of everything that decides the numbers (``--resume`` checks it)."""
-        text = json.dumps([self.raw, self.vehicle_raw], sort_keys=True, default=str)
+        text = json.dumps([self.raw, self.vehicle_raw, self.dt, self.integration_step],
+                          sort_keys=True, default=str)
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
@@ -120,7 +126,8 @@ def parse_spec(raw: Any, source: str = "<spec>", base: Path | None = None) -> Ca
     from marine_sim.campaign.scenarios import check_scenario
 
     base = Path(".") if base is None else Path(base)
-    check_mapping(raw, "", source, required=("vehicle", "scenario"), optional=TOP_KEYS)
+    check_mapping(raw, "", source, required=("vehicle", "scenario"),
+                  optional=[k for k in TOP_KEYS if k not in ("vehicle", "scenario")])
     vehicle, vehicle_raw, act = _vehicle(raw["vehicle"], source, base)
     draws = [_param_draw(key, value, vehicle_raw, source)
              for key, value in (_mapping(raw.get("parameters", {}), "parameters",
@@ -142,7 +149,8 @@ def parse_spec(raw: Any, source: str = "<spec>", base: Path | None = None) -> Ca
         seed=_int(raw.get("seed", 0), "seed", source, minimum=0),
         integration_step=_positive(raw.get("integration_step", 1e-3), "integration_step",
                                    source),
-        dt=_positive(raw.get("dt", 0.1), "dt", source), draws=tuple(draws),
+        dt=_positive(raw.get("dt", DEFAULT_DT.get(scenario["type"], 0.1)), "dt", source),
+        draws=tuple(draws),
         correlated=correlated, scenario=scenario, metrics=metrics,
         trajectories=_int(raw.get("trajectories", 0), "trajectories", source, minimum=0),
         raw=raw)

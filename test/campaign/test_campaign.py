@@ -75,6 +75,7 @@ def test_sweep_cli_reports_the_bad_key_and_exits_2(tmp_path):
                           capture_output=True, text=True, timeout=120)
     assert proc.returncode == 2
     assert f"{path}: seeed: unknown key (did you mean `seed`?)" in proc.stderr
+    assert proc.stderr.count("scenario") == 1          # each valid key listed once
 
 
 # ------------------------------------------------------------------------------ draws
