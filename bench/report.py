@@ -43,6 +43,9 @@ BENCHES = [
      [PY, "bench/bench_backend_faults.py"], (["--repeats", "5"], ["--repeats", "2"])),
     ("sweep", "campaign samples/s: one process, batched, and a 2-worker LocalCluster",
      [PY, "bench/bench_sweep.py"], (["--samples", "40"], ["--samples", "20"])),
+    ("campaign", "campaigns at scale: client memory and writes at 10^6 beside 10^4; round trip; "
+     "every scenario beside the bare batch kernel",
+     [PY, "bench/bench_campaign.py"], ([], ["--quick"])),
 ]
 
 
@@ -55,6 +58,7 @@ README_QUOTES = {
     "mavlink": ("rc_override", "motor_test", "->  peer", "-> peer"),
     "faults": ("bound", "DISARM acknowledged"),
     "sweep": ("batch kernel", "LocalCluster"),
+    "campaign": ("round trip per task", "  1000000 ", "end to end"),
 }
 README_MARKERS = ("<!-- bench-figures -->", "<!-- /bench-figures -->")
 
