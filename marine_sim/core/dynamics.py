@@ -24,7 +24,9 @@ from marine_sim.jit import jit, prange
 from marine_sim.core.hydrodynamics import cross_flow_drag, damping_force, hull_lift_drag
 from marine_sim.core.kinematics import (quaternion_rate, quaternion_to_euler_into,
                                         rotation_matrix_into)
-from marine_sim.core.model import (EV_CURRENT, EV_DISTURBANCE, EV_G, EV_RHO, HV_BUOYANCY,
+from marine_sim.core.model import (EV_CURRENT, EV_DISTURBANCE, EV_FLUID_ACC, EV_G, EV_RHO,
+                                   EV_SEA, EV_WAVE_WRENCH, EV_WIND_WRENCH, HV_BUOYANCY,
+                                   HV_DISPLACED_MASS, HV_FK_VERTICAL,
                                    HV_CF, HV_CF_CD, HV_CF_DRAFT, HV_CF_ENDS, HV_CF_LENGTH,
                                    HV_CF_STRIPS, HV_CRB_RELATIVE, HV_DRAG_RHO,
                                    HV_PAYLOAD_M, HV_PAYLOAD_R, HV_RESTORE_LINEAR,
@@ -43,9 +45,11 @@ X_VELOCITY, X_RATES = slice(7, 10), slice(10, 13)          # nu's linear (u, v, 
 
 # The force terms of `generalized_forces`, each one row of the scratch array (diagnostics:
 # Simulator.force_terms; tests).
+# The last two (waves, wind) enter the sum only while the environment's sea flag is set, so a
+# run without them adds exactly what it added before they existed.
 TERMS = ("input_wrench", "disturbance", "coriolis_rigid_body", "coriolis_added_mass",
          "current_added_mass", "damping", "cross_flow_drag", "hull_lift_drag", "restoring",
-         "actuators")
+         "actuators", "waves", "wind")
 
 # Scratch rows (a (WORK_ROWS, 6) array) shared by the kernels, so the hot path neither allocates
 # nor reshapes: one row per force term (TERMS order), then the sum, nu_r, nu, the current in
@@ -60,6 +64,8 @@ ROW_CORIOLIS_RB, ROW_CORIOLIS_AM = _W("coriolis_rigid_body"), _W("coriolis_added
 ROW_CURRENT_AM, ROW_DAMPING = _W("current_added_mass"), _W("damping")
 ROW_CROSS_FLOW, ROW_LIFT_DRAG = _W("cross_flow_drag"), _W("hull_lift_drag")
 ROW_RESTORING, ROW_ACTUATORS = _W("restoring"), _W("actuators")
+ROW_WAVES, ROW_WIND = _W("waves"), _W("wind")
+N_TERMS_CALM = ROW_WAVES       # the terms summed without waves and wind
 W_TAU, W_NUR, W_NU, W_VC, W_ROT = _W("tau"), _W("nu_r"), _W("nu"), _W("current"), _W("rotation")
 WORK_ROWS = WORK_LAYOUT.size
 WORK_SHAPE = (WORK_ROWS, 6)
@@ -139,6 +145,41 @@ def generalized_forces(x, u, mats, hv, ev, thr, fin, modes, work, xdot):
     if x.shape[0] > N_RIGID:
         actuator_rates(thr, fin, modes, x, N_RIGID, u, N_WRENCH, work, W_NUR, W_NU,
                        ROW_ACTUATORS, ev[EV_RHO], xdot)
+    if ev[EV_SEA] != 0.0:
+        sea_forces(mats, hv, ev, work)
+
+
+@jit(inline=True)
+def sea_forces(mats, hv, ev, work):
+    """Adds the waves' and the wind's terms into work[ROW_WAVES] and work[ROW_WIND].
+
+    Waves: the water's acceleration a (NED, ev) seen in the body, a_b = R^T a, acts through the
+    added mass, M_A (a_b, 0) (the part of M_A nu_r_dot the mass matrix does not carry), and
+    through the Froude-Krylov force of the undisturbed pressure gradient, rho V a_b at the
+    centre of buoyancy (its moment r_b x rho V a_b); a surface craft's vertical part of the
+    latter is in its excitation (ev wave_wrench, body FRD), which is added as given. Wind: ev
+    wind_wrench (body FRD) as given."""
+    fk_vertical = hv[HV_FK_VERTICAL]
+    m_d = hv[HV_DISPLACED_MASS]
+    a0, a1, a2 = ev[EV_FLUID_ACC], ev[EV_FLUID_ACC + 1], ev[EV_FLUID_ACC + 2]
+    ab0 = work[W_ROT, 0] * a0 + work[W_ROT + 1, 0] * a1 + work[W_ROT + 2, 0] * a2
+    ab1 = work[W_ROT, 1] * a0 + work[W_ROT + 1, 1] * a1 + work[W_ROT + 2, 1] * a2
+    ab2 = work[W_ROT, 2] * a0 + work[W_ROT + 1, 2] * a1 + work[W_ROT + 2, 2] * a2
+    v2 = a2 * fk_vertical      # the Froude-Krylov part: horizontal only on a surface craft
+    f0 = m_d * (work[W_ROT, 0] * a0 + work[W_ROT + 1, 0] * a1 + work[W_ROT + 2, 0] * v2)
+    f1 = m_d * (work[W_ROT, 1] * a0 + work[W_ROT + 1, 1] * a1 + work[W_ROT + 2, 1] * v2)
+    f2 = m_d * (work[W_ROT, 2] * a0 + work[W_ROT + 1, 2] * a1 + work[W_ROT + 2, 2] * v2)
+    bx, by, bz = hv[HV_RB], hv[HV_RB + 1], hv[HV_RB + 2]
+    for i in range(6):
+        work[ROW_WAVES, i] = (mats[MAT_MA, i, 0] * ab0 + mats[MAT_MA, i, 1] * ab1
+                              + mats[MAT_MA, i, 2] * ab2 + ev[EV_WAVE_WRENCH + i])
+        work[ROW_WIND, i] = ev[EV_WIND_WRENCH + i]
+    work[ROW_WAVES, 0] += f0
+    work[ROW_WAVES, 1] += f1
+    work[ROW_WAVES, 2] += f2
+    work[ROW_WAVES, 3] += by * f2 - bz * f1
+    work[ROW_WAVES, 4] += bz * f0 - bx * f2
+    work[ROW_WAVES, 5] += bx * f1 - by * f0
 
 
 @jit
@@ -148,9 +189,10 @@ def derivative(x, u, mats, hv, ev, thr, fin, modes, xdot, work):
     work is a scratch array of WORK_SHAPE (no allocation in the hot path).
     """
     generalized_forces(x, u, mats, hv, ev, thr, fin, modes, work, xdot)
+    n_terms = N_TERMS if ev[EV_SEA] != 0.0 else N_TERMS_CALM
     for j in range(6):
         s = 0.0
-        for i in range(N_TERMS):
+        for i in range(n_terms):
             s += work[i, j]
         work[W_TAU, j] = s
     for i in range(6):

@@ -15,6 +15,8 @@ import numpy as np
 from marine_sim.actuators.layout import TableLayout
 from marine_sim.core.environment import Environment
 from marine_sim.core.rigid_body import rigid_body_mass_matrix
+from marine_sim.core.waves import ForceRao, WaveBox
+from marine_sim.core.wind import WindLoads
 
 
 @dataclass(frozen=True)
@@ -106,6 +108,9 @@ class HullParams:
     cross_flow: CrossFlowDrag | None = None
     lift_drag: HullLiftDrag | None = None
     pvs: PvsCompatibility = PvsCompatibility()
+    wind_loads: WindLoads | None = None
+    wave_box: WaveBox | None = None
+    force_rao: ForceRao | None = None
 
     @property
     def rigid_body_mass(self) -> np.ndarray:
@@ -143,6 +148,9 @@ HULL_LAYOUT = TableLayout((
     # PvsCompatibility
     ("cross_flow_end_strips", 1), ("crb_relative", 1), ("drag_density", 1),
     ("restoring_linear", 1), ("payload_mass", 1), ("payload_position", 3),
+    # waves: the displaced mass rho V of the Froude-Krylov force of the fluid's acceleration
+    # and whether its vertical part counts (submerged; a surface craft's is in the excitation)
+    ("displaced_mass", 1), ("froude_krylov_vertical", 1),
 ))
 _H = HULL_LAYOUT.offset
 HV_WEIGHT, HV_BUOYANCY, HV_RG, HV_RB = (_H("weight"), _H("buoyancy"), _H("center_of_gravity"),
@@ -156,13 +164,20 @@ HV_SCHEDULE, HV_MASKED, HV_HEIGHT = _H("damping_schedule"), _H("masked_coriolis"
 HV_CF_ENDS, HV_CRB_RELATIVE = _H("cross_flow_end_strips"), _H("crb_relative")
 HV_DRAG_RHO, HV_RESTORE_LINEAR = _H("drag_density"), _H("restoring_linear")
 HV_PAYLOAD_M, HV_PAYLOAD_R = _H("payload_mass"), _H("payload_position")
+HV_DISPLACED_MASS, HV_FK_VERTICAL = _H("displaced_mass"), _H("froude_krylov_vertical")
 HV_SIZE = HULL_LAYOUT.size
 
+# sea ... wind_wrench: what :mod:`marine_sim.core.sea` evaluates at the vehicle (held over one
+# update period): the flag (1: waves or wind present), the water's acceleration at the vehicle (NED), the wave excitation
+# and the wind wrench (body FRD).
 ENVIRONMENT_LAYOUT = TableLayout((("water_density", 1), ("gravity", 1), ("current", 3),
-                                  ("disturbance", 6)))
+                                  ("disturbance", 6), ("sea", 1), ("fluid_acceleration", 3),
+                                  ("wave_wrench", 6), ("wind_wrench", 6)))
 _E = ENVIRONMENT_LAYOUT.offset
 EV_RHO, EV_G, EV_CURRENT = _E("water_density"), _E("gravity"), _E("current")
 EV_DISTURBANCE, EV_SIZE = _E("disturbance"), ENVIRONMENT_LAYOUT.size
+EV_SEA, EV_FLUID_ACC = _E("sea"), _E("fluid_acceleration")
+EV_WAVE_WRENCH, EV_WIND_WRENCH = _E("wave_wrench"), _E("wind_wrench")
 
 # indices into the stacked matrices
 MAT_MINV, MAT_MRB, MAT_MA, MAT_DLIN, MAT_DQUAD, MAT_G, MAT_MASK, MAT_COUNT = range(8)
@@ -219,14 +234,18 @@ def pack_hull(hull: HullParams, env: Environment) -> tuple[np.ndarray, np.ndarra
         "crb_relative": 1.0 if pvs.rigid_body_coriolis_relative else 0.0,
         "drag_density": 0.0 if pvs.drag_density is None else pvs.drag_density,  # 0: env's
         "restoring_linear": 1.0 if pvs.restoring_angles_linear else 0.0,
-        "payload_mass": pvs.payload_mass, "payload_position": pvs.payload_position})
+        "payload_mass": pvs.payload_mass, "payload_position": pvs.payload_position,
+        "displaced_mass": (w if hull.surface is not None else b) / env.gravity,
+        "froude_krylov_vertical": 0.0 if hull.surface is not None else 1.0})
     return mats, hv
 
 
 def pack_environment(env: Environment, current_ned: np.ndarray | None = None) -> np.ndarray:
     """The environment vector (EV_SIZE,): water density, gravity, current (NED) and the NED
-    disturbance wrench."""
+    disturbance wrench; the wave and wind entries zero (:mod:`marine_sim.core.sea` fills
+    them during a run)."""
     return ENVIRONMENT_LAYOUT.build_row({
         "water_density": env.water_density, "gravity": env.gravity,
         "current": env.current if current_ned is None else current_ned,
-        "disturbance": env.disturbance})
+        "disturbance": env.disturbance, "sea": 0.0, "fluid_acceleration": (0.0, 0.0, 0.0),
+        "wave_wrench": (0.0,) * 6, "wind_wrench": (0.0,) * 6})

@@ -4,6 +4,10 @@ The caller's step ``dt`` and the integration step ``h`` are independent: each ``
 ceil(dt / h) equal RK4 sub-steps. Commands are held constant over a ``step`` call (zero-order
 hold), which is what a controller running at a fixed rate does.
 
+Waves, wind and a varying current (:mod:`marine_sim.core.sea`): when the environment has any,
+each ``advance`` is split into pieces of at most ``wave_update_period`` and the field is
+evaluated at the vehicle before each; without them nothing of it runs.
+
 Seabed contact: when the environment has a seabed, every ``advance`` ends with
 :func:`marine_sim.core.seabed.seabed_contact` on the new state (the hull is a sphere of
 :func:`hull_contact_clearance` about the body origin); without one the check is a single test.
@@ -25,6 +29,7 @@ from marine_sim.core.dynamics import (FRAME_SIZE, N_RIGID, N_WRENCH, TERMS, W_NU
 from marine_sim.core.environment import Environment, gauss_markov_update
 from marine_sim.core.kinematics import euler_to_quaternion, quaternion_to_euler, rotation_matrix
 from marine_sim.core.model import EV_CURRENT, EV_RHO, pack_environment, pack_hull
+from marine_sim.core.sea import SeaField
 from marine_sim.core.seabed import seabed_contact
 from marine_sim.errors import NonFiniteStateError
 
@@ -123,6 +128,8 @@ class Simulator:
         seabed = self.environment.seabed
         self._seabed = seabed if seabed.present else None   # None: the hot path's early-out
         self._seabed_cos = -float(seabed.normal[2])          # cos(slope angle)
+        self.sea = (SeaField(self.environment, vehicle.hull, self._rng)
+                    if self.environment.time_varying else None)
         self.reset()
 
     # ----------------------------------------------------------------------------- set-up
@@ -166,6 +173,9 @@ class Simulator:
         self.in_contact = False
         if self._seabed is not None:
             self._seabed_contact(0.0)   # an initial pose inside the seabed starts on it
+        if self.sea is not None:
+            self.sea.reset()
+            self.sea.update(0.0, self._x, self._ev, self._current)
         return self.state
 
     def set_state(self, position=None, quaternion=None, nu=None) -> VehicleState:
@@ -217,6 +227,9 @@ class Simulator:
         """As :meth:`step` without building the state snapshot (the fast path)."""
         if not (dt > 0 and math.isfinite(dt)):
             raise ValueError(f"step dt must be > 0 s, got {dt}")
+        if self.sea is not None:
+            self._advance_sea(dt)
+            return
         n = max(1, math.ceil(dt / self.integration_step - 1e-9))
         before = self._x.copy()
         if not rk4_steps(self._x, self._u, self._mats, self._hv, self._ev, self._thr,
@@ -225,6 +238,37 @@ class Simulator:
         if self._seabed is not None:
             self._seabed_contact(dt)
         self._t += dt
+        self._step_gauss_markov(dt)
+
+    def _advance_sea(self, dt: float) -> None:
+        """:meth:`advance` in a time-varying environment: pieces of at most the update
+        period, the field evaluated at the vehicle before each (module docstring)."""
+        pieces = max(1, math.ceil(dt / self.environment.wave_update_period - 1e-9))
+        h = dt / pieces
+        n = max(1, math.ceil(h / self.integration_step - 1e-9))
+        t0 = self._t
+        for i in range(pieces):
+            t = t0 + i * h
+            self.sea.update(t, self._x, self._ev, self._current)
+            before = self._x.copy()
+            if not rk4_steps(self._x, self._u, self._mats, self._hv, self._ev, self._thr,
+                             self._fin, self._modes, h / n, n):
+                self._t = t
+                self._raise_non_finite(before, h)
+            if self._seabed is not None:
+                self._seabed_contact(h)
+            self._step_gauss_markov(h)
+            self.sea.advance_current(h)
+        self._t = t0 + dt
+        self.sea.update(self._t, self._x, self._ev, self._current)
+
+    @property
+    def wave_elevation(self) -> float:
+        """Surface elevation [m, up] at the vehicle's horizontal position at the last update
+        (0 without waves)."""
+        return self.sea.elevation if self.sea is not None else 0.0
+
+    def _step_gauss_markov(self, dt: float) -> None:
         gm = self.environment.current_gauss_markov
         if gm is not None:
             self._current = gauss_markov_update(self._current, self.environment.current, gm,
@@ -236,7 +280,8 @@ class Simulator:
         compiled call (:func:`~marine_sim.core.dynamics.rk4_steps_frame`) where nothing acts
         after the integration (no seabed, no Gauss-Markov current), else the two in turn;
         the same numbers either way."""
-        if self._seabed is not None or self.environment.current_gauss_markov is not None:
+        if (self._seabed is not None or self.environment.current_gauss_markov is not None
+                or self.sea is not None):
             self.advance(dt)
             return self.frame()
         if not (dt > 0 and math.isfinite(dt)):
@@ -276,7 +321,7 @@ class Simulator:
                             nu_dot=xdot[X_NU].copy(),
                             propeller_speed=x[N_RIGID:N_RIGID + self._m].copy(),
                             thrust=thrust, fin_angle=x[N_RIGID + self._m:].copy(),
-                            current_ned=self._current.copy())
+                            current_ned=self._ev[EV_CURRENT:EV_CURRENT + 3].copy())
 
     def advance_speeds(self, state: VehicleState | None = None) -> np.ndarray:
         """Advance speed Va [m/s] at each thruster (vehicle-file order) at ``state`` (default:

@@ -8,7 +8,10 @@ without their minus sign: ``added_mass: [X_udot, ...]`` means M_A = diag(|X_udot
 
 Sections (see docs/vehicles.md): ``name``, ``type`` (submerged | surface),
 ``description``, ``rigid_body``, ``hydrostatics``, ``added_mass``, ``damping``, optional
-``cross_flow_drag``, ``lift_drag``, ``added_mass_coriolis``, and ``thrusters``, ``fins``
+``cross_flow_drag``, ``lift_drag``, ``added_mass_coriolis``, ``wind_loads`` and
+``wave_excitation`` (surface craft: :func:`_parse_wind_loads`, :func:`_parse_wave_excitation`),
+``environment`` (the sea the vehicle runs in unless the run says otherwise:
+:func:`marine_sim.core.environment.parse_environment`), and ``thrusters``, ``fins``
 (parsed by :mod:`marine_sim.actuators`), ``sensors`` (read by the ROS node), and
 ``pvs_compatibility`` (Fossen's PythonVehicleSimulator choices, each switchable on its own:
 :func:`_parse_pvs`).
@@ -25,15 +28,19 @@ import numpy as np
 
 from marine_sim import schema
 from marine_sim.actuators import ActuatorSet, parse_actuators
+from marine_sim.core.environment import Environment, parse_environment
 from marine_sim.core.hydrodynamics import hoerner_drag_coefficient, wing_lift_slope
 from marine_sim.core.model import (CrossFlowDrag, HullLiftDrag, HullParams, PvsCompatibility,
                                    SurfaceHydrostatics)
+from marine_sim.core.waves import ForceRao, WaveBox
+from marine_sim.core.wind import WindLoads
 from marine_sim.errors import VehicleFileError
 from marine_sim.sensors.config import SensorConfig, parse_sensors
 
 TOP_LEVEL_KEYS = ("name", "type", "description", "rigid_body", "hydrostatics", "added_mass",
                   "damping", "cross_flow_drag", "lift_drag", "added_mass_coriolis",
-                  "thrusters", "fins", "sensors", "pvs_compatibility")
+                  "thrusters", "fins", "sensors", "pvs_compatibility", "wind_loads",
+                  "wave_excitation", "environment")
 #: pvs_compatibility: switch -> (section, per-part key, value it sets) for the actuator ones
 PVS_PART_SWITCHES = {"fin_lift_from_deflection": ("fins", "lift_angle", "deflection"),
                      "fin_flow_at_origin": ("fins", "flow_at", "origin"),
@@ -83,6 +90,7 @@ class Vehicle:
     raw: Mapping[str, Any] = field(default_factory=dict)
     description: str = ""
     sensor_config: SensorConfig | None = None  # the validated ``sensors:`` section
+    environment: Environment | None = None     # the file's ``environment:`` section, if any
 
     @property
     def surface(self) -> bool:
@@ -133,9 +141,11 @@ def parse_vehicle(raw: Any, source: str, path: Path | None = None) -> Vehicle:
     actuators = parse_actuators(actuator_raw, source)
     sensors = raw.get("sensors") or {}
     sensor_config = parse_sensors(sensors, source)
+    environment = (parse_environment(raw["environment"], source)
+                   if raw.get("environment") is not None else None)
     return Vehicle(name=name, source=Path(path) if path else Path(source), hull=hull,
                    actuators=actuators, sensors=sensors, raw=raw, description=description,
-                   sensor_config=sensor_config)
+                   sensor_config=sensor_config, environment=environment)
 
 
 def _parse_pvs(raw: Mapping[str, Any], source: str) -> tuple[PvsCompatibility, Mapping]:
@@ -203,6 +213,8 @@ def _parse_hull(raw: Mapping[str, Any], source: str, *, surface: bool,
     mask = _parse_added_mass_coriolis(raw, source)
     cross_flow = _parse_cross_flow(raw, source)
     lift_drag = _parse_lift_drag(raw, source)
+    wind_loads = _parse_wind_loads(raw, source)
+    wave_box, force_rao = _parse_wave_excitation(raw, source, surface)
 
     hull = HullParams(mass=mass, inertia=inertia, center_of_gravity=r_g,
                       center_of_buoyancy=r_b, weight=weight, buoyancy=buoyancy,
@@ -210,13 +222,98 @@ def _parse_hull(raw: Mapping[str, Any], source: str, *, surface: bool,
                       added_mass=added, linear_damping=d_lin, quadratic_damping=d_quad,
                       damping_speed_schedule=schedule, added_mass_coriolis_mask=mask,
                       surface=surface_hs, height=height, cross_flow=cross_flow,
-                      lift_drag=lift_drag, pvs=pvs)
+                      lift_drag=lift_drag, pvs=pvs, wind_loads=wind_loads, wave_box=wave_box,
+                      force_rao=force_rao)
     _check_mass_matrix(hull, source)
     for arr in (inertia, r_g, r_b, added, d_lin, d_quad, schedule, mask):
         arr.setflags(write=False)
     return hull
 
 
+
+
+def _parse_wind_loads(raw, source: str) -> WindLoads | None:
+    """``wind_loads: {frontal_area [m^2], lateral_area [m^2], length [m], source, and either
+    coefficients: {cx, cy, cn} (Fossen's c_x cos, c_y sin, c_n sin 2 gamma magnitudes) or
+    table: {angles [rad, 0..pi], cx, cy, cn}}`` (:mod:`marine_sim.core.wind`)."""
+    sect = raw.get("wind_loads")
+    if sect is None:
+        return None
+    key = "wind_loads"
+    sect = schema.check_keys(sect, key, source, required=("frontal_area", "lateral_area",
+                                                          "length"),
+                             optional=("coefficients", "table", "source"))
+    areas = {k: schema.number(sect[k], f"{key}.{k}", source, strictly_positive=True)
+             for k in ("frontal_area", "lateral_area", "length")}
+    if ("coefficients" in sect) == ("table" in sect):
+        raise VehicleFileError(source, key, "give either `coefficients` {cx, cy, cn} or "
+                               "`table` {angles, cx, cy, cn}")
+    cite = sect.get("source", "")
+    if not isinstance(cite, str):
+        raise VehicleFileError(source, f"{key}.source", "must be a string")
+    if "coefficients" in sect:
+        c = schema.check_keys(sect["coefficients"], f"{key}.coefficients", source,
+                              required=("cx", "cy", "cn"))
+        vals = {k: (schema.number(c[k], f"{key}.coefficients.{k}", source, minimum=0.0),)
+                for k in ("cx", "cy", "cn")}
+        return WindLoads(**areas, **vals, angles=None, source=cite)
+    t = schema.check_keys(sect["table"], f"{key}.table", source,
+                          required=("angles", "cx", "cy", "cn"))
+    angles = np.asarray(t["angles"], dtype=float) if isinstance(t["angles"], list) else None
+    if angles is None or angles.ndim != 1 or angles.size < 2:
+        raise VehicleFileError(source, f"{key}.table.angles", "must be a list of >= 2 angles")
+    angles = schema.vector(t["angles"], angles.size, f"{key}.table.angles", source)
+    if np.any(np.diff(angles) <= 0) or angles[0] < 0 or angles[-1] > np.pi + 1e-9:
+        raise VehicleFileError(source, f"{key}.table.angles", "must ascend within [0, pi] "
+                               "rad (the coefficients are mirrored for the other side)")
+    cols = {k: tuple(schema.vector(t[k], angles.size, f"{key}.table.{k}", source))
+            for k in ("cx", "cy", "cn")}
+    return WindLoads(**areas, **cols, angles=tuple(angles), source=cite)
+
+
+def _parse_wave_excitation(raw, source: str, surface: bool):
+    """``wave_excitation:`` (surface craft) -> (WaveBox or None, ForceRao or None): either
+    ``box: {length, beam, draft}`` [m] for the default Froude-Krylov excitation (without the
+    section: from the cross-flow length/draft and the waterplane area), or ``rao:
+    {frequencies [rad/s], headings [rad], amplitude [6][headings][frequencies] (N/m, N m/m),
+    phase [6][headings][frequencies] (rad)}`` (:class:`marine_sim.core.waves.ForceRao`)."""
+    sect = raw.get("wave_excitation")
+    if sect is None:
+        return None, None
+    key = "wave_excitation"
+    if not surface:
+        raise VehicleFileError(source, key, "only a surface craft (type: surface) has a wave "
+                               "excitation; a submerged vehicle feels the orbital flow itself")
+    sect = schema.check_keys(sect, key, source, optional=("box", "rao"))
+    if ("box" in sect) == ("rao" in sect):
+        raise VehicleFileError(source, key, "give either `box` or `rao`")
+    if "box" in sect:
+        b = schema.check_keys(sect["box"], f"{key}.box", source,
+                              required=("length", "beam", "draft"))
+        return WaveBox(**{k: schema.number(b[k], f"{key}.box.{k}", source,
+                                           strictly_positive=True)
+                          for k in ("length", "beam", "draft")}), None
+    r = schema.check_keys(sect["rao"], f"{key}.rao", source,
+                          required=("frequencies", "headings", "amplitude", "phase"))
+    freqs = np.asarray(r["frequencies"], dtype=float)
+    heads = np.asarray(r["headings"], dtype=float)
+    freqs = schema.vector(r["frequencies"], freqs.size, f"{key}.rao.frequencies", source)
+    heads = schema.vector(r["headings"], heads.size, f"{key}.rao.headings", source)
+    if freqs.size < 1 or np.any(np.diff(freqs) <= 0) or freqs[0] <= 0:
+        raise VehicleFileError(source, f"{key}.rao.frequencies", "must ascend, > 0 rad/s")
+    if (heads.size < 1 or np.any(np.diff(heads) <= 0) or heads[0] < 0
+            or heads[-1] >= 2 * np.pi):
+        raise VehicleFileError(source, f"{key}.rao.headings", "must ascend within [0, 2 pi)")
+    tables = {}
+    for k in ("amplitude", "phase"):
+        arr = schema._array(r[k], f"{key}.rao.{k}", source)
+        if arr.shape != (6, heads.size, freqs.size):
+            raise VehicleFileError(source, f"{key}.rao.{k}", "must be 6 x headings x "
+                                   f"frequencies = 6 x {heads.size} x {freqs.size}, got "
+                                   f"{list(arr.shape)}")
+        arr.setflags(write=False)
+        tables[k] = arr
+    return None, ForceRao(freqs, heads, tables["amplitude"], tables["phase"])
 
 
 def _parse_hydrostatics(raw, source: str, surface: bool):
