@@ -48,6 +48,20 @@ cross_flow_drag:                    # sway/yaw strip theory over one pontoon, as
   beam: 0.25                        # pontoon beam: Hoerner C_D(B/2T = 0.64) = 1.004
   strips: 20
 
+# Wind loads (marine_sim/core/wind.py): projected areas above the waterline estimated from the
+# Otter's published dimensions (2.00 x 1.08 m, hull and electronics box about 0.35 m above the
+# water: A_F ~ 1.08 x 0.35, A_L ~ 2.0 x 0.35) and the mid-range coefficients of Fossen's
+# approximation for ships (Handbook of Marine Craft Hydrodynamics and Motion Control, 2021,
+# ch. 10: c_x 0.5-0.9, c_y 0.7-0.95, c_n 0.05-0.2). Estimates, not measurements.
+wind_loads:
+  frontal_area: 0.38
+  lateral_area: 0.70
+  length: 2.0
+  coefficients: {cx: 0.7, cy: 0.8, cn: 0.1}
+  source: estimated; coefficient ranges Fossen (2021) ch. 10
+# No wave_excitation section: the default Froude-Krylov box of the cross-flow length (2.0 m),
+# the draft (0.195 m) and the waterplane area (beam 0.375 m) (docs/environment.md).
+
 # ----------------------------------------------------------------------------- actuators
 # (section owned by the actuators module; schema: marine_sim/actuators/config.py)
 # Two stern propellers, PVS otter.py:135-140 (reference/vehicles.md §3), converted to SI rev/s:

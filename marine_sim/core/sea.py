@@ -37,14 +37,16 @@ from marine_sim.core.wind import realise_gusts, wind_velocity_ned, wind_wrench
 
 def default_wave_box(hull) -> WaveBox:
     """A surface craft's box when its file gives none: length and draft of its cross-flow
-    section (else a square waterplane and draft V / A_wp), beam A_wp / L."""
+    section (else a square waterplane, draft half its side), beam A_wp / L, centred at the
+    centre of flotation."""
     area = hull.surface.waterplane_area
     if hull.cross_flow is not None:
         length, draft = hull.cross_flow.length, hull.cross_flow.draft
     else:
         length = math.sqrt(area)
         draft = 0.5 * length
-    return WaveBox(length=length, beam=area / length, draft=draft)
+    return WaveBox(length=length, beam=area / length, draft=draft,
+                   center_x=hull.surface.center_of_flotation_x)
 
 
 class SeaField:

@@ -239,11 +239,13 @@ def kinematics(c: WaveComponents, position, t: float) -> tuple[np.ndarray, np.nd
 class WaveBox:
     """The wall-sided box a surface craft's default wave excitation integrates over: length
     L, beam B (of the waterplane: B L = the craft's waterplane area), draft T [m], centred on the
-    body origin in x and y."""
+    centreline at ``center_x`` [m, FRD] (the centre of flotation: a uniform rise of the water
+    then lifts the craft without trimming it)."""
 
     length: float
     beam: float
     draft: float
+    center_x: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -283,19 +285,20 @@ def box_excitation(c: WaveComponents, box: WaveBox, rho: float, gravity: float, 
     on ``box`` at the body origin (north, east) [m] with ``heading`` [rad] at time t [s]:
 
       Z = -rho g e^{-kT} int eta dA,  K = -rho g e^{-kT} int y eta dA,
-      M = rho g e^{-kT} int x eta dA  over the waterplane |x| < L/2, |y| < B/2 (body axes),
+      M = rho g e^{-kT} int x eta dA  over the waterplane |x - x_c| < L/2, |y| < B/2 (body
+      axes),
 
     with eta of each component integrated in closed form (sinc and its derivative)."""
     rel = c.direction - heading
     kx, ky = c.k * np.cos(rel), c.k * np.sin(rel)
-    psi = phases(c, north, east, t)
+    psi = phases(c, north, east, t) + kx * box.center_x    # the phase at the box's centre
     smith = c.amplitude * np.exp(-c.k * box.draft) * rho * gravity
     ix0, iy0 = _i0(kx, box.length), _i0(ky, box.beam)
     jx, jy = _i1(kx, box.length), _i1(ky, box.beam)
     cos_p, sin_p = np.cos(psi), np.sin(psi)
-    # Re(e^{i psi} I0x I0y) and Re(e^{i psi} i J) = -J sin psi
+    # Re(e^{i psi} I0x I0y), Re(e^{i psi} (i Jx + x_c I0x) I0y) with Re(i J e^{i psi}) = -J sin
     area = np.sum(smith * ix0 * iy0 * cos_p)
-    first_x = np.sum(smith * -jx * iy0 * sin_p)
+    first_x = np.sum(smith * iy0 * (-jx * sin_p + box.center_x * ix0 * cos_p))
     first_y = np.sum(smith * -ix0 * jy * sin_p)
     return np.array([0.0, 0.0, -area, -first_y, first_x, 0.0])
 

@@ -273,8 +273,9 @@ def _parse_wind_loads(raw, source: str) -> WindLoads | None:
 
 def _parse_wave_excitation(raw, source: str, surface: bool):
     """``wave_excitation:`` (surface craft) -> (WaveBox or None, ForceRao or None): either
-    ``box: {length, beam, draft}`` [m] for the default Froude-Krylov excitation (without the
-    section: from the cross-flow length/draft and the waterplane area), or ``rao:
+    ``box: {length, beam, draft, center_x}`` [m] for the default Froude-Krylov excitation
+    (without the section: from the cross-flow length/draft, the waterplane area and the centre
+    of flotation), or ``rao:
     {frequencies [rad/s], headings [rad], amplitude [6][headings][frequencies] (N/m, N m/m),
     phase [6][headings][frequencies] (rad)}`` (:class:`marine_sim.core.waves.ForceRao`)."""
     sect = raw.get("wave_excitation")
@@ -289,10 +290,12 @@ def _parse_wave_excitation(raw, source: str, surface: bool):
         raise VehicleFileError(source, key, "give either `box` or `rao`")
     if "box" in sect:
         b = schema.check_keys(sect["box"], f"{key}.box", source,
-                              required=("length", "beam", "draft"))
+                              required=("length", "beam", "draft"), optional=("center_x",))
         return WaveBox(**{k: schema.number(b[k], f"{key}.box.{k}", source,
                                            strictly_positive=True)
-                          for k in ("length", "beam", "draft")}), None
+                          for k in ("length", "beam", "draft")},
+                       center_x=schema.number(b.get("center_x", 0.0), f"{key}.box.center_x",
+                                              source)), None
     r = schema.check_keys(sect["rao"], f"{key}.rao", source,
                           required=("frequencies", "headings", "amplitude", "phase"))
     freqs = np.asarray(r["frequencies"], dtype=float)

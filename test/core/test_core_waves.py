@@ -156,12 +156,12 @@ def test_irregular_kinematics_are_incompressible_and_consistent():
 def test_box_excitation_against_quadrature_of_the_pressure():
     # Froude-Krylov on a box: rho g e^{-kT} times eta integrated over the waterplane, here by
     # a 2-D midpoint rule, for an oblique irregular sea and a yawed, displaced box
-    box = W.WaveBox(length=2.0, beam=1.1, draft=0.2)
+    box = W.WaveBox(length=2.0, beam=1.1, draft=0.2, center_x=-0.3)
     c = W.realise(W.SeaState(hs=0.8, tp=3.0, components=30, directions=3, spreading=2.0,
                              direction=0.4, seed=5))
     n0, e0, heading, t, rho = 3.0, -1.0, 0.7, 2.5, 1025.0
     nx, ny = 400, 200
-    xs = (np.arange(nx) + 0.5) / nx * box.length - box.length / 2
+    xs = (np.arange(nx) + 0.5) / nx * box.length - box.length / 2 + box.center_x
     ys = (np.arange(ny) + 0.5) / ny * box.beam - box.beam / 2
     X, Y = np.meshgrid(xs, ys, indexing="ij")
     north = n0 + X * math.cos(heading) - Y * math.sin(heading)
