@@ -1,6 +1,7 @@
 """Control allocation: wanted body wrench -> thruster forces, speeds and commands (+ fins).
 
-The ROS allocator node and the hardware backends call :func:`allocate`. Method:
+The runner's ``cmd_wrench`` path, the ROS allocator node and ``marine-sim allocate`` call
+:func:`allocate`. Method:
 
 1. Linear model at the operating point: tau = A u with u = [thruster forces on the hull (m);
    fin deflections (k')]. Thruster columns are the configuration matrix B (seed 001 "Thruster
@@ -131,10 +132,10 @@ def check_wrench(values) -> str | None:
     """Problem text for a wanted body wrench, or None when it is acceptable.
 
     values: [X, Y, Z, K, M, N] [N, N m] (any frame). Acceptable: six finite numbers, each within
-    +-MAX_WRENCH. The one input check of the allocator node, ``marine-sim allocate`` and the
-    simulator node's cmd_wrench (``Runner.submit_wrench``), so all three refuse the same
-    messages; each makes it once, where the wrench enters (then ``allocate(...,
-    wrench_checked=True)``), and :func:`allocate` makes it for any other caller.
+    +-MAX_WRENCH. The one input check: :func:`allocate` makes it on every call (a few
+    microseconds beside the allocation), so the allocator node, ``marine-sim allocate`` and
+    the simulator node's cmd_wrench (``Runner.submit_wrench``, which also counts the refusal
+    per input) refuse the same messages.
     """
     try:
         tau = np.asarray(values, dtype=float).reshape(-1)
@@ -217,15 +218,18 @@ def _correct(act: ActuatorSet, fin_idx, nu_r, rho, mask, a_s, z, zlo, zhi, scale
 
 
 def _commands(act: ActuatorSet, mode: str, thrust, fin_angle, va, nu_r, rho):
-    """Per thruster the steady speed n [rev/s], the command in ``mode`` and the voltage for
-    ``thrust``, and the wrench the forward steady state of those commands achieves."""
+    """Per thruster the force on the hull (a zero demand exactly 0,
+    :func:`~marine_sim.actuators.inverse.is_idle`), the steady speed n [rev/s], the command in
+    ``mode`` and the voltage for ``thrust``, and the wrench the forward steady state of those
+    commands achieves."""
     m, k = act.n_thrusters, act.n_fins
+    force = np.zeros(m)
     n = np.zeros(m)
     command = np.zeros(m)
     volt = np.full(m, math.nan)
     for i in range(m):
         tc = inv.command_for_force(act, i, thrust[i], mode, va[i], rho)
-        n[i], command[i], volt[i] = tc.n, tc.command, tc.voltage
+        force[i], n[i], command[i], volt[i] = tc.force, tc.n, tc.command, tc.voltage
     achieved = np.zeros(6)
     dot = np.zeros(m + k)
     state = np.concatenate([n, fin_angle])
@@ -233,16 +237,16 @@ def _commands(act: ActuatorSet, mode: str, thrust, fin_angle, va, nu_r, rho):
     modes = np.full(m, mode_code(mode), dtype=np.int64)
     K.actuator_derivative(act.thr_table, act.fin_table, modes, state, cmd, nu_r, float(rho),
                           achieved, dot)
-    return n, command, volt, achieved
+    return force, n, command, volt, achieved
 
 
-def _checked_inputs(act, wrench6, speed, dof_mask, mode, nu_r, wrench_checked) -> tuple:
+def _checked_inputs(act, wrench6, speed, dof_mask, mode, nu_r) -> tuple:
     """(tau (6,), DOF mask (6,) bool, nu_r (6,)) of :func:`allocate`'s arguments; ValueError
-    on a bad mode, wrench (unless the caller checked it) or mask."""
+    on a bad mode, wrench or mask."""
     mode_code(mode)         # ValueError on an unknown mode
     if act.n_thrusters:
         act.mode_code(mode)  # every thruster must support it
-    problem = None if wrench_checked else check_wrench(wrench6)
+    problem = check_wrench(wrench6)
     if problem:
         raise ValueError(problem)
     if nu_r is None:
@@ -264,8 +268,7 @@ def _saturation(u, lo, hi, span, active, fin_idx, dlim, m: int, k: int) -> np.nd
 
 def allocate(actuators: ActuatorSet, wrench6, speed: float = 0.0, dof_mask=None,
              mode: str = "thrust", *, nu_r=None, rho: float = 1025.0,
-             use_fins: bool = True, priority: str = "auto",
-             wrench_checked: bool = False) -> Allocation:
+             use_fins: bool = True, priority: str = "auto") -> Allocation:
     """Allocate a wanted body wrench to the thrusters (and fins).
 
     actuators: the vehicle's :class:`ActuatorSet` (``load_vehicle(...).actuators``);
@@ -277,10 +280,7 @@ def allocate(actuators: ActuatorSet, wrench6, speed: float = 0.0, dof_mask=None,
     (:mod:`marine_sim.actuators.modes`); rho [kg/m^3];
     use_fins: let fins take part (only where the flow gives them authority); priority: which
     DOF are served first when the actuators cannot meet the whole wrench -- "auto" (default:
-    "X", surge first, when fins take part; else none), "" (none) or SNAME letters;
-    wrench_checked: the caller already refused a bad wrench with :func:`check_wrench` where it
-    entered (the runner, the allocator node, ``marine-sim allocate``), so it is not checked
-    twice.
+    "X", surge first, when fins take part; else none), "" (none) or SNAME letters.
 
     Returns an :class:`Allocation`. Inside the limits, B thrust (+ fins) = wrench on the
     requested DOF (to rounding). Under saturation, with no priority (fully actuated vehicles
@@ -291,10 +291,10 @@ def allocate(actuators: ActuatorSet, wrench6, speed: float = 0.0, dof_mask=None,
     without taking any of it back (direction kept among them), so a yaw moment beyond the fins'
     authority at low speed no longer scales the surge thrust down to nothing; ``scale`` is then
     the smallest level's fraction. The rest is in ``unachieved``. Raises ValueError on a bad
-    mode, mask, priority or (unless ``wrench_checked``) wrench (:func:`check_wrench`).
+    mode, mask, priority or wrench (:func:`check_wrench`).
     """
     act = actuators
-    tau, mask, nu_r = _checked_inputs(act, wrench6, speed, dof_mask, mode, nu_r, wrench_checked)
+    tau, mask, nu_r = _checked_inputs(act, wrench6, speed, dof_mask, mode, nu_r)
     m, k = act.n_thrusters, act.n_fins
     va, a_full, fin_idx, dlim, lo, hi, weights = _variables(act, mode, nu_r, rho, use_fins)
     span = np.maximum(np.abs(lo), np.abs(hi))
@@ -307,10 +307,9 @@ def allocate(actuators: ActuatorSet, wrench6, speed: float = 0.0, dof_mask=None,
     levels = [lv[mask] for lv in parse_priority(priority, mask, use_fins, bool(fin_idx))]
     z, lam = prioritised_solve(a_s, tau[mask], levels, zlo, zhi)
     u = _correct(act, fin_idx, nu_r, rho, mask, a_s, z, zlo, zhi, scale)
-    thrust = u[:m].copy()
     fin_angle = np.zeros(k)
     fin_angle[fin_idx] = u[m:]
-    n, command, volt, achieved = _commands(act, mode, thrust, fin_angle, va, nu_r, rho)
+    thrust, n, command, volt, achieved = _commands(act, mode, u[:m], fin_angle, va, nu_r, rho)
     unach = np.where(mask, tau - achieved, 0.0)
     sat = _saturation(u, lo, hi, span, active, fin_idx, dlim, m, k)
     return Allocation(thrust=thrust, n=n, command=command, voltage=volt, fin_angle=fin_angle,

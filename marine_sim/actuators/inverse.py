@@ -116,6 +116,18 @@ def force_range(act: ActuatorSet, i: int, mode: str, va: float = 0.0,
             max(force_for_speed(act, i, nhi, va, rho), 0.0))
 
 
+# A steady speed below this fraction of the thruster's speed limit (0.04 rpm on a T200; thrust
+# ~1e-10 of full) is the rounding of a zero demand (an allocator's 1e-14 N), not a demand: it
+# is exactly stopped, never the dead-zone edge voltage with the sign of a rounding residue.
+IDLE_SPEED_FRACTION = 1e-5
+
+
+def is_idle(act: ActuatorSet, i: int, n: float) -> bool:
+    """True when a steady speed n [rev/s] is a zero demand (``IDLE_SPEED_FRACTION``): the one
+    zero rule of the allocation, its node, ``marine-sim allocate`` and every sink's setpoints."""
+    return abs(n) <= IDLE_SPEED_FRACTION * max(act.thrusters[i].limits.speed)
+
+
 @dataclass(frozen=True)
 class ThrusterCommand:
     """Result of :func:`command_for_force`: force [N] actually commanded (after limits), n
@@ -132,11 +144,15 @@ class ThrusterCommand:
 
 def command_for_force(act: ActuatorSet, i: int, force: float, mode: str, va: float = 0.0,
                       rho: float = 1025.0) -> ThrusterCommand:
-    """Wanted force on the hull [N] -> (limited) force, n, and the ``mode`` command."""
+    """Wanted force on the hull [N] -> (limited) force, n, and the ``mode`` command; a zero
+    demand (:func:`is_idle`) is exactly 0 N, n = 0 and the mode's neutral (0, the ESC's
+    neutral pulse, 0 V)."""
     lo, hi = force_range(act, i, mode, va, rho)
     f = min(max(float(force), lo), hi)
     sat = f != float(force)
     n = speed_for_force(act, i, f, va, rho)
+    if is_idle(act, i, n):
+        f, n = 0.0, 0.0
     cmd = command_for_speed(act, i, n, mode, va, rho)
     volt, cur = motor_at_speed(act, i, n, va, rho)
     return ThrusterCommand(force=f, n=n, command=cmd, voltage=volt, current=cur, saturated=sat)

@@ -52,6 +52,7 @@ import math
 
 import numpy as np
 
+from marine_sim.actuators.esc import unit_of_pulse
 from marine_sim.actuators.layout import (ESC_SPEED, ESC_VOLTAGE, MOTOR_DC,  # noqa: F401
                                          MOTOR_LAG, MOTOR_STATIC, THRUSTER_LAYOUT)
 from marine_sim.actuators.modes import (MODE_NORMALIZED, MODE_PWM, MODE_RPM,  # noqa: F401
@@ -172,18 +173,10 @@ def apply_dead_zone(v, dz):
 
 @jit(inline=True)
 def esc_unit(tab, i, pwm):
-    """ESC map: PWM [us] -> normalised output u in [-1, 1] (neutral +- deadband gives 0).
-    pwm <= 0 means "no pulse" (a disabled output): the ESC stops, u = 0."""
-    if pwm <= 0.0:
-        return 0.0
-    p = min(max(pwm, tab[i, T_PWM_MIN]), tab[i, T_PWM_MAX])
-    d = p - tab[i, T_PWM_NEUTRAL]
-    db = tab[i, T_PWM_DEADBAND]
-    if d > db:
-        return (d - db) / (tab[i, T_PWM_MAX] - tab[i, T_PWM_NEUTRAL] - db)
-    if d < -db:
-        return (d + db) / (tab[i, T_PWM_NEUTRAL] - tab[i, T_PWM_MIN] - db)
-    return 0.0
+    """ESC map: PWM [us] -> normalised output u in [-1, 1] (neutral +- deadband gives 0; the
+    law of :func:`marine_sim.actuators.esc.unit_of_pulse`; pwm <= 0, no pulse, gives 0)."""
+    return unit_of_pulse(pwm, tab[i, T_PWM_MIN], tab[i, T_PWM_NEUTRAL], tab[i, T_PWM_MAX],
+                         tab[i, T_PWM_DEADBAND])
 
 
 @jit

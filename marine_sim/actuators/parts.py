@@ -13,6 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from marine_sim.actuators.esc import pulse_of_unit, unit_of_pulse
+
 
 @dataclass(frozen=True)
 class Propeller:
@@ -66,6 +68,23 @@ class Esc:
     deadband: float = 0.0
     output: str = "voltage"
     supply_voltage: float = 0.0
+
+    # The one ESC map of the thruster, for the hull (the kernels' table is computed from these
+    # fields) and for every wire that carries pulses: the law is marine_sim.actuators.esc's.
+    def unit(self, pwm: float) -> float:
+        """Normalised output u in [-1, 1] of a pulse [us]; 0 for pwm <= 0 ("no pulse")."""
+        return float(unit_of_pulse(float(pwm), self.pwm_min, self.neutral, self.pwm_max,
+                                   self.deadband))
+
+    def pulse(self, u: float) -> float:
+        """Pulse [us] of output u (clamped to [-1, 1]): inside [pwm_min, pwm_max]."""
+        u = min(max(float(u), -1.0), 1.0)
+        return float(pulse_of_unit(u, self.pwm_min, self.neutral, self.pwm_max, self.deadband))
+
+    def window(self) -> str:
+        """The pulse window as text, e.g. ``1100-1900 us, neutral 1500 us``."""
+        text = f"{self.pwm_min:g}-{self.pwm_max:g} us, neutral {self.neutral:g} us"
+        return text + (f" +- {self.deadband:g} us deadband" if self.deadband else "")
 
 
 @dataclass(frozen=True)

@@ -16,6 +16,7 @@ from marine_sim.actuators.kernel import (T_B, T_CQ_F, T_CQ_R, T_CQV_F, T_CQV_R, 
                                          T_PWM_MIN, T_PWM_NEUTRAL, T_R, TWO_PI, clamp_speed,
                                          decode_command, propeller_torque, speed_for_thrust,
                                          speed_per_volt, thrust_for_hull_force, thrust_limits)
+from marine_sim.actuators.esc import pulse_of_unit
 from marine_sim.actuators.layout import ESC_SPEED, MOTOR_DC
 from marine_sim.actuators.modes import (MODE_NORMALIZED, MODE_PWM, MODE_RPM, MODE_THRUST,
                                         MODE_VOLTAGE)
@@ -114,14 +115,10 @@ def undo_dead_zone(v, dz):
 
 @jit
 def pwm_for_unit(tab, i, u):
-    """Inverse ESC map: normalised output u in [-1, 1] -> PWM [us]."""
-    neut = tab[i, T_PWM_NEUTRAL]
-    db = tab[i, T_PWM_DEADBAND]
-    if u > 0.0:
-        return neut + db + u * (tab[i, T_PWM_MAX] - neut - db)
-    if u < 0.0:
-        return neut - db + u * (neut - tab[i, T_PWM_MIN] - db)
-    return neut
+    """Inverse ESC map: normalised output u in [-1, 1] -> PWM [us]
+    (:func:`marine_sim.actuators.esc.pulse_of_unit`)."""
+    return pulse_of_unit(u, tab[i, T_PWM_MIN], tab[i, T_PWM_NEUTRAL], tab[i, T_PWM_MAX],
+                         tab[i, T_PWM_DEADBAND])
 
 
 @jit

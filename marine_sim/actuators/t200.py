@@ -3,14 +3,19 @@
 Data: "T200-Public-Performance-Data-10-20V-September-2019" as tabulated in
 reference/vehicles.md §6.1 (PWM [us]; thrust [kgf], battery current [A], speed [rpm] at 12 V
 and 16 V; reverse rows negative). Model fitted (:func:`fit`): ESC as an ideal buck converter
-(V_motor = u V_supply, u = (pwm - 1500)/400, battery current |u| i), a voltage dead zone, the dc
+(V_motor = u V_supply, u the ESC output of the data's 1100-1900 us window, neutral 1500 us:
+``DATA_ESC``; battery current |u| i), a voltage dead zone, the dc
 motor R, K, b and the propeller load Q = c n|n| at steady state (kernel.steady_speed_dc).
 """
 from __future__ import annotations
 
 import numpy as np
 
+from marine_sim.actuators.parts import Esc
+
 KGF = 9.80665
+# the ESC the data was taken with (Blue Robotics Basic ESC): the same ESC map as every thruster's
+DATA_ESC = Esc(pwm_min=1100.0, pwm_max=1900.0, neutral=1500.0)
 # pwm, 12 V: kgf, A, rpm, 16 V: kgf, A, rpm
 TABLE = np.array([
     [1100, -2.90, 17.03, -2976, -4.07, 24.30, -3465],
@@ -43,7 +48,7 @@ def model_speed_current(p, supply, pwm):
     """Steady speed [rev/s] and battery current [A] of the fitted model p = (K, R, c_f, c_r, dz, b)
     at the given supply voltage and PWM values (independent re-implementation for the fit)."""
     kk, r, cqf, cqr, dz, b = p
-    u = (np.asarray(pwm, dtype=float) - 1500.0) / 400.0
+    u = np.array([DATA_ESC.unit(p) for p in np.asarray(pwm, dtype=float).reshape(-1)])
     n = np.zeros_like(u)
     ib = np.zeros_like(u)
     for j, uu in enumerate(u):

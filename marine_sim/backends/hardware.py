@@ -33,7 +33,9 @@ class ThrusterChannel:
     command form on the wire (``COMMAND_FORMS``); max_magnitude: fraction of full scale
     [0, 1]; max_slew: full scale per second (inf = none); pole_pairs: VESC ERPM = pole_pairs x
     mechanical rpm; full_scale: wire units at |fraction| = 1 (rpm: mechanical rpm, default the
-    vehicle's speed limit; current: A; 1 for raw / duty / pwm).
+    vehicle's speed limit; current: A; 1 for raw / duty / pwm). A pwm channel may state its
+    ESC window (``pwm_min``, ``neutral``, ``pwm_max`` [us]): it must be the vehicle file's,
+    whose ESC map turns the wire fraction into the pulse (one map for the hull and the wire).
     """
 
     name: str
@@ -98,8 +100,9 @@ class HardwareConfig:
 
 TOP_LEVEL_KEYS = ("vehicle", "backend", "description", "command_rate", "stale_timeout",
                   "link_timeout", "thrusters", "can", "mavlink")
+ESC_WINDOW_KEYS = ("pwm_min", "neutral", "pwm_max")     # the vehicle file's esc: names
 THRUSTER_KEYS = ("name", "index", "servo", "reversed", "command", "max_magnitude", "max_slew",
-                 "pole_pairs", "full_scale")
+                 "pole_pairs", "full_scale") + ESC_WINDOW_KEYS
 CAN_KEYS = ("interface", "channel", "bitrate", "protocol", "node_id")
 MAVLINK_OUTPUTS = ("motor_test", "rc_override", "manual_control")
 # FRAME_CONFIG values whose mixer factors marine_sim knows (mavlink_wire.ARDUSUB_FRAMES)
@@ -305,9 +308,31 @@ def _parse_channel(entry, key, source, vehicle, name, index, protocol) -> Thrust
         slew = math.inf
     pole_pairs = _integer(entry.get("pole_pairs", 7), f"{key}.pole_pairs", source, 1, 100)
     full_scale = _full_scale(entry, key, source, vehicle, name, command)
+    _check_esc_window(entry, key, source, vehicle, name, command)
     return ThrusterChannel(name=name, index=index, reversed=reversed_, command=command,
                            max_magnitude=magnitude, max_slew=float(slew),
                            pole_pairs=pole_pairs, full_scale=full_scale)
+
+
+def _check_esc_window(entry, key, source, vehicle, name, command) -> None:
+    """A window the hardware file states must be the vehicle's ESC window: the vehicle file's
+    ESC map turns every wire fraction into a pulse, so a rig with another window would not do
+    what the simulated thruster does."""
+    given = [k for k in ESC_WINDOW_KEYS if k in entry]
+    if not given:
+        return
+    if command != "pwm":
+        raise HardwareFileError(source, f"{key}.{given[0]}", f"an ESC pulse window applies to "
+                                f"command pwm only, not `{command}`; remove it")
+    esc = vehicle.actuators.thrusters[vehicle.actuators.thruster_names.index(name)].esc
+    for k in given:
+        value = schema.number(entry[k], f"{key}.{k}", source)
+        if value != getattr(esc, k):
+            raise HardwareFileError(
+                source, f"{key}.{k}", f"{k} {value:g} us contradicts the vehicle file "
+                f"{vehicle.source}, whose thruster {name} has the ESC window {esc.window()} "
+                f"(its esc: section). One ESC map, the vehicle's, serves the simulated hull "
+                "and the wire: correct the one that does not describe the ESC")
 
 
 def _full_scale(entry, key, source, vehicle, name, command) -> float:

@@ -77,13 +77,16 @@ class MavlinkSink(GuardedSink):
         self.link = hw.mavlink
         self.protocol = f"mavlink {self.link.output}"
         self.servos = [c.index for c in self.channels]
+        # the pulse of a wire fraction is each thruster's ESC map, the one the hull reads
+        self.escs = [vehicle.actuators.thrusters[i].esc for i in self.slots]
+        self._neutral_pulses = np.array([e.neutral for e in self.escs], dtype=float)
         self._send_lock = threading.Lock()         # one writer on the connection at a time
         self._ack = threading.Condition(self._state)
         self._conn = None
         self._hb_t, self._arm_t, self.autopilot_armed = -math.inf, math.inf, False
         self._acks: dict = {}                      # command -> (result name, monotonic time)
         self._servo, self._servo_t = np.full(16, math.nan), -math.inf
-        self._sent = np.full(len(self.channels), wire.NEUTRAL_US)
+        self._sent = self._neutral_pulses.copy()
         self._next_hb, self._was_up, self._param_t = 0.0, False, -math.inf
         self.params: dict = {}
         self._wanted_params = wire.FAILSAFE_PARAMS + (
@@ -113,16 +116,16 @@ class MavlinkSink(GuardedSink):
         if conn is None:
             return []
         out = self.link.output
-        pulses = np.full(len(self.channels), wire.NEUTRAL_US) if fractions is None \
-            else wire.pulses(fractions)
+        pulses = self._neutral_pulses.copy() if fractions is None \
+            else np.array([e.pulse(f) for e, f in zip(self.escs, fractions)])
         self._sent = pulses
         if out == "manual_control":
             sticks = NEUTRAL_STICKS
             if fractions is not None and self.chain is not None:
-                wanted = (pulses - wire.NEUTRAL_US) / wire.FULL_SCALE_US
+                wanted = wire.ardusub_outputs(pulses)
                 sticks, self.mixer_error_us = self.chain.sticks_for_outputs(wanted)
                 # the target of the inversion: within 10 % (+2 us) of the largest pulse asked
-                if self.mixer_error_us > 0.1 * wire.FULL_SCALE_US * np.max(np.abs(wanted)) + 2:
+                if self.mixer_error_us > 0.1 * wire.ARDUSUB_SCALE_US * np.max(np.abs(wanted)) + 2:
                     self.counters["mixer_shortfalls"] += 1
             return output_messages(conn.mav, self.link, self.servos, sticks)
         if out == "motor_test" and not (self.armed and self.autopilot_armed):

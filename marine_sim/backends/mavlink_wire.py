@@ -1,5 +1,6 @@
-"""MAVLink wire shaping without I/O (no pymavlink, no sockets): the pulse of a wire fraction,
-RC_CHANNELS_OVERRIDE values, and ArduSub's pilot-input chain, forward and inverse.
+"""MAVLink wire shaping without I/O (no pymavlink, no sockets): RC_CHANNELS_OVERRIDE values and
+ArduSub's pilot-input chain, forward and inverse. (The pulse of a wire fraction is the vehicle
+file's ESC map, :meth:`marine_sim.actuators.parts.Esc.pulse`: the one map the hull uses.)
 
 ArduSub's chain from a MANUAL_CONTROL message to the motor pulses (ArduSub 4.1,
 ``ArduSub/joystick.cpp``, ``ArduSub/control_manual.cpp``, ``AP_Motors6DOF.cpp``):
@@ -12,7 +13,9 @@ ArduSub's chain from a MANUAL_CONTROL message to the motor pulses (ArduSub 4.1,
 * the vectored 6-DOF mixer sums them with each motor's factors, the vertical (roll, pitch,
   throttle) and the horizontal (yaw, forward, lateral) groups each normalised by their largest
   magnitude when it exceeds 1, times MOT_n_DIRECTION, clipped to +-1;
-* pulse = 1500 + 400 out, clamped to 1100..1900.
+* pulse = 1500 + 400 out, clamped to 1100..1900 (``AP_Motors6DOF::calc_thrust_to_pwm``,
+  the throttle radio range at its defaults): ArduSub's own output law, which the sticks are
+  solved for; what an ESC makes of the pulse is the vehicle file's ESC map.
 
 ``gain`` is the pilot gain at boot: JS_GAIN_DEFAULT clamped to [JS_GAIN_MIN, JS_GAIN_MAX]
 (the firmware's own choice when JS_GAIN_STEPS > 1 and the default is outside that range),
@@ -25,9 +28,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from marine_sim.backends.shaping import FULL_SCALE_US, NEUTRAL_US  # noqa: F401 (ArduSub's law)
-
-PULSE_MIN_US, PULSE_MAX_US = 1100.0, 1900.0
+# ArduSub's motor output law pulse = 1500 + 400 out (AP_Motors6DOF.cpp; out is clipped to +-1)
+ARDUSUB_NEUTRAL_US, ARDUSUB_SCALE_US = 1500.0, 400.0
 ACRO_YAW_P_BUILT_IN = 3.375    # ArduSub/config.h ACRO_YAW_P: the yaw input scales by param/this
 
 # AP_Motors6DOF::setup_motors, SUB_FRAME_VECTORED_6DOF (FRAME_CONFIG 2): per motor (1-based)
@@ -44,10 +46,10 @@ GAIN_PARAMS = ("JS_GAIN_DEFAULT", "JS_GAIN_MIN", "JS_GAIN_MAX", "JS_GAIN_STEPS",
 FAILSAFE_PARAMS = ("FS_PILOT_INPUT", "FS_PILOT_TIMEOUT")
 
 
-def pulses(fractions) -> np.ndarray:
-    """Pulse [us] of each wire fraction of full scale: 1500 + 400 f, clamped to 1100..1900."""
-    p = NEUTRAL_US + FULL_SCALE_US * np.asarray(fractions, dtype=float)
-    return np.clip(p, PULSE_MIN_US, PULSE_MAX_US)
+def ardusub_outputs(pulses) -> np.ndarray:
+    """ArduSub's mixer outputs (-1..1) that put ``pulses`` [us] on its motor outputs (its law
+    1500 + 400 out); a pulse beyond 1100..1900 asks for more than it can give."""
+    return (np.asarray(pulses, dtype=float) - ARDUSUB_NEUTRAL_US) / ARDUSUB_SCALE_US
 
 
 def rc_override_channels(servos, values) -> list:
@@ -119,5 +121,5 @@ class PilotChain:
         s = np.clip(s, -1.0, 1.0)
         sticks = (int(round(1000 * s[0])), int(round(1000 * s[1])),
                   int(round(500 + 500 * s[2])), int(round(1000 * s[3])))
-        error = FULL_SCALE_US * np.max(np.abs(self.outputs(sticks) - wanted), initial=0.0)
+        error = ARDUSUB_SCALE_US * np.max(np.abs(self.outputs(sticks) - wanted), initial=0.0)
         return sticks, float(error)

@@ -2,29 +2,24 @@
 command form carries, its limits in that one unit, and how an exception reads in health()."""
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from marine_sim.runtime.sink import Setpoints
 
-NEUTRAL_US, FULL_SCALE_US = 1500.0, 400.0   # ESC pulse law 1500 + 400 u (ArduSub, T200 ESCs)
 
 
 def wire_fractions(sp: Setpoints, channels, slots) -> np.ndarray:
     """Per channel: the setpoint its command form carries as a fraction of full scale, sign
     flipped when ``reversed`` (NaN where the setpoints do not have that form).
 
-    raw -> ``unit``; pwm -> (pwm - 1500) / 400 (``unit`` without an ESC pulse); duty ->
+    raw and pwm -> ``unit``, the ESC output of the vehicle file's ESC map (a pwm wire turns it
+    back into a pulse with the same map, :meth:`marine_sim.actuators.parts.Esc.pulse`); duty ->
     ``duty``; rpm -> speed [rev/s] x 60 / full_scale [rpm]; current -> current [A] /
     full_scale [A]."""
     out = np.empty(len(channels))
     for k, (ch, i) in enumerate(zip(channels, slots)):
-        if ch.command == "raw":
+        if ch.command in ("raw", "pwm"):
             f = sp.unit[i]
-        elif ch.command == "pwm":
-            f = (sp.pwm[i] - NEUTRAL_US) / FULL_SCALE_US if math.isfinite(sp.pwm[i]) \
-                else sp.unit[i]
         elif ch.command == "duty":
             f = sp.duty[i]
         elif ch.command == "rpm":

@@ -10,8 +10,11 @@ neutral) on it, its periodic frames, and read what comes back. Everything else i
 * **neutral** while disarmed, without setpoints, for setpoints older than ``stale_timeout``
   (wall clock), before the far end has answered, when it has been silent for
   ``link_timeout`` (link lost), after ``neutral()`` until the next write, after any exception
-  in the output path (counted), and ``CLOSE_NEUTRAL_REPEATS`` times on ``close()``. The output
-  thread wakes at the stale and link deadlines, so neutral is not late by a refresh period.
+  in the output path (counted), and ``CLOSE_NEUTRAL_REPEATS`` times on ``close()``; per
+  thruster after its setpoint's ``expires`` (the runner's command timeout on the wall clock,
+  counted in ``command_timeouts``), whatever the real-time factor and whenever the next write
+  comes. The output thread wakes at the stale, link and command deadlines, so neutral is not
+  late by a refresh period.
 * **link loss** closes the link and reopens it with one back-off (``BACKOFF_FIRST`` doubling
   to ``BACKOFF_MAX``); where the far end has arming (an autopilot) our arm is dropped too:
   it may have disarmed in a failsafe, so re-arming is explicit.
@@ -326,7 +329,8 @@ class GuardedSink(OutputSink):
                 due = min(due, last_fresh_cycle + FRESH_MIN_GAP * self.period)
             if self.armed and self.neutral_reason == "none":
                 for deadline in (self._latest_t + self.hw.stale_timeout,
-                                 self._last_heard() + self.hw.link_timeout):
+                                 self._last_heard() + self.hw.link_timeout,
+                                 self._command_deadline()):
                     if deadline > self._last_cycle:
                         due = min(due, deadline + 1e-4)
             if now >= due:
@@ -334,6 +338,15 @@ class GuardedSink(OutputSink):
                 return fresh
             self._cond.wait(due - now)
         return False
+
+    def _command_deadline(self) -> float:
+        """The next ``expires`` of a channel still driven (inf: none)."""
+        sp = self._latest
+        if sp is None or sp.expires is None:
+            return math.inf
+        e = sp.expires[self.slots][self.fractions != 0.0]
+        e = e[e > self._last_cycle]
+        return float(e.min()) if e.size else math.inf
 
     def _cycle(self, sp: Setpoints | None, sp_t: float) -> None:
         now = time.monotonic()
@@ -354,6 +367,13 @@ class GuardedSink(OutputSink):
                 self.counters["nan_setpoints"] += int(bad.sum())
                 f[bad] = 0.0
             fractions = limit_fractions(f, self._prev, self._max_mag, self._max_slew, dt)
+            if sp.expires is not None:       # the command timeout: neutral at once, no slew
+                timed_out = now >= sp.expires[self.slots]
+                self.counters["command_timeouts"] += int(np.count_nonzero(
+                    timed_out & (self.fractions != 0.0)))
+                fractions[timed_out] = 0.0
+                if timed_out.all():
+                    self.neutral_reason = "command timeout"
         frames = self._frames(fractions, now) + self._periodic(now)
         self._prev = np.zeros(len(self.channels)) if fractions is None else fractions
         self.counters["cycles"] += 1

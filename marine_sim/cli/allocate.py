@@ -18,12 +18,14 @@ def register(subparsers) -> argparse.ArgumentParser:
     """Add the ``allocate`` subcommand to an argparse subparsers object."""
     p = subparsers.add_parser(
         NAME, help="allocate a body wrench to the thrusters (and fins) of a vehicle",
-        description="Weighted pseudo-inverse allocation of a wanted body wrench (FRD) with "
-                    "saturation that keeps the wanted direction (or, with --priority, serves "
+        description="Bounded, prioritised least-squares allocation of a wanted body wrench "
+                    "(FRD) with saturation that keeps the wanted direction (or, with --priority, serves "
                     "the priority DOF first: surge first by default for fin-steered vehicles); "
                     "prints per-thruster force on the hull [N], propeller speed [rpm], the "
                     "command in --mode units and the wrench the forward chain achieves at "
-                    "steady state. Components beyond +-1e6 N / N m are refused (exit 2).")
+                    "steady state. A zero demand is exactly 0 N and the mode's neutral (0 rpm, "
+                    "the ESC's neutral pulse, 0 V). Components beyond +-1e6 N / N m are refused "
+                    "(exit 2).")
     p.add_argument("vehicle", help="shipped vehicle name or path to a vehicle YAML file")
     p.add_argument("--wrench", type=comma_floats(6, "--wrench"), required=True, metavar="X,Y,Z,K,M,N",
                    help="wanted body-frame (FRD) wrench [N, N, N, N m, N m, N m]")
@@ -66,8 +68,7 @@ def run(args) -> int:
     try:
         res = allocate(act, args.wrench, speed=args.speed, dof_mask=args.dof, mode=args.mode,
                        rho=args.water_density, use_fins=not args.no_fins,
-                       priority="" if args.priority == "none" else args.priority,
-                       wrench_checked=True)      # --wrench: checked above
+                       priority="" if args.priority == "none" else args.priority)
     except ValueError as exc:
         raise MarineSimError(str(exc)) from None
     m = act.n_thrusters

@@ -183,16 +183,17 @@ def clipping(hw, act, index, mode, value, sp) -> list:
     f = float(wire_fractions(sp, [ch], [index])[0])
     if math.isfinite(f) and abs(f) > ch.max_magnitude:
         out.append(f"{ch.name}.max_magnitude {ch.max_magnitude:g} limits the wire to "
-                   f"{ch.max_magnitude:g} of full scale ({_full_scale_text(ch)}); the chain "
+                   f"{ch.max_magnitude:g} of full scale "
+                   f"({_full_scale_text(ch, act.thrusters[index].esc)}); the chain "
                    f"asks {abs(f):.3f}")
     return out
 
 
-def _full_scale_text(ch) -> str:
+def _full_scale_text(ch, esc) -> str:
     if ch.command == "rpm":
         return f"{ch.max_magnitude * ch.full_scale:.0f} rpm"
-    if ch.command == "pwm":
-        return f"1500 +- {400 * ch.max_magnitude:.0f} us"
+    if ch.command == "pwm":      # the vehicle's ESC map, as the wire applies it
+        return f"{esc.pulse(-ch.max_magnitude):.0f}..{esc.pulse(ch.max_magnitude):.0f} us"
     if ch.command == "current":
         return f"{ch.max_magnitude * ch.full_scale:.3g} A"
     return f"{ch.command} {ch.max_magnitude:g}"
@@ -230,9 +231,9 @@ def readback_problems(sink, name: str) -> list:
     if h.get("autopilot_armed") != "true":
         problems.append("the autopilot does not report itself armed (HEARTBEAT)")
     outputs = sink.servo_outputs()
-    for other, (sent, out, age) in outputs.items():
-        servo = next(c.index for c in sink.channels if c.name == other)
-        target = sent if other == name else 1500.0
+    for k, (other, (sent, out, age)) in enumerate(outputs.items()):
+        servo = sink.channels[k].index
+        target = sent if other == name else sink.escs[k].neutral
         if not math.isfinite(out) or age > 1.0:
             problems.append(f"no SERVO_OUTPUT_RAW read-back of SERVO{servo} ({other})")
             break

@@ -140,6 +140,13 @@ class CommandBuffer:
             return np.zeros(self.values.size, dtype=bool)
         return (self.clock() - self.wall) > timeout
 
+    def wall_deadline(self, timeout: float) -> np.ndarray:
+        """Per entry the wall-clock time [s] after which :meth:`wall_stale` counts it stale
+        (inf for every entry when timeout is 0: never)."""
+        if timeout <= 0:
+            return np.full(self.values.size, math.inf)
+        return self.wall + timeout
+
     def age(self, t: float) -> float:
         """Sim seconds since the newest entry (inf = never set)."""
         s = self.stamp

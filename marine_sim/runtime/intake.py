@@ -104,16 +104,20 @@ class CommandIntake:
         return thr, fin, wr, min(e1, e2, e3)
 
     def for_the_wire(self, applied, timeout: float) -> tuple:
-        """(thruster commands for a hardware wire, True if any was neutralised): ``applied``
-        (live in sim time) with neutral where the command arrived more than ``timeout``
-        wall-clock seconds ago, so a simulator running behind real time cannot stretch how
-        long an old command keeps a propeller turning."""
+        """(thruster commands for a hardware wire, True if any was neutralised, per thruster
+        the wall-clock deadline [s, the intake's clock] after which its command is stale):
+        ``applied`` (live in sim time) with neutral where the command arrived more than
+        ``timeout`` wall-clock seconds ago, so a simulator running behind real time cannot
+        stretch how long an old command keeps a propeller turning. The deadlines go down
+        with the setpoints (:attr:`~marine_sim.runtime.sink.Setpoints.expires`): a sink puts
+        neutral on the wire at the deadline, not at the next write (inf: timeout 0, never)."""
         with self._lock:
             old = self.thrusters.wall_stale(timeout)
+            deadline = self.thrusters.wall_deadline(timeout)
         neutral = self.thrusters.neutral
         if not old.any() or np.array_equal(applied[old], neutral[old]):
-            return applied, False
-        return np.where(old, neutral, applied), True
+            return applied, False, deadline
+        return np.where(old, neutral, applied), True, deadline
 
     def clear(self) -> None:
         """Forget every command (reset)."""

@@ -278,11 +278,12 @@ class Runner:
         model - measured is kept for diagnostics)."""
         st = samples["state"]          # a "sink" event always samples the state
         # the hull keeps its deterministic sim-time command; the wire also times out in wall time
-        cmds, neutralised = self.inputs.for_the_wire(self.applied_thrusters, self.command_timeout)
+        cmds, neutralised, deadline = self.inputs.for_the_wire(self.applied_thrusters,
+                                                               self.command_timeout)
         self.wall_timeouts += neutralised
         sp = setpoints_for_commands(self.act, cmds, self.cfg.command_mode,
                                     self.sim.advance_speeds(st), self.cfg.water_density,
-                                    armed=self.sink.armed)
+                                    armed=self.sink.armed, expires=deadline)
         self.sink.write(sp, self.t)
         rep = self.sink.read()
         self.report = rep

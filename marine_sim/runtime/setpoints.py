@@ -15,13 +15,6 @@ import numpy as np
 from marine_sim.runtime.sink import Setpoints
 from marine_sim.actuators import inverse
 
-# A steady speed below this fraction of the limit (0.04 rpm on a T200; thrust ~1e-10 of full)
-# is the rounding of a zero demand
-# (an allocator's 1e-15 N), not a demand: it gets exactly neutral, never the dead-zone voltage
-# with a random sign.
-IDLE_SPEED_FRACTION = 1e-5
-
-
 def neutral_setpoints(act) -> Setpoints:
     """Every thruster stopped: zeros, the ESC neutral pulse (NaN without an ESC)."""
     m = act.n_thrusters
@@ -32,9 +25,10 @@ def neutral_setpoints(act) -> Setpoints:
 
 
 def setpoints_for_commands(act, commands, mode: str, va=None, rho: float = 1025.0,
-                           armed: bool = True) -> Setpoints:
+                           armed: bool = True, expires=None) -> Setpoints:
     """Setpoints of every thruster for ``commands`` (one per thruster, unit of ``mode``) at
-    advance speeds ``va`` [m/s] (default 0: bollard). ``armed`` False gives neutral."""
+    advance speeds ``va`` [m/s] (default 0: bollard), each neutral on the wire after its
+    ``expires`` [s, monotonic] (None: never). ``armed`` False gives neutral."""
     if not armed:
         return neutral_setpoints(act)
     m = act.n_thrusters
@@ -44,7 +38,7 @@ def setpoints_for_commands(act, commands, mode: str, va=None, rho: float = 1025.
                                              "unit", "duty")}
     for i in range(m):
         force, _q, n = inverse.steady_output(act, i, cmd[i], mode, va[i], rho)
-        if abs(n) <= IDLE_SPEED_FRACTION * max(act.thrusters[i].limits.speed):
+        if inverse.is_idle(act, i, n):       # a zero demand is exactly neutral
             force, n = 0.0, 0.0
         out["thrust"][i], out["speed"][i] = force, n
         modes = act.thrusters[i].modes
@@ -55,8 +49,10 @@ def setpoints_for_commands(act, commands, mode: str, va=None, rho: float = 1025.
             if supply > 0:
                 out["duty"][i] = max(-1.0, min(1.0, out["voltage"][i] / supply))
         if "pwm" in modes:
-            pwm = inverse.command_for_speed(act, i, n, "pwm", va[i], rho) if n != 0.0 \
-                else inverse.esc_neutral(act, i)
-            out["pwm"][i] = pwm
-            out["unit"][i] = inverse.esc_unit(act, i, pwm)
-    return Setpoints(armed=True, **out)
+            # the ESC output that holds n, and its pulse through the vehicle's one ESC map
+            u = inverse.command_for_speed(act, i, n, "normalized", va[i], rho) if n != 0.0 \
+                else 0.0
+            out["unit"][i] = u = max(-1.0, min(1.0, u))
+            out["pwm"][i] = act.thrusters[i].esc.pulse(u)
+    return Setpoints(armed=True, expires=None if expires is None
+                     else np.asarray(expires, dtype=float).reshape(m), **out)

@@ -40,7 +40,10 @@ class Setpoints:
     speed; voltage [V] motor terminal voltage; current [A] steady armature current (dc motors,
     else NaN); pwm [us] ESC pulse (ESC neutral when stopped); unit [-1, 1] normalised ESC
     output (what DroneCAN RawCommand / 8191 and PX4/ArduSub mixers speak); duty [-1, 1]
-    voltage / supply voltage. ``armed`` False means every field is neutral.
+    voltage / supply voltage. ``armed`` False means every field is neutral. ``expires`` (m,)
+    or None: per thruster the monotonic wall-clock time [s] (``time.monotonic``) after which
+    its setpoint must be neutral on the wire, whenever the next write comes (the command
+    timeout; inf or None = never).
     """
 
     thrust: np.ndarray
@@ -51,6 +54,7 @@ class Setpoints:
     unit: np.ndarray
     duty: np.ndarray
     armed: bool = False
+    expires: np.ndarray | None = None
 
 
 @dataclass

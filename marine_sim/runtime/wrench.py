@@ -16,9 +16,7 @@ class WrenchAllocator:
     """tau (6, FRD) -> (thruster commands or None, fin angles or None, hull wrench or None);
     ``direct`` is True when the wrench goes straight onto the hull (no thrusters).
 
-    tau must already have passed :func:`marine_sim.actuators.allocation.check_wrench` where it
-    entered (``Runner.submit_wrench``, the allocator node's subscription): it is not checked
-    again here."""
+    A bad tau raises ValueError (:func:`marine_sim.actuators.allocation.check_wrench`)."""
 
     def __init__(self, act, mode: str, rho: float = 1025.0):
         self.act, self.mode, self.rho = act, mode, rho
@@ -31,6 +29,5 @@ class WrenchAllocator:
         tau = np.asarray(tau, dtype=float)
         if self.direct:
             return None, None, tau
-        a = allocate(self.act, tau, speed=float(speed), mode=self.mode, rho=self.rho,
-                     wrench_checked=True)
+        a = allocate(self.act, tau, speed=float(speed), mode=self.mode, rho=self.rho)
         return np.asarray(a.command, dtype=float), np.asarray(a.fin_angle, dtype=float), None
