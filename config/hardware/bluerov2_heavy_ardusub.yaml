@@ -14,12 +14,15 @@ mavlink:
   target_component: 1
   output: motor_test
   heartbeat_rate: 1.0
-thrusters:                # servo: the SERVOn output (1-based); the motor test sends motor n-1
-  - {name: t1, servo: 1, command: pwm}
-  - {name: t2, servo: 2, command: pwm}
-  - {name: t3, servo: 3, command: pwm}
-  - {name: t4, servo: 4, command: pwm}
-  - {name: t5, servo: 5, command: pwm}
-  - {name: t6, servo: 6, command: pwm}
-  - {name: t7, servo: 7, command: pwm}
-  - {name: t8, servo: 8, command: pwm}
+# servo: the SERVOn output (1-based); the motor test sends motor n-1. pwm_min/neutral/pwm_max:
+# the ESC window, which must be the vehicle file's (its ESC map turns the wire fraction into
+# the pulse for the simulated hull and the wire alike); a contradiction is refused.
+thrusters:
+  - {name: t1, servo: 1, command: pwm, pwm_min: 1100, neutral: 1500, pwm_max: 1900}
+  - {name: t2, servo: 2, command: pwm, pwm_min: 1100, neutral: 1500, pwm_max: 1900}
+  - {name: t3, servo: 3, command: pwm, pwm_min: 1100, neutral: 1500, pwm_max: 1900}
+  - {name: t4, servo: 4, command: pwm, pwm_min: 1100, neutral: 1500, pwm_max: 1900}
+  - {name: t5, servo: 5, command: pwm, pwm_min: 1100, neutral: 1500, pwm_max: 1900}
+  - {name: t6, servo: 6, command: pwm, pwm_min: 1100, neutral: 1500, pwm_max: 1900}
+  - {name: t7, servo: 7, command: pwm, pwm_min: 1100, neutral: 1500, pwm_max: 1900}
+  - {name: t8, servo: 8, command: pwm, pwm_min: 1100, neutral: 1500, pwm_max: 1900}

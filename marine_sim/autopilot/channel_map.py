@@ -27,8 +27,8 @@ control) is a positive deflection of the vehicle file's fin (+1) or a negative o
 assign to that output (ArduPilot ``SERVOn_FUNCTION``, PX4 ``PWM_MAIN_FUNCn``); it is not
 used for mapping, only kept in :attr:`ChannelMap.functions` so a setup can be checked.
 ``range`` (PX4 only, optional, default [-1, 1]) is the interval this output takes when PX4
-drives it: a value outside it is no output (neutral, counted by the link), which is what
-becomes of PX4's fill values for outputs its airframe does not drive (-1 / -3, see
+drives it: a value outside it is no output (neutral, counted by the link); PX4's value for
+an output its airframe does not drive (0 us: -3, -1 at index 4) refuses the map (see
 :mod:`marine_sim.autopilot.px4_outputs`).
 Every thruster of the vehicle must be mapped once; channels must be distinct.  Mistakes
 raise :class:`marine_sim.errors.ChannelMapError` naming the file and the dotted key.

@@ -71,7 +71,7 @@ class Px4LinkStatus:
     stale_answers: int = 0       # HIL_ACTUATOR_CONTROLS for an older sensor frame
     bad_outputs: int = 0         # non-finite controls
     out_of_range: int = 0        # mapped controls outside the map's range (-> neutral)
-    fill_values: int = 0         # mapped controls at PX4's fill value, never moved (-> neutral)
+    fill_values: int = 0         # mapped controls at PX4's 0 us value (not driven: refused)
     refused_frames: int = 0      # armed frames with every output held neutral (map mismatch)
     mismatch: str = ""           # why the map was refused ("" = it fits)
     unmapped_moving: list = field(default_factory=list)   # outputs PX4 drives, map does not

@@ -19,7 +19,11 @@ SERVO_OUTPUT_RAW numbers it):
   refresh gap by disarming its motors behind its arming state (later ARMs are ACKed but
   nothing spins until a reboot), so the sink disarms explicitly, and waits for the ACK, before
   it stops refreshing. Neutral MANUAL_CONTROL rides along to feed the pilot-input failsafe
-  (FS_PILOT_INPUT disarms FS_PILOT_TIMEOUT s after the last one on real hardware).
+  (FS_PILOT_INPUT disarms FS_PILOT_TIMEOUT s after the last one on real hardware). When the
+  motor-test session ends without our acknowledged DISARM -- ArduSub says "Motor test timed
+  out!", reports itself disarmed while we drive, or the link is lost while tests run (a stall
+  longer than the link timeout: ArduSub saw the 500 ms gap) -- the sink drops its arm and
+  says so in ``motor_test_lost`` (health): ArduSub is then likely stuck until it reboots.
 * ``rc_override``: RC_CHANNELS_OVERRIDE with the pulse on channel ``servo`` (SERVOn_FUNCTION =
   RCINn passthrough: benches only). ArduSub counts only MANUAL_CONTROL as pilot input, which
   would overwrite RC 1-10: the failsafe parameters are read and shown in health().
@@ -57,6 +61,7 @@ _SERVO_OUTPUT_RAW_ID = mav2.MAVLINK_MSG_ID_SERVO_OUTPUT_RAW
 SERVO_REPORT_INTERVAL_US = 100_000   # 10 Hz read-back of the autopilot's outputs
 NEUTRAL_STICKS = (0, 0, 500, 0)
 ACCEPTED = "MAV_RESULT_ACCEPTED"
+MOTOR_TEST_TIMEOUT_TEXT = "Motor test timed out"    # ArduSub/motors.cpp verify_motor_test
 
 
 class MavlinkSink(GuardedSink):
@@ -95,6 +100,8 @@ class MavlinkSink(GuardedSink):
         self.chain: wire.PilotChain | None = None
         self.mixer_error_us = 0.0
         self.disarm_ack = ""        # its answer to our last DISARM (at close or arm(False))
+        self._testing = False       # motor tests sent since our last acknowledged DISARM
+        self.motor_test_lost = ""   # why the motor-test session ended behind our back
         self.autopilot_says = ""                  # its last STATUSTEXT
 
     # ------------------------------------------------------------------ adapter hooks
@@ -104,6 +111,12 @@ class MavlinkSink(GuardedSink):
             self._hb_t, self.autopilot_armed, self._was_up = -math.inf, False, False
 
     def _close_link(self) -> None:
+        if self._testing:          # closed with motor tests running and no acknowledged DISARM
+            self._lose_motor_test(
+                f"the link was lost while motor tests ran (no HEARTBEAT for "
+                f"{self.hw.link_timeout:g} s: the autopilot stalled or the link broke)"
+                if self.link_state == "lost" else
+                "the link closed before the autopilot acknowledged a DISARM")
         conn, self._conn = self._conn, None
         if conn is not None:
             conn.close()
@@ -128,8 +141,10 @@ class MavlinkSink(GuardedSink):
                 if self.mixer_error_us > 0.1 * wire.ARDUSUB_SCALE_US * np.max(np.abs(wanted)) + 2:
                     self.counters["mixer_shortfalls"] += 1
             return output_messages(conn.mav, self.link, self.servos, sticks)
-        if out == "motor_test" and not (self.armed and self.autopilot_armed):
-            return []          # ArduSub refuses (and locks out) motor tests while disarmed
+        if out == "motor_test":
+            if not (self.armed and self.autopilot_armed):
+                return []      # ArduSub refuses (and locks out) motor tests while disarmed
+            self._testing = True
         return output_messages(conn.mav, self.link, self.servos, pulses)
 
     def _periodic(self, now: float) -> list:
@@ -196,8 +211,13 @@ class MavlinkSink(GuardedSink):
                 return ("ARM acknowledged but the autopilot's HEARTBEAT does not say armed "
                         "(still booting, or stuck after a motor-test timeout: reboot it)")
             self._arm_t = time.monotonic()
+            self.motor_test_lost = ""
             return ""
         self.disarm_ack = result
+        if result == ACCEPTED:
+            self._testing = False
+        elif self._testing:
+            self._lose_motor_test(f"our DISARM was answered {result}")
         if result != ACCEPTED:
             self._incident("disarm", f"DISARM not acknowledged by the autopilot ({result}): "
                            "check it is disarmed")
@@ -217,7 +237,7 @@ class MavlinkSink(GuardedSink):
         h = {"autopilot_armed": str(self.autopilot_armed).lower(),
              "heartbeat_age_s": "inf" if not math.isfinite(self._hb_t)
              else f"{now - self._hb_t:.3f}", "disarm_ack": self.disarm_ack,
-             "autopilot_says": self.autopilot_says}
+             "autopilot_says": self.autopilot_says, "motor_test_lost": self.motor_test_lost}
         h.update({f"ack.{k}": v[0] for k, v in self._acks.items()})
         h.update({f"param.{k}": f"{v:g}" for k, v in self.params.items()})
         if self.link.output == "manual_control":
@@ -274,6 +294,9 @@ class MavlinkSink(GuardedSink):
                 self.autopilot_armed = bool(msg.base_mode & _SAFETY_ARMED)
                 self._ack.notify_all()
                 if self.armed and not self.autopilot_armed and now > self._arm_t:
+                    if self._testing:
+                        self._lose_motor_test("the autopilot reports its motors disarmed "
+                                              "while we drove them")
                     self.drop_arm("autopilot reports disarmed")
             elif kind == "SERVO_OUTPUT_RAW" and msg.port == 0:
                 self._servo[:] = [getattr(msg, f"servo{k}_raw", 0) for k in range(1, 17)]
@@ -288,11 +311,30 @@ class MavlinkSink(GuardedSink):
                 text = msg.text.decode(errors="replace") if isinstance(msg.text, bytes) \
                     else str(msg.text)
                 self.autopilot_says = text.rstrip("\0")
+                if MOTOR_TEST_TIMEOUT_TEXT in self.autopilot_says and self._testing:
+                    self._lose_motor_test(f'the autopilot said "{self.autopilot_says}"')
+                    self.drop_arm("autopilot ended the motor test")
             elif kind == "PARAM_VALUE":
                 pid = msg.param_id.decode() if isinstance(msg.param_id, bytes) else msg.param_id
                 if pid in self._wanted_params and math.isfinite(msg.param_value):
                     self.params[pid] = float(msg.param_value)
                     self._update_chain()
+
+    def _lose_motor_test(self, why: str) -> None:
+        """The motor-test session ended without our acknowledged DISARM: ArduSub 4.1 then has
+        its motors disarmed behind its arming state (a DISARM is refused, an ARM acknowledged
+        without spinning) until it reboots. Said once, plainly; our arm is dropped."""
+        self._testing = False
+        self.counters["motor_test_lost"] += 1
+        self.motor_test_lost = (f"motor test ended behind our back: {why}. ArduSub ends a "
+                                "motor test 500 ms after the last one it received and then "
+                                "disarms its motors without clearing its arming state: nothing "
+                                "spins now, a DISARM is refused and a new ARM is acknowledged "
+                                "without spinning until the autopilot reboots. Reboot it.")
+        self._incident("motor_test_lost", self.motor_test_lost)
+        with self._state:
+            if self.armed:
+                self.armed, self.disarm_reason = False, "motor test lost"
 
     def _update_chain(self) -> None:
         if self.link.output == "manual_control" and self.chain is None \

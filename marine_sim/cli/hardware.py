@@ -4,13 +4,16 @@
 ``python -m marine_sim.cli.hardware ...`` runs them without the main CLI.
 
 * ``thruster-test HARDWARE --thruster NAME (--thrust N | --rpm R | --pwm P) --duration S
-  --arm``: spins one thruster through the backward chain (``setpoints_for_commands``), says
+  --arm [--connection C]``: spins one thruster through the backward chain (``setpoints_for_commands``), says
   when the thruster's limits or the channel's ``max_magnitude`` clip the command, prints
   commanded vs measured every 0.5 s, and stops at neutral at the end, on Ctrl-C (SIGINT) or
   SIGTERM. Without ``--arm`` it refuses (exit 2). Over MAVLink it checks what the autopilot
   did: every COMMAND_ACK accepted, the autopilot armed, SERVO_OUTPUT_RAW of the chosen output
   at the pulse sent and every other driven output at neutral; exit 1 with a plain message
-  when any of them disagrees.
+  when any of them disagrees, or when the sink's arm drops during the test (link lost, the
+  autopilot disarmed or ended its motor test: then the run stops at once and says so).
+  ``--connection`` replaces the hardware file's MAVLink connection (a bare ArduSub SITL
+  serves TCP 5760, not the ``udpin:...:14550`` the shipped files listen on).
 * ``hardware-check HARDWARE``: listens for a few seconds and lists what answers (DroneCAN
   nodes and ESC indices, VESC controller ids, with their status). It sends nothing.
 """
@@ -59,6 +62,9 @@ def _link_options(p) -> None:
     p.add_argument("--interface", help="override can.interface (virtual, slcan, socketcan...)")
     p.add_argument("--channel", help="override can.channel (e.g. a serial device for slcan)")
     p.add_argument("--bitrate", type=int, help="override can.bitrate [bit/s]")
+    p.add_argument("--connection", help="override mavlink.connection (a pymavlink connection "
+                                        "string, e.g. tcp:127.0.0.1:5760 for a bare ArduSub "
+                                        "SITL, udpin:0.0.0.0:14550, /dev/ttyACM0)")
 
 
 def _load(args):
@@ -70,8 +76,17 @@ def _load(args):
         overrides = {k: getattr(args, k) for k in ("interface", "channel", "bitrate")
                      if getattr(args, k) is not None}
         hw = dataclasses.replace(hw, can=dataclasses.replace(hw.can, **overrides))
-    elif args.interface or args.channel:
-        raise MarineSimError("--interface/--channel apply to backend can only")
+    elif args.interface or args.channel or args.bitrate is not None:
+        raise MarineSimError("--interface/--channel/--bitrate apply to backend can only")
+    connection = getattr(args, "connection", None)
+    if connection is not None:
+        if hw.mavlink is None:
+            raise MarineSimError("--connection applies to backend mavlink only")
+        if not connection.strip():
+            raise MarineSimError("--connection: a pymavlink connection string, e.g. "
+                                 "tcp:127.0.0.1:5760")
+        hw = dataclasses.replace(hw, mavlink=dataclasses.replace(hw.mavlink,
+                                                                 connection=connection))
     return hw, load_vehicle(hw.vehicle_path or hw.vehicle)
 
 
@@ -150,15 +165,18 @@ def run_thruster_test(args) -> int:
         with _StopFlag() as stop:
             _arm_when_up(sink, hw, stop.event)
             if not stop.event.is_set():
-                _spin(sink, sp, index, args.duration, period, stop.event)
-                problems = _verify(sink, sp, args.thruster, period, stop.event) \
-                    if hw.mavlink else []
+                problems = _spin(sink, sp, index, args.duration, period, stop.event)
+                if hw.mavlink and not problems:
+                    problems = _verify(sink, sp, args.thruster, period, stop.event)
     finally:
         sink.close()
     closing = sink.health()
     print("stopped: neutral sent, " + ("link closed" if hw.mavlink is None else
                                        f"DISARM {closing.get('disarm_ack') or 'not sent'}"),
           flush=True)
+    if hw.mavlink is not None and closing.get("motor_test_lost") \
+            and closing["motor_test_lost"] not in problems:
+        problems.insert(0, closing["motor_test_lost"])
     if hw.mavlink is not None and closing.get("disarm_ack") not in ("MAV_RESULT_ACCEPTED",):
         problems.append(f"the closing DISARM was not acknowledged "
                         f"({closing.get('disarm_ack') or 'not sent'}): check the autopilot")
@@ -270,26 +288,39 @@ def _brief(health: dict) -> str:
     return ", ".join(f"{k} {health[k]}" for k in keys if health.get(k))
 
 
-def _spin(sink, sp, index, duration, period, stop) -> None:
+def _spin(sink, sp, index, duration, period, stop) -> list:
+    """Drive for ``duration`` s; stops at once, with what went wrong, when the sink's arm is
+    dropped under it (link lost, the autopilot disarmed or ended the motor test)."""
     t0 = time.monotonic()
     next_print = t0
     while not stop.is_set():
         now = time.monotonic()
         if now - t0 >= duration:
             break
+        if not sink.armed:
+            h = sink.health()
+            print(f"t {now - t0:5.2f} s  stopped: no longer armed ({h.get('disarm_reason')}); "
+                  "nothing is driven", flush=True)
+            return [h.get("motor_test_lost") or
+                    f"the test stopped after {now - t0:.2f} s: disarmed "
+                    f"({h.get('disarm_reason')}; {_brief(h)})"]
         sink.write(sp, now - t0)
         if now >= next_print:
             next_print += TELEMETRY_PERIOD
             print(f"t {now - t0:5.2f} s  {_telemetry(sink, sp, index)}", flush=True)
         stop.wait(period)
+    return []
 
 
 def _telemetry(sink, sp, index) -> str:
     h, name = sink.health(), sink.thruster_names[index]
     if hasattr(sink, "servo_outputs"):       # MAVLink: the autopilot's read-back, not speed
         sent, out, age = sink.servo_outputs()[name]
+        spinning = "" if h.get("autopilot_armed") == "true" else "  NOT SPINNING: the " \
+            "autopilot reports its motors disarmed"
         return (f"sent {sent:6.0f} us  reported {out:6.0f} us ({min(age, 99.0):5.3f} s ago)  "
-                f"link {h['link']} ({_state(h)}, autopilot armed {h.get('autopilot_armed')})")
+                f"link {h['link']} ({_state(h)}, autopilot armed {h.get('autopilot_armed')})"
+                f"{spinning}")
     r = sink.read()
     return (f"cmd {sp.speed[index]:7.2f} rev/s  measured {r.speed[index]:7.2f} rev/s  current "
             f"{r.current[index]:6.2f} A  age {min(r.age[index], 99.0):5.3f} s  link "

@@ -126,55 +126,53 @@ def test_replayed_px4_on_the_hippocampus_thrust_stick_drives_forward(serving, an
 
 def test_replayed_px4_with_the_bluerov2_map_is_refused_and_never_dives(serving, answers):
     """The issue's accident: the >= 1.14 BlueROV2 map (t5..t8 on indices 4..7) against this
-    v1.11 HippoCampus PX4. Index 4 sits at -1 and 5..7 at -3 from arming: neither drives, the
-    link refuses the map after 1 s armed and says why; the vehicle does not dive."""
+    v1.11 HippoCampus PX4. Indices 5..7 read -3 (0 us: not driven) from the first armed frame:
+    the link refuses the map on that frame and says why; the vehicle does not dive."""
     link = serving("bluerov2_heavy", start=(0.0, 0.0, 2.0))
     first_armed = next(k for k, (_c, m) in enumerate(answers) if m & 128)
     depths = []
     peer = replay(link, answers, stop=first_armed + 1500,
                   on_frame=lambda k, c, m: depths.append(link.plant.sim.state_vector[2]))
     st = link.status
-    assert "never moved" in st.mismatch and "1022_gazebo-classic_uuv_bluerov2_heavy" in st.mismatch
-    assert st.fill_values > 0 and st.out_of_range > 0 and st.refused_frames > 1000
+    assert "mapped outputs [5, 6, 7] read PX4's value for an output its airframe does not " \
+        "drive" in st.mismatch and "1022_gazebo-classic_uuv_bluerov2_heavy" in st.mismatch
+    assert st.fill_values == 3 * 1500 and st.out_of_range > 0
+    assert st.refused_frames == 1500            # every armed frame, the first one included
     assert max(depths) < 2.05                 # buoyant BlueROV2: it rises, never dives
     peer.close()
 
 
-def test_fill_value_on_a_mapped_output_is_no_thrust_until_it_moves(serving):
-    """-1 exactly on a mapped output from arming on is taken for a fill (neutral, counted);
-    once the output has moved, -1 is full reverse as PX4 means it."""
+def test_full_reverse_on_a_driven_output_is_thrust_from_arming_on(serving):
+    """Arming in MANUAL with full sticks saturates output 0 at exactly -1.0 from the first
+    armed frame and holds it (here 1.2 s, longer than the 1 s after which the link used to
+    refuse the correct map): -1.0 at an index other than 4 is a driven output at its lowest
+    pulse, so t1 gets full reverse thrust, nothing is counted as a fill, the map stands."""
     # the peer answers from the first frame: a long boot wait so that a loaded machine's late
-    # first answer is not taken for PX4's unanswered boot (each of the 100 fills counts)
+    # first answer is not taken for PX4's unanswered boot
     link = serving("hippocampus", start=(0.0, 0.0, 3.0), boot_wait=1.0)
     peer = Px4Peer(link.address, boot_frames=0)
-    for _ in range(100):
+    for _ in range(300):
         peer.frame(outputs=[-1.0, 0.0, 0.0, 0.0])
-    s = peer.next_sensor()                    # the 100th answer has been applied
-    assert link.status.fill_values == 100 and not link.status.mismatch
-    assert abs(nu(link)[0]) < 1e-3
-    peer.answer(s, outputs=[-0.5] * 4)
-    for _ in range(100):                      # moves, then full reverse on all four
-        peer.frame(outputs=[-0.5, -0.5, -0.5, -0.5])
-    for _ in range(100):
-        peer.frame(outputs=[-1.0, -1.0, -1.0, -1.0])
-    assert nu(link)[0] < -0.2
-    assert link.status.fill_values == 100
+    peer.next_sensor()                        # the 300th answer has been applied
+    st = link.status
+    assert st.fill_values == 0 and st.refused_frames == 0 and not st.mismatch
+    assert nu(link)[0] < -0.02                # t1 (on the centre line's side) pushes it back
+    assert abs(nu(link)[5]) > 1e-3            # off-centre thrust: it yaws as PX4 asked
     peer.close()
 
 
-def test_output_that_never_moves_refuses_the_map(serving):
-    """Index 3 held at -1 for 250 armed frames: refused, every thruster neutral from then on
-    (the three that moved too), until PX4 reconnects."""
-    link = serving("hippocampus", start=(0.0, 0.0, 3.0))
-    peer = Px4Peer(link.address, boot_frames=0)
-    for _ in range(260):
-        peer.frame(outputs=[0.5, 0.5, 0.5, -1.0])
-    assert "outputs [3] never moved" in link.status.mismatch
-    u_at_refusal = nu(link)[0]
-    for _ in range(250):
-        peer.frame(outputs=[0.5, 0.5, 0.5, 0.5])
-    assert link.status.refused_frames >= 250
-    assert nu(link)[0] < u_at_refusal        # coasting down, not driven
+def test_a_mapped_output_that_px4_does_not_drive_refuses_the_map(serving):
+    """Index 3 at -3 (0 us: an airframe with three outputs): refused on the first armed frame,
+    every thruster neutral from then on (the three driven too), until PX4 reconnects."""
+    link = serving("hippocampus", start=(0.0, 0.0, 3.0), boot_wait=1.0)
+    peer = Px4Peer(link.address, boot_frames=0, driven=3)
+    for _ in range(100):
+        peer.frame(outputs=[0.5, 0.5, 0.5])
+    peer.next_sensor()
+    st = link.status
+    assert "mapped outputs [3]" in st.mismatch and "hippocampus" in st.mismatch
+    assert st.refused_frames == 100 and st.fill_values == 100
+    assert abs(nu(link)[0]) < 1e-3            # never driven
     peer.close()
     peer = Px4Peer(link.address, boot_frames=0)               # PX4 restarted: checked anew
     for _ in range(50):

@@ -603,3 +603,70 @@ def test_thruster_test_without_an_autopilot_is_a_clear_error(tmp_path, capsys):
                      "--duration", "0.5", "--arm"]) == 2
     err = capsys.readouterr().err
     assert "no answer" in err and "nothing was armed" in err and "link lost" in err
+
+
+def test_thruster_test_over_a_stalled_ardusub_stops_and_says_it_is_stuck(tmp_path, capsys):
+    """ArduSub frozen (as SIGSTOP freezes SITL) for longer than the link timeout in the middle
+    of a motor test: on resume its motor test has timed out and its motors are disarmed behind
+    its arming state. thruster-test stops at once, exits 1 and says plainly that nothing spins
+    and the autopilot must be rebooted; it never reports the read-back of a spinning test. A
+    later ARM is acknowledged, but the sink sees the HEARTBEAT stay disarmed and refuses."""
+    import threading
+
+    from marine_sim.backends.hardware import load_hardware
+    from marine_sim.cli.main import main
+
+    peer = ArduSubPeer().start()
+    try:
+        path = ardusub_rig_file(tmp_path, peer.port, "motor_test")     # link timeout 0.6 s
+        spinning = threading.Event()
+
+        def stall_when_spinning():
+            if wait_for(lambda: peer.servo[1] == 1650, 10.0):
+                spinning.set()
+                peer.stall(1.5)
+        threading.Thread(target=stall_when_spinning, daemon=True).start()
+        assert main(["thruster-test", str(path), "--thruster", "t2", "--pwm", "1650",
+                     "--duration", "6", "--arm"]) == 1
+        captured = capsys.readouterr()
+        assert spinning.is_set()
+        assert "thruster-test FAILED: motor test ended behind our back" in captured.err
+        assert "nothing spins now" in captured.err and "Reboot it" in captured.err
+        assert "stopped: no longer armed" in captured.out and "read-back" not in captured.out
+        assert wait_for(lambda: peer.arming_armed and not peer.motors_armed, 2.0)  # stuck
+        sink = MavlinkSink(load_hardware(path), load_vehicle("bluerov2_heavy"))
+        sink.open()
+        try:
+            assert wait_for(lambda: sink.health()["link"] == "up", 2.0)
+            sink.arm(True)
+            assert not sink.armed and "stuck after a motor-test timeout" in \
+                sink.health()["arm_failure"]
+        finally:
+            sink.close()
+    finally:
+        peer.stop()
+
+
+def test_thruster_test_chooses_the_connection_of_a_bare_sitl(capsys):
+    """The shipped motor-test file listens on udpin:...:14550; a bare ArduSub SITL serves its
+    MAVLink on TCP 5760. --connection picks that (here the peer's TCP port) and the test runs."""
+    from marine_sim.cli.main import main
+
+    peer = ArduSubPeer(transport="tcp").start()
+    try:
+        assert main(["thruster-test", "bluerov2_heavy_ardusub", "--thruster", "t1", "--pwm",
+                     "1600", "--duration", "0.5", "--arm",
+                     "--connection", f"tcp:127.0.0.1:{peer.port}"]) == 0, capsys.readouterr().err
+        out = capsys.readouterr().out
+        assert f"on tcp:127.0.0.1:{peer.port}" in out
+        assert "read-back: t1 sent 1600 us, autopilot reports 1600 us" in out
+    finally:
+        peer.stop()
+
+
+def test_connection_option_is_for_mavlink_files_only(capsys):
+    from marine_sim.cli.main import main
+
+    assert main(["thruster-test", "bluerov2_heavy_dronecan", "--thruster", "t1", "--pwm",
+                 "1600", "--arm", "--connection", "tcp:127.0.0.1:5760"]) != 0
+    assert "--connection applies to backend mavlink only" in capsys.readouterr().err

@@ -23,7 +23,10 @@ no code with marine_sim:
   straight to servo n (bench set-up).
 * PARAM_REQUEST_READ by name -> PARAM_VALUE (no answer for an unknown name, as ArduPilot).
 * SERVO_OUTPUT_RAW (port 0, servo 1-16) at ``servo_rate`` or the SET_MESSAGE_INTERVAL asked.
-``heartbeat_enabled = False`` silences it.
+``heartbeat_enabled = False`` silences it; ``stall(s)`` freezes it for s seconds as SIGSTOP
+freezes SITL (nothing read, nothing sent; on resume its timers run first, so a motor test
+older than 500 ms times out -- with the STATUSTEXT "Motor test timed out!" of the traces --
+before the messages queued meanwhile are read).
 """
 from __future__ import annotations
 
@@ -111,6 +114,7 @@ class ArduSubPeer:
         self._last_pilot = -1e9
         self.manual_rc = {}
         self.failsafe_disarms = 0
+        self._stalled_until = -1e9
         self.log = collections.deque(maxlen=200_000)   # (monotonic receive time, message)
         self.bad = 0
         self._lock = threading.Lock()
@@ -141,6 +145,11 @@ class ArduSubPeer:
         self._thread.join(timeout=2)
         self.conn.close()
 
+    def stall(self, seconds: float) -> None:
+        """Freeze for ``seconds`` (module docstring)."""
+        with self._lock:
+            self._stalled_until = time.monotonic() + seconds
+
     def failsafe_disarm(self) -> None:
         """Disarm on the autopilot's own initiative, as an ArduSub failsafe does."""
         with self._lock:
@@ -154,7 +163,16 @@ class ArduSubPeer:
     # -- the ArduSub side
     def _run(self) -> None:
         next_hb = next_servo = 0.0
+        stalled = False
         while not self._stop.is_set():
+            if time.monotonic() < self._stalled_until:
+                stalled = True
+                time.sleep(0.002)
+                continue
+            if stalled:                 # resumed: the scheduler's timers before the queue
+                stalled = False
+                with self._lock:
+                    self._tick(time.monotonic())
             try:
                 select.select([self.conn.fd], [], [], 0.002)
             except (OSError, ValueError):
@@ -192,6 +210,7 @@ class ArduSubPeer:
             self.motors_armed = False
             self._test_fail = now
             self.servo[:8] = [NEUTRAL] * 8
+            self.conn.mav.statustext_send(mav2.MAV_SEVERITY_INFO, b"Motor test timed out!")
         if self.pilot_failsafe and self.motors_armed and self.params["FS_PILOT_INPUT"] \
                 and now > self._last_pilot + self.params["FS_PILOT_TIMEOUT"]:
             self.failsafe_disarms += 1

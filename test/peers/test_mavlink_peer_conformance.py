@@ -1,7 +1,8 @@
 """The ArduSub test peer against the recordings of the real ArduSub 4.1 SITL binary
 (../shared/reference/traces/): the same stimuli (ARM, MANUAL_CONTROL sticks, motor tests by
 0-based index, the refresh stopped, DISARM) must give what the binary gave: the pulses of
-each phase, the ACK results, the stuck DISARM after a motor-test timeout."""
+each phase, the ACK results, the "Motor test timed out!" text and the stuck DISARM after a
+motor-test timeout."""
 from __future__ import annotations
 
 import gzip
@@ -109,8 +110,15 @@ def test_motor_test_indices_acks_and_stuck_disarm_match_the_real_ardusub(peer_gc
     assert by_index[1] == [1600, 1600] + [1500] * 6
     assert by_index[7] == [1600, 1600] + [1500] * 5 + [1600] == by_index[8]
     assert [1600, 1600, 1500, 1500, 1500, 1500, 1500, 1600] in servo
-    time.sleep(0.7)                                   # refresh stopped: the 500 ms timeout
+    texts, end = [], time.monotonic() + 0.7           # refresh stopped: the 500 ms timeout
+    while time.monotonic() < end:
+        msg = gcs.conn.recv_match(type="STATUSTEXT", blocking=True, timeout=0.05)
+        if msg is not None:
+            texts.append(msg.text)
     assert peer.servo[:8] == [1500] * 8 and not peer.armed
+    stopped = next(r["t_wall"] for r in records if r.get("event") == "motor_test refresh stopped")
+    said = [r["text"] for r in records if r.get("event") == "statustext" and r["t_wall"] > stopped]
+    assert said[:1] == ["Motor test timed out!"] == texts        # what the binary says, once
     assert servo[-1] == [1500] * 8
     disarm = [r for r in records if r.get("COMMAND_ACK", {}).get("command") == 400]
     assert disarm[-1]["COMMAND_ACK"]["result"] == mav2.MAV_RESULT_FAILED

@@ -231,24 +231,12 @@ def test_rest_depth_closed_forms():
 
 
 @pytest.mark.parametrize("vehicle", ["uris", "otter"])
-def test_a_wrench_is_checked_once_on_its_way_in_and_a_bad_one_is_refused(monkeypatch,
-                                                                         vehicle):
-    """Runner.submit_wrench makes the one check (allocation.check_wrench); the allocator behind
-    it does not repeat it; a bad wrench is still refused and counted, never applied."""
-    import marine_sim.actuators.allocation as allocation
-    import marine_sim.runtime.commands as commands
-
-    calls = []
-
-    def counting(check):
-        return lambda values: calls.append(1) or check(values)
-
-    monkeypatch.setattr(commands, "wrench_problem", counting(allocation.check_wrench))
-    monkeypatch.setattr(allocation, "check_wrench", counting(allocation.check_wrench))
+def test_a_bad_wrench_is_refused_where_it_enters_counted_and_never_applied(vehicle):
+    """Runner.submit_wrench refuses a bad wrench with the one check
+    (allocation.check_wrench, which allocate() also makes for every other caller) and counts
+    it; the good wrench's allocation is what is applied."""
     r = runner(vehicle, duration=0.1)
-    calls.clear()                      # (the allocator's warm-up at construction)
     assert r.submit_wrench([5.0, 0, 0, 0, 0, 1.0]) is None
-    assert len(calls) == 1
     for bad in ([math.nan, 0, 0, 0, 0, 0], [0, 0, 2e6, 0, 0, 0]):
         problem = r.submit_wrench(bad)
         assert problem is not None and ("non-finite" in problem or "beyond" in problem)

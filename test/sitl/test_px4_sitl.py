@@ -184,7 +184,7 @@ def test_a_map_for_another_airframe_is_refused_and_never_dives(px4, serve, gcs, 
     print(f"\nPX4 v1.11 with the BlueROV2 map: refused {st.refused_frames} frames, fills "
           f"{st.fill_values}, out of range {st.out_of_range}, depth {START[2]:.2f} -> "
           f"{depth[-1]:.3f} m (max {max(depth):.3f}); {st.mismatch[:90]}...")
-    assert "never moved" in st.mismatch and st.refused_frames > 0
+    assert "does not drive" in st.mismatch and st.refused_frames > 0
     assert max(depth) <= START[2] + 0.01
 
 
