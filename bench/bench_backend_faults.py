@@ -7,7 +7,12 @@ hardware file's stale_timeout / link_timeout, one output period).
 * link loss: the ESCs' last status frame (MAVLink: the autopilot's heartbeats stopped) -> the
   first all-neutral frame (bound link_timeout);
 * write error (DroneCAN): one failing send -> the longest silence on the wire around it;
-* close: close() -> the last frame, and whether it was neutral (MAVLink: DISARM ACKed).
+* close: close() -> the last frame, and whether it was neutral (MAVLink: DISARM ACKed);
+* command timeout (the runner's command_timeout with a DroneCAN sink, at real-time factor
+  0.84 and 0.1): the command's arrival -> all ESCs at zero (bound command_timeout + one
+  period), beside the same run with the deadline kept only at the runner's sink updates;
+* ArduSub stalled mid motor test (the peer frozen 1 s, longer than link_timeout): whether the
+  lost test is detected and said (motor_test_lost), and when.
 Run: .venv/bin/python bench/bench_backend_faults.py [--repeats 5]
 """
 from __future__ import annotations
@@ -38,10 +43,10 @@ THRUSTS = [-20, -10, -4, 2, 4, 10, 15, 20]
 RATE, STALE, LINK = 50.0, 0.25, 0.5
 
 
-def dronecan_rig():
+def dronecan_rig(stale=STALE):
     channel = f"faults-{uuid.uuid4().hex}"
     hw = parse_hardware({"vehicle": "bluerov2_heavy", "backend": "can", "command_rate": RATE,
-                         "stale_timeout": STALE, "link_timeout": LINK,
+                         "stale_timeout": stale, "link_timeout": LINK,
                          "can": {"interface": "virtual", "channel": channel},
                          "thrusters": [{"name": f"t{i + 1}", "index": i} for i in range(8)]},
                         "<bench dronecan>")
@@ -155,7 +160,8 @@ def mavlink_faults(repeats):
         sink = make_sink(hw, vehicle)
         sink.open()
         z = np.zeros(8)
-        sp = Setpoints(z, z, z, z, np.full(8, 1600.0), z, z, armed=True)
+        # 1600 us: ESC output 0.25 of the vehicle's 1100-1900 us window
+        sp = Setpoints(z, z, z, z, np.full(8, 1600.0), np.full(8, 0.25), z, armed=True)
         try:
             end = time.monotonic() + 3
             while sink.health()["link"] != "up" and time.monotonic() < end:
@@ -190,6 +196,93 @@ def mavlink_faults(repeats):
     return out
 
 
+TIMEOUT = 0.3            # [s] the runner's command_timeout in the command-timeout runs
+
+
+def command_timeout_faults(repeats, rtf, deadline=True):
+    """Delays [s] from a command's arrival at the runner to all-zero at the simulated ESCs.
+    ``deadline`` False: the setpoints carry no wall deadline (the timeout applied only at the
+    runner's sink updates, as before the sink kept it): the baseline."""
+    import threading
+
+    import marine_sim.runtime.runner as runner_mod
+    from marine_sim.runtime.runner import Runner, RunnerConfig
+
+    real = runner_mod.setpoints_for_commands
+    if not deadline:
+        runner_mod.setpoints_for_commands = lambda *a, **kw: real(*a, **{**kw, "expires": None})
+    out = []
+    try:
+        for _ in range(repeats):
+            hw, sink, sim, _rec, keep, _sp = dronecan_rig(stale=2.0)
+            runner = Runner(load_vehicle(hw.vehicle_path), RunnerConfig(
+                rate=100.0, integration_step=0.01, command_timeout=TIMEOUT,
+                real_time_factor=rtf, events={"sink": 2}), sink)
+            th = threading.Thread(target=runner.run, daemon=True)
+            try:
+                sink.arm(True)
+                th.start()
+                while runner.k < 10:
+                    time.sleep(0.001)
+                runner.submit_thrusters([10.0] * 8)
+                arrived = float(runner.inputs.thrusters.wall.max())
+                values = lambda: [sim.last_values.get(i, 0) for i in range(8)]  # noqa: E731
+                end = arrived + 3.0
+                while not all(v != 0 for v in values()) and time.monotonic() < end:
+                    time.sleep(0.0005)
+                while not all(v == 0 for v in values()) and time.monotonic() < end:
+                    time.sleep(0.0005)
+                out.append(time.monotonic() - arrived)
+            finally:
+                runner.stop()
+                th.join(5.0)
+                sink.close()
+                sim.stop()
+                keep[0].stop()
+                keep[1].shutdown()
+    finally:
+        runner_mod.setpoints_for_commands = real
+    return out
+
+
+def motor_test_stall(repeats, stall=1.0):
+    """(detected, seconds from the stall's start to motor_test_lost) per repeat: ArduSub (the
+    peer) frozen ``stall`` s mid motor test, link_timeout LINK."""
+    from marine_sim.runtime.sink import Setpoints
+    vehicle = load_vehicle("bluerov2_heavy")
+    z = np.zeros(8)
+    sp = Setpoints(z, z, z, z, np.full(8, 1600.0), np.full(8, 0.25), z, armed=True)
+    out = []
+    for _ in range(repeats):
+        peer = ArduSubPeer().start()
+        hw = parse_hardware({"vehicle": "bluerov2_heavy", "backend": "mavlink",
+                             "command_rate": RATE, "stale_timeout": STALE,
+                             "link_timeout": LINK, "mavlink": {
+                                 "connection": f"udpout:127.0.0.1:{peer.port}",
+                                 "output": "motor_test", "heartbeat_rate": 5},
+                             "thrusters": [{"name": f"t{k}", "servo": k, "command": "pwm"}
+                                           for k in range(1, 9)]}, "<bench mavlink>")
+        sink = make_sink(hw, vehicle)
+        sink.open()
+        try:
+            end = time.monotonic() + 3
+            while sink.health()["link"] != "up" and time.monotonic() < end:
+                time.sleep(0.01)
+            sink.arm(True)
+            drive(sink, sp, 0.5)
+            t0 = time.monotonic()
+            peer.stall(stall)
+            while not sink.motor_test_lost and time.monotonic() < t0 + stall + 3:
+                sink.write(sp, 0.0)
+                time.sleep(1.0 / RATE)
+            out.append((bool(sink.motor_test_lost) and not sink.armed,
+                        time.monotonic() - t0))
+        finally:
+            sink.close()
+            peer.stop()
+    return out
+
+
 def ms(values):
     v = np.array(values, float) * 1e3
     return f"max {np.nanmax(v):6.1f} ms (median {np.nanmedian(v):6.1f})"
@@ -216,6 +309,16 @@ def main(argv=None):
           " + one heartbeat period (200 ms)")
     print(f"MAVLink close: DISARM acknowledged and the autopilot disarmed in "
           f"{sum(m['disarm_ack'])} of {len(m['disarm_ack'])}")
+    for rtf in (0.84, 0.1):
+        new = command_timeout_faults(a.repeats, rtf)
+        old = command_timeout_faults(a.repeats, rtf, deadline=False)
+        print(f"command timeout {TIMEOUT * 1e3:.0f} ms at rtf {rtf:4.2f} -> ESCs at zero "
+              f"{ms(new)}   bound {(TIMEOUT + 1 / RATE) * 1e3:.0f} ms (timeout + one period);"
+              f" deadline only at the runner's updates: {ms(old)}")
+    st = motor_test_stall(a.repeats)
+    print(f"ArduSub frozen 1 s mid motor test: lost test detected and arm dropped in "
+          f"{sum(d for d, _t in st)} of {len(st)}, {ms([t for _d, t in st])} after the freeze "
+          f"began   bound link_timeout {LINK * 1e3:.0f} ms + one period")
 
 
 if __name__ == "__main__":

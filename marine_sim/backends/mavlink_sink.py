@@ -323,7 +323,8 @@ class MavlinkSink(GuardedSink):
     def _lose_motor_test(self, why: str) -> None:
         """The motor-test session ended without our acknowledged DISARM: ArduSub 4.1 then has
         its motors disarmed behind its arming state (a DISARM is refused, an ARM acknowledged
-        without spinning) until it reboots. Said once, plainly; our arm is dropped."""
+        without spinning) until it reboots. Said once, plainly; the caller drops our arm (the
+        link loss and our own DISARM have already)."""
         self._testing = False
         self.counters["motor_test_lost"] += 1
         self.motor_test_lost = (f"motor test ended behind our back: {why}. ArduSub ends a "
@@ -332,9 +333,6 @@ class MavlinkSink(GuardedSink):
                                 "spins now, a DISARM is refused and a new ARM is acknowledged "
                                 "without spinning until the autopilot reboots. Reboot it.")
         self._incident("motor_test_lost", self.motor_test_lost)
-        with self._state:
-            if self.armed:
-                self.armed, self.disarm_reason = False, "motor test lost"
 
     def _update_chain(self) -> None:
         if self.link.output == "manual_control" and self.chain is None \

@@ -368,7 +368,7 @@ class GuardedSink(OutputSink):
                 f[bad] = 0.0
             fractions = limit_fractions(f, self._prev, self._max_mag, self._max_slew, dt)
             if sp.expires is not None:       # the command timeout: neutral at once, no slew
-                timed_out = now >= sp.expires[self.slots]
+                timed_out = now > sp.expires[self.slots]      # the rule of wall_stale
                 self.counters["command_timeouts"] += int(np.count_nonzero(
                     timed_out & (self.fractions != 0.0)))
                 fractions[timed_out] = 0.0

@@ -103,7 +103,7 @@ def one_thruster_setpoints(act, index: int, mode: str, value: float):
     base = neutral_setpoints(act)
     fields = {}
     for f in dataclasses.fields(base):
-        if f.name != "armed":
+        if f.name not in ("armed", "expires"):
             arr = getattr(base, f.name).copy()
             arr[index] = getattr(sp, f.name)[index]
             fields[f.name] = arr

@@ -21,7 +21,6 @@ from marine_sim.runtime.sink import Setpoints  # noqa: E402
 from marine_sim.backends.hardware import (HardwareConfig, MavlinkLink, ThrusterChannel,  # noqa: E402
                                           parse_hardware)
 from marine_sim.backends.mavlink_sink import MavlinkSink  # noqa: E402
-from marine_sim.backends.mavlink_wire import pulses  # noqa: E402
 from marine_sim.backends.shaping import limit_fractions, wire_fractions  # noqa: E402
 from marine_sim.errors import MarineSimError  # noqa: E402
 from marine_sim.vehicle.file import load_vehicle  # noqa: E402
@@ -147,19 +146,21 @@ def test_motor_test_needs_a_refresh_inside_ardusubs_500_ms_gap():
         rig(command_rate=2.0)
 
 
-def test_pulses_are_shaped_in_fractions_of_full_scale():
-    """The one shaping rule: (pwm - 1500) / 400, mirrored when reversed, max_magnitude and
-    max_slew in full scale, then 1500 + 400 f clamped to 1100..1900."""
+def test_pulses_are_shaped_in_fractions_of_full_scale(vehicle):
+    """The one shaping rule: the ESC output u of the setpoint (the vehicle's ESC map, here
+    1100-1900 us around 1500: u = (pwm - 1500) / 400), mirrored when reversed, max_magnitude
+    and max_slew in full scale, then the pulse of u through the same map."""
+    esc = vehicle.actuators.thrusters[0].esc
+    pulses = lambda f: [esc.pulse(x) for x in f]  # noqa: E731
     chans = [ThrusterChannel("t", 1, command="pwm"), ThrusterChannel("t", 1, command="pwm",
                                                                       reversed=True)]
     z = np.zeros(2)
-    sp = Setpoints(z, z, z, z, np.array([1620.0, 1620.0]), z, z, armed=True)
-    assert list(pulses(wire_fractions(sp, chans, [0, 1]))) == [1620.0, 1380.0]
+    sp = Setpoints(z, z, z, z, np.array([1620.0, 1620.0]), np.array([0.3, 0.3]), z, armed=True)
+    assert pulses(wire_fractions(sp, chans, [0, 1])) == pytest.approx([1620.0, 1380.0])
     f = limit_fractions(np.array([0.75, 0.75]), np.zeros(2), np.array([0.5, 1.0]),
                         np.array([math.inf, 2.0]), 0.02)
-    assert list(pulses(f)) == pytest.approx([1700.0, 1516.0])   # 2 full scales/s x 20 ms
-    sp = Setpoints(z, z, z, z, np.array([math.nan, 2500.0]), np.array([0.25, 0.0]), z)
-    assert list(pulses(wire_fractions(sp, chans[:1] * 2, [0, 1]))) == [1600.0, 1900.0]
+    assert pulses(f) == pytest.approx([1700.0, 1516.0])   # 2 full scales/s x 20 ms
+    assert pulses([1.5, -2.0]) == [1900.0, 1100.0]       # never outside the ESC's window
 
 
 # ---------------------------------------------------------------- on the wire

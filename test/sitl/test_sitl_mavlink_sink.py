@@ -185,3 +185,60 @@ def test_manual_control_puts_out_the_allocations_pulses(still_ardusub):
     finally:
         sink.close()
     assert sink.disarm_ack == "MAV_RESULT_ACCEPTED"
+
+
+def test_an_ardusub_stalled_mid_motor_test_is_said_stuck_and_nothing_spins(ardusub, tmp_path):
+    """ArduSub frozen (SIGSTOP) 4 s, longer than the 3 s link timeout, while a motor test
+    spins SERVO2: the sink loses the link and stops its tests, so on resume ArduSub times the
+    test out and disarms its motors behind its arming state. The sink says so
+    (motor_test_lost), stays disarmed, nothing spins, and a new ARM -- acknowledged by ArduSub
+    -- is refused because its HEARTBEAT stays disarmed."""
+    import os
+    import signal
+
+    physics = StillPhysics()
+    physics.start()
+    try:
+        proc = ardusub(tmp_path)
+        sink, vehicle = sink_for("motor_test")
+        sink.open()
+        try:
+            arm_when_ready(sink, physics)
+            sp = one_thruster(vehicle, "t2", 1600.0)
+            hold(sink, sp, 0.5)
+            assert wait_until(lambda: sink.servo_reading()[0][1] == 1600, 3.0, step=0.05)
+            os.killpg(proc.pid, signal.SIGSTOP)
+            try:
+                hold(sink, sp, 4.0)
+            finally:
+                os.killpg(proc.pid, signal.SIGCONT)
+            end = time.monotonic() + 20.0
+            while time.monotonic() < end and not (sink.health()["link"] == "up"
+                                                   and sink.motor_test_lost):
+                hold(sink, sp, 0.2)
+            h = sink.health()
+            print(f"\nstalled ArduSub: {h['motor_test_lost'][:120]}...; disarm_reason "
+                  f"{h['disarm_reason']}, autopilot armed {h['autopilot_armed']}")
+            assert "Reboot it" in h["motor_test_lost"] and not sink.armed
+            assert wait_until(lambda: list(sink.servo_reading()[0][:8]) == [1500] * 8, 5.0)
+            sink.arm(True)
+            assert not sink.armed and "stuck after a motor-test timeout" in \
+                sink.health()["arm_failure"]
+        finally:
+            sink.close()
+    finally:
+        physics.close()
+
+
+def test_thruster_test_reaches_a_bare_sitl_with_connection(still_ardusub, capsys):
+    """The shipped motor-test file (udpin:...:14550) with --connection tcp:127.0.0.1:5760."""
+    from marine_sim.cli.main import main
+
+    deadline = time.monotonic() + 60
+    while still_ardusub.frames < 5 * 1200 and time.monotonic() < deadline:
+        time.sleep(0.1)                # ArduSub refuses motor tests in its first seconds
+    assert main(["thruster-test", "bluerov2_heavy_ardusub", "--thruster", "t3", "--pwm",
+                 "1600", "--duration", "1", "--arm",
+                 "--connection", "tcp:127.0.0.1:5760"]) == 0, capsys.readouterr().err
+    out = capsys.readouterr().out
+    assert "read-back: t3 sent 1600 us, autopilot reports 1600 us" in out, out
