@@ -144,29 +144,35 @@ def dronecan_faults(repeats):
     return out
 
 
-def mavlink_faults(repeats):
+def mavlink_rig(vehicle, output):
+    """(ArduSub peer, its sink, armed, and 1600 us setpoints on all eight thrusters)."""
     from marine_sim.runtime.sink import Setpoints
+    peer = ArduSubPeer().start()
+    hw = parse_hardware({"vehicle": "bluerov2_heavy", "backend": "mavlink",
+                         "command_rate": RATE, "stale_timeout": STALE,
+                         "link_timeout": LINK, "mavlink": {
+                             "connection": f"udpout:127.0.0.1:{peer.port}",
+                             "output": output, "heartbeat_rate": 5},
+                         "thrusters": [{"name": f"t{k}", "servo": k, "command": "pwm"}
+                                       for k in range(1, 9)]}, "<bench mavlink>")
+    sink = make_sink(hw, vehicle)
+    sink.open()
+    z = np.zeros(8)
+    # 1600 us: ESC output 0.25 of the vehicle's 1100-1900 us window
+    sp = Setpoints(z, z, z, z, np.full(8, 1600.0), np.full(8, 0.25), z, armed=True)
+    end = time.monotonic() + 3
+    while sink.health()["link"] != "up" and time.monotonic() < end:
+        time.sleep(0.01)
+    sink.arm(True)
+    return peer, sink, sp
+
+
+def mavlink_faults(repeats):
     out = {"stale": [], "link": [], "disarm_ack": []}
     vehicle = load_vehicle("bluerov2_heavy")
     for _ in range(repeats):
-        peer = ArduSubPeer().start()
-        hw = parse_hardware({"vehicle": "bluerov2_heavy", "backend": "mavlink",
-                             "command_rate": RATE, "stale_timeout": STALE,
-                             "link_timeout": LINK, "mavlink": {
-                                 "connection": f"udpout:127.0.0.1:{peer.port}",
-                                 "output": "rc_override", "heartbeat_rate": 5},
-                             "thrusters": [{"name": f"t{k}", "servo": k, "command": "pwm"}
-                                           for k in range(1, 9)]}, "<bench mavlink>")
-        sink = make_sink(hw, vehicle)
-        sink.open()
-        z = np.zeros(8)
-        # 1600 us: ESC output 0.25 of the vehicle's 1100-1900 us window
-        sp = Setpoints(z, z, z, z, np.full(8, 1600.0), np.full(8, 0.25), z, armed=True)
+        peer, sink, sp = mavlink_rig(vehicle, "rc_override")
         try:
-            end = time.monotonic() + 3
-            while sink.health()["link"] != "up" and time.monotonic() < end:
-                time.sleep(0.01)
-            sink.arm(True)
             drive(sink, sp, 0.3)
             t_last = sink._latest_t
             end = time.monotonic() + 3
@@ -248,27 +254,11 @@ def command_timeout_faults(repeats, rtf, deadline=True):
 def motor_test_stall(repeats, stall=1.0):
     """(detected, seconds from the stall's start to motor_test_lost) per repeat: ArduSub (the
     peer) frozen ``stall`` s mid motor test, link_timeout LINK."""
-    from marine_sim.runtime.sink import Setpoints
     vehicle = load_vehicle("bluerov2_heavy")
-    z = np.zeros(8)
-    sp = Setpoints(z, z, z, z, np.full(8, 1600.0), np.full(8, 0.25), z, armed=True)
     out = []
     for _ in range(repeats):
-        peer = ArduSubPeer().start()
-        hw = parse_hardware({"vehicle": "bluerov2_heavy", "backend": "mavlink",
-                             "command_rate": RATE, "stale_timeout": STALE,
-                             "link_timeout": LINK, "mavlink": {
-                                 "connection": f"udpout:127.0.0.1:{peer.port}",
-                                 "output": "motor_test", "heartbeat_rate": 5},
-                             "thrusters": [{"name": f"t{k}", "servo": k, "command": "pwm"}
-                                           for k in range(1, 9)]}, "<bench mavlink>")
-        sink = make_sink(hw, vehicle)
-        sink.open()
+        peer, sink, sp = mavlink_rig(vehicle, "motor_test")
         try:
-            end = time.monotonic() + 3
-            while sink.health()["link"] != "up" and time.monotonic() < end:
-                time.sleep(0.01)
-            sink.arm(True)
             drive(sink, sp, 0.5)
             t0 = time.monotonic()
             peer.stall(stall)
