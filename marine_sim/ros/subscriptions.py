@@ -60,10 +60,10 @@ class CommandSubscriptions:
     def _wrench(self, msg, source):
         f, tq = msg.wrench.force, msg.wrench.torque
         vals = [f.x, f.y, f.z, tq.x, tq.y, tq.z]
-        # A wrench is checked once, where it enters the runtime: Runner.submit_wrench
-        # (allocation.check_wrench: finite, +-MAX_WRENCH), the entry every source goes through;
-        # the allocator behind it is told so (WrenchAllocator). wrench_in before it only flips
-        # signs (FLU -> FRD), so the runner refuses exactly the messages a check here would.
+        # A wrench is refused where it enters the runtime: Runner.submit_wrench (the one rule,
+        # allocation.check_wrench: finite, +-MAX_WRENCH), the entry every source goes through.
+        # wrench_in before it only flips signs (FLU -> FRD), so the runner refuses exactly the
+        # messages a check here would.
         try:
             tau = self.frames.wrench_in(vals[:3], vals[3:], msg.header.frame_id)
         except ValueError as e:
