@@ -234,8 +234,11 @@ def command_timeout_faults(repeats, rtf, deadline=True):
                 arrived = float(runner.inputs.thrusters.wall.max())
                 values = lambda: [sim.last_values.get(i, 0) for i in range(8)]  # noqa: E731
                 end = arrived + 3.0
-                while not all(v != 0 for v in values()) and time.monotonic() < end:
+                while not all(v != 0 for v in values()) and time.monotonic() < arrived + TIMEOUT:
                     time.sleep(0.0005)
+                if not all(v != 0 for v in values()):
+                    out.append(float("nan"))   # the runner's first update came after the deadline
+                    continue
                 while not all(v == 0 for v in values()) and time.monotonic() < end:
                     time.sleep(0.0005)
                 out.append(time.monotonic() - arrived)
