@@ -123,3 +123,38 @@ def test_the_t200_fit_reads_its_data_through_the_same_map():
         pytest.approx([-1.0, -0.5, 0.0, 0.5, 1.0])
     assert np.isfinite(t200.model_speed_current((0.0127, 0.47, 9e-5, 9e-5, 1.0, 1e-6), 16.0,
                                                 [1300, 1700])[0]).all()
+
+
+def test_the_dronecan_wire_carries_the_same_esc_output(wide_vehicle):
+    """RawCommand of 1950 us through the 1000-2000 us map: round(0.9 x 8191) = 7372 at the
+    simulated ESCs on python-can's virtual bus (the old law's 1.125 clipped to 8191)."""
+    import uuid
+
+    import can
+
+    from marine_sim.backends import make_sink
+    from marine_sim.backends.esc_sim import esc_sim_for_hardware
+
+    channel = f"escmap-{uuid.uuid4().hex}"
+    hw = parse_hardware({"vehicle": str(wide_vehicle.source), "backend": "can",
+                         "can": {"interface": "virtual", "channel": channel},
+                         "thrusters": [{"name": f"t{i + 1}", "index": i} for i in range(8)]},
+                        "rig.yaml")
+    sim = esc_sim_for_hardware(hw, can.Bus(interface="virtual", channel=channel)).start()
+    sink = make_sink(hw, wide_vehicle)
+    sink.open(strict=True)
+    try:
+        end = time.monotonic() + 5.0
+        while sink.health()["link"] != "up" and time.monotonic() < end:
+            time.sleep(0.01)
+        sink.arm(True)
+        sp = setpoints_for_commands(wide_vehicle.actuators, [1950.0] + [1500.0] * 7, "pwm")
+        end = time.monotonic() + 5.0
+        while sim.last_values.get(0) != 7372 and time.monotonic() < end:
+            sink.write(sp, 0.0)
+            time.sleep(0.02)
+        assert sim.last_values.get(0) == 7372 == round(0.9 * 8191)
+        assert all(sim.last_values.get(i) == 0 for i in range(1, 8))
+    finally:
+        sink.close()
+        sim.stop()
