@@ -181,6 +181,24 @@ def test_a_mapped_output_that_px4_does_not_drive_refuses_the_map(serving):
     peer.close()
 
 
+def test_minus_one_at_the_throttle_slot_is_thrust_under_a_map_for_px4_1_14(serving):
+    """The throttle slot's 0 us value (-1 at index 4) is PX4 <= 1.13's; under the >= 1.14
+    BlueROV2 map, with all eight outputs driven, -1 at index 4 is t5 at full reverse."""
+    from marine_sim.autopilot.px4_outputs import mixer_era
+
+    assert mixer_era("1.11 (mixer era <= 1.13)") and mixer_era("1.13") and mixer_era("?")
+    assert not mixer_era(">=1.14") and not mixer_era("1.15")
+    link = serving("bluerov2_heavy", start=(0.0, 0.0, 3.0), boot_wait=1.0)
+    peer = Px4Peer(link.address, boot_frames=0, driven=8)
+    for _ in range(200):
+        peer.frame(outputs=[0.0, 0.0, 0.0, 0.0, -1.0, 0.0, 0.0, 0.0])
+    peer.next_sensor()
+    st = link.status
+    assert not st.mismatch and st.fill_values == 0 and st.refused_frames == 0
+    assert np.abs(nu(link)).max() > 1e-3          # t5 thrusts: the vehicle moves
+    peer.close()
+
+
 def test_heartbeat_of_another_vehicle_type_refuses_the_map(serving):
     """The map says MAV_TYPE 12 (submarine); a PX4 reporting 2 (quadrotor) is refused."""
     link = serving("hippocampus", start=(0.0, 0.0, 3.0))
