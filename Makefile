@@ -63,9 +63,11 @@ bench: setup
 colcon-check: setup
 	bash .ci/colcon_check.sh
 
-# Regenerate docs/reference.md from the parameter, sensor, mode and key tables.
+# Regenerate docs/reference.md and config/ros/params.yaml from the parameter, sensor, mode
+# and key tables.
 reference: setup
 	$(BIN)/python -m marine_sim.ros.reference > docs/reference.md.new && mv docs/reference.md.new docs/reference.md
+	$(BIN)/python -m marine_sim.ros.reference --params-yaml > config/ros/params.yaml.new && mv config/ros/params.yaml.new config/ros/params.yaml
 
 clean:
 	rm -rf build install log $(OUT)

@@ -15,6 +15,8 @@ setup(
         ("share/" + package_name + "/config", sorted(glob("config/*.yaml"))),
         ("share/" + package_name + "/config/hardware", sorted(glob("config/hardware/*.yaml"))),
         ("share/" + package_name + "/config/autopilot", sorted(glob("config/autopilot/*.yaml"))),
+        # the nodes' parameters file, the RViz config and the Foxglove layout
+        ("share/" + package_name + "/config/ros", sorted(glob("config/ros/*"))),
     ],
     package_data={package_name: []},
     include_package_data=False,
@@ -36,7 +38,8 @@ setup(
         "identify": ["scipy>=1.9"],  # chi^2 / F p-values (a fallback is used without it)
         # marine-sim sweep: campaigns on Dask distributed, Parquet results, progress bar
         "sweep": ["dask[distributed]>=2023.1", "pyarrow>=12", "tqdm>=4.60"],
-        "test": ["pytest>=7", "scipy>=1.9"],
+        # rosbags: an independent reader that opens the recorded bag folder as rosbag2 does
+        "test": ["pytest>=7", "scipy>=1.9", "rosbags>=0.10"],
     },
     zip_safe=True,
     maintainer="marine_sim developers",

@@ -44,6 +44,11 @@ def closest(name: str, valid: Iterable[str]) -> str:
     return f" (did you mean `{match[0]}`?)" if match else ""
 
 
+def counted(n: int, noun: str) -> str:
+    """'1 thruster', '4 thrusters', '0 fins': a count with its noun in the right number."""
+    return f"{n} {noun}" if n == 1 else f"{n} {noun}s"
+
+
 def check_keys(section: Any, key: str, source: str, *, required: Iterable[str] = (),
                optional: Iterable[str] = ()) -> Mapping[str, Any]:
     """Check that ``section`` is a mapping with all ``required`` keys and no unknown keys."""

@@ -15,6 +15,7 @@ import numpy as np
 from marine_sim.actuators.modes import MODES, mode_help
 from marine_sim.cli.args import comma_floats
 from marine_sim.errors import MarineSimError
+from marine_sim.schema import counted
 
 CSV_HEADER = ["t", "x", "y", "z", "roll", "pitch", "yaw", "u", "v", "w", "p", "q", "r"]
 SENSOR_COLUMNS = {   # --sensors: CSV columns per navigation sensor, in this order
@@ -133,7 +134,8 @@ def run_vehicles(args) -> int:
     for name in shipped_vehicles():
         veh = load_vehicle(name)
         act = veh.actuators
-        print(f"{name:16s} {act.n_thrusters} thrusters, {act.n_fins} fins  {veh.description}")
+        print(f"{name:16s} {counted(act.n_thrusters, 'thruster')}, {counted(act.n_fins, 'fin')}"
+              f"  {veh.description}")
     return 0
 
 
@@ -208,13 +210,21 @@ def _start(sim, veh, args) -> None:
         if args.wrench is not None:
             sim.set_body_wrench(args.wrench)
         if args.thrusters is not None:
-            from marine_sim.runtime.commands import check_command, thruster_limits
+            from marine_sim.runtime.commands import (check_command, clamp_command,
+                                                     thruster_limits)
 
             mode = args.mode or veh.actuators.default_mode
-            _, problem = check_command(args.thrusters, thruster_limits(veh.actuators, mode))
+            limits = thruster_limits(veh.actuators, mode)
+            cmd, problem = check_command(args.thrusters, limits)
             if problem is not None:
                 raise MarineSimError(f"--thrusters: {problem}")
-            sim.set_thruster_commands(args.thrusters, args.mode)
+            cmd, clamped = clamp_command(cmd, limits)
+            if clamped.any():
+                print("simulate: --thrusters clamped to the limits at rest: "
+                      + ", ".join(f"{n} {a:g} -> {c:g} {limits.unit}" for n, a, c, k in
+                                  zip(limits.names, args.thrusters, cmd, clamped) if k),
+                      file=sys.stderr)
+            sim.set_thruster_commands(cmd, args.mode)
         elif args.mode is not None and m:
             sim.set_thruster_commands(np.zeros(m), args.mode)
         if args.fins is not None:

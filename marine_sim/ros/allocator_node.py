@@ -29,6 +29,7 @@ import numpy as np
 
 from marine_sim.actuators.allocation import check_wrench
 from marine_sim.actuators.modes import mode_help
+from marine_sim.frames import frd_to_flu
 from marine_sim.ros import params as P
 
 SPECS = [
@@ -43,7 +44,10 @@ SPECS = [
     P.Spec("command_qos", "reliable", "QoS reliability of the cmd_wrench subscription: "
            "reliable (no command is lost; as the simulator's) | best_effort",
            choices=("reliable", "best_effort")),
+    P.Spec("diagnostics_rate", 1.0, "/diagnostics publication rate [Hz, wall clock]: "
+           "allocations, saturation, rejected wrenches", 0.01, 100.0),
 ]
+SATURATION_WARN_PERIOD = 2.0   # s (wall) between warnings of a saturating cmd_wrench
 
 
 class AllocatorNode:
@@ -60,6 +64,7 @@ class AllocatorNode:
         node = self.node
         try:
             v = P.declare(node, SPECS)          # checked: ParameterError names a bad one
+            P.check_given(node, [s.name for s in SPECS])
             try:
                 veh = load_vehicle(v["vehicle"])
             except (OSError, ValueError) as e:
@@ -84,7 +89,8 @@ class AllocatorNode:
         out, inp = by_key(ALLOCATOR_OUTPUTS), by_key(ALLOCATOR_INPUTS)
         self._Float64 = msg_class(out["thruster"].type)
         self._Array = msg_class(out["thrusters"].type)
-        pub = create_publishers(node, [t for t in ALLOCATOR_OUTPUTS if t.key != "thruster"],
+        pub = create_publishers(node, [t for t in ALLOCATOR_OUTPUTS
+                                       if t.key not in ("thruster", "diagnostics")],
                                 {"fins"} if act.n_fins else set())
         self.pub, self.fin_pub = pub["thrusters"], pub.get("fins")
         one = out["thruster"]
@@ -100,9 +106,15 @@ class AllocatorNode:
                                              qos_profile(o.qos))
         self.speed = 0.0
         self.rejected = 0
+        self.allocations = 0
         self._last_warn = {}
-        node.get_logger().info(f"allocating cmd_wrench to {act.n_thrusters} thrusters "
-                               f"[{', '.join(act.thruster_names)}] of `{veh.name}` in "
+        self._diag = create_publishers(node, [t for t in ALLOCATOR_OUTPUTS
+                                              if t.key == "diagnostics"], set())["diagnostics"]
+        self._diag_timer = node.create_timer(1.0 / v["diagnostics_rate"], self._diagnostics)
+        from marine_sim.schema import counted
+
+        node.get_logger().info(f"allocating cmd_wrench to {counted(act.n_thrusters, 'thruster')}"
+                               f" [{', '.join(act.thruster_names)}] of `{veh.name}` in "
                                f"{v['command_mode']} mode")
 
     def _warn(self, kind, text):
@@ -114,6 +126,37 @@ class AllocatorNode:
             self.node.get_logger().warning(
                 f"{self.sub.topic_name}: rejected message ({text}); keeping the previous "
                 f"command [{self.rejected} rejected so far]")
+
+    def _warn_saturation(self, frame_id: str) -> None:
+        """A wrench beyond what the actuators give: say so (throttled), in the wrench's own
+        frame (what the user sent), not the core's FRD."""
+        a = self.alloc.last
+        if a is None or not np.any(a.saturated):
+            return
+        now = time.monotonic()
+        if now - self._last_warn.get("saturated", -math.inf) <= SATURATION_WARN_PERIOD:
+            return
+        self._last_warn["saturated"] = now
+        sat = self.alloc.saturation()["allocation_saturated"]
+        frd = frame_id.endswith("_frd") or (frame_id == "" and not self.frames.enu)
+        un = a.unachieved if frd else np.concatenate(
+            [frd_to_flu(a.unachieved[:3]), frd_to_flu(a.unachieved[3:])])
+        self.node.get_logger().warning(
+            f"{self.sub.topic_name}: saturated: {sat} at a limit, {100 * a.scale:.0f} % of the "
+            f"wanted wrench given; not achieved [{', '.join(f'{x:.3g}' for x in un + 0.0)}] "
+            f"(N, N m in {'FRD' if frd else 'FLU'}) [{self.alloc.saturated_count} saturated "
+            "so far]")
+
+    def _diagnostics(self):
+        from marine_sim.ros.messages import diagnostics
+
+        values = {"vehicle": self.vehicle.name, "allocations": self.allocations,
+                  "rejected_messages": self.rejected, **self.alloc.saturation()}
+        sat = values["allocation_saturated"]
+        msg = f"saturated: {sat}" if sat else ("allocating" if self.allocations else "idle")
+        t = self.node.get_clock().now().nanoseconds * 1e-9
+        self._diag.publish(diagnostics(t, f"{self.node.get_name()}: {self.vehicle.name}",
+                                       self.vehicle.name, 0, msg, values))
 
     def _on_odom(self, msg):
         u = msg.twist.twist.linear.x       # surge is +x in both FLU and FRD
@@ -133,6 +176,8 @@ class AllocatorNode:
         except ValueError as e:
             self._warn("value", str(e))
             return
+        self.allocations += 1
+        self._warn_saturation(msg.header.frame_id)
         self.pub.publish(self._Array(data=[float(x) for x in thr]))
         for p, x in zip(self.one, thr):
             p.publish(self._Float64(data=float(x)))
@@ -160,8 +205,9 @@ def main(args=None) -> int:
 
     from marine_sim.errors import MarineSimError
 
-    rclpy.init(args=args if args is not None else sys.argv,
-               signal_handler_options=SignalHandlerOptions.NO)
+    if not P.init_ros(rclpy, args if args is not None else sys.argv, SignalHandlerOptions.NO,
+                    "allocator"):
+        return 2
     try:
         if _STOP.is_set():
             return 0

@@ -19,6 +19,7 @@ def make_sink(node, cfg, vehicle):
     from marine_sim.backends.hardware import load_hardware
     from marine_sim.errors import MarineSimError
     from marine_sim.ros.params import ParameterError
+    from marine_sim.schema import counted
 
     try:
         hw = load_hardware(cfg.hardware)
@@ -30,7 +31,7 @@ def make_sink(node, cfg, vehicle):
         raise ParameterError([f"`hardware` = {cfg.hardware!r}: {e}"]) from None
     sink.open()
     node.get_logger().info(
-        f"backend {cfg.backend}: {hw.source}, {len(hw.thrusters)} thrusters at "
+        f"backend {cfg.backend}: {hw.source}, {counted(len(hw.thrusters), 'thruster')} at "
         f"{hw.command_rate:g} Hz; DISARMED until the `arm` service is called")
     return sink, max(1, round(cfg.rate / hw.command_rate))
 
@@ -142,6 +143,10 @@ def make_tf(node, frames, vehicle, recorder):
     from marine_sim.ros import tf as ros_tf
 
     description = ros_tf.RobotDescriptionPublisher(node, frames, vehicle)
+    if recorder is not None:    # latched like the topic: a replay hands it to late joiners
+        dp = description.publisher
+        recorder.add_topic(dp.topic_name, dp.msg_type, dp.qos_profile)
+        recorder.write(dp.topic_name, dp.msg_type(data=description.urdf), 0)
     if not ros_tf.available():
         node.get_logger().warning(
             "tf2_msgs is not importable: no /tf or /tf_static (in this repository `bash "
@@ -150,5 +155,7 @@ def make_tf(node, frames, vehicle, recorder):
     tf = ros_tf.TfBroadcaster(node, frames, vehicle)
     tf.publish_static(0.0)
     if recorder is not None:
-        recorder.write(ros_tf.TF_STATIC_TOPIC, tf.static_msg(0.0), 0)
+        for p in (tf.publisher, tf.static_publisher):
+            recorder.add_topic(p.topic_name, p.msg_type, p.qos_profile)
+        recorder.write(tf.static_publisher.topic_name, tf.static_msg(0.0), 0)
     return tf, description

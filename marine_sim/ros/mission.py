@@ -10,9 +10,16 @@ dive to 2 m and hold, surge at 0.5 m/s, turn to east while surging.  The control
 on depth and heading and a feed-forward + P on surge speed, in NED/FRD (received odometry is
 converted by :mod:`marine_sim.frames`).
 
-Leaves in the output folder: ``mission.mcap`` (every topic, ROS 2 MCAP, written by the node),
-``mission.png`` (depth, track, heading, thrust; read back from the MCAP) and prints a one-screen
-summary.  Exit 0 when the mission reached its depth, 1 otherwise.
+Leaves in the output folder: ``mission.mcap`` + ``metadata.yaml`` (a rosbag2 bag of every
+topic, written by the node), ``mission.png`` (depth, track, heading, thrust; read back from
+the bag) and prints a one-screen summary.
+
+Each phase has a target (:data:`TARGETS`), checked as soon as the phase has been flown; the
+first one missed stops the mission with exit 1, naming it.  There is no fixed wall-clock
+limit: the mission runs as slowly as the machine does, prints its progress every few
+seconds (sim time, speed, the wall time still needed at the measured speed) and is cut only
+when sim time stops advancing for ``--stall`` wall seconds (exit 1, said so) or the run
+would exceed ``--max-wall``.  Exit 0 when every phase met its target, 2 without ROS.
 """
 from __future__ import annotations
 
@@ -40,6 +47,21 @@ PHASES = [(0.0, "dive 2 m", 2.0, 0.0, 0.0),
           (35.0, "turn to east", 2.0, 0.5, math.pi / 2)]
 END = 50.0
 
+#: What each phase must reach, checked on the controller's log once the phase is flown:
+#: (phase name, quantity, log column, sim-time window [s], target, tolerance, unit). The
+#: log's columns: t, N, E, D, roll, pitch, yaw, u, v, w, X, Y, Z, K, M, N.
+TARGETS = [
+    ("dive 2 m", "depth at the end of the dive", 3, (14.0, 15.0), 2.0, 0.2, "m"),
+    ("hold", "mean depth", 3, (15.0, 20.0), 2.0, 0.2, "m"),
+    ("surge 0.5 m/s", "mean surge speed", 7, (30.0, 35.0), 0.5, 0.1, "m/s"),
+    ("turn to east", "mean heading", 6, (45.0, 50.0), math.pi / 2, math.radians(5.0), "deg"),
+    ("turn to east", "mean depth", 3, (45.0, 50.0), 2.0, 0.3, "m"),
+]
+PHASE_END = {name: (PHASES[i + 1][0] if i + 1 < len(PHASES) else END)
+             for i, (_, name, *_rest) in enumerate(PHASES)}
+STALL_S = 60.0          # wall s without new sim time that end the mission (6 lockstep_timeouts)
+PROGRESS_PERIOD_S = 5.0  # wall s between progress lines
+
 GAINS = {  # per vehicle: depth kp [N/m], kd [N s/m]; heading kp [N m/rad], kd [N m s/rad];
     # surge feed-forward [N s/m] and kp [N s/m]; force limits [N]
     "uris": dict(kz=20.0, dz=20.0, kpsi=4.0, dpsi=2.0, ffu=16.5, ku=20.0, fmax=30.0),
@@ -54,6 +76,81 @@ def phase_at(t: float):
         if t >= p[0]:
             cur = p
     return cur
+
+
+def check_target(target, log) -> tuple[bool, str]:
+    """(met, one line) for one of :data:`TARGETS` on the controller's log (rows of t, pose,
+    velocity, wrench)."""
+    phase, what, col, (t0, t1), goal, tol, unit = target
+    t = log[:, 0]
+    sel = (t >= t0 - 1e-9) & (t <= t1 + 1e-9)
+    if not sel.any():
+        return False, f"{phase}: no odometry between {t0:g} and {t1:g} s"
+    x = log[sel, col]
+    if col == 6:    # heading: the mean of the angles' directions, error wrapped to +-pi
+        x = math.atan2(float(np.mean(np.sin(x))), float(np.mean(np.cos(x))))
+        err = math.remainder(x - goal, 2 * math.pi)
+    else:
+        x = float(np.mean(x))
+        err = x - goal
+    scale = math.degrees(1) if unit == "deg" else 1.0
+    shown = (math.degrees(x) % 360) if unit == "deg" else x
+    ok = abs(err) <= tol
+    return ok, (f"{phase:14s} {what} {shown:.2f} {unit} between {t0:g} and {t1:g} s "
+                f"(target {goal * scale:.2f} +- {tol * scale:.2f} {unit}): "
+                + ("met" if ok else "NOT MET"))
+
+
+class Progress:
+    """The mission's wall-clock watch: no fixed limit, the run may be as slow as the machine.
+
+    ``update(t_sim)`` at each odometry; :meth:`line` (every ``period`` wall s) is the progress
+    shown: sim time, the measured speed and the wall time still needed at it; :meth:`expired`
+    says why to stop: sim time has not advanced for ``stall`` wall s (the simulator is stuck
+    or gone), or at the measured speed the mission would need more than ``max_wall`` s in all
+    (after the first 10 % of the mission, so a slow start-up does not count). ``clock`` () ->
+    s: the wall clock."""
+
+    def __init__(self, end: float, stall: float = STALL_S, max_wall: float = 3600.0,
+                 period: float = PROGRESS_PERIOD_S, clock=time.monotonic):
+        self.end, self.stall, self.max_wall, self.period, self.clock = \
+            end, stall, max_wall, period, clock
+        self.start = self.last_advance = self.last_line = clock()
+        self.t = -math.inf
+
+    def update(self, t_sim: float) -> None:
+        if t_sim > self.t:
+            self.t = t_sim
+            self.last_advance = self.clock()
+
+    def speed(self) -> float:
+        """Sim seconds per wall second so far (0 before any)."""
+        w = self.clock() - self.start
+        return max(self.t, 0.0) / w if w > 0 else 0.0
+
+    def line(self) -> str | None:
+        """A progress line when one is due, else None."""
+        now = self.clock()
+        if now - self.last_line < self.period:
+            return None
+        self.last_line = now
+        v = self.speed()
+        t = max(self.t, 0.0)
+        togo = f", about {(self.end - t) / v:.0f} s wall to go" if v > 0 else ""
+        return f"mission: sim time {t:5.1f} of {self.end:g} s, {v:.2f}x real time{togo}"
+
+    def expired(self) -> str | None:
+        now = self.clock()
+        if now - self.last_advance > self.stall:
+            return (f"sim time stopped at {max(self.t, 0.0):.2f} s: no new odometry for "
+                    f"{now - self.last_advance:.0f} s wall (--stall {self.stall:g})")
+        v = self.speed()
+        if self.t >= 0.1 * self.end and v > 0:
+            total = (now - self.start) + (self.end - self.t) / v
+            if total > self.max_wall:
+                return (f"at {v:.3f}x real time the mission needs about {total:.0f} s wall, "
+                        f"more than --max-wall {self.max_wall:g} s")
+        return None
 
 
 def simulator_command() -> list[str]:
@@ -83,11 +180,16 @@ class Controller:
                          np.clip(N, -lim / 4, lim / 4)])
 
 
-def run(vehicle: str, out: Path, quiet: bool = False) -> int:
+def run(vehicle: str, out: Path, quiet: bool = False, sim_params=(), slowdown: float = 0.0,
+        stall: float = STALL_S, max_wall: float = 3600.0) -> int:
+    """Fly the mission; the exit code. ``sim_params``: extra ``name:=value`` for the node;
+    ``slowdown`` [s wall]: extra delay before each control reply (a slow controller or
+    machine, for tests)."""
     out.mkdir(parents=True, exist_ok=True)
     mcap = out / "mission.mcap"
-    if mcap.exists():
-        mcap.unlink()
+    for old in (mcap, out / "metadata.yaml"):
+        if old.exists():
+            old.unlink()
     os.environ["ROS_DOMAIN_ID"] = str(random.SystemRandom().randint(1, 100))
     # a self-contained demo: DDS discovery on this machine only unless the user says otherwise
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
@@ -105,6 +207,8 @@ def run(vehicle: str, out: Path, quiet: bool = False) -> int:
         "-p", "rate:=500.0", "-p", "lockstep:=true", "-p", f"lockstep_rate:={CONTROL_RATE}",
         "-p", "lockstep_timeout:=10.0", "-p", f"record:={mcap}", "-p", "seed:=1",
         "-p", f"duration:={END + 1.0}", "-p", "odometry.rate:=50.0"]
+    for p in sim_params:
+        cmd += ["-p", p]
     wall0 = time.monotonic()
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     rclpy.init(args=None)
@@ -114,15 +218,29 @@ def run(vehicle: str, out: Path, quiet: bool = False) -> int:
     pub = node.create_publisher(WrenchStamped, "cmd_wrench",
                                 QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
     log = []
-    on_odom = _odom_handler(ctl, fs, pub, log)
+    on_odom = _odom_handler(ctl, fs, pub, log, slowdown)
 
     node.create_subscription(Odometry, "odom", on_odom,
                              QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
-    deadline = time.monotonic() + 120.0
+    watch = Progress(END, stall, max_wall)
+    pending = list(TARGETS)
+    failed, cut = [], None
     try:
-        while proc.poll() is None and time.monotonic() < deadline:
+        while proc.poll() is None:
             rclpy.spin_once(node, timeout_sec=0.05)
-            if log and log[-1][0] >= END - 1e-9:
+            if log:
+                watch.update(log[-1][0])
+            # a phase's targets are checked as soon as it has been flown
+            while pending and log and log[-1][0] >= PHASE_END[pending[0][0]] - 1e-9:
+                ok, text = check_target(pending.pop(0), np.array(log))
+                print("mission: " + text, flush=True)
+                if not ok:
+                    failed.append(text)
+            if failed or (log and log[-1][0] >= END - 1e-9):
+                break
+            if (line := watch.line()) is not None and not quiet:
+                print(line, flush=True)
+            if (cut := watch.expired()) is not None:
                 break
     finally:
         if proc.poll() is None:
@@ -138,10 +256,21 @@ def run(vehicle: str, out: Path, quiet: bool = False) -> int:
     if not log:
         print("mission: no odometry received from the simulator:\n" + sim_out, file=sys.stderr)
         return 1
-    return report(np.array(log), mcap, out, vehicle, wall, sim_out, quiet)
+    code = report(np.array(log), mcap, out, vehicle, wall, sim_out, quiet)
+    if cut is None and not failed and log[-1][0] < END - 1e-9:
+        cut = (f"the simulator exited (code {proc.returncode}) at sim time {log[-1][0]:.2f} "
+               f"of {END:g} s")
+    if cut is not None:
+        print(f"mission: FAILED, cut short: {cut}; simulator output:\n{sim_out[-2000:]}",
+              file=sys.stderr)
+        return 1
+    if failed:
+        print(f"mission: FAILED: {failed[0]}", file=sys.stderr)
+        return 1
+    return code
 
 
-def _odom_handler(ctl, fs, pub, log):
+def _odom_handler(ctl, fs, pub, log, slowdown: float = 0.0):
     """odom -> the controller's wrench on cmd_wrench, stamped with the odometry's sim time (the
     simulator's lockstep reply rule); each step is logged for the report. The odometry at END
     gets no reply, so the simulator holds there until it is stopped and every run records
@@ -163,6 +292,8 @@ def _odom_handler(ctl, fs, pub, log):
                              fs.body_vec_in([tw.angular.x, tw.angular.y, tw.angular.z])])
         tau = ctl(t, pos, eul, nu)
         log.append((t, *pos, *eul, *nu[:3], *tau))
+        if slowdown > 0:
+            time.sleep(slowdown)
         if t >= END - 1e-9:
             return
         flu = frames.wrench_frd_to_flu(tau)
@@ -195,6 +326,8 @@ def report(log, mcap: Path, out: Path, vehicle: str, wall: float, sim_out: str,
     dist = float(np.sum(np.linalg.norm(np.diff(rec_pos, axis=0), axis=1))) if len(rec_pos) > 1 \
         else 0.0
     hold = (t >= 10.0) & (t < 20.0)
+    if not hold.any():          # cut short before the hold
+        hold = np.ones(t.shape, dtype=bool)
     final = rec_pos[-1] if len(rec_pos) else np.array([n[-1], e[-1], d[-1]])
     lines = [
         f"marine_sim mission: vehicle {vehicle}, lockstep SIL at {CONTROL_RATE:g} Hz control, "
@@ -211,11 +344,11 @@ def report(log, mcap: Path, out: Path, vehicle: str, wall: float, sim_out: str,
     ]
     lines.append(_plot(out, vehicle, t, d, yaw, rec_pos, thr_t, thr))
     print("\n".join(lines))
-    ok = abs(d[hold].mean() - 2.0) < 0.2 and len(rec_pos) > 0
-    if not ok:
-        print("mission: depth not reached; simulator output:\n" + sim_out[-2000:],
+    if not len(rec_pos):
+        print("mission: no odometry in the recording; simulator output:\n" + sim_out[-2000:],
               file=sys.stderr)
-    return 0 if ok else 1
+        return 1
+    return 0
 
 
 def _plot(out: Path, vehicle: str, t, d, yaw, rec_pos, thr_t, thr) -> str:
@@ -255,6 +388,15 @@ def main(argv=None) -> int:
                     help="shipped vehicle to fly (default uris)")
     ap.add_argument("--out", default="out/mission", type=Path,
                     help="output folder for mission.mcap and mission.png")
+    ap.add_argument("--sim-param", action="append", default=[], metavar="NAME:=VALUE",
+                    help="an extra simulator parameter (repeatable), e.g. current:=[0.2,0,0]")
+    ap.add_argument("--stall", type=float, default=STALL_S,
+                    help=f"wall seconds without new sim time that end the run (default "
+                         f"{STALL_S:g})")
+    ap.add_argument("--max-wall", type=float, default=3600.0,
+                    help="longest the whole run may take at its measured speed [s wall] "
+                         "(default 3600)")
+    ap.add_argument("--slowdown", type=float, default=0.0, help=argparse.SUPPRESS)
     a = ap.parse_args(argv)
     import importlib.util
 
@@ -264,7 +406,8 @@ def main(argv=None) -> int:
               "ROS 2 Jazzy install). Without ROS, `make simulate` runs the headless simulator.",
               file=sys.stderr)
         return 2
-    return run(a.vehicle, a.out)
+    return run(a.vehicle, a.out, sim_params=a.sim_param, slowdown=a.slowdown, stall=a.stall,
+               max_wall=a.max_wall)
 
 
 if __name__ == "__main__":

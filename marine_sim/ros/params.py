@@ -15,6 +15,7 @@ Integers are accepted where a float is expected (``-p rate:=500``), since users 
 from __future__ import annotations
 
 import math
+import sys
 from dataclasses import dataclass, fields, make_dataclass
 from typing import Any, Callable, Mapping
 
@@ -116,7 +117,9 @@ def core_specs() -> list[Spec]:
         Spec("hardware", "", "hardware file (config/hardware/<name>.yaml or a path) for backend "
              "can | mavlink: the bus or link and each thruster's address on it"),
         Spec("record", "", "path of an MCAP file recording every published and received topic "
-             "(ros2 profile); empty = off. Its directory must exist (directories are not "
+             "(ros2 profile) with its QoS; its directory becomes a rosbag2 bag (metadata.yaml "
+             "beside the file: `ros2 bag info DIR`), one per directory; empty = off. Log "
+             "times are sim time from 0. The directory must exist (directories are not "
              "created); an existing file is overwritten. A crash loses at most the last 1 s "
              "(wall clock) of messages; a killed node's file lacks its index: read it "
              "linearly or `mcap recover` it"),
@@ -398,3 +401,97 @@ def runner_config(cfg: NodeConfig):
     }
     return RunnerConfig(**{f.name: translated[f.name] if f.name in translated
                            else getattr(cfg, f.name) for f in fields(RunnerConfig)})
+
+
+# ------------------------------------------------------------- what the user gave, checked
+#: Parameters rclpy (not this table) declares on every node, and the prefix of its QoS
+#: overrides (``qos_overrides./topic.publisher.depth``): given by name, never unknown.
+RCLPY_PARAMETERS = ("use_sim_time", "start_type_description_service")
+RCLPY_PREFIXES = ("qos_overrides.",)
+
+#: The parameters file shipped for the two nodes (commented; ``make reference`` writes it).
+PARAMS_FILE = "config/ros/params.yaml"
+
+
+def unknown_parameter_problems(given, known) -> list[str]:
+    """One problem per name in ``given`` (the parameters set by ``-p`` or a ``--params-file``)
+    that is not in ``known`` (nor rclpy's own), with the nearest known name."""
+    from marine_sim.schema import closest
+
+    known = set(known) | set(RCLPY_PARAMETERS)
+    out = []
+    for name in sorted(given):
+        if name in known or name.startswith(RCLPY_PREFIXES):
+            continue
+        out.append(f"unknown parameter `{name}`{closest(name, known)}: this node has no such "
+                   f"parameter (every one, described: docs/reference.md or {PARAMS_FILE})")
+    return out
+
+
+def check_given(node, known) -> None:
+    """Raise ParameterError naming each parameter given to ``node`` (``-p``, a
+    ``--params-file`` entry for it) that it does not declare: a typo would else be silently
+    ignored. rclpy keeps what was given for this node in ``Node._parameter_overrides`` (the
+    overrides of its global and node-specific arguments, no public accessor)."""
+    problems = unknown_parameter_problems(getattr(node, "_parameter_overrides", {}), known)
+    if problems:
+        raise ParameterError(problems)
+
+
+def params_file_problems(argv) -> list[str]:
+    """Problems with each ``--params-file PATH`` in the ROS arguments of ``argv``, found
+    before rcl parses them (which fails with "Failed to parse global arguments" and a
+    traceback): a missing or unreadable file, YAML that is not a ROS 2 parameters file
+    (``<node name>: {ros__parameters: {...}}``), e.g. a vehicle or hardware file."""
+    import yaml
+
+    args, problems, ros = list(argv or []), [], False
+    for i, a in enumerate(args):
+        if a == "--ros-args":
+            ros = True
+        elif a == "--":
+            ros = False
+        if not (ros and a == "--params-file") or i + 1 >= len(args):
+            continue
+        path = args[i + 1]
+        where = f"--params-file {path}"
+        try:
+            with open(path) as f:
+                doc = yaml.safe_load(f)
+        except OSError as e:
+            problems.append(f"{where}: {e.strerror}")
+            continue
+        except yaml.YAMLError as e:
+            problems.append(f"{where}: not valid YAML: {e}")
+            continue
+        if isinstance(doc, dict) and doc and all(
+                isinstance(v, dict) and "ros__parameters" in v for v in doc.values()):
+            continue
+        kind = ""
+        if isinstance(doc, dict) and {"hull", "thrusters"} & set(doc):
+            kind = (f" It is a vehicle file: name it with `-p vehicle:={path}` instead "
+                    "(the vehicle files: config/*.yaml, docs/vehicles.md).")
+        elif isinstance(doc, dict) and "backend" in doc:
+            kind = (f" It looks like a hardware file: name it with `-p hardware:={path}` "
+                    "instead (docs/hardware.md).")
+        problems.append(f"{where} is not a ROS 2 parameters file (a mapping of node names to "
+                        "`ros__parameters:` mappings, e.g. `/**/simulator: {ros__parameters: "
+                        f"{{rate: 500.0}}}}`; the shipped one: {PARAMS_FILE}).{kind}")
+    return problems
+
+
+def init_ros(rclpy, argv, signal_handler_options, prog: str) -> bool:
+    """rclpy.init with ``argv`` (our own signal handling), False after saying why it cannot
+    be: a ``--params-file`` that is not a ROS 2 parameters file (a vehicle file, say) is
+    named before rcl reads it, and rcl's own refusal of the ROS arguments is one line, not a
+    traceback."""
+    problems = params_file_problems(argv)
+    if not problems:
+        try:
+            rclpy.init(args=argv, signal_handler_options=signal_handler_options)
+            return True
+        except Exception as e:  # noqa: BLE001 - rclpy's RCLError: the arguments were refused
+            problems = [f"the ROS arguments were refused by rcl: {str(e).splitlines()[0]}"]
+    print("\n".join(f"{prog}: {p}" for p in problems) + f"\n{prog}: refusing to start",
+          file=sys.stderr, flush=True)
+    return False

@@ -57,7 +57,7 @@ class Publishers:
         self.type["tf"] = "tf2_msgs/msg/TFMessage"
         if recorder is not None:
             for p in pub.values():
-                recorder.add_topic(p.topic_name, p.msg_type)
+                recorder.add_topic(p.topic_name, p.msg_type, p.qos_profile)
 
     def _nav(self, t, due, s, out) -> None:
         nav = self.nav
@@ -115,8 +115,10 @@ class Publishers:
         sat = r.saturated(st)   # the tick's state: no second snapshot
         sink = r.sink.health()
         timed_out = r.commands_timed_out(ages)
-        level, msg = (1, "command timed out: actuators at neutral") if timed_out else \
-            (0, "paused" if r.paused else "running")
+        # a controller that stopped leaves the vehicle idle, which is no fault: OK, said so
+        msg = ("idle: the last command timed out, actuators at neutral" if timed_out else
+               "paused" if r.paused else "running")
+        level = 0
         if sink.get("ok", "true") != "true":
             level, msg = 2, f"backend {self.backend}: link not ok"
         values = {"sim_time": f"{t:.3f}", "vehicle": r.vehicle.name, "backend": self.backend,
@@ -140,6 +142,13 @@ class Publishers:
         names = r.vehicle.actuators.thruster_names
         values.update({f"command_age_{n}": _age(a)
                        for n, a in zip(names, r.inputs.thruster_ages(r.t))})
+        # commands over a limit, clamped to it (malformed ones are in rejected_messages)
+        values.update({f"clamped_commands_{n}": int(c)
+                       for n, c in zip(names, r.inputs.clamped_thrusters)})
+        values.update({f"clamped_commands_fin_{n}": int(c) for n, c in
+                       zip(r.vehicle.actuators.fin_names, r.inputs.clamped_fins)})
+        if not r.allocator.direct:
+            values.update(r.allocator.saturation())
         values.update({f"backend_{k}": v for k, v in sink.items() if k != "ok"})
         if self.backend != "sim":
             rep = r.report

@@ -1,4 +1,15 @@
-"""MCAP recorder: ROS 2 messages -> an MCAP file that ``ros2 bag`` and Foxglove open.
+"""Recorder: ROS 2 messages -> a rosbag2 bag (MCAP storage) that ``ros2 bag``, Foxglove and
+the ``rosbags`` library open.
+
+The ``record`` path names the MCAP file; its directory is the bag folder: beside the file
+the recorder keeps ``metadata.yaml`` as rosbag2 (format version 9, ROS 2 Jazzy) writes it:
+storage ``mcap``, every topic with its type, ``cdr`` serialisation, the QoS profile it was
+offered with (``/tf_static`` and ``robot_description`` transient local, so a replay latches
+them), its message count, the bag's duration, starting time and file list. The metadata is
+rewritten at every flush, so a killed node leaves a bag whose metadata counts what was
+flushed. One bag per directory: a new recording in it replaces ``metadata.yaml`` (an earlier
+.mcap file stays, no longer listed). Time: log and publish times are the messages' sim time,
+which starts at 0, so tools that show dates show 1970-01-01 (``custom_data`` says so).
 
 Profile ``ros2``, schemas encoded ``ros2msg`` (the concatenated .msg definitions, dependencies
 after ``====`` separators with ``MSG: pkg/Type`` headers, as rosbag2 writes them), messages
@@ -123,6 +134,38 @@ def check_record_path(path: str) -> str | None:
     return None
 
 
+METADATA = "metadata.yaml"   # rosbag2's name for the bag's description, in the bag folder
+BAG_VERSION = 9              # rosbag2 metadata format of ROS 2 Jazzy (QoS as a YAML list)
+# rmw's infinite duration as rosbag2 writes it (deadline, lifespan, liveliness lease)
+_INFINITE = {"sec": 9223372036, "nsec": 854775807}
+SIM_TIME_NOTE = ("log and publish times are sim time from 0 (tools that show dates show "
+                 "1970-01-01)")
+
+
+def qos_dict(profile=None) -> dict:
+    """An rclpy QoSProfile (or an int depth, as rclpy takes one; None: reliable, volatile,
+    keep last 10) as rosbag2 records an offered QoS profile."""
+    if profile is None or isinstance(profile, int):
+        return {"history": "keep_last", "depth": int(profile or 10),
+                "reliability": "reliable", "durability": "volatile",
+                "deadline": dict(_INFINITE), "lifespan": dict(_INFINITE),
+                "liveliness": "automatic", "liveliness_lease_duration": dict(_INFINITE),
+                "avoid_ros_namespace_conventions": False}
+    out = qos_dict(int(profile.depth) or 1)
+    out.update(history=profile.history.name.lower(),
+               reliability=profile.reliability.name.lower(),
+               durability=profile.durability.name.lower(),
+               liveliness=profile.liveliness.name.lower(),
+               avoid_ros_namespace_conventions=bool(profile.avoid_ros_namespace_conventions))
+    return out
+
+
+def _yaml(data) -> str:
+    import yaml
+
+    return yaml.safe_dump(data, default_flow_style=False, sort_keys=False)
+
+
 FLUSH_PERIOD_S = 0.5       # wall clock between hand-overs of the chunk in progress to the OS
 LOSS_BOUND_S = 1.0         # stated: a crash loses at most this much (wall clock) of messages
 CHUNK_SIZE = 256 * 1024    # bytes (uncompressed) at which a chunk is closed anyway
@@ -161,6 +204,9 @@ class McapRecorder:
         self._schemas: dict[str, int] = {}
         self._channels: dict[str, int] = {}
         self._seq: dict[str, int] = {}
+        self._types: dict[str, str] = {}      # topic -> type name
+        self._qos: dict[str, dict] = {}       # topic -> offered QoS (rosbag2's keys)
+        self._first = self._last = None       # log times [ns] of the first and last message
         self._lock = threading.Lock()
         self._closed = False
         self._pending = True           # written since the last flush (the header, at first)
@@ -174,12 +220,14 @@ class McapRecorder:
                                          name="mcap-recorder-flush")
         self._flusher.start()
 
-    def add_topic(self, topic: str, msg_type) -> None:
-        """Register a channel for ``topic`` (optional: :meth:`write` registers on first use)."""
+    def add_topic(self, topic: str, msg_type, qos=None) -> None:
+        """Register ``topic`` with the QoS it is offered (or taken) with: an rclpy QoSProfile
+        or depth (None: reliable, volatile, keep last 10); :meth:`write` registers an unknown
+        topic on first use with that default."""
         with self._lock:
-            self._channel(topic, type_name_of(msg_type))
+            self._channel(topic, type_name_of(msg_type), qos)
 
-    def _channel(self, topic: str, tname: str) -> int:
+    def _channel(self, topic: str, tname: str, qos=None) -> int:
         ch = self._channels.get(topic)
         if ch is None:
             sid = self._schemas.get(tname)
@@ -187,10 +235,46 @@ class McapRecorder:
                 sid = self._writer.register_schema(tname, "ros2msg",
                                                    message_definition(tname).encode())
                 self._schemas[tname] = sid
-            ch = self._writer.register_channel(topic, "cdr", sid, {"offered_qos_profiles": ""})
+            self._qos[topic] = qos_dict(qos)
+            self._types[topic] = tname
+            # rosbag2's MCAP channel metadata: the offered profiles as one YAML string
+            ch = self._writer.register_channel(
+                topic, "cdr", sid, {"offered_qos_profiles": _yaml([self._qos[topic]]).strip()})
             self._channels[topic] = ch
             self._seq[topic] = 0
+            self._pending = True
         return ch
+
+    def bag_metadata(self) -> dict:
+        """The bag's ``metadata.yaml`` content (rosbag2 format :data:`BAG_VERSION`) as of the
+        messages written so far."""
+        first = self._first or 0
+        duration = (self._last - first) if self._last is not None else 0
+        name = self.path.name
+        return {"rosbag2_bagfile_information": {
+            "version": BAG_VERSION, "storage_identifier": "mcap",
+            "duration": {"nanoseconds": duration},
+            "starting_time": {"nanoseconds_since_epoch": first},
+            "message_count": self.count,
+            "topics_with_message_count": [
+                {"topic_metadata": {"name": topic, "type": self._types[topic],
+                                    "serialization_format": "cdr",
+                                    "offered_qos_profiles": [self._qos[topic]],
+                                    "type_description_hash": ""},
+                 "message_count": self._seq[topic]} for topic in self._channels],
+            "compression_format": "", "compression_mode": "",
+            "relative_file_paths": [name],
+            "files": [{"path": name, "starting_time": {"nanoseconds_since_epoch": first},
+                       "duration": {"nanoseconds": duration}, "message_count": self.count}],
+            "custom_data": {"marine_sim.time": SIM_TIME_NOTE},
+            "ros_distro": "jazzy"}}
+
+    def _write_metadata(self) -> None:
+        """metadata.yaml beside the file, replaced atomically (a reader never sees half)."""
+        meta = self.path.parent / METADATA
+        tmp = meta.with_name(METADATA + ".tmp")
+        tmp.write_text(_yaml(self.bag_metadata()))
+        os.replace(tmp, meta)
 
     def write(self, topic: str, msg, t_ns: int) -> None:
         """Record ``msg`` on ``topic`` at sim time ``t_ns`` [ns] (log and publish time)."""
@@ -210,6 +294,11 @@ class McapRecorder:
             self._writer.add_message(ch, log_time=int(t_ns), publish_time=int(t_ns),
                                      data=data, sequence=self._seq[topic])
             self.count += 1
+            t_ns = int(t_ns)
+            if self._first is None or t_ns < self._first:
+                self._first = t_ns
+            if self._last is None or t_ns > self._last:
+                self._last = t_ns
 
     def flush(self) -> None:
         """Hand every message written so far to the OS (closes the chunk in progress)."""
@@ -220,6 +309,7 @@ class McapRecorder:
                 self._writer.flush()
             else:
                 self._file.flush()
+            self._write_metadata()     # after the data it counts is on its way to the disk
             self._pending = False
 
     def _flush_periodically(self) -> None:
@@ -241,6 +331,7 @@ class McapRecorder:
             self._closed = True
             self._writer.finish()
             self._file.close()
+            self._write_metadata()
 
 
 def recording_complete(path) -> bool:

@@ -60,6 +60,7 @@ class SimulatorNode:
             raise P.ParameterError([f"`vehicle` = {values['vehicle']!r}: {e}"]) from None
         sspecs = P.sensor_specs(veh.sensor_config.values)
         values.update(P.declare(node, sspecs))
+        P.check_given(node, [s.name for s in specs + sspecs])
         cfg = P.validate(values, specs + sspecs)
         if veh.actuators.n_thrusters:
             try:
@@ -97,15 +98,17 @@ class SimulatorNode:
 
     def _log_start(self):
         """The start pose and the configuration, once."""
+        from marine_sim.schema import counted
+
         cfg, veh, node = self.cfg, self.vehicle, self.node
-        r = self.runner
+        r, act = self.runner, self.vehicle.actuators
         pos, eul = r.start_pose
         node.get_logger().info(
             f"start pose N {pos[0]:.3f} m, E {pos[1]:.3f} m, depth {pos[2]:.3f} m, roll "
             f"{eul[0]:.3f}, pitch {eul[1]:.3f}, yaw {eul[2]:.3f} rad (NED/FRD)")
         node.get_logger().info(
-            f"vehicle `{veh.name}` ({veh.source}), {veh.actuators.n_thrusters} thrusters "
-            f"[{', '.join(veh.actuators.thruster_names)}], {veh.actuators.n_fins} fins; "
+            f"vehicle `{veh.name}` ({veh.source}), {counted(act.n_thrusters, 'thruster')} "
+            f"[{', '.join(act.thruster_names)}], {counted(act.n_fins, 'fin')}; "
             f"physics {cfg.rate:g} Hz (h = {cfg.integration_step:g} s), real_time_factor "
             f"{cfg.real_time_factor:g}, frames {self.frames.world}/{self.frames.body}, "
             f"command_mode {cfg.command_mode}, command QoS {cfg.command_qos}"
@@ -200,9 +203,11 @@ def main(args=None) -> int:
     import rclpy
     from rclpy.signals import SignalHandlerOptions
 
-    # our own signal handling: stop the physics loop first, then tear down in order
-    rclpy.init(args=args if args is not None else sys.argv,
-               signal_handler_options=SignalHandlerOptions.NO)
+    argv = args if args is not None else sys.argv
+    from marine_sim.ros.params import init_ros
+
+    if not init_ros(rclpy, argv, SignalHandlerOptions.NO, "simulator"):
+        return 2
     sim = None
     try:
         if _STOP.is_set():

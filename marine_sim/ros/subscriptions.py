@@ -9,6 +9,8 @@ from __future__ import annotations
 import math
 import time
 
+from marine_sim.actuators.allocation import check_wrench as wrench_problem
+
 WARN_PERIOD = 2.0        # s (wall) between repeated warnings for the same topic and problem
 
 
@@ -22,14 +24,19 @@ class CommandSubscriptions:
         self.vehicle, self.recorder = vehicle, recorder
         self._last_warn: dict = {}
         self._clock_warned = False
+        # another node that takes this cmd_wrench and publishes this thrusters/cmd (the
+        # allocator node): while one runs, the built-in path refuses cmd_wrench (two command
+        # paths would each drive the thrusters); its name, "" when none
+        self.wrench_taken_by = ""
         r = runner
         qos = qos_profile("command", command_qos=self.cfg.command_qos)
         T = by_key(SIMULATOR_INPUTS)      # names and types: the table docs/reference.md lists
         inputs = [(T["thrusters"].name, msg_class(T["thrusters"].type),
-                   lambda m, s: r.submit_thrusters(m.data, source=s)),
-                  (T["fins"].name, msg_class(T["fins"].type),
-                   lambda m, s: r.submit_fins(m.data, source=s)),
-                  (T["wrench"].name, msg_class(T["wrench"].type), self._wrench)]
+                   lambda m, s: r.submit_thrusters(m.data, source=s))]
+        if r.sim.fin_names:      # no fins/cmd on a vehicle without fins (its `when`)
+            inputs.append((T["fins"].name, msg_class(T["fins"].type),
+                           lambda m, s: r.submit_fins(m.data, source=s)))
+        inputs.append((T["wrench"].name, msg_class(T["wrench"].type), self._wrench))
         for i, n in enumerate(r.sim.thruster_names):
             inputs.append((T["thruster"].name.format(name=n), msg_class(T["thruster"].type),
                            lambda m, s, i=i: r.submit_thrusters([m.data], i, source=s)))
@@ -44,6 +51,9 @@ class CommandSubscriptions:
                                     f"use some of {', '.join(n for n, _, _ in inputs)}"])
         self.subs = [node.create_subscription(t, name, self._handler(name, fn), qos)
                      for name, t, fn in inputs]
+        if recorder is not None:   # what is received is recorded with the QoS it is taken with
+            for sub in self.subs:
+                recorder.add_topic(sub.topic_name, sub.msg_type, sub.qos_profile)
         self._graph_timer = node.create_timer(1.0, self._check_graph)
 
     def _handler(self, source: str, fn):
@@ -60,6 +70,11 @@ class CommandSubscriptions:
     def _wrench(self, msg, source):
         f, tq = msg.wrench.force, msg.wrench.torque
         vals = [f.x, f.y, f.z, tq.x, tq.y, tq.z]
+        if self.wrench_taken_by:
+            return self.runner.count_rejected(
+                source, f"ignored: {self.wrench_taken_by} also takes cmd_wrench and publishes "
+                "thrusters/cmd, which this node applies; one command path at a time (stop "
+                "that node, or remap its output; docs/ros.md, the allocator node)")
         # A wrench is checked once, where it enters the runtime: Runner.submit_wrench
         # (allocation.check_wrench: finite, +-MAX_WRENCH), the entry every source goes through;
         # the allocator behind it is told so (WrenchAllocator). wrench_in before it only flips
@@ -69,7 +84,12 @@ class CommandSubscriptions:
         except ValueError as e:
             return self.runner.count_rejected(source, str(e))
         st = msg.header.stamp
-        return self.runner.submit_wrench(tau, source, st.sec * 1_000_000_000 + st.nanosec)
+        problem = self.runner.submit_wrench(tau, source, st.sec * 1_000_000_000 + st.nanosec)
+        if problem is not None:
+            # the runner refused the FRD values; say it with the values as sent (the same
+            # check on the same numbers up to sign, so it fails as well)
+            problem = wrench_problem(vals) or problem
+        return problem
 
     def _warn(self, topic: str, reason: str, kind: str = "") -> None:
         """Throttled (per topic and kind of problem) warning; the runner counts each one."""
@@ -102,6 +122,7 @@ class CommandSubscriptions:
                         self._warn(name, f"no {kind[:-1]} named `{mid}` on vehicle "
                                    f"`{self.vehicle.name}`{closest(mid, known)}; "
                                    f"{kind}: [{', '.join(known)}]", "unknown")
+            self._check_wrench_paths()
             if self.cfg.publish_clock and not self._clock_warned \
                     and self.node.count_publishers("/clock") > 1:
                 self._clock_warned = True
@@ -111,3 +132,28 @@ class CommandSubscriptions:
                     "other with publish_clock:=false")
         except Exception as e:  # noqa: BLE001 - never die on a graph query
             self.node.get_logger().debug(f"graph check failed: {e}")
+
+    def _check_wrench_paths(self) -> None:
+        """A node (other than this one) subscribed to this cmd_wrench that publishes this
+        thrusters/cmd is an allocator in front of the simulator: refuse the built-in path
+        while it is there, loudly, and take it back when it has gone."""
+        node = self.node
+        me = (node.get_namespace().rstrip("/") + "/" + node.get_name())
+        wrench = node.resolve_topic_name("cmd_wrench")
+        thrusters = node.resolve_topic_name("thrusters/cmd")
+
+        def fqn(info):
+            return info.node_namespace.rstrip("/") + "/" + info.node_name
+
+        takers = {fqn(i) for i in node.get_subscriptions_info_by_topic(wrench)} - {me}
+        both = sorted(takers & {fqn(i) for i in node.get_publishers_info_by_topic(thrusters)})
+        other = f"node {both[0]}" if both else ""
+        if other and not self.wrench_taken_by:
+            node.get_logger().error(
+                f"{other} subscribes {wrench} and publishes {thrusters}: two command paths "
+                f"to the same thrusters. Ignoring {wrench} here while it runs (its "
+                f"{thrusters} drive the thrusters); counted in rejected_messages")
+        elif self.wrench_taken_by and not other:
+            node.get_logger().warning(f"{self.wrench_taken_by} has gone: taking {wrench} "
+                                      "again (built-in allocation)")
+        self.wrench_taken_by = other

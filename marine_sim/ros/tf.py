@@ -54,6 +54,11 @@ class RobotDescriptionPublisher:
         self._pub = node.create_publisher(String, topic, qos_profile(_T["description"].qos))
         self._pub.publish(String(data=self.urdf))
 
+    @property
+    def publisher(self):
+        """The rclpy publisher (its topic name, type and QoS: what the recorder records)."""
+        return self._pub
+
 
 class TfBroadcaster:
     """``/tf`` (world -> body) and ``/tf_static`` (body -> parts) of one vehicle.
@@ -109,6 +114,16 @@ class TfBroadcaster:
 
     def publish(self, msg) -> None:
         self._pub.publish(msg)
+
+    @property
+    def publisher(self):
+        """The /tf publisher (topic name, type, QoS)."""
+        return self._pub
+
+    @property
+    def static_publisher(self):
+        """The /tf_static publisher (transient local)."""
+        return self._static_pub
 
     def update(self, t: float, position_ned, quaternion_ned_frd) -> None:
         """transform_msg + publish: what the simulator calls at the odometry rate."""

@@ -98,13 +98,14 @@ SIMULATOR_INPUTS = (
     Topic("thrusters", "thrusters/cmd", "std_msgs/Float64MultiArray", "command",
           "one value per thruster, vehicle-file order, unit per `command_mode`"),
     Topic("fins", "fins/cmd", "std_msgs/Float64MultiArray", "command",
-          "one deflection [rad] per fin"),
+          "one deflection [rad] per fin", when="fins"),
     Topic("wrench", "cmd_wrench", "geometry_msgs/WrenchStamped", "command",
           "body wrench [N, N m] through the built-in allocator",
           frame="'' (the convention's body frame), {body_flu} (FLU) or {body_frd} (FRD)"),
     Topic("thruster", "thrusters/{name}/cmd", "std_msgs/Float64", "command",
           "one thruster, unit per `command_mode`"),
-    Topic("fin", "fins/{name}/cmd", "std_msgs/Float64", "command", "one fin [rad]"),
+    Topic("fin", "fins/{name}/cmd", "std_msgs/Float64", "command", "one fin [rad]",
+          when="fins"),
 )
 
 #: The allocator node (marine_sim.ros.allocator_node).
@@ -116,6 +117,9 @@ ALLOCATOR_OUTPUTS = (
           "one deflection [rad] per fin", when="fins"),
     Topic("thruster", "thrusters/{name}/cmd", "std_msgs/Float64", "default",
           "one thruster", when="per_thruster"),
+    Topic("diagnostics", "/diagnostics", "diagnostic_msgs/DiagnosticArray", "default",
+          "allocations, saturation of the latest (actuators at a limit, fraction of the "
+          "wanted wrench met, unachieved part), rejected wrenches", "diagnostics_rate"),
 )
 ALLOCATOR_INPUTS = (
     Topic("wrench", "cmd_wrench", "geometry_msgs/WrenchStamped", "command",

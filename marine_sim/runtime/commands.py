@@ -1,10 +1,14 @@
 """Commands into the vehicle: limits, the neutral command, validation and the command buffer.
 
 * :func:`thruster_limits` -> :class:`CommandLimits` per thruster in the unit of a mode
-  (:mod:`marine_sim.actuators.modes`); a command outside them is *rejected*, never clamped
-  silently. pwm accepts [pwm_min, pwm_max] and the single "no pulse" value 0 (the ESC stops).
+  (:mod:`marine_sim.actuators.modes`), in thrust mode at the thrusters' advance speeds.
+* The rule for a command outside them: *malformed* (not numbers, wrong length, NaN/inf, or
+  farther outside the range than the range is wide: :data:`MALFORMED_SPAN`) is rejected by
+  :func:`check_command`; anything else over the limit is *clamped* to it by
+  :func:`clamp_command` (as a real thruster saturates), and the caller counts it. pwm takes
+  [pwm_min, pwm_max] and the single "no pulse" value 0 (the ESC stops), never clamped.
 * :func:`neutral_command`: the command that stops every thruster (0, the ESC neutral pulse).
-* :func:`check_command`: a vector or one entry -> problem text or None.
+* :func:`check_command`: a vector or one entry -> (array, None) or (None, problem text).
 * :class:`CommandBuffer`: latest valid value per channel with its sim-time stamp (and its
   monotonic wall-clock arrival); entries older than the timeout read as neutral.
 """
@@ -21,6 +25,10 @@ from marine_sim.actuators.allocation import check_wrench as wrench_problem
 from marine_sim.actuators.modes import UNITS
 
 NO_PULSE = 0.0            # pwm: "no pulse" is the one valid value outside the ESC range
+# A command farther outside its range than the range is wide (URIS thrust [-21.3, 20.6] N:
+# below -63.2 N or above 62.5 N; pwm [1100, 1900] us: below 300 or above 2700 us) is not a
+# saturating controller but a wrong unit or garbage: rejected, not clamped.
+MALFORMED_SPAN = 1.0
 
 
 @dataclass(frozen=True)
@@ -33,14 +41,24 @@ class CommandLimits:
     unit: str
     also: float = math.nan
 
+    def bounds(self) -> tuple:
+        """(lowest, highest) command that is not malformed: the range widened by
+        MALFORMED_SPAN times its width on either side (+-inf where unbounded)."""
+        with np.errstate(invalid="ignore"):
+            w = np.where(np.isfinite(self.hi - self.lo), self.hi - self.lo, np.inf)
+        return self.lo - MALFORMED_SPAN * w, self.hi + MALFORMED_SPAN * w
 
-def thruster_limits(act, mode: str, rho: float = 1025.0) -> CommandLimits:
-    """Per-thruster range of valid commands in ``mode`` (+-inf where the file sets none)."""
+
+def thruster_limits(act, mode: str, rho: float = 1025.0, va=None) -> CommandLimits:
+    """Per-thruster range of commands in ``mode`` (+-inf where the file sets none); in thrust
+    mode the force range at the advance speeds ``va`` (m,) [m/s] (None: at rest), since what a
+    propeller can push depends on the water flowing into it."""
     m = act.n_thrusters
     lo, hi = np.full(m, -math.inf), np.full(m, math.inf)
     for i in range(m):
         if mode == "thrust":
-            lo[i], hi[i] = inverse.force_range(act, i, "thrust", 0.0, rho)
+            v = 0.0 if va is None else float(va[i])
+            lo[i], hi[i] = inverse.force_range(act, i, "thrust", v, rho)
         elif mode == "rpm":
             lo[i], hi[i] = (x * 60.0 for x in inverse.speed_range(act, i, "rpm", 0.0, rho))
         elif mode == "voltage":
@@ -69,9 +87,10 @@ def neutral_command(act, mode: str) -> np.ndarray:
 
 
 def check_command(values, limits: CommandLimits, index: int | None = None):
-    """(array, None) for a valid command, else (None, problem text). ``index`` checks a single
-    entry of the vector (one thruster's own topic)."""
-    lo, hi, names = limits.lo, limits.hi, limits.names
+    """(array, None) for a well-formed command, else (None, problem text): the values as sent,
+    possibly over the limits (:func:`clamp_command` makes them valid). ``index`` checks a
+    single entry of the vector (one thruster's own topic)."""
+    (lo, hi), names = limits.bounds(), limits.names
     if index is not None:
         lo, hi, names = lo[index:index + 1], hi[index:index + 1], names[index:index + 1]
     try:
@@ -88,9 +107,23 @@ def check_command(values, limits: CommandLimits, index: int | None = None):
         i = bad[0]
         extra = (f" (or {limits.also:g} {limits.unit}: no pulse)"
                  if math.isfinite(limits.also) else "")
+        j = i if index is None else index
         return None, (f"{names[i]} = {a[i]:g} {limits.unit} outside [{lo[i]:g}, {hi[i]:g}] "
-                      f"{limits.unit}{extra}")
+                      f"{limits.unit}{extra}: not a command beyond the limit (those are clamped "
+                      f"to [{limits.lo[j]:g}, {limits.hi[j]:g}] {limits.unit}) but a wrong "
+                      "unit or garbage")
     return a, None
+
+
+def clamp_command(a, limits: CommandLimits, index: int | None = None) -> tuple:
+    """(``a`` clamped into the limits, bool mask of the entries that were clamped) for a
+    command :func:`check_command` passed; pwm's "no pulse" value stays as it is."""
+    lo, hi = limits.lo, limits.hi
+    if index is not None:
+        lo, hi = lo[index:index + 1], hi[index:index + 1]
+    a = np.asarray(a, dtype=float)
+    out = np.where(a == limits.also, a, np.clip(a, lo, hi))
+    return out, out != a
 
 
 def check_wrench(values):

@@ -1,8 +1,11 @@
 """One vehicle's command intake: what the runner was told to apply, validated and timed.
 
 :class:`CommandIntake` holds the latest valid thruster, fin and direct-wrench commands
-(:class:`~marine_sim.runtime.commands.CommandBuffer`), refuses and counts bad ones per
-input name, allocates a body wrench to the thrusters and fins, and answers three questions:
+(:class:`~marine_sim.runtime.commands.CommandBuffer`), refuses and counts malformed ones per
+input name, clamps over-limit ones to the limit (counted per thruster and fin:
+``clamped_thrusters``, ``clamped_fins``; in thrust mode the limit at the advance speed of the
+latest state the runner noted, :meth:`CommandIntake.note_state`), allocates a body wrench
+to the thrusters and fins, and answers three questions:
 which commands are live at sim time t (:meth:`CommandIntake.effective`), how old each source
 is (:meth:`CommandIntake.ages`) and which thruster commands may still go to a hardware wire
 on the wall clock (:meth:`CommandIntake.for_the_wire`). Safe to feed from any thread.
@@ -15,19 +18,27 @@ import time
 
 import numpy as np
 
-from marine_sim.runtime.commands import (CommandBuffer, check_command, fin_limits,
-                                           neutral_command, thruster_limits)
+from marine_sim.runtime.commands import (CommandBuffer, check_command, clamp_command,
+                                           fin_limits, neutral_command, thruster_limits)
 from marine_sim.runtime.wrench import WrenchAllocator
 
 
 class CommandIntake:
-    """``CommandIntake(actuators, command_mode, rho, clock)``; ``clock`` () -> s is the wall
-    clock (monotonic) that times commands out on a hardware wire."""
+    """``CommandIntake(actuators, command_mode, rho, clock, advance_speeds)``; ``clock`` () -> s
+    is the wall clock (monotonic) that times commands out on a hardware wire;
+    ``advance_speeds`` (state) -> (m,) [m/s] gives the thrust-mode limits at a noted state
+    (None: the limits at rest)."""
 
-    def __init__(self, act, mode: str, rho: float = 1025.0, clock=time.monotonic):
-        self.act = act
-        self.thr_limits = thruster_limits(act, mode, rho)
+    def __init__(self, act, mode: str, rho: float = 1025.0, clock=time.monotonic,
+                 advance_speeds=None):
+        self.act, self.mode, self.rho = act, mode, rho
+        self.thr_limits = thruster_limits(act, mode, rho)     # at rest: what is malformed
         self.fin_limits = fin_limits(act)
+        self._advance_speeds = advance_speeds if mode == "thrust" else None
+        self._state = None                 # the latest state noted by the physics thread
+        self._limits_of = (None, self.thr_limits)   # (state, thruster limits at it)
+        self.clamped_thrusters = np.zeros(act.n_thrusters, dtype=int)
+        self.clamped_fins = np.zeros(act.n_fins, dtype=int)
         self.thrusters = CommandBuffer(neutral_command(act, mode), clock)
         self.fins = CommandBuffer(np.zeros(act.n_fins), clock)
         self.wrench = CommandBuffer(np.zeros(6), clock)
@@ -37,19 +48,41 @@ class CommandIntake:
         self.dirty = True                 # something new since the last effective()
         self._lock = threading.Lock()
 
+    def note_state(self, state) -> None:
+        """The physics' latest state sample (its advance speeds set the thrust limits)."""
+        self._state = state
+
+    def thruster_limits_now(self):
+        """The thruster command limits at the latest noted state (thrust mode), else at rest."""
+        state, lim = self._limits_of
+        if self._advance_speeds is None or self._state is None or self._state is state:
+            return lim
+        state = self._state
+        lim = thruster_limits(self.act, self.mode, self.rho, self._advance_speeds(state))
+        self._limits_of = (state, lim)
+        return lim
+
     def take_thrusters(self, values, index: int | None, t: float, source: str) -> str | None:
-        """All thruster commands (or entry ``index``) at sim time t; the problem text
-        (counted against ``source``) when refused."""
-        return self._take(self.thrusters, self.thr_limits, values, index, t, source)
+        """All thruster commands (or entry ``index``) at sim time t, clamped to the limits;
+        the problem text (counted against ``source``) when malformed and refused."""
+        return self._take(self.thrusters, self.thr_limits, self.thruster_limits_now,
+                          self.clamped_thrusters, values, index, t, source)
 
     def take_fins(self, values, index: int | None, t: float, source: str) -> str | None:
         """All fin deflections [rad] (or entry ``index``) at sim time t; as take_thrusters."""
-        return self._take(self.fins, self.fin_limits, values, index, t, source)
+        return self._take(self.fins, self.fin_limits, lambda: self.fin_limits,
+                          self.clamped_fins, values, index, t, source)
 
-    def _take(self, buf, limits, values, index, t, source) -> str | None:
+    def _take(self, buf, limits, limits_now, counts, values, index, t, source) -> str | None:
         a, problem = check_command(values, limits, index)
         if problem is None:
+            a, clamped = clamp_command(a, limits_now(), index)
             with self._lock:
+                if clamped.any():
+                    if index is None:
+                        counts += clamped
+                    else:
+                        counts[index] += 1
                 if index is None:
                     buf.set_all(a, t)
                 else:

@@ -120,7 +120,8 @@ class Runner:
         self.sim.reset(**self._initial)
         self.sensors = SensorSuite(vehicle.sensor_config, cfg.sensors, cfg.events, cfg.rate,
                                    cfg.seed, cfg.water_density, cfg.gravity)
-        self.inputs = CommandIntake(act, cfg.command_mode, cfg.water_density, clock)
+        self.inputs = CommandIntake(act, cfg.command_mode, cfg.water_density, clock,
+                                    self.sim.advance_speeds)
         self.allocator = self.inputs.allocator
         self.sink = sink if sink is not None else SimSink(act.thruster_names)
         self.gate = LockstepGate(cfg.lockstep_inputs) if cfg.lockstep_every else None
@@ -265,6 +266,7 @@ class Runner:
         samples = self.sensors.sample(due, self.sim, taken) if due else {}
         if "state" in samples:
             self._surge = float(samples["state"].nu[0])
+            self.inputs.note_state(samples["state"])   # sets the thrust limits of what comes in
         if "sink" in due:
             self._update_sink(samples)
         tick = Tick(self.k, self.t, due, samples)

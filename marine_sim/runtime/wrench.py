@@ -24,8 +24,11 @@ class WrenchAllocator:
         self.act, self.mode, self.rho = act, mode, rho
         self.direct = act.n_thrusters == 0
         self.reason = "the vehicle has no thrusters" if self.direct else ""
+        self.last = None            # the latest Allocation (its saturation, scale, unachieved)
+        self.saturated_count = 0    # allocations that hit an actuator limit
         if not self.direct:
             self(np.zeros(6))   # warm-up: the first call imports and compiles
+            self.last, self.saturated_count = None, 0
 
     def __call__(self, tau, speed: float = 0.0):
         tau = np.asarray(tau, dtype=float)
@@ -33,4 +36,20 @@ class WrenchAllocator:
             return None, None, tau
         a = allocate(self.act, tau, speed=float(speed), mode=self.mode, rho=self.rho,
                      wrench_checked=True)
+        self.last = a
+        self.saturated_count += bool(np.any(a.saturated))
         return np.asarray(a.command, dtype=float), np.asarray(a.fin_angle, dtype=float), None
+
+    def saturation(self) -> dict:
+        """The latest allocation's limits as text: ``allocation_saturated`` (the actuators at
+        a limit, thrusters then fins), ``allocation_scale`` (fraction of the wanted wrench
+        met), ``allocation_unachieved`` (wanted - achieved, FRD [N, N m]) and
+        ``allocation_saturated_count`` (allocations that hit a limit so far)."""
+        a = self.last
+        names = list(self.act.thruster_names) + list(self.act.fin_names)
+        return {"allocation_saturated": "" if a is None else
+                ",".join(n for n, s in zip(names, a.saturated) if s),
+                "allocation_scale": "" if a is None else f"{a.scale:.4g}",
+                "allocation_unachieved": "" if a is None else
+                " ".join(f"{v:.4g}" for v in a.unachieved + 0.0),
+                "allocation_saturated_count": self.saturated_count}

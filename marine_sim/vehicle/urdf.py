@@ -5,7 +5,9 @@ with its mounting from the vehicle file (position [m] in body FRD, orientation a
 quaternion (w, x, y, z) rotating part-frame vectors into body FRD) feeds both the URDF (a fixed
 joint per part) and the static transforms of ``marine_sim.ros.tf``, so RViz's RobotModel and
 TF agree.  A thruster's frame has its x axis along the thrust direction (what uuv_simulator's
-thruster-allocation matrix reads from TF).
+thruster-allocation matrix reads from TF); it is drawn as its duct and a red arrow along
+that direction.  The hull is drawn to the file's proportions (a torpedo with nose and tail, a
+box with a dome at the bow), a fin as a plate of its area along its chord and span.
 
 Frame ids and the FRD -> published-convention conversion come from ``marine_sim.frames``.
 """
@@ -23,9 +25,16 @@ from marine_sim.core.kinematics import canonical_quaternion, quaternion_from_rot
 
 NOMINAL_WATER_DENSITY = 1025.0  # kg/m^3, only to size a hull the file gives no dimension of
 SENSOR_BOX = 0.04               # m, edge of the cube drawn for a sensor
-THRUSTER_LENGTH = 0.08          # m, length of the cylinder drawn for a thruster
 THRUSTER_DIAMETER = 0.08        # m, when the file gives no propeller diameter
-FIN_SIZE = (0.10, 0.01, 0.06)   # m, plate drawn for a fin (chord, thickness, span)
+# A thruster is drawn as its duct (a short cylinder of the propeller diameter, this fraction of
+# it long) and an arrow along its thrust direction (the force on the hull): a shaft
+# ARROW_LENGTH diameters long and ARROW_WIDTH of a diameter thick, with a box head.
+DUCT_LENGTH = 0.5
+ARROW_LENGTH = 1.5
+ARROW_WIDTH = 0.12
+FIN_ASPECT = 2.0                # span / chord of the plate drawn for a fin of the file's area
+FIN_THICKNESS = 0.01            # m
+TORPEDO_TAIL = 0.25             # fraction of a torpedo's length drawn as its tapered tail
 _IDENTITY = np.array([1.0, 0.0, 0.0, 0.0])
 
 
@@ -38,6 +47,8 @@ class Part:
     position: np.ndarray       # m, body FRD
     quaternion: np.ndarray     # (w, x, y, z), part frame -> body FRD
     size: float = 0.0          # m, thruster diameter (drawing only)
+    visual: np.ndarray | None = None   # (w, x, y, z) part frame -> drawn plate (fins only)
+    extent: tuple = ()         # m, (chord, span) of a fin's plate
 
 
 @dataclass(frozen=True)
@@ -104,9 +115,24 @@ def mounted_parts(vehicle) -> list[Part]:
         parts.append(Part("thruster_" + t.name, "thruster", np.asarray(t.position, dtype=float),
                           _quat_x_to(t.direction), t.diameter or THRUSTER_DIAMETER))
     for f in vehicle.actuators.fins:
+        span = math.sqrt(FIN_ASPECT * f.area) if f.area > 0 else 0.1
         parts.append(Part("fin_" + f.name, "fin", np.asarray(f.position, dtype=float),
-                          _IDENTITY.copy()))
+                          _IDENTITY.copy(), visual=_plate_quat(f.chord, f.axis),
+                          extent=(span / FIN_ASPECT, span)))
     return parts
+
+
+def _plate_quat(chord, axis) -> np.ndarray:
+    """Rotation (FRD) taking x onto the fin's chord and z onto its rotation axis (the span):
+    the plate of a rudder stands upright, that of a stern plane lies flat."""
+    from marine_sim.core.kinematics import rotation_matrix
+
+    c = np.asarray(chord, dtype=float) / np.linalg.norm(chord)
+    a = np.asarray(axis, dtype=float) / np.linalg.norm(axis)
+    q1 = _quat_x_to(c)
+    z1 = rotation_matrix(q1)[:, 2]
+    angle = math.atan2(float(np.dot(np.cross(z1, a), c)), float(np.dot(z1, a)))
+    return quaternion_multiply(q1, quaternion_from_rotation_vector(np.array([angle, 0, 0])))
 
 
 def hull_shape(vehicle, parts: list[Part] | None = None) -> HullShape:
@@ -145,9 +171,10 @@ def _material(parent, name: str, rgba) -> None:
     ET.SubElement(ET.SubElement(parent, "material", name=name), "color", rgba=_fmt(rgba))
 
 
-def _visual(link, geometry: str, rpy=(0.0, 0.0, 0.0), material: str = "", **dims) -> None:
+def _visual(link, geometry: str, rpy=(0.0, 0.0, 0.0), material: str = "", xyz=(0.0, 0.0, 0.0),
+            **dims) -> None:
     vis = ET.SubElement(link, "visual")
-    ET.SubElement(vis, "origin", xyz="0 0 0", rpy=_fmt(rpy))
+    ET.SubElement(vis, "origin", xyz=_fmt(xyz), rpy=_fmt(rpy))
     ET.SubElement(ET.SubElement(vis, "geometry"), geometry,
                   **{k: (_fmt(v) if isinstance(v, (tuple, list)) else f"{v:.6g}")
                      for k, v in dims.items()})
@@ -155,23 +182,47 @@ def _visual(link, geometry: str, rpy=(0.0, 0.0, 0.0), material: str = "", **dims
         ET.SubElement(vis, "material", name=material)
 
 
+ALONG_X = (0.0, math.pi / 2, 0.0)   # URDF cylinders lie along z: pitch a quarter turn onto x
+
+
 def _hull_link(robot, frames: FrameSet, shape: HullShape) -> None:
+    """The hull, bow towards +x (the same in FLU and FRD): a torpedo as a hemispherical nose,
+    a cylinder and a tail tapering in three steps over TORPEDO_TAIL of its length (the first
+    visual is the main cylinder; together they span the file's length); a box hull with a
+    dome at the bow so that its heading shows."""
     link = ET.SubElement(robot, "link", name=frames.body)
-    if shape.kind == "cylinder":  # URDF cylinders lie along z: pitch a quarter turn onto x
-        _visual(link, "cylinder", (0.0, math.pi / 2, 0.0), "hull",
-                radius=shape.beam / 2, length=shape.length)
-    else:  # a box is symmetric: the same size in FLU and FRD
-        _visual(link, "box", material="hull", size=(shape.length, shape.beam, shape.height))
+    L, r = shape.length, shape.beam / 2
+    if shape.kind == "cylinder":
+        r = min(r, L / 4)
+        tail = TORPEDO_TAIL * L
+        body = L - tail - r                          # from the tail's end to the nose sphere
+        _visual(link, "cylinder", ALONG_X, "hull", xyz=(-L / 2 + tail + body / 2, 0, 0),
+                radius=r, length=body)
+        _visual(link, "sphere", material="hull", xyz=(L / 2 - r, 0, 0), radius=r)
+        for k in range(3):                           # radius r -> r / 4 towards the stern
+            _visual(link, "cylinder", ALONG_X, "hull",
+                    xyz=(-L / 2 + tail * (2.5 - k) / 3, 0, 0),
+                    radius=r * (1 - (k + 1) / 4), length=tail / 3)
+    else:
+        _visual(link, "box", material="hull", size=(L, shape.beam, shape.height))
+        dome = min(shape.beam, shape.height) / 4
+        _visual(link, "sphere", material="bow", xyz=(L / 2, 0, 0), radius=dome)
 
 
 def _part_link(robot, frames: FrameSet, part: Part) -> None:
     name = part_frame_id(frames, part.name)
     link = ET.SubElement(robot, "link", name=name)
-    if part.kind == "thruster":  # x is the thrust axis: lay the cylinder along it
-        _visual(link, "cylinder", (0.0, math.pi / 2, 0.0), "thruster",
-                radius=part.size / 2, length=THRUSTER_LENGTH)
+    if part.kind == "thruster":  # x is the thrust axis: the duct and the arrow along it
+        d = part.size
+        _visual(link, "cylinder", ALONG_X, "thruster", radius=d / 2, length=DUCT_LENGTH * d)
+        shaft = ARROW_LENGTH * d
+        _visual(link, "cylinder", ALONG_X, "thrust", xyz=(shaft / 2, 0, 0),
+                radius=ARROW_WIDTH * d / 2, length=shaft)
+        _visual(link, "box", material="thrust", xyz=(shaft, 0, 0),
+                size=(ARROW_WIDTH * d * 2,) * 3)
     elif part.kind == "fin":
-        _visual(link, "box", material="fin", size=FIN_SIZE)
+        rpy = quaternion_to_euler(mount_quat_out(frames, part.visual))
+        _visual(link, "box", rpy, "fin", size=(part.extent[0], FIN_THICKNESS, part.extent[1]))
     else:
         _visual(link, "box", material="sensor", size=(SENSOR_BOX,) * 3)
     joint = ET.SubElement(robot, "joint", name=name + "_joint", type="fixed")
@@ -188,7 +239,9 @@ def urdf_for_vehicle(vehicle, frames: FrameSet) -> str:
     parts = mounted_parts(vehicle)
     robot = ET.Element("robot", name=vehicle.name)
     _material(robot, "hull", (0.95, 0.75, 0.1, 0.8))
+    _material(robot, "bow", (0.9, 0.9, 0.9, 1.0))
     _material(robot, "thruster", (0.2, 0.2, 0.2, 1.0))
+    _material(robot, "thrust", (0.85, 0.1, 0.1, 1.0))
     _material(robot, "fin", (0.3, 0.3, 0.8, 1.0))
     _material(robot, "sensor", (0.1, 0.7, 0.2, 1.0))
     _hull_link(robot, frames, hull_shape(vehicle, parts))

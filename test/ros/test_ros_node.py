@@ -68,8 +68,7 @@ def test_topic_types(ros, sim):
                 "/diagnostics": "diagnostic_msgs/msg/DiagnosticArray",
                 "/clock": "rosgraph_msgs/msg/Clock",
                 "/cmd_wrench": "geometry_msgs/msg/WrenchStamped",
-                "/thrusters/cmd": "std_msgs/msg/Float64MultiArray",
-                "/fins/cmd": "std_msgs/msg/Float64MultiArray"}
+                "/thrusters/cmd": "std_msgs/msg/Float64MultiArray"}
     for topic, typ in expected.items():
         assert typ in types.get(topic, []), (topic, types.get(topic))
     services = dict(ros.node.get_service_names_and_types())
@@ -94,7 +93,7 @@ def test_the_node_creates_exactly_the_topics_of_the_reference_table(ros, sim):
     pubs = {(full(t.name), t.type.replace("/", "/msg/"))
             for t in SIMULATOR_TICK + SIMULATOR_TF if t.when in ("", "clock")}
     subs = {(full(t.name.format(name=n)), t.type.replace("/", "/msg/"))
-            for t in SIMULATOR_INPUTS if t.key != "fin"
+            for t in SIMULATOR_INPUTS if t.when != "fins"
             for n in (thrusters if "{name}" in t.name else [""])}
     def publishers():
         return of(ros.node.get_publisher_names_and_types_by_node("simulator", "/"))
@@ -202,7 +201,9 @@ def test_command_timeout_decays_to_zero(ros, sim):
              what="commands back to zero after the timeout")
     assert time.monotonic() - t_stop > 0.3     # not before ~0.5 s (timeout) at RTF 1
     m = subs["diag"].last()
-    assert m.status[0].level == b"\x01" and "timed out" in m.status[0].message
+    # idle after a timeout is no fault: OK, and the message says why the actuators are neutral
+    assert m.status[0].level == b"\x00" and "idle" in m.status[0].message \
+        and "timed out" in m.status[0].message
     wait_for(lambda: np.allclose(subs["thrusters"].last().effort, 0, atol=0.05), 5,
              what="thrust to decay to zero")
 
