@@ -467,13 +467,13 @@ def params_file_problems(argv) -> list[str]:
         if isinstance(doc, dict) and doc and all(
                 isinstance(v, dict) and "ros__parameters" in v for v in doc.values()):
             continue
-        kind = ""
-        if isinstance(doc, dict) and {"hull", "thrusters"} & set(doc):
+        kind, keys = "", set(doc) if isinstance(doc, dict) else set()
+        if {"backend", "stale_timeout"} <= keys:
+            kind = (f" It is a hardware file: name it with `-p hardware:={path}` instead "
+                    "(docs/hardware.md).")
+        elif {"rigid_body", "hydrostatics"} & keys:
             kind = (f" It is a vehicle file: name it with `-p vehicle:={path}` instead "
                     "(the vehicle files: config/*.yaml, docs/vehicles.md).")
-        elif isinstance(doc, dict) and "backend" in doc:
-            kind = (f" It looks like a hardware file: name it with `-p hardware:={path}` "
-                    "instead (docs/hardware.md).")
         problems.append(f"{where} is not a ROS 2 parameters file (a mapping of node names to "
                         "`ros__parameters:` mappings, e.g. `/**/simulator: {ros__parameters: "
                         f"{{rate: 500.0}}}}`; the shipped one: {PARAMS_FILE}).{kind}")

@@ -23,6 +23,7 @@ import numpy as np
 from marine_sim.actuators import inverse
 from marine_sim.actuators.allocation import check_wrench as wrench_problem
 from marine_sim.actuators.modes import UNITS
+from marine_sim.schema import counted
 
 NO_PULSE = 0.0            # pwm: "no pulse" is the one valid value outside the ESC range
 # A command farther outside its range than the range is wide (URIS thrust [-21.3, 20.6] N:
@@ -98,7 +99,8 @@ def check_command(values, limits: CommandLimits, index: int | None = None):
     except (TypeError, ValueError):
         return None, "not a list of numbers"
     if a.shape != (len(names),):
-        return None, (f"expected {len(names)} values (one per entry of [{', '.join(names)}], "
+        return None, (f"expected {counted(len(names), 'value')} (one per entry of "
+                      f"[{', '.join(names)}], "
                       f"vehicle-file order), got {a.size}")
     if not np.all(np.isfinite(a)):
         return None, f"non-finite value in {a.tolist()}"

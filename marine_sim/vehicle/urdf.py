@@ -164,7 +164,7 @@ def hull_shape(vehicle, parts: list[Part] | None = None) -> HullShape:
 
 # --------------------------------------------------------------------------- URDF
 def _fmt(values) -> str:
-    return " ".join(f"{float(v) + 0.0:.6g}" for v in values)  # + 0.0: no "-0"
+    return " ".join(f"{float(v) + 0.0:.9g}" for v in values)  # + 0.0: no "-0"
 
 
 def _material(parent, name: str, rgba) -> None:
@@ -176,7 +176,7 @@ def _visual(link, geometry: str, rpy=(0.0, 0.0, 0.0), material: str = "", xyz=(0
     vis = ET.SubElement(link, "visual")
     ET.SubElement(vis, "origin", xyz=_fmt(xyz), rpy=_fmt(rpy))
     ET.SubElement(ET.SubElement(vis, "geometry"), geometry,
-                  **{k: (_fmt(v) if isinstance(v, (tuple, list)) else f"{v:.6g}")
+                  **{k: (_fmt(v) if isinstance(v, (tuple, list)) else f"{v:.9g}")
                      for k, v in dims.items()})
     if material:
         ET.SubElement(vis, "material", name=material)
@@ -238,7 +238,7 @@ def urdf_for_vehicle(vehicle, frames: FrameSet) -> str:
     FRD for ned); link names are the TF frame ids, so RViz's RobotModel shows it on /tf."""
     parts = mounted_parts(vehicle)
     robot = ET.Element("robot", name=vehicle.name)
-    _material(robot, "hull", (0.95, 0.75, 0.1, 0.8))
+    _material(robot, "hull", (0.95, 0.75, 0.1, 0.5))
     _material(robot, "bow", (0.9, 0.9, 0.9, 1.0))
     _material(robot, "thruster", (0.2, 0.2, 0.2, 1.0))
     _material(robot, "thrust", (0.85, 0.1, 0.1, 1.0))

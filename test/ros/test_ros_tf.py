@@ -96,10 +96,19 @@ def test_urdf_has_a_link_per_thruster_sensor_and_fin(name, convention):
 
 
 def test_urdf_hull_sizes_come_from_the_vehicle_file():
+    from marine_sim.vehicle.urdf_render import visuals
+
     remus = load_vehicle("remus100")
-    cyl = _urdf(remus, "enu").find("link/visual/geometry/cylinder")
-    assert float(cyl.get("length")) == pytest.approx(remus.raw["cross_flow_drag"]["length"])
+    cyl = _urdf(remus, "enu").find("link/visual/geometry/cylinder")   # the main cylinder
     assert float(cyl.get("radius")) == pytest.approx(remus.raw["hydrostatics"]["height"] / 2)
+    # nose, cylinder and tail together span the file's length, bow at +L/2
+    hull = [v for v in visuals(urdf_for_vehicle(remus, frame_set("enu")))
+            if v["link"] == "base_link"]
+    ends = [(v["position"][0] - h, v["position"][0] + h) for v in hull
+            for h in [v["size"][1] / 2 if v["kind"] == "cylinder" else v["size"][0]]]
+    length = remus.raw["cross_flow_drag"]["length"]
+    assert min(e[0] for e in ends) == pytest.approx(-length / 2)
+    assert max(e[1] for e in ends) == pytest.approx(length / 2)
     rov = load_vehicle("bluerov2_heavy")
     box = _urdf(rov, "enu").find("link/visual/geometry/box")
     size = [float(s) for s in box.get("size").split()]

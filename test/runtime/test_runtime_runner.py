@@ -7,8 +7,9 @@ import numpy as np
 import pytest
 
 from marine_sim.runtime.sink import SimSink, ThrusterReport
-from marine_sim.runtime.commands import (CommandBuffer, check_command, neutral_command,
-                                           saturated_thrusters, thruster_limits)
+from marine_sim.runtime.commands import (CommandBuffer, check_command, clamp_command,
+                                           neutral_command, saturated_thrusters,
+                                           thruster_limits)
 from marine_sim.core.restoring import rest_depth
 from marine_sim.runtime.pacing import LockstepGate
 from marine_sim.runtime.runner import Runner, RunnerConfig
@@ -36,15 +37,66 @@ def test_command_buffer_times_out_to_neutral():
     assert buf.age(2.0) == math.inf
 
 
-def test_pwm_limits_are_symmetric_with_the_one_no_pulse_value():
+def test_pwm_past_the_esc_range_is_clamped_garbage_refused_and_no_pulse_kept():
     act = load_vehicle("bluerov2_heavy").actuators
-    lim = thruster_limits(act, "pwm")
-    for bad in (1.0, 1000.0, 1099.9, 1900.1, 2000.0, -5.0):
+    lim = thruster_limits(act, "pwm")      # [1100, 1900] us: 800 us wide
+    # farther outside than the range is wide (below 300 or above 2700 us): not a command
+    for bad in (1.0, 299.0, 2701.0, -5.0, math.nan, math.inf):
         assert check_command([bad] + [1500.0] * 7, lim)[1] is not None, bad
-    for good in (0.0, 1100.0, 1500.0, 1900.0):
-        assert check_command([good] + [1500.0] * 7, lim)[1] is None, good
+    for sent, applied in ((300.0, 1100.0), (1000.0, 1100.0), (1099.9, 1100.0),
+                          (1900.1, 1900.0), (2000.0, 1900.0), (2700.0, 1900.0)):
+        a, problem = check_command([sent] + [1500.0] * 7, lim)
+        assert problem is None and a[0] == sent            # well formed: as sent
+        c, clamped = clamp_command(a, lim)
+        assert c[0] == applied and clamped.tolist() == [True] + [False] * 7, sent
+    for good in (0.0, 1100.0, 1500.0, 1900.0):            # 0 = no pulse, never clamped
+        c, clamped = clamp_command(check_command([good] + [1500.0] * 7, lim)[0], lim)
+        assert c[0] == good and not clamped.any(), good
     assert check_command([1500.0] * 7, lim)[1].startswith("expected 8 values")
     assert neutral_command(act, "pwm").tolist() == [1500.0] * 8
+
+
+def _full_speed_force(act, i, va):
+    """The force on the hull [N] of thruster i at its forward speed limit (the file's 20 rev/s
+    for URIS) and advance speed va: the forward propeller model, not the limit code."""
+    from marine_sim.actuators import inverse
+
+    return inverse.force_for_speed(act, i, act.thrusters[i].limits.speed[0], va)
+
+
+def test_a_thrust_command_over_the_limit_is_clamped_counted_and_moves_the_vehicle():
+    """URIS [21, 21, 0, 0] N (the limit at rest is 20.6 N forward) used to be refused, leaving
+    the vehicle to coast; clamped, it surges, and each clamp is counted for its thruster."""
+    r = runner(command_timeout=0.0, duration=5.0)
+    act = r.act
+    assert r.submit_thrusters([21.0, 21.0, 0.0, 0.0]) is None
+    assert r.submit_thrusters([21.0], 0) is None                    # one thruster's topic
+    assert r.inputs.clamped_thrusters.tolist() == [2, 1, 0, 0] and not r.rejected
+    r.run()
+    applied = r.applied_thrusters
+    # the command was clamped at rest (the first state the runner noted), to the bollard force
+    assert applied[0] == pytest.approx(_full_speed_force(act, 0, 0.0), rel=1e-9)
+    assert applied[0] < 21.0
+    assert r.sim.state.nu[0] > 0.2                       # it surges (was 0.002 m/s refused)
+    assert r.submit_thrusters([1e9, 0, 0, 0]) is not None and r.rejected["thrusters"] == 1
+
+
+def test_the_thrust_limit_follows_the_advance_speed():
+    """REMUS 100's propeller (K_T falling with the advance ratio) pushes less with water
+    flowing into it: a command over the limit is clamped to what it gives at that speed."""
+    r = runner("remus100")
+    nu = np.zeros(6)
+    nu[0] = 1.0                                           # 1 m/s ahead: water into the prop
+    r.sim.reset(position=(0.0, 0.0, 2.0), nu=nu)
+    r.inputs.note_state(r.sim.state)
+    va = r.sim.advance_speeds()
+    assert va[0] > 0.5
+    assert r.submit_thrusters([150.0]) is None
+    got = r.inputs.thrusters.values
+    assert got[0] == pytest.approx(_full_speed_force(r.act, 0, va[0]), rel=1e-9)
+    assert got[0] < _full_speed_force(r.act, 0, 0.0) - 10.0     # well below the bollard force
+    assert r.inputs.clamped_thrusters.tolist() == [1]
+    assert "garbage" in r.submit_thrusters([1000.0])              # 1 kN: not a command
 
 
 def test_saturation_is_at_the_limit_of_what_the_thruster_gives_in_every_mode():
