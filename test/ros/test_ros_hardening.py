@@ -48,7 +48,7 @@ def test_signal_during_start_up_exits_cleanly(ros_domain_id, signum, delay):
     assert "Traceback" not in out and "KeyboardInterrupt" not in out, out
 
 
-def test_pwm_outside_the_esc_range_is_refused_and_saturation_reported(ros):
+def test_pwm_past_the_esc_range_is_clamped_garbage_refused_and_saturation_reported(ros):
     p = SimProcess("vehicle:=bluerov2_heavy", "command_mode:=pwm", "diagnostics_rate:=10.0",
                    "command_timeout:=5.0", "real_time_factor:=1.0")
     diag = ros.subscribe(DiagnosticArray, "/diagnostics", best_effort=False)
@@ -57,13 +57,22 @@ def test_pwm_outside_the_esc_range_is_refused_and_saturation_reported(ros):
     try:
         wait_for(lambda: len(diag) >= 1 or not p.alive(), 60, what="diagnostics")
         wait_for(lambda: pub.get_subscription_count() > 0, 10, what="command subscription")
-        for bad in (1.0, 1099.0, 1901.0, 2000.0):
+        # 1 and 2800 us: no command at all (farther outside than the range is wide), refused
+        for bad in (1.0, 2800.0):
             pub.publish(Float64MultiArray(data=[bad] + [1500.0] * 7))
         wait_for(lambda: p.output().count("rejected message") >= 1, 10, what="a warning")
-        wait_for(lambda: int(diag_values(diag.last())["rejected_messages"]) >= 4, 10,
-                 what="4 rejections counted")
-        assert "t1 = 1 us outside [1100, 1900] us (or 0 us: no pulse)" in p.output()
+        wait_for(lambda: int(diag_values(diag.last())["rejected_messages"]) >= 2, 10,
+                 what="2 rejections counted")
+        assert "t1 = 1 us outside [300, 2700] us (or 0 us: no pulse)" in p.output()
         assert diag_values(diag.last())["thruster_commands"].split()[0] == "1500"
+        # a little past the ESC range: clamped to it and counted, not refused
+        for over in (1099.0, 1000.0, 1901.0, 2000.0):
+            pub.publish(Float64MultiArray(data=[over] + [1500.0] * 7))
+        wait_for(lambda: int(diag_values(diag.last())["clamped_commands_t1"]) == 4, 10,
+                 what="4 clamped commands counted for t1")
+        d = diag_values(diag.last())
+        assert d["thruster_commands"].split()[0] == "1900" and d["saturated"] == "t1"
+        assert int(d["rejected_messages"]) == 2 and d["clamped_commands_t2"] == "0"
         full = [1900.0, 1100.0] + [1500.0] * 4 + [0.0, 1900.0]
         pub.publish(Float64MultiArray(data=full))      # 0 = no pulse: accepted
         wait_for(lambda: diag_values(diag.last())["saturated"] == "t1,t2,t8", 10,

@@ -248,10 +248,11 @@ def test_bad_input_rejected_node_survives(ros, sim):
     good = WrenchStamped()
     good.wrench.force.x = 5.0        # surge: 2.5 N on each of the two horizontal thrusters
     bad_wrench = []
-    for value, frame in ((math.nan, ""), (math.inf, ""), (5e7, ""), (1.0, "map")):
+    for value, frame, axis in ((math.nan, "", "x"), (math.inf, "", "x"), (5e7, "", "y"),
+                               (1.0, "map", "x")):
         m = WrenchStamped()
         m.header.frame_id = frame
-        m.wrench.force.x = value
+        setattr(m.wrench.force, axis, value)     # y: FLU port, -y in the simulator's FRD
         bad_wrench.append(m)
     wait_for(lambda: min(wpub.get_subscription_count(), tpub.get_subscription_count(),
                          one.get_subscription_count()) > 0, 20,
@@ -269,20 +270,55 @@ def test_bad_input_rejected_node_survives(ros, sim):
         time.sleep(0.03)
         assert proc.alive()
     assert np.allclose(_thruster_commands(subs), [2.5, 2.5, 0, 0], atol=1e-6)
-    out = wait_for(lambda: ("thrusters/bogus/cmd" in proc.output()) and proc.output(), 5,
-                   what="unknown-thruster warning")
-    assert "/cmd_wrench: rejected message (non-finite value" in out
-    assert "/cmd_wrench: rejected message (component beyond" in out
-    assert "unsupported wrench frame_id 'map'" in out
-    assert "/thrusters/cmd: rejected message (expected 4 values" in out
-    assert "/thrusters/cmd: rejected message (non-finite value" in out
-    assert "/thrusters/cmd: rejected message (t1_port = 500 N outside" in out
-    assert "/thrusters/t1_port/cmd: rejected message (non-finite" in out
-    assert "no thruster named `bogus` on vehicle `uris`" in out
-    assert "keeping the previous valid command until it times out" in out
+    warnings = [
+        "/cmd_wrench: rejected message (non-finite value",
+        # what the user sent (FLU y = +5e7), not its FRD conversion (-5e7)
+        "/cmd_wrench: rejected message (component beyond +-1e+06 N / N m in [0.0, "
+        "50000000.0, 0.0, 0.0, 0.0, 0.0])",
+        "unsupported wrench frame_id 'map'",
+        "/thrusters/cmd: rejected message (expected 4 values",
+        "/thrusters/cmd: rejected message (non-finite value",
+        "/thrusters/cmd: rejected message (t1_port = 500 N outside",
+        "/thrusters/t1_port/cmd: rejected message (non-finite",
+        "no thruster named `bogus` on vehicle `uris`",
+        "keeping the previous valid command until it times out"]
+    # a loaded node may still be working through the queue: wait for each warning
+    out = wait_for(lambda: all(w in proc.output() for w in warnings) and proc.output(), 10,
+                   what="every warning: " + " | ".join(w for w in warnings
+                                                       if w not in proc.output()))
     # throttled: 40 bad wrenches of each kind were sent, a few warnings printed
     assert out.count("/cmd_wrench: rejected message (non-finite") <= 2
     assert proc.alive()
+
+
+def test_a_thrust_command_over_the_limit_is_clamped_and_counted(ros, sim):
+    """[21, 21, 0, 0] N is a little over URIS's 20.6 N forward limit (its propeller at the
+    file's 20 rev/s): each horizontal thruster gives its limit, the vehicle surges, and the
+    clamps are counted per thruster; nothing is rejected."""
+    from marine_sim.actuators import inverse
+    from marine_sim.vehicle.file import load_vehicle
+
+    proc, subs, _ = sim
+    act = load_vehicle("uris").actuators
+    limit = inverse.force_for_speed(act, 0, act.thrusters[0].limits.speed[0], 0.0)
+    pub = ros.publisher(Float64MultiArray, "thrusters/cmd")
+    wait_for(lambda: pub.get_subscription_count() > 0, 20, what="thrusters/cmd subscription")
+    before = diag_values(subs["diag"].last())
+    u0 = subs["odom"].last().twist.twist.linear.x
+    end = time.monotonic() + 1.5
+    while time.monotonic() < end:
+        pub.publish(Float64MultiArray(data=[21.0, 21.0, 0.0, 0.0]))
+        time.sleep(0.05)
+    d = wait_for(lambda: (v := diag_values(subs["diag"].last()))
+                 and int(v["clamped_commands_t2_starboard"]) > 0 and v, 5,
+                 what="clamped commands counted")
+    cmds = [float(x) for x in d["thruster_commands"].split()]
+    assert cmds[:2] == pytest.approx([limit, limit], abs=1e-3) and limit < 21.0
+    assert int(d["clamped_commands_t1_port"]) > int(before["clamped_commands_t1_port"])
+    assert int(d["clamped_commands_t3_fore"]) == int(before["clamped_commands_t3_fore"])
+    assert subs["odom"].last().twist.twist.linear.x > u0 + 0.05    # it surges
+    # none of them refused (the earlier test's refusals name `t1_port = 500 N`)
+    assert "t1_port = 21 N" not in proc.output()
 
 
 def test_recording_is_a_ros2_mcap(sim):
@@ -306,3 +342,35 @@ def test_recording_is_a_ros2_mcap(sim):
         assert t in topics, (t, sorted(topics))
     assert topics["/odom"][0] == "nav_msgs/msg/Odometry"
     assert topics["/odom"][1].header.frame_id == "odom"
+    assert topics["/robot_description"][1].data.startswith("<?xml")
+
+
+def test_the_recording_folder_is_a_rosbag2_bag(sim):
+    """Opened by an independent reader (rosbags) as a bag: metadata.yaml beside the MCAP file,
+    QoS on every connection (/tf_static and robot_description latched, sensors best effort
+    as published), counts and times that agree with the messages read back."""
+    rosbags = pytest.importorskip("rosbags.rosbag2")
+    proc, _, rec = sim
+    assert not proc.alive()              # stopped by the test before: the bag is finished
+    with rosbags.Reader(rec.parent) as bag:
+        conns = {c.topic: c for c in bag.connections}
+        assert all(c.ext.offered_qos_profiles for c in bag.connections), \
+            [c.topic for c in bag.connections if not c.ext.offered_qos_profiles]
+        qos = {t: c.ext.offered_qos_profiles[0] for t, c in conns.items()}
+        for t in ("/robot_description", "/tf_static"):
+            if t in qos:
+                assert qos[t].durability.name == "TRANSIENT_LOCAL", t
+        assert "/robot_description" in conns
+        assert qos["/imu/data"].reliability.name == "BEST_EFFORT"
+        assert qos["/odom"].reliability.name == "RELIABLE"
+        assert qos["/odom"].durability.name == "VOLATILE"
+        counts, first, last = {}, None, None
+        for c, t, _raw in bag.messages():
+            counts[c.topic] = counts.get(c.topic, 0) + 1
+            first = t if first is None else min(first, t)
+            last = t if last is None else max(last, t)
+        assert {t: c.msgcount for t, c in conns.items() if c.msgcount} == counts
+        assert bag.message_count == sum(counts.values())
+        assert first == bag.start_time == 0                 # sim time from 0, as stated
+        assert bag.end_time == last + 1                     # rosbags' end: exclusive
+        assert bag.ros_distro == "jazzy"
