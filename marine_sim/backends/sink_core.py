@@ -10,8 +10,11 @@ neutral) on it, its periodic frames, and read what comes back. Everything else i
 * **neutral** while disarmed, without setpoints, for setpoints older than ``stale_timeout``
   (wall clock), before the far end has answered, when it has been silent for
   ``link_timeout`` (link lost), after ``neutral()`` until the next write, after any exception
-  in the output path (counted), and ``CLOSE_NEUTRAL_REPEATS`` times on ``close()``. The output
-  thread wakes at the stale and link deadlines, so neutral is not late by a refresh period.
+  in the output path (counted), and ``CLOSE_NEUTRAL_REPEATS`` times on ``close()``; per
+  thruster after its setpoint's ``expires`` (the runner's command timeout on the wall clock,
+  counted in ``command_timeouts``), whatever the real-time factor and whenever the next write
+  comes. The output thread wakes at the stale, link and command deadlines, so neutral is not
+  late by a refresh period.
 * **link loss** closes the link and reopens it with one back-off (``BACKOFF_FIRST`` doubling
   to ``BACKOFF_MAX``); where the far end has arming (an autopilot) our arm is dropped too:
   it may have disarmed in a failsafe, so re-arming is explicit.
@@ -52,7 +55,7 @@ from collections import Counter
 import numpy as np
 
 from marine_sim.runtime.sink import (OutputSink, ReportLimits, Setpoints, ThrusterReport,
-                                       plausible_report, stale)
+                                       plausible_report, stale, stale_deadline)
 from marine_sim.backends.shaping import describe, limit_fractions, wire_fractions
 
 LOG = logging.getLogger("marine_sim.backends")
@@ -372,8 +375,9 @@ class GuardedSink(OutputSink):
             if self._fresh:
                 due = min(due, last_fresh_cycle + FRESH_MIN_GAP * self.period)
             if self.armed and self.neutral_reason == "none":
-                for deadline in (self._latest_t + self.hw.stale_timeout,
-                                 self._last_heard() + self.hw.link_timeout):
+                for deadline in (stale_deadline(self._latest_t, self.hw.stale_timeout),
+                                 self._last_heard() + self.hw.link_timeout,
+                                 self._command_deadline()):
                     if deadline > self._last_cycle:
                         due = min(due, deadline + 1e-4)
             if now >= due:
@@ -381,6 +385,15 @@ class GuardedSink(OutputSink):
                 return fresh
             self._cond.wait(due - now)
         return False
+
+    def _command_deadline(self) -> float:
+        """The next ``expires`` of a channel still driven (inf: none)."""
+        sp = self._latest
+        if sp is None or sp.expires is None:
+            return math.inf
+        e = sp.expires[self.slots][self.fractions != 0.0]
+        e = e[e > self._last_cycle]
+        return float(e.min()) if e.size else math.inf
 
     def _cycle(self, sp: Setpoints | None, sp_t: float) -> None:
         now = time.monotonic()
@@ -410,6 +423,13 @@ class GuardedSink(OutputSink):
                 f[bad] = 0.0
             self._count_clipped(f)
             fractions = limit_fractions(f, self._prev, self._max_mag, self._max_slew, dt)
+            if sp.expires is not None:       # the command timeout: neutral at once, no slew
+                timed_out = stale(sp.expires[self.slots], now)   # the one stale rule
+                self.counters["command_timeouts"] += int(np.count_nonzero(
+                    timed_out & (self.fractions != 0.0)))
+                fractions[timed_out] = 0.0
+                if timed_out.all():
+                    self.neutral_reason = "command timeout"
         frames = self._frames(fractions, now) + self._periodic(now)
         self._prev = np.zeros(len(self.channels)) if fractions is None else fractions
         self.counters["cycles"] += 1
@@ -437,7 +457,7 @@ class GuardedSink(OutputSink):
             return "disarmed"
         if sp is None or not sp.armed:
             return "no setpoints"
-        if stale(sp_t, now, self.hw.stale_timeout):
+        if stale(stale_deadline(sp_t, self.hw.stale_timeout), now):
             return "stale"
         if self.link_state != "up":
             return f"link {self.link_state}"

@@ -41,7 +41,10 @@ class Setpoints:
     speed; voltage [V] motor terminal voltage; current [A] steady armature current (dc motors,
     else NaN); pwm [us] ESC pulse (ESC neutral when stopped); unit [-1, 1] normalised ESC
     output (what DroneCAN RawCommand / 8191 and PX4/ArduSub mixers speak); duty [-1, 1]
-    voltage / supply voltage. ``armed`` False means every field is neutral.
+    voltage / supply voltage. ``armed`` False means every field is neutral. ``expires`` (m,)
+    or None: per thruster the monotonic wall-clock time [s] (``time.monotonic``) after which
+    its setpoint must be neutral on the wire, whenever the next write comes (the command
+    timeout; inf or None = never).
     """
 
     thrust: np.ndarray
@@ -52,6 +55,7 @@ class Setpoints:
     unit: np.ndarray
     duty: np.ndarray
     armed: bool = False
+    expires: np.ndarray | None = None
 
 
 @dataclass
@@ -125,15 +129,22 @@ def plausible_report(limits: ReportLimits, i: int, **values) -> dict:
     return out
 
 
-def stale(arrived, now: float, timeout: float):
-    """The one wall-clock stale rule for what may reach a hardware wire: a command or setpoint
-    that arrived at ``arrived`` [s, monotonic; an array or a number] is stale at ``now`` once
-    it is more than ``timeout`` [s] old; never when timeout <= 0. The command buffer applies it
-    to each command's arrival (the node's command_timeout), the sinks' safety core to the
-    runner's last write (the hardware file's stale_timeout); neither has its own copy."""
+def stale_deadline(arrived, timeout: float):
+    """The one wall-clock stale rule for what may reach a hardware wire, as its deadline: a
+    command or setpoint that arrived at ``arrived`` [s, monotonic; an array or a number] is
+    stale once the clock is past ``arrived + timeout``; never (inf) when timeout <= 0. The
+    command buffer applies it to each command's arrival (the node's command_timeout: the
+    setpoints' ``expires``), the sinks' safety core to the runner's last write (the hardware
+    file's stale_timeout); both compare with :func:`stale`, neither has a copy."""
     if timeout <= 0:
-        return np.zeros(np.shape(arrived), dtype=bool) if np.ndim(arrived) else False
-    return np.asarray(now) - arrived > timeout
+        return np.full(np.shape(arrived), math.inf) if np.ndim(arrived) else math.inf
+    return np.asarray(arrived, dtype=float) + timeout if np.ndim(arrived) else arrived + timeout
+
+
+def stale(deadline, now: float):
+    """Whether ``now`` [s, monotonic] is past ``deadline`` (:func:`stale_deadline`); an array
+    of deadlines gives a mask."""
+    return np.asarray(now) > deadline if np.ndim(deadline) else now > deadline
 
 
 class OutputSink(ABC):
