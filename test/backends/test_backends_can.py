@@ -450,6 +450,11 @@ def test_a_corrupt_vesc_speed_report_never_reaches_the_hull(tmp_path):
                              link_timeout=60.0)
     vehicle = load_vehicle(hw.vehicle_path)
     sink = make_sink(hw, vehicle)
+    # built first: its kernels may compile for a minute on a loaded machine
+    r = Runner(vehicle, RunnerConfig(rate=100.0, integration_step=0.01, duration=0.1,
+                                     real_time_factor=0.0, events={"odometry": 1, "sink": 1}),
+               sink=sink)
+    r.measured_max_age = math.inf          # the frames are sent once, below
     sink.open(strict=True)
     bus = can.Bus(interface="virtual", channel=channel)
     try:
@@ -461,10 +466,6 @@ def test_a_corrupt_vesc_speed_report_never_reaches_the_hull(tmp_path):
                 sink.health().get("implausible_speed") != "1":
             assert time.monotonic() < end, sink.health()
             time.sleep(0.005)
-        r = Runner(vehicle, RunnerConfig(rate=100.0, integration_step=0.01, duration=0.1,
-                                         real_time_factor=0.0,
-                                         events={"odometry": 1, "sink": 1}), sink=sink)
-        r.measured_max_age = 60.0             # the frames were sent once, above
         r.run()
         st = r.sim.state
         assert np.all(np.isfinite(st.nu)) and st.propeller_speed[1] == pytest.approx(10.0)
