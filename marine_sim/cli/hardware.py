@@ -184,12 +184,12 @@ def run_thruster_test(args) -> int:
             if not stop.event.is_set():
                 t_armed = time.monotonic()
                 problems = _spin(sink, sp, index, args.duration, period, stop.event)
-                if hw.mavlink and not problems:
+                if hw.mavlink and not problems and not _link_lost(sink):
                     problems = _verify(sink, sp, args.thruster, period, stop.event)
     finally:
         sink.close()
     closing = sink.health()
-    problems = link_problems(closing, sink, t_armed) + problems
+    problems = problems + link_problems(closing, sink, t_armed)
     sent, repeats = (int(x) for x in closing["close_neutral"].split("/"))
     print(f"stopped: neutral {'sent' if sent == repeats else 'NOT sent'} ({sent} of {repeats} "
           "closing frames went out), " + ("link closed" if hw.mavlink is None else
@@ -210,6 +210,11 @@ def run_thruster_test(args) -> int:
     return 0
 
 
+def _link_lost(sink) -> bool:
+    """The link left "up" or a send failed since the sink opened."""
+    return bool(sink.counters["link_losses"] or sink.counters["tx_errors"])
+
+
 def link_problems(health: dict, sink, t_armed: float) -> list:
     """What did not go out, from the sink's health after close(): the link lost while
     driving (how long after arming, the last frame that went out, how many sends / opens
@@ -226,8 +231,8 @@ def link_problems(health: dict, sink, t_armed: float) -> list:
     sent, repeats = (int(x) for x in health["close_neutral"].split("/"))
     if sent == 0:
         out.append(f"none of the {repeats} closing neutral frames could be written: the ESC "
-                   "holds the last command it received until its own command timeout (if it "
-                   "has one); check the thruster by hand")
+                   "(or autopilot) holds the last command it received until its own command "
+                   "timeout (if it has one); check the thruster by hand")
     elif sent < repeats:
         out.append(f"only {sent} of {repeats} closing neutral frames could be written")
     return out
@@ -346,9 +351,6 @@ def _spin(sink, sp, index, duration, period, stop) -> list:
         now = time.monotonic()
         if now - t0 >= duration:
             break
-        if sink.counters["link_losses"] or sink.counters["tx_errors"]:
-            print(f"t {now - t0:5.2f} s  link lost ({sink.last_error}): stopping", flush=True)
-            return []
         if not sink.armed:
             h = sink.health()
             print(f"t {now - t0:5.2f} s  stopped: no longer armed ({h.get('disarm_reason')}); "
@@ -356,6 +358,9 @@ def _spin(sink, sp, index, duration, period, stop) -> list:
             return [h.get("motor_test_lost") or
                     f"the test stopped after {now - t0:.2f} s: disarmed "
                     f"({h.get('disarm_reason')}; {_brief(h)})"]
+        if _link_lost(sink):       # what went out is said after close (link_problems)
+            print(f"t {now - t0:5.2f} s  link lost ({sink.last_error}): stopping", flush=True)
+            return []
         sink.write(sp, now - t0)
         if now >= next_print:
             next_print += TELEMETRY_PERIOD

@@ -111,7 +111,7 @@ def test_thruster_test_with_its_adapter_unplugged_fails_saying_what_went_out():
         assert ": stopping" in text, text
         assert "stopped: neutral NOT sent (0 of 5 closing frames went out)" in out, text
         assert "thruster-test FAILED: the link was lost 1 time(s) while driving" in out, text
-        assert "none of the 5 closing neutral frames could be written" in out, text
+        assert "none of the 5 closing neutral frames could be written: the ESC" in out, text
         assert time.monotonic() - t_unplug < slack(10.0)       # it stopped by itself
     finally:
         if proc.poll() is None:
