@@ -11,7 +11,7 @@ import marine_sim
 PACKAGE = Path(marine_sim.__file__).parent
 
 LAYERS = [
-    {"errors", "schema", "jit", "plotting"},
+    {"errors", "schema", "jit", "plotting", "constants"},
     {"actuators"},
     {"core"},
     {"sensors", "frames", "vehicle"},

@@ -41,6 +41,7 @@ from marine_sim.actuators import inverse as inv
 from marine_sim.actuators.bounded_lsq import exact_solve, prioritised_solve
 from marine_sim.actuators.config import ActuatorSet
 from marine_sim.actuators.modes import MODE_THRUST, mode_code
+from marine_sim.constants import WATER_DENSITY
 
 DOF_LETTERS = "XYZKMN"
 # Largest wanted force / moment component accepted [N, N m] (the simulator node's bound): far
@@ -95,7 +96,7 @@ def parse_dof_mask(dof_mask) -> np.ndarray:
     return mask
 
 
-def actuator_wrench(act: ActuatorSet, thrust, fin_angle, nu_r, rho: float = 1025.0,
+def actuator_wrench(act: ActuatorSet, thrust, fin_angle, nu_r, rho: float = WATER_DENSITY,
                     fin_mask=None) -> np.ndarray:
     """Forward steady-state wrench (6,) of hull forces ``thrust`` (m,) [N] and fin angles (k,)
     at body velocity nu_r relative to the water (thrust mode of the kernels: exact forces,
@@ -114,7 +115,7 @@ def actuator_wrench(act: ActuatorSet, thrust, fin_angle, nu_r, rho: float = 1025
     return tau
 
 
-def fin_columns(act: ActuatorSet, nu_r, rho: float = 1025.0, h: float = 1e-4) -> np.ndarray:
+def fin_columns(act: ActuatorSet, nu_r, rho: float = WATER_DENSITY, h: float = 1e-4) -> np.ndarray:
     """d(wrench)/d(delta_j) at delta = 0 (6 x k), central differences of the fin kernel."""
     ftab = act.fin_table
     nu_r = np.asarray(nu_r, dtype=float)
@@ -263,7 +264,7 @@ def _saturation(u, lo, hi, span, active, fin_idx, dlim, m: int, k: int) -> np.nd
 
 
 def allocate(actuators: ActuatorSet, wrench6, speed: float = 0.0, dof_mask=None,
-             mode: str = "thrust", *, nu_r=None, rho: float = 1025.0,
+             mode: str = "thrust", *, nu_r=None, rho: float = WATER_DENSITY,
              use_fins: bool = True, priority: str = "auto",
              wrench_checked: bool = False) -> Allocation:
     """Allocate a wanted body wrench to the thrusters (and fins).

@@ -29,6 +29,7 @@ from marine_sim.actuators import steady_kernel as SK
 from marine_sim.actuators.config import ActuatorSet
 from marine_sim.actuators.modes import (MODE_NORMALIZED, MODE_PWM, MODE_THRUST, MODE_VOLTAGE,
                                         mode_code)
+from marine_sim.constants import WATER_DENSITY
 
 
 def advance_speed(act: ActuatorSet, i: int, nu_r, nu_g=None) -> float:
@@ -40,22 +41,22 @@ def advance_speed(act: ActuatorSet, i: int, nu_r, nu_g=None) -> float:
     return float(K.thruster_advance_speed(act.thr_table, i, nu_r, nu_g))
 
 
-def propeller_thrust(act: ActuatorSet, i: int, n: float, va: float, rho: float = 1025.0) -> float:
+def propeller_thrust(act: ActuatorSet, i: int, n: float, va: float, rho: float = WATER_DENSITY) -> float:
     """Propeller thrust T [N] (before the thrust deduction) at n [rev/s], Va [m/s]."""
     return float(K.propeller_thrust(act.thr_table, i, float(n), float(va), float(rho)))
 
 
-def propeller_torque(act: ActuatorSet, i: int, n: float, va: float, rho: float = 1025.0) -> float:
+def propeller_torque(act: ActuatorSet, i: int, n: float, va: float, rho: float = WATER_DENSITY) -> float:
     return float(K.propeller_torque(act.thr_table, i, float(n), float(va), float(rho)))
 
 
-def force_for_speed(act: ActuatorSet, i: int, n: float, va: float, rho: float = 1025.0) -> float:
+def force_for_speed(act: ActuatorSet, i: int, n: float, va: float, rho: float = WATER_DENSITY) -> float:
     """Force on the hull (1 - t) eta T [N] at speed n (eta of the thrust's direction)."""
     return float(K.hull_force(act.thr_table, i, propeller_thrust(act, i, n, va, rho)))
 
 
 def speed_for_force(act: ActuatorSet, i: int, force: float, va: float,
-                    rho: float = 1025.0) -> float:
+                    rho: float = WATER_DENSITY) -> float:
     """n [rev/s], sign(n) = sign(force), such that the force on the hull is ``force`` [N]."""
     tab = act.thr_table
     thrust = K.thrust_for_hull_force(tab, i, float(force))
@@ -63,7 +64,7 @@ def speed_for_force(act: ActuatorSet, i: int, force: float, va: float,
 
 
 def command_for_speed(act: ActuatorSet, i: int, n: float, mode: str, va: float = 0.0,
-                      rho: float = 1025.0) -> float:
+                      rho: float = WATER_DENSITY) -> float:
     """The ``mode`` command (thrust [N] | rpm [rev/min] | voltage [V] | pwm [us] | normalized
     [1]) whose steady state is n."""
     code = mode_code(mode)
@@ -73,14 +74,14 @@ def command_for_speed(act: ActuatorSet, i: int, n: float, mode: str, va: float =
 
 
 def steady_speed(act: ActuatorSet, i: int, command: float, mode: str, va: float = 0.0,
-                 rho: float = 1025.0) -> float:
+                 rho: float = WATER_DENSITY) -> float:
     """Forward steady state: the speed n [rev/s] that ``command`` settles to (limits applied)."""
     return float(SK.steady_speed(act.thr_table, i, mode_code(mode), float(command), float(va),
                                  float(rho)))
 
 
 def steady_output(act: ActuatorSet, i: int, command: float, mode: str, va: float = 0.0,
-                  rho: float = 1025.0) -> tuple[float, float, float]:
+                  rho: float = WATER_DENSITY) -> tuple[float, float, float]:
     """Forward steady state (force on the hull [N], shaft torque Q [N m], n [rev/s])."""
     code = mode_code(mode)
     tab = act.thr_table
@@ -94,7 +95,7 @@ def steady_output(act: ActuatorSet, i: int, command: float, mode: str, va: float
 
 
 def speed_range(act: ActuatorSet, i: int, mode: str, va: float = 0.0,
-                rho: float = 1025.0) -> tuple[float, float]:
+                rho: float = WATER_DENSITY) -> tuple[float, float]:
     """(lowest, highest) steady speed [rev/s] reachable in ``mode``: the speed limits, and for
     voltage / pwm / normalized also what +-V_max (+-V_supply), the current limit and the load
     allow."""
@@ -109,7 +110,7 @@ def speed_range(act: ActuatorSet, i: int, mode: str, va: float = 0.0,
 
 
 def force_range(act: ActuatorSet, i: int, mode: str, va: float = 0.0,
-                rho: float = 1025.0) -> tuple[float, float]:
+                rho: float = WATER_DENSITY) -> tuple[float, float]:
     """(lowest, highest) steady force on the hull [N] reachable in ``mode`` at va."""
     nlo, nhi = speed_range(act, i, mode, va, rho)
     return (min(force_for_speed(act, i, nlo, va, rho), 0.0),
@@ -131,7 +132,7 @@ class ThrusterCommand:
 
 
 def command_for_force(act: ActuatorSet, i: int, force: float, mode: str, va: float = 0.0,
-                      rho: float = 1025.0) -> ThrusterCommand:
+                      rho: float = WATER_DENSITY) -> ThrusterCommand:
     """Wanted force on the hull [N] -> (limited) force, n, and the ``mode`` command."""
     lo, hi = force_range(act, i, mode, va, rho)
     f = min(max(float(force), lo), hi)
@@ -143,7 +144,7 @@ def command_for_force(act: ActuatorSet, i: int, force: float, mode: str, va: flo
 
 
 def motor_at_speed(act: ActuatorSet, i: int, n: float, va: float = 0.0,
-                   rho: float = 1025.0) -> tuple[float, float]:
+                   rho: float = WATER_DENSITY) -> tuple[float, float]:
     """(terminal voltage [V], armature current [A]) that hold the propeller at steady speed n
     [rev/s] at va; NaN where the motor takes no voltage / is not a dc motor."""
     tab, t = act.thr_table, act.thrusters[i]

@@ -19,6 +19,7 @@ import numpy as np
 from marine_sim import schema
 from marine_sim.actuators.layout import ESC_OUTPUT_CODES, LIFT_ANGLE_CODES, MOTOR_CODES
 from marine_sim.actuators.parts import Esc, Fin, Limits, Motor, Propeller, Thruster
+from marine_sim.constants import WATER_DENSITY
 from marine_sim.errors import VehicleFileError
 
 # the choices are the code tables' names (one declaration of each code: actuators/layout.py)
@@ -311,7 +312,7 @@ def _parse_propeller(prop, key, source) -> Propeller:
         schema.check_keys(prop, key, source, required=("thrust_coefficient",),
                           optional=[k for k in PROP_DIM_KEYS if k != "thrust_coefficient"])
         dia = None
-        rho = schema.number(prop.get("reference_density", 1025.0), f"{key}.reference_density",
+        rho = schema.number(prop.get("reference_density", WATER_DENSITY), f"{key}.reference_density",
                             source, strictly_positive=True)
         kf, kr = _pair(prop["thrust_coefficient"], f"{key}.thrust_coefficient", source,
                        positive=True)

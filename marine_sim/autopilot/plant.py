@@ -35,6 +35,7 @@ from typing import Mapping
 
 import numpy as np
 
+from marine_sim.constants import GRAVITY, WATER_DENSITY
 from marine_sim.core.dynamics import (F_EULER, F_NU, F_NU_DOT, F_POSITION, F_QUATERNION,
                                       F_VELOCITY_NED, X_POSITION, X_QUATERNION, X_RATES,
                                       X_VELOCITY)
@@ -57,8 +58,8 @@ class PlantConfig:
 
     start_position: tuple = (0.0, 0.0, 0.5)
     integration_step: float = 1e-3
-    water_density: float = 1025.0
-    gravity: float = 9.81
+    water_density: float = WATER_DENSITY
+    gravity: float = GRAVITY
     water_temperature: float = 15.0
     noise_floor: tuple = (0.02, 0.002)
     gnss_period: float | None = None

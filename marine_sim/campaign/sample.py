@@ -15,6 +15,7 @@ import math
 import numpy as np
 
 from marine_sim.campaign.spec import INITIAL_KEYS, CampaignSpec, assign, split_key
+from marine_sim.constants import WATER_DENSITY
 
 
 NON_FINITE = ("NonFiniteStateError: the state became non-finite (likely a drawn coefficient "
@@ -90,7 +91,7 @@ def build(spec: CampaignSpec, values: dict):
         else:
             assign(raw, split_key(name, spec.source), value)
     vehicle = parse_vehicle(raw, spec.vehicle)
-    env = Environment(water_density=env_kw.get("water_density", 1025.0),
+    env = Environment(water_density=env_kw.get("water_density", WATER_DENSITY),
                       current_ned=tuple(env_kw["current_ned"]),
                       disturbance_ned=tuple(env_kw["disturbance_ned"]))
     x0 = np.zeros(12)

@@ -9,6 +9,7 @@ import numpy as np
 
 from marine_sim.actuators.modes import MODES, UNITS, mode_help
 from marine_sim.cli.args import comma_floats
+from marine_sim.constants import WATER_DENSITY
 from marine_sim.errors import MarineSimError
 
 NAME = "allocate"
@@ -40,7 +41,7 @@ def register(subparsers) -> argparse.ArgumentParser:
                         "with fins, else none), none (keep the wanted direction) or SNAME "
                         "letters, e.g. X (default auto)")
     p.add_argument("--no-fins", action="store_true", help="thrusters only")
-    p.add_argument("--water-density", type=float, default=1025.0, help="[kg/m^3] (default 1025)")
+    p.add_argument("--water-density", type=float, default=WATER_DENSITY, help="[kg/m^3] (default 1025)")
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
     p.set_defaults(func=run)
     return p

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import dataclasses
 import math
 import sys
 import time
@@ -14,6 +15,7 @@ import numpy as np
 
 from marine_sim.actuators.modes import MODES, mode_help
 from marine_sim.cli.args import comma_floats
+from marine_sim.constants import WATER_DENSITY
 from marine_sim.errors import MarineSimError
 
 CSV_HEADER = ["t", "x", "y", "z", "roll", "pitch", "yaw", "u", "v", "w", "p", "q", "r"]
@@ -93,7 +95,7 @@ def _register_simulate(sub) -> None:
                         "(default: at rest)")
     p.add_argument("--out", default=None, help="CSV file to write (default: stdout)")
     p.add_argument("--plot", default=None, help="PNG with track, depth, attitude, velocities")
-    p.add_argument("--water-density", type=float, default=1025.0, help="[kg/m^3] (default 1025)")
+    p.add_argument("--water-density", type=float, default=WATER_DENSITY, help="[kg/m^3] (default 1025)")
     p.add_argument("--seabed", type=float, default=math.inf, metavar="DEPTH",
                    help="flat seabed at this depth [m] below the surface (default: none); the "
                         "vehicle stops on it")
@@ -158,9 +160,11 @@ def run_simulate(args) -> int:
     if not args.seabed > 0:
         raise MarineSimError(f"--seabed must be a depth > 0 m, got {args.seabed}")
     veh = load_vehicle(args.vehicle)
-    env = Environment(water_density=args.water_density,
-                      current_ned=tuple(args.current) if args.current is not None else (0, 0, 0),
-                      seabed=Seabed(args.seabed))
+    # the vehicle file's sea (waves, wind, ...) under the flags' density, current and seabed
+    env = dataclasses.replace(
+        veh.environment or Environment(), water_density=args.water_density,
+        current_ned=tuple(args.current) if args.current is not None else (0, 0, 0),
+        seabed=Seabed(args.seabed))
     sim = Simulator(veh, environment=env, integration_step=args.integration_step)
     _start(sim, veh, args)
     suite = (SensorSuite(veh.sensor_config, None, {}, 1.0 / args.dt, args.seed,

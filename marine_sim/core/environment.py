@@ -11,9 +11,9 @@ simulator evaluates them at the vehicle (:mod:`marine_sim.core.sea`). The seabed
 (:mod:`marine_sim.core.seabed`) is a plane below the origin; by default there is none (deep
 water, which also sets the waves' dispersion).
 
-This module holds the one default of each environment constant (:data:`WATER_DENSITY`,
-:data:`GRAVITY`, :data:`AIR_DENSITY`) and :func:`parse_environment`, the reader of an
-``environment:`` mapping of a vehicle or world file.
+The defaults of the constants are :mod:`marine_sim.constants`' (one source for the whole
+package); :func:`parse_environment` reads an ``environment:`` mapping of a vehicle or world
+file.
 """
 from __future__ import annotations
 
@@ -22,12 +22,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from marine_sim.constants import AIR_DENSITY, GRAVITY, WATER_DENSITY  # noqa: F401 (re-exported)
 from marine_sim.core.seabed import Seabed
 from marine_sim.core.waves import SeaState
-from marine_sim.core.wind import AIR_DENSITY, Wind
+from marine_sim.core.wind import Wind
 
-WATER_DENSITY = 1025.0      # kg/m^3, sea water (the default of every rho in the package)
-GRAVITY = 9.81              # m/s^2 (the default of every g in the package)
 WAVE_UPDATE_PERIOD = 0.01   # s, the longest interval waves and wind are held constant over
 
 

@@ -16,6 +16,8 @@ import math
 
 import numpy as np
 
+from marine_sim.constants import GRAVITY, WATER_DENSITY
+
 
 def _skew(a):
     return np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
@@ -39,7 +41,7 @@ def _rotation(phi, theta, psi):
                      [-st, ct * sf, ct * cf]])
 
 
-def reference_derivative(hull, x, tau, gravity=9.81, rho=1025.0):
+def reference_derivative(hull, x, tau, gravity=GRAVITY, rho=WATER_DENSITY):
     """Textbook numpy f(x, tau) for a submerged hull with no optional terms and no current.
 
     x = [x, y, z, roll, pitch, yaw, u, v, w, p, q, r] (Euler angles, NED/FRD). Hull terms only:

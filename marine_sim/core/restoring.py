@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import math
 
+from marine_sim.constants import GRAVITY, WATER_DENSITY
 from marine_sim.jit import jit
 
 
@@ -84,7 +85,7 @@ def payload_force(mass_g, hv, rp0, work, rot0, dst):
 REST_MARGIN = 1.0   # m below the depth where a not positively buoyant hull is fully submerged
 
 
-def rest_depth(hull, gravity: float = 9.81, rho: float = 1025.0) -> float:
+def rest_depth(hull, gravity: float = GRAVITY, rho: float = WATER_DENSITY) -> float:
     """Depth [m] of the body origin (NED z) where the vehicle, level, can start at rest.
 
     Surface craft: 0 (the equilibrium draft). Submerged with a ``height``: a positively

@@ -29,7 +29,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-AIR_DENSITY = 1.225           # kg/m^3, ISA sea level
+from marine_sim.constants import AIR_DENSITY  # noqa: F401 (the default, re-exported)
+
 HARRIS_KAPPA = 0.0026         # surface drag coefficient
 HARRIS_LENGTH = 1800.0        # m
 GUST_BAND = (1e-3, 1.0)       # Hz

@@ -18,6 +18,7 @@ import math
 from dataclasses import dataclass, fields, make_dataclass
 from typing import Any, Callable, Mapping
 
+from marine_sim.constants import GRAVITY, WATER_DENSITY
 from marine_sim.sensors.config import SENSOR_FIELDS
 
 from marine_sim.actuators.modes import MODES as COMMAND_MODES
@@ -91,8 +92,8 @@ def core_specs() -> list[Spec]:
         Spec("seabed_friction", 1.0, "contact friction rate of a vehicle sliding on the "
              "seabed [1/s] (1/friction: the time to lose 63 % of its speed; 0 = none)",
              0.0, 1000.0),
-        Spec("water_density", 1025.0, "water density [kg/m^3]", 900.0, 1100.0),
-        Spec("gravity", 9.81, "gravitational acceleration [m/s^2]", 9.7, 9.9),
+        Spec("water_density", WATER_DENSITY, "water density [kg/m^3]", 900.0, 1100.0),
+        Spec("gravity", GRAVITY, "gravitational acceleration [m/s^2]", 9.7, 9.9),
         Spec("seed", -1, "noise seed (>= 0: deterministic sensor noise; -1: random)", -1,
              2 ** 31 - 1),
         Spec("backend", "sim", "where thruster setpoints go besides this node's physics: sim "

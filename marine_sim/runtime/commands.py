@@ -19,6 +19,7 @@ import numpy as np
 from marine_sim.actuators import inverse
 from marine_sim.actuators.allocation import check_wrench as wrench_problem
 from marine_sim.actuators.modes import UNITS
+from marine_sim.constants import WATER_DENSITY
 
 NO_PULSE = 0.0            # pwm: "no pulse" is the one valid value outside the ESC range
 
@@ -34,7 +35,7 @@ class CommandLimits:
     also: float = math.nan
 
 
-def thruster_limits(act, mode: str, rho: float = 1025.0) -> CommandLimits:
+def thruster_limits(act, mode: str, rho: float = WATER_DENSITY) -> CommandLimits:
     """Per-thruster range of valid commands in ``mode`` (+-inf where the file sets none)."""
     m = act.n_thrusters
     lo, hi = np.full(m, -math.inf), np.full(m, math.inf)
@@ -156,7 +157,7 @@ class CommandBuffer:
                 float(exp.min()) if exp.size else math.inf)
 
 
-def saturated_thrusters(act, commands, mode: str, va, rho: float = 1025.0) -> list:
+def saturated_thrusters(act, commands, mode: str, va, rho: float = WATER_DENSITY) -> list:
     """Names of the thrusters at a limit of what they can give: the steady force of their
     command at advance speed ``va`` (m,) is at either end of the force range of ``mode``."""
     out = []

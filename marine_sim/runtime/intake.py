@@ -15,6 +15,7 @@ import time
 
 import numpy as np
 
+from marine_sim.constants import WATER_DENSITY
 from marine_sim.runtime.commands import (CommandBuffer, check_command, fin_limits,
                                            neutral_command, thruster_limits)
 from marine_sim.runtime.wrench import WrenchAllocator
@@ -24,7 +25,7 @@ class CommandIntake:
     """``CommandIntake(actuators, command_mode, rho, clock)``; ``clock`` () -> s is the wall
     clock (monotonic) that times commands out on a hardware wire."""
 
-    def __init__(self, act, mode: str, rho: float = 1025.0, clock=time.monotonic):
+    def __init__(self, act, mode: str, rho: float = WATER_DENSITY, clock=time.monotonic):
         self.act = act
         self.thr_limits = thruster_limits(act, mode, rho)
         self.fin_limits = fin_limits(act)

@@ -28,11 +28,12 @@ import gc
 import math
 import threading
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Callable, Mapping
 
 import numpy as np
 
+from marine_sim.constants import GRAVITY, WATER_DENSITY
 from marine_sim.runtime.commands import check_wrench, saturated_thrusters
 from marine_sim.runtime.intake import CommandIntake
 from marine_sim.runtime.setpoints import setpoints_for_commands
@@ -72,8 +73,8 @@ class RunnerConfig:
     duration: float = 0.0
     initial_pose: tuple = (0.0, 0.0, math.nan, 0.0, 0.0, 0.0)
     current: tuple = (0.0, 0.0, 0.0)
-    water_density: float = 1025.0
-    gravity: float = 9.81
+    water_density: float = WATER_DENSITY
+    gravity: float = GRAVITY
     seed: int | None = None
     seabed_depth: float = math.inf
     seabed_slope: tuple = (0.0, 0.0)
@@ -105,10 +106,12 @@ class Runner:
         act = vehicle.actuators
         self.act = act
         self.dt = 1.0 / cfg.rate
-        env = Environment(water_density=cfg.water_density, gravity=cfg.gravity,
-                          current_ned=cfg.current,
-                          seabed=Seabed(cfg.seabed_depth, *cfg.seabed_slope,
-                                        friction=cfg.seabed_friction))
+        # the vehicle file's sea (waves, wind, current variation and profile, disturbance,
+        # air density) under the run's water density, gravity, mean current and seabed
+        env = replace(getattr(vehicle, "environment", None) or Environment(), water_density=cfg.water_density,
+                      gravity=cfg.gravity, current_ned=cfg.current,
+                      seabed=Seabed(cfg.seabed_depth, *cfg.seabed_slope,
+                                    friction=cfg.seabed_friction))
         self.sim = Simulator(vehicle, environment=env, integration_step=cfg.integration_step,
                              seed=cfg.seed)
         if act.n_thrusters:

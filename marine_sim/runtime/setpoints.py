@@ -12,6 +12,7 @@ import math
 
 import numpy as np
 
+from marine_sim.constants import WATER_DENSITY
 from marine_sim.runtime.sink import Setpoints
 from marine_sim.actuators import inverse
 
@@ -31,7 +32,7 @@ def neutral_setpoints(act) -> Setpoints:
                      unit=z.copy(), duty=z.copy(), armed=False)
 
 
-def setpoints_for_commands(act, commands, mode: str, va=None, rho: float = 1025.0,
+def setpoints_for_commands(act, commands, mode: str, va=None, rho: float = WATER_DENSITY,
                            armed: bool = True) -> Setpoints:
     """Setpoints of every thruster for ``commands`` (one per thruster, unit of ``mode``) at
     advance speeds ``va`` [m/s] (default 0: bollard). ``armed`` False gives neutral."""

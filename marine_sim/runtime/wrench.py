@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from marine_sim.actuators import allocate
+from marine_sim.constants import WATER_DENSITY
 
 
 class WrenchAllocator:
@@ -20,7 +21,7 @@ class WrenchAllocator:
     entered (``Runner.submit_wrench``, the allocator node's subscription): it is not checked
     again here."""
 
-    def __init__(self, act, mode: str, rho: float = 1025.0):
+    def __init__(self, act, mode: str, rho: float = WATER_DENSITY):
         self.act, self.mode, self.rho = act, mode, rho
         self.direct = act.n_thrusters == 0
         self.reason = "the vehicle has no thrusters" if self.direct else ""

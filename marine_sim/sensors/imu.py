@@ -19,6 +19,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from marine_sim.constants import GRAVITY
 from marine_sim.core.kinematics import (canonical_quaternion, euler_to_quaternion,  # noqa: F401
                                         quaternion_from_rotation_vector, quaternion_multiply,
                                         rotation_matrix)
@@ -90,7 +91,7 @@ class ImuModel:
     """
 
     def __init__(self, mount: Mount, accel: NoiseSpec, gyro: NoiseSpec,
-                 orientation_noise: float, dt: float, rngs, gravity: float = 9.81):
+                 orientation_noise: float, dt: float, rngs, gravity: float = GRAVITY):
         self.mount = mount
         self.gravity = float(gravity)
         self.dt = float(dt)

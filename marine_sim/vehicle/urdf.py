@@ -17,11 +17,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from marine_sim.constants import GRAVITY, WATER_DENSITY
 from marine_sim.frames import (Q_FRD_FLU, FrameSet, quaternion_multiply,
                                quaternion_to_euler)
 from marine_sim.core.kinematics import canonical_quaternion, quaternion_from_rotation_vector
 
-NOMINAL_WATER_DENSITY = 1025.0  # kg/m^3, only to size a hull the file gives no dimension of
+NOMINAL_WATER_DENSITY = WATER_DENSITY  # kg/m^3, only to size a hull the file gives no dimension of
 SENSOR_BOX = 0.04               # m, edge of the cube drawn for a sensor
 THRUSTER_LENGTH = 0.08          # m, length of the cylinder drawn for a thruster
 THRUSTER_DIAMETER = 0.08        # m, when the file gives no propeller diameter
@@ -125,7 +126,7 @@ def hull_shape(vehicle, parts: list[Part] | None = None) -> HullShape:
     beam = raw_cf.get("beam")
     if length and height and not beam and not vehicle.surface:
         return HullShape("cylinder", float(length), float(height), float(height))
-    volume = hull.displaced_volume or (hull.buoyancy / (NOMINAL_WATER_DENSITY * 9.81)
+    volume = hull.displaced_volume or (hull.buoyancy / (NOMINAL_WATER_DENSITY * GRAVITY)
                                        if hull.buoyancy else hull.mass / NOMINAL_WATER_DENSITY)
     cube = volume ** (1.0 / 3.0)
     dims = [float(v) if v else cube for v in (length, beam, height)]
