@@ -127,6 +127,7 @@ def _keys(keys: Iterable[str]) -> str:
 
 def vehicle_file_keys() -> list[str]:
     from marine_sim.actuators import parse as A
+    from marine_sim.core.environment import ENVIRONMENT_KEYS
     from marine_sim.vehicle.file import PVS_HULL_SWITCHES, PVS_PART_SWITCHES, TOP_LEVEL_KEYS
 
     out = ["## Vehicle-file keys", "",
@@ -143,6 +144,7 @@ def vehicle_file_keys() -> list[str]:
             f"  * `esc`: {_keys(A.ESC_KEYS)}",
             f"* `fins[]`: {_keys(A.FIN_KEYS)}",
             "* `sensors`: see *Sensor settings*",
+            f"* `environment` ([environment.md](environment.md)): {_keys(ENVIRONMENT_KEYS)}",
             "* `pvs_compatibility` switches (true/false): "
             + _keys([*PVS_HULL_SWITCHES, *PVS_PART_SWITCHES])
             + "; the actuator ones set, on every part: "
