@@ -6,7 +6,8 @@ environment (density, current, disturbance) and thruster and fin tables, stacked
 leading axis by :func:`pack_batch`. Row i runs exactly the arithmetic of
 ``rk4_steps(xs[i], us[i], *simulator_i.kernel_args, h, n)``, so a batch reproduces the
 one-vehicle :class:`~marine_sim.core.simulator.Simulator` bit for bit (without its seabed
-contact and Gauss-Markov current, which the batch does not model).
+contact and Gauss-Markov current, which the batch does not model; an environment with waves,
+wind or a varying current is refused).
 """
 from __future__ import annotations
 
@@ -30,6 +31,11 @@ def pack_batch(vehicles, environments, mode: str | None = None) -> BatchArgs:
     file with other numbers); ``mode``: the thrusters' command mode (default: the first
     vehicle's default mode)."""
     vehicles, environments = list(vehicles), list(environments)
+    for i, env in enumerate(environments):
+        if env.time_varying:   # evaluated per vehicle by the Simulator's sea field only
+            raise ValueError(f"environment {i} has waves, wind or a varying current, which the "
+                             "batch kernel does not evaluate: step such vehicles one by one "
+                             "with Simulator")
     if not vehicles or len(vehicles) != len(environments):
         raise ValueError(f"need one environment per vehicle, got {len(vehicles)} vehicles and "
                          f"{len(environments)} environments")

@@ -142,3 +142,11 @@ def test_varying_current_and_profile_reach_the_vehicle():
     for _ in range(200):
         again.advance(0.5)
     assert np.array_equal(again.state_vector, sim.state_vector)
+
+
+def test_batch_refuses_a_sea_it_cannot_evaluate():
+    from marine_sim.core.batch import pack_batch
+
+    veh = load_vehicle("otter")
+    with pytest.raises(ValueError, match="waves, wind or a varying current"):
+        pack_batch([veh, veh], [Environment(), OTTER_SEA])
