@@ -11,3 +11,7 @@ WATER_DENSITY = 1025.0      # kg/m^3, sea water
 GRAVITY = 9.81              # m/s^2
 AIR_DENSITY = 1.225         # kg/m^3, ISA sea level
 STANDARD_GRAVITY = 9.80665  # m/s^2, kgf -> N (ISO 80000-3)
+
+# The RK4 step of a Simulator, the CLI and the autopilot plant unless a run sets its own (the
+# ROS node's default is one step per physics period, 1/rate: its parameter's documented 0).
+DEFAULT_INTEGRATION_STEP = 1e-3   # s

@@ -35,7 +35,7 @@ from typing import Mapping
 
 import numpy as np
 
-from marine_sim.constants import GRAVITY, WATER_DENSITY
+from marine_sim.constants import DEFAULT_INTEGRATION_STEP, GRAVITY, WATER_DENSITY
 from marine_sim.core.dynamics import (F_EULER, F_NU, F_NU_DOT, F_POSITION, F_QUATERNION,
                                       F_VELOCITY_NED, X_POSITION, X_QUATERNION, X_RATES,
                                       X_VELOCITY)
@@ -57,7 +57,7 @@ class PlantConfig:
     topics show; None = the file's). The magnetic field is ``sensors.magnetometer``'s."""
 
     start_position: tuple = (0.0, 0.0, 0.5)
-    integration_step: float = 1e-3
+    integration_step: float = DEFAULT_INTEGRATION_STEP
     water_density: float = WATER_DENSITY
     gravity: float = GRAVITY
     water_temperature: float = 15.0

@@ -15,7 +15,7 @@ import numpy as np
 
 from marine_sim.actuators.modes import MODES, mode_help
 from marine_sim.cli.args import comma_floats
-from marine_sim.constants import WATER_DENSITY
+from marine_sim.constants import DEFAULT_INTEGRATION_STEP, WATER_DENSITY
 from marine_sim.errors import MarineSimError
 
 CSV_HEADER = ["t", "x", "y", "z", "roll", "pitch", "yaw", "u", "v", "w", "p", "q", "r"]
@@ -66,7 +66,7 @@ def _register_simulate(sub) -> None:
                    "to a vehicle YAML file")
     p.add_argument("--duration", type=float, default=20.0, help="simulated time [s] (default 20)")
     p.add_argument("--dt", type=float, default=0.1, help="output step [s] (default 0.1)")
-    p.add_argument("--integration-step", type=float, default=1e-3,
+    p.add_argument("--integration-step", type=float, default=DEFAULT_INTEGRATION_STEP,
                    help="RK4 step [s] (default 0.001); each output step is split into equal "
                         "sub-steps no longer than this")
     p.add_argument("--wrench", type=comma_floats(6, "--wrench"), default=None,

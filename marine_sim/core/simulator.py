@@ -22,6 +22,7 @@ import numpy as np
 
 from marine_sim.actuators import inverse
 from marine_sim.actuators.kernel import thruster_outputs_over_ground
+from marine_sim.constants import DEFAULT_INTEGRATION_STEP
 from marine_sim.core.dynamics import (FRAME_SIZE, N_RIGID, N_WRENCH, TERMS, W_NU, W_NUR,
                                       WORK_SHAPE, X_NU, X_POSITION, X_QUATERNION, derivative,
                                       generalized_forces, rk4_steps, rk4_steps_frame,
@@ -99,7 +100,7 @@ class Simulator:
     (:func:`hull_contact_clearance`)."""
 
     def __init__(self, vehicle, environment: Environment | None = None,
-                 integration_step: float = 1e-3, seed: int | None = None,
+                 integration_step: float = DEFAULT_INTEGRATION_STEP, seed: int | None = None,
                  contact_clearance: float | None = None):
         if not (math.isfinite(integration_step) and integration_step > 0):
             raise ValueError(f"integration_step must be > 0 s, got {integration_step}")
