@@ -22,7 +22,10 @@ from marine_sim.campaign.spec import CampaignSpec
 
 
 def batchable(spec: CampaignSpec) -> bool:
-    return spec.scenario["type"] in OPEN_LOOP + CLOSED_LOOP
+    """The scenario runs in the batch kernel (which evaluates no waves or wind: such samples
+    run one by one)."""
+    sea = any(d.name.startswith(("env.waves.", "env.wind.")) for d in spec.draws)
+    return spec.scenario["type"] in OPEN_LOOP + CLOSED_LOOP and not sea
 
 
 def run_batch(spec: CampaignSpec, indices) -> list:

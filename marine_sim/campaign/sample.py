@@ -69,17 +69,24 @@ def draw(spec: CampaignSpec, index: int) -> dict:
     return out
 
 
-def build(spec: CampaignSpec, values: dict):
-    """(Vehicle, Environment, initial 12-vector) of one sample's drawn values."""
+def build(spec: CampaignSpec, values: dict, seed: int = 0):
+    """(Vehicle, Environment, initial 12-vector) of one sample's drawn values; ``seed``: the
+    sample's, for the phases of its waves and gusts."""
     from marine_sim.core.environment import Environment
     from marine_sim.core.restoring import rest_depth
+    from marine_sim.core.waves import SeaState
+    from marine_sim.core.wind import Wind
     from marine_sim.vehicle.file import parse_vehicle
 
     raw = copy.deepcopy(spec.vehicle_raw)
     env_kw = {"current_ned": [0.0] * 3, "disturbance_ned": [0.0] * 6}
+    sea = {"waves": {}, "wind": {}}
     init = {}
     for name, value in values.items():
-        if name.startswith("env."):
+        if name.startswith(("env.waves.", "env.wind.")):
+            _, part, key = name.split(".")
+            sea[part][key] = value
+        elif name.startswith("env."):
             key = name[4:]
             if key == "water_density":
                 env_kw["water_density"] = value
@@ -93,7 +100,9 @@ def build(spec: CampaignSpec, values: dict):
     vehicle = parse_vehicle(raw, spec.vehicle)
     env = Environment(water_density=env_kw.get("water_density", WATER_DENSITY),
                       current_ned=tuple(env_kw["current_ned"]),
-                      disturbance_ned=tuple(env_kw["disturbance_ned"]))
+                      disturbance_ned=tuple(env_kw["disturbance_ned"]),
+                      waves=SeaState(**sea["waves"], seed=seed % 2 ** 32) if sea["waves"] else None,
+                      wind=Wind(**sea["wind"], seed=(seed + 1) % 2 ** 32) if sea["wind"] else None)
     x0 = np.zeros(12)
     x0[2] = rest_depth(vehicle.hull, env.gravity, env.water_density)
     for i, key in enumerate(INITIAL_KEYS):
@@ -111,7 +120,7 @@ def start(spec: CampaignSpec, index: int):
     values = draw(spec, index)
     row = {"sample": index, "seed": sample_seed(spec.seed, index), **values, "error": ""}
     try:
-        vehicle, env, x0 = build(spec, values)
+        vehicle, env, x0 = build(spec, values, row["seed"])
         sim = Simulator(vehicle, environment=env, integration_step=spec.integration_step)
         sim.reset(position=x0[0:3], euler=x0[3:6], nu=x0[6:12])
     except (MarineSimError, ValueError) as exc:

@@ -14,7 +14,9 @@ do. Layout (docs/usage.md, "Sweeps")::
       rigid_body.mass: {dist: list, values: [29, 30, 31]} # one of the values, equally likely
       thrusters[0].limits.speed: {dist: grid, values: [15, 20]}
     identified: [{file: surge.json, dof: surge}]  # `identify --json`: correlated draws
-    environment: {current: [{dist: normal, mean: 0, std: 0.1}, 0, 0], water_density: 1025}
+    environment: {current: [{dist: normal, mean: 0, std: 0.1}, 0, 0], water_density: 1025,
+                  waves: {hs: {dist: uniform, low: 0.5, high: 2}, tp: 6},   # JONSWAP
+                  wind: {speed: {dist: normal, mean: 8, std: 2}, direction: 0}}
     initial: {u: 1.0, z: 2.0}      # x y z roll pitch yaw u v w p q r (NED/FRD; m, rad, m/s)
     scenario: {type: turning_circle, ...}   # see marine_sim.campaign.scenarios
     metrics: [advance, transfer]   # default: every metric of the scenario
@@ -34,7 +36,11 @@ from marine_sim.campaign.checks import SpecError, check_mapping, finite  # noqa:
 DISTRIBUTIONS = {"normal": ("std",), "uniform": ("low", "high"), "list": ("values",),
                  "grid": ("values",)}
 INITIAL_KEYS = ("x", "y", "z", "roll", "pitch", "yaw", "u", "v", "w", "p", "q", "r")
-ENVIRONMENT_KEYS = ("current", "disturbance", "water_density")
+ENVIRONMENT_KEYS = ("current", "disturbance", "water_density", "waves", "wind")
+# the drawable numbers of the sea state and the wind (marine_sim.core.waves.SeaState, a JONSWAP
+# sea whose phases follow the sample's seed; marine_sim.core.wind.Wind with Harris gusts)
+WAVE_DRAWS = ("hs", "tp", "gamma", "direction")
+WIND_DRAWS = ("speed", "direction")
 TOP_KEYS = ("vehicle", "samples", "seed", "integration_step", "dt", "parameters", "identified",
             "environment", "initial", "scenario", "metrics", "trajectories")
 # The control step's default [s]: a zig-zag's reversal comes up to one step late, so its
@@ -279,6 +285,13 @@ def _environment(value: Any, source: str) -> list:
     if "water_density" in env:
         draws.append(_draw(env["water_density"], "environment.water_density",
                            "env.water_density", source))
+    for key, fields, required in (("waves", WAVE_DRAWS, ("hs", "tp")),
+                                  ("wind", WIND_DRAWS, ("speed",))):
+        if key in env:
+            sect = check_mapping(env[key], f"environment.{key}", source, required=required,
+                                 optional=[f for f in fields if f not in required])
+            draws += [_draw(sect[f], f"environment.{key}.{f}", f"env.{key}.{f}", source)
+                      for f in fields if f in sect]
     return draws
 
 
