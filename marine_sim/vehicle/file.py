@@ -309,11 +309,14 @@ def _parse_wave_excitation(raw, source: str, surface: bool):
         raise VehicleFileError(source, f"{key}.rao.headings", "must ascend within [0, 2 pi)")
     tables = {}
     for k in ("amplitude", "phase"):
-        arr = schema._array(r[k], f"{key}.rao.{k}", source)
-        if arr.shape != (6, heads.size, freqs.size):
+        try:
+            arr = np.array(r[k], dtype=float)
+        except (TypeError, ValueError):
+            arr = np.zeros(0)
+        if arr.shape != (6, heads.size, freqs.size) or not np.all(np.isfinite(arr)):
             raise VehicleFileError(source, f"{key}.rao.{k}", "must be 6 x headings x "
-                                   f"frequencies = 6 x {heads.size} x {freqs.size}, got "
-                                   f"{list(arr.shape)}")
+                                   f"frequencies = 6 x {heads.size} x {freqs.size} finite "
+                                   f"numbers, got shape {list(arr.shape)}")
         arr.setflags(write=False)
         tables[k] = arr
     return None, ForceRao(freqs, heads, tables["amplitude"], tables["phase"])
