@@ -7,8 +7,9 @@ vehicle-steps/s in the batch kernel beside the bare kernel stepping the same veh
     .venv/bin/python bench/bench_campaign.py --quick      # 10^5 beside 10^4, shorter scenarios
 
 The cheap scenario: a 0.2 s URIS command script (2 control steps of 0.1 s, 4 RK4 steps of
-0.05 s each; a drawn surge damping and current), so the per-sample cost is the campaign's
-own (draws, vehicle build, rows, Parquet), not the physics.
+0.05 s each; a drawn initial surge speed and current, no vehicle-file draw, so each worker
+parses the vehicle once), so the per-sample cost is the campaign's own (draws, simulator
+set-up, rows, Parquet), not the physics.
 """
 from __future__ import annotations
 
@@ -25,7 +26,7 @@ import time
 from pathlib import Path
 
 CHEAP = {"vehicle": "uris", "seed": 3, "integration_step": 0.05, "dt": 0.1,
-         "parameters": {"damping.linear[0]": {"dist": "normal", "std": 0.5}},
+         "initial": {"u": {"dist": "uniform", "low": 0.0, "high": 0.5}},
          "environment": {"current": [{"dist": "normal", "mean": 0.0, "std": 0.05}, 0, 0]},
          "scenario": {"type": "command_script", "duration": 0.2,
                       "steps": [{"t": 0, "wrench": [10, 0, 0, 0, 0, 0]}]},

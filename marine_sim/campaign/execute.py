@@ -251,9 +251,12 @@ class _Sink:
 
 
 def default_chunk(n_todo: int, n_workers: int) -> int:
-    """About 4 tasks per worker, 1 to 20 samples each (a killed worker loses at most its
-    running chunk; the progress bar moves)."""
-    return max(1, min(20, math.ceil(n_todo / (4 * n_workers))))
+    """About 4 tasks per worker, at most max(20, n_todo / 1000) samples each: small campaigns
+    get small chunks (a killed worker loses at most its running chunk; the progress bar
+    moves), large ones about 1,000 tasks, so the scheduler's round trip per task (15-17 ms
+    measured on a loaded 2-core machine, bench/bench_campaign.py) stays a small share of a
+    chunk even of millisecond samples."""
+    return max(1, min(max(20, n_todo // 1000), math.ceil(n_todo / (4 * n_workers))))
 
 
 def _run(client, spec, todo, sink, chunk, progress, state) -> None:

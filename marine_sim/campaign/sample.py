@@ -72,11 +72,9 @@ def build(spec: CampaignSpec, values: dict):
     """(Vehicle, Environment, initial 12-vector) of one sample's drawn values."""
     from marine_sim.core.environment import Environment
     from marine_sim.core.restoring import rest_depth
-    from marine_sim.vehicle.file import parse_vehicle
 
-    raw = copy.deepcopy(spec.vehicle_raw)
     env_kw = {"current_ned": [0.0] * 3, "disturbance_ned": [0.0] * 6}
-    init = {}
+    init, drawn = {}, {}
     for name, value in values.items():
         if name.startswith("env."):
             key = name[4:]
@@ -88,8 +86,8 @@ def build(spec: CampaignSpec, values: dict):
         elif name.startswith("init."):
             init[name[5:]] = value
         else:
-            assign(raw, split_key(name, spec.source), value)
-    vehicle = parse_vehicle(raw, spec.vehicle)
+            drawn[name] = value
+    vehicle = _vehicle(spec, drawn)
     env = Environment(water_density=env_kw.get("water_density", 1025.0),
                       current_ned=tuple(env_kw["current_ned"]),
                       disturbance_ned=tuple(env_kw["disturbance_ned"]))
@@ -99,6 +97,28 @@ def build(spec: CampaignSpec, values: dict):
         if key in init:
             x0[i] = init[key]
     return vehicle, env, x0
+
+
+_VEHICLES: dict = {}     # (spec digest, drawn vehicle values) -> Vehicle, the last 64
+_CACHED = 64
+
+
+def _vehicle(spec: CampaignSpec, drawn: dict):
+    """The Vehicle of the spec's vehicle file with the drawn keys set; samples that drew the
+    same values (none drawn, grid or list draws) share one parse (a Vehicle is immutable)."""
+    from marine_sim.vehicle.file import parse_vehicle
+
+    key = (spec.digest, tuple(sorted(drawn.items())))
+    vehicle = _VEHICLES.get(key)
+    if vehicle is None:
+        raw = copy.deepcopy(spec.vehicle_raw)
+        for name, value in drawn.items():
+            assign(raw, split_key(name, spec.source), value)
+        vehicle = parse_vehicle(raw, spec.vehicle)
+        if len(_VEHICLES) >= _CACHED:
+            _VEHICLES.pop(next(iter(_VEHICLES)))
+        _VEHICLES[key] = vehicle
+    return vehicle
 
 
 def start(spec: CampaignSpec, index: int):
