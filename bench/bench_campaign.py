@@ -158,6 +158,7 @@ def main() -> None:
     ap.add_argument("--chunk", type=int, default=None)
     ap.add_argument("--quick", action="store_true", help="10^5 beside 10^4; 20 s scenarios")
     ap.add_argument("--only-scale", action="store_true", help="skip the scenario section")
+    ap.add_argument("--only-scenarios", action="store_true", help="only the scenario section")
     ap.add_argument("--one", type=int, default=None, help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.one is not None:
@@ -167,6 +168,13 @@ def main() -> None:
 
     print(machine_line())
     big = 100_000 if args.quick else args.samples
+    if not args.only_scenarios:
+        scale(args, big)
+    if not args.only_scale:
+        scenarios(args)
+
+
+def scale(args, big: int) -> None:
     o = round_trip(args.workers)
     s1 = per_sample_s()
     print(f"scheduler round trip per task: {o * 1e3:8.2f} ms (2,000 no-op tasks, "
@@ -193,8 +201,9 @@ def main() -> None:
               f"{res['rss_summary_mb']:14.0f} {res['parts']:6d} "
               f"{statistics.median(w) * 1e3:18.1f} {max(w) * 1e3:7.1f} "
               f"{res['bytes'] / 1e6:10.1f} {res['summary_s']:10.2f}")
-    if args.only_scale:
-        return
+
+
+def scenarios(args) -> None:
     duration = 20.0 if args.quick else 60.0
     print(f"scenarios in the batch kernel, one thread, chunk of 20, {duration:g} s each "
           f"(dt 0.1 s, RK4 step 1 ms): vehicle-steps/s end to end (draws, build, controller, "

@@ -391,36 +391,51 @@ def _tracks(spec, source) -> list:
     return sorted((r for r in rows if r.get("track_t")), key=lambda r: r["sample"])
 
 
-def _tracks_plot(plt, spec, tracks, path) -> None:
+def track_marks(sc: dict, track: dict) -> dict:
+    """Where tracks.png marks a kept track, as (east, north) [m]: "execute" (the position at
+    ``approach_time``) and, for a turning circle, "advance" (the along-track foot of the 90 deg
+    point on the approach line), "90" and "180" (the positions at 90 and 180 deg of heading
+    change), with "along"/"across" [m] at 90 and 180 deg (advance, transfer, tactical
+    diameter = along90, |across90|, |across180|)."""
     from marine_sim.campaign import manoeuvres
 
+    t, n, e, psi = (np.asarray(track[c], dtype=float) for c in
+                    ("track_t", "track_north", "track_east", "track_yaw"))
+    i0, along, across, dpsi = manoeuvres.track_frame(t, n, e, psi, sc["approach_time"])
+    out = {"execute": (e[i0], n[i0])}
+    if sc["type"] != "turning_circle":
+        return out
+    c, s_ = math.cos(psi[i0]), math.sin(psi[i0])
+    for level, name in ((0.5 * math.pi, "90"), (math.pi, "180")):
+        when, _ = manoeuvres.crossing(t, np.abs(dpsi), level, i0)
+        if math.isfinite(when):
+            a, x = float(np.interp(when, t, along)), float(np.interp(when, t, across))
+            out[name] = (e[i0] + a * s_ + x * c, n[i0] + a * c - x * s_)
+            out[f"along{name}"], out[f"across{name}"] = a, x
+            if name == "90":
+                out["advance"] = (e[i0] + a * s_, n[i0] + a * c)
+    return out
+
+
+def _tracks_plot(plt, spec, tracks, path) -> None:
     sc = spec.scenario
     fig, ax = plt.subplots(figsize=(6, 6))
     for k, r in enumerate(tracks):
-        t, n, e, psi = (np.asarray(r[c], dtype=float) for c in
-                        ("track_t", "track_north", "track_east", "track_yaw"))
-        ax.plot(e, n, lw=0.8)
-        i0, along, across, dpsi = manoeuvres.track_frame(t, n, e, psi, sc["approach_time"])
-        first = k == 0
-        ax.plot(e[i0], n[i0], "ko", ms=4, label="execute point" if first else None)
-        if sc["type"] != "turning_circle":
-            continue
-        c, s_ = math.cos(psi[i0]), math.sin(psi[i0])
-        for level, mark, what in ((0.5 * math.pi, "r^", "90 deg: advance, transfer"),
-                                  (math.pi, "bs", "180 deg: tactical diameter")):
-            when, _ = manoeuvres.crossing(t, np.abs(dpsi), level, i0)
-            if not math.isfinite(when):
-                continue
-            a, x = np.interp(when, t, along), np.interp(when, t, across)
-            pn, pe = n[i0] + a * c - x * s_, e[i0] + a * s_ + x * c
-            ax.plot(pe, pn, mark, ms=5, label=what if first else None)
-            if first and level < math.pi:     # advance along, transfer across the approach
-                kn, ke = n[i0] + a * c, e[i0] + a * s_
-                ax.plot([e[i0], ke, pe], [n[i0], kn, pn], "k--", lw=0.7,
-                        label=f"advance {a:.3g} m, transfer {abs(x):.3g} m")
-            elif first:
-                ax.annotate(f"tactical diameter {abs(x):.3g} m", (pe, pn), fontsize=8,
-                            xytext=(5, 5), textcoords="offset points")
+        ax.plot(r["track_east"], r["track_north"], lw=0.8)
+        m, first = track_marks(sc, r), k == 0
+        ax.plot(*m["execute"], "ko", ms=4, label="execute point" if first else None)
+        if "90" in m:
+            ax.plot(*m["90"], "r^", ms=5, label="90 deg: advance, transfer" if first else None)
+            if first:      # advance along the approach line, transfer across it
+                ax.plot([m["execute"][0], m["advance"][0], m["90"][0]],
+                        [m["execute"][1], m["advance"][1], m["90"][1]], "k--", lw=0.7,
+                        label=f"advance {m['along90']:.3g} m, transfer "
+                              f"{abs(m['across90']):.3g} m")
+        if "180" in m:
+            ax.plot(*m["180"], "bs", ms=5, label="180 deg: tactical diameter" if first else None)
+            if first:
+                ax.annotate(f"tactical diameter {abs(m['across180']):.3g} m", m["180"],
+                            fontsize=8, xytext=(5, 5), textcoords="offset points")
     ax.set(xlabel="east [m]", ylabel="north [m]", aspect="equal",
            title=f"{len(tracks)} tracks of {sc['type']}")
     ax.legend(fontsize=7, loc="best")

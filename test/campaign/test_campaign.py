@@ -527,3 +527,29 @@ def test_summary_streamed_from_the_folder_equals_the_whole_table_computed_at_onc
                            "step dt 0.1 s, RK4 step 0.02 s")
     header = text.splitlines()[1]
     assert all(len(ln) == len(header) for ln in text.splitlines()[2:4])   # columns aligned
+
+
+def test_the_tracks_plot_marks_the_turning_circle_metrics_of_each_row(tmp_path):
+    """The marks on tracks.png sit where the row's advance, transfer and tactical diameter
+    say (measured from the execute point along and across the approach heading)."""
+    pytest.importorskip("pyarrow")
+    pytest.importorskip("matplotlib")
+    from marine_sim.campaign import results
+
+    spec = spec_of(samples=3, integration_step=0.005, trajectories=2, initial={"u": 0.5,
+                   "yaw": 0.7}, scenario={
+                       "type": "turning_circle", "duration": 30.0, "approach_time": 2.0,
+                       "approach": {"wrench": [8.0, 0, 0, 0, 0, 0]},
+                       "steer": {"wrench": [0, 0, 0, 0, 0, 1.0]}, "steady_window": 5.0})
+    rows = [run_sample(spec, i) for i in range(3)]
+    results.write_rows(tmp_path / "r", spec, rows)
+    names = [p.name for p in results.plot(spec, tmp_path / "r", tmp_path / "plots")]
+    assert names == ["histograms.png", "tracks.png"]
+    for r in rows[:2]:
+        m = results.track_marks(spec.scenario, r)
+        (e0, n0), (e9, n9), (ea, na) = m["execute"], m["90"], m["advance"]
+        assert math.hypot(ea - e0, na - n0) == pytest.approx(r["advance"], rel=1e-9)
+        assert math.hypot(e9 - ea, n9 - na) == pytest.approx(r["transfer"], rel=1e-9)
+        assert abs(m["across180"]) == pytest.approx(r["tactical_diameter"], rel=1e-9)
+        heading = math.atan2(ea - e0, na - n0)            # the approach line: yaw 0.7 rad
+        assert heading == pytest.approx(0.7, abs=0.02)
