@@ -553,3 +553,24 @@ def test_the_tracks_plot_marks_the_turning_circle_metrics_of_each_row(tmp_path):
         assert abs(m["across180"]) == pytest.approx(r["tactical_diameter"], rel=1e-9)
         heading = math.atan2(ea - e0, na - n0)            # the approach line: yaw 0.7 rad
         assert heading == pytest.approx(0.7, abs=0.02)
+
+
+def test_a_single_results_file_becomes_the_first_part_of_a_resumed_folder(tmp_path):
+    pytest.importorskip("pyarrow")
+    import pyarrow.parquet as pq
+
+    from marine_sim.campaign import results
+
+    spec = spec_of(samples=4)
+    rows = [run_sample(spec, i) for i in range(4)]
+    out = tmp_path / "r.parquet"
+    pq.write_table(results.to_table(spec, rows[:2]), out)       # one file, not a folder
+    assert results.done_samples(out, spec).tolist() == [True, True, False, False]
+    writer = results.ResultsWriter(out, spec, fresh=False)
+    writer.add(rows[2:])
+    writer.flush()
+    assert out.is_dir() and [p.name for p in results.parts(out)] == [
+        "part-000000.parquet", "part-000001.parquet"]
+    assert nan_safe(results.read_rows(out, spec)) == nan_safe(rows)
+    with pytest.raises(Exception, match="another campaign"):
+        results.done_samples(out, spec_of(samples=4, seed=9))
