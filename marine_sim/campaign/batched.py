@@ -16,13 +16,9 @@ import math
 import numpy as np
 
 from marine_sim.campaign.closed_loop import CLOSED_LOOP, controller
-from marine_sim.campaign.open_loop import OPEN_LOOP, command, metrics
-from marine_sim.campaign.sample import NON_FINITE, finish, run_sample, start
+from marine_sim.campaign.open_loop import command, metrics
+from marine_sim.campaign.sample import NON_FINITE, finish, start
 from marine_sim.campaign.spec import CampaignSpec
-
-
-def batchable(spec: CampaignSpec) -> bool:
-    return spec.scenario["type"] in OPEN_LOOP + CLOSED_LOOP
 
 
 def run_batch(spec: CampaignSpec, indices) -> list:
@@ -91,11 +87,8 @@ def _step_together(spec, sims) -> tuple:
 def run_chunk(spec: CampaignSpec, indices) -> list:
     """The rows of several samples (one Dask task), stepped together in the per-vehicle batch
     kernel (the same numbers as one after the other)."""
-    indices = [int(i) for i in indices]
-    if batchable(spec):
-        _one_kernel_thread_in_a_dask_worker()
-        return run_batch(spec, indices)
-    return [run_sample(spec, i) for i in indices]
+    _one_kernel_thread_in_a_dask_worker()
+    return run_batch(spec, [int(i) for i in indices])
 
 
 def _one_kernel_thread_in_a_dask_worker() -> None:
