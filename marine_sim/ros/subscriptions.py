@@ -12,6 +12,21 @@ import time
 WARN_PERIOD = 2.0        # s (wall) between repeated warnings for the same topic and problem
 
 
+def received_at(info) -> float | None:
+    """When the middleware received a message [s, time.monotonic], from its MessageInfo's
+    ``received_timestamp`` (ns, the system clock): a command that waited in the reader's queue
+    while the executor was busy (a node behind real time) times out from its arrival, not from
+    its callback. None when the middleware gives no timestamp."""
+    try:
+        stamp = int(info["received_timestamp"])
+    except (KeyError, TypeError, ValueError):
+        return None
+    if stamp <= 0:
+        return None
+    waited = max(0.0, (time.time_ns() - stamp) * 1e-9)
+    return time.monotonic() - waited
+
+
 class CommandSubscriptions:
     """thrusters/cmd, thrusters/<name>/cmd, fins/cmd, fins/<name>/cmd, cmd_wrench."""
 
@@ -26,16 +41,18 @@ class CommandSubscriptions:
         qos = qos_profile("command", command_qos=self.cfg.command_qos)
         T = by_key(SIMULATOR_INPUTS)      # names and types: the table docs/reference.md lists
         inputs = [(T["thrusters"].name, msg_class(T["thrusters"].type),
-                   lambda m, s: r.submit_thrusters(m.data, source=s)),
+                   lambda m, s, rx: r.submit_thrusters(m.data, source=s, received=rx)),
                   (T["fins"].name, msg_class(T["fins"].type),
-                   lambda m, s: r.submit_fins(m.data, source=s)),
+                   lambda m, s, rx: r.submit_fins(m.data, source=s, received=rx)),
                   (T["wrench"].name, msg_class(T["wrench"].type), self._wrench)]
         for i, n in enumerate(r.sim.thruster_names):
             inputs.append((T["thruster"].name.format(name=n), msg_class(T["thruster"].type),
-                           lambda m, s, i=i: r.submit_thrusters([m.data], i, source=s)))
+                           lambda m, s, rx, i=i: r.submit_thrusters([m.data], i, source=s,
+                                                                    received=rx)))
         for j, n in enumerate(r.sim.fin_names):
             inputs.append((T["fin"].name.format(name=n), msg_class(T["fin"].type),
-                           lambda m, s, j=j: r.submit_fins([m.data], j, source=s)))
+                           lambda m, s, rx, j=j: r.submit_fins([m.data], j, source=s,
+                                                               received=rx)))
         from marine_sim.ros import params as P
 
         unknown = set(self.cfg.lockstep_inputs) - {name for name, _, _ in inputs}
@@ -49,15 +66,15 @@ class CommandSubscriptions:
     def _handler(self, source: str, fn):
         topic = self.node.resolve_topic_name(source)
 
-        def callback(msg):
+        def callback(msg, info):
             if self.recorder is not None:
                 self.recorder.write(topic, msg, int(round(self.runner.t * 1e9)))
-            problem = fn(msg, source)
+            problem = fn(msg, source, received_at(info))
             if problem is not None:
                 self._warn(topic, problem, problem.split(" ", 1)[0])
         return callback
 
-    def _wrench(self, msg, source):
+    def _wrench(self, msg, source, received):
         f, tq = msg.wrench.force, msg.wrench.torque
         vals = [f.x, f.y, f.z, tq.x, tq.y, tq.z]
         # A wrench is refused where it enters the runtime: Runner.submit_wrench (the one rule,
@@ -69,7 +86,8 @@ class CommandSubscriptions:
         except ValueError as e:
             return self.runner.count_rejected(source, str(e))
         st = msg.header.stamp
-        return self.runner.submit_wrench(tau, source, st.sec * 1_000_000_000 + st.nanosec)
+        return self.runner.submit_wrench(tau, source, st.sec * 1_000_000_000 + st.nanosec,
+                                         received=received)
 
     def _warn(self, topic: str, reason: str, kind: str = "") -> None:
         """Throttled (per topic and kind of problem) warning; the runner counts each one."""

@@ -118,15 +118,21 @@ class CommandBuffer:
         self.stamp = np.full(self.values.size, -math.inf)
         self.wall = np.full(self.values.size, -math.inf)
 
-    def set_all(self, values, t: float) -> None:
+    def set_all(self, values, t: float, received: float | None = None) -> None:
+        """Every entry at sim time t; ``received``: when the command reached this process
+        [s, the buffer's clock] if earlier than now (a message that waited in a queue)."""
         self.values[:] = values
         self.stamp[:] = t
-        self.wall[:] = self.clock()
+        self.wall[:] = self._arrival(received)
 
-    def set_one(self, i: int, v: float, t: float) -> None:
+    def set_one(self, i: int, v: float, t: float, received: float | None = None) -> None:
         self.values[i] = v
         self.stamp[i] = t
-        self.wall[i] = self.clock()
+        self.wall[i] = self._arrival(received)
+
+    def _arrival(self, received: float | None) -> float:
+        now = self.clock()
+        return now if received is None else min(now, float(received))
 
     def clear(self) -> None:
         self.values[:] = self.neutral

@@ -37,40 +37,46 @@ class CommandIntake:
         self.dirty = True                 # something new since the last effective()
         self._lock = threading.Lock()
 
-    def take_thrusters(self, values, index: int | None, t: float, source: str) -> str | None:
+    def take_thrusters(self, values, index: int | None, t: float, source: str,
+                       received: float | None = None) -> str | None:
         """All thruster commands (or entry ``index``) at sim time t; the problem text
-        (counted against ``source``) when refused."""
-        return self._take(self.thrusters, self.thr_limits, values, index, t, source)
+        (counted against ``source``) when refused. ``received`` [s, the wall clock]: when the
+        command reached this process, if it waited (None: now); its wall timeout runs from
+        then."""
+        return self._take(self.thrusters, self.thr_limits, values, index, t, source, received)
 
-    def take_fins(self, values, index: int | None, t: float, source: str) -> str | None:
+    def take_fins(self, values, index: int | None, t: float, source: str,
+                  received: float | None = None) -> str | None:
         """All fin deflections [rad] (or entry ``index``) at sim time t; as take_thrusters."""
-        return self._take(self.fins, self.fin_limits, values, index, t, source)
+        return self._take(self.fins, self.fin_limits, values, index, t, source, received)
 
-    def _take(self, buf, limits, values, index, t, source) -> str | None:
+    def _take(self, buf, limits, values, index, t, source, received) -> str | None:
         a, problem = check_command(values, limits, index)
         if problem is None:
             with self._lock:
                 if index is None:
-                    buf.set_all(a, t)
+                    buf.set_all(a, t, received)
                 else:
-                    buf.set_one(index, a[0], t)
+                    buf.set_one(index, a[0], t, received)
                 self.dirty = True
         return self.count_rejected(source, problem)
 
-    def take_wrench(self, tau, t: float, speed: float, source: str) -> str | None:
+    def take_wrench(self, tau, t: float, speed: float, source: str,
+                    received: float | None = None) -> str | None:
         """A checked body wrench FRD [N, N m] allocated at surge speed ``speed`` [m/s] (or
-        applied directly when the allocator says so); the problem text when it fails."""
+        applied directly when the allocator says so); the problem text when it fails;
+        ``received`` as take_thrusters."""
         try:
             thr, fins, direct = self.allocator(tau, speed=speed)
         except ValueError as e:
             return self.count_rejected(source, f"allocation failed: {e}")
         with self._lock:
             if direct is not None:
-                self.wrench.set_all(direct, t)
+                self.wrench.set_all(direct, t, received)
             else:
-                self.thrusters.set_all(thr, t)
+                self.thrusters.set_all(thr, t, received)
                 if fins is not None and fins.size == self.act.n_fins and fins.size:
-                    self.fins.set_all(fins, t)
+                    self.fins.set_all(fins, t, received)
             self.wrench_stamp = t
             self.dirty = True
         return None

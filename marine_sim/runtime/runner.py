@@ -153,20 +153,25 @@ class Runner:
 
     # ------------------------------------------------------------------------ inputs
     def submit_thrusters(self, values, index: int | None = None, source: str = "thrusters",
-                         stamp_ns: int | None = None) -> str | None:
+                         stamp_ns: int | None = None,
+                         received: float | None = None) -> str | None:
         """All thruster commands (or entry ``index``) in the command mode's unit; the problem
-        text (counted) when refused. Counts toward the lockstep reply."""
+        text (counted) when refused. Counts toward the lockstep reply. ``received`` [s, the
+        runner's wall clock]: when the command reached this process, if it waited in a queue
+        (None: now): the wire's command timeout runs from then."""
         return self._arrive(source, stamp_ns,
-                            self.inputs.take_thrusters(values, index, self.t, source))
+                            self.inputs.take_thrusters(values, index, self.t, source, received))
 
     def submit_fins(self, values, index: int | None = None, source: str = "fins",
-                    stamp_ns: int | None = None) -> str | None:
+                    stamp_ns: int | None = None, received: float | None = None) -> str | None:
         """All fin deflections (or entry ``index``) [rad]; as submit_thrusters."""
-        return self._arrive(source, stamp_ns, self.inputs.take_fins(values, index, self.t, source))
+        return self._arrive(source, stamp_ns,
+                            self.inputs.take_fins(values, index, self.t, source, received))
 
-    def submit_wrench(self, tau_frd, source: str = "wrench",
-                      stamp_ns: int | None = None) -> str | None:
-        """Body wrench FRD [N, N m] through the allocator at the current surge speed."""
+    def submit_wrench(self, tau_frd, source: str = "wrench", stamp_ns: int | None = None,
+                      received: float | None = None) -> str | None:
+        """Body wrench FRD [N, N m] through the allocator at the current surge speed;
+        ``received`` as submit_thrusters."""
         tau, problem = check_wrench(tau_frd)
         if problem is not None:
             return self.count_rejected(source, problem)
@@ -174,7 +179,7 @@ class Runner:
             self.late_replies += 1      # a reply for another lockstep period: not applied
             return None
         return self._arrive(source, stamp_ns,
-                            self.inputs.take_wrench(tau, self.t, self._surge, source))
+                            self.inputs.take_wrench(tau, self.t, self._surge, source, received))
 
     def count_rejected(self, source: str, problem: str | None) -> str | None:
         """Count ``problem`` (if any) against input ``source``; returns it."""

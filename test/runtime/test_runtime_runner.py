@@ -245,3 +245,29 @@ def test_a_bad_wrench_is_refused_where_it_enters_counted_and_never_applied(vehic
     # the good wrench's allocation is what was applied; the refused ones changed nothing
     assert np.any(r.applied_thrusters != 0.0) and np.all(np.isfinite(r.applied_thrusters))
     assert np.all(np.isfinite(r.sim.state.nu)) and r.sim.state.nu[0] > 0.0
+
+
+def test_a_command_that_waited_in_a_queue_times_out_from_its_arrival():
+    """``received``: a command that reached the process 0.2 s before its callback ran (a node
+    behind real time) is stale on the wire 0.3 s after it arrived, i.e. 0.1 s after the
+    callback; a ``received`` in the future is taken as now."""
+    wall = [10.0]
+    buf = CommandBuffer([0.0, 0.0], clock=lambda: wall[0])
+    buf.set_all([5.0, 5.0], 1.0, received=9.8)
+    assert buf.wall_deadline(0.3).tolist() == pytest.approx([10.1, 10.1])
+    wall[0] = 10.11
+    assert buf.wall_stale(0.3).all()
+    buf.set_one(0, 4.0, 2.0, received=99.0)
+    assert buf.wall[0] == 10.11
+
+
+def test_received_at_reads_the_middlewares_receive_stamp():
+    import time as _t
+
+    from marine_sim.ros.subscriptions import received_at
+
+    before = _t.monotonic()
+    got = received_at({"received_timestamp": _t.time_ns() - 200_000_000})
+    assert before - 0.2 - 0.05 <= got <= _t.monotonic() - 0.2 + 1e-3
+    assert received_at({"received_timestamp": 0}) is None and received_at({}) is None
+    assert received_at({"received_timestamp": _t.time_ns() + 10**9}) <= _t.monotonic()
