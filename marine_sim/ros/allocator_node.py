@@ -141,9 +141,10 @@ class AllocatorNode:
         frd = frame_id.endswith("_frd") or (frame_id == "" and not self.frames.enu)
         un = a.unachieved if frd else np.concatenate(
             [frd_to_flu(a.unachieved[:3]), frd_to_flu(a.unachieved[3:])])
+        un = np.where(np.abs(un) < 1e-9 * max(1.0, float(np.abs(un).max())), 0.0, un) + 0.0
         self.node.get_logger().warning(
             f"{self.sub.topic_name}: saturated: {sat} at a limit, {100 * a.scale:.0f} % of the "
-            f"wanted wrench given; not achieved [{', '.join(f'{x:.3g}' for x in un + 0.0)}] "
+            f"wanted wrench given; not achieved [{', '.join(f'{x:.3g}' for x in un)}] "
             f"(N, N m in {'FRD' if frd else 'FLU'}) [{self.alloc.saturated_count} saturated "
             "so far]")
 

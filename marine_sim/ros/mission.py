@@ -60,6 +60,7 @@ TARGETS = [
 PHASE_END = {name: (PHASES[i + 1][0] if i + 1 < len(PHASES) else END)
              for i, (_, name, *_rest) in enumerate(PHASES)}
 STALL_S = 60.0          # wall s without new sim time that end the mission (6 lockstep_timeouts)
+START_S = 600.0         # wall s the simulator may take to start (a first JIT compile included)
 PROGRESS_PERIOD_S = 5.0  # wall s between progress lines
 
 GAINS = {  # per vehicle: depth kp [N/m], kd [N s/m]; heading kp [N m/rad], kd [N m s/rad];
@@ -107,7 +108,7 @@ class Progress:
     ``update(t_sim)`` at each odometry; :meth:`line` (every ``period`` wall s) is the progress
     shown: sim time, the measured speed and the wall time still needed at it; :meth:`expired`
     says why to stop: sim time has not advanced for ``stall`` wall s (the simulator is stuck
-    or gone), or at the measured speed the mission would need more than ``max_wall`` s in all
+    or gone; before the first odometry: START_S), or at the measured speed the mission would need more than ``max_wall`` s in all
     (after the first 10 % of the mission, so a slow start-up does not count). ``clock`` () ->
     s: the wall clock."""
 
@@ -141,6 +142,10 @@ class Progress:
 
     def expired(self) -> str | None:
         now = self.clock()
+        if self.t == -math.inf:       # start-up (imports, JIT compile): its own bound
+            if now - self.start > max(self.stall, START_S):
+                return f"no odometry {now - self.start:.0f} s wall after the start"
+            return None
         if now - self.last_advance > self.stall:
             return (f"sim time stopped at {max(self.t, 0.0):.2f} s: no new odometry for "
                     f"{now - self.last_advance:.0f} s wall (--stall {self.stall:g})")
@@ -311,7 +316,7 @@ def report(log, mcap: Path, out: Path, vehicle: str, wall: float, sim_out: str,
     t, n, e, d = log[:, 0], log[:, 1], log[:, 2], log[:, 3]
     yaw = log[:, 6]
     # from the recording (proves the MCAP decodes): odometry and thrust
-    rec_t, rec_pos, thr_t, thr = [], [], [], []
+    rec_t, rec_pos, thr_t, thr, thr_names = [], [], [], [], []
     counts = {}
     for topic, _schema, m, _ in read_messages(mcap):
         counts[topic] = counts.get(topic, 0) + 1
@@ -322,6 +327,7 @@ def report(log, mcap: Path, out: Path, vehicle: str, wall: float, sim_out: str,
         elif topic == "/thrusters/state":
             thr_t.append(m.header.stamp.sec + m.header.stamp.nanosec * 1e-9)
             thr.append(list(m.effort))
+            thr_names = list(m.name)
     rec_pos = np.array(rec_pos)
     dist = float(np.sum(np.linalg.norm(np.diff(rec_pos, axis=0), axis=1))) if len(rec_pos) > 1 \
         else 0.0
@@ -342,7 +348,7 @@ def report(log, mcap: Path, out: Path, vehicle: str, wall: float, sim_out: str,
         f"{math.degrees(log[-1, 4]):.1f}, pitch {math.degrees(log[-1, 5]):.1f} deg",
         f"  recording      {mcap} ({sum(counts.values())} messages on {len(counts)} topics)",
     ]
-    lines.append(_plot(out, vehicle, t, d, yaw, rec_pos, thr_t, thr))
+    lines.append(_plot(out, vehicle, t, d, yaw, rec_pos, thr_t, thr, thr_names))
     print("\n".join(lines))
     if not len(rec_pos):
         print("mission: no odometry in the recording; simulator output:\n" + sim_out[-2000:],
@@ -351,34 +357,45 @@ def report(log, mcap: Path, out: Path, vehicle: str, wall: float, sim_out: str,
     return 0
 
 
-def _plot(out: Path, vehicle: str, t, d, yaw, rec_pos, thr_t, thr) -> str:
+def _plot(out: Path, vehicle: str, t, d, yaw, rec_pos, thr_t, thr, names=()) -> str:
     """mission.png: depth, track (from the recorded odometry), heading, thrust; the summary line."""
     try:
-        plt = pyplot()
-        fig, ax = plt.subplots(2, 2, figsize=(11, 7))
-        ax[0, 0].plot(t, d)
-        ax[0, 0].axhline(2.0, ls="--", c="gray")
-        ax[0, 0].invert_yaxis()
-        ax[0, 0].set(xlabel="t [s]", ylabel="depth [m]", title="depth")
-        ax[0, 1].plot(rec_pos[:, 1], rec_pos[:, 0])
-        ax[0, 1].set(xlabel="east [m]", ylabel="north [m]", title="track (from MCAP /odom)")
-        ax[0, 1].axis("equal")
-        ax[1, 0].plot(t, np.degrees(yaw))
-        ax[1, 0].set(xlabel="t [s]", ylabel="heading [deg]", title="heading (NED yaw)")
-        if thr:
-            ax[1, 1].plot(thr_t, np.array(thr))
-        ax[1, 1].set(xlabel="t [s]", ylabel="thrust [N]", title="thrusters/state effort")
-        for a in ax.flat:
-            a.grid(True, alpha=0.3)
-        for p in PHASES[1:]:
-            for a in (ax[0, 0], ax[1, 0], ax[1, 1]):
-                a.axvline(p[0], c="k", alpha=0.15)
-        fig.suptitle(f"marine_sim mission - {vehicle}")
-        fig.tight_layout()
+        fig = mission_figure(vehicle, t, d, yaw, rec_pos, thr_t, thr, names)
         fig.savefig(out / "mission.png", dpi=90)
+        pyplot().close(fig)
     except MarineSimError:
         return "  plot           skipped (matplotlib not installed)"
     return f"  plot           {out / 'mission.png'}"
+
+
+def mission_figure(vehicle: str, t, d, yaw, rec_pos, thr_t, thr, names=()):
+    """The mission's 2 x 2 figure: depth, track, heading, and each thruster's thrust (legend:
+    the thruster names of thrusters/state)."""
+    plt = pyplot()
+    fig, ax = plt.subplots(2, 2, figsize=(11, 7))
+    ax[0, 0].plot(t, d)
+    ax[0, 0].axhline(2.0, ls="--", c="gray")
+    ax[0, 0].invert_yaxis()
+    ax[0, 0].set(xlabel="t [s]", ylabel="depth [m]", title="depth")
+    ax[0, 1].plot(rec_pos[:, 1], rec_pos[:, 0])
+    ax[0, 1].set(xlabel="east [m]", ylabel="north [m]", title="track (from MCAP /odom)")
+    ax[0, 1].axis("equal")
+    ax[1, 0].plot(t, np.degrees(yaw))
+    ax[1, 0].set(xlabel="t [s]", ylabel="heading [deg]", title="heading (NED yaw)")
+    if thr:
+        lines = ax[1, 1].plot(thr_t, np.array(thr))
+        ax[1, 1].legend(lines, list(names) or [f"thruster {i + 1}"
+                                               for i in range(len(lines))],
+                        fontsize="small", loc="best")
+    ax[1, 1].set(xlabel="t [s]", ylabel="thrust [N]", title="thrusters/state effort")
+    for a in ax.flat:
+        a.grid(True, alpha=0.3)
+    for p in PHASES[1:]:
+        for a in (ax[0, 0], ax[1, 0], ax[1, 1]):
+            a.axvline(p[0], c="k", alpha=0.15)
+    fig.suptitle(f"marine_sim mission - {vehicle}")
+    fig.tight_layout()
+    return fig
 
 
 def main(argv=None) -> int:

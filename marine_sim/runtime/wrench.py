@@ -47,9 +47,12 @@ class WrenchAllocator:
         ``allocation_saturated_count`` (allocations that hit a limit so far)."""
         a = self.last
         names = list(self.act.thruster_names) + list(self.act.fin_names)
+        un = None if a is None else a.unachieved
+        if un is not None:     # rounding residue of the solver is no shortfall
+            un = np.where(np.abs(un) < 1e-9 * max(1.0, float(np.abs(un).max())), 0.0, un)
         return {"allocation_saturated": "" if a is None else
                 ",".join(n for n, s in zip(names, a.saturated) if s),
                 "allocation_scale": "" if a is None else f"{a.scale:.4g}",
                 "allocation_unachieved": "" if a is None else
-                " ".join(f"{v:.4g}" for v in a.unachieved + 0.0),
+                " ".join(f"{v:.4g}" for v in un + 0.0),
                 "allocation_saturated_count": self.saturated_count}
