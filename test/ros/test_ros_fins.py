@@ -22,6 +22,7 @@ def test_remus_rudder_through_fins_cmd_turns_starboard_and_bad_fin_input_is_reje
                  what="REMUS odometry and fin state")
         assert p.alive(), p.output()
         assert list(fins.last().name) == ["rudder", "stern_plane"]
+        assert "1 thruster [propeller], 2 fins;" in p.output()      # counted in words
         thr = ros.publisher(Float64MultiArray, "thrusters/cmd")
         fin = ros.publisher(Float64MultiArray, "fins/cmd")
         rudder = ros.publisher(Float64, "fins/rudder/cmd")
