@@ -55,8 +55,9 @@ SIMULATOR_TICK = (
           "per thruster: velocity = propeller speed [rad/s], effort = thrust [N]",
           "odometry.rate"),
     Topic("diagnostics", "/diagnostics", "diagnostic_msgs/DiagnosticArray", "default",
-          "command ages, saturation, timing, rejected messages, lockstep counts, backend "
-          "health and what the hardware reports, autopilot link counters",
+          "command ages, saturation, commands clamped to a limit (per thruster), the "
+          "built-in allocation's saturation, timing, rejected messages, lockstep counts, "
+          "backend health and what the hardware reports, autopilot link counters",
           "diagnostics_rate"),
     Topic("fins", "fins/state", "sensor_msgs/JointState", "default",
           "per fin: position = deflection [rad]", "odometry.rate", when="fins"),
