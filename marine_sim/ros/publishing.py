@@ -135,7 +135,6 @@ class Publishers:
                   "rejected_messages": sum(r.rejected.values()),
                   "lockstep_timeouts": r.lockstep_timeouts,
                   "command_wall_timeouts": r.wall_timeouts,
-                  "implausible_speed_reports": r.implausible_speeds,
                   "lockstep_late_replies": r.late_replies, "paused": r.paused}
         if self.autopilot is not None:
             level, msg = autopilot_diagnostics(self.autopilot.status, values, level, msg)
@@ -159,5 +158,6 @@ class Publishers:
                 values[f"measured_voltage_{name}"] = f"{rep.voltage[i]:.3f}"
                 values[f"measured_temperature_{name}"] = f"{rep.temperature[i]:.1f}"
                 values[f"report_age_{name}"] = _age(rep.age[i])
-        return diagnostics(t, f"{self.node.get_name()}: {r.vehicle.name}", r.vehicle.name,
-                           level, msg, values)
+        # the namespace too: two vehicles' statuses must not read the same in a monitor
+        return diagnostics(t, f"{self.node.get_fully_qualified_name()}: {r.vehicle.name}",
+                           r.vehicle.name, level, msg, values)
