@@ -2,9 +2,15 @@
 #   make run    - set up, then run the main job (simulator node + scripted mission)
 #   make test   - set up, then run the whole test suite
 #   make bench  - set up, then print the benchmarks
-#   make sitl-test - the tests against real ArduSub / PX4 SITL binaries (test/sitl; set
-#                 MARINE_SIM_ARDUSUB_SITL / MARINE_SIM_PX4_SITL, else they skip), in a private
-#                 network namespace (unshare -n, loopback only) when run as root
+#   make sitl-test - the tests against real autopilot SITL binaries (test/sitl), in a private
+#                 network namespace (unshare -n, loopback only) when run as root. One variable
+#                 per binary; each set one runs every test its binary supports, an unset one's
+#                 tests skip and say so (docs/autopilots.md lists the versions run):
+#                   MARINE_SIM_ARDUSUB_SITL (+ _DEFAULTS)          ArduSub 4.1-dev
+#                   MARINE_SIM_ARDUSUB_SITL_NEW (+ _DEFAULTS_NEW)  a newer ArduSub
+#                   MARINE_SIM_PX4_SITL (+ MARINE_SIM_PX4_ROOT)    PX4 v1.11 (HippoCampus)
+#                   MARINE_SIM_PX4_SITL_NEW (+ _ROOT_NEW)          PX4 with control allocation
+#                 e.g. make sitl-test MARINE_SIM_PX4_SITL_NEW=/path/to/bin/px4
 # The PyPI ROS 2 Jazzy wheels are built for CPython 3.11: prefer it when present.
 PYTHON ?= $(shell command -v python3.11 2>/dev/null || command -v python3)
 VENV := .venv
@@ -46,7 +52,12 @@ simulate: setup
 test: setup
 	$(BIN)/python -m pytest -q
 
+SITL_VARS := MARINE_SIM_ARDUSUB_SITL MARINE_SIM_ARDUSUB_SITL_NEW MARINE_SIM_PX4_SITL \
+	MARINE_SIM_PX4_SITL_NEW
+
 sitl-test: setup
+	@for v in $(SITL_VARS); do eval "b=\$${$$v:-}"; \
+	  if [ -n "$$b" ]; then echo "marine_sim: $$v=$$b"; else echo "marine_sim: $$v unset: its tests skip"; fi; done
 	@if [ "$$(id -u)" = 0 ] && command -v unshare >/dev/null; then \
 	  unshare -n bash -c 'ip link set lo up && exec $(BIN)/python -m pytest -q -rs -s test/sitl'; \
 	else \

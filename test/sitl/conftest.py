@@ -2,10 +2,14 @@
 
 The binaries live outside the repository (built as reference/sitl.md describes):
 
-* ``MARINE_SIM_ARDUSUB_SITL`` = ``build/sitl/bin/ardusub`` (+ ``MARINE_SIM_ARDUSUB_DEFAULTS``,
-  a parameter file: ``sub.parm`` + ``FRAME_CONFIG 2`` + ``ARMING_CHECK 0``);
-* ``MARINE_SIM_PX4_SITL`` = ``build/px4_sitl_default/bin/px4`` (+ ``MARINE_SIM_PX4_ROOT``, the
-  source tree holding ``ROMFS/px4fmu_common``).
+* ``MARINE_SIM_ARDUSUB_SITL`` = ``build/sitl/bin/ardusub`` of ArduSub 4.1-dev (+
+  ``MARINE_SIM_ARDUSUB_DEFAULTS``, a parameter file: ``sub.parm`` + ``FRAME_CONFIG 2`` +
+  ``ARMING_CHECK 0``); ``MARINE_SIM_ARDUSUB_SITL_NEW`` (+ ``MARINE_SIM_ARDUSUB_DEFAULTS_NEW``)
+  the same for a newer ArduSub: every ``ardusub`` test runs once per binary that is set;
+* ``MARINE_SIM_PX4_SITL`` = ``build/px4_sitl_default/bin/px4`` of PX4 v1.11 (+
+  ``MARINE_SIM_PX4_ROOT``, the source tree holding ``ROMFS/px4fmu_common``): the ``px4``
+  fixture; ``MARINE_SIM_PX4_SITL_NEW`` (+ ``MARINE_SIM_PX4_ROOT_NEW``) a PX4 with control
+  allocation (>= 1.14 line, airframe 1022 BlueROV2 Heavy): the ``px4_ca`` fixture.
 
 Unset -> the tests are skipped and say which variable is missing.  Network: the tests run only
 in a private network namespace that has nothing but loopback (``make sitl-test`` enters one
@@ -18,9 +22,11 @@ Fixtures (reusable by other SITL tests):
   started through it is killed (its whole process group) when the test ends, pass or fail,
   and at interpreter exit if a test run dies;
 * ``ardusub``: ``ardusub(workdir, speedup=1)`` starts ArduSub (JSON physics on UDP 9002 of
-  127.0.0.1, MAVLink on TCP 5760) from an empty working directory;
+  127.0.0.1, MAVLink on TCP 5760) from an empty working directory; parametrized over the
+  ArduSub binaries (``ardusub.version``: "4.1" or "new");
 * ``px4``: ``px4(workdir, model="uuv_hippocampus")`` starts PX4 (TCP client of 4560; its GCS
-  link sends from UDP 18570 to 14550);
+  link sends from UDP 18570 to 14550); ``px4_ca``: the same for the newer PX4, model
+  ``gazebo-classic_uuv_bluerov2_heavy`` (airframe 1022);
 * ``serve``: ``serve(link, on_frame=None, real_time_factor=0)`` runs an autopilot link's
   ``serve`` in a thread until the test ends (:class:`Served`: ``.stop()``,
   ``.wait_sim_time(t, timeout)``, ``.trace`` of (t, N, E, D, roll, pitch, yaw));
@@ -90,35 +96,59 @@ def sitl(request):
     return reg
 
 
-@pytest.fixture
-def ardusub(sitl):
-    binary = require_env("MARINE_SIM_ARDUSUB_SITL")
-    require_private_network()
-    defaults = os.environ.get("MARINE_SIM_ARDUSUB_DEFAULTS", "")
+# (id, binary variable, parameter-file variable): one run of every ArduSub test per binary
+ARDUSUB_BINARIES = (("4.1", "MARINE_SIM_ARDUSUB_SITL", "MARINE_SIM_ARDUSUB_DEFAULTS"),
+                    ("new", "MARINE_SIM_ARDUSUB_SITL_NEW", "MARINE_SIM_ARDUSUB_DEFAULTS_NEW"))
 
-    def start(workdir, speedup: float = 1.0, name: str = "ardusub") -> SitlProcess:
-        argv = [binary, "--model", "JSON:127.0.0.1", "--home",
+
+class ArduSubStarter:
+    """``start(workdir, speedup=1, name="ardusub")`` -> the started :class:`SitlProcess`."""
+
+    def __init__(self, sitl, version, binary, defaults):
+        self.sitl, self.version, self.binary, self.defaults = sitl, version, binary, defaults
+
+    def __call__(self, workdir, speedup: float = 1.0, name: str = "ardusub") -> SitlProcess:
+        argv = [self.binary, "--model", "JSON:127.0.0.1", "--home",
                 "33.810313,-118.393867,0,0", "-I0", "--speedup", f"{speedup:g}"]
-        if defaults:
-            argv += ["--defaults", defaults]
-        return sitl.start(name, argv, workdir)
+        if self.defaults:
+            argv += ["--defaults", self.defaults]
+        return self.sitl.start(name, argv, workdir)
+
+
+@pytest.fixture(params=ARDUSUB_BINARIES, ids=[b[0] for b in ARDUSUB_BINARIES])
+def ardusub(request, sitl):
+    version, binary_var, defaults_var = request.param
+    binary = require_env(binary_var)
+    require_private_network()
+    return ArduSubStarter(sitl, version, binary, os.environ.get(defaults_var, ""))
+
+
+def _px4_starter(sitl, binary_var, root_var, default_model):
+    binary = require_env(binary_var)
+    require_private_network()
+    root = os.environ.get(root_var) or str(Path(binary).parents[3])
+    romfs = Path(root) / "ROMFS" / "px4fmu_common"
+    if not romfs.is_dir():
+        pytest.skip(f"no PX4 ROMFS at {romfs} (set {root_var} to the PX4 tree)")
+
+    def start(workdir, model: str = default_model, name: str = "px4") -> SitlProcess:
+        Path(workdir).mkdir(parents=True, exist_ok=True)
+        argv = [binary, "-d", romfs, "-s", "etc/init.d-posix/rcS", "-w", workdir]
+        return sitl.start(name, argv, workdir, env={"PX4_SIM_MODEL": model})
     return start
 
 
 @pytest.fixture
 def px4(sitl):
-    binary = require_env("MARINE_SIM_PX4_SITL")
-    require_private_network()
-    root = os.environ.get("MARINE_SIM_PX4_ROOT") or str(Path(binary).parents[3])
-    romfs = Path(root) / "ROMFS" / "px4fmu_common"
-    if not romfs.is_dir():
-        pytest.skip(f"no PX4 ROMFS at {romfs} (set MARINE_SIM_PX4_ROOT to the PX4 tree)")
+    """PX4 v1.11 (HippoCampus fork): ``MARINE_SIM_PX4_SITL``."""
+    return _px4_starter(sitl, "MARINE_SIM_PX4_SITL", "MARINE_SIM_PX4_ROOT", "uuv_hippocampus")
 
-    def start(workdir, model: str = "uuv_hippocampus", name: str = "px4") -> SitlProcess:
-        Path(workdir).mkdir(parents=True, exist_ok=True)
-        argv = [binary, "-d", romfs, "-s", "etc/init.d-posix/rcS", "-w", workdir]
-        return sitl.start(name, argv, workdir, env={"PX4_SIM_MODEL": model})
-    return start
+
+@pytest.fixture
+def px4_ca(sitl):
+    """A PX4 with control allocation (>= 1.14 line): ``MARINE_SIM_PX4_SITL_NEW``."""
+    return _px4_starter(sitl, "MARINE_SIM_PX4_SITL_NEW", "MARINE_SIM_PX4_ROOT_NEW",
+                        "gazebo-classic_uuv_bluerov2_heavy")
 
 
 @pytest.fixture

@@ -1,9 +1,12 @@
 """The real ArduSub SITL (JSON physics) driving the BlueROV2 Heavy through our link.
 
-Needs MARINE_SIM_ARDUSUB_SITL (see conftest.py); `make sitl-test`. ArduSub 4.1-dev with
-FRAME_CONFIG 2 (vectored 6DOF) was run; figures in docs/autopilots.md.
+Needs MARINE_SIM_ARDUSUB_SITL and/or MARINE_SIM_ARDUSUB_SITL_NEW (see conftest.py; every
+test runs once per binary); `make sitl-test`. ArduSub 4.1-dev with FRAME_CONFIG 2 (vectored
+6DOF) was run; figures in docs/autopilots.md.
 """
 import math
+import struct
+import time
 
 import numpy as np
 import pytest
@@ -94,6 +97,50 @@ def test_manual_dive_forward_and_yaw_go_the_right_way(vehicle, ardusub, serve, g
     assert d["forward"][1] > 0.3 and abs(d["forward"][2]) < 0.5 * d["forward"][1]
     assert math.degrees(d["yaw"][6]) > 10.0                # to starboard
     assert link.status.bad_packets == 0
+
+
+def read_param(station, name, timeout=10.0):
+    """PARAM_VALUE of ``name`` (a float), asked for with PARAM_REQUEST_READ."""
+    station.last.pop("PARAM_VALUE", None)
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        station.send(station.m.mav.param_request_read_send, 1, 1, name.encode(), -1)
+        t = time.monotonic() + 1.0
+        while time.monotonic() < t:
+            pv = station.last.get("PARAM_VALUE")
+            if pv is not None and pv.param_id == name:
+                return float(pv.param_value)
+            time.sleep(0.02)
+    raise AssertionError(f"no PARAM_VALUE {name}")
+
+
+def test_pilot_gain_scales_the_forward_stick_as_joystick_cpp_says(vehicle, ardusub, serve,
+                                                                   gcs, tmp_path):
+    """MANUAL, armed, x = +500 at the binary's JS_GAIN: ArduSub makes the forward RC input
+    1500 + 0.4 JS_GAIN x (ArduSub/joystick.cpp, rpyScale), i.e. (0.4 JS_GAIN x) / 400 of the
+    1100..1900 range, and the vectored-6DOF mixer (forward factors -1 -1 +1 +1 on M1..M4, 0 on
+    the verticals) puts out 1500 -+ 0.4 JS_GAIN x us on SERVO1..4 and 1500 on SERVO5..8."""
+    link, served, proc, station = bring_up(vehicle, ardusub, serve, gcs, tmp_path, speedup=1)
+    served.wait_sim_time(4.0, timeout=60)
+    gain = read_param(station, "JS_GAIN_DEFAULT")
+    station.sticks(0, 0, 500, 0)
+    set_mode(station, MANUAL)
+    ack = station.arm()
+    assert ack is not None and ack.result == 0, ack
+    station.wait(station.armed, 10, "armed")
+    station.sticks(500, 0, 500, 0)
+    served.wait_sim_time(link.plant.t + 2.0, timeout=30)
+    while True:     # the last servo packet's ch1..8 (the serving thread may be writing it)
+        pulses = struct.unpack_from("<8H", link._buf, 8)
+        if pulses == struct.unpack_from("<8H", link._buf, 8):
+            break
+    station.sticks(0, 0, 500, 0)
+    station.disarm()
+    delta = 0.4 * gain * 500
+    print(f"\nArduSub {ardusub.version} pilot gain: JS_GAIN_DEFAULT {gain:g}, x = +500 -> "
+          f"ch1..8 {list(pulses)} (closed form 1500 -+ {delta:g})")
+    want = [1500 - delta, 1500 - delta, 1500 + delta, 1500 + delta] + [1500] * 4
+    assert np.abs(np.subtract(pulses, want)).max() <= 2
 
 
 def test_alt_hold_holds_depth_for_60_s(vehicle, ardusub, serve, gcs, tmp_path):
