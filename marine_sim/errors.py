@@ -36,3 +36,8 @@ class ChannelMapError(ConfigFileError):
 
 class NonFiniteStateError(MarineSimError, FloatingPointError):
     """The integrated state became NaN/Inf; names vehicle, time and the offending term."""
+
+
+class WorldFileError(ConfigFileError):
+    """A world file (``config/worlds/*.yaml``: several vehicles in one environment) is
+    malformed."""

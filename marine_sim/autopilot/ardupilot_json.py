@@ -150,26 +150,54 @@ class ArduPilotJsonLink:
 
     def handle(self, n: int, addr) -> bool:
         """Handle one datagram of ``n`` bytes in the receive buffer from ``addr``."""
+        frame = self._take(n, addr)
+        return frame is not None and self.answer(frame)
+
+    def take_ready(self):
+        """A world's lockstep, first half: read one datagram if one is waiting (never
+        blocks) and return its frame to :meth:`answer` later (None: nothing to step, e.g. a
+        duplicate, answered with the last reply as :meth:`handle` does)."""
+        if self._timeout != 0.0:
+            self.sock.settimeout(0.0)
+            self._timeout = 0.0
+        try:
+            n, addr = self.sock.recvfrom_into(self._buf)
+        except (BlockingIOError, socket.timeout):
+            return None
+        except OSError:
+            return None
+        return self._take(n, addr)
+
+    def check_silence(self) -> None:
+        """Mark the link paused when the autopilot has been silent too long."""
+        self._check_silence()
+
+    def _take(self, n: int, addr):
         st = self.status
         self._last_rx = time.monotonic()
         if n < 8:
             st.bad_packets += 1
-            return False
+            return None
         magic, rate, fc = _HEADER.unpack_from(self._buf)
         if PACKET_SIZE.get(magic) != n or rate == 0:
             st.bad_packets += 1
-            return False
+            return None
         if st.last_frame_count >= 0:
             if fc == st.last_frame_count:       # SITL resends when our reply was lost
                 st.duplicates += 1
                 self.sock.sendto(self._last_reply, addr)
-                return False
+                return None
             if fc < st.last_frame_count:        # a restarted SITL counts from 0 again
                 self.plant.reset()
                 st.restarts += 1
             elif fc > st.last_frame_count + 1:
                 st.missed_frames += fc - st.last_frame_count - 1
-        pwm = self._pulse_format[magic].unpack_from(self._buf, 8)
+        return rate, fc, addr, self._pulse_format[magic].unpack_from(self._buf, 8)
+
+    def answer(self, frame) -> bool:
+        """Step the physics by the frame of :meth:`take_ready` and send the reply; True."""
+        rate, fc, addr, pwm = frame
+        st = self.status
         cmd, missing = _pulses_to_thrusters(pwm, self._thrusters)
         st.no_pulse += missing
         dt = 1.0 / rate

@@ -1,10 +1,15 @@
 """The physics an autopilot link drives: one vehicle and its sensor suite.
 
-``SimPlant`` drives a :class:`~marine_sim.core.simulator.Simulator` (its own, or the runner's)
-and reads the runner's :class:`~marine_sim.sensors.suite.SensorSuite` (``sensors=``; its own
-when it has no runner), so each sensor is modelled once, with one noise stream:
+``SimPlant`` drives a :class:`~marine_sim.core.simulator.Simulator` of its own, or, given a
+``runner=`` (:class:`~marine_sim.runtime.runner.Runner`: the node's, ``marine-sim hil``'s, a
+world's vehicle), the runner's, through its one outside-clock entry point
+(:meth:`~marine_sim.runtime.runner.Runner.external_step` / ``external_reset``), so that the
+runner alone steps its simulator and counts its steps; it reads that runner's
+:class:`~marine_sim.sensors.suite.SensorSuite`, so each sensor is modelled once, with one
+noise stream:
 
-* ``reset()``: back to t = 0 at the start pose (level, at rest, ``start_position`` NED);
+* ``reset()``: back to t = 0 at the start pose (at rest; the runner's start pose, else level
+  at ``start_position`` NED);
 * ``step(dt, thruster_cmd, mode, fin_cmd=None)``: hold the commands for ``dt`` seconds and
   advance the physics by exactly ``dt`` (one ``Simulator.advance``); ``mode`` is ``"pwm"``
   [us] or ``"normalized"`` (ESC unit in [-1, 1], 0 = neutral);
@@ -69,15 +74,19 @@ class SimPlant:
     """One vehicle in lockstep with an autopilot (module docstring)."""
 
     def __init__(self, vehicle, seed: int | None = 0, config: PlantConfig | None = None,
-                 sample_period: float = 1.0 / 250.0, sim: Simulator | None = None,
-                 sensors: SensorSuite | None = None):
+                 sample_period: float = 1.0 / 250.0, runner=None):
         self.config = cfg = config or PlantConfig()
         self.vehicle = load_vehicle(vehicle) if isinstance(vehicle, str) else vehicle
-        if sim is None:   # else: drive the given simulator (the ROS node's runner's)
+        self.runner = runner
+        sensors = None
+        if runner is None:
             env = Environment(water_density=cfg.water_density, gravity=cfg.gravity)
-            sim = Simulator(self.vehicle, env, integration_step=cfg.integration_step,
-                            seed=seed)
-        self.sim = sim
+            self.sim = Simulator(self.vehicle, env, integration_step=cfg.integration_step,
+                                 seed=seed)
+            self._advance = self.sim.advance_frame
+        else:             # the runner owns the simulator: read it, step it through the runner
+            self.sim, sensors = runner.sim, runner.sensors
+            self._advance = runner.external_step
         self.act = self.vehicle.actuators
         self.n_thrusters, self.n_fins = self.act.n_thrusters, self.act.n_fins
         self.fin_limits = np.array([f.max_deflection for f in self.act.fins], dtype=float)
@@ -116,9 +125,13 @@ class SimPlant:
         self.sample_period = float(dt)
 
     def reset(self) -> None:
-        """t = 0, level, at rest at ``start_position``, thrusters stopped, neutral commands."""
-        self.sim.reset(position=self.config.start_position)
-        self.sensors.reset()
+        """t = 0 at rest at the start pose (module docstring), thrusters stopped, neutral
+        commands."""
+        if self.runner is None:
+            self.sim.reset(position=self.config.start_position)
+            self.sensors.reset()
+        else:
+            self.runner.external_reset()
         if self.gnss is not self.sensors.gnss:
             self.gnss.reset()
         self._xv = None
@@ -156,7 +169,7 @@ class SimPlant:
             self._set_thrusters(thruster_cmd, mode)
         if fin_cmd is not None and self.n_fins:
             self.sim.set_fin_commands(fin_cmd)
-        self._frame = self.sim.advance_frame(dt)   # physics + what the sensors read, one call
+        self._frame = self._advance(dt)   # physics + what the sensors read, one call
         self._xv = None
         self._st = None
         self._taken = {}

@@ -11,8 +11,6 @@ import time
 from marine_sim.cli.args import comma_floats
 from marine_sim.errors import MarineSimError
 
-DEFAULT_PORT = {"px4": 4560, "ardupilot": 9002}
-
 
 def register(sub) -> None:
     p = sub.add_parser("hil", help="autopilot in the loop: PX4 HIL (TCP) or ArduSub SITL JSON "
@@ -21,7 +19,11 @@ def register(sub) -> None:
                    "config/autopilot/<name>.yaml)")
     p.add_argument("--autopilot", required=True, choices=("px4", "ardupilot"))
     p.add_argument("--port", type=int, default=None,
-                   help="listen port on 127.0.0.1 (default 4560 px4 / 9002 ardupilot)")
+                   help="listen port on 127.0.0.1 (default: 4560 px4 / 9002 ardupilot, moved "
+                   "by --instance)")
+    p.add_argument("--instance", type=int, default=0, metavar="N",
+                   help="the autopilot's SITL instance (ardupilot -I N: port +10 N; px4 -i N: "
+                   "port + N; default 0)")
     p.add_argument("--duration", type=float, default=None, help="stop after this sim time [s]")
     p.add_argument("--seed", type=int, default=0, help="sensor-noise seed")
     p.add_argument("--seabed", type=float, default=math.inf, metavar="DEPTH",
@@ -46,7 +48,7 @@ def register(sub) -> None:
 def run(args) -> int:
     import threading
 
-    from marine_sim.autopilot import PlantConfig, SimPlant, load_channel_map
+    from marine_sim.autopilot.links import LinkOptions, make_link
     from marine_sim.runtime.runner import Runner, RunnerConfig
     from marine_sim.vehicle.file import load_vehicle
 
@@ -59,17 +61,10 @@ def run(args) -> int:
                                           real_time_factor=0.0, seed=args.seed,
                                           seabed_depth=args.seabed,
                                           current=tuple(args.current)))
-    plant = SimPlant(vehicle, seed=args.seed, sim=runner.sim, sensors=runner.sensors,
-                     config=PlantConfig(start_position=runner.start_pose[0]))
-    cmap = load_channel_map(args.map or plant.vehicle.name, args.autopilot, plant.vehicle)
-    port = DEFAULT_PORT[args.autopilot] if args.port is None else args.port
-    if args.autopilot == "px4":
-        from marine_sim.autopilot.px4_hil import Px4HilLink
-        link = Px4HilLink(plant, cmap, port=port, odometry_rate=args.odometry_rate,
-                          pressure=args.px4_pressure)
-    else:
-        from marine_sim.autopilot.ardupilot_json import ArduPilotJsonLink
-        link = ArduPilotJsonLink(plant, cmap, port=port)
+    link, cmap = make_link(args.autopilot, runner, LinkOptions(
+        instance=args.instance, port=args.port, channel_map=args.map, seed=args.seed,
+        odometry_rate=args.odometry_rate, px4_pressure=args.px4_pressure))
+    plant = link.plant
     print(f"marine-sim hil: {plant.vehicle.name} for {args.autopilot} on "
           f"{link.address[0]}:{link.address[1]}; starts at rest, level, depth "
           f"{runner.start_pose[0][2]:.3f} m; channel map {cmap.source} (airframe "
@@ -80,7 +75,7 @@ def run(args) -> int:
         stop = threading.Event()
         th = threading.Thread(target=link.serve, kwargs=dict(
             duration=args.duration, should_stop=stop.is_set,
-            on_frame=lambda _link: runner.follow(plant.t, plant.taken)), daemon=True)
+            on_frame=lambda _link: runner.follow(plant.taken)), daemon=True)
         th.start()
         try:
             while th.is_alive():

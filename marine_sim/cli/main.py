@@ -36,7 +36,7 @@ def build_parser() -> argparse.ArgumentParser:
     _register_vehicles(sub)
     _register_bench(sub)
     for module in ("marine_sim.cli.allocate", "marine_sim.cli.identify",
-                   "marine_sim.cli.hardware", "marine_sim.cli.hil",
+                   "marine_sim.cli.hardware", "marine_sim.cli.hil", "marine_sim.cli.world",
                    "marine_sim.cli.sweep"):
         _register_optional(sub, module)
     return parser

@@ -10,6 +10,8 @@ contact and Gauss-Markov current, which the batch does not model).
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from marine_sim.core.dynamics import rk4_steps
@@ -61,3 +63,82 @@ def rk4_steps_batch_params(xs, us, mats, hv, ev, thr, fin, modes, h, nsteps, ok)
     for i in prange(xs.shape[0]):
         ok[i] = rk4_steps(xs[i], us[i], mats[i], hv[i], ev[i], thr[i], fin[i], modes, h,
                           nsteps)
+
+
+@jit
+def rk4_steps_batch_serial(xs, us, mats, hv, ev, thr, fin, modes, h, nsteps, ok):
+    """:func:`rk4_steps_batch_params` on one thread: a world steps a few vehicles a few
+    steps per call, where starting the parallel threads costs more than the steps (and a
+    loaded machine may have no core to give them)."""
+    for i in range(xs.shape[0]):
+        ok[i] = rk4_steps(xs[i], us[i], mats[i], hv[i], ev[i], thr[i], fin[i], modes, h,
+                          nsteps)
+
+
+class SimulatorBatch:
+    """Several :class:`~marine_sim.core.simulator.Simulator` of one actuator layout advanced
+    together: :meth:`advance` is ``sim.advance(dt)`` of each, the integration in one compiled
+    call (:func:`rk4_steps_batch_params`), the same numbers bit for bit; the seabed contact,
+    which acts after the integration, is each simulator's own. Simulators with a Gauss-Markov
+    current (its draw after each advance is per vehicle) are not batched (:func:`batch_key`
+    None). A state going non-finite is reported by that simulator's own ``advance``, re-run
+    from the last finite state: the same error naming the vehicle and the term."""
+
+    def __init__(self, sims):
+        self.sims = list(sims)
+        keys = {batch_key(s) for s in self.sims}
+        if len(keys) != 1 or None in keys:
+            raise ValueError(f"a batch needs one actuator layout and integration step without "
+                             f"a Gauss-Markov current; got {keys}")
+        s0 = self.sims[0]
+        args = [s.kernel_args for s in self.sims]
+        self._mats = np.ascontiguousarray([a.hull_matrices for a in args])
+        self._hv = np.ascontiguousarray([a.hull_values for a in args])
+        self._thr = np.ascontiguousarray([a.thrusters for a in args]).reshape(
+            len(self.sims), *s0.kernel_args.thrusters.shape)
+        self._fin = np.ascontiguousarray([a.fins for a in args]).reshape(
+            len(self.sims), *s0.kernel_args.fins.shape)
+        self._xs = np.ascontiguousarray([s.state_vector for s in self.sims])
+        self._us = np.ascontiguousarray([s.input_vector for s in self.sims])
+        self._evs = np.ascontiguousarray([a.environment for a in args])
+        self._ok = np.ones(len(self.sims), dtype=np.bool_)
+        self.h = s0.integration_step
+        self.failed = None        # index of the simulator whose advance raised
+
+    def advance(self, dt: float) -> None:
+        """Advance every simulator by dt [s] (ceil(dt/h) RK4 sub-steps each)."""
+        n = max(1, math.ceil(dt / self.h - 1e-9))
+        xs, us, evs, sims = self._xs, self._us, self._evs, self.sims
+        modes = sims[0]._modes
+        for i, s in enumerate(sims):
+            if s._modes is not modes and (s._modes != modes).any():   # a mode of its own
+                return self._one_by_one(dt)
+            xs[i] = s._x
+            us[i] = s._u
+            evs[i] = s._ev
+        self._ok[:] = True
+        rk4_steps_batch_serial(xs, us, self._mats, self._hv, evs, self._thr, self._fin, modes,
+                               dt / n, n, self._ok)
+        for i, s in enumerate(sims):
+            if not self._ok[i]:
+                self.failed = i
+                s.advance(dt)          # from the state it still holds: raises, naming it
+                continue
+            s._x[:] = xs[i]
+            if s._seabed is not None:
+                s._seabed_contact(dt)
+            s._t += dt
+
+    def _one_by_one(self, dt: float) -> None:
+        for i, s in enumerate(self.sims):
+            self.failed = i
+            s.advance(dt)
+        self.failed = None
+
+
+def batch_key(sim):
+    """What simulators must share to be batched (None: this one cannot be)."""
+    if sim.environment.current_gauss_markov is not None:
+        return None
+    a = sim.kernel_args
+    return (a.thrusters.shape, a.fins.shape, sim.integration_step)

@@ -7,8 +7,6 @@ from __future__ import annotations
 
 import time
 
-DEFAULT_AUTOPILOT_PORT = {"px4": 4560, "ardupilot": 9002}
-
 
 def make_sink(node, cfg, vehicle):
     """(sink, its update period in physics steps) for backend can | mavlink, else (None, 0).
@@ -49,29 +47,22 @@ def on_arm(node, runner, request, response):
 
 
 def make_autopilot_link(runner, cfg, vehicle):
-    """The PX4 or ArduPilot link that drives the runner's simulator (None without one)."""
+    """The PX4 or ArduPilot link that drives the runner's simulator (None without one):
+    :func:`marine_sim.autopilot.links.make_link` with the node's parameters."""
     if cfg.autopilot == "none":
         return None
-    from marine_sim.autopilot import PlantConfig, SimPlant, load_channel_map
+    from marine_sim.autopilot.links import LinkOptions, make_link
     from marine_sim.errors import MarineSimError
     from marine_sim.ros.params import ParameterError
 
-    plant = SimPlant(vehicle, seed=None if cfg.seed < 0 else cfg.seed, sim=runner.sim,
-                     sensors=runner.sensors,
-                     config=PlantConfig(start_position=runner.start_pose[0],
-                                        water_density=cfg.water_density, gravity=cfg.gravity,
-                                        sensors=cfg.sensors))
     try:
-        cmap = load_channel_map(cfg.autopilot_map or vehicle.name, cfg.autopilot, vehicle)
-    except (OSError, MarineSimError, ValueError) as e:
+        link, _cmap = make_link(cfg.autopilot, runner, LinkOptions(
+            port=cfg.autopilot_port or None, channel_map=cfg.autopilot_map or None,
+            seed=None if cfg.seed < 0 else cfg.seed, odometry_rate=cfg.px4_odometry_rate,
+            px4_pressure=cfg.px4_pressure))
+    except (MarineSimError, ValueError) as e:
         raise ParameterError([f"`autopilot` = {cfg.autopilot}: {e}"]) from None
-    port = cfg.autopilot_port or DEFAULT_AUTOPILOT_PORT[cfg.autopilot]
-    if cfg.autopilot == "px4":
-        from marine_sim.autopilot.px4_hil import Px4HilLink
-        return Px4HilLink(plant, cmap, port=port, odometry_rate=cfg.px4_odometry_rate,
-                          pressure=cfg.px4_pressure)
-    from marine_sim.autopilot.ardupilot_json import ArduPilotJsonLink
-    return ArduPilotJsonLink(plant, cmap, port=port)
+    return link
 
 
 def serve_autopilot(node, runner, link, cfg, ok) -> None:
@@ -82,7 +73,7 @@ def serve_autopilot(node, runner, link, cfg, ok) -> None:
         "thrusters (the command topics are ignored); time follows its frames")
     watch = _StateWatch(node.get_logger(), link, cfg.autopilot)
     link.serve(duration=cfg.duration or None, should_stop=_stop_check(runner, watch, ok),
-               on_frame=lambda _link: runner.follow(plant.t, plant.taken))
+               on_frame=lambda _link: runner.follow(plant.taken))
 
 
 STOP_CHECK_PERIOD = 0.01   # [s wall] between checks of rclpy's context and the link's state

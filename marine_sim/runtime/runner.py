@@ -29,6 +29,7 @@ import math
 import threading
 import time
 from dataclasses import dataclass, field
+from fractions import Fraction
 from typing import Callable, Mapping
 
 import numpy as np
@@ -150,6 +151,7 @@ class Runner:
         if self.gate is not None:
             self._every["lockstep"] = cfg.lockstep_every
         self._t_start, self._wall_start = 0.0, time.perf_counter()
+        self._ext_k, self._ext_dt = 0, None     # the outside clock's count (external_step)
 
     # ------------------------------------------------------------------------ inputs
     def submit_thrusters(self, values, index: int | None = None, source: str = "thrusters",
@@ -307,13 +309,18 @@ class Runner:
 
     def _do_reset(self) -> None:
         done, self._reset_done = self._reset_done, None
+        self.reset_now()
+        done.set()
+
+    def reset_now(self) -> None:
+        """Back to the initial state now (commands cleared, sensors reset; k keeps counting):
+        called at a step boundary only (by :meth:`run`, or by a world between its steps)."""
         self.inputs.clear()
         self.sim.reset(**self._initial)
         self.sensors.reset()
         self._next_expiry = math.inf
         self._apply_commands(force=True)
         self.pacer.rebase_at(self.k)
-        done.set()
 
     def _lockstep_wait(self, first: bool) -> None:
         gate = self.gate
@@ -334,14 +341,34 @@ class Runner:
         self._apply_commands(force=True)
         self.pacer.rebase_at(self.k)
 
-    def run(self, should_continue: Callable[[], bool] = lambda: True) -> None:
-        """Step until :meth:`stop`, ``should_continue()`` is False or ``duration``."""
-        dt, cfg, lockstep = self.dt, self.cfg, self.gate is not None
+    def begin(self) -> None:
+        """Before a run: commands applied, the collector set for a long loop, the rate
+        measured from here."""
         self._t_start, self._wall_start = self.t, time.perf_counter()
         self._apply_commands(force=True)
         gc.collect()
         gc.freeze()                      # long-lived objects out of the collector's way
         gc.set_threshold(20000, 20, 20)  # fewer gen-0 pauses inside the paced loop
+
+    def before_steps(self) -> None:
+        """At a step boundary, before the physics advances: a pending reset, then (outside
+        lockstep, whose commands are taken only at a release) the commands due."""
+        if self._reset_done is not None:
+            self._do_reset()
+        if self.gate is None:
+            self._apply_commands()
+
+    def after_steps(self, n: int) -> Tick:
+        """The physics advanced n steps (by :meth:`run` or by a world stepping several
+        vehicles together): count them and fire the events due now."""
+        self.k += n
+        self.t = self.k * self.dt
+        return self._tick()
+
+    def run(self, should_continue: Callable[[], bool] = lambda: True) -> None:
+        """Step until :meth:`stop`, ``should_continue()`` is False or ``duration``."""
+        dt, cfg, lockstep = self.dt, self.cfg, self.gate is not None
+        self.begin()
         if lockstep:
             self._lockstep_wait(first=True)
         self.pacer.rebase_at(self.k)
@@ -370,24 +397,48 @@ class Runner:
             if cfg.duration > 0 and self.t >= cfg.duration - 1e-12:
                 break
 
-    def follow(self, t: float, taken=None) -> None:
-        """Time driven from outside (an autopilot link stepped ``self.sim`` to sim time t [s]):
-        fire every event whose boundary was crossed since the last call through the same path
-        as :meth:`run` (sensors, sink, hooks), so /clock and the topics follow the autopilot's
-        time; ``taken`` {sensor: sample}: what the autopilot was sent for this instant (its IMU,
-        depth, ...), published as it is, so the autopilot and the topics read the same sample.
-        A t before the current one (the autopilot restarted and reset the vehicle) starts the
-        count again."""
-        k_new = int(math.floor(t * self.cfg.rate + 1e-9))
+    # ------------------------------------------------------------------ an outside clock
+    def external_step(self, dt: float) -> list:
+        """The one entry point of a clock outside the runner (an autopilot frame): advance
+        the physics by exactly ``dt`` [s] with the commands the autopilot set, and count the
+        physics steps it spans. Returns the frame (:meth:`Simulator.advance_frame`). Events
+        fire at :meth:`follow`, once the autopilot's samples for this instant are drawn.
+
+        The step count is integer arithmetic: frames of one length ``dt`` are counted from
+        the instant that length began, and k = k_0 + floor(frames * dt * rate), with
+        dt * rate a fraction (an autopilot's frame is 1/F s, F whole Hz), so no rounding of
+        float time ever moves an event."""
+        frame = self.sim.advance_frame(dt)
+        if dt != self._ext_dt:
+            self._ext_dt, self._ext_k0, self._ext_n = dt, self._ext_k, 0
+            r = Fraction(dt).limit_denominator(1_000_000) * \
+                Fraction(self.cfg.rate).limit_denominator(1_000_000)
+            self._ext_num, self._ext_den = r.numerator, r.denominator
+        self._ext_n += 1
+        self._ext_k = self._ext_k0 + self._ext_n * self._ext_num // self._ext_den
+        return frame
+
+    def external_reset(self) -> None:
+        """The outside clock restarted (an autopilot rebooted): back to the start pose at
+        t = 0, sensors reset, the step count from 0."""
+        self.sim.reset(**self._initial)
+        self.sensors.reset()
+        self.k, self.t = 0, 0.0
+        self._ext_k, self._ext_dt = 0, None
+
+    def follow(self, taken=None) -> None:
+        """After :meth:`external_step`: fire every event whose boundary the outside clock
+        crossed since the last call, through the same path as :meth:`run` (sensors, sink,
+        hooks), so /clock and the topics follow the autopilot's time; ``taken`` {sensor:
+        sample}: what the autopilot was sent for this instant (its IMU, depth, ...),
+        published as it is, so the autopilot and the topics read the same sample. Sim time
+        is the simulator's own (the sum of the frames)."""
+        k_new = self._ext_k
+        self.t = self.sim.time
         if k_new == self.k:      # most autopilot frames: no step boundary crossed, no event
-            self.t = t
-            return
-        if k_new < self.k:
-            self.k, self.t = k_new, t
-            self.sensors.reset()
             return
         due = frozenset(n for n, e in self._every.items() if k_new // e > self.k // e)
-        self.k, self.t = k_new, t
+        self.k = k_new
         if due:
             self._fire(due, taken)
 

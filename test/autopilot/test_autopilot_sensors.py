@@ -25,8 +25,7 @@ def runner_and_plant(name, every):
     runner = Runner(vehicle, RunnerConfig(rate=1200.0 if name == "bluerov2_heavy" else 1000.0,
                                           integration_step=1e-3, real_time_factor=0.0, seed=7,
                                           events={"imu": every, "depth": every}))
-    plant = SimPlant(vehicle, seed=7, sim=runner.sim, sensors=runner.sensors,
-                     config=PlantConfig(start_position=runner.start_pose[0]))
+    plant = SimPlant(vehicle, seed=7, runner=runner)
     published = {}
     runner.add_hook(lambda tick: published.update({round(tick.t * 1e6): tick.samples})
                     if "imu" in tick.samples else None)
@@ -37,7 +36,7 @@ def serve(link, runner):
     stop = threading.Event()
     th = threading.Thread(target=link.serve, kwargs=dict(
         should_stop=stop.is_set,
-        on_frame=lambda _l: runner.follow(link.plant.t, link.plant.taken)), daemon=True)
+        on_frame=lambda _l: runner.follow(link.plant.taken)), daemon=True)
     th.start()
     return stop, th
 

@@ -1,0 +1,63 @@
+"""The one factory of autopilot links, for ``marine-sim hil``, the simulator node and a world.
+
+:func:`make_link` builds the plant over a runner (:class:`~marine_sim.autopilot.plant.SimPlant`
+with ``runner=``: the runner steps its own simulator), loads the channel map and opens the
+link on the port of :func:`port_for`: the autopilot's default port moved by its instance
+number as the SITL binaries move theirs (ArduPilot ``-I N``: +10 N, ArduPilot's
+``libraries/SITL/SIM_JSON.cpp`` port 9002 and ``Tools/autotest/sim_vehicle.py``; PX4
+``px4 -i N``: simulator_mavlink's TCP port 4560 + N, ``ROMFS/px4fmu_common/init.d-posix/rcS``).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+AUTOPILOTS = ("px4", "ardupilot")
+DEFAULT_PORT = {"px4": 4560, "ardupilot": 9002}
+INSTANCE_STRIDE = {"px4": 1, "ardupilot": 10}
+
+
+def port_for(autopilot: str, instance: int = 0) -> int:
+    """The 127.0.0.1 port the simulator listens on for ``autopilot`` instance N."""
+    if autopilot not in DEFAULT_PORT:
+        raise ValueError(f"unknown autopilot {autopilot!r}; use one of {', '.join(AUTOPILOTS)}")
+    return DEFAULT_PORT[autopilot] + INSTANCE_STRIDE[autopilot] * int(instance)
+
+
+@dataclass(frozen=True)
+class LinkOptions:
+    """``port`` (None = :func:`port_for` of ``instance``); ``channel_map``: a map file or
+    vehicle name (None = the vehicle's shipped map); PX4 only: ``odometry_rate`` [Hz] of
+    ODOMETRY (0 = none), ``px4_pressure`` air_equivalent | water; ``seed`` for the models the
+    runner's sensor suite lacks; ``water_temperature`` [deg C]."""
+
+    instance: int = 0
+    port: int | None = None
+    channel_map: str | None = None
+    odometry_rate: float = 0.0
+    px4_pressure: str = "air_equivalent"
+    seed: int | None = 0
+
+
+def make_link(autopilot: str, runner, options: LinkOptions = LinkOptions()):
+    """(link, its channel map) for ``autopilot`` px4 | ardupilot driving ``runner``'s vehicle.
+    Raises ChannelMapError / ValueError for a bad map, OSError when the port is taken."""
+    from marine_sim.autopilot.channel_map import load_channel_map
+    from marine_sim.autopilot.plant import PlantConfig, SimPlant
+
+    vehicle, rcfg = runner.vehicle, runner.cfg
+    cmap = load_channel_map(options.channel_map or vehicle.name, autopilot, vehicle)
+    plant = SimPlant(vehicle, seed=options.seed, runner=runner,
+                     config=PlantConfig(start_position=runner.start_pose[0],
+                                        integration_step=rcfg.integration_step,
+                                        water_density=rcfg.water_density,
+                                        gravity=rcfg.gravity,
+                                        sensors=rcfg.sensors or None))
+    port = port_for(autopilot, options.instance) if options.port is None else options.port
+    if autopilot == "px4":
+        from marine_sim.autopilot.px4_hil import Px4HilLink
+        return Px4HilLink(plant, cmap, port=port, odometry_rate=options.odometry_rate,
+                          pressure=options.px4_pressure), cmap
+    if autopilot != "ardupilot":
+        raise ValueError(f"unknown autopilot {autopilot!r}; use one of {', '.join(AUTOPILOTS)}")
+    from marine_sim.autopilot.ardupilot_json import ArduPilotJsonLink
+    return ArduPilotJsonLink(plant, cmap, port=port), cmap
