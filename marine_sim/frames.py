@@ -107,6 +107,12 @@ class FrameSet:
     ``world``/``body`` are the published frame ids; ``imu`` the IMU sensor frame id.
     Every ``*_out`` method converts a core (NED/FRD) quantity to the published convention and
     every ``*_in`` method converts a received quantity to the core convention.
+
+    ``origin`` (north, east, depth [m] in the core's NED world; None = the world origin):
+    where the published world frame (a world file vehicle's ``<name>/odom``, REP-105) sits in
+    the shared world frame, whose axes it keeps (so an IMU's earth-referenced orientation and
+    the odometry agree): published positions are relative to it (:meth:`world_pos_out`,
+    :meth:`depth_out`); :meth:`origin_transform_out` is the static transform to it.
     """
 
     convention: str
@@ -115,6 +121,7 @@ class FrameSet:
     imu: str
     depth: str
     prefix: str = ""
+    origin: tuple | None = None
 
     @property
     def enu(self) -> bool:
@@ -126,6 +133,25 @@ class FrameSet:
 
     def world_vec_in(self, v) -> np.ndarray:
         return enu_to_ned(v) if self.enu else np.asarray(v, dtype=float).copy()
+
+    def world_pos_out(self, p_ned) -> np.ndarray:
+        """A position NED [m] in the published world frame (relative to ``origin``)."""
+        if self.origin is not None:
+            o = self.origin
+            p_ned = (float(p_ned[0]) - o[0], float(p_ned[1]) - o[1], float(p_ned[2]) - o[2])
+        return self.world_vec_out(p_ned)
+
+    def depth_out(self, depth: float) -> float:
+        """The published world z of a depth [m] (up = minus depth for enu), from ``origin``."""
+        if self.origin is not None:
+            depth = float(depth) - self.origin[2]
+        return -float(depth) if self.enu else float(depth)
+
+    def origin_transform_out(self):
+        """(translation [m], quaternion w, x, y, z) of the published world frame in the
+        shared world frame (the same convention's axes): the static transform world ->
+        ``world``."""
+        return self.world_vec_out(self.origin or (0.0, 0.0, 0.0)), np.array([1.0, 0, 0, 0])
 
     def world_cov_out(self, c_ned) -> np.ndarray:
         """A 3x3 covariance of a world (NED) vector in the published world axes."""
@@ -198,13 +224,16 @@ def frame_prefix_for(prefix: str, namespace: str) -> str:
     return f"{ns}/" if ns else ""
 
 
-def frame_set(convention: str, prefix: str = "") -> FrameSet:
-    """The frame ids of a convention: enu -> odom/base_link/imu_link; ned -> *_ned/*_frd."""
+def frame_set(convention: str, prefix: str = "", origin: tuple | None = None) -> FrameSet:
+    """The frame ids of a convention: enu -> odom/base_link/imu_link; ned -> *_ned/*_frd;
+    ``origin``: :class:`FrameSet`'s (a world file vehicle's start pose)."""
+    if origin is not None:
+        origin = tuple(float(c) for c in origin)
     if convention == "enu":
         return FrameSet("enu", prefix + "odom", prefix + "base_link", prefix + "imu_link",
-                        prefix + "depth_link", prefix)
+                        prefix + "depth_link", prefix, origin)
     if convention == "ned":
         return FrameSet("ned", prefix + "odom_ned", prefix + "base_link_frd",
-                        prefix + "imu_link_frd", prefix + "depth_link_frd", prefix)
+                        prefix + "imu_link_frd", prefix + "depth_link_frd", prefix, origin)
     raise ValueError(f"frame_convention must be one of {', '.join(CONVENTIONS)}; got "
                      f"{convention!r}")

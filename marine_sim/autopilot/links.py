@@ -61,3 +61,28 @@ def make_link(autopilot: str, runner, options: LinkOptions = LinkOptions()):
         raise ValueError(f"unknown autopilot {autopilot!r}; use one of {', '.join(AUTOPILOTS)}")
     from marine_sim.autopilot.ardupilot_json import ArduPilotJsonLink
     return ArduPilotJsonLink(plant, cmap, port=port), cmap
+
+
+def attach_world_links(world_runner) -> None:
+    """A link for every world entry with an ``autopilot`` (instance and map from the world
+    file; vehicle i's extra models seeded seed + i), attached to ``world_runner``. Raises
+    WorldFileError naming the entry (a bad map, a port taken); links made so far are closed
+    with the world."""
+    from marine_sim.errors import MarineSimError, WorldFileError
+
+    world, seed = world_runner.world, world_runner.cfg.seed
+    for entry in world.vehicles:
+        a = entry.autopilot
+        if a is None:
+            continue
+        try:
+            link, _ = make_link(a.type, world_runner.runners[entry.name], LinkOptions(
+                instance=a.instance, channel_map=a.map,
+                seed=None if seed is None else seed + entry.index))
+        except (OSError, MarineSimError, ValueError) as e:
+            raise WorldFileError(world.source, f"{entry.key}.autopilot", str(e)) from None
+        try:
+            world_runner.attach_link(entry.name, link)
+        except (MarineSimError, KeyError) as e:
+            link.close()
+            raise WorldFileError(world.source, f"{entry.key}.autopilot", str(e)) from None

@@ -38,9 +38,8 @@ def register(sub) -> None:
 
 def build(world, rate: float, real_time_factor: float, seed, duration: float, events=None,
           sinks=None, sink_rates=None):
-    """The WorldRunner of a world with its autopilot links attached (CLI and node)."""
-    from marine_sim.autopilot.links import LinkOptions, make_link
-    from marine_sim.errors import WorldFileError
+    """The WorldRunner of a world with its autopilot links attached."""
+    from marine_sim.autopilot.links import attach_world_links
     from marine_sim.runtime.world import WorldConfig, WorldRunner
 
     wr = WorldRunner(world, WorldConfig(rate=rate, real_time_factor=real_time_factor,
@@ -48,52 +47,11 @@ def build(world, rate: float, real_time_factor: float, seed, duration: float, ev
                      sinks=sinks, sink_every={n: max(1, round(rate / r))
                                               for n, r in (sink_rates or {}).items()})
     try:
-        for entry in world.vehicles:
-            if entry.autopilot is None:
-                continue
-            a = entry.autopilot
-            try:
-                link, _ = make_link(a.type, wr.runners[entry.name], LinkOptions(
-                    instance=a.instance, channel_map=a.map,
-                    seed=None if seed is None else seed + entry.index))
-                wr.attach_link(entry.name, link)
-            except (OSError, MarineSimError, ValueError) as e:
-                if "link" in locals() and entry.name not in wr.links:
-                    link.close()
-                raise WorldFileError(world.source, f"{entry.key}.autopilot", str(e)) from None
+        attach_world_links(wr)
     except Exception:
         wr.close()
         raise
     return wr
-
-
-def open_sinks(world) -> tuple:
-    """({name: opened sink}, {name: its command rate [Hz]}) of the ``hardware`` entries
-    (disarmed)."""
-    from marine_sim.backends import make_sink
-    from marine_sim.backends.hardware import load_hardware
-    from marine_sim.errors import WorldFileError
-
-    sinks, rates = {}, {}
-    try:
-        for entry in world.vehicles:
-            if entry.hardware is None:
-                continue
-            try:
-                hw = load_hardware(entry.hardware)
-                if hw.vehicle.name != entry.vehicle.name:
-                    raise MarineSimError(f"{hw.source} is for vehicle `{hw.vehicle.name}`, the "
-                                         f"entry's vehicle is `{entry.vehicle.name}`")
-                sink = make_sink(hw, entry.vehicle)
-            except (OSError, MarineSimError, ValueError) as e:
-                raise WorldFileError(world.source, f"{entry.key}.hardware", str(e)) from None
-            sink.open()
-            sinks[entry.name], rates[entry.name] = sink, hw.command_rate
-    except Exception:
-        for s in sinks.values():
-            s.close()
-        raise
-    return sinks, rates
 
 
 def _commands(args, world) -> dict:
@@ -121,7 +79,9 @@ def run(args) -> int:
 
     world = load_world(args.world)
     commands = _commands(args, world)
-    sinks, rates = open_sinks(world)
+    from marine_sim.backends.world_sinks import open_world_sinks
+
+    sinks, rates = open_world_sinks(world)
     wr = build(world, args.rate, args.real_time_factor, args.seed, args.duration,
                sinks=sinks, sink_rates=rates)
     for name, sink in sinks.items():

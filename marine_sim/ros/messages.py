@@ -66,7 +66,7 @@ class Packer:
         """OdomSample (NED/FRD) -> Odometry: pose in the world frame, twist in the body frame."""
         f, m = self.frames, self.odom
         m.header.stamp = stamp(t)
-        _set_vec(m.pose.pose.position, f.world_vec_out(s.position))
+        _set_vec(m.pose.pose.position, f.world_pos_out(s.position))
         _set_quat(m.pose.pose.orientation, f.quat_out(s.quaternion))
         _set_vec(m.twist.twist.linear, f.body_vec_out(s.linear))
         _set_vec(m.twist.twist.angular, f.body_vec_out(s.angular))
@@ -103,7 +103,7 @@ class Packer:
         """Depth as a z-only pose in the world frame: z = -depth (ENU) or +depth (NED)."""
         m = self.depth
         m.header.stamp = stamp(t)
-        m.pose.pose.position.z = float(self.frames.world_vec_out([0.0, 0.0, s.depth])[2])
+        m.pose.pose.position.z = self.frames.depth_out(s.depth)
         if self._depth_var != s.depth_variance:
             cov = np.diag([UNOBSERVED_VARIANCE] * 6)
             cov[2, 2] = s.depth_variance

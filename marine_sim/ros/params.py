@@ -59,6 +59,9 @@ def core_specs() -> list[Spec]:
     # one table of every node parameter: long because it is the list, not logic
     return [
         Spec("vehicle", "uris", "vehicle file: a shipped name (config/<name>.yaml) or a path"),
+        Spec("world", "", "world file (config/worlds/<name>.yaml or a path): every vehicle "
+             "in it on one clock, each under its name (/<name>/odom, frames <name>/...); "
+             "'' = the one `vehicle`"),
         Spec("rate", 500.0, "physics step rate [Hz] on sim time", 1.0, 20000.0),
         Spec("integration_step", 0.0, "RK4 step h [s]; 0 = one RK4 step per physics step "
              "(1/rate); rounded down so that 1/rate is a whole number of steps", 0.0, 1.0),

@@ -37,8 +37,13 @@ class Publishers:
     """Creates the node's publishers and publishes each runner tick (a runner hook)."""
 
     def __init__(self, node, runner, frames, sensor_qos: str, publish_clock: bool,
-                 recorder=None, backend: str = "sim", tf=None):
+                 recorder=None, backend: str = "sim", tf=None, name: str | None = None,
+                 hardware_id: str | None = None):
+        """``name`` / ``hardware_id``: the /diagnostics status's (default "<node>: <vehicle>"
+        / the vehicle's name; a world names each vehicle by its entry)."""
         self.node, self.runner, self.recorder, self.backend = node, runner, recorder, backend
+        self.status_name = name or f"{node.get_name()}: {runner.vehicle.name}"
+        self.hardware_id = hardware_id or runner.vehicle.name
         self.tf = tf
         self.autopilot = None      # the autopilot link, whose counters go to /diagnostics
         sim = runner.sim
@@ -150,5 +155,4 @@ class Publishers:
                 values[f"measured_voltage_{name}"] = f"{rep.voltage[i]:.3f}"
                 values[f"measured_temperature_{name}"] = f"{rep.temperature[i]:.1f}"
                 values[f"report_age_{name}"] = _age(rep.age[i])
-        return diagnostics(t, f"{self.node.get_name()}: {r.vehicle.name}", r.vehicle.name,
-                           level, msg, values)
+        return diagnostics(t, self.status_name, self.hardware_id, level, msg, values)

@@ -54,6 +54,9 @@ class SimulatorNode:
         node = self.node
         specs = P.core_specs()
         values = P.declare(node, specs)
+        if values["world"]:
+            return self._build_world(values, specs)
+        self.world = None
         try:
             veh = load_vehicle(values["vehicle"])
         except (OSError, ValueError) as e:   # VehicleFileError is a ValueError
@@ -94,6 +97,19 @@ class SimulatorNode:
                 SetBool, "arm", lambda q, a: links.on_arm(node, self.runner, q, a)))
         node.add_on_set_parameters_callback(self._on_set_parameters)
         self._log_start()
+
+    def _build_world(self, values, specs):
+        """``world`` set: every vehicle of the world file (:mod:`marine_sim.ros.world_node`)."""
+        from marine_sim.ros import params as P
+        from marine_sim.ros.world_node import WorldParts
+
+        sspecs = P.sensor_specs()
+        values.update(P.declare(self.node, sspecs))
+        self.cfg = P.validate(values, specs + sspecs)
+        self.world = WorldParts(self.node, self.cfg, self.context)
+        self.runner, self.link = self.world.runner, None
+        self.recorder = self.world.recorder
+        self.node.add_on_set_parameters_callback(self._on_set_parameters)
 
     def _log_start(self):
         """The start pose and the configuration, once."""
@@ -150,7 +166,8 @@ class SimulatorNode:
                 self.runner.real_time_factor = float(p.value)
                 self.runner.pacer.rebase_at(self.runner.k)
             elif p.name == "command_timeout":
-                self.runner.command_timeout = float(p.value)
+                for r in getattr(self.runner, "runners", {"": self.runner}).values():
+                    r.command_timeout = float(p.value)
         return SetParametersResult(successful=True)
 
     # ------------------------------------------------------------------------------ running
@@ -159,6 +176,9 @@ class SimulatorNode:
         import rclpy
 
         ok = self.context.ok if self.context is not None else rclpy.ok
+        if self.world is not None:
+            self.world.run(ok)
+            return
         if self.link is None:
             self.runner.run(ok)
             return
@@ -170,11 +190,15 @@ class SimulatorNode:
         self.runner.stop()
 
     def close(self):
-        if getattr(self, "link", None) is not None:
-            self.link.close()
-        self.runner.close()
-        if self.recorder is not None:
-            self.recorder.close()
+        if getattr(self, "world", None) is not None:
+            self.world.close()
+        else:
+            if getattr(self, "link", None) is not None:
+                self.link.close()
+            if getattr(self, "runner", None) is not None:
+                self.runner.close()
+            if self.recorder is not None:
+                self.recorder.close()
         try:
             self.node.destroy_node()
         except Exception:  # noqa: BLE001
@@ -232,6 +256,8 @@ def _spin_and_run(sim) -> int:
 
     executor = SingleThreadedExecutor()
     executor.add_node(sim.node)
+    for vnode in (sim.world.nodes if getattr(sim, "world", None) is not None else ()):
+        executor.add_node(vnode)       # a world's vehicle nodes: their commands and services
 
     def spin():
         try:

@@ -103,7 +103,7 @@ class TfBroadcaster:
         (position [m] NED, attitude (w, x, y, z) body FRD -> NED).  Returns the preallocated
         message: publish it before the next call."""
         self._dynamic.header.stamp = stamp(t)
-        _set_transform(self._dynamic, self._frames.world_vec_out(position_ned),
+        _set_transform(self._dynamic, self._frames.world_pos_out(position_ned),
                        self._frames.quat_out(quaternion_ned_frd))
         return self._msg
 
@@ -113,3 +113,26 @@ class TfBroadcaster:
     def update(self, t: float, position_ned, quaternion_ned_frd) -> None:
         """transform_msg + publish: what the simulator calls at the odometry rate."""
         self._pub.publish(self.transform_msg(t, position_ned, quaternion_ned_frd))
+
+
+class WorldTfPublisher:
+    """A world's ``/tf_static``: ``world_frame -> <vehicle>/odom`` for every vehicle's
+    FrameSet (its ``origin``: the start position, world axes), all in one latched message
+    (tf2 keeps the static transforms of every publisher)."""
+
+    def __init__(self, node, world_frame: str, frame_sets, topic: str = TF_STATIC_TOPIC):
+        from geometry_msgs.msg import TransformStamped
+        from tf2_msgs.msg import TFMessage
+
+        transforms = []
+        for frames in frame_sets:
+            ts = TransformStamped()
+            ts.header.stamp = stamp(0.0)
+            ts.header.frame_id = world_frame
+            ts.child_frame_id = frames.world
+            _set_transform(ts, *frames.origin_transform_out())
+            transforms.append(ts)
+        self.msg = TFMessage(transforms=transforms)
+        self._pub = node.create_publisher(msg_class(_T["tf_static"].type), topic,
+                                          qos_profile(_T["tf_static"].qos))
+        self._pub.publish(self.msg)

@@ -69,7 +69,7 @@ class WirePacker:
         key = (tuple(s.variances), tuple(s.twist_variances))
         if o.tpl is None or key != o.key:
             return o.remake(self.slow.pack_odom(t, s), key)
-        p, q = f.world_vec_out(s.position), f.quat_out(s.quaternion)
+        p, q = f.world_pos_out(s.position), f.quat_out(s.quaternion)
         self._pose = (s, p, q)          # /tf of the same sample reuses the conversions
         v, w = f.body_vec_out(s.linear), f.body_vec_out(s.angular)
         o.set(*_sec_ns(t), p[0], p[1], p[2], q[1], q[2], q[3], q[0],
@@ -97,7 +97,7 @@ class WirePacker:
         m = self._depth
         if m.tpl is None or s.depth_variance != m.key:
             return m.remake(self.slow.pack_depth(t, s), s.depth_variance)
-        m.set(*_sec_ns(t), float(self.frames.world_vec_out([0.0, 0.0, s.depth])[2]))
+        m.set(*_sec_ns(t), self.frames.depth_out(s.depth))
         return m.tpl.data()
 
     def pack_thrusters(self, t: float, propeller_speed_rev_s, thrust) -> bytes:
@@ -122,6 +122,6 @@ class WirePacker:
             return m.remake(self.tf.transform_msg(t, position_ned, quaternion_ned_frd))
         s, p, q = self._pose
         if s is None or s.position is not position_ned or s.quaternion is not quaternion_ned_frd:
-            p, q = f.world_vec_out(position_ned), f.quat_out(quaternion_ned_frd)
+            p, q = f.world_pos_out(position_ned), f.quat_out(quaternion_ned_frd)
         m.set(*_sec_ns(t), p[0], p[1], p[2], q[1], q[2], q[3], q[0])
         return m.tpl.data()
