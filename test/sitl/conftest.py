@@ -17,8 +17,9 @@ Fixtures (reusable by other SITL tests):
 * ``sitl``: ``sitl.start(name, argv, cwd, env=None)`` -> :class:`SitlProcess`; every process
   started through it is killed (its whole process group) when the test ends, pass or fail,
   and at interpreter exit if a test run dies;
-* ``ardusub``: ``ardusub(workdir, speedup=1)`` starts ArduSub (JSON physics on UDP 9002 of
-  127.0.0.1, MAVLink on TCP 5760) from an empty working directory;
+* ``ardusub``: ``ardusub(workdir, speedup=1, instance=0)`` starts ArduSub (JSON physics on
+  UDP 9002 of 127.0.0.1, MAVLink on TCP 5760; instance N: every port + 10 N) from an empty
+  working directory;
 * ``px4``: ``px4(workdir, model="uuv_hippocampus")`` starts PX4 (TCP client of 4560; its GCS
   link sends from UDP 18570 to 14550);
 * ``serve``: ``serve(link, on_frame=None, real_time_factor=0)`` runs an autopilot link's
@@ -96,9 +97,10 @@ def ardusub(sitl):
     require_private_network()
     defaults = os.environ.get("MARINE_SIM_ARDUSUB_DEFAULTS", "")
 
-    def start(workdir, speedup: float = 1.0, name: str = "ardusub") -> SitlProcess:
+    def start(workdir, speedup: float = 1.0, name: str = "ardusub",
+              instance: int = 0) -> SitlProcess:
         argv = [binary, "--model", "JSON:127.0.0.1", "--home",
-                "33.810313,-118.393867,0,0", "-I0", "--speedup", f"{speedup:g}"]
+                "33.810313,-118.393867,0,0", f"-I{int(instance)}", "--speedup", f"{speedup:g}"]
         if defaults:
             argv += ["--defaults", defaults]
         return sitl.start(name, argv, workdir)
