@@ -112,7 +112,8 @@ class WorldParts:
             Clock = msg_class(clock.type)
             self._clock_pub = node.create_publisher(Clock, clock.name, 10)
             if self.recorder is not None:
-                self.recorder.add_topic(self._clock_pub.topic_name, Clock)
+                self.recorder.add_topic(self._clock_pub.topic_name, Clock,
+                                        self._clock_pub.qos_profile)
             self.runner.add_hook(self._on_clock)
         node.get_logger().info(
             f"world {world.source}: {len(world.vehicles)} vehicles "

@@ -121,7 +121,8 @@ class Runner:
         self.sim.reset(**self._initial)
         self.sensors = SensorSuite(vehicle.sensor_config, cfg.sensors, cfg.events, cfg.rate,
                                    cfg.seed, cfg.water_density, cfg.gravity)
-        self.inputs = CommandIntake(act, cfg.command_mode, cfg.water_density, clock)
+        self.inputs = CommandIntake(act, cfg.command_mode, cfg.water_density, clock,
+                                    self.sim.advance_speeds)
         self.allocator = self.inputs.allocator
         self.sink = sink if sink is not None else SimSink(act.thruster_names)
         self.gate = LockstepGate(cfg.lockstep_inputs) if cfg.lockstep_every else None
@@ -267,6 +268,7 @@ class Runner:
         samples = self.sensors.sample(due, self.sim, taken) if due else {}
         if "state" in samples:
             self._surge = float(samples["state"].nu[0])
+            self.inputs.note_state(samples["state"])   # sets the thrust limits of what comes in
         if "sink" in due:
             self._update_sink(samples)
         tick = Tick(self.k, self.t, due, samples)
@@ -280,11 +282,12 @@ class Runner:
         model - measured is kept for diagnostics)."""
         st = samples["state"]          # a "sink" event always samples the state
         # the hull keeps its deterministic sim-time command; the wire also times out in wall time
-        cmds, neutralised = self.inputs.for_the_wire(self.applied_thrusters, self.command_timeout)
+        cmds, neutralised, deadline = self.inputs.for_the_wire(self.applied_thrusters,
+                                                               self.command_timeout)
         self.wall_timeouts += neutralised
         sp = setpoints_for_commands(self.act, cmds, self.cfg.command_mode,
                                     self.sim.advance_speeds(st), self.cfg.water_density,
-                                    armed=self.sink.armed)
+                                    armed=self.sink.armed, expires=deadline)
         self.sink.write(sp, self.t)
         rep = self.sink.read()
         self.report = rep
