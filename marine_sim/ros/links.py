@@ -7,8 +7,6 @@ from __future__ import annotations
 
 import time
 
-DEFAULT_AUTOPILOT_PORT = {"px4": 4560, "ardupilot": 9002}
-
 
 def make_sink(node, cfg, vehicle):
     """(sink, its update period in physics steps) for backend can | mavlink, else (None, 0).
@@ -19,6 +17,7 @@ def make_sink(node, cfg, vehicle):
     from marine_sim.backends.hardware import load_hardware
     from marine_sim.errors import MarineSimError
     from marine_sim.ros.params import ParameterError
+    from marine_sim.schema import counted
 
     try:
         hw = load_hardware(cfg.hardware)
@@ -30,7 +29,7 @@ def make_sink(node, cfg, vehicle):
         raise ParameterError([f"`hardware` = {cfg.hardware!r}: {e}"]) from None
     sink.open()
     node.get_logger().info(
-        f"backend {cfg.backend}: {hw.source}, {len(hw.thrusters)} thrusters at "
+        f"backend {cfg.backend}: {hw.source}, {counted(len(hw.thrusters), 'thruster')} at "
         f"{hw.command_rate:g} Hz; DISARMED until the `arm` service is called")
     return sink, max(1, round(cfg.rate / hw.command_rate))
 
@@ -49,29 +48,22 @@ def on_arm(node, runner, request, response):
 
 
 def make_autopilot_link(runner, cfg, vehicle):
-    """The PX4 or ArduPilot link that drives the runner's simulator (None without one)."""
+    """The PX4 or ArduPilot link that drives the runner's simulator (None without one):
+    :func:`marine_sim.autopilot.links.make_link` with the node's parameters."""
     if cfg.autopilot == "none":
         return None
-    from marine_sim.autopilot import PlantConfig, SimPlant, load_channel_map
+    from marine_sim.autopilot.links import LinkOptions, make_link
     from marine_sim.errors import MarineSimError
     from marine_sim.ros.params import ParameterError
 
-    plant = SimPlant(vehicle, seed=None if cfg.seed < 0 else cfg.seed, sim=runner.sim,
-                     sensors=runner.sensors,
-                     config=PlantConfig(start_position=runner.start_pose[0],
-                                        water_density=cfg.water_density, gravity=cfg.gravity,
-                                        sensors=cfg.sensors))
     try:
-        cmap = load_channel_map(cfg.autopilot_map or vehicle.name, cfg.autopilot, vehicle)
-    except (OSError, MarineSimError, ValueError) as e:
+        link, _cmap = make_link(cfg.autopilot, runner, LinkOptions(
+            port=cfg.autopilot_port or None, channel_map=cfg.autopilot_map or None,
+            seed=None if cfg.seed < 0 else cfg.seed, odometry_rate=cfg.px4_odometry_rate,
+            px4_pressure=cfg.px4_pressure))
+    except (MarineSimError, ValueError) as e:
         raise ParameterError([f"`autopilot` = {cfg.autopilot}: {e}"]) from None
-    port = cfg.autopilot_port or DEFAULT_AUTOPILOT_PORT[cfg.autopilot]
-    if cfg.autopilot == "px4":
-        from marine_sim.autopilot.px4_hil import Px4HilLink
-        return Px4HilLink(plant, cmap, port=port, odometry_rate=cfg.px4_odometry_rate,
-                          pressure=cfg.px4_pressure)
-    from marine_sim.autopilot.ardupilot_json import ArduPilotJsonLink
-    return ArduPilotJsonLink(plant, cmap, port=port)
+    return link
 
 
 def serve_autopilot(node, runner, link, cfg, ok) -> None:
@@ -82,7 +74,7 @@ def serve_autopilot(node, runner, link, cfg, ok) -> None:
         "thrusters (the command topics are ignored); time follows its frames")
     watch = _StateWatch(node.get_logger(), link, cfg.autopilot)
     link.serve(duration=cfg.duration or None, should_stop=_stop_check(runner, watch, ok),
-               on_frame=lambda _link: runner.follow(plant.t, plant.taken))
+               on_frame=lambda _link: runner.follow(plant.taken))
 
 
 STOP_CHECK_PERIOD = 0.01   # [s wall] between checks of rclpy's context and the link's state
@@ -142,6 +134,10 @@ def make_tf(node, frames, vehicle, recorder):
     from marine_sim.ros import tf as ros_tf
 
     description = ros_tf.RobotDescriptionPublisher(node, frames, vehicle)
+    if recorder is not None:    # latched like the topic: a replay hands it to late joiners
+        dp = description.publisher
+        recorder.add_topic(dp.topic_name, dp.msg_type, dp.qos_profile)
+        recorder.write(dp.topic_name, dp.msg_type(data=description.urdf), 0)
     if not ros_tf.available():
         node.get_logger().warning(
             "tf2_msgs is not importable: no /tf or /tf_static (in this repository `bash "
@@ -150,5 +146,7 @@ def make_tf(node, frames, vehicle, recorder):
     tf = ros_tf.TfBroadcaster(node, frames, vehicle)
     tf.publish_static(0.0)
     if recorder is not None:
-        recorder.write(ros_tf.TF_STATIC_TOPIC, tf.static_msg(0.0), 0)
+        for p in (tf.publisher, tf.static_publisher):
+            recorder.add_topic(p.topic_name, p.msg_type, p.qos_profile)
+        recorder.write(tf.static_publisher.topic_name, tf.static_msg(0.0), 0)
     return tf, description

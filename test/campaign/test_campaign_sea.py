@@ -1,9 +1,9 @@
 """Campaigns drawing the sea state and the wind: the draws reach the sample's environment, the
 waves' phases follow the sample's seed, and such samples run one by one (the batch kernel
-evaluates no waves)."""
+evaluates no waves or wind)."""
 import pytest
 
-from marine_sim.campaign.batched import batchable, run_chunk
+from marine_sim.campaign.batched import draws_sea, run_chunk
 from marine_sim.campaign.sample import build, draw, run_sample, sample_seed
 from marine_sim.campaign.spec import SpecError, parse_spec
 
@@ -19,7 +19,7 @@ def otter_spec(**env):
 def test_sea_draws_reach_the_environment():
     spec = otter_spec(waves={"hs": {"dist": "uniform", "low": 0.5, "high": 2.0}, "tp": 5.0},
                       wind={"speed": {"dist": "list", "values": [4.0, 8.0]}})
-    assert not batchable(spec)
+    assert draws_sea(spec)
     for i in range(3):
         values = draw(spec, i)
         _, env, _ = build(spec, values, sample_seed(spec.seed, i))
