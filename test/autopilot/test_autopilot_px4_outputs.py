@@ -17,6 +17,7 @@ import numpy as np
 import pytest
 
 from peers.px4_peer import Px4Peer  # noqa: E402
+from support.timing import slack  # noqa: E402
 
 from marine_sim.autopilot import PlantConfig, SimPlant, load_channel_map  # noqa: E402
 from marine_sim.core.dynamics import X_NU  # noqa: E402
@@ -61,7 +62,9 @@ def serving(px4_serving):
 
 def replay(link, answers, start=0, stop=None, on_frame=None):
     """Boot (50 unanswered frames, as PX4 does), then answer with the recorded controls."""
-    peer = Px4Peer(link.address, boot_frames=50)
+    # a loaded machine's first frames (the kernels warming up) may take longer than the peer's
+    # quiet-machine 2 s socket timeout
+    peer = Px4Peer(link.address, boot_frames=50, timeout=slack(2.0))
     for _ in range(50):
         peer.frame()
     for k, (controls, mode) in enumerate(answers[start:stop]):
