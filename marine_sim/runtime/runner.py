@@ -407,10 +407,11 @@ class Runner:
         physics steps it spans. Returns the frame (:meth:`Simulator.advance_frame`). Events
         fire at :meth:`follow`, once the autopilot's samples for this instant are drawn.
 
-        The step count is integer arithmetic: frames of one length ``dt`` are counted from
-        the instant that length began, and k = k_0 + floor(frames * dt * rate), with
+        The step count is integer arithmetic: frames of one length ``dt`` are counted since
+        that length began, at step count k_0, and k = k_0 + floor(frames * dt * rate), with
         dt * rate a fraction (an autopilot's frame is 1/F s, F whole Hz), so no rounding of
-        float time ever moves an event."""
+        float time ever moves an event (a change of frame length, e.g. at an autopilot's
+        start, restarts the count from k_0)."""
         frame = self.sim.advance_frame(dt)
         if dt != self._ext_dt:
             self._ext_dt, self._ext_k0, self._ext_n = dt, self._ext_k, 0
