@@ -2,9 +2,15 @@
 #   make run    - set up, then run the main job (simulator node + scripted mission)
 #   make test   - set up, then run the whole test suite
 #   make bench  - set up, then print the benchmarks
-#   make sitl-test - the tests against real ArduSub / PX4 SITL binaries (test/sitl; set
-#                 MARINE_SIM_ARDUSUB_SITL / MARINE_SIM_PX4_SITL, else they skip), in a private
-#                 network namespace (unshare -n, loopback only) when run as root
+#   make sitl-test - the tests against real autopilot SITL binaries (test/sitl), in a private
+#                 network namespace (unshare -n, loopback only) when run as root. One variable
+#                 per binary; each set one runs every test its binary supports, an unset one's
+#                 tests skip and say so (docs/autopilots.md lists the versions run):
+#                   MARINE_SIM_ARDUSUB_SITL (+ _DEFAULTS)          ArduSub 4.1-dev
+#                   MARINE_SIM_ARDUSUB_SITL_NEW (+ _DEFAULTS_NEW)  a newer ArduSub
+#                   MARINE_SIM_PX4_SITL (+ MARINE_SIM_PX4_ROOT)    PX4 v1.11 (HippoCampus)
+#                   MARINE_SIM_PX4_SITL_NEW (+ _ROOT_NEW)          PX4 with control allocation
+#                 e.g. make sitl-test MARINE_SIM_PX4_SITL_NEW=/path/to/bin/px4
 # The PyPI ROS 2 Jazzy wheels are built for CPython 3.11: prefer it when present.
 PYTHON ?= $(shell command -v python3.11 2>/dev/null || command -v python3)
 VENV := .venv
@@ -46,7 +52,12 @@ simulate: setup
 test: setup
 	$(BIN)/python -m pytest -q
 
+SITL_VARS := MARINE_SIM_ARDUSUB_SITL MARINE_SIM_ARDUSUB_SITL_NEW MARINE_SIM_PX4_SITL \
+	MARINE_SIM_PX4_SITL_NEW
+
 sitl-test: setup
+	@for v in $(SITL_VARS); do eval "b=\$${$$v:-}"; \
+	  if [ -n "$$b" ]; then echo "marine_sim: $$v=$$b"; else echo "marine_sim: $$v unset: its tests skip"; fi; done
 	@if [ "$$(id -u)" = 0 ] && command -v unshare >/dev/null; then \
 	  unshare -n bash -c 'ip link set lo up && exec $(BIN)/python -m pytest -q -rs -s test/sitl'; \
 	else \
@@ -63,9 +74,11 @@ bench: setup
 colcon-check: setup
 	bash .ci/colcon_check.sh
 
-# Regenerate docs/reference.md from the parameter, sensor, mode and key tables.
+# Regenerate docs/reference.md and config/ros/params.yaml from the parameter, sensor, mode
+# and key tables.
 reference: setup
 	$(BIN)/python -m marine_sim.ros.reference > docs/reference.md.new && mv docs/reference.md.new docs/reference.md
+	$(BIN)/python -m marine_sim.ros.reference --params-yaml > config/ros/params.yaml.new && mv config/ros/params.yaml.new config/ros/params.yaml
 
 clean:
 	rm -rf build install log $(OUT)

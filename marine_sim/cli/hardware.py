@@ -4,15 +4,27 @@
 ``python -m marine_sim.cli.hardware ...`` runs them without the main CLI.
 
 * ``thruster-test HARDWARE --thruster NAME (--thrust N | --rpm R | --pwm P) --duration S
-  --arm``: spins one thruster through the backward chain (``setpoints_for_commands``), says
+  --arm [--connection C]``: spins one thruster through the backward chain (``setpoints_for_commands``), says
   when the thruster's limits or the channel's ``max_magnitude`` clip the command, prints
   commanded vs measured every 0.5 s, and stops at neutral at the end, on Ctrl-C (SIGINT) or
-  SIGTERM. Without ``--arm`` it refuses (exit 2). Over MAVLink it checks what the autopilot
-  did: every COMMAND_ACK accepted, the autopilot armed, SERVO_OUTPUT_RAW of the chosen output
-  at the pulse sent and every other driven output at neutral; exit 1 with a plain message
-  when any of them disagrees.
+  SIGTERM. Without ``--arm`` it refuses (exit 2). It says what went out: exit 1 with a plain
+  message when the link was lost while driving (a write error, an adapter unplugged, the
+  ESCs silent: it stops driving at once and says how long it drove and what failed) or when
+  not every closing neutral frame could be written (the ESC then holds its last command
+  until its own timeout). Over MAVLink it also checks what the autopilot did: every
+  COMMAND_ACK accepted, the autopilot armed, SERVO_OUTPUT_RAW of the chosen output at the
+  pulse sent and every other driven output at neutral; exit 1 when any of them disagrees, or
+  when the sink's arm drops during the test (link lost, the autopilot disarmed or ended its
+  motor test: then the run stops at once and says so). A run stopped by SIGINT / SIGTERM
+  exits 130 / 143 (128 + the signal) once neutral is out, or 1 when the checks above failed.
+  ``--connection`` replaces the hardware file's MAVLink connection (a bare ArduSub SITL
+  serves TCP 5760, not the ``udpin:...:14550`` the shipped files listen on).
 * ``hardware-check HARDWARE``: listens for a few seconds and lists what answers (DroneCAN
-  nodes and ESC indices, VESC controller ids, with their status). It sends nothing.
+  nodes and ESC indices, VESC controller ids, with their status). Values outside the
+  thruster's plausible limits (:func:`~marine_sim.runtime.sink.plausible_report`, the sinks'
+  rule) are withheld and flagged, never printed as a measurement; another node commanding
+  the ESCs, or using our DroneCAN node id, is flagged too (exit 1 for either). It sends
+  nothing.
 """
 from __future__ import annotations
 
@@ -59,6 +71,9 @@ def _link_options(p) -> None:
     p.add_argument("--interface", help="override can.interface (virtual, slcan, socketcan...)")
     p.add_argument("--channel", help="override can.channel (e.g. a serial device for slcan)")
     p.add_argument("--bitrate", type=int, help="override can.bitrate [bit/s]")
+    p.add_argument("--connection", help="override mavlink.connection (a pymavlink connection "
+                                        "string, e.g. tcp:127.0.0.1:5760 for a bare ArduSub "
+                                        "SITL, udpin:0.0.0.0:14550, /dev/ttyACM0)")
 
 
 def _load(args):
@@ -70,8 +85,17 @@ def _load(args):
         overrides = {k: getattr(args, k) for k in ("interface", "channel", "bitrate")
                      if getattr(args, k) is not None}
         hw = dataclasses.replace(hw, can=dataclasses.replace(hw.can, **overrides))
-    elif args.interface or args.channel:
-        raise MarineSimError("--interface/--channel apply to backend can only")
+    elif args.interface or args.channel or args.bitrate is not None:
+        raise MarineSimError("--interface/--channel/--bitrate apply to backend can only")
+    connection = getattr(args, "connection", None)
+    if connection is not None:
+        if hw.mavlink is None:
+            raise MarineSimError("--connection applies to backend mavlink only")
+        if not connection.strip():
+            raise MarineSimError("--connection: a pymavlink connection string, e.g. "
+                                 "tcp:127.0.0.1:5760")
+        hw = dataclasses.replace(hw, mavlink=dataclasses.replace(hw.mavlink,
+                                                                 connection=connection))
     return hw, load_vehicle(hw.vehicle_path or hw.vehicle)
 
 
@@ -88,7 +112,7 @@ def one_thruster_setpoints(act, index: int, mode: str, value: float):
     base = neutral_setpoints(act)
     fields = {}
     for f in dataclasses.fields(base):
-        if f.name != "armed":
+        if f.name not in ("armed", "expires"):
             arr = getattr(base, f.name).copy()
             arr[index] = getattr(sp, f.name)[index]
             fields[f.name] = arr
@@ -96,17 +120,23 @@ def one_thruster_setpoints(act, index: int, mode: str, value: float):
 
 
 class _StopFlag:
-    """Set by SIGINT / SIGTERM; restores the previous handlers on exit."""
+    """Set by SIGINT / SIGTERM (``signum`` says which); restores the previous handlers on
+    exit."""
 
     def __init__(self):
         self.event = threading.Event()
+        self.signum = 0
         self._old = {}
 
     def __enter__(self):
         if threading.current_thread() is threading.main_thread():
             for sig in (signal.SIGINT, signal.SIGTERM):
-                self._old[sig] = signal.signal(sig, lambda *_: self.event.set())
+                self._old[sig] = signal.signal(sig, self._handle)
         return self
+
+    def _handle(self, signum, _frame) -> None:
+        self.signum = self.signum or signum
+        self.event.set()
 
     def __exit__(self, *exc):
         for sig, handler in self._old.items():
@@ -146,26 +176,61 @@ def run_thruster_test(args) -> int:
         raise MarineSimError(f"cannot open {_where(hw)}: {exc}") from None
     period = 1.0 / hw.command_rate
     problems = []
+    stop = _StopFlag()
+    t_armed = math.nan
     try:
-        with _StopFlag() as stop:
+        with stop:
             _arm_when_up(sink, hw, stop.event)
             if not stop.event.is_set():
-                _spin(sink, sp, index, args.duration, period, stop.event)
-                problems = _verify(sink, sp, args.thruster, period, stop.event) \
-                    if hw.mavlink else []
+                t_armed = time.monotonic()
+                problems = _spin(sink, sp, index, args.duration, period, stop.event)
+                if hw.mavlink and not problems:
+                    problems = _verify(sink, sp, args.thruster, period, stop.event)
     finally:
         sink.close()
     closing = sink.health()
-    print("stopped: neutral sent, " + ("link closed" if hw.mavlink is None else
-                                       f"DISARM {closing.get('disarm_ack') or 'not sent'}"),
+    problems = link_problems(closing, sink, t_armed) + problems
+    sent, repeats = (int(x) for x in closing["close_neutral"].split("/"))
+    print(f"stopped: neutral {'sent' if sent == repeats else 'NOT sent'} ({sent} of {repeats} "
+          "closing frames went out), " + ("link closed" if hw.mavlink is None else
+                                          f"DISARM {closing.get('disarm_ack') or 'not sent'}"),
           flush=True)
+    if hw.mavlink is not None and closing.get("motor_test_lost") \
+            and closing["motor_test_lost"] not in problems:
+        problems.insert(0, closing["motor_test_lost"])
     if hw.mavlink is not None and closing.get("disarm_ack") not in ("MAV_RESULT_ACCEPTED",):
         problems.append(f"the closing DISARM was not acknowledged "
                         f"({closing.get('disarm_ack') or 'not sent'}): check the autopilot")
     if problems:
         print("thruster-test FAILED: " + "; ".join(problems), file=sys.stderr, flush=True)
         return 1
+    if stop.signum:
+        print(f"thruster-test: stopped by {signal.Signals(stop.signum).name}", flush=True)
+        return 128 + stop.signum
     return 0
+
+
+def link_problems(health: dict, sink, t_armed: float) -> list:
+    """What did not go out, from the sink's health after close(): the link lost while
+    driving (how long after arming, the last frame that went out, how many sends / opens
+    failed), and closing neutral frames that could not be written."""
+    out = []
+    losses, tx_errors = int(health.get("link_losses", 0)), int(health.get("tx_errors", 0))
+    open_errors = int(health.get("open_errors", 0))
+    if losses or tx_errors:
+        last = sink.last_sent - t_armed if math.isfinite(t_armed) else math.nan
+        out.append(f"the link was lost {losses} time(s) while driving ({health['last_error']}); "
+                   f"{tx_errors} send(s) and {open_errors} reopen(s) failed; the last frame "
+                   f"went out {last:.2f} s after arming; neutral was sent while the link was "
+                   "down only where a frame could still be written")
+    sent, repeats = (int(x) for x in health["close_neutral"].split("/"))
+    if sent == 0:
+        out.append(f"none of the {repeats} closing neutral frames could be written: the ESC "
+                   "holds the last command it received until its own command timeout (if it "
+                   "has one); check the thruster by hand")
+    elif sent < repeats:
+        out.append(f"only {sent} of {repeats} closing neutral frames could be written")
+    return out
 
 
 def clipping(hw, act, index, mode, value, sp) -> list:
@@ -183,16 +248,17 @@ def clipping(hw, act, index, mode, value, sp) -> list:
     f = float(wire_fractions(sp, [ch], [index])[0])
     if math.isfinite(f) and abs(f) > ch.max_magnitude:
         out.append(f"{ch.name}.max_magnitude {ch.max_magnitude:g} limits the wire to "
-                   f"{ch.max_magnitude:g} of full scale ({_full_scale_text(ch)}); the chain "
+                   f"{ch.max_magnitude:g} of full scale "
+                   f"({_full_scale_text(ch, act.thrusters[index].esc)}); the chain "
                    f"asks {abs(f):.3f}")
     return out
 
 
-def _full_scale_text(ch) -> str:
+def _full_scale_text(ch, esc) -> str:
     if ch.command == "rpm":
         return f"{ch.max_magnitude * ch.full_scale:.0f} rpm"
-    if ch.command == "pwm":
-        return f"1500 +- {400 * ch.max_magnitude:.0f} us"
+    if ch.command == "pwm":      # the vehicle's ESC map, as the wire applies it
+        return f"{esc.pulse(-ch.max_magnitude):.0f}..{esc.pulse(ch.max_magnitude):.0f} us"
     if ch.command == "current":
         return f"{ch.max_magnitude * ch.full_scale:.3g} A"
     return f"{ch.command} {ch.max_magnitude:g}"
@@ -230,9 +296,9 @@ def readback_problems(sink, name: str) -> list:
     if h.get("autopilot_armed") != "true":
         problems.append("the autopilot does not report itself armed (HEARTBEAT)")
     outputs = sink.servo_outputs()
-    for other, (sent, out, age) in outputs.items():
-        servo = next(c.index for c in sink.channels if c.name == other)
-        target = sent if other == name else 1500.0
+    for k, (other, (sent, out, age)) in enumerate(outputs.items()):
+        servo = sink.channels[k].index
+        target = sent if other == name else sink.escs[k].neutral
         if not math.isfinite(out) or age > 1.0:
             problems.append(f"no SERVO_OUTPUT_RAW read-back of SERVO{servo} ({other})")
             break
@@ -269,26 +335,44 @@ def _brief(health: dict) -> str:
     return ", ".join(f"{k} {health[k]}" for k in keys if health.get(k))
 
 
-def _spin(sink, sp, index, duration, period, stop) -> None:
+def _spin(sink, sp, index, duration, period, stop) -> list:
+    """Drive for ``duration`` s; stops at once, and for good, when the link is lost (a
+    reconnected adapter must not start a propeller again behind the operator's back: what
+    went out is reported after close) or when the sink's arm is dropped under it (the
+    autopilot disarmed or ended the motor test: returned as the problem)."""
     t0 = time.monotonic()
     next_print = t0
     while not stop.is_set():
         now = time.monotonic()
         if now - t0 >= duration:
             break
+        if sink.counters["link_losses"] or sink.counters["tx_errors"]:
+            print(f"t {now - t0:5.2f} s  link lost ({sink.last_error}): stopping", flush=True)
+            return []
+        if not sink.armed:
+            h = sink.health()
+            print(f"t {now - t0:5.2f} s  stopped: no longer armed ({h.get('disarm_reason')}); "
+                  "nothing is driven", flush=True)
+            return [h.get("motor_test_lost") or
+                    f"the test stopped after {now - t0:.2f} s: disarmed "
+                    f"({h.get('disarm_reason')}; {_brief(h)})"]
         sink.write(sp, now - t0)
         if now >= next_print:
             next_print += TELEMETRY_PERIOD
             print(f"t {now - t0:5.2f} s  {_telemetry(sink, sp, index)}", flush=True)
         stop.wait(period)
+    return []
 
 
 def _telemetry(sink, sp, index) -> str:
     h, name = sink.health(), sink.thruster_names[index]
     if hasattr(sink, "servo_outputs"):       # MAVLink: the autopilot's read-back, not speed
         sent, out, age = sink.servo_outputs()[name]
+        spinning = "" if h.get("autopilot_armed") == "true" else "  NOT SPINNING: the " \
+            "autopilot reports its motors disarmed"
         return (f"sent {sent:6.0f} us  reported {out:6.0f} us ({min(age, 99.0):5.3f} s ago)  "
-                f"link {h['link']} ({_state(h)}, autopilot armed {h.get('autopilot_armed')})")
+                f"link {h['link']} ({_state(h)}, autopilot armed {h.get('autopilot_armed')})"
+                f"{spinning}")
     r = sink.read()
     return (f"cmd {sp.speed[index]:7.2f} rev/s  measured {r.speed[index]:7.2f} rev/s  current "
             f"{r.current[index]:6.2f} A  age {min(r.age[index], 99.0):5.3f} s  link "
@@ -296,23 +380,21 @@ def _telemetry(sink, sp, index) -> str:
 
 
 def run_hardware_check(args) -> int:
-    import can
+    from marine_sim.backends.can_sink import make_codec, open_bus
 
-    from marine_sim.backends.can_sink import make_codec
-
-    hw, _vehicle = _load(args)
+    hw, vehicle = _load(args)
     if hw.backend != "can":
         raise MarineSimError(f"{hw.source}: hardware-check lists CAN buses; backend is "
                              f"{hw.backend}")
     codec = make_codec(hw)
     try:
-        bus = can.Bus(interface=hw.can.interface, channel=hw.can.channel,
-                      bitrate=hw.can.bitrate)
+        bus = open_bus(hw.can)
     except Exception as exc:  # noqa: BLE001
         raise MarineSimError(f"cannot open {_where(hw)}: {exc}") from None
     print(f"hardware-check: listening {args.listen:g} s on {_where(hw)} "
           f"({hw.can.protocol}); sending nothing", flush=True)
-    escs, nodes, counts = {}, {}, {}
+    escs, nodes, counts, conflicts = {}, {}, {}, {}
+    check = StatusCheck(hw, vehicle.actuators)
     try:
         end = time.monotonic() + args.listen
         while (left := end - time.monotonic()) > 0:
@@ -322,21 +404,71 @@ def run_hardware_check(args) -> int:
             d = codec.decode(msg, time.monotonic())
             counts[d.kind] = counts.get(d.kind, 0) + 1
             if d.kind == "status":
-                merged = escs.setdefault(d.status.esc_id, {"frames": 0})
+                merged = escs.setdefault(d.status.esc_id, {"frames": 0, "implausible": {}})
                 merged["frames"] += 1
-                for k, v in dataclasses.asdict(d.status).items():
-                    if not (isinstance(v, float) and math.isnan(v)):
+                for k, v in check.fields(d.status).items():
+                    if isinstance(v, str):
+                        merged["implausible"][k] = v
+                        merged.pop(k, None)
+                    elif not (isinstance(v, float) and math.isnan(v)):
                         merged[k] = v
+                        merged["implausible"].pop(k, None)
             elif d.kind == "node":
                 nodes[d.node.node_id] = d.node
+            elif d.kind in ("command", "conflict"):
+                conflicts.setdefault(d.reason.split(":")[0], d.reason)
     finally:
         bus.shutdown()
-    _print_check(hw, escs, nodes, counts)
-    return 0
+    _print_check(hw, escs, nodes, counts, conflicts)
+    return 1 if conflicts or any(e["implausible"] for e in escs.values()) else 0
 
 
-def _print_check(hw, escs, nodes, counts) -> None:
+class StatusCheck:
+    """An ESC status as hardware-check shows it: the fields of the frame, with each report
+    value the sinks would drop (:func:`~marine_sim.runtime.sink.plausible_report` on the
+    thruster the hardware file maps to that ESC) replaced by the text that says why."""
+
+    FIELD = {"rpm": "speed", "current": "current", "voltage": "voltage",
+             "temperature": "temperature"}
+
+    def __init__(self, hw, act):
+        from marine_sim.runtime.sink import ReportLimits
+
+        self.limits = ReportLimits.of(act)
+        self.channels = {ch.index: (ch, act.thruster_names.index(ch.name))
+                         for ch in hw.thrusters}
+
+    def fields(self, status) -> dict:
+        from marine_sim.backends.can_sink import report_values
+        from marine_sim.runtime.sink import plausible_report
+
+        out = dataclasses.asdict(status)
+        if status.esc_id not in self.channels:
+            return out
+        ch, slot = self.channels[status.esc_id]
+        checked = plausible_report(self.limits, slot, **report_values(status, ch))
+        for field, name in self.FIELD.items():
+            if checked[name] is None:
+                out[field] = (f"{field} {out[field]:g} IMPLAUSIBLE for {ch.name}, withheld "
+                              f"({self._bound(name, slot)})")
+        return out
+
+    def _bound(self, name: str, slot: int) -> str:
+        from marine_sim.runtime.sink import TEMPERATURE_RANGE_K
+
+        if name == "temperature":
+            return f"outside {TEMPERATURE_RANGE_K[0]:g}..{TEMPERATURE_RANGE_K[1]:g} K"
+        if name == "voltage":
+            return f"outside 0..{self.limits.voltage[slot]:g} V"
+        if name == "speed":
+            return f"beyond {60 * self.limits.speed[slot]:.0f} rpm"
+        return f"beyond {self.limits.current[slot]:g} A"
+
+
+def _print_check(hw, escs, nodes, counts, conflicts) -> None:
     names = {ch.index: ch.name for ch in hw.thrusters}
+    for text in conflicts.values():
+        print(f"WARNING: {text}", flush=True)
     for node in sorted(nodes.values(), key=lambda n: n.node_id):
         print(f"node {node.node_id}: uptime {node.uptime} s, health {node.health}, "
               f"mode {node.mode}")
@@ -345,8 +477,10 @@ def _print_check(hw, escs, nodes, counts) -> None:
         fields = ", ".join(f"{k} {e[k]:g}" for k in ("rpm", "current", "voltage",
                                                        "temperature", "error_count", "duty")
                            if k in e)
-        print(f"esc {esc_id} ({names.get(esc_id, 'not in the hardware file')}): from "
-              f"{e.get('source')}, {e['frames']} frames; {fields}")
+        wild = "; ".join(e["implausible"].values())
+        print(f"esc {esc_id} ({names.get(esc_id, 'not in the hardware file, values unchecked')}"
+              f"): from {e.get('source')}, {e['frames']} frames; {fields}"
+              + (f"; {wild}" if wild else ""))
     missing = [f"{ch.name} (index {ch.index})" for ch in hw.thrusters if ch.index not in escs]
     print(f"frames: {counts or 'none'}")
     print(f"missing: {', '.join(missing) if missing else 'none'}", flush=True)

@@ -37,8 +37,14 @@ class Publishers:
     """Creates the node's publishers and publishes each runner tick (a runner hook)."""
 
     def __init__(self, node, runner, frames, sensor_qos: str, publish_clock: bool,
-                 recorder=None, backend: str = "sim", tf=None):
+                 recorder=None, backend: str = "sim", tf=None, name: str | None = None,
+                 hardware_id: str | None = None):
+        """``name`` / ``hardware_id``: the /diagnostics status's (default "<node>: <vehicle>"
+        / the vehicle's name; a world names each vehicle by its entry)."""
         self.node, self.runner, self.recorder, self.backend = node, runner, recorder, backend
+        # the namespace too: two vehicles' statuses must not read the same in a monitor
+        self.status_name = name or f"{node.get_fully_qualified_name()}: {runner.vehicle.name}"
+        self.hardware_id = hardware_id or runner.vehicle.name
         self.tf = tf
         self.autopilot = None      # the autopilot link, whose counters go to /diagnostics
         sim = runner.sim
@@ -57,7 +63,7 @@ class Publishers:
         self.type["tf"] = "tf2_msgs/msg/TFMessage"
         if recorder is not None:
             for p in pub.values():
-                recorder.add_topic(p.topic_name, p.msg_type)
+                recorder.add_topic(p.topic_name, p.msg_type, p.qos_profile)
 
     def _nav(self, t, due, s, out) -> None:
         nav = self.nav
@@ -115,8 +121,10 @@ class Publishers:
         sat = r.saturated(st)   # the tick's state: no second snapshot
         sink = r.sink.health()
         timed_out = r.commands_timed_out(ages)
-        level, msg = (1, "command timed out: actuators at neutral") if timed_out else \
-            (0, "paused" if r.paused else "running")
+        # a controller that stopped leaves the vehicle idle, which is no fault: OK, said so
+        msg = ("idle: the last command timed out, actuators at neutral" if timed_out else
+               "paused" if r.paused else "running")
+        level = 0
         if sink.get("ok", "true") != "true":
             level, msg = 2, f"backend {self.backend}: link not ok"
         values = {"sim_time": f"{t:.3f}", "vehicle": r.vehicle.name, "backend": self.backend,
@@ -133,13 +141,19 @@ class Publishers:
                   "rejected_messages": sum(r.rejected.values()),
                   "lockstep_timeouts": r.lockstep_timeouts,
                   "command_wall_timeouts": r.wall_timeouts,
-                  "implausible_speed_reports": r.implausible_speeds,
                   "lockstep_late_replies": r.late_replies, "paused": r.paused}
         if self.autopilot is not None:
             level, msg = autopilot_diagnostics(self.autopilot.status, values, level, msg)
         names = r.vehicle.actuators.thruster_names
         values.update({f"command_age_{n}": _age(a)
                        for n, a in zip(names, r.inputs.thruster_ages(r.t))})
+        # commands over a limit, clamped to it (malformed ones are in rejected_messages)
+        values.update({f"clamped_commands_{n}": int(c)
+                       for n, c in zip(names, r.inputs.clamped_thrusters)})
+        values.update({f"clamped_commands_fin_{n}": int(c) for n, c in
+                       zip(r.vehicle.actuators.fin_names, r.inputs.clamped_fins)})
+        if not r.allocator.direct:
+            values.update(r.allocator.saturation())
         values.update({f"backend_{k}": v for k, v in sink.items() if k != "ok"})
         if self.backend != "sim":
             rep = r.report
@@ -150,5 +164,4 @@ class Publishers:
                 values[f"measured_voltage_{name}"] = f"{rep.voltage[i]:.3f}"
                 values[f"measured_temperature_{name}"] = f"{rep.temperature[i]:.1f}"
                 values[f"report_age_{name}"] = _age(rep.age[i])
-        return diagnostics(t, f"{self.node.get_name()}: {r.vehicle.name}", r.vehicle.name,
-                           level, msg, values)
+        return diagnostics(t, self.status_name, self.hardware_id, level, msg, values)

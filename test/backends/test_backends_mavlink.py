@@ -21,7 +21,6 @@ from marine_sim.runtime.sink import Setpoints  # noqa: E402
 from marine_sim.backends.hardware import (HardwareConfig, MavlinkLink, ThrusterChannel,  # noqa: E402
                                           parse_hardware)
 from marine_sim.backends.mavlink_sink import MavlinkSink  # noqa: E402
-from marine_sim.backends.mavlink_wire import pulses  # noqa: E402
 from marine_sim.backends.shaping import limit_fractions, wire_fractions  # noqa: E402
 from marine_sim.errors import MarineSimError  # noqa: E402
 from marine_sim.vehicle.file import load_vehicle  # noqa: E402
@@ -147,19 +146,21 @@ def test_motor_test_needs_a_refresh_inside_ardusubs_500_ms_gap():
         rig(command_rate=2.0)
 
 
-def test_pulses_are_shaped_in_fractions_of_full_scale():
-    """The one shaping rule: (pwm - 1500) / 400, mirrored when reversed, max_magnitude and
-    max_slew in full scale, then 1500 + 400 f clamped to 1100..1900."""
+def test_pulses_are_shaped_in_fractions_of_full_scale(vehicle):
+    """The one shaping rule: the ESC output u of the setpoint (the vehicle's ESC map, here
+    1100-1900 us around 1500: u = (pwm - 1500) / 400), mirrored when reversed, max_magnitude
+    and max_slew in full scale, then the pulse of u through the same map."""
+    esc = vehicle.actuators.thrusters[0].esc
+    pulses = lambda f: [esc.pulse(x) for x in f]  # noqa: E731
     chans = [ThrusterChannel("t", 1, command="pwm"), ThrusterChannel("t", 1, command="pwm",
                                                                       reversed=True)]
     z = np.zeros(2)
-    sp = Setpoints(z, z, z, z, np.array([1620.0, 1620.0]), z, z, armed=True)
-    assert list(pulses(wire_fractions(sp, chans, [0, 1]))) == [1620.0, 1380.0]
+    sp = Setpoints(z, z, z, z, np.array([1620.0, 1620.0]), np.array([0.3, 0.3]), z, armed=True)
+    assert pulses(wire_fractions(sp, chans, [0, 1])) == pytest.approx([1620.0, 1380.0])
     f = limit_fractions(np.array([0.75, 0.75]), np.zeros(2), np.array([0.5, 1.0]),
                         np.array([math.inf, 2.0]), 0.02)
-    assert list(pulses(f)) == pytest.approx([1700.0, 1516.0])   # 2 full scales/s x 20 ms
-    sp = Setpoints(z, z, z, z, np.array([math.nan, 2500.0]), np.array([0.25, 0.0]), z)
-    assert list(pulses(wire_fractions(sp, chans[:1] * 2, [0, 1]))) == [1600.0, 1900.0]
+    assert pulses(f) == pytest.approx([1700.0, 1516.0])   # 2 full scales/s x 20 ms
+    assert pulses([1.5, -2.0]) == [1900.0, 1100.0]       # never outside the ESC's window
 
 
 # ---------------------------------------------------------------- on the wire
@@ -603,3 +604,70 @@ def test_thruster_test_without_an_autopilot_is_a_clear_error(tmp_path, capsys):
                      "--duration", "0.5", "--arm"]) == 2
     err = capsys.readouterr().err
     assert "no answer" in err and "nothing was armed" in err and "link lost" in err
+
+
+def test_thruster_test_over_a_stalled_ardusub_stops_and_says_it_is_stuck(tmp_path, capsys):
+    """ArduSub frozen (as SIGSTOP freezes SITL) for longer than the link timeout in the middle
+    of a motor test: on resume its motor test has timed out and its motors are disarmed behind
+    its arming state. thruster-test stops at once, exits 1 and says plainly that nothing spins
+    and the autopilot must be rebooted; it never reports the read-back of a spinning test. A
+    later ARM is acknowledged, but the sink sees the HEARTBEAT stay disarmed and refuses."""
+    import threading
+
+    from marine_sim.backends.hardware import load_hardware
+    from marine_sim.cli.main import main
+
+    peer = ArduSubPeer().start()
+    try:
+        path = ardusub_rig_file(tmp_path, peer.port, "motor_test")     # link timeout 0.6 s
+        spinning = threading.Event()
+
+        def stall_when_spinning():
+            if wait_for(lambda: peer.servo[1] == 1650, 10.0):
+                spinning.set()
+                peer.stall(1.5)
+        threading.Thread(target=stall_when_spinning, daemon=True).start()
+        assert main(["thruster-test", str(path), "--thruster", "t2", "--pwm", "1650",
+                     "--duration", "6", "--arm"]) == 1
+        captured = capsys.readouterr()
+        assert spinning.is_set()
+        assert "thruster-test FAILED: motor test ended behind our back" in captured.err
+        assert "nothing spins now" in captured.err and "Reboot it" in captured.err
+        assert "stopped: no longer armed" in captured.out and "read-back" not in captured.out
+        assert wait_for(lambda: peer.arming_armed and not peer.motors_armed, 2.0)  # stuck
+        sink = MavlinkSink(load_hardware(path), load_vehicle("bluerov2_heavy"))
+        sink.open()
+        try:
+            assert wait_for(lambda: sink.health()["link"] == "up", 2.0)
+            sink.arm(True)
+            assert not sink.armed and "stuck after a motor-test timeout" in \
+                sink.health()["arm_failure"]
+        finally:
+            sink.close()
+    finally:
+        peer.stop()
+
+
+def test_thruster_test_chooses_the_connection_of_a_bare_sitl(capsys):
+    """The shipped motor-test file listens on udpin:...:14550; a bare ArduSub SITL serves its
+    MAVLink on TCP 5760. --connection picks that (here the peer's TCP port) and the test runs."""
+    from marine_sim.cli.main import main
+
+    peer = ArduSubPeer(transport="tcp").start()
+    try:
+        assert main(["thruster-test", "bluerov2_heavy_ardusub", "--thruster", "t1", "--pwm",
+                     "1600", "--duration", "0.5", "--arm",
+                     "--connection", f"tcp:127.0.0.1:{peer.port}"]) == 0, capsys.readouterr().err
+        out = capsys.readouterr().out
+        assert f"on tcp:127.0.0.1:{peer.port}" in out
+        assert "read-back: t1 sent 1600 us, autopilot reports 1600 us" in out
+    finally:
+        peer.stop()
+
+
+def test_connection_option_is_for_mavlink_files_only(capsys):
+    from marine_sim.cli.main import main
+
+    assert main(["thruster-test", "bluerov2_heavy_dronecan", "--thruster", "t1", "--pwm",
+                 "1600", "--arm", "--connection", "tcp:127.0.0.1:5760"]) != 0
+    assert "--connection applies to backend mavlink only" in capsys.readouterr().err
