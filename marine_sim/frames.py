@@ -27,7 +27,8 @@ import numpy as np
 
 from marine_sim.core.kinematics import canonical_quaternion as _canonical
 from marine_sim.core.kinematics import (euler_to_quaternion, quaternion_multiply,  # noqa: F401
-                                        quaternion_to_euler, rotation_matrix)
+                                        quaternion_product, quaternion_to_euler,
+                                        rotation_matrix)
 
 T_ENU_NED = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
 T_FRD_FLU = np.diag([1.0, -1.0, -1.0])
@@ -62,21 +63,13 @@ flu_to_frd = frd_to_flu
 
 def quat_ned_frd_to_enu_flu(q) -> np.ndarray:
     """Orientation of body FRD in NED -> orientation of body FLU in ENU (w, x, y, z):
-    Q_ENU_NED (x) q (x) Q_FRD_FLU, canonical.  The two Hamilton products are written out on
-    Python floats, term for term and in the order of ``quaternion_multiply`` (the same IEEE
-    operations, so the same bits; tested), because the node converts every IMU, odometry
-    and /tf orientation and numpy scalar arithmetic costs several times more."""
-    bw, bx, by, bz = (float(c) for c in np.asarray(q, dtype=float))
-    aw, ax, ay, az = _Q_ENU_NED_F
-    cw = aw * bw - ax * bx - ay * by - az * bz
-    cx = aw * bx + ax * bw + ay * bz - az * by
-    cy = aw * by - ax * bz + ay * bw + az * bx
-    cz = aw * bz + ax * by - ay * bx + az * bw
-    dw, dx, dy, dz = _Q_FRD_FLU_F
-    return _canonical(np.array([cw * dw - cx * dx - cy * dy - cz * dz,
-                                cw * dx + cx * dw + cy * dz - cz * dy,
-                                cw * dy - cx * dz + cy * dw + cz * dx,
-                                cw * dz + cx * dy - cy * dx + cz * dw]))
+    Q_ENU_NED (x) q (x) Q_FRD_FLU, canonical.  The Hamilton products on Python floats
+    (:func:`~marine_sim.core.kinematics.quaternion_product`, the bits of
+    ``quaternion_multiply``; tested), because the node converts every IMU, odometry and /tf
+    orientation and numpy scalar arithmetic costs several times more."""
+    b = tuple(float(c) for c in np.asarray(q, dtype=float))
+    return _canonical(np.array(quaternion_product(quaternion_product(_Q_ENU_NED_F, b),
+                                                  _Q_FRD_FLU_F)))
 
 
 def quat_enu_flu_to_ned_frd(q) -> np.ndarray:

@@ -1,4 +1,5 @@
-"""ArduPilot (ArduSub) SITL "JSON" physics backend: lockstep over UDP (protocols.md §2.4).
+"""ArduPilot (ArduSub) SITL "JSON" physics backend: lockstep over UDP (ArduPilot's
+libraries/SITL/SIM_JSON.cpp, ArduPilot/ardupilot commit b85b13bf1366).
 
 ArduPilot sends one binary servo packet per frame (little endian: uint16 magic, uint16
 frame_rate [Hz], uint32 frame_count, uint16 pwm[16] with magic 18458 = 40 bytes, or pwm[32]
@@ -63,16 +64,6 @@ class JsonLinkStatus:
     peer: tuple | None = None
 
 
-def servo_pulses_to_thrusters(pwm, channels, directions, window):
-    """Servo pulses (uint16 per output) -> one pulse [us] per thruster and the number of
-    thrusters without a valid pulse.  ``window`` (m, 4): pwm_min, neutral, pwm_max, deadband.
-    Outside [pwm_min, pwm_max] (0 and ArduSub's 1000 us boot value included) -> neutral;
-    direction -1 mirrors the pulse about neutral."""
-    cmd, missing = _pulses_to_thrusters(tuple(np.asarray(pwm).tolist()),
-                                        _thruster_table(channels, directions, window))
-    return np.array(cmd), missing
-
-
 def _thruster_table(channels, directions, window) -> list:
     """[(channel, direction, pwm_min, neutral, pwm_max)] per thruster, as Python scalars."""
     w = np.asarray(window, dtype=float)
@@ -81,12 +72,15 @@ def _thruster_table(channels, directions, window) -> list:
 
 
 def _pulses_to_thrusters(pulses: tuple, table: list):
-    """:func:`servo_pulses_to_thrusters` on Python scalars (per frame: a handful of outputs,
-    where numpy's per-call cost was most of the time); the same float operations."""
+    """Servo pulses (uint16 per output) -> (one pulse [us] per thruster, the number of
+    thrusters without a valid pulse), ``table`` from :func:`_thruster_table`. Outside
+    [pwm_min, pwm_max] (0 and ArduSub's 1000 us boot value included) -> neutral; direction -1
+    mirrors the pulse about neutral. On Python scalars: per frame a handful of outputs, where
+    numpy's per-call cost was most of the time."""
     n = len(pulses)
     cmd, missing = [], 0
     for channel, direction, lo, neutral, hi in table:
-        raw = float(pulses[channel]) if channel < n else 0.0   # numpy's indexing, -1 = last
+        raw = float(pulses[channel]) if channel < n else 0.0   # beyond a 16-output packet
         if lo <= raw <= hi:
             cmd.append(neutral + direction * (raw - neutral))
         else:

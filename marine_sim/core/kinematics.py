@@ -1,8 +1,8 @@
 """Kinematics: skew matrices, unit quaternions and the transformation J(eta).
 
 Frames: world NED, body FRD. A quaternion q = (w, x, y, z) rotates body vectors into the world:
-``v_ned = R(q) v_frd``. Euler angles are the ZYX (yaw-pitch-roll) convention of the seeds
-(seed 001, "6-DOF pose and J(eta)"): R = Rz(psi) Ry(theta) Rx(phi).
+``v_ned = R(q) v_frd``. Euler angles are the ZYX (yaw-pitch-roll) convention of the lecture
+notes (Unit 02, "6-DOF pose and J(eta)"; docs/sources.md): R = Rz(psi) Ry(theta) Rx(phi).
 The attitude is integrated as a quaternion (q_dot = 1/2 q x [0, omega]), which has no
 singularity at pitch +-90 deg, unlike the Euler-angle rate matrix T(Theta).
 """
@@ -113,32 +113,45 @@ def euler_rate_matrix(roll: float, pitch: float) -> np.ndarray:
 
 
 def transformation_matrix(eta: np.ndarray) -> np.ndarray:
-    """J(eta) (6x6) of seed 001: eta_dot = J(eta) nu, eta = (x, y, z, roll, pitch, yaw)."""
+    """J(eta) (6x6) of Unit 02: eta_dot = J(eta) nu, eta = (x, y, z, roll, pitch, yaw)."""
     j = np.zeros((6, 6))
     j[:3, :3] = rotation_matrix(euler_to_quaternion(eta[3], eta[4], eta[5]))
     j[3:, 3:] = euler_rate_matrix(eta[3], eta[4])
     return j
 
 
-def quaternion_multiply(a, b) -> np.ndarray:
-    """Hamilton product a (x) b of (w, x, y, z) quaternions (composition of rotations)."""
+def quaternion_product(a, b) -> tuple:
+    """Hamilton product a (x) b of two (w, x, y, z) quaternions given as sequences of floats,
+    as a tuple of floats: the one copy of the formula (:func:`quaternion_multiply`, the IMU
+    model and the frame conversions call it; Python floats keep per-sample callers off
+    numpy's per-call cost)."""
     aw, ax, ay, az = a
     bw, bx, by, bz = b
-    return np.array([aw * bw - ax * bx - ay * by - az * bz,
-                     aw * bx + ax * bw + ay * bz - az * by,
-                     aw * by - ax * bz + ay * bw + az * bx,
-                     aw * bz + ax * by - ay * bx + az * bw])
+    return (aw * bw - ax * bx - ay * by - az * bz,
+            aw * bx + ax * bw + ay * bz - az * by,
+            aw * by - ax * bz + ay * bw + az * bx,
+            aw * bz + ax * by - ay * bx + az * bw)
+
+
+def quaternion_multiply(a, b) -> np.ndarray:
+    """Hamilton product a (x) b of (w, x, y, z) quaternions (composition of rotations)."""
+    return np.array(quaternion_product(a, b))
+
+
+def rotation_vector_quaternion(px: float, py: float, pz: float) -> tuple:
+    """Unit quaternion (w, x, y, z) of the rotation vector (px, py, pz) = axis * angle [rad],
+    as a tuple of floats (the one copy: :func:`quaternion_from_rotation_vector` calls it)."""
+    angle = math.sqrt(px * px + py * py + pz * pz)
+    if angle < 1e-12:  # first-order expansion, renormalised
+        n = math.sqrt(1.0 + 0.25 * angle * angle)
+        return 1.0 / n, 0.5 * px / n, 0.5 * py / n, 0.5 * pz / n
+    k = math.sin(angle / 2) / angle
+    return math.cos(angle / 2), k * px, k * py, k * pz
 
 
 def quaternion_from_rotation_vector(phi) -> np.ndarray:
     """Unit quaternion of the rotation vector phi = axis * angle [rad]."""
-    phi = np.asarray(phi, dtype=float)
-    angle = float(np.linalg.norm(phi))
-    if angle < 1e-12:  # first-order expansion, renormalised
-        q = np.array([1.0, 0.5 * phi[0], 0.5 * phi[1], 0.5 * phi[2]])
-        return q / np.linalg.norm(q)
-    s = math.sin(angle / 2) / angle
-    return np.array([math.cos(angle / 2), s * phi[0], s * phi[1], s * phi[2]])
+    return np.array(rotation_vector_quaternion(*np.asarray(phi, dtype=float).reshape(3).tolist()))
 
 
 def canonical_quaternion(q) -> np.ndarray:

@@ -19,9 +19,8 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from marine_sim.core.kinematics import (canonical_quaternion, euler_to_quaternion,  # noqa: F401
-                                        quaternion_from_rotation_vector, quaternion_multiply,
-                                        rotation_matrix)
+from marine_sim.core.kinematics import (canonical_quaternion, quaternion_product,
+                                        rotation_matrix, rotation_vector_quaternion)
 from marine_sim.sensors.config import Mount
 from marine_sim.sensors.noise import NoiseProcess, NoiseSpec
 
@@ -48,15 +47,8 @@ def specific_force_body(quaternion, nu, nu_dot, r_sensor, gravity: float) -> np.
     quaternion: body FRD -> NED (w, x, y, z); nu = [u v w p q r] (m/s, rad/s, FRD);
     nu_dot its time derivative; gravity [m/s^2] along +z NED.
     """
-    return np.array(_specific_force_list(quaternion, nu, nu_dot, r_sensor, gravity))
-
-
-def _specific_force_list(quaternion, nu, nu_dot, r_sensor, gravity: float) -> list:
-    """:func:`specific_force_body` as a list of Python floats."""
-    return _specific_force_values(np.asarray(quaternion, dtype=float).tolist(),
-                                  np.asarray(nu, dtype=float).tolist(),
-                                  np.asarray(nu_dot, dtype=float).tolist(),
-                                  np.asarray(r_sensor, dtype=float).tolist(), gravity)
+    return np.array(_specific_force_values(*(np.asarray(v, dtype=float).tolist() for v in
+                                             (quaternion, nu, nu_dot, r_sensor)), gravity))
 
 
 def _specific_force_values(quaternion, nu, nu_dot, r_sensor, gravity: float) -> list:
@@ -79,7 +71,10 @@ def _specific_force_values(quaternion, nu, nu_dot, r_sensor, gravity: float) -> 
     return [ax - gx, ay - gy, az - gz]                      # minus gravity seen in the body
 
 
-OWED_LIMIT = 1024   # unfinished samples whose orientation draws are made in one call
+# Orientation-noise triples drawn from the generator per call: the draws are read ahead in
+# blocks (one generator call per block instead of one per sample), and every sample takes
+# its triple when it is sampled, built or not, so the stream is the same either way.
+ORIENTATION_DRAW_BLOCK = 1024
 
 
 class ImuModel:
@@ -87,6 +82,10 @@ class ImuModel:
 
     ``accel`` / ``gyro`` are :class:`NoiseSpec`; ``orientation_noise`` [rad] is the per-axis std
     of a small random rotation applied to the true orientation; ``dt`` the sample period [s].
+    One implementation on Python floats for every mount (the autopilot links sample every
+    frame, where numpy's per-call cost on 3-vectors dominated): :meth:`sample_triads` draws
+    the noise of a sample, :meth:`finish` builds its :class:`ImuSample`; :meth:`sample` and
+    :meth:`sample_values` are the two in turn.
     """
 
     def __init__(self, mount: Mount, accel: NoiseSpec, gyro: NoiseSpec,
@@ -95,17 +94,17 @@ class ImuModel:
         self.gravity = float(gravity)
         self.dt = float(dt)
         self._specs = (accel, gyro)
-        self._R_bs = rotation_matrix(mount.quaternion)
-        # mounted square (sensor axes = body axes): the per-sample path skips the rotations
+        self._q_bs = tuple(float(c) for c in mount.quaternion)
+        # rows of R_bs^T (R_bs: sensor -> body): body vectors into the sensor axes
+        self._r_sb = tuple(tuple(row) for row in rotation_matrix(mount.quaternion).T.tolist())
+        # mounted square (sensor axes = body axes): no rotation to apply
         self._square = bool(np.allclose(mount.quaternion, (1.0, 0.0, 0.0, 0.0)))
         self._r = np.asarray(mount.position, dtype=float).tolist()
         self._accel = NoiseProcess(accel, dt, 3, rngs[0])
         self._gyro = NoiseProcess(gyro, dt, 3, rngs[1])
         self._orng = rngs[2]
-        # sample_triads' sample until finish() builds it; the orientation draws (3 each) owed
-        # by samples never finished, drawn before the stream's next use
-        self._open = None
-        self._owed = 0
+        self._draws, self._next = [], 0     # the block of orientation draws read ahead
+        self._open = None                   # sample_triads' sample until finish() builds it
         self.orientation_noise = float(orientation_noise)
         self.accel_variance = accel.sample_variance(dt)
         self.gyro_variance = gyro.sample_variance(dt)
@@ -113,7 +112,7 @@ class ImuModel:
 
     @property
     def mount_is_square(self) -> bool:
-        """Sensor axes = body axes (the scalar path: :meth:`sample_triads`, :meth:`finish`)."""
+        """Sensor axes = body axes (no rotation between them)."""
         return self._square
 
     def reset(self) -> None:
@@ -137,82 +136,75 @@ class ImuModel:
 
     def true_outputs(self, quaternion, nu, nu_dot):
         """Noise-free (specific force, angular velocity, orientation) in the sensor frame."""
-        f_b = specific_force_body(quaternion, nu, nu_dot, self.mount.position, self.gravity)
-        w_b = np.asarray(nu, dtype=float)[3:]
-        q_ns = canonical_quaternion(quaternion_multiply(np.asarray(quaternion, dtype=float),
-                                                        self.mount.quaternion))
-        return self._R_bs.T @ f_b, self._R_bs.T @ w_b, q_ns
+        q, nu, nu_dot = (np.asarray(v, dtype=float).tolist() for v in (quaternion, nu, nu_dot))
+        f, w = self._true_triads(q, nu, nu_dot)
+        return np.array(f), np.array(w), self._orientation(q, None)
 
     def sample(self, quaternion, nu, nu_dot) -> ImuSample:
-        if self._square:
-            return self.sample_values(np.asarray(quaternion, dtype=float).tolist(),
-                                      np.asarray(nu, dtype=float).tolist(),
-                                      np.asarray(nu_dot, dtype=float).tolist())[0]
-        f, w, q = self.true_outputs(quaternion, nu, nu_dot)
-        f = self._accel.apply(f)
-        w = self._gyro.apply(w)
-        if self.orientation_noise > 0:
-            self._settle()
-            dq = quaternion_from_rotation_vector(self._orng.normal(0.0, self.orientation_noise, 3))
-            q = canonical_quaternion(quaternion_multiply(q, dq))
-        return ImuSample(f, w, q, self.accel_variance, self.gyro_variance,
-                         self.orientation_variance)
+        """One noisy sample of the state (arrays or sequences; module docstring)."""
+        return self.sample_values(*(np.asarray(v, dtype=float).tolist()
+                                    for v in (quaternion, nu, nu_dot)))[0]
 
     def sample_values(self, quaternion, nu, nu_dot):
         """:meth:`sample` of Python float sequences (quaternion 4, nu 6, nu_dot 6: an
         autopilot link's frame): (ImuSample, specific force, angular velocity), the two also
-        as lists of floats.  A square mount is sampled on scalars (the links sample every
-        frame): the same values and the same draws from the same generators as any mount.
-        It is :meth:`sample_triads` then :meth:`finish`."""
-        if not self._square:
-            s = self.sample(quaternion, nu, nu_dot)
-            return s, s.specific_force.tolist(), s.angular_velocity.tolist()
+        as lists of floats. It is :meth:`sample_triads` then :meth:`finish`."""
         f, w = self.sample_triads(quaternion, nu, nu_dot)
         return self.finish(), f, w
 
     def sample_triads(self, quaternion, nu, nu_dot):
-        """The first half of :meth:`sample_values` for a square mount: (specific force,
-        angular velocity) as lists, their noise drawn.  :meth:`finish` builds the ImuSample
-        (orientation noise drawn then); a sample never finished, by the next sample_triads,
-        still takes its orientation draw from the stream (owed, drawn before the stream's
-        next use), so every later sample has the values it would have had."""
-        if self._open is not None and self.orientation_noise > 0:
-            self._owed += 1
-            if self._owed >= OWED_LIMIT:
-                self._settle()
-        f = self._accel.apply_list(_specific_force_values(quaternion, nu, nu_dot, self._r,
-                                                          self.gravity))
-        w = self._gyro.apply_list(nu[3:])
-        self._open = (quaternion, f, w, self.accel_variance, self.gyro_variance)
+        """The first half of :meth:`sample_values`: (specific force, angular velocity) in the
+        sensor axes as lists, every noise of the sample drawn (its orientation draws too);
+        :meth:`finish` builds the ImuSample. A sample never finished leaves the streams where
+        a finished one would, so every later sample has the values it would have had."""
+        f, w = self._true_triads(quaternion, nu, nu_dot)
+        f = self._accel.apply_list(f)
+        w = self._gyro.apply_list(w)
+        self._open = (quaternion, f, w, self.accel_variance, self.gyro_variance,
+                      self._orientation_draw())
         return f, w
 
     def finish(self) -> ImuSample:
-        """The ImuSample of the last :meth:`sample_triads` (square mount), with the
-        orientation noise and the variances it was drawn with."""
-        (qw, qx, qy, qz), f, w, accel_var, gyro_var = self._open
+        """The ImuSample of the last :meth:`sample_triads`, with its orientation noise and
+        the variances it was drawn with."""
+        q_nb, f, w, accel_var, gyro_var, draw = self._open
         self._open = None
-        if self.orientation_noise > 0:
-            self._settle()
-            px, py, pz = self._orng.normal(0.0, self.orientation_noise, 3).tolist()
-            angle = math.sqrt(px * px + py * py + pz * pz)
-            if angle < 1e-12:
-                dw, dx, dy, dz = 1.0, 0.5 * px, 0.5 * py, 0.5 * pz
-            else:
-                k = math.sin(angle / 2) / angle
-                dw, dx, dy, dz = math.cos(angle / 2), k * px, k * py, k * pz
-            qw, qx, qy, qz = (qw * dw - qx * dx - qy * dy - qz * dz,
-                              qw * dx + qx * dw + qy * dz - qz * dy,
-                              qw * dy - qx * dz + qy * dw + qz * dx,
-                              qw * dz + qx * dy - qy * dx + qz * dw)
-        n = math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
-        sign = -1.0 / n if qw < 0 else 1.0 / n
-        q = np.array([qw * sign, qx * sign, qy * sign, qz * sign])
-        return ImuSample(np.array(f), np.array(w), q, accel_var, gyro_var,
-                         self.orientation_variance)
+        return ImuSample(np.array(f), np.array(w), self._orientation(q_nb, draw), accel_var,
+                         gyro_var, self.orientation_variance)
 
-    def _settle(self) -> None:
-        """Draw the owed orientation noise: k calls of normal(0, s, 3) take one standard
-        normal each, as standard_normal(3k) does, so the stream ends where they leave it."""
-        if self._owed:
-            self._orng.standard_normal(3 * self._owed)
-            self._owed = 0
+    # ----------------------------------------------------------------------------- internals
+    def _true_triads(self, q, nu, nu_dot):
+        """Noise-free (specific force, angular velocity) in the sensor axes, lists of floats."""
+        f = _specific_force_values(q, nu, nu_dot, self._r, self.gravity)
+        w = nu[3:]
+        if self._square:
+            return f, list(w)
+        return self._to_sensor(f), self._to_sensor(w)
+
+    def _to_sensor(self, v) -> list:
+        """R_bs^T v: a body-axes vector in the sensor axes."""
+        x, y, z = v
+        return [a * x + b * y + c * z for a, b, c in self._r_sb]
+
+    def _orientation(self, q_nb, draw) -> np.ndarray:
+        """q_ns = q_nb (x) q_bs, turned by the rotation vector orientation_noise * draw (none
+        for draw None), canonical."""
+        q = q_nb if self._square else quaternion_product(q_nb, self._q_bs)
+        if draw is not None:
+            s = self.orientation_noise
+            q = quaternion_product(q, rotation_vector_quaternion(s * draw[0], s * draw[1],
+                                                                 s * draw[2]))
+        return canonical_quaternion(q)
+
+    def _orientation_draw(self):
+        """This sample's three standard normals of the orientation noise (None without any):
+        normal(0, s, 3) is s times three standard normals of the stream, taken here from the
+        block read ahead."""
+        if self.orientation_noise <= 0:
+            return None
+        if self._next >= len(self._draws):
+            self._draws = self._orng.standard_normal(3 * ORIENTATION_DRAW_BLOCK).tolist()
+            self._next = 0
+        i = self._next
+        self._next = i + 3
+        return self._draws[i:i + 3]

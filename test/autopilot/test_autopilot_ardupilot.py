@@ -17,7 +17,6 @@ from peers.ardupilot_peer import (ArduPilotPeer, ParseError, RunningLink,  # noq
 
 from marine_sim.autopilot import PlantConfig, SimPlant, load_channel_map  # noqa: E402
 from marine_sim.errors import ChannelMapError  # noqa: E402
-from marine_sim.sensors import specific_force_body  # noqa: E402
 from marine_sim.vehicle.file import load_vehicle  # noqa: E402
 
 G = 9.81
@@ -175,18 +174,34 @@ def test_reply_format_is_what_old_and_new_parsers_accept(running):
         parse_like_ardupilot(text.strip().replace('"gyro":', '"gyro": '))
 
 
-def test_specific_force_is_the_imu_model_formula(vehicle):
+def test_imu_truth_is_the_acceleration_of_the_sensor_point_along_the_trajectory(vehicle):
+    """The plant's noise-free IMU reading against the trajectory itself: the sensor point
+    p + R r, differentiated twice (central differences over the 1/1200 s frames), less
+    gravity, in the body axes, is the specific force; 2 q* (x) q_dot is the body rate."""
+    from marine_sim.core.kinematics import quaternion_multiply
+
+    dt = 1 / 1200
     plant = SimPlant(vehicle, seed=1, config=PlantConfig(start_position=(0, 0, 3.0)),
-                     sample_period=1 / 1200)
+                     sample_period=dt)
+    r = vehicle.sensor_config.imu_mount.position
+    assert vehicle.sensor_config.imu_mount.quaternion.tolist() == [1.0, 0.0, 0.0, 0.0]
     cmd = np.array([1600, 1400, 1700, 1550, 1650, 1450, 1500, 1600], dtype=float)
     for _ in range(600):
-        plant.step(1 / 1200, cmd, "pwm")
-    st = plant.state
-    ref = specific_force_body(st.quaternion, st.nu, st.nu_dot,
-                              vehicle.sensor_config.imu_mount.position, G)
-    f, w = plant.imu_true()
-    np.testing.assert_allclose(f, ref, atol=0.02)
-    np.testing.assert_allclose(w, st.nu[3:], atol=1e-12)
+        plant.step(dt, cmd, "pwm")
+    states, truth = [], []
+    for _ in range(3):
+        st = plant.state
+        states.append((st.position + st.rotation @ r, st.quaternion, st.rotation))
+        truth.append(plant.imu_true())
+        plant.step(dt, cmd, "pwm")
+    (p0, q0, _), (p1, q1, rot1), (p2, q2, _) = states
+    accel_ned = (p2 - 2.0 * p1 + p0) / dt ** 2
+    f, w = truth[1]
+    np.testing.assert_allclose(f, rot1.T @ (accel_ned - np.array([0.0, 0.0, G])), atol=1e-5)
+    conj = q1 * np.array([1.0, -1.0, -1.0, -1.0])
+    rate = 2.0 * quaternion_multiply(conj, (q2 - q0) / (2.0 * dt))
+    np.testing.assert_allclose(w, rate[1:], atol=1e-5)
+    assert np.abs(f - np.array([0.0, 0.0, -G])).max() > 0.05     # not at rest: a real check
 
 
 def test_channel_map_errors_name_the_key(tmp_path, vehicle):
@@ -267,7 +282,7 @@ def test_reply_is_the_generic_path_state_and_imu_sample(running, vehicle):
     which may round the last bit differently: compared to 1e-12)."""
     import json
 
-    from marine_sim.autopilot.ardupilot_json import STATE_TEMPLATE, servo_pulses_to_thrusters
+    from marine_sim.autopilot.ardupilot_json import STATE_TEMPLATE
     r = running()
     twin = SimPlant(vehicle, seed=3, config=PlantConfig(start_position=(0.0, 0.0, 0.5)))
     twin.set_sample_period(1 / 1200)     # as the link does on its first packet
@@ -276,8 +291,11 @@ def test_reply_is_the_generic_path_state_and_imu_sample(running, vehicle):
         pwm = [int(1500 + 350 * np.sin(0.05 * k + i)) for i in range(8)] + [0] * 8
         r.peer.send(pwm)
         got = json.loads(r.peer.receive_raw())
-        cmd, _ = servo_pulses_to_thrusters(pwm, r.link.map.thruster_channel,
-                                           r.link.map.thruster_direction, twin.pwm_window)
+        # every pulse here is inside the ESC window: mirrored about neutral where the map
+        # says direction -1
+        cmd = [n + d * (pwm[c] - n) for c, d, n in zip(r.link.map.thruster_channel,
+                                                        r.link.map.thruster_direction,
+                                                        twin.pwm_window[:, 1])]
         sim.set_thruster_commands(cmd, "pwm")
         sim.advance(1 / 1200)
         st = sim.state

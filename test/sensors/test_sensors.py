@@ -175,27 +175,34 @@ def test_parse_sensors_errors_name_file_and_key(raw, key):
     assert key in str(e.value) and "config/x.yaml" in str(e.value)
 
 
-def test_square_mounted_imu_fast_path_gives_the_general_path_values():
-    """The scalar path of a square mount (autopilot links sample every frame) draws the same
-    noise from the same generators and returns what the general rotation path returns."""
-    from marine_sim.sensors.config import Mount
-    from marine_sim.sensors.imu import ImuModel
-    from marine_sim.sensors.noise import NoiseSpec
+def test_imu_sample_is_the_strap_down_formula_in_the_sensor_axes_for_any_mount():
+    """Noise off except the orientation's: for a rotated, offset mount the sample is
+    R_bs^T (v_dot + w x v + w_dot x r + w x (w x r) - R^T g) and R_bs^T w (numpy, np.cross),
+    and the orientation q_nb (x) q_bs turned by the rotation vector sigma z, z three standard
+    normals of the third generator per sample (a twin generator of the same seed)."""
+    from marine_sim.core.kinematics import quaternion_from_rotation_vector, quaternion_multiply
 
-    def make():
-        rngs = [np.random.default_rng(i) for i in range(3)]
-        return ImuModel(Mount(), NoiseSpec(0.004, 0.006, 300, 0.01),
-                        NoiseSpec(3e-4, 1e-4, 300, 1e-3), 0.01, 0.004, rngs)
-    fast, general = make(), make()
-    assert fast._square
-    general._square = False
-    q = np.array([0.9, 0.1, -0.3, 0.2]) / np.linalg.norm([0.9, 0.1, -0.3, 0.2])
-    for k in range(50):
+    q_bs = euler_to_quaternion(0.3, -1.2, 2.5)
+    mount = Mount(position=np.array([0.1, -0.05, 0.2]), quaternion=q_bs)
+    sigma = 0.01
+    imu = ImuModel(mount, NoiseSpec(), NoiseSpec(), sigma, 0.004,
+                   [np.random.default_rng(i) for i in range(3)])
+    twin = np.random.default_rng(2)
+    r_bs, r = rotation_matrix(q_bs), mount.position
+    q = euler_to_quaternion(0.2, 0.4, -1.0)
+    for k in range(20):
         nu, nu_dot = np.sin(np.arange(6) + 0.1 * k), np.cos(np.arange(6) + k)
-        a, b = fast.sample(q, nu, nu_dot), general.sample(q, nu, nu_dot)
-        for x, y in ((a.specific_force, b.specific_force), (a.angular_velocity,
-                     b.angular_velocity), (a.quaternion, b.quaternion)):
-            assert np.abs(x - y).max() < 1e-12
+        w, w_dot = nu[3:], nu_dot[3:]
+        a = (nu_dot[:3] + np.cross(w, nu[:3]) + np.cross(w_dot, r)
+             + np.cross(w, np.cross(w, r)))
+        f_b = a - rotation_matrix(q).T @ np.array([0.0, 0.0, G])
+        s = imu.sample(q, nu, nu_dot)
+        np.testing.assert_allclose(s.specific_force, r_bs.T @ f_b, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(s.angular_velocity, r_bs.T @ w, rtol=0, atol=1e-12)
+        q_ns = quaternion_multiply(quaternion_multiply(q, q_bs), quaternion_from_rotation_vector(
+            sigma * twin.standard_normal(3)))
+        q_ns *= np.sign(q_ns[0])
+        np.testing.assert_allclose(s.quaternion, q_ns, rtol=0, atol=1e-12)
 
 
 def test_imu_sample_values_is_sample_and_the_triad_path_the_general_one():
@@ -227,7 +234,7 @@ def test_imu_sample_values_is_sample_and_the_triad_path_the_general_one():
     assert f == a.specific_force.tolist() == r2.sample(q, nu, nu_dot).specific_force.tolist()
 
 
-@pytest.mark.parametrize("unfinished", [1, 7, 1500])   # 1500: past OWED_LIMIT
+@pytest.mark.parametrize("unfinished", [1, 7, 1500])   # 1500: past a block of draws
 def test_imu_samples_never_finished_still_take_their_orientation_draws(unfinished):
     """A sample whose ImuSample nobody builds (an autopilot frame no topic publishes) still
     takes its orientation noise from the stream: the next built sample is the one it would
