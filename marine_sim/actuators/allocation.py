@@ -1,9 +1,10 @@
 """Control allocation: wanted body wrench -> thruster forces, speeds and commands (+ fins).
 
-The ROS allocator node and the hardware backends call :func:`allocate`. Method:
+Callers: :class:`marine_sim.runtime.wrench.WrenchAllocator` (the simulator's cmd_wrench and the
+ROS allocator node) and ``marine-sim allocate``. Method:
 
 1. Linear model at the operating point: tau = A u with u = [thruster forces on the hull (m);
-   fin deflections (k')]. Thruster columns are the configuration matrix B (seed 001 "Thruster
+   fin deflections (k')]. Thruster columns are the configuration matrix B (Unit 02 "Thruster
    Configuration Matrix": [d_i; r_i x d_i], + reaction torque where configured); fin columns are
    d(fin wrench)/d(delta) at delta = 0 for the given water-relative velocity. Fins with no
    authority there (U = 0) are left out (k' <= k).
@@ -35,7 +36,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from marine_sim.actuators import kernel as K
+from marine_sim.actuators import kernel
 from marine_sim.actuators.fin_kernel import fin_force
 from marine_sim.actuators import inverse as inv
 from marine_sim.actuators.bounded_lsq import exact_solve, prioritised_solve
@@ -110,7 +111,7 @@ def actuator_wrench(act: ActuatorSet, thrust, fin_angle, nu_r, rho: float = 1025
     state[act.n_thrusters:] = fin_angle
     cmd[act.n_thrusters:] = fin_angle
     dot = np.zeros_like(state)
-    K.actuator_derivative(tab, ftab, modes, state, cmd, nu_r, float(rho), tau, dot)
+    kernel.actuator_derivative(tab, ftab, modes, state, cmd, nu_r, float(rho), tau, dot)
     return tau
 
 
@@ -231,7 +232,7 @@ def _commands(act: ActuatorSet, mode: str, thrust, fin_angle, va, nu_r, rho):
     state = np.concatenate([n, fin_angle])
     cmd = np.concatenate([command, fin_angle])
     modes = np.full(m, mode_code(mode), dtype=np.int64)
-    K.actuator_derivative(act.thr_table, act.fin_table, modes, state, cmd, nu_r, float(rho),
+    kernel.actuator_derivative(act.thr_table, act.fin_table, modes, state, cmd, nu_r, float(rho),
                           achieved, dot)
     return n, command, volt, achieved
 

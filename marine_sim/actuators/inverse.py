@@ -7,7 +7,7 @@ The arithmetic is the kernels' own scalar helpers (:mod:`marine_sim.actuators.ke
 command are inside the thruster's limits:
 
 * force -> n: the propeller quadratic (1 - t) eta rho (CT n|n| + CTV |n| Va) = F solved on the
-  branch sign(n) = sign(F) (seed 000 p. 33-34; unique root there);
+  branch sign(n) = sign(F) (Indiveri 2004 p. 33-34; unique root there);
 * n -> voltage: dc motor at steady state, V = R (b omega + Q(n, Va))/K + K omega, plus the dead
   zone; lag/static: V = n / kv (+ dead zone);
 * voltage -> pwm: the ESC map inverted, pwm = neutral +- (deadband + |u| (half range -
@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from marine_sim.actuators import kernel as K
+from marine_sim.actuators import kernel
 from marine_sim.actuators import steady_kernel as SK
 from marine_sim.actuators.config import ActuatorSet
 from marine_sim.actuators.modes import (MODE_NORMALIZED, MODE_PWM, MODE_THRUST, MODE_VOLTAGE,
@@ -37,29 +37,29 @@ def advance_speed(act: ActuatorSet, i: int, nu_r, nu_g=None) -> float:
     taken as nu_r)."""
     nu_r = np.asarray(nu_r, dtype=float)
     nu_g = nu_r if nu_g is None else np.asarray(nu_g, dtype=float)
-    return float(K.thruster_advance_speed(act.thr_table, i, nu_r, nu_g))
+    return float(kernel.thruster_advance_speed(act.thr_table, i, nu_r, nu_g))
 
 
 def propeller_thrust(act: ActuatorSet, i: int, n: float, va: float, rho: float = 1025.0) -> float:
     """Propeller thrust T [N] (before the thrust deduction) at n [rev/s], Va [m/s]."""
-    return float(K.propeller_thrust(act.thr_table, i, float(n), float(va), float(rho)))
+    return float(kernel.propeller_thrust(act.thr_table, i, float(n), float(va), float(rho)))
 
 
 def propeller_torque(act: ActuatorSet, i: int, n: float, va: float, rho: float = 1025.0) -> float:
-    return float(K.propeller_torque(act.thr_table, i, float(n), float(va), float(rho)))
+    return float(kernel.propeller_torque(act.thr_table, i, float(n), float(va), float(rho)))
 
 
 def force_for_speed(act: ActuatorSet, i: int, n: float, va: float, rho: float = 1025.0) -> float:
     """Force on the hull (1 - t) eta T [N] at speed n (eta of the thrust's direction)."""
-    return float(K.hull_force(act.thr_table, i, propeller_thrust(act, i, n, va, rho)))
+    return float(kernel.hull_force(act.thr_table, i, propeller_thrust(act, i, n, va, rho)))
 
 
 def speed_for_force(act: ActuatorSet, i: int, force: float, va: float,
                     rho: float = 1025.0) -> float:
     """n [rev/s], sign(n) = sign(force), such that the force on the hull is ``force`` [N]."""
     tab = act.thr_table
-    thrust = K.thrust_for_hull_force(tab, i, float(force))
-    return float(K.speed_for_thrust(tab, i, thrust, float(va), float(rho)))
+    thrust = kernel.thrust_for_hull_force(tab, i, float(force))
+    return float(kernel.speed_for_thrust(tab, i, thrust, float(va), float(rho)))
 
 
 def command_for_speed(act: ActuatorSet, i: int, n: float, mode: str, va: float = 0.0,
@@ -86,7 +86,7 @@ def steady_output(act: ActuatorSet, i: int, command: float, mode: str, va: float
     tab = act.thr_table
     n = SK.steady_speed(tab, i, code, float(command), float(va), float(rho))
     if code == MODE_THRUST:
-        lo, hi = K.thrust_limits(tab, i, float(va), float(rho))
+        lo, hi = kernel.thrust_limits(tab, i, float(va), float(rho))
         force = min(max(float(command), lo), hi)
     else:
         force = force_for_speed(act, i, n, va, rho)
@@ -157,7 +157,7 @@ def motor_at_speed(act: ActuatorSet, i: int, n: float, va: float = 0.0,
 
 def esc_unit(act: ActuatorSet, i: int, pwm: float) -> float:
     """ESC map: pulse [us] -> normalised output in [-1, 1] (0 inside neutral +- deadband)."""
-    return float(K.esc_unit(act.thr_table, i, float(pwm)))
+    return float(kernel.esc_unit(act.thr_table, i, float(pwm)))
 
 
 def esc_neutral(act: ActuatorSet, i: int) -> float:

@@ -55,8 +55,8 @@ HEALTH_KEYS = ("ok", "link", "protocol", "armed", "neutral_reason", "disarm_reas
 
 class GuardedSink(OutputSink):
     """An output sink whose safety rules live here; subclasses implement the protocol hooks
-    (``_open_link``, ``_close_link``, ``_send_frame``, ``_receive``, optionally
-    ``_periodic``, ``_far_end_arm``, ``_before_close``, ``_extra_health``)."""
+    (``_open_link``, ``_close_link``, ``_frames``, ``_transmit``, ``_receive``, optionally
+    ``_last_heard``, ``_periodic``, ``_far_end_arm``, ``_before_close``, ``_extra_health``)."""
 
     protocol = "sink"
     far_end_arming = False     # True: the far end arms itself (an autopilot); link loss disarms

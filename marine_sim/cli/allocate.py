@@ -18,8 +18,9 @@ def register(subparsers) -> argparse.ArgumentParser:
     """Add the ``allocate`` subcommand to an argparse subparsers object."""
     p = subparsers.add_parser(
         NAME, help="allocate a body wrench to the thrusters (and fins) of a vehicle",
-        description="Weighted pseudo-inverse allocation of a wanted body wrench (FRD) with "
-                    "saturation that keeps the wanted direction (or, with --priority, serves "
+        description="Bounded, weighted least-squares allocation of a wanted body wrench (FRD): "
+                    "each actuator within its reachable range, saturation that keeps the "
+                    "wanted direction (or, with --priority, serves "
                     "the priority DOF first: surge first by default for fin-steered vehicles); "
                     "prints per-thruster force on the hull [N], propeller speed [rpm], the "
                     "command in --mode units and the wrench the forward chain achieves at "

@@ -29,18 +29,18 @@ import numpy as np
 
 from marine_sim.actuators.allocation import check_wrench
 from marine_sim.actuators.modes import mode_help
-from marine_sim.ros import params as P
+from marine_sim.ros import params
 
 SPECS = [
-    P.Spec("vehicle", "uris", "vehicle file: a shipped name (config/<name>.yaml) or a path"),
-    P.Spec("command_mode", "thrust", f"unit of thrusters/cmd: {mode_help()}",
-           choices=P.COMMAND_MODES),
-    P.Spec("frame_convention", "enu", "default body frame of an unstamped wrench: enu = "
-           "base_link (FLU), ned = base_link_frd (FRD)", choices=P.CONVENTIONS),
-    P.Spec("frame_prefix", "auto", "prefix of the frame ids: 'auto' = the node's namespace, "
+    params.Spec("vehicle", "uris", "vehicle file: a shipped name (config/<name>.yaml) or a path"),
+    params.Spec("command_mode", "thrust", f"unit of thrusters/cmd: {mode_help()}",
+           choices=params.COMMAND_MODES),
+    params.Spec("frame_convention", "enu", "default body frame of an unstamped wrench: enu = "
+           "base_link (FLU), ned = base_link_frd (FRD)", choices=params.CONVENTIONS),
+    params.Spec("frame_prefix", "auto", "prefix of the frame ids: 'auto' = the node's namespace, "
            "'' = none, or e.g. 'uris/'"),
-    P.Spec("per_thruster", False, "also publish thrusters/<name>/cmd (std_msgs/Float64)"),
-    P.Spec("command_qos", "reliable", "QoS reliability of the cmd_wrench subscription: "
+    params.Spec("per_thruster", False, "also publish thrusters/<name>/cmd (std_msgs/Float64)"),
+    params.Spec("command_qos", "reliable", "QoS reliability of the cmd_wrench subscription: "
            "reliable (no command is lost; as the simulator's) | best_effort",
            choices=("reliable", "best_effort")),
 ]
@@ -59,19 +59,19 @@ class AllocatorNode:
         self.node = rclpy.create_node("allocator", context=context)
         node = self.node
         try:
-            v = P.declare(node, SPECS)          # checked: ParameterError names a bad one
+            v = params.declare(node, SPECS)          # checked: ParameterError names a bad one
             try:
                 veh = load_vehicle(v["vehicle"])
             except (OSError, ValueError) as e:
-                raise P.ParameterError([f"`vehicle` = {v['vehicle']!r}: {e}"]) from None
+                raise params.ParameterError([f"`vehicle` = {v['vehicle']!r}: {e}"]) from None
             act = veh.actuators
             if act.n_thrusters == 0:
-                raise P.ParameterError([f"`vehicle`: `{veh.name}` has no thrusters to "
+                raise params.ParameterError([f"`vehicle`: `{veh.name}` has no thrusters to "
                                         "allocate to"])
             try:
                 act.mode_code(v["command_mode"])
             except ValueError as e:
-                raise P.ParameterError([f"`command_mode`: {e}"]) from None
+                raise params.ParameterError([f"`command_mode`: {e}"]) from None
         except Exception:
             node.destroy_node()
             raise
@@ -167,7 +167,7 @@ def main(args=None) -> int:
             return 0
         try:
             a = AllocatorNode()
-        except (P.ParameterError, MarineSimError, ValueError) as e:
+        except (params.ParameterError, MarineSimError, ValueError) as e:
             if _STOP.is_set():
                 return 0
             print(f"allocator: {e}\nallocator: refusing to start", file=sys.stderr, flush=True)

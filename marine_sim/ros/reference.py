@@ -126,7 +126,7 @@ def _keys(keys: Iterable[str]) -> str:
 
 
 def vehicle_file_keys() -> list[str]:
-    from marine_sim.actuators import parse as A
+    from marine_sim.actuators import parse as actuator_keys
     from marine_sim.vehicle.file import PVS_HULL_SWITCHES, PVS_PART_SWITCHES, TOP_LEVEL_KEYS
 
     out = ["## Vehicle-file keys", "",
@@ -134,14 +134,14 @@ def vehicle_file_keys() -> list[str]:
            "closest valid one); the hull sections' own keys are in the annotated example of "
            "[vehicles.md](vehicles.md).", "",
            f"* top level: {_keys(TOP_LEVEL_KEYS)}",
-           f"* `thrusters[]`: {_keys(A.THRUSTER_KEYS)}",
-           f"  * `propeller` (non-dimensional): {_keys(A.PROP_ND_KEYS)}",
-           f"  * `propeller` (dimensional): {_keys(A.PROP_DIM_KEYS)}"]
+           f"* `thrusters[]`: {_keys(actuator_keys.THRUSTER_KEYS)}",
+           f"  * `propeller` (non-dimensional): {_keys(actuator_keys.PROP_ND_KEYS)}",
+           f"  * `propeller` (dimensional): {_keys(actuator_keys.PROP_DIM_KEYS)}"]
     out += [f"  * `motor` with `model: {model}`: {_keys(keys)}"
-            for model, keys in A.MOTOR_KEYS.items()]
-    out += [f"  * `limits`: {_keys(A.LIMIT_KEYS)}",
-            f"  * `esc`: {_keys(A.ESC_KEYS)}",
-            f"* `fins[]`: {_keys(A.FIN_KEYS)}",
+            for model, keys in actuator_keys.MOTOR_KEYS.items()]
+    out += [f"  * `limits`: {_keys(actuator_keys.LIMIT_KEYS)}",
+            f"  * `esc`: {_keys(actuator_keys.ESC_KEYS)}",
+            f"* `fins[]`: {_keys(actuator_keys.FIN_KEYS)}",
             "* `sensors`: see *Sensor settings*",
             "* `pvs_compatibility` switches (true/false): "
             + _keys([*PVS_HULL_SWITCHES, *PVS_PART_SWITCHES])
@@ -179,7 +179,7 @@ def _topic_rows(topics) -> list[list[str]]:
 
 
 def topics() -> list[str]:
-    from marine_sim.ros import topics as T
+    from marine_sim.ros import topics as topic_table
 
     head = ["topic", "type", "rate", "QoS", "frame_id", "present", "description"]
     return ["## Topics", "",
@@ -191,14 +191,16 @@ def topics() -> list[str]:
             "time); *present*: always, where the vehicle carries that sensor or has fins, "
             "`clock` = `publish_clock`, `per_thruster` = the allocator's parameter.", "",
             "### `simulator` publishes", ""] \
-        + _table(head, _topic_rows(T.SIMULATOR_TICK + T.SIMULATOR_TF)) \
+        + _table(head, _topic_rows(topic_table.SIMULATOR_TICK + topic_table.SIMULATOR_TF)) \
         + ["", "### `simulator` subscribes", "",
            "Taken at a step boundary; invalid messages are rejected, counted and warned "
            "about, the previous valid command stays until `command_timeout`. With "
            "`autopilot` set the autopilot drives the thrusters and these are ignored.", ""] \
-        + _table(head, _topic_rows(T.SIMULATOR_INPUTS)) \
-        + ["", "### `allocator` publishes", ""] + _table(head, _topic_rows(T.ALLOCATOR_OUTPUTS)) \
-        + ["", "### `allocator` subscribes", ""] + _table(head, _topic_rows(T.ALLOCATOR_INPUTS)) \
+        + _table(head, _topic_rows(topic_table.SIMULATOR_INPUTS)) \
+        + ["", "### `allocator` publishes", ""] \
+        + _table(head, _topic_rows(topic_table.ALLOCATOR_OUTPUTS)) \
+        + ["", "### `allocator` subscribes", ""] \
+        + _table(head, _topic_rows(topic_table.ALLOCATOR_INPUTS)) \
         + [""]
 
 

@@ -36,11 +36,11 @@ class CommandSubscriptions:
         for j, n in enumerate(r.sim.fin_names):
             inputs.append((T["fin"].name.format(name=n), msg_class(T["fin"].type),
                            lambda m, s, j=j: r.submit_fins([m.data], j, source=s)))
-        from marine_sim.ros import params as P
+        from marine_sim.ros import params
 
         unknown = set(self.cfg.lockstep_inputs) - {name for name, _, _ in inputs}
         if unknown:
-            raise P.ParameterError([f"`lockstep_inputs`: no command topic {sorted(unknown)}; "
+            raise params.ParameterError([f"`lockstep_inputs`: no command topic {sorted(unknown)}; "
                                     f"use some of {', '.join(n for n, _, _ in inputs)}"])
         self.subs = [node.create_subscription(t, name, self._handler(name, fn), qos)
                      for name, t, fn in inputs]

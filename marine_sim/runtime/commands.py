@@ -1,8 +1,9 @@
 """Commands into the vehicle: limits, the neutral command, validation and the command buffer.
 
 * :func:`thruster_limits` -> :class:`CommandLimits` per thruster in the unit of a mode
-  (:mod:`marine_sim.actuators.modes`); a command outside them is *rejected*, never clamped
-  silently. pwm accepts [pwm_min, pwm_max] and the single "no pulse" value 0 (the ESC stops).
+  (:mod:`marine_sim.actuators.modes`); a command outside them is *rejected* (counted and
+  warned), never clamped silently here. The actuator kernels' own clamps (ESC pulse window,
+  +-V_max, speed limits) model the hardware's saturation of what is let through. pwm accepts [pwm_min, pwm_max] and the single "no pulse" value 0 (the ESC stops).
 * :func:`neutral_command`: the command that stops every thruster (0, the ESC neutral pulse).
 * :func:`check_command`: a vector or one entry -> problem text or None.
 * :class:`CommandBuffer`: latest valid value per channel with its sim-time stamp (and its

@@ -1,7 +1,8 @@
 """Per-direction thrust efficiency (``thrust_efficiency: [eta+, eta-]``) against closed forms:
 the hull receives (1 - t) eta T, eta+ for thrust along the thruster's direction and eta- against
-it (seed 000 pp. 75-77: ROMEO loses over 40 % of its thrust upward, eta = 0.57). Forward kernel,
-steady state, inverse chain and allocation must all see it, and the file is validated."""
+it (Indiveri 2004 pp. 75-77: ROMEO loses over 40 % of its thrust upward, eta = 0.57).
+Forward kernel, steady state, inverse chain and allocation must all see it, and the file is
+validated."""
 import math
 
 import numpy as np
@@ -9,7 +10,7 @@ import pytest
 
 from marine_sim.actuators import allocate, parse_actuators
 from marine_sim.actuators import inverse as inv
-from marine_sim.actuators import kernel as K
+from marine_sim.actuators import kernel
 from marine_sim.errors import VehicleFileError
 
 RHO = 1025.0
@@ -55,7 +56,7 @@ def test_forward_kernel_applies_eta_per_direction():
     for n, eta in ((20.0, 1.0), (-20.0, ETA_UP)):
         tau, dot = np.zeros(6), np.zeros(1)
         # rpm mode at the commanded speed: hull force from the state n
-        K.actuator_derivative(act.thr_table, act.fin_table, act.modes_array("rpm"),
+        kernel.actuator_derivative(act.thr_table, act.fin_table, act.modes_array("rpm"),
                               np.array([n]), np.array([60.0 * n]), np.zeros(6), RHO, tau, dot)
         f = hull_force(n, eta)
         # force along +z at x = 0.4: Z = f, M = r x F = (0, -0.4 f, 0)
@@ -66,7 +67,7 @@ def test_thrust_mode_delivers_the_force_and_spins_faster_against_the_loss():
     act = make(thruster())
     for force, eta in ((20.0, 1.0), (-15.0, ETA_UP)):
         thrust, torque = np.zeros(1), np.zeros(1)
-        K.thruster_outputs(act.thr_table, act.modes_array("thrust"), np.zeros(1),
+        kernel.thruster_outputs(act.thr_table, act.modes_array("thrust"), np.zeros(1),
                            np.array([force]), np.zeros(6), RHO, thrust, torque)
         assert thrust[0] == pytest.approx(force, rel=1e-12)
         n = inv.steady_speed(act, 0, force, "thrust", 0.0, RHO)

@@ -89,7 +89,7 @@ def test_the_default_model_is_not_pvs(pvs_track):
 @pytest.mark.parametrize("switch", ["fin_lift_from_deflection", "fin_flow_at_origin",
                                     "cross_flow_end_strips", "advance_speed_over_ground"])
 def test_each_switch_is_needed(pvs_track, switch):
-    """Without any one of them PVS's track is missed by more than 0.3 m within 60 s."""
+    """Without any one of them PVS's track is missed by more than 0.1 m within 60 s."""
     pvs = dict(ALL_ON, **{switch: False})
     track = run_step_input(*remus(pvs, exact=True), duration=60.0)
     assert deviation(track, pvs_track[:len(track)]) > 0.1
