@@ -2,7 +2,7 @@
 # Hull parameters: von Benzon, Sorensen, Uth, Jouffroy, Liniger, Pedersen, "An Open-Source
 # Benchmark Simulator: Control of a BlueROV2 Underwater Robot", J. Mar. Sci. Eng. 10 (2022)
 # 1898, Table A1 (heavy configuration; identified in a fresh-water pool). Thruster geometry:
-# clydemcqueen/bluerov2_gz model, ArduSub AP_Motors6DOF factors (reference/vehicles.md §5).
+# clydemcqueen/bluerov2_gz model, ArduSub AP_Motors6DOF factors (docs/sources.md).
 #
 # Units SI; body frame FRD, origin at the centre of gravity. Coefficients are POSITIVE
 # MAGNITUDES (SNAME derivatives without their minus sign).
@@ -34,7 +34,7 @@ damping:
 
 # ----------------------------------------------------------------------------- actuators
 # (section owned by the actuators module; schema: marine_sim/actuators/config.py)
-# Geometry: reference/vehicles.md §5.2 (clydemcqueen/bluerov2_gz model.sdf, in FRD); numbering
+# Geometry: clydemcqueen/bluerov2_gz models/bluerov2_heavy/model.sdf, in FRD; numbering
 # = ArduSub motor numbers M1..M8 of the Vectored_6DOF frame (FRAME_CONFIG 2). "direction" is
 # where a positive (PWM > 1500) command pushes the vehicle; signs of B reproduce the ArduSub
 # factors of §5.1 (checked in test/actuators/test_actuators_vehicles.py).
@@ -42,9 +42,9 @@ damping:
 # reading of the "CW/CCW" labels (not stated in the sources); it only sets the sign of the
 # small reaction torques, which cancel in pairs.
 # Blue Robotics T200, fitted to "T200-Public-Performance-Data-10-20V-September-2019"
-# (vehicles.md §6; fit script: marine_sim/actuators/t200.py, checked by the tests):
+# (docs/sources.md; fit script: marine_sim/actuators/t200.py, checked by the tests):
 #  - propeller, bollard: T = k n|n|, k = 0.0146 (forward) / 0.0116 (reverse) N/(rev/s)^2
-#    (vehicles.md §6.3 typical values; reverse/forward 79 %); no inflow term (the data are
+#    (typical values of fits to those data; reverse/forward 79 %); no inflow term (the data are
 #    bollard pull only); taken to hold at 1025 kg/m^3 (the tank density is not stated);
 #  - shaft torque Q = c n|n|, c = 8.21e-5 / 8.39e-5 N m/(rev/s)^2, and the dc motor
 #    R = 0.447 ohm, K = 0.01189 V s/rad, b = 7.8e-6 N m s/rad, dead zone 0.905 V: least-squares
@@ -56,7 +56,8 @@ damping:
 #  - inertia J = 5e-5 kg m^2 (rotor + propeller + entrained water): ASSUMED, not measured;
 #    current limit 30 A (Blue Robotics Basic ESC rating): ASSUMED; voltage limit 20 V (the data
 #    range); speed limits 3931 / 3783 rpm (max at 20 V, §6.2).
-#  - ESC: 1100-1900 us, 1500 neutral (protocols.md §2.5), supply 16 V (4S pack, the 16 V data).
+#  - ESC: 1100-1900 us, 1500 neutral (Blue Robotics Basic ESC), supply 16 V (4S pack, the 16 V
+#    data).
 thrusters:
   - name: t1
     position: [0.14, 0.092, 0.0]

@@ -47,7 +47,7 @@ damping:
 #   t3 rotor_2 bottom-starboard(-0.05,  0.0481,  0.0481)
 #   t4 rotor_3 bottom-port     (-0.05, -0.0481,  0.0481)
 # All push forward for a positive command (PX4 thrust 0.5 -> 0.2 on all four: reference
-# traces). With these positions PX4's uuv_x mixer (protocols.md §1.9: M1 (-,-,+,+), M2 (+,-,-,+),
+# traces). With these positions PX4's uuv_x mixer (docs/sources.md: M1 (-,-,+,+), M2 (+,-,-,+),
 # M3 (-,+,-,+), M4 (+,+,+,+) for roll, pitch, yaw, thrust) gives a positive pitch moment (nose
 # up, r_z F) and a positive yaw moment (nose to starboard, -r_y F) for positive demands; the
 # spin signs are chosen so that its roll column rolls the vehicle positive (our spin

@@ -1,8 +1,8 @@
 # Maritime Robotics Otter USV (2.0 m catamaran) as modelled in Fossen's Python Vehicle
-# Simulator (PVS @ c717e07, vehicles/otter.py; transcribed in reference/vehicles.md §3), with
+# Simulator (PVS @ c717e07, vehicles/otter.py; docs/sources.md), with
 # the 25 kg payload treated as mass (combined CG and inertia, equilibrium at the loaded draft)
 # instead of PVS's payload force, which makes PVS's Otter creep forward with zero thrust
-# (reference/vehicles.md §4 quirk 14). Hydrostatics are PVS's: waterplane area of the two
+# (PVS quirk 14 of docs/sources.md). Hydrostatics are PVS's: waterplane area of the two
 # pontoons, GM_T, GM_L and the centre of flotation 0.2 m aft. PVS's choices (payload force,
 # restoring linear in the angles, 1.05 L cross-flow at rho = 1026) can be switched on one by
 # one with a `pvs_compatibility:` section (docs/vehicles.md); with them and PVS's mass properties this
@@ -50,14 +50,14 @@ cross_flow_drag:                    # sway/yaw strip theory over one pontoon, as
 
 # ----------------------------------------------------------------------------- actuators
 # (section owned by the actuators module; schema: marine_sim/actuators/config.py)
-# Two stern propellers, PVS otter.py:135-140 (reference/vehicles.md §3), converted to SI rev/s:
+# Two stern propellers, PVS otter.py:135-140, converted to SI rev/s:
 #   T = k n|n|, k_pos = 0.01108 N/(rad/s)^2 = 0.43742 N/(rev/s)^2,
 #               k_neg = 0.006445 N/(rad/s)^2 = 0.25444 N/(rev/s)^2 (reverse asymmetry);
 #   n_max = 103.931 rad/s = 16.541 rev/s, n_min = -101.737 rad/s = -16.192 rev/s
 #   (bollard 119.7 N forward, 66.7 N reverse per propeller); lag T_n = 0.1 s (otter.py:91).
 # Lever arms l1 = -0.395 m (port), l2 = +0.395 m (starboard). x = -1.0 m (transom) is our
 # choice; it does not enter the wrench of an x-directed thrust. z = 0 keeps PVS's "no heel or
-# trim moment from thrust" (vehicles.md §4 quirk 15, chosen consciously: the pods' depth is
+# trim moment from thrust" (PVS quirk 15 of docs/sources.md, chosen consciously: the pods' depth is
 # not in the source; set z > 0 to add the trim moment). No inflow (Va) dependence in PVS.
 thrusters:
   - name: port

@@ -1,9 +1,9 @@
 # REMUS 100 torpedo AUV as modelled in Fossen's Python Vehicle Simulator (PVS,
-# cybergalactic/PythonVehicleSimulator @ c717e07, vehicles/remus100.py; transcribed in
-# reference/vehicles.md §2): a 1.6 m x 0.19 m prolate spheroid with Lamb's added mass,
+# cybergalactic/PythonVehicleSimulator @ c717e07, vehicles/remus100.py; docs/sources.md):
+# a 1.6 m x 0.19 m prolate spheroid with Lamb's added mass,
 # time-constant linear damping faded with speed, Hoerner cross-flow drag and hull lift/drag as
 # a low-aspect-ratio wing. Same parameters and terms as PVS, with these deliberate differences
-# (PVS quirks, reference/vehicles.md §4):
+# (PVS quirks, docs/sources.md):
 #  - C_RB uses nu and C_A uses nu_r (PVS uses nu_r in both);
 #  - cross-flow drag integrates over exactly L (PVS: 21 strips of L/20 = 1.05 L);
 #  - one water density for every term (the simulator's environment; PVS: 1026 here);
@@ -69,7 +69,7 @@ lift_drag:                          # hull as a low-aspect-ratio wing (PVS force
 
 # ----------------------------------------------------------------------------- actuators
 # (section owned by the actuators module; schema: marine_sim/actuators/config.py)
-# Propeller: PVS remus100.py:285-319 (reference/vehicles.md §2): D = 0.14 m, Wageningen
+# Propeller: PVS remus100.py:285-319: D = 0.14 m, Wageningen
 # B3-71.8, P/D = 1: K_T(0) = 0.4566, K_T(J_max) = 0.1798, K_Q(0) = 0.0700, K_Q(J_max) = 0.0312,
 # J_max = 0.6632, so K_T = 0.4566 - 0.41737 J0 and K_Q = 0.0700 - 0.058504 J0 for n > 0; for
 # n <= 0 PVS keeps only the J0 = 0 terms. Wake fraction 0.056 (V_a = 0.944 U), thrust

@@ -1,12 +1,13 @@
 # ROMEO ROV (Institute for Naval Automation, CNR-IAN, Genova), as presented in the lecture
-# "Modeling of Marine Vehicles for Robotic Applications" (seed 000, pages 63-78; transcribed in
-# reference/vehicles.md §7.3). The seed gives: about 450 kg; height 1 m, width 0.9 m, length
+# "Modeling of Marine Vehicles for Robotic Applications" (Indiveri 2004, pages 63-78;
+# docs/sources.md).
+# The lecture gives: about 450 kg; height 1 m, width 0.9 m, length
 # 1.3 m; 8 thrusters, over-actuated; slow (u < 1 m/s); drag, added mass and restoring dominant;
 # thrust tau = C_t V|V| (motor dynamics neglected, p. 71); and the heave identification from five
 # Antarctic experiments (1997-98, depth meter at 10 Hz): eta model k_w = 50 +- 12 N s/m,
 # k_w|w| = 424 +- 28 N s^2/m^2, upward thrust efficiency eta = 0.57 +- 0.03 (p. 76).
 #
-# SEED marks a figure taken from the seed; every other coefficient is an APPROXIMATION, stated
+# SEED marks a figure taken from the lecture; every other coefficient is an APPROXIMATION, stated
 # next to it with its source. This is a plausible ROMEO for simulation and for testing the
 # identification, not the real vehicle's data.
 #
@@ -14,23 +15,23 @@
 # MAGNITUDES (SNAME derivatives without their minus sign).
 name: romeo
 type: submerged
-description: ROMEO ROV (CNR-IAN), 8 thrusters, heave from the seed's eta model, rest approximated.
+description: ROMEO ROV (CNR-IAN), 8 thrusters, heave from its lecture's eta model, rest approximated.
 
 rigid_body:
   mass: 450.0                       # SEED ("weight approx. 450 kg") [kg]
-  # APPROXIMATION: a solid box of the seed's 1.3 x 0.9 x 1.0 m (L x W x H) with that mass,
+  # APPROXIMATION: a solid box of the lecture's 1.3 x 0.9 x 1.0 m (L x W x H) with that mass,
   # I = m/12 (b^2 + c^2) about each axis (the real frame's mass sits in 3 canisters)
   inertia: [67.875, 100.875, 93.75]  # I_xx, I_yy, I_zz about the CG [kg m^2]
   center_of_gravity: [0.0, 0.0, 0.0]
 
 hydrostatics:
-  # APPROXIMATION: trimmed neutral (W = B), as the seed's experiment 3; its experiments 1-2
+  # APPROXIMATION: trimmed neutral (W = B), as the lecture's experiment 3; its experiments 1-2
   # (positive) and 4-5 (negative buoyancy) change the ballast (examples/romeo_heave.py).
   # The buoyancy defaults to the weight.
   center_of_buoyancy: [0.0, 0.0, -0.1]  # APPROXIMATION: CB 0.1 m above the CG (floats on top)
   height: 1.0                       # SEED (hull height): buoyancy fades at the surface
 
-# APPROXIMATION: Lamb's added mass of the ellipsoid inscribed in the seed's box, semi-axes
+# APPROXIMATION: Lamb's added mass of the ellipsoid inscribed in the lecture's box, semi-axes
 # a = 0.65, b = 0.45, c = 0.5 m, rho = 1025 (Lamb, Hydrodynamics, 6th ed. 1932, §115 and §373;
 # Imlay, DTMB report 1528, 1961): with alpha0 = abc int_0^inf dl/((a^2+l) D), D =
 # sqrt((a^2+l)(b^2+l)(c^2+l)) (beta0, gamma0 likewise; alpha0 + beta0 + gamma0 = 2) and
@@ -54,16 +55,16 @@ damping:
 # ----------------------------------------------------------------------------- actuators
 # (section owned by the actuators module; schema: marine_sim/actuators/config.py)
 # SEED: 8 thrusters, over-actuated; thrust = C_t V|V| (p. 71, "neglecting the motor dynamics"),
-# i.e. motor model `static`. APPROXIMATION (layout, not from the seed): 4 vertical thrusters
+# i.e. motor model `static`. APPROXIMATION (layout, not from the lecture): 4 vertical thrusters
 # at the corners of a 0.9 x 0.6 m rectangle (heave, roll, pitch) and 4 horizontal ones at
 # 45 deg in the corners of a 1.0 x 0.7 m rectangle (surge, sway, yaw), all in the plane of the
-# CG: rank 6 with 2 spare, and a pure heave force moves ROMEO in heave only (as the seed's
+# CG: rank 6 with 2 spare, and a pure heave force moves ROMEO in heave only (as the lecture's
 # single-DOF identification assumes). Vertical "direction" [0, 0, 1]: positive thrust pushes
 # DOWN. APPROXIMATION: C_t = 0.26 N/V^2 both ways and 24 V, i.e. about 150 N per thruster
-# (max surge about 1.1 m/s, the seed's u < 1 m/s regime); 25 rev/s at 24 V (reporting only).
+# (max surge about 1.1 m/s, the lecture's u < 1 m/s regime); 25 rev/s at 24 V (reporting only).
 # SEED: thrust_efficiency [1, 0.57] of the vertical thrusters: the eta model's upward loss
 # (propeller-hull interaction, p. 76-77: "loss of efficiency in the upwards motion is over
-# 40 %"). The horizontal thrusters keep 1 (the seed identified heave only).
+# 40 %"). The horizontal thrusters keep 1 (the lecture identified heave only).
 thrusters:
   - name: v_fore_port
     position: [0.45, -0.3, 0.0]

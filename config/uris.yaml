@@ -1,13 +1,13 @@
 # URIS small UUV (University of Girona), as identified in the lecture
 # "Marine Systems & Robotics - Unit 02: AUV Modelling", final slides: Table 1 "URIS UUV
 # hydrodynamical model coefficients" and the surge/yaw/pitch identification tables
-# (seeds/001_dd59cbacf5d01671.txt; transcribed with remarks in reference/vehicles.md §1).
+# ("Unit 02" of docs/sources.md).
 #
-# Units SI; body frame FRD with the origin at the centre of gravity (the seed's simplification
+# Units SI; body frame FRD with the origin at the centre of gravity (the lecture's simplification
 # r_G = 0). Coefficients are POSITIVE MAGNITUDES (SNAME derivatives without their minus sign).
 name: uris
 type: submerged
-description: URIS small UUV (Univ. Girona), 4 thrusters, parameters identified in seed 001.
+description: URIS small UUV (Univ. Girona), 4 thrusters, parameters identified in its lecture notes.
 
 rigid_body:
   mass: 30.0                        # m [kg]
@@ -20,7 +20,7 @@ hydrostatics:
   # makes URIS neutrally buoyant.
   buoyancy: 294.1995
   center_of_buoyancy: [0.0, 0.0, -0.03]  # x_B, y_B, z_B [m]: CB 3 cm above the CG
-  # hull height: OUR ASSUMPTION (not in the seed), URIS's near-spherical hull is about
+  # hull height: OUR ASSUMPTION (not in the lecture), URIS's near-spherical hull is about
   # 0.35 m across; it gives the vehicle a free surface so it never flies out of the water
   height: 0.35
 
@@ -30,18 +30,19 @@ hydrostatics:
 added_mass: [5.2112, 5.2112, 5.2112, 0.46200, 0.46200, 1.46414]
 
 damping:
-  # X_u, Y_v = Z_w = X_u, K_p = M_q (see vehicles.md §1.2 note), M_q, N_r [N s/m, N m s/rad];
+  # X_u, Y_v = Z_w = X_u, K_p = M_q (the source's K_p row is garbled; the pitch identification
+  # gives exactly M_q = 0.51213, its value), M_q, N_r [N s/m, N m s/rad];
   # checked against alpha/gamma of the identification means (16.539, 0.5121, 2.4611).
   linear: [16.5387, 16.5387, 16.5387, 0.51213, 0.51213, 2.46106]
-  quadratic: [0, 0, 0, 0, 0, 0]     # the seed's final table sets all quadratic terms to zero
+  quadratic: [0, 0, 0, 0, 0, 0]     # the lecture's final table sets all quadratic terms to zero
 
 # ----------------------------------------------------------------------------- actuators
 # (section owned by the actuators module; schema: marine_sim/actuators/config.py)
-# Layout: seed 001 "Control Actuators" table / reference/vehicles.md §1.3: T1, T2 horizontal
+# Layout: Unit 02's "Control Actuators" table: T1, T2 horizontal
 # along +x (surge, yaw), T3, T4 vertical along -z (positive thrust pushes UP; heave, pitch).
 # The source stars the lever arms ("X"); the values below are OUR CHOICE for a 0.6-0.8 m
 # vehicle (0.25 m from the centre), not data. The T3/T4 x sign is illegible: T3 forward, T4 aft.
-# Thrust T = T_n|n| n|n| (seed 001 table, N/rpm^2, converted x 3600 to N/(rev/s)^2). The four
+# Thrust T = T_n|n| n|n| (the notes' table, N/rpm^2, converted x 3600 to N/(rev/s)^2). The four
 # coefficients are read as forward/reverse pairs: horizontal 1.43e-5 / 1.48e-5, vertical
 # 1.29e-5 / 1.25e-5 N/rpm^2 (only the first label, "T_n|n|,f", is legible: unverified).
 # Motor: first-order lag, 0.1 s, and 20 rev/s (1200 rpm) speed limit: ASSUMED (not in the

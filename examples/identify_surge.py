@@ -1,4 +1,4 @@
-"""The seeds' identification workflow end to end, on a simulated URIS.
+"""The lecture notes' identification workflow (docs/sources.md) end to end, on a simulated URIS.
 
 1. Run an uncoupled surge experiment with the core: the two horizontal thrusters (thrust mode)
    push steps and a sine, the vehicle starts 10 m deep; the log holds t, the surge force

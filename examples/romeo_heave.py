@@ -1,16 +1,16 @@
-"""The seed's ROMEO heave identification (seed 000 pp. 73-77), reproduced on the simulator.
+"""Indiveri 2004's ROMEO heave identification (pp. 73-77; docs/sources.md), on the simulator.
 
-1. Five heave experiments like the seed's Antarctic ones: buoyancy positive (1, 2), neutral
+1. Five heave experiments like the lecture's Antarctic ones: buoyancy positive (1, 2), neutral
    (3) and negative (4, 5), set by changing the ballast of config/romeo.yaml; thrust steps up
-   and down from the four vertical thrusters (voltage mode, the seed's tau = C_t V|V|), depth
+   and down from the four vertical thrusters (voltage mode, the lecture's tau = C_t V|V|), depth
    from the vehicle's depth meter (pressure noise of the file) at 10 Hz.
-2. The logged force is the NOMINAL one, C_t V|V| summed over the thrusters, as the seed's
+2. The logged force is the NOMINAL one, C_t V|V| summed over the thrusters, as the lecture's
    operators knew it; the simulated hull receives eta x that upward (the file's
    thrust_efficiency), the propeller-hull loss the eta model is about.
 3. Each experiment is identified with the standard and the eta model
    (marine_sim.identification, integral method on the depth) and the five are pooled.
 
-Printed: the pooled k_w, k_w|w|, eta and the weight each model reads, against the seed's table
+Printed: the pooled k_w, k_w|w|, eta and the weight each model reads, against the lecture's table
 (reference/vehicles.md §7.3) and the simulated truth.
 
     .venv/bin/python examples/romeo_heave.py [--seed N] [--json]
@@ -31,13 +31,13 @@ from marine_sim.sensors.depth import DepthMeter
 from marine_sim.vehicle.file import load_vehicle, parse_vehicle
 
 RHO, G = 1025.0, 9.81            # the simulator's default environment
-SAMPLE = 0.1                     # s: the seed's depth meter at 10 Hz
+SAMPLE = 0.1                     # s: the lecture's depth meter at 10 Hz
 HOLD = 15.0                      # s each thrust level is held (several heave time constants)
 START_DEPTH = 100.0              # m: far from the surface and within ROMEO's 500 m
-#: net weight G - B [N] of the five experiments (seed: 1, 2 positive buoyancy, 3 neutral,
-#: 4, 5 negative); the magnitudes are OUR choice (the seed gives none)
+#: net weight G - B [N] of the five experiments (lecture: 1, 2 positive buoyancy, 3 neutral,
+#: 4, 5 negative); the magnitudes are OUR choice (the lecture gives none)
 NET_WEIGHT = (-60.0, -30.0, 0.0, 30.0, 60.0)
-#: the seed's table (p. 76): value, sigma
+#: the lecture's table (p. 76): value, sigma
 SEED = {"standard": {"linear_damping": (116.0, 53.0), "quadratic_damping": (403.0, 145.0)},
         "eta": {"linear_damping": (50.0, 12.0), "quadratic_damping": (424.0, 28.0),
                 "eta": (0.57, 0.03)}}

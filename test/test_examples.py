@@ -23,7 +23,7 @@ def test_identify_surge_example_recovers_the_vehicle_file_within_3_sigma(tmp_pat
 
 
 def test_romeo_heave_example_prints_the_seeds_table():
-    """examples/romeo_heave.py: the eta model's row within the seed's sigma of the file, the
+    """examples/romeo_heave.py: the eta model's row within the lecture's sigma of the file, the
     standard model's k_w inflated (the recovery itself is tested in test/identification/test_identification_romeo.py)."""
     proc = subprocess.run([sys.executable, str(ROOT / "examples" / "romeo_heave.py")],
                           capture_output=True, text=True, timeout=300)

@@ -3,7 +3,7 @@
 # ArduSub, FRAME_CONFIG 2 (Vectored_6DOF): SERVO1..8 drive motors M1..M8 (default
 # SERVOn_FUNCTION = Motor n). config/bluerov2_heavy.yaml numbers its thrusters t1..t8 as those
 # motors and gives each thruster's `direction` as where a pulse above neutral pushes, chosen
-# so that r x F reproduces the AP_Motors6DOF factors (reference vehicles.md §5.1-5.2): e.g.
+# so that r x F reproduces the AP_Motors6DOF factors (docs/sources.md): e.g.
 # M5..M8 have throttle factor -1 and direction (0, 0, +1) FRD, so an ascend command drives
 # them BELOW 1500 us and a pulse above 1500 pushes the vehicle down (SIM_Submarine.cpp
 # agrees: linear z = -throttle_factor). Hence direction +1 on every channel, with
@@ -11,7 +11,7 @@
 #
 # PX4 >= 1.14, airframe 1022_gazebo-classic_uuv_bluerov2_heavy (SITL) / 60002_uuv_bluerov2_heavy
 # (control allocation, CA_AIRFRAME 7, CA_R_REV 255: every output -1..1). MAIN1..8
-# (controls[0..7]) are the same physical motors as ArduSub's M1..M8 (protocols.md §1.9). PX4
+# (controls[0..7]) are the same physical motors as ArduSub's M1..M8 (docs/sources.md). PX4
 # pushes output i along its CA_ROTORi_A* axis for u > 0, so each direction below is the sign of
 # (CA axis . the vehicle file's direction), from that airframe's defaults
 # (PX4-Autopilot ROMFS/px4fmu_common/init.d-posix/airframes/1022_gazebo-classic_uuv_bluerov2_heavy):

@@ -27,7 +27,7 @@ show their default)::
           kq_reverse: <kq>
           wake_fraction: 0.0          #   w in [0, 1): Va = (1 - w) * (flow speed along d_i)
           thrust_deduction: 0.0       #   t in [0, 1): force on the hull = (1 - t) T
-        propeller:                    # ... OR the dimensional (bilinear, seed 000 p. 34) form
+        propeller:                    # ... OR the dimensional (bilinear, Indiveri 2004 p. 34) form
           thrust_coefficient: [0.0146, 0.0116]  # T_n|n| [N/(rev/s)^2] > 0 (scalar = both)
           advance_coefficient: [0, 0] #   T_|n|Va [N/((rev/s)(m/s))]: T = T_n|n| n|n| - T_|n|Va |n| Va
           torque_coefficient: [0, 0]  #   Q_n|n| [N m/(rev/s)^2]
@@ -54,7 +54,7 @@ show their default)::
                                       #   dc or static)
           current: 25.0               # i_max [A] (dc; default unlimited)
         dead_zone: 0.0                # [V]: |V| <= dz gives 0, above it V - dz sign(V)
-        esc:                          # PWM mode (ArduSub-style; protocols.md §2.5)
+        esc:                          # PWM mode (ArduSub-style; Blue Robotics Basic ESC)
           pwm_min: 1100               # [us]
           pwm_max: 1900
           neutral: 1500
@@ -66,7 +66,7 @@ show their default)::
         thrust_efficiency: [1.0, 1.0] # [eta+, eta-] in (0, 1] (scalar = both): the share of the
                                       #   propeller thrust the hull receives for thrust along
                                       #   direction (eta+) and against it (eta-), e.g. the
-                                      #   propeller-hull interaction of seed 000 pp. 75-77
+                                      #   propeller-hull interaction of Indiveri 2004 pp. 75-77
                                       #   (ROMEO: eta = 0.57 upward). Force on the hull =
                                       #   (1 - t) eta T; forward, steady state, inverse and
                                       #   allocation all use it
@@ -94,7 +94,7 @@ show their default)::
                                       #   origin: the body origin's flow (PVS)
 
 The advance speed uses the velocity relative to the water at the thruster (current and body
-rotation included); force and moment columns of B are [d_i; r_i x d_i] (seed 001 "Thruster
+rotation included); force and moment columns of B are [d_i; r_i x d_i] (Unit 02 "Thruster
 Configuration Matrix").
 """
 from __future__ import annotations
@@ -157,7 +157,7 @@ class ActuatorSet:
     def configuration_matrix(self) -> np.ndarray:
         """B (6 x m): column i = [d_i; r_i x d_i] plus, where ``spin`` is set, the propeller
         reaction torque per newton at bollard, -spin*scale*(Q/((1-t)T)) d_i (forward branch);
-        tau = B T with T the forces on the hull (seed 001 "Thruster Configuration Matrix")."""
+        tau = B T with T the forces on the hull (Unit 02 "Thruster Configuration Matrix")."""
         return configuration_matrix(self.thrusters)
 
     @property

@@ -3,7 +3,7 @@
 Called inside every RK4 stage by :func:`marine_sim.actuators.kernel.actuator_rates` and, for
 the fins' force derivatives, by the allocator (:mod:`marine_sim.actuators.allocation`).
 
-Fin model, per fin j (seed 000 pp. 28-29, 35): the water velocity relative to the fin,
+Fin model, per fin j (Indiveri 2004 pp. 28-29, 35): the water velocity relative to the fin,
 -(v_r + omega x r_j), is projected onto the plane normal to the fin's rotation axis a_j; U is its
 magnitude. With the chord c(delta) = cos(delta) c0 + sin(delta) (a x c0) and the normal
 n(delta) = a x c(delta), the effective angle of attack is alpha = atan2(w.n, w.c) folded into

@@ -5,19 +5,19 @@ snapshot (:func:`thruster_outputs`). The steady-state / inverse kernels
 (:mod:`marine_sim.actuators.steady_kernel`) call the scalar helpers below, so the forward and
 the backward direction share one implementation and cannot disagree.
 
-Thruster model, per thruster i (seed 000 pp. 33-34; seed 001 "Propulsion"):
+Thruster model, per thruster i (Indiveri 2004 pp. 33-34; Unit 02 "Propulsion"):
 
 * advance speed  Va = (1 - w) (v_r + omega x r_i) . d_i   [m/s], w the wake fraction,
   v_r the body velocity relative to the water, d_i the unit thrust direction (FRD);
 * propeller      T = rho D^4 K_T(J0) n|n|,  Q = rho D^5 K_Q(J0) n|n|,  J0 = Va / (n D),
   K_T = a + b J0 and K_Q = a_q + b_q J0 with one (a, b) pair for n >= 0 and one for n < 0
   (forward/reverse asymmetry).  Multiplying out, with no division by n:
-      T = rho (D^4 a) n|n| + rho (D^3 b) |n| Va          (the bilinear form of seed 000 p. 34:
+      T = rho (D^4 a) n|n| + rho (D^3 b) |n| Va          (the bilinear form of Indiveri 2004 p. 34:
                                                            T_n|n| = rho D^4 a, T_|n|Va = -rho D^3 b)
   and the same for Q.  All four (n, Va) quadrants use these expressions.
 * force on the hull  (1 - t) eta T along d_i (t the thrust deduction; eta the per-direction
   thrust efficiency, eta+ for T >= 0 and eta- for T < 0: the propeller-hull interaction that
-  loses part of the thrust in one direction, seed 000 pp. 75-77, ROMEO's upward eta = 0.57);
+  loses part of the thrust in one direction, Indiveri 2004 pp. 75-77, ROMEO's upward eta = 0.57);
   moment r_i x force; the propeller reaction torque  -react Q d_i  (react = spin *
   reaction_torque_scale). The propeller still makes T and Q: a thrust command of F on the
   hull needs the speed of F / ((1 - t) eta).
@@ -26,7 +26,7 @@ Thruster model, per thruster i (seed 000 pp. 33-34; seed 001 "Propulsion"):
             (quasi-static armature, no inductance); at +-n_max a governor stops further
             acceleration (an overshoot decays back with T_n).
     lag:    dn/dt = (n_target - n) / T_n,  n_target = kv V (voltage) or the rpm command.
-    static: n = kv V instantly (thrust = C_t V|V|, seed 000 ROMEO); the state follows with
+    static: n = kv V instantly (thrust = C_t V|V|, Indiveri 2004 ROMEO); the state follows with
             T_n for reporting only.
   rpm mode with a dc motor is a speed loop modelled as the first-order lag T_n.
   thrust mode is ideal: the commanded force (clamped to what +-n_max gives at this Va) acts at
@@ -321,8 +321,8 @@ def advance_speed(tab, i, nu_r):
 @jit(inline=True)
 def thruster_advance_speed(tab, i, nu_r, nu_g):
     """Va [m/s] at thruster i: :func:`advance_speed` from the velocity through the water nu_r,
-    or, for a thruster with ``advance_speed: over_ground`` (PVS REMUS, reference/vehicles.md §4
-    quirk 7), (1 - w) |(u, v, w)| of the velocity over ground nu_g."""
+    or, for a thruster with ``advance_speed: over_ground`` (PVS REMUS, PVS quirk 7 of
+    docs/sources.md), (1 - w) |(u, v, w)| of the velocity over ground nu_g."""
     if tab[i, T_VA_GROUND] != 0.0:
         return (1.0 - tab[i, T_WAKE]) * math.sqrt(nu_g[0] * nu_g[0] + nu_g[1] * nu_g[1]
                                                   + nu_g[2] * nu_g[2])

@@ -1,7 +1,7 @@
 """Blue Robotics T200 bollard data and the dc-motor fit used in config/bluerov2_heavy.yaml.
 
-Data: "T200-Public-Performance-Data-10-20V-September-2019" as tabulated in
-reference/vehicles.md §6.1 (PWM [us]; thrust [kgf], battery current [A], speed [rpm] at 12 V
+Data: Blue Robotics "T200-Public-Performance-Data-10-20V-September-2019" (docs/sources.md,
+"T200 data"; PWM [us]; thrust [kgf], battery current [A], speed [rpm] at 12 V
 and 16 V; reverse rows negative). Model fitted (:func:`fit`): ESC as an ideal buck converter
 (V_motor = u V_supply, u = (pwm - 1500)/400, battery current |u| i), a voltage dead zone, the dc
 motor R, K, b and the propeller load Q = c n|n| at steady state (kernel.steady_speed_dc).

@@ -19,7 +19,7 @@ when it has no runner), so each sensor is modelled once, with one noise stream:
 The IMU is the suite's :class:`~marine_sim.sensors.imu.ImuModel`, re-discretised for the
 autopilot's frame (``set_sample_period``) with a noise floor (``noise_floor``, per-sample std:
 accel m/s^2, gyro rad/s) so it is never exactly constant (PX4 stalls on constant IMU data,
-protocols.md §1.2); its inertial acceleration is the dynamics' own nu_dot at the sample
+docs/sources.md); its inertial acceleration is the dynamics' own nu_dot at the sample
 instant (the frame of :meth:`Simulator.advance_frame`, as :attr:`Simulator.state` has it),
 not a finite difference.  The depth meter and, where the
 vehicle file has them, the magnetometer and GNSS receiver are the suite's; a vehicle without a

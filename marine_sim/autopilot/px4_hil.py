@@ -1,5 +1,5 @@
 """PX4 ``simulator_mavlink`` HIL link: TCP server (PX4 connects), MAVLink 2, lockstep
-(protocols.md §1).
+(PX4 src/modules/simulator/simulator_mavlink.cpp, v1.11; docs/sources.md).
 
 Per frame: HIL_SENSOR (always; accel/gyro from the plant's IMU with noise, magnetometer
 [gauss], absolute pressure [hPa] per ``pressure``: "air_equivalent" (default) the air pressure

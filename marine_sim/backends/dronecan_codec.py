@@ -3,7 +3,7 @@ and ``uavcan.protocol.NodeStatus`` in, our own NodeStatus heartbeat at 1 Hz.
 
 Serialisation and transfer framing (tail byte, toggle, transfer CRC seeded with the data type
 signature) come from the PyPI ``dronecan`` package's DSDL and ``dronecan.transport.Transfer``
-(to_frames / from_frames). Its node and driver layer is not used (protocols.md §3.3: its
+(to_frames / from_frames). Its node and driver layer is not used (dronecan 1.0.27: its
 python-can driver calls ``flush_tx_buffer``, which python-can's virtual bus does not
 implement, and the node would own threads and the bus); the sink does the I/O with python-can.
 Multi-frame reassembly is ours too (``dronecan.transport.TransferManager`` deletes from a dict
@@ -26,7 +26,7 @@ RAW_COMMAND = dronecan.uavcan.equipment.esc.RawCommand
 STATUS = dronecan.uavcan.equipment.esc.Status
 NODE_STATUS = dronecan.uavcan.protocol.NodeStatus
 RAW_FULL_SCALE = 8191              # int14; autopilots send -8191..8191
-RAW_COMMAND_PRIORITY = 7           # ArduPilot: libcanard HIGH (8) - 1 (protocols.md §3.1)
+RAW_COMMAND_PRIORITY = 7           # ArduPilot: libcanard HIGH (8) - 1 (docs/sources.md)
 NODE_STATUS_PRIORITY = 24          # libcanard LOW
 STATUS_PAYLOAD_BYTES = 14          # 110 bits of Status, padded
 REASSEMBLY_TIMEOUT = 0.5           # [s]

@@ -23,11 +23,11 @@ def register(subparsers) -> argparse.ArgumentParser:
     """Add the ``identify`` subcommand to an argparse subparsers object."""
     p = subparsers.add_parser(
         NAME, help="identify a DOF's mass, damping and bias from logged runs (least squares)",
-        description="Fit m_eff nu_dot + d_l nu + d_q nu|nu| = tau + b (= the seeds' nu_dot = "
+        description="Fit m_eff nu_dot + d_l nu + d_q nu|nu| = tau + b (= the notes' nu_dot = "
                     "alpha nu + beta nu|nu| + gamma tau + delta) to uncoupled single-DOF "
                     "experiments by least squares, with parameter standard deviations, the chi^2 "
-                    "under-fitting test and the significance test of each term (seed 000 pp. "
-                    "64-80, seed 001 URIS). Several LOGs are pooled (the seeds' Mean rows). "
+                    "under-fitting test and the significance test of each term (Indiveri 2004 pp. "
+                    "64-80, Unit 02 URIS). Several LOGs are pooled (the lecture notes' Mean rows). "
                     "Frames NED/FRD, SI units, damping as positive magnitudes.")
     p.add_argument("logs", nargs="+", metavar="LOG",
                    help="CSV with header t [s], tau [N | N m], vel [m/s | rad/s] and/or pos "
@@ -37,7 +37,7 @@ def register(subparsers) -> argparse.ArgumentParser:
                                                "unless --thruster-map)")
     p.add_argument("--model", choices=("standard", "eta"), default="standard",
                    help="standard, or eta: the force is scaled by eta when negative (heave in "
-                        "NED: pointing up), seed 000 p. 75 (default standard)")
+                        "NED: pointing up), Indiveri 2004 p. 75 (default standard)")
     p.add_argument("--method", choices=("direct", "integral", "both"), default="both",
                    help="direct (Savitzky-Golay velocity/acceleration), integral (integrated "
                         "equation, no acceleration) or both (default)")

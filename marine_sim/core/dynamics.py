@@ -2,7 +2,7 @@
 
     M_RB nu_dot + C_RB(nu) nu + M_A nu_r_dot + C_A(nu_r) nu_r + D(nu_r) nu_r + g(eta) = tau
     (PVS compatibility, rigid_body_coriolis_relative: M_RB nu_r_dot + C_RB(nu_r) nu_r instead)
-    eta_dot = J(eta) nu                         (seed 001 "The complete model"; seed 000 p. 39)
+    eta_dot = J(eta) nu                         (Unit 02 "The complete model"; Indiveri 2004 p. 39)
 
 with nu_r = nu - nu_c. For an irrotational current constant in NED, nu_c = (R^T v_c, 0) and
 nu_c_dot = (-omega x R^T v_c, 0), so M_A nu_r_dot = M_A nu_dot + M_A (omega x v_c_b, 0).

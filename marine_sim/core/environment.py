@@ -1,8 +1,8 @@
 """The water the vehicle moves in: density, gravity, ocean current, constant disturbance.
 
-Seed 000 pp. 36-38 (currents and disturbances) and seed 001 ("Ocean currents"): the current is
+Indiveri 2004 pp. 36-38 (currents and disturbances) and Unit 02 ("Ocean currents"): the current is
 irrotational, given in NED; the hydrodynamic terms see nu_r = nu - nu_c with
-nu_c = (R^T v_c, 0, 0, 0). The disturbance is the seeds' constant wind/"bias" term: a force and
+nu_c = (R^T v_c, 0, 0, 0). The disturbance is the notes' constant wind/"bias" term: a force and
 moment fixed in NED. The seabed (:mod:`marine_sim.core.seabed`) is a plane below the origin; by
 default there is none (deep water).
 """

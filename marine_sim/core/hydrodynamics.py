@@ -1,6 +1,6 @@
 """Hydrodynamic terms acting on the velocity relative to the water nu_r = nu - nu_c.
 
-Seed 001 ("Added mass", "Linear + quadratic damping"); seed 000 pp. 17-27 (added mass and its
+Unit 02 ("Added mass", "Linear + quadratic damping"); Indiveri 2004 pp. 17-27 (added mass and its
 Coriolis term, viscous drag and lift). All forces are body FRD [N, N m]; they are written as the
 generalised force *acting on* the vehicle (so damping is -D(nu_r) nu_r), which the dynamics add
 to the right-hand side. Coefficients are positive magnitudes.

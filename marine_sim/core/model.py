@@ -43,7 +43,7 @@ class HullLiftDrag:
 @dataclass(frozen=True)
 class PvsCompatibility:
     """The hull-side choices of Fossen's PythonVehicleSimulator (PVS) a vehicle file may switch
-    on one by one (``pvs_compatibility:``; reference/vehicles.md §4); all off by default, the
+    on one by one (``pvs_compatibility:``; PVS quirks of docs/sources.md); all off by default, the
     physically better model. cross_flow_end_strips: the cross-flow sum over strips + 1 points
     from -L/2 to +L/2, each L/strips wide (PVS: 21 x L/20 = 1.05 L; quirk 9);
     rigid_body_coriolis_relative: C_RB(nu_r) nu_r and M_RB nu_r_dot, as PVS's REMUS (quirk 8);

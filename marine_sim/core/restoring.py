@@ -1,6 +1,6 @@
-"""Restoring forces g(eta): gravity and buoyancy (seed 001 "Restoring forces"; seed 000 p. 30).
+"""Restoring forces g(eta): gravity and buoyancy (Unit 02 "Restoring forces"; Indiveri 2004 p. 30).
 
-Written as the generalised force acting on the vehicle (the seeds' -g(eta)), body FRD.
+Written as the generalised force acting on the vehicle (the lecture notes' -g(eta)), body FRD.
 """
 from __future__ import annotations
 
@@ -19,7 +19,7 @@ def restoring_submerged(weight, buoyancy, hull, rg0, rb0, work, rot0, depth, hei
     the depth of the centre of buoyancy (height 0: always fully submerged).
 
     f_g = R^T (0, 0, W), f_b = -R^T (0, 0, B) with R = R(q) body->NED; force f_g + f_b,
-    moment r_g x f_g + r_b x f_b. For ZYX Euler angles this is minus the seed formula
+    moment r_g x f_g + r_b x f_b. For ZYX Euler angles this is minus the lecture notes' formula
     g(eta) = [(W-B) s_theta, -(W-B) c_theta s_phi, -(W-B) c_theta c_phi,
               -(y_g W - y_b B) c_theta c_phi + (z_g W - z_b B) c_theta s_phi, ...].
     """

@@ -1,4 +1,4 @@
-"""Rigid-body mass and Coriolis-centripetal terms (seed 001, "M_RB and C_RB"; Fossen 2011 §3.3).
+"""Rigid-body mass and Coriolis-centripetal terms (Unit 02, "M_RB and C_RB"; Fossen 2011 §3.3).
 
 Body origin CO (any point fixed in the body), CG at r_g (FRD, m). The inertia tensor I_g is
 given about the CG; about CO it is I_o = I_g - m S(r_g)^2 (parallel-axis theorem).

@@ -1,5 +1,5 @@
-"""Model identification by least squares from logged single-DOF runs (seed 000 pp. 64-80,
-seed 001 "Model Identification"): direct and integral methods, the standard and eta models,
+"""Model identification by least squares from logged single-DOF runs (Indiveri 2004 pp. 64-80,
+Unit 02 "Model Identification"): direct and integral methods, the standard and eta models,
 parameter statistics and the thruster static map. Entry points: :func:`identify`,
 :func:`pool`, :func:`fit_thruster_map`, loaders :func:`load_csv` / :func:`load_log`.
 """

@@ -9,8 +9,8 @@ An :class:`Experiment` holds, for ONE degree of freedom i (NED world / FRD body,
 * ``vel`` [m/s or rad/s] the body velocity nu_i and/or ``pos`` [m or rad] the matching
   position (displacement along the body axis for translations, the Euler angle for rotations).
 
-The experiment is the seeds' uncoupled single-DOF test (seed 001 "Model Identification - URIS
-UUV"; seed 000 p. 66, 73): only DOF i is excited, the others stay near zero.
+The experiment is the lecture notes' uncoupled single-DOF test (Unit 02 "Model Identification - URIS
+UUV"; Indiveri 2004 p. 66, 73): only DOF i is excited, the others stay near zero.
 """
 from __future__ import annotations
 

@@ -2,7 +2,7 @@
 
 A Savitzky-Golay filter fits, in a sliding window of ``window`` (odd) samples, a polynomial of
 degree ``order`` by least squares and returns its value or its ``deriv``-th derivative at the
-window centre (the ROMEO heave velocity of seed 000 p. 73 was estimated "off line with a
+window centre (the ROMEO heave velocity of Indiveri 2004 p. 73 was estimated "off line with a
 Savitzky-Golay filter"). At the centre the filter is a fixed linear combination
 ``sum_j c_j x_{k+j}`` of the samples (:func:`savgol_coefficients`); the first and last
 ``window // 2`` samples use the same polynomial fitted to the first/last full window

@@ -1,4 +1,5 @@
-"""Ordinary least squares with the seeds' statistics (seed 000 pp. 67-70; seed 001 URIS pages).
+"""Ordinary least squares with the lecture notes' statistics (Indiveri 2004 pp. 67-70; Unit 02
+URIS pages).
 
 For y = H theta + eps with E[eps] = 0 and cov(eps) = sigma^2 I (p. 67):
 
@@ -10,7 +11,7 @@ For y = H theta + eps with E[eps] = 0 and cov(eps) = sigma^2 I (p. 67):
 * over-fitting / significance (p. 70): h0 "theta_i = 0" is accepted at level a when
   100 sigma_i / |theta_i| > f(a) = 100 / z_(1 - a/2)  (a = 5 %: f = 51.02 %), i.e. the
   term can be dropped;
-* pooling (seed 001 tables, "Mean" rows): the arithmetic mean of the experiments' theta and of
+* pooling (Unit 02 tables, "Mean" rows): the arithmetic mean of the experiments' theta and of
   their sigma; the inverse-variance weighted mean is given alongside.
 """
 from __future__ import annotations
@@ -103,14 +104,14 @@ def solve(H, y, names, *, where: str = "log", hints: dict | None = None) -> LSFi
 
 
 def significance_threshold(level: float = 0.05) -> float:
-    """f(a)/100 = 1 / z_(1 - a/2): 0.5102 for a = 5 % (seed 000 p. 70)."""
+    """f(a)/100 = 1 / z_(1 - a/2): 0.5102 for a = 5 % (Indiveri 2004 p. 70)."""
     if not 0.0 < level < 1.0:
         raise IdentificationError(f"significance level must be in (0, 1), got {level}")
     return 1.0 / NormalDist().inv_cdf(1.0 - level / 2.0)
 
 
 def is_significant(value: float, std: float, level: float = 0.05) -> bool:
-    """True when h0 "parameter = 0" is rejected: sigma/|theta| < f(a) (seed 000 p. 70)."""
+    """True when h0 "parameter = 0" is rejected: sigma/|theta| < f(a) (Indiveri 2004 p. 70)."""
     if value == 0.0:
         return False
     return bool(std / abs(value) < significance_threshold(level))
@@ -142,7 +143,7 @@ def f_sf(x: float, d1: float, d2: float) -> float:
 def pooled_mean(values: np.ndarray, stds: np.ndarray) -> dict:
     """Pool per-experiment estimates (rows = experiments, columns = parameters).
 
-    ``mean``/``mean_std``: arithmetic means of the values and of the stds, as the seed's
+    ``mean``/``mean_std``: arithmetic means of the values and of the stds, as the lecture notes'
     "Mean" rows; ``weighted``/``weighted_std``: inverse-variance weighted mean and its std;
     ``spread``: the sample std of the values across experiments (large compared with the
     stds means the experiments disagree, i.e. a model or experiment problem).

@@ -15,8 +15,8 @@ position only:    x_k = x_0 + v_0' t_k + alpha I[x] + beta II[nu|nu|] + gamma II
 error, n_k - I[a n]_k with a = alpha + 2 beta |nu| and n the white sensor noise, is correlated
 (a random walk); the fit is therefore generalised least squares: y and H are whitened with
 (I - C diag(a))^-1 (C the cumulative trapezoid matrix; a from the previous iterate, starting
-from ordinary LS), after which the rows are independent with the sensor noise variance and the
-seed's formulas apply verbatim.
+from ordinary LS), after which the rows are independent with the sensor noise variance and
+the lecture's formulas apply verbatim.
 """
 from __future__ import annotations
 

@@ -1,21 +1,21 @@
 """Single-DOF models and their identification by the direct and the integral method.
 
-Model of DOF i (body FRD, world NED, SI; seed 001 "Model Identification", seed 000 p. 66/74):
+Model of DOF i (body FRD, world NED, SI; Unit 02 "Model Identification", Indiveri 2004 p. 66/74):
 
     m_eff nu_dot + d_l nu + d_q nu|nu| = tau + b                       (physical form)
-    nu_dot = alpha nu + beta nu|nu| + gamma tau + delta                (the seeds' form)
+    nu_dot = alpha nu + beta nu|nu| + gamma tau + delta                (the lecture notes' form)
 
 so alpha = -d_l/m_eff, beta = -d_q/m_eff, gamma = 1/m_eff, delta = b/m_eff (m_eff = rigid term
 + added mass; d_l, d_q positive magnitudes; for heave b = G - B, positive when heavy). Note the
-URIS tables print alpha as a magnitude (vehicles.md §1.4: nu_dot = -alpha nu + ...); here alpha
+URIS tables print alpha as a magnitude (read as nu_dot = -alpha nu + ...); here alpha
 keeps the sign of the equation above, so a damped DOF has alpha < 0.
 
-The eta model (seed 000 pp. 75-77) scales the force by eta when it is negative (for heave in
+The eta model (Indiveri 2004 pp. 75-77) scales the force by eta when it is negative (for heave in
 NED: pointing up, where the thruster wash hits the hull): tau_eff = tau+ + eta tau-, with
 tau+ = max(tau, 0), tau- = min(tau, 0). Splitting the regressor keeps it linear:
 nu_dot = alpha nu + beta nu|nu| + gamma tau+ + gamma_up tau- + delta, eta = gamma_up / gamma.
 
-Both are fitted in the seeds' form (the measured kinematics is the regressand) and mapped to
+Both are fitted in the lecture notes' form (the measured kinematics is the regressand) and mapped to
 the physical form with first-order (delta-method) covariance propagation.
 
 The direct and the integral method: :mod:`marine_sim.identification.methods`; the regressor
@@ -52,12 +52,12 @@ PHYSICAL = ("mass_eff", "linear_damping", "quadratic_damping", "bias")
 class Identification:
     """The result of one method on one (or several pooled) experiment(s).
 
-    ``core``: the seeds' parameters (alpha, beta, gamma[, gamma_up], delta) with ``core_cov``;
+    ``core``: the notes' parameters (alpha, beta, gamma[, gamma_up], delta) with ``core_cov``;
     ``physical`` / ``physical_std``: mass_eff [kg | kg m^2], linear_damping, quadratic_damping
     (positive magnitudes), bias [N | N m][, eta]; residual_std: sqrt(J/(n - m)) of the
     whitened rows, an estimate of the sensor noise std [m/s | m | rad/s | rad];
-    chi2 = J / sigma_ref^2 with dof_count = n - m (seed 000 p. 69) and chi2_p its p-value;
-    significant: per core parameter, the test of seed 000 p. 70 (``eta``: eta != 1).
+    chi2 = J / sigma_ref^2 with dof_count = n - m (Indiveri 2004 p. 69) and chi2_p its p-value;
+    significant: per core parameter, the test of Indiveri 2004 p. 70 (``eta``: eta != 1).
     """
 
     dof: str
@@ -302,9 +302,9 @@ def identify(exp: Experiment, *, model: str = "standard", method: str = "direct"
 
 
 def pool(results: list) -> Identification:
-    """Pool several experiments' results of one DOF/model/method as the seeds' "Mean" rows.
+    """Pool several experiments' results of one DOF/model/method as the lecture notes' "Mean" rows.
 
-    Values and stds are the arithmetic means over the experiments (seed 001 tables); the
+    Values and stds are the arithmetic means over the experiments (Unit 02 tables); the
     inverse-variance weighted means, and the spread across experiments, are in
     ``settings['weighted']`` / ``settings['spread']``. J, chi2 and dof_count are summed.
     """

@@ -1,5 +1,5 @@
 """Presenting identification results: the JSON object of `marine-sim identify --json`, a text
-report in the layout of seed 001's URIS tables, and the fit plot (measured vs simulated)."""
+report in the layout of the URIS tables of Unit 02, and the fit plot (measured vs simulated)."""
 from __future__ import annotations
 
 import math
@@ -20,7 +20,7 @@ def _num(v):
 
 
 def chi2_verdict(res: Identification) -> str | None:
-    """The chi^2 test's verdict at 1 % (seed 000 p. 69): "under-fitting" (the model misses
+    """The chi^2 test's verdict at 1 % (Indiveri 2004 p. 69): "under-fitting" (the model misses
     something), "moderately good fit", or None without a p-value (no noise reference)."""
     if res.chi2_p is None:
         return None
@@ -96,7 +96,7 @@ def _settings_lines(res: Identification) -> list:
 
 def text_report(res: Identification, per_experiment: list | None = None) -> str:
     """Human-readable report: seed-style parameter table (one row per experiment, then Mean),
-    the physical coefficients, fit statistics and the two tests of seed 000 pp. 69-70."""
+    the physical coefficients, fit statistics and the two tests of Indiveri 2004 pp. 69-70."""
     from marine_sim.identification.data import UNITS
     from marine_sim.identification.least_squares import significance_threshold
 
@@ -123,7 +123,7 @@ def text_report(res: Identification, per_experiment: list | None = None) -> str:
     for k, v in res.physical.items():
         lines.append(f"    {k:18s} {_fmt(v, res.physical_std.get(k))} {units[k]}")
     thr = significance_threshold()
-    lines.append(f"  significance (seed 000 p. 70, 5 %: keep when sigma/|theta| < {thr:.2%}):")
+    lines.append(f"  significance (Indiveri 2004 p. 70, 5 %: keep when sigma/|theta| < {thr:.2%}):")
     for n in names:
         ratio = res.core_std[n] / abs(res.core[n]) if res.core[n] else math.inf
         lines.append(f"    {n:9s} sigma/|theta| = {ratio:8.2%}  "

@@ -1,4 +1,4 @@
-"""The thruster's static map from a bollard / pool test (seed 000 pp. 71-72): thrust against
+"""The thruster's static map from a bollard / pool test (Indiveri 2004 pp. 71-72): thrust against
 the command, one coefficient per direction, by least squares."""
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ from marine_sim.identification.least_squares import solve
 
 @dataclass(frozen=True)
 class ThrusterMap:
-    """Static thruster map T = C_f V|V| (V >= 0), T = C_r V|V| (V < 0) (seed 000 p. 71-72:
+    """Static thruster map T = C_f V|V| (V >= 0), T = C_r V|V| (V < 0) (Indiveri 2004 p. 71-72:
     tau = C_t n|n|, and with the motor dynamics neglected tau = C_t V|V|).
 
     c_forward, c_reverse: positive magnitudes [N / unit^2] (unit of the command: V, rpm, ...);

@@ -2,7 +2,7 @@
 turn-on bias, quantisation and saturation.  ROS-free numpy.
 
 Discretisation for a sample period dt (the standard continuous-to-discrete mapping used by
-gz-sensors / Kalibr / the uuv IMU plugin, see ``shared/reference/ros_conventions.md`` §4.3):
+gz-sensors' ImuSensor, Kalibr's IMU noise model wiki page and uuv_simulator's IMU plugin):
 
 * white noise, continuous density sigma_c [unit/sqrt(Hz)]: per-sample sigma_d = sigma_c / sqrt(dt);
 * bias random walk, density sigma_b [unit*sqrt(Hz)] (i.e. unit/s/sqrt(Hz)):

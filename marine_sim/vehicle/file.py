@@ -140,7 +140,7 @@ def parse_vehicle(raw: Any, source: str, path: Path | None = None) -> Vehicle:
 
 def _parse_pvs(raw: Mapping[str, Any], source: str) -> tuple[PvsCompatibility, Mapping]:
     """The optional ``pvs_compatibility:`` section: each of Fossen's PythonVehicleSimulator
-    choices (reference/vehicles.md §4) on its own, all false by default (the better model):
+    choices (docs/sources.md, PVS quirks) on its own, all false by default (the better model):
     fin_lift_from_deflection, fin_flow_at_origin (every fin's lift_angle: deflection, flow_at:
     origin), advance_speed_over_ground (every thruster's advance_speed: over_ground),
     cross_flow_end_strips, rigid_body_coriolis_relative, restoring_angles_linear (booleans),

@@ -85,7 +85,7 @@ def test_kt_linear_in_advance_ratio_all_quadrants(n_sign, va):
         assert t == pytest.approx(RHO * d ** 4 * (a + b * j0) * n * abs(n), rel=1e-12, abs=1e-12)
         assert q == pytest.approx(RHO * d ** 5 * (qa + qb * j0) * n * abs(n), rel=1e-12,
                                   abs=1e-12)
-        # bilinear form T = T_n|n| n|n| - T_|n|Va |n| Va (seed 000 p. 34)
+        # bilinear form T = T_n|n| n|n| - T_|n|Va |n| Va (Indiveri 2004 p. 34)
         tnn, tnva = RHO * d ** 4 * a, -RHO * d ** 3 * b
         assert t == pytest.approx(tnn * n * abs(n) - tnva * abs(n) * va, rel=1e-12, abs=1e-12)
 

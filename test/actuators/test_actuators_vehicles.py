@@ -132,7 +132,7 @@ def test_allocation_command_round_trip_with_inflow(vehicles):
 
 # ----------------------------------------------------------------------------- shipped data
 def test_bluerov2_signs_match_ardusub_factors(vehicles):
-    # vehicles.md §5.1, Vectored_6DOF: (roll, pitch, yaw, throttle, forward, lateral)
+    # AP_Motors6DOF.cpp (docs/sources.md), Vectored_6DOF: (roll, pitch, yaw, throttle, forward, lateral)
     factors = [(0, 0, 1, 0, -1, 1), (0, 0, -1, 0, -1, -1), (0, 0, -1, 0, 1, 1),
                (0, 0, 1, 0, 1, -1), (1, -1, 0, -1, 0, 0), (-1, -1, 0, -1, 0, 0),
                (1, 1, 0, -1, 0, 0), (-1, 1, 0, -1, 0, 0)]
@@ -149,7 +149,7 @@ def test_t200_bollard_coefficients():
     for supply in (12.0, 16.0):
         kf, kr = t200.bollard_coefficients(supply)
         assert kf == pytest.approx(0.0146, rel=0.02) and kr == pytest.approx(0.0116, rel=0.03)
-        assert 0.75 < kr / kf < 0.82  # reverse/forward 75-79 % (vehicles.md §6.3)
+        assert 0.75 < kr / kf < 0.82  # reverse/forward 75-79 % (T200 data, docs/sources.md)
 
 
 @pytest.mark.parametrize("supply", [12.0, 16.0])

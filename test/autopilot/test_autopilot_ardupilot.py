@@ -19,14 +19,15 @@ from marine_sim.autopilot import PlantConfig, SimPlant, load_channel_map  # noqa
 from marine_sim.errors import ChannelMapError  # noqa: E402
 from marine_sim.vehicle.file import load_vehicle  # noqa: E402
 
-G = 9.81
+# the plant's water (its config's defaults), not numbers restated here
+G, RHO = PlantConfig().gravity, PlantConfig().water_density
 NEUTRAL = [1500] * 8
 
 
 def floating_depth(vehicle) -> float:
     raw = vehicle.raw
     w = raw["rigid_body"]["mass"] * G
-    b = 1025.0 * G * raw["hydrostatics"]["displaced_volume"]
+    b = RHO * G * raw["hydrostatics"]["displaced_volume"]
     height = raw["hydrostatics"]["height"]
     return height * (w / b - 0.5) - raw["hydrostatics"]["center_of_buoyancy"][2]
 

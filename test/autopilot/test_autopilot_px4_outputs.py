@@ -3,8 +3,8 @@ trace replayed into the link (boot: nothing moves; fill values: no thrust), a ma
 not fit the airframe refused, the HippoCampus map's signs, HIL_STATE_QUATERNION at PX4's
 interval.
 
-The trace (test/data/traces/px4_uuv_boot_arm_manual.jsonl.gz, a copy of
-reference/traces/, described in its README) was recorded from PX4 v1.11 (HippoCampus fork,
+The trace (test/data/traces/px4_uuv_boot_arm_manual.jsonl.gz, described in
+test/data/traces/README.md) was recorded from PX4 v1.11 (HippoCampus fork,
 airframe 1021_uuv_hippocampus): its HIL_ACTUATOR_CONTROLS are answered here in the recorded
 order, one per HIL_SENSOR of our link.
 """
@@ -201,7 +201,7 @@ def test_heartbeat_of_another_vehicle_type_refuses_the_map(serving):
     ([0.4, -0.4, -0.4, 0.4], 5),         # yaw + (to starboard) -> r > 0
 ])
 def test_hippocampus_map_follows_the_uuv_x_mixer_signs(serving, outputs, axis):
-    """PX4's uuv_x columns (protocols.md §1.9) move the HippoCampus along the positive FRD
+    """PX4's uuv_x columns (docs/sources.md) move the HippoCampus along the positive FRD
     axis they command (nu = u v w p q r)."""
     link = serving("hippocampus", start=(0.0, 0.0, 3.0))
     peer = Px4Peer(link.address, boot_frames=0)

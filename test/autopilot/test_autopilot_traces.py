@@ -1,5 +1,5 @@
-"""The real ArduSub 4.1-dev servo packets (test/data/traces/ardusub_boot_arm_manual.jsonl.gz, a
-copy of reference/traces/, described in its README) replayed into the JSON link: the boot's
+"""The real ArduSub 4.1-dev servo packets (test/data/traces/ardusub_boot_arm_manual.jsonl.gz,
+described in test/data/traces/README.md) replayed into the JSON link: the boot's
 3,302 frames of 1000 us and the disarmed 1500 / 0 leave the BlueROV2 Heavy exactly undriven
 (the trajectory of a twin stepped with neutral pulses); the recorded dive (ch5-8 1620 us)
 then dives it and the recorded forward stick (1400 1400 1600 1600) surges it north.

@@ -1,4 +1,4 @@
-"""Identification (seed 000 pp. 64-80, seed 001 URIS pages): estimators against data whose true
+"""Identification (Indiveri 2004 pp. 64-80, Unit 02 URIS pages): estimators against data whose true
 coefficients are known, the statistics' calibration, and the bad-input errors.
 
 Data come from an independent exact 1-DOF generator (fine-step RK4 of the scalar ODE
@@ -89,7 +89,7 @@ def test_significance_threshold_is_the_seeds_51_02_percent():
 def test_recovers_coefficients_within_3_sigma(surge_run, method, signal, noise):
     """One noise draw per case. A 3-sigma band is left by ~0.3-1 % of draws per parameter
     (normal / t tails; the direct method has only ~40-70 rows), so a fixed seed is used; the
-    calibration itself is checked over many draws by the Monte Carlo test below (the seed
+    calibration itself is checked over many draws by the Monte Carlo test below (the lecture
     first tried, 11, puts the direct-vel bias at 3.3 sigma)."""
     t, tau, nu, x = surge_run
     rng = np.random.default_rng(12)
@@ -100,7 +100,7 @@ def test_recovers_coefficients_within_3_sigma(surge_run, method, signal, noise):
         assert abs(z) < 3, (k, res.physical[k], res.physical_std[k])
     # relative precision that makes the 3-sigma check meaningful
     assert res.physical_std["mass_eff"] < 0.02 * TRUE["mass_eff"]
-    # the seeds' parameterisation is the same model
+    # the lecture notes' parameterisation is the same model
     g = res.core["gamma"]
     assert res.physical["mass_eff"] == pytest.approx(1 / g)
     assert res.physical["linear_damping"] == pytest.approx(-res.core["alpha"] / g)
@@ -157,7 +157,7 @@ def test_integral_beats_direct_on_position_only_data(surge_run):
 
 
 def test_significance_test_drops_a_zero_quadratic_term():
-    """URIS has no quadratic damping (seed 001 table): beta is not significant, the others are."""
+    """URIS has no quadratic damping (Unit 02 table): beta is not significant, the others are."""
     t, tau, nu, _ = exact_run(35.2112, 16.5387, 0.0, 0.0, amp=10.0)
     rng = np.random.default_rng(5)
     exp = make_experiment(t, tau, vel=nu + rng.normal(scale=0.005, size=t.size))
@@ -183,7 +183,7 @@ def test_underfitting_detected_by_chi2_when_a_term_is_missing(surge_run):
 
 # --------------------------------------------------------------------------- eta model
 def test_eta_model_recovers_eta_and_standard_model_misestimates_net_weight():
-    """Seed 000 pp. 75-77: upward thrust (F < 0 in NED) scaled by eta; the standard model
+    """Indiveri 2004 pp. 75-77: upward thrust (F < 0 in NED) scaled by eta; the standard model
     compensates the lost upward thrust with a larger weight (G - B)."""
     m, kw, kww, gb, eta = 800.0, 50.0, 424.0, 20.0, 0.57
     t, tau, nu, _ = exact_run(m, kw, kww, gb, T=60.0, eta=eta)

@@ -1,8 +1,8 @@
-"""ROMEO (seed 000 pp. 63-78, reference/vehicles.md §7.3): the file's seed figures and stated
+"""ROMEO (Indiveri 2004 pp. 63-78, docs/sources.md): the file's SEED figures and stated
 approximations recomputed from their formulas, the upward thrust loss in the full simulator
-against the steady-state closed form, and the seed's heave identification reproduced
-(examples/romeo_heave.py): the eta model recovers k_w, k_w|w| and eta within the seed's sigma,
-and the standard model is biased the way the seed reports."""
+against the steady-state closed form, and the lecture's heave identification reproduced
+(examples/romeo_heave.py): the eta model recovers k_w, k_w|w| and eta within the lecture's sigma,
+and the standard model is biased the way the lecture reports."""
 from __future__ import annotations
 
 import importlib.util
@@ -18,8 +18,8 @@ from marine_sim.vehicle.file import load_vehicle
 
 ROOT = Path(__file__).resolve().parents[2]
 RHO = 1025.0
-L, W, H = 1.3, 0.9, 1.0          # the seed's length, width, height [m]
-ETA_UP = 0.57                    # the seed's eta model (p. 76)
+L, W, H = 1.3, 0.9, 1.0          # the lecture's length, width, height [m]
+ETA_UP = 0.57                    # the lecture's eta model (p. 76)
 
 
 @pytest.fixture(scope="module")
@@ -123,7 +123,7 @@ def test_eta_model_recovers_the_file_within_the_seeds_sigma(heave):
     eta = heave["eta"]
     for key, (seed_value, sigma) in heave_example().SEED["eta"].items():
         assert abs(eta[key] - heave["truth"][key]) < sigma, (key, eta[key])
-        assert heave["truth"][key] == seed_value          # the file holds the seed's values
+        assert heave["truth"][key] == seed_value          # the file holds the lecture's values
     # each experiment's net weight is read right by the eta model
     for row in heave["experiments"]:
         assert abs(row["eta"]["bias"] - row["net_weight"]) < 3.0, row

@@ -11,7 +11,7 @@ Where the single-DOF model is exact (and so tested strictly, within 3 sigma):
   velocity component vanish: S(M nu_1) nu_1 = 0 for diagonal M); W = B, and the restoring
   moment of their CB above the CG needs roll/pitch, which stay 0.
 Where it is not (not tested for recovery; the chi^2 test must flag it instead):
-* roll/pitch of any vehicle: the restoring moment (z_B W sin phi, seed 001) is a position term
+* roll/pitch of any vehicle: the restoring moment (z_B W sin phi, Unit 02) is a position term
   the single-DOF model lacks;
 * Otter: surface hydrostatics (heave/roll/pitch restoring), CG off the origin (M_RB couples
   surge-pitch, sway-roll-yaw), cross-flow drag in sway/yaw;
@@ -36,7 +36,7 @@ DT, T = 0.01, 40.0
 
 def hull_only(name, *, neutral=True):
     """The vehicle without actuators; ``neutral``: trimmed to W = B (buoyancy = weight), as the
-    seeds' uncoupled experiments assume (seed 001: "if neutrally buoyant, W = B")."""
+    lecture notes' uncoupled experiments assume (Unit 02: "if neutrally buoyant, W = B")."""
     veh = load_vehicle(name)
     raw = {k: v for k, v in veh.raw.items() if k not in ("thrusters", "fins")}
     if neutral:

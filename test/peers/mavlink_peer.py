@@ -2,7 +2,7 @@
 
 Written from the firmware (ArduSub/motors.cpp, joystick.cpp, control_manual.cpp,
 GCS_Mavlink.cpp, AP_Motors6DOF.cpp, Parameters.cpp) and checked against the recordings of
-the real binary in ../shared/reference/traces/ (test_mavlink_peer_conformance.py); it shares
+the real binary in test/data/traces/ (test_mavlink_peer_conformance.py); it shares
 no code with marine_sim:
 
 * HEARTBEAT as MAV_TYPE_SUBMARINE with SAFETY_ARMED while the *motors* are armed. ArduSub

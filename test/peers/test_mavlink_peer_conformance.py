@@ -1,5 +1,5 @@
 """The ArduSub test peer against the recordings of the real ArduSub 4.1 SITL binary
-(../shared/reference/traces/): the same stimuli (ARM, MANUAL_CONTROL sticks, motor tests by
+(test/data/traces/, described in its README): the same stimuli (ARM, MANUAL_CONTROL sticks, motor tests by
 0-based index, the refresh stopped, DISARM) must give what the binary gave: the pulses of
 each phase, the ACK results, the stuck DISARM after a motor-test timeout."""
 from __future__ import annotations
@@ -15,7 +15,7 @@ from pymavlink.dialects.v20 import ardupilotmega as mav2
 
 from peers.mavlink_peer import ArduSubPeer  # noqa: E402
 
-# copies of ../shared/reference/traces/ (the real binary's recordings) kept in the repository
+# the real binaries' recordings (test/data/traces/README.md)
 TRACES = Path(__file__).resolve().parents[1] / "data" / "traces"
 
 

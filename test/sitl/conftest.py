@@ -1,6 +1,6 @@
 """Real autopilot SITL binaries in the test loop: start, talk to, and always stop them.
 
-The binaries live outside the repository (built as reference/sitl.md describes):
+The binaries live outside the repository (built as docs/sitl-builds.md describes):
 
 * ``MARINE_SIM_ARDUSUB_SITL`` = ``build/sitl/bin/ardusub`` (+ ``MARINE_SIM_ARDUSUB_DEFAULTS``,
   a parameter file: ``sub.parm`` + ``FRAME_CONFIG 2`` + ``ARMING_CHECK 0``);
@@ -48,7 +48,7 @@ def require_env(var: str) -> str:
     value = os.environ.get(var, "")
     if not value:
         pytest.skip(f"{var} is not set: no real SITL binary to run (build one as "
-                    "reference/sitl.md describes, then export {var}=<binary>)".format(var=var))
+                    "docs/sitl-builds.md describes, then export {var}=<binary>)".format(var=var))
     if not os.access(value, os.X_OK):
         pytest.skip(f"{var}={value} is not an executable")
     return value

@@ -1,5 +1,5 @@
 """The MAVLink sink against a real ArduSub SITL binary (skipped unless MARINE_SIM_ARDUSUB_SITL
-points at one; ../shared/reference/sitl.md says how to build it; `make sitl-test` runs these
+points at one; docs/sitl-builds.md says how to build it; `make sitl-test` runs these
 in a private network namespace; the ``ardusub`` fixture is conftest.py's).
 
 ArduSub runs with a trivial JSON physics (the vehicle never moves: these tests look at what

@@ -1,5 +1,5 @@
 """Fossen's Otter USV as published in PythonVehicleSimulator (PVS @ c717e07, vehicles/otter.py
-and lib/gnc.py; reference/vehicles.md §3), written out independently of marine_sim as the
+and lib/gnc.py; docs/sources.md), written out independently of marine_sim as the
 continuous-time equations of PVS's `dynamics` (no current):
 
     M nu_dot = tau_thrust - D nu - 10 |N_r| |r| r e_6 + tau_crossflow - (C_RB(omega) + C_A(nu)) nu

@@ -1,6 +1,6 @@
 """Fossen's REMUS 100 as published in PythonVehicleSimulator (PVS, cybergalactic/
-PythonVehicleSimulator @ c717e07, vehicles/remus100.py and lib/gnc.py; transcribed in
-reference/vehicles.md §2), written out independently of marine_sim as the continuous-time
+PythonVehicleSimulator @ c717e07, vehicles/remus100.py and lib/gnc.py; docs/sources.md),
+written out independently of marine_sim as the continuous-time
 equations of PVS's `dynamics` (no current):
 
     M nu_dot = tau_fins + tau_prop + tau_liftdrag + tau_crossflow - (C_RB(nu) + C_A(nu)) nu

@@ -27,7 +27,7 @@ def test_shipped_vehicle_loads_by_name_and_by_path(name):
 def test_uris_matches_the_seed_table():
     hull = load_vehicle("uris").hull
     assert hull.mass == 30.0
-    # identification means of seed 001: 1/gamma = m + X_udot, alpha/gamma = X_u
+    # identification means of Unit 02: 1/gamma = m + X_udot, alpha/gamma = X_u
     assert 1 / 0.0284 == pytest.approx(hull.mass + hull.added_mass[0, 0], rel=1e-3)
     assert 0.4697 / 0.0284 == pytest.approx(hull.linear_damping[0, 0], rel=1e-3)
     assert 1 / 0.5522 == pytest.approx(hull.inertia[2, 2] + hull.added_mass[5, 5], rel=1e-3)
