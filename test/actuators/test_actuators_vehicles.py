@@ -246,7 +246,10 @@ def test_otter_equal_speeds_go_straight_at_damping_speed(vehicles):
     n = 10.0
     sim.set_thruster_commands([60 * n, 60 * n], "rpm")
     st = sim.step(25.0)
-    thrust = 2 * 0.43742 * n * n                          # 2 k n^2 [N]
+    t = veh.actuators.thrusters[0]                        # both alike: T = k n^2 at bollard
+    k = sim.environment.water_density * t.propeller.thrust[0] * t.hull_factor[0]
+    assert t.propeller.thrust_advance[0] == 0.0           # no inflow term (PVS's Otter)
+    thrust = 2 * k * n * n                                # 2 k n^2 [N]
     d_lin = veh.hull.linear_damping[0, 0]
     d_quad = veh.hull.quadratic_damping[0, 0]
     # steady surge: thrust = X_u u + X_u|u| u|u|

@@ -11,6 +11,8 @@ import pytest
 
 from support.cli import CLI, run
 
+from marine_sim.vehicle.file import load_vehicle
+
 
 def read_csv(text):
     rows = list(csv.reader(io.StringIO(text)))
@@ -31,7 +33,9 @@ def test_simulate_to_stdout_header_and_rows():
     assert header[:13] == ["t", "x", "y", "z", "roll", "pitch", "yaw",
                            "u", "v", "w", "p", "q", "r"]
     np.testing.assert_allclose(data[:, 0], [0, 0.5, 1.0, 1.5, 2.0])
-    u_expected = 10 / 16.5387 * (1 - np.exp(-2.0 * 16.5387 / 35.2112))
+    hull = load_vehicle("uris").hull            # (m + X_udot) u_dot + X_u u = X
+    m, xu = hull.mass + hull.added_mass[0, 0], hull.linear_damping[0, 0]
+    u_expected = 10 / xu * (1 - np.exp(-2.0 * xu / m))
     assert data[-1, 7] == pytest.approx(u_expected, rel=1e-6)
 
 

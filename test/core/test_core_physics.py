@@ -17,8 +17,9 @@ from marine_sim.errors import NonFiniteStateError
 from marine_sim.vehicle.file import load_vehicle
 from support.vehicle_factory import make_vehicle
 
-URIS_MASS_SURGE = 30.0 + 5.2112
-URIS_XU = 16.5387
+_URIS = load_vehicle("uris").hull                 # the file's values, not restated here
+URIS_MASS_SURGE = _URIS.mass + _URIS.added_mass[0, 0]     # m + X_udot [kg]
+URIS_XU = _URIS.linear_damping[0, 0]                     # X_u [N s/m]
 
 
 def test_energy_conserved_without_damping_and_restoring(tmp_path):
