@@ -195,7 +195,7 @@ class Simulator:
         """One command per thruster (vehicle-file order) in the unit of ``mode``
         (thrust N | rpm rev/min | voltage V | pwm us | normalized 1); ``mode`` None keeps the
         current one."""
-        if type(values) is list and len(values) == self._m and _all_finite(values):
+        if type(values) is list and len(values) == self._m and _fast_finite_list(values):
             vals = values     # the links' per-frame list of floats: checked without numpy
         else:
             vals = _vec(values, self._m, "thruster commands")
@@ -348,8 +348,12 @@ class Simulator:
             f"between t = {self._t:.6f} s and t = {self._t + dt:.6f} s; {culprit}")
 
 
-def _all_finite(values: list) -> bool:
-    """Every entry a finite int or float (anything else goes through :func:`_vec`)."""
+def _fast_finite_list(values: list) -> bool:
+    """Fast path of :func:`_vec`'s check for the autopilot links' per-frame command lists
+    (numpy's per-call cost was most of a lockstep frame; ``bench/bench_autopilot.py``): every
+    entry a finite int or float. Anything else, a failure included, goes through
+    :func:`_vec`, the canonical check and error (tested alike:
+    test_thruster_command_list_is_checked_like_an_array)."""
     for v in values:
         if type(v) is not float and type(v) is not int or not math.isfinite(v):
             return False

@@ -34,15 +34,15 @@ from marine_sim.ros import params
 SPECS = [
     params.Spec("vehicle", "uris", "vehicle file: a shipped name (config/<name>.yaml) or a path"),
     params.Spec("command_mode", "thrust", f"unit of thrusters/cmd: {mode_help()}",
-           choices=params.COMMAND_MODES),
+                choices=params.COMMAND_MODES),
     params.Spec("frame_convention", "enu", "default body frame of an unstamped wrench: enu = "
-           "base_link (FLU), ned = base_link_frd (FRD)", choices=params.CONVENTIONS),
+                "base_link (FLU), ned = base_link_frd (FRD)", choices=params.CONVENTIONS),
     params.Spec("frame_prefix", "auto", "prefix of the frame ids: 'auto' = the node's namespace, "
-           "'' = none, or e.g. 'uris/'"),
+                "'' = none, or e.g. 'uris/'"),
     params.Spec("per_thruster", False, "also publish thrusters/<name>/cmd (std_msgs/Float64)"),
     params.Spec("command_qos", "reliable", "QoS reliability of the cmd_wrench subscription: "
-           "reliable (no command is lost; as the simulator's) | best_effort",
-           choices=("reliable", "best_effort")),
+                "reliable (no command is lost; as the simulator's) | best_effort",
+                choices=("reliable", "best_effort")),
 ]
 
 

@@ -41,7 +41,7 @@ class CommandSubscriptions:
         unknown = set(self.cfg.lockstep_inputs) - {name for name, _, _ in inputs}
         if unknown:
             raise params.ParameterError([f"`lockstep_inputs`: no command topic {sorted(unknown)}; "
-                                    f"use some of {', '.join(n for n, _, _ in inputs)}"])
+                                         f"use some of {', '.join(n for n, _, _ in inputs)}"])
         self.subs = [node.create_subscription(t, name, self._handler(name, fn), qos)
                      for name, t, fn in inputs]
         self._graph_timer = node.create_timer(1.0, self._check_graph)
