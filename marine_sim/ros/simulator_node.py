@@ -54,12 +54,16 @@ class SimulatorNode:
         node = self.node
         specs = P.core_specs()
         values = P.declare(node, specs)
+        if values["world"]:
+            return self._build_world(values, specs)
+        self.world = None
         try:
             veh = load_vehicle(values["vehicle"])
         except (OSError, ValueError) as e:   # VehicleFileError is a ValueError
             raise P.ParameterError([f"`vehicle` = {values['vehicle']!r}: {e}"]) from None
         sspecs = P.sensor_specs(veh.sensor_config.values)
         values.update(P.declare(node, sspecs))
+        P.check_given(node, [s.name for s in specs + sspecs])
         cfg = P.validate(values, specs + sspecs)
         if veh.actuators.n_thrusters:
             try:
@@ -95,17 +99,33 @@ class SimulatorNode:
         node.add_on_set_parameters_callback(self._on_set_parameters)
         self._log_start()
 
+    def _build_world(self, values, specs):
+        """``world`` set: every vehicle of the world file (:mod:`marine_sim.ros.world_node`)."""
+        from marine_sim.ros import params as P
+        from marine_sim.ros.world_node import WorldParts
+
+        sspecs = P.sensor_specs()
+        values.update(P.declare(self.node, sspecs))
+        P.check_given(self.node, [s.name for s in specs + sspecs])
+        self.cfg = P.validate(values, specs + sspecs)
+        self.world = WorldParts(self.node, self.cfg, self.context)
+        self.runner, self.link = self.world.runner, None
+        self.recorder = self.world.recorder
+        self.node.add_on_set_parameters_callback(self._on_set_parameters)
+
     def _log_start(self):
         """The start pose and the configuration, once."""
+        from marine_sim.schema import counted
+
         cfg, veh, node = self.cfg, self.vehicle, self.node
-        r = self.runner
+        r, act = self.runner, self.vehicle.actuators
         pos, eul = r.start_pose
         node.get_logger().info(
             f"start pose N {pos[0]:.3f} m, E {pos[1]:.3f} m, depth {pos[2]:.3f} m, roll "
             f"{eul[0]:.3f}, pitch {eul[1]:.3f}, yaw {eul[2]:.3f} rad (NED/FRD)")
         node.get_logger().info(
-            f"vehicle `{veh.name}` ({veh.source}), {veh.actuators.n_thrusters} thrusters "
-            f"[{', '.join(veh.actuators.thruster_names)}], {veh.actuators.n_fins} fins; "
+            f"vehicle `{veh.name}` ({veh.source}), {counted(act.n_thrusters, 'thruster')} "
+            f"[{', '.join(act.thruster_names)}], {counted(act.n_fins, 'fin')}; "
             f"physics {cfg.rate:g} Hz (h = {cfg.integration_step:g} s), real_time_factor "
             f"{cfg.real_time_factor:g}, frames {self.frames.world}/{self.frames.body}, "
             f"command_mode {cfg.command_mode}, command QoS {cfg.command_qos}"
@@ -150,7 +170,8 @@ class SimulatorNode:
                 self.runner.real_time_factor = float(p.value)
                 self.runner.pacer.rebase_at(self.runner.k)
             elif p.name == "command_timeout":
-                self.runner.command_timeout = float(p.value)
+                for r in getattr(self.runner, "runners", {"": self.runner}).values():
+                    r.command_timeout = float(p.value)
         return SetParametersResult(successful=True)
 
     # ------------------------------------------------------------------------------ running
@@ -159,6 +180,9 @@ class SimulatorNode:
         import rclpy
 
         ok = self.context.ok if self.context is not None else rclpy.ok
+        if self.world is not None:
+            self.world.run(ok)
+            return
         if self.link is None:
             self.runner.run(ok)
             return
@@ -170,11 +194,15 @@ class SimulatorNode:
         self.runner.stop()
 
     def close(self):
-        if getattr(self, "link", None) is not None:
-            self.link.close()
-        self.runner.close()
-        if self.recorder is not None:
-            self.recorder.close()
+        if getattr(self, "world", None) is not None:
+            self.world.close()
+        else:
+            if getattr(self, "link", None) is not None:
+                self.link.close()
+            if getattr(self, "runner", None) is not None:
+                self.runner.close()
+            if self.recorder is not None:
+                self.recorder.close()
         try:
             self.node.destroy_node()
         except Exception:  # noqa: BLE001
@@ -200,9 +228,11 @@ def main(args=None) -> int:
     import rclpy
     from rclpy.signals import SignalHandlerOptions
 
-    # our own signal handling: stop the physics loop first, then tear down in order
-    rclpy.init(args=args if args is not None else sys.argv,
-               signal_handler_options=SignalHandlerOptions.NO)
+    argv = args if args is not None else sys.argv
+    from marine_sim.ros.params import init_ros
+
+    if not init_ros(rclpy, argv, SignalHandlerOptions.NO, "simulator"):
+        return 2
     sim = None
     try:
         if _STOP.is_set():
@@ -232,6 +262,8 @@ def _spin_and_run(sim) -> int:
 
     executor = SingleThreadedExecutor()
     executor.add_node(sim.node)
+    for vnode in (sim.world.nodes if getattr(sim, "world", None) is not None else ()):
+        executor.add_node(vnode)       # a world's vehicle nodes: their commands and services
 
     def spin():
         try:
