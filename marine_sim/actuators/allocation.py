@@ -4,7 +4,7 @@ The runner's ``cmd_wrench`` path, the ROS allocator node and ``marine-sim alloca
 :func:`allocate`. Method:
 
 1. Linear model at the operating point: tau = A u with u = [thruster forces on the hull (m);
-   fin deflections (k')]. Thruster columns are the configuration matrix B (seed 001 "Thruster
+   fin deflections (k')]. Thruster columns are the configuration matrix B (Unit 02 "Thruster
    Configuration Matrix": [d_i; r_i x d_i], + reaction torque where configured); fin columns are
    d(fin wrench)/d(delta) at delta = 0 for the given water-relative velocity. Fins with no
    authority there (U = 0) are left out (k' <= k).
@@ -36,12 +36,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from marine_sim.actuators import kernel as K
+from marine_sim.actuators import kernel
 from marine_sim.actuators.fin_kernel import fin_force
 from marine_sim.actuators import inverse as inv
 from marine_sim.actuators.bounded_lsq import exact_solve, prioritised_solve
 from marine_sim.actuators.config import ActuatorSet
 from marine_sim.actuators.modes import MODE_THRUST, mode_code
+from marine_sim.constants import WATER_DENSITY
 
 DOF_LETTERS = "XYZKMN"
 # Largest wanted force / moment component accepted [N, N m] (the simulator node's bound): far
@@ -96,7 +97,7 @@ def parse_dof_mask(dof_mask) -> np.ndarray:
     return mask
 
 
-def actuator_wrench(act: ActuatorSet, thrust, fin_angle, nu_r, rho: float = 1025.0,
+def actuator_wrench(act: ActuatorSet, thrust, fin_angle, nu_r, rho: float = WATER_DENSITY,
                     fin_mask=None) -> np.ndarray:
     """Forward steady-state wrench (6,) of hull forces ``thrust`` (m,) [N] and fin angles (k,)
     at body velocity nu_r relative to the water (thrust mode of the kernels: exact forces,
@@ -111,11 +112,11 @@ def actuator_wrench(act: ActuatorSet, thrust, fin_angle, nu_r, rho: float = 1025
     state[act.n_thrusters:] = fin_angle
     cmd[act.n_thrusters:] = fin_angle
     dot = np.zeros_like(state)
-    K.actuator_derivative(tab, ftab, modes, state, cmd, nu_r, float(rho), tau, dot)
+    kernel.actuator_derivative(tab, ftab, modes, state, cmd, nu_r, float(rho), tau, dot)
     return tau
 
 
-def fin_columns(act: ActuatorSet, nu_r, rho: float = 1025.0, h: float = 1e-4) -> np.ndarray:
+def fin_columns(act: ActuatorSet, nu_r, rho: float = WATER_DENSITY, h: float = 1e-4) -> np.ndarray:
     """d(wrench)/d(delta_j) at delta = 0 (6 x k), central differences of the fin kernel."""
     ftab = act.fin_table
     nu_r = np.asarray(nu_r, dtype=float)
@@ -235,7 +236,7 @@ def _commands(act: ActuatorSet, mode: str, thrust, fin_angle, va, nu_r, rho):
     state = np.concatenate([n, fin_angle])
     cmd = np.concatenate([command, fin_angle])
     modes = np.full(m, mode_code(mode), dtype=np.int64)
-    K.actuator_derivative(act.thr_table, act.fin_table, modes, state, cmd, nu_r, float(rho),
+    kernel.actuator_derivative(act.thr_table, act.fin_table, modes, state, cmd, nu_r, float(rho),
                           achieved, dot)
     return force, n, command, volt, achieved
 
@@ -267,7 +268,7 @@ def _saturation(u, lo, hi, span, active, fin_idx, dlim, m: int, k: int) -> np.nd
 
 
 def allocate(actuators: ActuatorSet, wrench6, speed: float = 0.0, dof_mask=None,
-             mode: str = "thrust", *, nu_r=None, rho: float = 1025.0,
+             mode: str = "thrust", *, nu_r=None, rho: float = WATER_DENSITY,
              use_fins: bool = True, priority: str = "auto") -> Allocation:
     """Allocate a wanted body wrench to the thrusters (and fins).
 

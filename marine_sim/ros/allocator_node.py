@@ -30,22 +30,22 @@ import numpy as np
 from marine_sim.actuators.allocation import check_wrench
 from marine_sim.actuators.modes import mode_help
 from marine_sim.frames import frd_to_flu
-from marine_sim.ros import params as P
+from marine_sim.ros import params
 
 SPECS = [
-    P.Spec("vehicle", "uris", "vehicle file: a shipped name (config/<name>.yaml) or a path"),
-    P.Spec("command_mode", "thrust", f"unit of thrusters/cmd: {mode_help()}",
-           choices=P.COMMAND_MODES),
-    P.Spec("frame_convention", "enu", "default body frame of an unstamped wrench: enu = "
-           "base_link (FLU), ned = base_link_frd (FRD)", choices=P.CONVENTIONS),
-    P.Spec("frame_prefix", "auto", "prefix of the frame ids: 'auto' = the node's namespace, "
-           "'' = none, or e.g. 'uris/'"),
-    P.Spec("per_thruster", False, "also publish thrusters/<name>/cmd (std_msgs/Float64)"),
-    P.Spec("command_qos", "reliable", "QoS reliability of the cmd_wrench subscription: "
-           "reliable (no command is lost; as the simulator's) | best_effort",
-           choices=("reliable", "best_effort")),
-    P.Spec("diagnostics_rate", 1.0, "/diagnostics publication rate [Hz, wall clock]: "
-           "allocations, saturation, rejected wrenches", 0.01, 100.0),
+    params.Spec("vehicle", "uris", "vehicle file: a shipped name (config/<name>.yaml) or a path"),
+    params.Spec("command_mode", "thrust", f"unit of thrusters/cmd: {mode_help()}",
+                choices=params.COMMAND_MODES),
+    params.Spec("frame_convention", "enu", "default body frame of an unstamped wrench: enu = "
+                "base_link (FLU), ned = base_link_frd (FRD)", choices=params.CONVENTIONS),
+    params.Spec("frame_prefix", "auto", "prefix of the frame ids: 'auto' = the node's namespace, "
+                "'' = none, or e.g. 'uris/'"),
+    params.Spec("per_thruster", False, "also publish thrusters/<name>/cmd (std_msgs/Float64)"),
+    params.Spec("command_qos", "reliable", "QoS reliability of the cmd_wrench subscription: "
+                "reliable (no command is lost; as the simulator's) | best_effort",
+                choices=("reliable", "best_effort")),
+    params.Spec("diagnostics_rate", 1.0, "/diagnostics publication rate [Hz, wall clock]: "
+                "allocations, saturation, rejected wrenches", 0.01, 100.0),
 ]
 SATURATION_WARN_PERIOD = 2.0   # s (wall) between warnings of a saturating cmd_wrench
 
@@ -63,20 +63,20 @@ class AllocatorNode:
         self.node = rclpy.create_node("allocator", context=context)
         node = self.node
         try:
-            v = P.declare(node, SPECS)          # checked: ParameterError names a bad one
-            P.check_given(node, [s.name for s in SPECS])
+            v = params.declare(node, SPECS)          # checked: ParameterError names a bad one
+            params.check_given(node, [s.name for s in SPECS])
             try:
                 veh = load_vehicle(v["vehicle"])
             except (OSError, ValueError) as e:
-                raise P.ParameterError([f"`vehicle` = {v['vehicle']!r}: {e}"]) from None
+                raise params.ParameterError([f"`vehicle` = {v['vehicle']!r}: {e}"]) from None
             act = veh.actuators
             if act.n_thrusters == 0:
-                raise P.ParameterError([f"`vehicle`: `{veh.name}` has no thrusters to "
+                raise params.ParameterError([f"`vehicle`: `{veh.name}` has no thrusters to "
                                         "allocate to"])
             try:
                 act.mode_code(v["command_mode"])
             except ValueError as e:
-                raise P.ParameterError([f"`command_mode`: {e}"]) from None
+                raise params.ParameterError([f"`command_mode`: {e}"]) from None
         except Exception:
             node.destroy_node()
             raise
@@ -141,9 +141,10 @@ class AllocatorNode:
         frd = frame_id.endswith("_frd") or (frame_id == "" and not self.frames.enu)
         un = a.unachieved if frd else np.concatenate(
             [frd_to_flu(a.unachieved[:3]), frd_to_flu(a.unachieved[3:])])
+        un = np.where(np.abs(un) < 1e-9 * max(1.0, float(np.abs(un).max())), 0.0, un) + 0.0
         self.node.get_logger().warning(
             f"{self.sub.topic_name}: saturated: {sat} at a limit, {100 * a.scale:.0f} % of the "
-            f"wanted wrench given; not achieved [{', '.join(f'{x:.3g}' for x in un + 0.0)}] "
+            f"wanted wrench given; not achieved [{', '.join(f'{x:.3g}' for x in un)}] "
             f"(N, N m in {'FRD' if frd else 'FLU'}) [{self.alloc.saturated_count} saturated "
             "so far]")
 
@@ -205,7 +206,7 @@ def main(args=None) -> int:
 
     from marine_sim.errors import MarineSimError
 
-    if not P.init_ros(rclpy, args if args is not None else sys.argv, SignalHandlerOptions.NO,
+    if not params.init_ros(rclpy, args if args is not None else sys.argv, SignalHandlerOptions.NO,
                     "allocator"):
         return 2
     try:
@@ -213,7 +214,7 @@ def main(args=None) -> int:
             return 0
         try:
             a = AllocatorNode()
-        except (P.ParameterError, MarineSimError, ValueError) as e:
+        except (params.ParameterError, MarineSimError, ValueError) as e:
             if _STOP.is_set():
                 return 0
             print(f"allocator: {e}\nallocator: refusing to start", file=sys.stderr, flush=True)

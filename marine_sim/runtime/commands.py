@@ -23,6 +23,7 @@ import numpy as np
 from marine_sim.actuators import inverse
 from marine_sim.actuators.allocation import check_wrench as wrench_problem
 from marine_sim.actuators.modes import UNITS
+from marine_sim.constants import WATER_DENSITY
 from marine_sim.runtime.sink import stale, stale_deadline
 from marine_sim.schema import counted
 
@@ -51,7 +52,7 @@ class CommandLimits:
         return self.lo - MALFORMED_SPAN * w, self.hi + MALFORMED_SPAN * w
 
 
-def thruster_limits(act, mode: str, rho: float = 1025.0, va=None) -> CommandLimits:
+def thruster_limits(act, mode: str, rho: float = WATER_DENSITY, va=None) -> CommandLimits:
     """Per-thruster range of commands in ``mode`` (+-inf where the file sets none); in thrust
     mode the force range at the advance speeds ``va`` (m,) [m/s] (None: at rest), since what a
     propeller can push depends on the water flowing into it."""
@@ -154,15 +155,21 @@ class CommandBuffer:
         self.stamp = np.full(self.values.size, -math.inf)
         self.wall = np.full(self.values.size, -math.inf)
 
-    def set_all(self, values, t: float) -> None:
+    def set_all(self, values, t: float, received: float | None = None) -> None:
+        """Every entry at sim time t; ``received``: when the command reached this process
+        [s, the buffer's clock] if earlier than now (a message that waited in a queue)."""
         self.values[:] = values
         self.stamp[:] = t
-        self.wall[:] = self.clock()
+        self.wall[:] = self._arrival(received)
 
-    def set_one(self, i: int, v: float, t: float) -> None:
+    def set_one(self, i: int, v: float, t: float, received: float | None = None) -> None:
         self.values[i] = v
         self.stamp[i] = t
-        self.wall[i] = self.clock()
+        self.wall[i] = self._arrival(received)
+
+    def _arrival(self, received: float | None) -> float:
+        now = self.clock()
+        return now if received is None else min(now, float(received))
 
     def clear(self) -> None:
         self.values[:] = self.neutral
@@ -195,7 +202,7 @@ class CommandBuffer:
                 float(exp.min()) if exp.size else math.inf)
 
 
-def saturated_thrusters(act, commands, mode: str, va, rho: float = 1025.0) -> list:
+def saturated_thrusters(act, commands, mode: str, va, rho: float = WATER_DENSITY) -> list:
     """Names of the thrusters at a limit of what they can give: the steady force of their
     command at advance speed ``va`` (m,) is at either end of the force range of ``mode``."""
     out = []

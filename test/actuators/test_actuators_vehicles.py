@@ -132,7 +132,7 @@ def test_allocation_command_round_trip_with_inflow(vehicles):
 
 # ----------------------------------------------------------------------------- shipped data
 def test_bluerov2_signs_match_ardusub_factors(vehicles):
-    # vehicles.md §5.1, Vectored_6DOF: (roll, pitch, yaw, throttle, forward, lateral)
+    # AP_Motors6DOF.cpp (docs/sources.md), Vectored_6DOF: (roll, pitch, yaw, throttle, forward, lateral)
     factors = [(0, 0, 1, 0, -1, 1), (0, 0, -1, 0, -1, -1), (0, 0, -1, 0, 1, 1),
                (0, 0, 1, 0, 1, -1), (1, -1, 0, -1, 0, 0), (-1, -1, 0, -1, 0, 0),
                (1, 1, 0, -1, 0, 0), (-1, 1, 0, -1, 0, 0)]
@@ -149,7 +149,7 @@ def test_t200_bollard_coefficients():
     for supply in (12.0, 16.0):
         kf, kr = t200.bollard_coefficients(supply)
         assert kf == pytest.approx(0.0146, rel=0.02) and kr == pytest.approx(0.0116, rel=0.03)
-        assert 0.75 < kr / kf < 0.82  # reverse/forward 75-79 % (vehicles.md §6.3)
+        assert 0.75 < kr / kf < 0.82  # reverse/forward 75-79 % (T200 data, docs/sources.md)
 
 
 @pytest.mark.parametrize("supply", [12.0, 16.0])
@@ -246,7 +246,10 @@ def test_otter_equal_speeds_go_straight_at_damping_speed(vehicles):
     n = 10.0
     sim.set_thruster_commands([60 * n, 60 * n], "rpm")
     st = sim.step(25.0)
-    thrust = 2 * 0.43742 * n * n                          # 2 k n^2 [N]
+    t = veh.actuators.thrusters[0]                        # both alike: T = k n^2 at bollard
+    k = sim.environment.water_density * t.propeller.thrust[0] * t.hull_factor[0]
+    assert t.propeller.thrust_advance[0] == 0.0           # no inflow term (PVS's Otter)
+    thrust = 2 * k * n * n                                # 2 k n^2 [N]
     d_lin = veh.hull.linear_damping[0, 0]
     d_quad = veh.hull.quadratic_damping[0, 0]
     # steady surge: thrust = X_u u + X_u|u| u|u|

@@ -3,8 +3,8 @@ trace replayed into the link (boot: nothing moves; fill values: no thrust), a ma
 not fit the airframe refused, the HippoCampus map's signs, HIL_STATE_QUATERNION at PX4's
 interval.
 
-The trace (test/data/traces/px4_uuv_boot_arm_manual.jsonl.gz, a copy of
-reference/traces/, described in its README) was recorded from PX4 v1.11 (HippoCampus fork,
+The trace (test/data/traces/px4_uuv_boot_arm_manual.jsonl.gz, described in
+test/data/traces/README.md) was recorded from PX4 v1.11 (HippoCampus fork,
 airframe 1021_uuv_hippocampus): its HIL_ACTUATOR_CONTROLS are answered here in the recorded
 order, one per HIL_SENSOR of our link.
 """
@@ -17,6 +17,7 @@ import numpy as np
 import pytest
 
 from peers.px4_peer import Px4Peer  # noqa: E402
+from support.timing import slack  # noqa: E402
 
 from marine_sim.autopilot import PlantConfig, SimPlant, load_channel_map  # noqa: E402
 from marine_sim.core.dynamics import X_NU  # noqa: E402
@@ -61,7 +62,9 @@ def serving(px4_serving):
 
 def replay(link, answers, start=0, stop=None, on_frame=None):
     """Boot (50 unanswered frames, as PX4 does), then answer with the recorded controls."""
-    peer = Px4Peer(link.address, boot_frames=50)
+    # a loaded machine's first frames (the kernels warming up) may take longer than the peer's
+    # quiet-machine 2 s socket timeout
+    peer = Px4Peer(link.address, boot_frames=50, timeout=slack(2.0))
     for _ in range(50):
         peer.frame()
     for k, (controls, mode) in enumerate(answers[start:stop]):
@@ -217,7 +220,7 @@ def test_heartbeat_of_another_vehicle_type_refuses_the_map(serving):
     ([0.4, -0.4, -0.4, 0.4], 5),         # yaw + (to starboard) -> r > 0
 ])
 def test_hippocampus_map_follows_the_uuv_x_mixer_signs(serving, outputs, axis):
-    """PX4's uuv_x columns (protocols.md §1.9) move the HippoCampus along the positive FRD
+    """PX4's uuv_x columns (docs/sources.md) move the HippoCampus along the positive FRD
     axis they command (nu = u v w p q r)."""
     link = serving("hippocampus", start=(0.0, 0.0, 3.0))
     peer = Px4Peer(link.address, boot_frames=0)
