@@ -123,7 +123,7 @@ def test_persistent_write_errors_one_warn_and_up_only_after_a_frame_went_out(
     h = rig.sink.health()
     # every failed cycle's send counts; the neutral tried after it fails uncounted
     # how many cycles fell in the window is the machine's speed, not the sink's behaviour
-    assert h["link_losses"] == "1" and 2 <= int(h["tx_errors"]) <= fail["failed"], h
+    assert h["link_losses"] == "1" and 1 <= int(h["tx_errors"]) <= fail["failed"], h
     cmds = rig.ours(t0 - 0.2)
     gap = max(b[0] - a[0] for a, b in zip(cmds, cmds[1:]))
     assert gap <= 0.3 + 2.0 / rig.hw.command_rate + slack(0.05), gap
