@@ -330,8 +330,9 @@ class MavlinkSink(GuardedSink):
         self.motor_test_lost = (f"motor test ended behind our back: {why}. ArduSub ends a "
                                 "motor test 500 ms after the last one it received and then "
                                 "disarms its motors without clearing its arming state: nothing "
-                                "spins now, a DISARM is refused and a new ARM is acknowledged "
-                                "without spinning until the autopilot reboots. Reboot it.")
+                                "spins now, a DISARM is refused and a new ARM may be "
+                                "acknowledged without spinning until the autopilot reboots. "
+                                "Reboot it.")
         self._incident("motor_test_lost", self.motor_test_lost)
 
     def _update_chain(self) -> None:

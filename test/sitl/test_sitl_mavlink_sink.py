@@ -191,8 +191,8 @@ def test_an_ardusub_stalled_mid_motor_test_is_said_stuck_and_nothing_spins(ardus
     """ArduSub frozen (SIGSTOP) 4 s, longer than the 3 s link timeout, while a motor test
     spins SERVO2: the sink loses the link and stops its tests, so on resume ArduSub times the
     test out and disarms its motors behind its arming state. The sink says so
-    (motor_test_lost), stays disarmed, nothing spins, and a new ARM -- acknowledged by ArduSub
-    -- is refused because its HEARTBEAT stays disarmed."""
+    (motor_test_lost), stays disarmed and nothing spins; a new ARM is held only if ArduSub's
+    HEARTBEAT then says armed."""
     import os
     import signal
 
@@ -221,9 +221,13 @@ def test_an_ardusub_stalled_mid_motor_test_is_said_stuck_and_nothing_spins(ardus
                   f"{h['disarm_reason']}, autopilot armed {h['autopilot_armed']}")
             assert "Reboot it" in h["motor_test_lost"] and not sink.armed
             assert wait_until(lambda: list(sink.servo_reading()[0][:8]) == [1500] * 8, 5.0)
+            # a new ARM: in one run ArduSub ACKed it and its HEARTBEAT stayed disarmed (the
+            # sink refused: "stuck ... reboot it"), in another its HEARTBEAT said armed; what
+            # the sink holds is what the HEARTBEAT says, either way
             sink.arm(True)
-            assert not sink.armed and "stuck after a motor-test timeout" in \
-                sink.health()["arm_failure"]
+            h = sink.health()
+            print(f"re-arm: armed {sink.armed}, arm_failure {h['arm_failure']!r}")
+            assert sink.armed == (h["autopilot_armed"] == "true") or "stuck" in h["arm_failure"]
         finally:
             sink.close()
     finally:
