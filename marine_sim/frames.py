@@ -27,7 +27,8 @@ import numpy as np
 
 from marine_sim.core.kinematics import canonical_quaternion as _canonical
 from marine_sim.core.kinematics import (euler_to_quaternion, quaternion_multiply,  # noqa: F401
-                                        quaternion_to_euler, rotation_matrix)
+                                        quaternion_product, quaternion_to_euler,
+                                        rotation_matrix)
 
 T_ENU_NED = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
 T_FRD_FLU = np.diag([1.0, -1.0, -1.0])
@@ -62,21 +63,13 @@ flu_to_frd = frd_to_flu
 
 def quat_ned_frd_to_enu_flu(q) -> np.ndarray:
     """Orientation of body FRD in NED -> orientation of body FLU in ENU (w, x, y, z):
-    Q_ENU_NED (x) q (x) Q_FRD_FLU, canonical.  The two Hamilton products are written out on
-    Python floats, term for term and in the order of ``quaternion_multiply`` (the same IEEE
-    operations, so the same bits; tested), because the node converts every IMU, odometry
-    and /tf orientation and numpy scalar arithmetic costs several times more."""
-    bw, bx, by, bz = (float(c) for c in np.asarray(q, dtype=float))
-    aw, ax, ay, az = _Q_ENU_NED_F
-    cw = aw * bw - ax * bx - ay * by - az * bz
-    cx = aw * bx + ax * bw + ay * bz - az * by
-    cy = aw * by - ax * bz + ay * bw + az * bx
-    cz = aw * bz + ax * by - ay * bx + az * bw
-    dw, dx, dy, dz = _Q_FRD_FLU_F
-    return _canonical(np.array([cw * dw - cx * dx - cy * dy - cz * dz,
-                                cw * dx + cx * dw + cy * dz - cz * dy,
-                                cw * dy - cx * dz + cy * dw + cz * dx,
-                                cw * dz + cx * dy - cy * dx + cz * dw]))
+    Q_ENU_NED (x) q (x) Q_FRD_FLU, canonical.  The Hamilton products on Python floats
+    (:func:`~marine_sim.core.kinematics.quaternion_product`, the bits of
+    ``quaternion_multiply``; tested), because the node converts every IMU, odometry and /tf
+    orientation and numpy scalar arithmetic costs several times more."""
+    b = tuple(float(c) for c in np.asarray(q, dtype=float))
+    return _canonical(np.array(quaternion_product(quaternion_product(_Q_ENU_NED_F, b),
+                                                  _Q_FRD_FLU_F)))
 
 
 def quat_enu_flu_to_ned_frd(q) -> np.ndarray:
@@ -107,6 +100,12 @@ class FrameSet:
     ``world``/``body`` are the published frame ids; ``imu`` the IMU sensor frame id.
     Every ``*_out`` method converts a core (NED/FRD) quantity to the published convention and
     every ``*_in`` method converts a received quantity to the core convention.
+
+    ``origin`` (north, east, depth [m] in the core's NED world; None = the world origin):
+    where the published world frame (a world file vehicle's ``<name>/odom``, REP-105) sits in
+    the shared world frame, whose axes it keeps (so an IMU's earth-referenced orientation and
+    the odometry agree): published positions are relative to it (:meth:`world_pos_out`,
+    :meth:`depth_out`); :meth:`origin_transform_out` is the static transform to it.
     """
 
     convention: str
@@ -115,6 +114,7 @@ class FrameSet:
     imu: str
     depth: str
     prefix: str = ""
+    origin: tuple | None = None
 
     @property
     def enu(self) -> bool:
@@ -126,6 +126,25 @@ class FrameSet:
 
     def world_vec_in(self, v) -> np.ndarray:
         return enu_to_ned(v) if self.enu else np.asarray(v, dtype=float).copy()
+
+    def world_pos_out(self, p_ned) -> np.ndarray:
+        """A position NED [m] in the published world frame (relative to ``origin``)."""
+        if self.origin is not None:
+            o = self.origin
+            p_ned = (float(p_ned[0]) - o[0], float(p_ned[1]) - o[1], float(p_ned[2]) - o[2])
+        return self.world_vec_out(p_ned)
+
+    def depth_out(self, depth: float) -> float:
+        """The published world z of a depth [m] (up = minus depth for enu), from ``origin``."""
+        if self.origin is not None:
+            depth = float(depth) - self.origin[2]
+        return -float(depth) if self.enu else float(depth)
+
+    def origin_transform_out(self):
+        """(translation [m], quaternion w, x, y, z) of the published world frame in the
+        shared world frame (the same convention's axes): the static transform world ->
+        ``world``."""
+        return self.world_vec_out(self.origin or (0.0, 0.0, 0.0)), np.array([1.0, 0, 0, 0])
 
     def world_cov_out(self, c_ned) -> np.ndarray:
         """A 3x3 covariance of a world (NED) vector in the published world axes."""
@@ -198,13 +217,16 @@ def frame_prefix_for(prefix: str, namespace: str) -> str:
     return f"{ns}/" if ns else ""
 
 
-def frame_set(convention: str, prefix: str = "") -> FrameSet:
-    """The frame ids of a convention: enu -> odom/base_link/imu_link; ned -> *_ned/*_frd."""
+def frame_set(convention: str, prefix: str = "", origin: tuple | None = None) -> FrameSet:
+    """The frame ids of a convention: enu -> odom/base_link/imu_link; ned -> *_ned/*_frd;
+    ``origin``: :class:`FrameSet`'s (a world file vehicle's start pose)."""
+    if origin is not None:
+        origin = tuple(float(c) for c in origin)
     if convention == "enu":
         return FrameSet("enu", prefix + "odom", prefix + "base_link", prefix + "imu_link",
-                        prefix + "depth_link", prefix)
+                        prefix + "depth_link", prefix, origin)
     if convention == "ned":
         return FrameSet("ned", prefix + "odom_ned", prefix + "base_link_frd",
-                        prefix + "imu_link_frd", prefix + "depth_link_frd", prefix)
+                        prefix + "imu_link_frd", prefix + "depth_link_frd", prefix, origin)
     raise ValueError(f"frame_convention must be one of {', '.join(CONVENTIONS)}; got "
                      f"{convention!r}")
