@@ -23,6 +23,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
 from std_msgs.msg import Float64  # noqa: E402
 
 from support.ros_tools import SimProcess, wait_for  # noqa: E402
+from support.timing import time_factor_now  # noqa: E402
 
 RELIABLE = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
 
@@ -43,7 +44,7 @@ def test_mission_twice_gives_bit_identical_odometry(ros_domain_id, tmp_path):
     for i in range(2):
         out = tmp_path / f"run{i}"
         r = subprocess.run([sys.executable, "-m", "marine_sim.ros.mission", "--out", str(out)],
-                           capture_output=True, text=True, timeout=180)
+                           capture_output=True, text=True, timeout=180 * time_factor_now())
         assert r.returncode == 0, r.stdout + r.stderr
         runs.append(odom_records(out / "mission.mcap"))
     assert len(runs[0]) > 2000

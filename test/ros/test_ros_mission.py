@@ -15,6 +15,11 @@ import pytest
 
 from marine_sim.ros import mission as M
 
+from support.timing import time_factor_now
+
+# a mission takes about 10 s wall on a quiet 2-core machine: its guard stretches with the load
+QUIET_MISSION_S = 120.0
+
 
 class FakeClock:
     def __init__(self):
@@ -88,7 +93,8 @@ def test_the_thrust_plot_names_each_thruster():
 def test_mission_flies_every_phase_and_leaves_a_bag_and_a_plot(ros_domain_id, tmp_path):
     pytest.importorskip("rclpy")
     r = subprocess.run([sys.executable, "-m", "marine_sim.ros.mission", "--out", str(tmp_path)],
-                       capture_output=True, text=True, timeout=900)
+                       capture_output=True, text=True,
+                       timeout=QUIET_MISSION_S * time_factor_now())
     assert r.returncode == 0, r.stdout + r.stderr
     assert r.stdout.count(": met") == len(M.TARGETS) and "NOT MET" not in r.stdout
     assert "depth reached" in r.stdout and "final pose" in r.stdout
@@ -108,7 +114,8 @@ def test_a_mission_cut_short_fails_loudly(ros_domain_id, tmp_path):
     pytest.importorskip("rclpy")
     r = subprocess.run([sys.executable, "-m", "marine_sim.ros.mission", "--out", str(tmp_path),
                         "--stall", "1", "--slowdown", "3"],
-                       capture_output=True, text=True, timeout=300)
+                       capture_output=True, text=True,
+                       timeout=QUIET_MISSION_S * time_factor_now())
     assert r.returncode == 1, r.stdout + r.stderr
     assert "mission: FAILED, cut short: sim time stopped at" in r.stderr, r.stderr
 
@@ -119,7 +126,8 @@ def test_a_missed_phase_target_fails_naming_it(ros_domain_id, tmp_path):
     pytest.importorskip("rclpy")
     r = subprocess.run([sys.executable, "-m", "marine_sim.ros.mission", "--out", str(tmp_path),
                         "--sim-param", "seabed_depth:=1.5"],
-                       capture_output=True, text=True, timeout=600)
+                       capture_output=True, text=True,
+                       timeout=QUIET_MISSION_S * time_factor_now())
     assert r.returncode == 1, r.stdout + r.stderr
     assert "mission: FAILED: dive 2 m" in r.stderr and "NOT MET" in r.stderr, r.stderr
     assert "sim time 15.0 s" in r.stdout          # stopped at the end of the dive
