@@ -8,7 +8,6 @@
 * The shipped, commented parameters file (config/ros/params.yaml) loads, and a value changed
   in a copy of it is what the running node reports over its parameter service.
 """
-import shutil
 import subprocess
 from pathlib import Path
 
@@ -61,12 +60,6 @@ def test_the_shipped_parameters_file_is_current_and_names_every_parameter():
 
 
 # ------------------------------------------------------------------------------ the nodes
-def _run(exe, *args, timeout=60):
-    return subprocess.run([str(Path(shutil.which(exe) or ROOT / ".venv" / "bin" / exe)),
-                           "--ros-args", *args], capture_output=True, text=True,
-                          timeout=timeout, cwd=str(ROOT))
-
-
 @pytest.fixture
 def bin_dir():
     pytest.importorskip("rclpy")
