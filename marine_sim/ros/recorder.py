@@ -106,8 +106,8 @@ class RecordPathError(ValueError):
 def check_record_path(path: str) -> str | None:
     """Why ``path`` cannot be the ``record`` file, or None if it can (empty = recording off).
 
-    Creates nothing: the parent directory must already exist and be writable; an existing
-    regular file is overwritten.  A relative path is relative to the node's working directory.
+    Creates nothing: the parent directory must already exist and be writable (it becomes the
+    bag folder, with metadata.yaml); an existing regular file is overwritten.  A relative path is relative to the node's working directory.
     """
     if not path:
         return None
@@ -128,9 +128,10 @@ def check_record_path(path: str) -> str | None:
                 "directories: create it first)")
     if p.exists() and not p.is_file():
         return f"{where} exists and is not a regular file"
-    target = p if p.exists() else parent
-    if not os.access(target, os.W_OK):
-        return f"{where}: {str(target)!r} is not writable"
+    # the directory takes metadata.yaml beside the file (the bag), so it must be writable too
+    for target in ([p] if p.exists() else []) + [parent]:
+        if not os.access(target, os.W_OK):
+            return f"{where}: {str(target)!r} is not writable"
     return None
 
 
