@@ -169,7 +169,11 @@ def client_for(scheduler: str | None = None, workers: int | None = None,
         try:
             with Client(cluster) as client:
                 if dashboard:
-                    print(f"dashboard: {client.dashboard_link}", file=sys.stderr)
+                    import importlib.util
+
+                    hint = ("" if importlib.util.find_spec("bokeh") else
+                            " (no pages: the dashboard needs bokeh, pip install bokeh)")
+                    print(f"dashboard: {client.dashboard_link}{hint}", file=sys.stderr)
                 yield client
         finally:
             cluster.close()
