@@ -23,6 +23,7 @@ import numpy as np
 from marine_sim.actuators import inverse
 from marine_sim.actuators.allocation import check_wrench as wrench_problem
 from marine_sim.actuators.modes import UNITS
+from marine_sim.constants import WATER_DENSITY
 from marine_sim.runtime.sink import stale, stale_deadline
 from marine_sim.schema import counted
 
@@ -51,7 +52,7 @@ class CommandLimits:
         return self.lo - MALFORMED_SPAN * w, self.hi + MALFORMED_SPAN * w
 
 
-def thruster_limits(act, mode: str, rho: float = 1025.0, va=None) -> CommandLimits:
+def thruster_limits(act, mode: str, rho: float = WATER_DENSITY, va=None) -> CommandLimits:
     """Per-thruster range of commands in ``mode`` (+-inf where the file sets none); in thrust
     mode the force range at the advance speeds ``va`` (m,) [m/s] (None: at rest), since what a
     propeller can push depends on the water flowing into it."""
@@ -201,7 +202,7 @@ class CommandBuffer:
                 float(exp.min()) if exp.size else math.inf)
 
 
-def saturated_thrusters(act, commands, mode: str, va, rho: float = 1025.0) -> list:
+def saturated_thrusters(act, commands, mode: str, va, rho: float = WATER_DENSITY) -> list:
     """Names of the thrusters at a limit of what they can give: the steady force of their
     command at advance speed ``va`` (m,) is at either end of the force range of ``mode``."""
     out = []
