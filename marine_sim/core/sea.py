@@ -13,6 +13,8 @@ and the time then:
   :func:`marine_sim.core.dynamics.sea_forces`;
 * a surface craft's first-order wave excitation (body FRD): the vehicle file's force RAO, or
   the Froude-Krylov force on its box (:func:`marine_sim.core.waves.box_excitation`);
+  the kinematics, elevation and box force through their compiled fast path
+  (:func:`marine_sim.core.waves.sea_at_fast`);
 * the wind wrench on a craft whose file gives ``wind_loads``
   (:func:`marine_sim.core.wind.wind_wrench`).
 
@@ -30,8 +32,7 @@ from marine_sim.core.environment import Environment, current_variation_update
 from marine_sim.core.kinematics import rotation_matrix
 from marine_sim.core.model import (EV_CURRENT, EV_FLUID_ACC, EV_SEA, EV_WAVE_WRENCH,
                                    EV_WIND_WRENCH)
-from marine_sim.core.waves import (WaveBox, box_excitation, elevation, kinematics,
-                                   rao_excitation, realise)
+from marine_sim.core.waves import WaveBox, rao_excitation, realise, sea_at_fast
 from marine_sim.core.wind import realise_gusts, wind_velocity_ned, wind_wrench
 
 
@@ -65,6 +66,11 @@ class SeaField:
             self.box = hull.wave_box or default_wave_box(hull)
         self.kinematics_depth = 0.5 * self.box.draft if self.box is not None else 0.0
         self._rao_cache: dict = {}
+        self._out = np.zeros(13)
+        b = self.box
+        self._box = (np.array([b.length, b.beam, b.draft, b.center_x]) if b is not None
+                     else np.zeros(4))
+        self._rho_g = env.water_density * env.gravity
         self.sea = env.waves is not None or (env.wind is not None
                                              and hull.wind_loads is not None)
         mean = env.current
@@ -103,19 +109,21 @@ class SeaField:
         wind = np.zeros(6)
         rot = None
         if self.waves is not None:
-            at = (p[0], p[1], p[2] + self.kinematics_depth)
-            vel, acc = kinematics(self.waves, at, t)
-            current = current + vel
-            self.elevation = elevation(self.waves, p[0], p[1], t)
+            c, out = self.waves, self._out
+            heading = 0.0
             if self.surface:
                 rot = np.asarray(rotation_matrix(x[3:7]))
                 heading = math.atan2(rot[1, 0], rot[0, 0])
-                if self.hull.force_rao is not None:
-                    wave_wrench = rao_excitation(self.waves, self.hull.force_rao, p[0], p[1],
-                                                 heading, t, self._rao_cache)
-                else:
-                    wave_wrench = box_excitation(self.waves, self.box, self.env.water_density,
-                                                 self.env.gravity, p[0], p[1], heading, t)
+            sea_at_fast(c.amplitude, c.omega, c.k, c.direction, c.phase, c.depth, p[0], p[1],
+                        p[2] + self.kinematics_depth, t, heading, self._box, self._rho_g, out)
+            current = current + out[0:3]
+            acc = out[3:6].copy()
+            self.elevation = float(out[6])
+            if self.box is not None:
+                wave_wrench = out[7:13].copy()
+            elif self.surface:
+                wave_wrench = rao_excitation(c, self.hull.force_rao, p[0], p[1], heading, t,
+                                             self._rao_cache)
         if self.env.wind is not None and self.hull.wind_loads is not None:
             if rot is None:
                 rot = np.asarray(rotation_matrix(x[3:7]))

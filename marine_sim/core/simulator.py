@@ -177,6 +177,7 @@ class Simulator:
         if self.sea is not None:
             self.sea.reset()
             self.sea.update(0.0, self._x, self._ev, self._current)
+        self._sea_fresh = self.sea is not None   # the sea field evaluated at this state
         return self.state
 
     def set_state(self, position=None, quaternion=None, nu=None) -> VehicleState:
@@ -193,6 +194,7 @@ class Simulator:
             self._x[X_QUATERNION] = q / norm
         if nu is not None:
             self._x[X_NU] = _vec(nu, 6, "nu")
+        self._sea_fresh = False
         self.in_contact = False
         if self._seabed is not None:
             self._seabed_contact(0.0)
@@ -250,7 +252,8 @@ class Simulator:
         t0 = self._t
         for i in range(pieces):
             t = t0 + i * h
-            self.sea.update(t, self._x, self._ev, self._current)
+            if i > 0 or not self._sea_fresh:   # (the last advance's closing update is t0's)
+                self.sea.update(t, self._x, self._ev, self._current)
             before = self._x.copy()
             if not rk4_steps(self._x, self._u, self._mats, self._hv, self._ev, self._thr,
                              self._fin, self._modes, h / n, n):
@@ -262,6 +265,7 @@ class Simulator:
             self.sea.advance_current(h)
         self._t = t0 + dt
         self.sea.update(self._t, self._x, self._ev, self._current)
+        self._sea_fresh = True
 
     @property
     def wave_elevation(self) -> float:

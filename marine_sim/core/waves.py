@@ -39,6 +39,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from marine_sim.jit import jit
+
 SPECTRA = ("jonswap", "pierson_moskowitz", "regular")
 BAND = (0.4, 4.0)          # realised frequency band, multiples of the peak frequency w_p
 
@@ -332,3 +334,79 @@ def rao_excitation(c: WaveComponents, rao: ForceRao, north: float, east: float,
     x = table[:, j, cols] * (1.0 - f) + table[:, j1, cols] * f
     z = c.amplitude * np.exp(1j * phases(c, north, east, t))
     return np.real(x @ z)
+
+
+# ----------------------------------------------------------------------------- fast path
+# The simulator evaluates the sea at the vehicle every update (100 Hz and more): the numpy
+# functions above are the canonical ones (and what the tests check against closed forms);
+# :func:`sea_at_fast` computes the same sums in one compiled loop (tested equal to them), as
+# about forty numpy calls per update cost ~100x the integration they feed.
+
+@jit(inline=True)
+def _i0_scalar(k, length):
+    x = 0.5 * k * length
+    if abs(x) < 1e-6:
+        return length * (1.0 - x * x / 6.0)
+    return length * math.sin(x) / x
+
+
+@jit(inline=True)
+def _i1_scalar(k, length):
+    x = 0.5 * k * length
+    if abs(x) < 1e-3:
+        return k * length ** 3 / 12.0 * (1.0 - x * x / 10.0)
+    return 2.0 * math.sin(x) / (k * k) - length * math.cos(x) / k
+
+
+@jit
+def sea_at_fast(amplitude, omega, k, direction, phase, water_depth, north, east, depth, t,
+                heading, box, rho_g, out):
+    """Fast path of :func:`kinematics` at (north, east, depth) [m] (depth clamped at 0),
+    :func:`elevation` at (north, east) and, when box[0] > 0 (box = (L, B, T, x_c) [m]),
+    :func:`box_excitation` at ``heading`` [rad] with rho g = ``rho_g``, at time t [s], into
+    out (13,): velocity NED (3), acceleration NED (3), eta, the box wrench (6)."""
+    for j in range(13):
+        out[j] = 0.0
+    d = depth if depth > 0.0 else 0.0
+    finite = water_depth < 1e300
+    dd = d if d < water_depth else water_depth
+    area = 0.0
+    first_x = 0.0
+    first_y = 0.0
+    for i in range(amplitude.shape[0]):
+        ki = k[i]
+        ct, st = math.cos(direction[i]), math.sin(direction[i])
+        psi = ki * (north * ct + east * st) - omega[i] * t + phase[i]
+        c, s = math.cos(psi), math.sin(psi)
+        a = amplitude[i]
+        out[6] += a * c
+        if finite and ki * water_depth <= 20.0:
+            sh = math.sinh(ki * water_depth)
+            fh = math.cosh(ki * (water_depth - dd)) / sh
+            fv = math.sinh(ki * (water_depth - dd)) / sh
+        else:
+            fh = math.exp(-ki * d)
+            fv = fh
+        aw = a * omega[i]
+        aww = aw * omega[i]
+        uh = aw * fh * c
+        duh = aww * fh * s
+        out[0] += uh * ct
+        out[1] += uh * st
+        out[2] -= aw * fv * s
+        out[3] += duh * ct
+        out[4] += duh * st
+        out[5] += aww * fv * c
+        if box[0] > 0.0:
+            rel = direction[i] - heading
+            kx, ky = ki * math.cos(rel), ki * math.sin(rel)
+            pb = psi + kx * box[3]
+            cb, sb = math.cos(pb), math.sin(pb)
+            smith = a * math.exp(-ki * box[2]) * rho_g
+            i0x, i0y = _i0_scalar(kx, box[0]), _i0_scalar(ky, box[1])
+            area += smith * i0x * i0y * cb
+            first_x += smith * i0y * (-_i1_scalar(kx, box[0]) * sb + box[3] * i0x * cb)
+            first_y -= smith * i0x * _i1_scalar(ky, box[1]) * sb
+    out[9] = -area
+    out[10] = -first_y
+    out[11] = first_x

@@ -200,3 +200,22 @@ def test_sea_state_validation():
         W.SeaState(hs=0.0, tp=5.0)
     with pytest.raises(ValueError, match="spreading"):
         W.SeaState(hs=1.0, tp=5.0, directions=5)
+
+
+@pytest.mark.parametrize("depth", [math.inf, 12.0])
+def test_fast_path_equals_the_numpy_functions(depth):
+    c = W.realise(W.SeaState(hs=1.0, tp=4.0, components=40, directions=3, spreading=2.0,
+                             direction=0.5, seed=9), depth, G)
+    box = W.WaveBox(length=2.0, beam=0.4, draft=0.2, center_x=-0.2)
+    out = np.zeros(13)
+    for (n, e, d, t, heading) in [(0.0, 0.0, 0.0, 0.0, 0.0), (3.0, -2.0, 1.5, 7.3, 2.0),
+                                  (-5.0, 1.0, -0.3, 2.0, -1.0)]:
+        W.sea_at_fast(c.amplitude, c.omega, c.k, c.direction, c.phase, c.depth, n, e, d, t,
+                      heading, np.array([box.length, box.beam, box.draft, box.center_x]),
+                      1025.0 * G, out)
+        vel, acc = W.kinematics(c, (n, e, d), t)
+        assert np.allclose(out[0:3], vel, rtol=1e-10, atol=1e-12)
+        assert np.allclose(out[3:6], acc, rtol=1e-10, atol=1e-12)
+        assert out[6] == pytest.approx(W.elevation(c, n, e, t), abs=1e-12)
+        assert np.allclose(out[7:13], W.box_excitation(c, box, 1025.0, G, n, e, heading, t),
+                           rtol=1e-9, atol=1e-6)
