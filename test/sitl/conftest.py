@@ -21,15 +21,10 @@ Fixtures (reusable by other SITL tests):
 * ``sitl``: ``sitl.start(name, argv, cwd, env=None)`` -> :class:`SitlProcess`; every process
   started through it is killed (its whole process group) when the test ends, pass or fail,
   and at interpreter exit if a test run dies;
-<<<<<<< HEAD
-* ``ardusub``: ``ardusub(workdir, speedup=1)`` starts ArduSub (JSON physics on UDP 9002 of
-  127.0.0.1, MAVLink on TCP 5760) from an empty working directory; parametrized over the
-  ArduSub binaries (``ardusub.version``: "4.1" or "new");
-=======
 * ``ardusub``: ``ardusub(workdir, speedup=1, instance=0)`` starts ArduSub (JSON physics on
   UDP 9002 of 127.0.0.1, MAVLink on TCP 5760; instance N: every port + 10 N) from an empty
-  working directory;
->>>>>>> 10fad6c4f2d529d1385b7aa7eebd379122e42557
+  working directory; parametrized over the ArduSub binaries (``ardusub.version``: "4.1" or
+  "new");
 * ``px4``: ``px4(workdir, model="uuv_hippocampus")`` starts PX4 (TCP client of 4560; its GCS
   link sends from UDP 18570 to 14550); ``px4_ca``: the same for the newer PX4, model
   ``gazebo-classic_uuv_bluerov2_heavy`` (airframe 1022);
@@ -106,17 +101,17 @@ def sitl(request):
 ARDUSUB_BINARIES = (("4.1", "MARINE_SIM_ARDUSUB_SITL", "MARINE_SIM_ARDUSUB_DEFAULTS"),
                     ("new", "MARINE_SIM_ARDUSUB_SITL_NEW", "MARINE_SIM_ARDUSUB_DEFAULTS_NEW"))
 
-<<<<<<< HEAD
 
 class ArduSubStarter:
-    """``start(workdir, speedup=1, name="ardusub")`` -> the started :class:`SitlProcess`."""
+    """``start(workdir, speedup=1, name="ardusub", instance=0)`` -> the started SitlProcess."""
 
     def __init__(self, sitl, version, binary, defaults):
         self.sitl, self.version, self.binary, self.defaults = sitl, version, binary, defaults
 
-    def __call__(self, workdir, speedup: float = 1.0, name: str = "ardusub") -> SitlProcess:
+    def __call__(self, workdir, speedup: float = 1.0, name: str = "ardusub",
+                 instance: int = 0) -> SitlProcess:
         argv = [self.binary, "--model", "JSON:127.0.0.1", "--home",
-                "33.810313,-118.393867,0,0", "-I0", "--speedup", f"{speedup:g}"]
+                "33.810313,-118.393867,0,0", f"-I{int(instance)}", "--speedup", f"{speedup:g}"]
         if self.defaults:
             argv += ["--defaults", self.defaults]
         return self.sitl.start(name, argv, workdir)
@@ -142,15 +137,6 @@ def _px4_starter(sitl, binary_var, root_var, default_model):
         Path(workdir).mkdir(parents=True, exist_ok=True)
         argv = [binary, "-d", romfs, "-s", "etc/init.d-posix/rcS", "-w", workdir]
         return sitl.start(name, argv, workdir, env={"PX4_SIM_MODEL": model})
-=======
-    def start(workdir, speedup: float = 1.0, name: str = "ardusub",
-              instance: int = 0) -> SitlProcess:
-        argv = [binary, "--model", "JSON:127.0.0.1", "--home",
-                "33.810313,-118.393867,0,0", f"-I{int(instance)}", "--speedup", f"{speedup:g}"]
-        if defaults:
-            argv += ["--defaults", defaults]
-        return sitl.start(name, argv, workdir)
->>>>>>> 10fad6c4f2d529d1385b7aa7eebd379122e42557
     return start
 
 
