@@ -12,6 +12,7 @@ from rosgraph_msgs.msg import Clock  # noqa: E402
 
 from peers.ardupilot_peer import ArduPilotPeer  # noqa: E402
 from support.ros_tools import SimProcess, wait_for  # noqa: E402
+from support.timing import slack  # noqa: E402
 
 
 def free_port(kind=socket.SOCK_DGRAM) -> int:
@@ -103,7 +104,7 @@ def test_node_follows_px4_frames_and_sends_odometry(ros):
         assert len(odo) == 50 and all(m.frame_id == 1 and m.child_frame_id == 12 for m in odo)
         # time stands still between frames: keep stepping (as PX4 would) until ROS, whose
         # discovery may finish after the first frames, shows the autopilot's time
-        end = time.monotonic() + 10.0
+        end = time.monotonic() + slack(10.0)
         while not (odom.msgs() and t_of(odom.last()) >= t_peer - 0.05):
             assert time.monotonic() < end, f"no odometry at the autopilot's time {t_peer}"
             t_peer = step(5)

@@ -24,6 +24,7 @@ from marine_sim.backends.hardware import load_hardware  # noqa: E402
 from marine_sim.vehicle.file import load_vehicle  # noqa: E402
 from support.slcan_pty import SLCAN_STATUS_RATE, PtyWire  # noqa: E402
 from support.ros_tools import TIME_FACTOR, SimProcess, wait_for  # noqa: E402
+from support.timing import slack  # noqa: E402
 
 SHIPPED = load_hardware("bluerov2_heavy_dronecan")
 
@@ -68,6 +69,7 @@ def test_node_drives_dronecan_escs_over_slcan(ros, tmp_path, stop_signal):
         def until(cond, timeout, what, publish=True):
             """Wait for cond, publishing cmd at 20 Hz (a controller) unless publish is False;
             the last /diagnostics in the message if it times out."""
+            timeout = slack(timeout)
             end = time.monotonic() + timeout
             while not cond() and time.monotonic() < end:
                 if publish:

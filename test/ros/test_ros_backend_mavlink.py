@@ -19,6 +19,7 @@ from std_srvs.srv import SetBool  # noqa: E402
 
 from peers.mavlink_peer import ArduSubPeer, ardusub_rig_file as rig  # noqa: E402
 from support.ros_tools import SimProcess, wait_for  # noqa: E402
+from support.timing import slack  # noqa: E402
 
 NEUTRAL = 1500
 
@@ -48,11 +49,11 @@ def test_node_drives_ardusub_over_mavlink(ros, tmp_path):
         r = ros.call(SetBool, "arm", SetBool.Request(data=True))
         assert r.success and "ARMED" in r.message, r.message + p.output()
         assert peer.armed
-        drive(10.0, until=lambda: peer.servo[:8] == [int(c) for c in cmd])
+        drive(slack(10.0), until=lambda: peer.servo[:8] == [int(c) for c in cmd])
         assert peer.servo[:8] == [int(c) for c in cmd]
         peer.heartbeat_enabled = False            # the autopilot goes silent: link lost
         t0 = time.monotonic()
-        while peer.servo[0] != NEUTRAL and time.monotonic() - t0 < 3.0:
+        while peer.servo[0] != NEUTRAL and time.monotonic() - t0 < slack(3.0):
             pub.publish(Float64MultiArray(data=cmd))
             time.sleep(0.05)
         assert peer.servo[:8] == [NEUTRAL] * 8
@@ -110,7 +111,7 @@ def test_node_sends_cmd_wrench_through_ardusubs_mixer(ros, tmp_path):
         assert sticks() == (0, 0, 500, 0) and not peer.armed       # disarmed: neutral sticks
         r = ros.call(SetBool, "arm", SetBool.Request(data=True))
         assert r.success, r.message + p.output()
-        drive(10.0, until=horizontals_follow)
+        drive(slack(10.0), until=horizontals_follow)
         assert horizontals_follow(), (peer.servo[:8], bollard)
         assert all(abs(v - NEUTRAL) <= 30 for v in peer.servo[4:8]), peer.servo
         wait_for(lambda: sticks() == (0, 0, 500, 0), 5, what="neutral sticks once stale")

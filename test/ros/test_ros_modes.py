@@ -16,6 +16,7 @@ from sensor_msgs.msg import Imu  # noqa: E402
 from std_msgs.msg import Float64MultiArray  # noqa: E402
 
 from support.ros_tools import SIMULATOR, SimProcess, terminate, wait_for  # noqa: E402
+from support.timing import time_factor_now  # noqa: E402
 
 G = 9.81
 
@@ -46,11 +47,13 @@ def test_ned_namespace_and_fast_clock(ros):
         assert np.allclose(acc.mean(axis=0), [0, 0, -G], atol=0.05)  # FRD: -g on z (down)
         q = o.pose.pose.orientation        # level, heading north: identity in NED/FRD
         assert math.isclose(abs(q.w), 1.0, abs_tol=1e-6)
-        # sim time runs faster than the wall clock, /clock strictly increasing
+        # /clock strictly increasing; unpaced, sim time runs faster than the wall clock: over
+        # twice as fast on a quiet machine, a loaded one by the factor measured slower
         c = [m.clock.sec + m.clock.nanosec * 1e-9 for m in clock.msgs()]
         assert np.all(np.diff(c) > 0)
         w = clock.times()
-        assert (c[-1] - c[0]) / (w[-1] - w[0]) > 2.0
+        f = time_factor_now()
+        assert (c[-1] - c[0]) / (w[-1] - w[0]) > 2.0 / f, f
         # a use_sim_time node's clock follows /clock
         import rclpy
         from rclpy.parameter import Parameter

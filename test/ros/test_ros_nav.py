@@ -14,6 +14,7 @@ from sensor_msgs.msg import MagneticField, NavSatFix, NavSatStatus, Range  # noq
 from std_msgs.msg import Float64MultiArray  # noqa: E402
 
 from support.ros_tools import SimProcess, wait_for  # noqa: E402
+from support.timing import slack  # noqa: E402
 
 SEABED = 6.0
 
@@ -36,7 +37,14 @@ def test_nav_sensors_and_tf(ros):
         assert p.alive(), p.output()
         # surge forward at 0.5 m/s-ish: the DVL sees it in its frame (x forward, FLU y, z)
         wait_for(lambda: pub.get_subscription_count() > 0, 10, what="command subscription")
-        for _ in range(60):
+        # 6 s of sim time (3 s wall at real_time_factor 2 on a quiet machine; a loaded one
+        # falls behind, and the manoeuvre is the same in sim time)
+        def t_odom():
+            h = subs["odom"].last().header.stamp
+            return h.sec + h.nanosec * 1e-9
+        t0, end = t_odom(), time.monotonic() + slack(20.0)
+        while t_odom() < t0 + 6.0:
+            assert time.monotonic() < end, "sim time did not advance 6 s"
             pub.publish(Float64MultiArray(data=[8.0, 8.0, -8.0, -8.0, 0, 0, 0, 0]))
             time.sleep(0.05)              # a 20 Hz controller
         o = subs["odom"].last()

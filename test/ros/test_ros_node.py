@@ -22,6 +22,7 @@ from std_msgs.msg import Float64, Float64MultiArray  # noqa: E402
 from std_srvs.srv import SetBool, Trigger  # noqa: E402
 
 from support.ros_tools import SimProcess, wait_for  # noqa: E402
+from support.timing import slack, time_factor_now  # noqa: E402
 
 G, RHO, P_ATM = 9.81, 1025.0, 101325.0
 
@@ -115,13 +116,23 @@ def test_rates_stamps_and_frames(sim):
         # on sim time the period is exact (integer number of physics steps)
         periods = np.diff(stamps) * rate
         assert np.allclose(periods, np.round(periods), atol=1e-6) and round(periods.min()) == 1, key
-        # on the wall clock (real_time_factor 1) within +-10 %: publication periods covered
-        # by the received stamps per wall second between their arrivals (robust to a sample
-        # lost by the busy test process); and nearly all samples arrive
+        # the rate in sim time: messages per sim second from the stamps; none beyond the rate
+        # (the periods above), nearly all arrive (a sample lost by the test's own busy
+        # subscriber is the test's slowness: the allowance stretches with the measured factor)
+        span = stamps[-1] - stamps[0]
+        assert (len(stamps) - 1) / span <= rate * (1 + 1e-9), key
+        assert len(stamps) >= 0.8 / time_factor_now() * (span * rate + 1), key
+        # on the wall clock (real_time_factor 1): within +-10 % on a quiet machine; a loaded
+        # one falls behind (the lower bound stretches by the measured factor) and then catches
+        # up on its schedule, faster than real time for a while (so does the upper one)
         times = subs[key].times()
-        wall_rate = (stamps[-1] - stamps[0]) * rate / (times[-1] - times[0])
-        assert abs(wall_rate / rate - 1.0) < 0.10, (key, wall_rate)
-        assert len(stamps) >= 0.8 * ((stamps[-1] - stamps[0]) * rate + 1), key
+        wall_rate = span * rate / (times[-1] - times[0])
+        f = time_factor_now()
+        assert 0.9 / f < wall_rate / rate < 1.0 + 0.1 * f, (key, wall_rate, f)
+    # the pacer never runs ahead of real time, on any machine: the node's own measure (sim
+    # seconds per wall second since its start) is at most 1, plus one step in the run so far
+    achieved = float(diag_values(subs["diag"].last())["real_time_factor_achieved"])
+    assert achieved <= 1.005, achieved
     odom = subs["odom"].last()
     assert (odom.header.frame_id, odom.child_frame_id) == ("odom", "base_link")
     assert subs["imu"].last().header.frame_id == "imu_link"
@@ -133,10 +144,16 @@ def test_rates_stamps_and_frames(sim):
 
 def test_imu_at_rest_reads_plus_g_up(sim):
     _, subs, _ = sim
+    msgs = subs["imu"].msgs()[-100:]
     acc = np.array([[m.linear_acceleration.x, m.linear_acceleration.y, m.linear_acceleration.z]
-                    for m in subs["imu"].msgs()[-100:]])
-    # URIS is neutrally buoyant and starts at rest, level: specific force = +g on FLU z
-    assert np.allclose(acc.mean(axis=0), [0, 0, G], atol=0.05)
+                    for m in msgs])
+    # URIS is neutrally buoyant and starts at rest, level: specific force = +g on FLU z, within
+    # 4 sigma of the mean of N samples: white noise (default density 0.004 m/s^2/sqrt(Hz) at
+    # 100 Hz) / sqrt(N) and the bias random walk (default 0.006 m/s^3/sqrt(Hz)), whose std
+    # grows as sqrt(t) in sim time (a loaded machine reaches this test at a later sim time)
+    t = t_of(msgs[-1])
+    sigma = math.hypot(0.004 / math.sqrt(0.01) / math.sqrt(len(msgs)), 0.006 * math.sqrt(t))
+    assert np.allclose(acc.mean(axis=0), [0, 0, G], atol=4 * sigma), (acc.mean(axis=0), t)
     imu = subs["imu"].last()
     sigma2 = (0.004 / math.sqrt(0.01)) ** 2            # default density, 100 Hz
     assert math.isclose(imu.linear_acceleration_covariance[0], sigma2, rel_tol=1e-6)
@@ -146,15 +163,25 @@ def test_imu_at_rest_reads_plus_g_up(sim):
     assert math.isclose(abs(q.z), math.sin(math.pi / 4), abs_tol=0.02)
 
 
-def _publish_wrench(ros, pub, fz, duration, frame_id=""):
+def _publish_for(subs, duration, publish, period=0.02):
+    """Call ``publish()`` every ``period`` [s wall] until the odometry's sim time advanced by
+    ``duration`` [s]: the vehicle gets the same command in sim time on a machine of any
+    speed (a wall-clock duration gave a loaded machine a shorter manoeuvre)."""
+    t0 = t_of(subs["odom"].last())
+    # 4x real time of the wall clock allowed on a quiet machine, stretched by the load
+    end = time.monotonic() + slack(4 * duration + 2.0)
+    while t_of(subs["odom"].last()) < t0 + duration:
+        assert time.monotonic() < end, f"sim time did not advance {duration} s"
+        publish()
+        time.sleep(period)
+
+
+def _publish_wrench(ros, subs, pub, fz, duration, frame_id=""):
     wait_for(lambda: pub.get_subscription_count() > 0, 20, what="cmd_wrench subscription")
-    end = time.monotonic() + duration
     msg = WrenchStamped()
     msg.header.frame_id = frame_id
     msg.wrench.force.z = fz
-    while time.monotonic() < end:
-        pub.publish(msg)
-        time.sleep(0.02)
+    _publish_for(subs, duration, lambda: pub.publish(msg))
 
 
 def test_dive_depth_sign_and_pressure(ros, sim):
@@ -162,7 +189,7 @@ def test_dive_depth_sign_and_pressure(ros, sim):
     pub = ros.publisher(WrenchStamped, "cmd_wrench")
     # 30 N downwards = -z in FLU, through the allocator to URIS's two vertical thrusters;
     # terminal heave speed 30 / 16.5 = 1.8 m/s, ~1.9 m in 2.5 s (tau = 35.2 / 16.5 = 2.1 s)
-    _publish_wrench(ros, pub, -30.0, 2.5)
+    _publish_wrench(ros, subs, pub, -30.0, 2.5)
     odom = subs["odom"].last()
     assert odom.pose.pose.position.z < -1.0, odom.pose.pose.position   # ENU: below = negative
     assert odom.twist.twist.linear.z < -0.5                              # sinking, body FLU
@@ -183,41 +210,82 @@ def test_dive_depth_sign_and_pressure(ros, sim):
     assert math.isclose(d.pose.covariance[14], p.variance / (RHO * G) ** 2, rel_tol=1e-6)
 
 
-def _thruster_commands(subs):
-    return [float(x) for x in diag_values(subs["diag"].last())["thruster_commands"].split()]
+def _wait_at_rest(subs):
+    """Until an earlier test's command has timed out (sim time, diagnostics) and its thrust
+    decayed."""
+    def at_rest():
+        v = diag_values(subs["diag"].last())
+        return all(v[f"command_age_{s}"] == "never" or float(v[f"command_age_{s}"]) > 0.6
+                   for s in ("thrusters", "wrench")) \
+            and np.allclose(subs["thrusters"].last().effort, 0, atol=0.05)
+    wait_for(at_rest, 5, what="the previous command to time out")
+
+
+def _live_then_timed_out(msgs, source, timeout=0.5):
+    """The thruster commands of the diagnostics ``msgs`` from the first one where ``source``'s
+    command is younger than ``timeout`` [s sim]: (those while it is, those once it is
+    older), leaving out the step either side of the boundary (commands are applied at a step
+    boundary)."""
+    live, old = [], []
+    for m in msgs:
+        v = diag_values(m)
+        age = v[f"command_age_{source}"]
+        if age == "never":
+            continue
+        cmds = [float(x) for x in v["thruster_commands"].split()]
+        if float(age) < timeout - 0.01:
+            live.append(cmds)
+        elif float(age) > timeout + 0.01 and live:
+            old.append(cmds)
+    return live, old
 
 
 def test_command_timeout_decays_to_zero(ros, sim):
     _, subs, _ = sim
     pub = ros.publisher(WrenchStamped, "cmd_wrench")
-    _publish_wrench(ros, pub, -10.0, 0.3)
+    _wait_at_rest(subs)
+    subs["diag"].clear()
+    subs["thrusters"].clear()
+    _publish_wrench(ros, subs, pub, -10.0, 0.3)
     # 10 N down (FLU -z) = FRD Z +10 N: the two vertical thrusters (direction -z) push -5 N each
-    wait_for(lambda: np.allclose(_thruster_commands(subs), [0, 0, -5, -5], atol=1e-6), 5,
-             what="allocated thruster commands")
-    wait_for(lambda: np.allclose(subs["thrusters"].last().effort, [0, 0, -5, -5], atol=0.05),
-             5, what="thrust to follow the command")
-    t_stop = time.monotonic()
-    wait_for(lambda: _thruster_commands(subs) == [0.0] * 4, 5,
-             what="commands back to zero after the timeout")
-    assert time.monotonic() - t_stop > 0.3     # not before ~0.5 s (timeout) at RTF 1
-    m = subs["diag"].last()
+    # while the command is younger than the timeout (0.5 s sim time), neutral once it is older:
+    # read from every diagnostics message (10 Hz sim time), not the one a busy test happens
+    # to see last
+    wait_for(lambda: _live_then_timed_out(subs["diag"].msgs(), "wrench")[1], 5,
+             what="diagnostics after the command timed out")
+    live, old = _live_then_timed_out(subs["diag"].msgs(), "wrench")
+    assert all(np.allclose(c, [0, 0, -5, -5], atol=1e-6) for c in live), live
+    assert all(c == [0.0] * 4 for c in old), old
+    wait_for(lambda: any(np.allclose(m.effort, [0, 0, -5, -5], atol=0.05)
+                         for m in subs["thrusters"].msgs()), 5,
+             what="thrust to follow the command")
+    m = wait_for(lambda: (m := subs["diag"].last()) and "idle" in m.status[0].message and m, 5,
+                 what="the idle status")
     # idle after a timeout is no fault: OK, and the message says why the actuators are neutral
-    assert m.status[0].level == b"\x00" and "idle" in m.status[0].message \
-        and "timed out" in m.status[0].message
+    assert m.status[0].level == b"\x00" and "timed out" in m.status[0].message
     wait_for(lambda: np.allclose(subs["thrusters"].last().effort, 0, atol=0.05), 5,
              what="thrust to decay to zero")
+
+
+def _settled(collector, quiet):
+    """True once ``collector`` got nothing new for ``quiet`` [s wall]: in-flight messages of a
+    busy machine have landed."""
+    n = len(collector)
+    time.sleep(quiet)
+    return len(collector) == n
 
 
 def test_pause_freezes_sim_time_and_resume(ros, sim):
     _, subs, _ = sim
     r = ros.call(SetBool, "pause", SetBool.Request(data=True))
     assert r.success and "paused" in r.message
-    time.sleep(0.1)    # let in-flight messages land (not an assertion)
+    t_paused = float(r.message.split("sim time ")[1].split()[0])
+    wait_for(lambda: _settled(subs["odom"], slack(0.2)), 10, what="odometry to stop")
     frozen = t_of(subs["odom"].last())
+    # the step under way when the pause came may finish: no later than one odometry period
+    assert frozen <= t_paused + 0.02 + 1e-3, (frozen, t_paused)   # the reply: 3 decimals
     n = len(subs["odom"])
-    t0 = time.monotonic()
-    while time.monotonic() - t0 < 0.5:
-        time.sleep(0.05)
+    time.sleep(slack(0.5))   # paused for a while: nothing new, sim time frozen
     assert len(subs["odom"]) == n and t_of(subs["odom"].last()) == frozen
     r = ros.call(SetBool, "pause", SetBool.Request(data=False))
     assert r.success and "running" in r.message
@@ -228,11 +296,15 @@ def test_reset_returns_to_initial_state_with_monotonic_time(ros, sim):
     _, subs, _ = sim
     assert subs["odom"].last().pose.pose.position.z < -1.0      # still deep from the dive
     before = t_of(subs["odom"].last())
+    subs["odom"].clear()
     r = ros.call(Trigger, "reset", Trigger.Request())
     assert r.success, r.message
-    subs["odom"].clear()
-    wait_for(lambda: len(subs["odom"]) >= 3, 5, what="odometry after reset")
-    o = subs["odom"].last()
+    # messages published before the reset may still be in flight on a busy machine: what
+    # came after it is stamped later than the sim time the reply gives
+    t_reset = float(r.message.split("sim time ")[1].split()[0])
+    after = lambda: [m for m in subs["odom"].msgs() if t_of(m) > t_reset]  # noqa: E731
+    wait_for(lambda: len(after()) >= 3, 5, what="odometry after reset")
+    o = after()[-1]
     # the start pose: URIS (W = B, height 0.35 m, z_b = -0.03 m) starts 1 m below the depth
     # where its hull is just fully submerged, 0.35/2 + 0.03 + 1 = 1.205 m (ENU z = -1.205)
     assert abs(o.pose.pose.position.z + 1.205) < 1e-3 and abs(o.twist.twist.linear.z) < 1e-3
@@ -257,8 +329,9 @@ def test_bad_input_rejected_node_survives(ros, sim):
     wait_for(lambda: min(wpub.get_subscription_count(), tpub.get_subscription_count(),
                          one.get_subscription_count()) > 0, 20,
              what="the node subscribed to the command topics")
-    end = time.monotonic() + 1.2
-    while time.monotonic() < end:           # a valid command interleaved with bad ones
+    subs["diag"].clear()
+
+    def barrage():                          # a valid command interleaved with bad ones
         wpub.publish(good)
         for m in bad_wrench:
             wpub.publish(m)
@@ -267,9 +340,13 @@ def test_bad_input_rejected_node_survives(ros, sim):
         tpub.publish(Float64MultiArray(data=[500.0, 0.0, 0.0, 0.0]))      # beyond 20.6 N
         one.publish(Float64(data=math.inf))
         bogus.publish(Float64(data=1.0))                                  # unknown thruster
-        time.sleep(0.03)
         assert proc.alive()
-    assert np.allclose(_thruster_commands(subs), [2.5, 2.5, 0, 0], atol=1e-6)
+    _publish_for(subs, 1.2, barrage, period=0.03)
+    # every diagnostics message while the valid command was live shows it, none a bad one
+    wait_for(lambda: _live_then_timed_out(subs["diag"].msgs(), "wrench")[0], 5,
+             what="diagnostics with the valid command")
+    live, _ = _live_then_timed_out(subs["diag"].msgs(), "wrench")
+    assert all(np.allclose(c, [2.5, 2.5, 0, 0], atol=1e-6) for c in live), live
     warnings = [
         "/cmd_wrench: rejected message (non-finite value",
         # what the user sent (FLU y = +5e7), not its FRD conversion (-5e7)
@@ -303,17 +380,19 @@ def test_a_thrust_command_over_the_limit_is_clamped_and_counted(ros, sim):
     limit = inverse.force_for_speed(act, 0, act.thrusters[0].limits.speed[0], 0.0)
     pub = ros.publisher(Float64MultiArray, "thrusters/cmd")
     wait_for(lambda: pub.get_subscription_count() > 0, 20, what="thrusters/cmd subscription")
+    _wait_at_rest(subs)
     before = diag_values(subs["diag"].last())
     u0 = subs["odom"].last().twist.twist.linear.x
-    end = time.monotonic() + 1.5
-    while time.monotonic() < end:
-        pub.publish(Float64MultiArray(data=[21.0, 21.0, 0.0, 0.0]))
-        time.sleep(0.05)
+    subs["diag"].clear()
+    _publish_for(subs, 1.5, lambda: pub.publish(Float64MultiArray(data=[21.0, 21.0, 0.0, 0.0])),
+                 period=0.05)
     d = wait_for(lambda: (v := diag_values(subs["diag"].last()))
                  and int(v["clamped_commands_t2_starboard"]) > 0 and v, 5,
                  what="clamped commands counted")
-    cmds = [float(x) for x in d["thruster_commands"].split()]
-    assert cmds[:2] == pytest.approx([limit, limit], abs=1e-3) and limit < 21.0
+    # every diagnostics message while the command was live: the limit on both
+    live, _ = _live_then_timed_out(subs["diag"].msgs(), "thrusters")
+    assert live and limit < 21.0
+    assert all(c[:2] == pytest.approx([limit, limit], abs=1e-3) for c in live), (limit, live)
     assert int(d["clamped_commands_t1_port"]) > int(before["clamped_commands_t1_port"])
     assert int(d["clamped_commands_t3_fore"]) == int(before["clamped_commands_t3_fore"])
     assert subs["odom"].last().twist.twist.linear.x > u0 + 0.05    # it surges
