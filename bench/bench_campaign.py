@@ -7,8 +7,9 @@ vehicle-steps/s in the batch kernel beside the bare kernel stepping the same veh
     .venv/bin/python bench/bench_campaign.py --quick      # 10^5 beside 10^4, shorter scenarios
 
 The cheap scenario: a 0.2 s URIS command script (2 control steps of 0.1 s, 4 RK4 steps of
-0.05 s each; a drawn surge damping and current), so the per-sample cost is the campaign's
-own (draws, vehicle build, rows, Parquet), not the physics.
+0.05 s each; a drawn initial surge speed and current, no vehicle-file draw, so each worker
+parses the vehicle once), so the per-sample cost is the campaign's own (draws, simulator
+set-up, rows, Parquet), not the physics.
 """
 from __future__ import annotations
 
@@ -25,7 +26,7 @@ import time
 from pathlib import Path
 
 CHEAP = {"vehicle": "uris", "seed": 3, "integration_step": 0.05, "dt": 0.1,
-         "parameters": {"damping.linear[0]": {"dist": "normal", "std": 0.5}},
+         "initial": {"u": {"dist": "uniform", "low": 0.0, "high": 0.5}},
          "environment": {"current": [{"dist": "normal", "mean": 0.0, "std": 0.05}, 0, 0]},
          "scenario": {"type": "command_script", "duration": 0.2,
                       "steps": [{"t": 0, "wrench": [10, 0, 0, 0, 0, 0]}]},
@@ -157,6 +158,7 @@ def main() -> None:
     ap.add_argument("--chunk", type=int, default=None)
     ap.add_argument("--quick", action="store_true", help="10^5 beside 10^4; 20 s scenarios")
     ap.add_argument("--only-scale", action="store_true", help="skip the scenario section")
+    ap.add_argument("--only-scenarios", action="store_true", help="only the scenario section")
     ap.add_argument("--one", type=int, default=None, help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.one is not None:
@@ -166,6 +168,13 @@ def main() -> None:
 
     print(machine_line())
     big = 100_000 if args.quick else args.samples
+    if not args.only_scenarios:
+        scale(args, big)
+    if not args.only_scale:
+        scenarios(args)
+
+
+def scale(args, big: int) -> None:
     o = round_trip(args.workers)
     s1 = per_sample_s()
     print(f"scheduler round trip per task: {o * 1e3:8.2f} ms (2,000 no-op tasks, "
@@ -192,8 +201,9 @@ def main() -> None:
               f"{res['rss_summary_mb']:14.0f} {res['parts']:6d} "
               f"{statistics.median(w) * 1e3:18.1f} {max(w) * 1e3:7.1f} "
               f"{res['bytes'] / 1e6:10.1f} {res['summary_s']:10.2f}")
-    if args.only_scale:
-        return
+
+
+def scenarios(args) -> None:
     duration = 20.0 if args.quick else 60.0
     print(f"scenarios in the batch kernel, one thread, chunk of 20, {duration:g} s each "
           f"(dt 0.1 s, RK4 step 1 ms): vehicle-steps/s end to end (draws, build, controller, "

@@ -1,4 +1,5 @@
-"""ArduPilot (ArduSub) SITL "JSON" physics backend: lockstep over UDP (protocols.md §2.4).
+"""ArduPilot (ArduSub) SITL "JSON" physics backend: lockstep over UDP (ArduPilot's
+libraries/SITL/SIM_JSON.cpp, ArduPilot/ardupilot commit b85b13bf1366).
 
 ArduPilot sends one binary servo packet per frame (little endian: uint16 magic, uint16
 frame_rate [Hz], uint32 frame_count, uint16 pwm[16] with magic 18458 = 40 bytes, or pwm[32]
@@ -63,16 +64,6 @@ class JsonLinkStatus:
     peer: tuple | None = None
 
 
-def servo_pulses_to_thrusters(pwm, channels, directions, window):
-    """Servo pulses (uint16 per output) -> one pulse [us] per thruster and the number of
-    thrusters without a valid pulse.  ``window`` (m, 4): pwm_min, neutral, pwm_max, deadband.
-    Outside [pwm_min, pwm_max] (0 and ArduSub's 1000 us boot value included) -> neutral;
-    direction -1 mirrors the pulse about neutral."""
-    cmd, missing = _pulses_to_thrusters(tuple(np.asarray(pwm).tolist()),
-                                        _thruster_table(channels, directions, window))
-    return np.array(cmd), missing
-
-
 def _thruster_table(channels, directions, window) -> list:
     """[(channel, direction, pwm_min, neutral, pwm_max)] per thruster, as Python scalars."""
     w = np.asarray(window, dtype=float)
@@ -81,12 +72,15 @@ def _thruster_table(channels, directions, window) -> list:
 
 
 def _pulses_to_thrusters(pulses: tuple, table: list):
-    """:func:`servo_pulses_to_thrusters` on Python scalars (per frame: a handful of outputs,
-    where numpy's per-call cost was most of the time); the same float operations."""
+    """Servo pulses (uint16 per output) -> (one pulse [us] per thruster, the number of
+    thrusters without a valid pulse), ``table`` from :func:`_thruster_table`. Outside
+    [pwm_min, pwm_max] (0 and ArduSub's 1000 us boot value included) -> neutral; direction -1
+    mirrors the pulse about neutral. On Python scalars: per frame a handful of outputs, where
+    numpy's per-call cost was most of the time."""
     n = len(pulses)
     cmd, missing = [], 0
     for channel, direction, lo, neutral, hi in table:
-        raw = float(pulses[channel]) if channel < n else 0.0   # numpy's indexing, -1 = last
+        raw = float(pulses[channel]) if channel < n else 0.0   # beyond a 16-output packet
         if lo <= raw <= hi:
             cmd.append(neutral + direction * (raw - neutral))
         else:
@@ -150,26 +144,54 @@ class ArduPilotJsonLink:
 
     def handle(self, n: int, addr) -> bool:
         """Handle one datagram of ``n`` bytes in the receive buffer from ``addr``."""
+        frame = self._take(n, addr)
+        return frame is not None and self.answer(frame)
+
+    def take_ready(self):
+        """A world's lockstep, first half: read one datagram if one is waiting (never
+        blocks) and return its frame to :meth:`answer` later (None: nothing to step, e.g. a
+        duplicate, answered with the last reply as :meth:`handle` does)."""
+        if self._timeout != 0.0:
+            self.sock.settimeout(0.0)
+            self._timeout = 0.0
+        try:
+            n, addr = self.sock.recvfrom_into(self._buf)
+        except (BlockingIOError, socket.timeout):
+            return None
+        except OSError:
+            return None
+        return self._take(n, addr)
+
+    def check_silence(self) -> None:
+        """Mark the link paused when the autopilot has been silent too long."""
+        self._check_silence()
+
+    def _take(self, n: int, addr):
         st = self.status
         self._last_rx = time.monotonic()
         if n < 8:
             st.bad_packets += 1
-            return False
+            return None
         magic, rate, fc = _HEADER.unpack_from(self._buf)
         if PACKET_SIZE.get(magic) != n or rate == 0:
             st.bad_packets += 1
-            return False
+            return None
         if st.last_frame_count >= 0:
             if fc == st.last_frame_count:       # SITL resends when our reply was lost
                 st.duplicates += 1
                 self.sock.sendto(self._last_reply, addr)
-                return False
+                return None
             if fc < st.last_frame_count:        # a restarted SITL counts from 0 again
                 self.plant.reset()
                 st.restarts += 1
             elif fc > st.last_frame_count + 1:
                 st.missed_frames += fc - st.last_frame_count - 1
-        pwm = self._pulse_format[magic].unpack_from(self._buf, 8)
+        return rate, fc, addr, self._pulse_format[magic].unpack_from(self._buf, 8)
+
+    def answer(self, frame) -> bool:
+        """Step the physics by the frame of :meth:`take_ready` and send the reply; True."""
+        rate, fc, addr, pwm = frame
+        st = self.status
         cmd, missing = _pulses_to_thrusters(pwm, self._thrusters)
         st.no_pulse += missing
         dt = 1.0 / rate

@@ -14,6 +14,21 @@ from marine_sim.actuators.allocation import check_wrench as wrench_problem
 WARN_PERIOD = 2.0        # s (wall) between repeated warnings for the same topic and problem
 
 
+def received_at(info) -> float | None:
+    """When the middleware received a message [s, time.monotonic], from its MessageInfo's
+    ``received_timestamp`` (ns, the system clock): a command that waited in the reader's queue
+    while the executor was busy (a node behind real time) times out from its arrival, not from
+    its callback. None when the middleware gives no timestamp."""
+    try:
+        stamp = int(info["received_timestamp"])
+    except (KeyError, TypeError, ValueError):
+        return None
+    if stamp <= 0:
+        return None
+    waited = max(0.0, (time.time_ns() - stamp) * 1e-9)
+    return time.monotonic() - waited
+
+
 class CommandSubscriptions:
     """thrusters/cmd, thrusters/<name>/cmd, fins/cmd, fins/<name>/cmd, cmd_wrench."""
 
@@ -23,7 +38,7 @@ class CommandSubscriptions:
         self.node, self.runner, self.frames, self.cfg = node, runner, frames, cfg
         self.vehicle, self.recorder = vehicle, recorder
         self._last_warn: dict = {}
-        self._clock_warned = False
+        self._clock_warned = self._tf_warned = False
         # another node that takes this cmd_wrench and publishes this thrusters/cmd (the
         # allocator node): while one runs, the built-in path refuses cmd_wrench (two command
         # paths would each drive the thrusters); its name, "" when none
@@ -32,23 +47,25 @@ class CommandSubscriptions:
         qos = qos_profile("command", command_qos=self.cfg.command_qos)
         T = by_key(SIMULATOR_INPUTS)      # names and types: the table docs/reference.md lists
         inputs = [(T["thrusters"].name, msg_class(T["thrusters"].type),
-                   lambda m, s: r.submit_thrusters(m.data, source=s))]
+                   lambda m, s, rx: r.submit_thrusters(m.data, source=s, received=rx))]
         if r.sim.fin_names:      # no fins/cmd on a vehicle without fins (its `when`)
             inputs.append((T["fins"].name, msg_class(T["fins"].type),
-                           lambda m, s: r.submit_fins(m.data, source=s)))
+                           lambda m, s, rx: r.submit_fins(m.data, source=s, received=rx)))
         inputs.append((T["wrench"].name, msg_class(T["wrench"].type), self._wrench))
         for i, n in enumerate(r.sim.thruster_names):
             inputs.append((T["thruster"].name.format(name=n), msg_class(T["thruster"].type),
-                           lambda m, s, i=i: r.submit_thrusters([m.data], i, source=s)))
+                           lambda m, s, rx, i=i: r.submit_thrusters([m.data], i, source=s,
+                                                                    received=rx)))
         for j, n in enumerate(r.sim.fin_names):
             inputs.append((T["fin"].name.format(name=n), msg_class(T["fin"].type),
-                           lambda m, s, j=j: r.submit_fins([m.data], j, source=s)))
-        from marine_sim.ros import params as P
+                           lambda m, s, rx, j=j: r.submit_fins([m.data], j, source=s,
+                                                               received=rx)))
+        from marine_sim.ros import params
 
         unknown = set(self.cfg.lockstep_inputs) - {name for name, _, _ in inputs}
         if unknown:
-            raise P.ParameterError([f"`lockstep_inputs`: no command topic {sorted(unknown)}; "
-                                    f"use some of {', '.join(n for n, _, _ in inputs)}"])
+            raise params.ParameterError([f"`lockstep_inputs`: no command topic {sorted(unknown)}; "
+                                         f"use some of {', '.join(n for n, _, _ in inputs)}"])
         self.subs = [node.create_subscription(t, name, self._handler(name, fn), qos)
                      for name, t, fn in inputs]
         if recorder is not None:   # what is received is recorded with the QoS it is taken with
@@ -59,15 +76,15 @@ class CommandSubscriptions:
     def _handler(self, source: str, fn):
         topic = self.node.resolve_topic_name(source)
 
-        def callback(msg):
+        def callback(msg, info):
             if self.recorder is not None:
                 self.recorder.write(topic, msg, int(round(self.runner.t * 1e9)))
-            problem = fn(msg, source)
+            problem = fn(msg, source, received_at(info))
             if problem is not None:
                 self._warn(topic, problem, problem.split(" ", 1)[0])
         return callback
 
-    def _wrench(self, msg, source):
+    def _wrench(self, msg, source, received):
         f, tq = msg.wrench.force, msg.wrench.torque
         vals = [f.x, f.y, f.z, tq.x, tq.y, tq.z]
         if self.wrench_taken_by:
@@ -84,7 +101,8 @@ class CommandSubscriptions:
         except ValueError as e:
             return self.runner.count_rejected(source, str(e))
         st = msg.header.stamp
-        problem = self.runner.submit_wrench(tau, source, st.sec * 1_000_000_000 + st.nanosec)
+        problem = self.runner.submit_wrench(tau, source, st.sec * 1_000_000_000 + st.nanosec,
+                                            received=received)
         if problem is not None:
             # the runner refused the FRD values; say it with the values as sent (the same
             # check on the same numbers up to sign, so it fails as well)
@@ -130,8 +148,26 @@ class CommandSubscriptions:
                     "another node publishes /clock on this domain: two clocks make sim time "
                     "jump back and forth. Run one simulator with publish_clock:=true and every "
                     "other with publish_clock:=false")
+            if not self._tf_warned and self.frames.prefix == "":
+                self._check_tf_twin()
         except Exception as e:  # noqa: BLE001 - never die on a graph query
             self.node.get_logger().debug(f"graph check failed: {e}")
+
+    def _check_tf_twin(self) -> None:
+        """Frames without a prefix (``frame_prefix:=''``) are every simulator's ``odom ->
+        base_link``: another node of our name publishing /tf (a second simulator, in another
+        namespace) publishes the same transform, and TF takes both. Warned once."""
+        me = (self.node.get_name(), self.node.get_namespace())
+        twins = [f"{i.node_namespace.rstrip('/')}/{i.node_name}"
+                 for i in self.node.get_publishers_info_by_topic("/tf")
+                 if i.node_name == me[0] and (i.node_name, i.node_namespace) != me]
+        if twins:
+            self._tf_warned = True
+            self.node.get_logger().error(
+                f"another simulator ({', '.join(sorted(set(twins)))}) publishes /tf and this one "
+                f"publishes its frames without a prefix ({self.frames.world} -> "
+                f"{self.frames.body}): if it does too, TF gets one transform from two vehicles. "
+                "Leave frame_prefix at 'auto' (the namespace) or give each a prefix of its own")
 
     def _check_wrench_paths(self) -> None:
         """A node (other than this one) subscribed to this cmd_wrench that publishes this

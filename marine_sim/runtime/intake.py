@@ -18,6 +18,7 @@ import time
 
 import numpy as np
 
+from marine_sim.constants import WATER_DENSITY
 from marine_sim.runtime.commands import (CommandBuffer, check_command, clamp_command,
                                            fin_limits, neutral_command, thruster_limits)
 from marine_sim.runtime.wrench import WrenchAllocator
@@ -29,7 +30,7 @@ class CommandIntake:
     ``advance_speeds`` (state) -> (m,) [m/s] gives the thrust-mode limits at a noted state
     (None: the limits at rest)."""
 
-    def __init__(self, act, mode: str, rho: float = 1025.0, clock=time.monotonic,
+    def __init__(self, act, mode: str, rho: float = WATER_DENSITY, clock=time.monotonic,
                  advance_speeds=None):
         self.act, self.mode, self.rho = act, mode, rho
         self.thr_limits = thruster_limits(act, mode, rho)     # at rest: what is malformed
@@ -62,18 +63,23 @@ class CommandIntake:
         self._limits_of = (state, lim)
         return lim
 
-    def take_thrusters(self, values, index: int | None, t: float, source: str) -> str | None:
+    def take_thrusters(self, values, index: int | None, t: float, source: str,
+                       received: float | None = None) -> str | None:
         """All thruster commands (or entry ``index``) at sim time t, clamped to the limits;
-        the problem text (counted against ``source``) when malformed and refused."""
+        the problem text (counted against ``source``) when malformed and refused.
+        ``received`` [s, the wall clock]: when the command reached this process, if it waited
+        (None: now); its wall timeout runs from then."""
         return self._take(self.thrusters, self.thr_limits, self.thruster_limits_now,
-                          self.clamped_thrusters, values, index, t, source)
+                          self.clamped_thrusters, values, index, t, source, received)
 
-    def take_fins(self, values, index: int | None, t: float, source: str) -> str | None:
+    def take_fins(self, values, index: int | None, t: float, source: str,
+                  received: float | None = None) -> str | None:
         """All fin deflections [rad] (or entry ``index``) at sim time t; as take_thrusters."""
         return self._take(self.fins, self.fin_limits, lambda: self.fin_limits,
-                          self.clamped_fins, values, index, t, source)
+                          self.clamped_fins, values, index, t, source, received)
 
-    def _take(self, buf, limits, limits_now, counts, values, index, t, source) -> str | None:
+    def _take(self, buf, limits, limits_now, counts, values, index, t, source,
+              received) -> str | None:
         a, problem = check_command(values, limits, index)
         if problem is None:
             a, clamped = clamp_command(a, limits_now(), index)
@@ -84,26 +90,28 @@ class CommandIntake:
                     else:
                         counts[index] += 1
                 if index is None:
-                    buf.set_all(a, t)
+                    buf.set_all(a, t, received)
                 else:
-                    buf.set_one(index, a[0], t)
+                    buf.set_one(index, a[0], t, received)
                 self.dirty = True
         return self.count_rejected(source, problem)
 
-    def take_wrench(self, tau, t: float, speed: float, source: str) -> str | None:
+    def take_wrench(self, tau, t: float, speed: float, source: str,
+                    received: float | None = None) -> str | None:
         """A checked body wrench FRD [N, N m] allocated at surge speed ``speed`` [m/s] (or
-        applied directly when the allocator says so); the problem text when it fails."""
+        applied directly when the allocator says so); the problem text when it fails;
+        ``received`` as take_thrusters."""
         try:
             thr, fins, direct = self.allocator(tau, speed=speed)
         except ValueError as e:
             return self.count_rejected(source, f"allocation failed: {e}")
         with self._lock:
             if direct is not None:
-                self.wrench.set_all(direct, t)
+                self.wrench.set_all(direct, t, received)
             else:
-                self.thrusters.set_all(thr, t)
+                self.thrusters.set_all(thr, t, received)
                 if fins is not None and fins.size == self.act.n_fins and fins.size:
-                    self.fins.set_all(fins, t)
+                    self.fins.set_all(fins, t, received)
             self.wrench_stamp = t
             self.dirty = True
         return None
