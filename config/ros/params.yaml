@@ -13,6 +13,9 @@
   ros__parameters:
     # vehicle file: a shipped name (config/<name>.yaml) or a path
     vehicle: uris
+    # world file (config/worlds/<name>.yaml or a path): every vehicle in it on one clock,
+    #   each under its name (/<name>/odom, frames <name>/...); '' = the one `vehicle`
+    world: ''
     # physics step rate [Hz] on sim time; range [1, 20000]
     rate: 500.0
     # RK4 step h [s]; 0 = one RK4 step per physics step (1/rate); rounded down so that
