@@ -26,7 +26,7 @@ from support.ros_tools import SIMULATOR, SimProcess, terminate, wait_for  # noqa
 
 def values(arr, name):
     for st in arr.status:
-        if st.name.startswith(name):
+        if st.name.lstrip("/").startswith(name):      # "/simulator: uris", "allocator: uris"
             return {kv.key: kv.value for kv in st.values}, st
     return None, None
 
