@@ -184,7 +184,8 @@ def run_thruster_test(args) -> int:
             if not stop.event.is_set():
                 t_armed = time.monotonic()
                 problems = _spin(sink, sp, index, args.duration, period, stop.event)
-                if hw.mavlink and not problems:
+                # a read-back only of a test that ran to its end: never one that stopped
+                if hw.mavlink and not problems and not _link_dropped(sink):
                     problems = _verify(sink, sp, args.thruster, period, stop.event)
     finally:
         sink.close()
@@ -335,6 +336,10 @@ def _brief(health: dict) -> str:
     return ", ".join(f"{k} {health[k]}" for k in keys if health.get(k))
 
 
+def _link_dropped(sink) -> bool:
+    return bool(sink.counters["link_losses"] or sink.counters["tx_errors"])
+
+
 def _spin(sink, sp, index, duration, period, stop) -> list:
     """Drive for ``duration`` s; stops at once, and for good, when the link is lost (a
     reconnected adapter must not start a propeller again behind the operator's back: what
@@ -346,7 +351,7 @@ def _spin(sink, sp, index, duration, period, stop) -> list:
         now = time.monotonic()
         if now - t0 >= duration:
             break
-        if sink.counters["link_losses"] or sink.counters["tx_errors"]:
+        if _link_dropped(sink):
             print(f"t {now - t0:5.2f} s  link lost ({sink.last_error}): stopping", flush=True)
             return []
         if not sink.armed:

@@ -633,7 +633,8 @@ def test_thruster_test_over_a_stalled_ardusub_stops_and_says_it_is_stuck(tmp_pat
         assert spinning.is_set()
         assert "thruster-test FAILED: motor test ended behind our back" in captured.err
         assert "nothing spins now" in captured.err and "Reboot it" in captured.err
-        assert "stopped: no longer armed" in captured.out and "read-back" not in captured.out
+        assert ("stopped: no longer armed" in captured.out or "link lost" in captured.out) \
+            and "read-back" not in captured.out
         assert wait_for(lambda: peer.arming_armed and not peer.motors_armed, 2.0)  # stuck
         sink = MavlinkSink(load_hardware(path), load_vehicle("bluerov2_heavy"))
         sink.open()
