@@ -119,3 +119,15 @@ def test_a_command_moves_only_its_vehicle_and_reset_acts_on_the_world(ros, world
     assert res.success and "world paused" in res.message
     res = ros.call(SetBool, "/pause", SetBool.Request(data=False))
     assert res.success
+
+
+def test_a_bad_world_file_stops_the_node_with_the_entry_named(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("vehicles:\n"
+                   "  - {name: a, vehicle: uris, start: [0, 0, 1, 0]}\n"
+                   "  - {name: b, vehicle: uris, start: [0, 0, 40, 0]}\n"
+                   "environment: {seabed_depth: 30}\n")
+    p = SimProcess(f"world:={bad}")
+    rc = p.proc.wait(60)
+    assert rc == 2, p.output()
+    assert "vehicles[1] (b).start" in p.output() and "seabed" in p.output()

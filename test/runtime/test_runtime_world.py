@@ -116,3 +116,22 @@ def test_pause_and_reset_act_on_every_vehicle():
     finally:
         wr.stop()
         th.join(5.0)
+
+
+def test_a_px4_entry_is_refused_in_a_world_naming_it(tmp_path):
+    from marine_sim.autopilot.links import attach_world_links
+    from marine_sim.errors import WorldFileError
+
+    p = tmp_path / "px4.yaml"
+    p.write_text("vehicles:\n"
+                 "  - {name: hippo, vehicle: hippocampus, start: [0, 0, 1, 0],\n"
+                 "     autopilot: {type: px4, instance: 7}}\n")
+    wr = WorldRunner(load_world(p), WorldConfig(real_time_factor=0.0, duration=0.1))
+    try:
+        with pytest.raises(WorldFileError) as e:
+            attach_world_links(wr)
+        msg = str(e.value)
+        assert "vehicles[0] (hippo).autopilot" in msg and "lockstep" in msg and "\n" not in msg
+        assert wr.links == {}
+    finally:
+        wr.close()
