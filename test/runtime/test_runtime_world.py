@@ -135,3 +135,66 @@ def test_a_px4_entry_is_refused_in_a_world_naming_it(tmp_path):
         assert wr.links == {}
     finally:
         wr.close()
+
+
+def test_two_ardupilot_peers_and_a_free_vehicle_advance_in_lockstep(tmp_path):
+    """Two ArduPilot JSON peers (the protocol as ArduPilot speaks it, test/peers) on instance
+    ports 0 and 1 of this run's free ports: the world answers a frame only when both sent one;
+    the vehicle without an autopilot is stepped to the slower one's step count."""
+    import socket
+    import threading
+
+    from marine_sim.autopilot.links import LinkOptions, make_link
+    from peers.ardupilot_peer import ArduPilotPeer
+
+    p = tmp_path / "pair.yaml"
+    p.write_text("vehicles:\n"
+                 "  - {name: a, vehicle: bluerov2_heavy, start: [0, 0, 1, 0],\n"
+                 "     autopilot: {type: ardupilot, instance: 0}}\n"
+                 "  - {name: b, vehicle: bluerov2_heavy, start: [3, 0, 1, 0],\n"
+                 "     autopilot: {type: ardupilot, instance: 1}}\n"
+                 "  - {name: c, vehicle: uris, start: [0, 3, 1, 0]}\n")
+    wr = WorldRunner(load_world(p), WorldConfig(real_time_factor=0.0, seed=5,
+                                                events={"clock": 10}))
+    for name in ("a", "b"):      # port 0: a free port of this machine (tests run side by side)
+        link, _ = make_link("ardupilot", wr.runners[name], LinkOptions(port=0, seed=5))
+        wr.attach_link(name, link)
+    clock = []
+    wr.add_hook(lambda tick: clock.append(tick.k))
+    th = threading.Thread(target=wr.run, daemon=True)
+    th.start()
+    peers = {n: ArduPilotPeer(wr.links[n].address, frame_rate=1200) for n in ("a", "b")}
+    neutral = [1500] * 8
+    try:
+        # only `a` talks: the world waits (no frame answered, no time passes)
+        peers["a"].send(neutral)
+        with pytest.raises(socket.timeout):
+            peers["a"].sock.settimeout(0.3)
+            peers["a"].receive()
+        assert wr.t == 0.0 and wr.runners["c"].k == 0
+        peers["a"].sock.settimeout(10.0)
+        peers["b"].sock.settimeout(10.0)
+        peers["b"].send(neutral)
+        for n in ("a", "b"):                 # both answered for frame 0
+            assert peers[n].receive()["timestamp"] == pytest.approx(1 / 1200, abs=1e-9)
+            peers[n].frame_count += 1
+        for i in range(1, 1200):
+            for n in ("a", "b"):
+                peers[n].send(neutral if n == "a" else [1600] * 8)
+            for n in ("a", "b"):
+                peers[n].receive()
+                peers[n].frame_count += 1
+        wr.set_paused(True)
+        ka, kb, kc = (wr.runners[n].k for n in ("a", "b", "c"))
+        assert ka == kb == kc == 1000            # 1200 frames of 1/1200 s at 1 kHz physics
+        assert clock == list(range(10, 1001, 10))
+        assert wr.links["a"].plant.t == wr.links["b"].plant.t
+        # b was driven, a and c were not
+        za, zb = wr.runners["a"].sim.state_vector[2], wr.runners["b"].sim.state_vector[2]
+        assert abs(zb - za) > 1e-3
+    finally:
+        wr.stop()
+        th.join(5.0)
+        wr.close()
+        for peer in peers.values():
+            peer.close()
