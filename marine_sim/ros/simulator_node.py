@@ -167,6 +167,8 @@ class SimulatorNode:
                     return SetParametersResult(successful=False, reason="; ".join(problems))
         for p in plist:
             if p.name == "real_time_factor":
+                for r in getattr(self.runner, "runners", {}).values():   # a world's vehicles
+                    r.real_time_factor = float(p.value)
                 self.runner.real_time_factor = float(p.value)
                 self.runner.pacer.rebase_at(self.runner.k)
             elif p.name == "command_timeout":

@@ -147,8 +147,10 @@ class WorldParts:
     def on_reset(self, request, response):
         ok = self.runner.request_reset(5.0)
         response.success = bool(ok)
-        response.message = (f"world reset to its start at sim time {self.runner.t:.3f} s" if ok
-                            else "physics loop did not acknowledge the reset within 5 s")
+        response.message = (
+            f"world reset to its start at sim time {self.runner.t:.3f} s" if ok
+            else "a world flown by autopilots resets when they restart" if self.runner.links
+            else "physics loop did not acknowledge the reset within 5 s")
         self.node.get_logger().info(response.message)
         return response
 

@@ -102,7 +102,8 @@ class WorldRunner:
             if entry.name in sinks:   # the sink's output rate, in physics steps
                 rcfg = replace(rcfg, events={**rcfg.events,
                                              "sink": int(sink_every.get(entry.name, 1))})
-            self.runners[entry.name] = Runner(entry.vehicle, rcfg, sinks.get(entry.name))
+            self.runners[entry.name] = r = Runner(entry.vehicle, rcfg, sinks.get(entry.name))
+            r.real_time_factor = cfg.real_time_factor   # what its diagnostics state; the world paces
         self.dt = 1.0 / cfg.rate
         self._every = {k: int(v) for k, v in cfg.events.items() if k in WORLD_EVENTS and v > 0}
         self.hooks: list = []
@@ -153,7 +154,11 @@ class WorldRunner:
             r.paused = self.paused
 
     def request_reset(self, timeout: float = 5.0) -> bool:
-        """Every vehicle back to its start at the next step boundary; True when done."""
+        """Every vehicle back to its start at the next step boundary; True when done. A world
+        with autopilots is not reset here (False): it restarts with them (each autopilot's
+        restart resets its vehicle)."""
+        if self.links:
+            return False
         self._reset_done.clear()
         self._reset.set()
         return self._reset_done.wait(timeout)
