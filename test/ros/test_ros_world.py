@@ -50,14 +50,16 @@ def test_one_clock_and_every_vehicle_stamped_on_it(ros, world):
     wait_for(lambda: len(subs["clock"]) >= 5, 20, what="/clock")
     assert ros.node.count_publishers("/clock") == 1
     clock_ns = {m.clock.sec * 1_000_000_000 + m.clock.nanosec for m in subs["clock"].msgs()}
-    # odometry at 50 Hz and /clock at 100 Hz of one counter: every odometry stamp is a
-    # /clock instant, and the three vehicles share their stamps
+    # odometry at 50 Hz and /clock at 100 Hz of one counter (500 Hz physics): every stamp is
+    # a whole number of 2 ms steps, /clock on its 10 ms grid, odometry on its 20 ms grid,
+    # and the three vehicles share their stamps (a lost best-effort sample aside)
     stamps = {n: {ns(m) for m in subs[n].msgs()} for n in NAMES}
     common = stamps["rov1"] & stamps["rov2"] & stamps["auv"]
     assert len(common) >= 3
-    lo, hi = min(clock_ns), max(clock_ns)
-    inside = {s for s in common if lo <= s <= hi}
-    assert inside and inside <= clock_ns
+    assert all(c % 10_000_000 == 0 for c in clock_ns)
+    assert all(s % 20_000_000 == 0 for n in NAMES for s in stamps[n])
+    t_clock = max(clock_ns)
+    assert all(abs(max(stamps[n]) - t_clock) < 10_000_000_000 for n in NAMES)  # one timeline
     for n in NAMES:
         assert subs[n].last().header.frame_id == f"{n}/odom"
         assert subs[n].last().child_frame_id == f"{n}/base_link"
