@@ -72,7 +72,8 @@ def test_two_ardusub_instances_fly_one_world_in_lockstep(ardusub, gcs, tmp_path)
         assert k_free == min(wr.runners[n].k for n in ("rov1", "rov2"))   # one clock
         d = {n: wr.runners[n].sim.state_vector[2] for n in wr.runners}
         assert d["rov2"] - d0["rov2"] > 0.2                         # dove
-        assert abs(d["rov1"] - d0["rov1"]) < 0.05                   # undriven
+        # rov1 (disarmed: neutral pulses) rises as the undriven rov3 does, from one depth
+        assert abs(d["rov1"] - d["rov3"]) < 0.01 and d["rov2"] - d["rov1"] > 0.3
         for n in ("rov1", "rov2"):
             st = wr.links[n].status
             assert st.frames > 1000 and st.bad_packets == 0 and st.restarts == 0
