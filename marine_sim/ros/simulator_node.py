@@ -108,7 +108,8 @@ class SimulatorNode:
         values.update(P.declare(self.node, sspecs))
         P.check_given(self.node, [s.name for s in specs + sspecs])
         self.cfg = P.validate(values, specs + sspecs)
-        self.world = WorldParts(self.node, self.cfg, self.context)
+        self.world = WorldParts(self.node, self.cfg, self.context,
+                                services=(self._on_reset, self._on_pause))
         self.runner, self.link = self.world.runner, None
         self.recorder = self.world.recorder
         self.node.add_on_set_parameters_callback(self._on_set_parameters)
@@ -137,18 +138,25 @@ class SimulatorNode:
 
     # ------------------------------------------------------------------------------ services
     def _on_reset(self, request, response):
+        """std_srvs/Trigger `reset` (a world's: every vehicle, from any of its nodes)."""
         ok = self.runner.request_reset(5.0)
+        scope = "world " if self.world is not None else ""
         response.success = bool(ok)
-        response.message = (f"reset to the initial state at sim time {self.runner.t:.3f} s"
-                            if ok else "physics loop did not acknowledge the reset within 5 s")
+        response.message = (
+            f"{scope}reset to the initial state at sim time {self.runner.t:.3f} s" if ok
+            else "a world flown by autopilots resets when they restart"
+            if getattr(self.runner, "links", None)
+            else "physics loop did not acknowledge the reset within 5 s")
         if ok:
             self.node.get_logger().info(response.message)
         return response
 
     def _on_pause(self, request, response):
+        """std_srvs/SetBool `pause` (a world's: every vehicle, from any of its nodes)."""
         self.runner.set_paused(request.data)
+        scope = "world " if self.world is not None else ""
         response.success = True
-        response.message = ("paused" if request.data else "running") + \
+        response.message = scope + ("paused" if request.data else "running") + \
             f" at sim time {self.runner.t:.3f} s"
         self.node.get_logger().info(response.message)
         return response

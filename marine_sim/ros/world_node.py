@@ -25,7 +25,9 @@ from dataclasses import replace
 class WorldParts:
     """The world node's parts over ``node`` (the root ``simulator`` node)."""
 
-    def __init__(self, node, cfg, context=None):
+    def __init__(self, node, cfg, context=None, services=None):
+        """``services``: the (reset, pause) service callbacks every node of the world serves
+        (the simulator node's, acting on ``self.runner``)."""
         from marine_sim.autopilot.links import attach_world_links
         from marine_sim.backends.world_sinks import open_world_sinks
         from marine_sim.errors import MarineSimError
@@ -34,6 +36,7 @@ class WorldParts:
         from marine_sim.vehicle.world import load_world
 
         self.node, self.cfg, self.context = node, cfg, context
+        self.on_reset, self.on_pause = services
         self.nodes: list = []
         self.recorder = None
         try:
@@ -142,25 +145,6 @@ class WorldParts:
         self._clock_pub.publish(msg)
         if self.recorder is not None:
             self.recorder.write(self._clock_pub.topic_name, msg, int(round(tick.t * 1e9)))
-
-    # ---------------------------------------------------------------------------- services
-    def on_reset(self, request, response):
-        ok = self.runner.request_reset(5.0)
-        response.success = bool(ok)
-        response.message = (
-            f"world reset to its start at sim time {self.runner.t:.3f} s" if ok
-            else "a world flown by autopilots resets when they restart" if self.runner.links
-            else "physics loop did not acknowledge the reset within 5 s")
-        self.node.get_logger().info(response.message)
-        return response
-
-    def on_pause(self, request, response):
-        self.runner.set_paused(request.data)
-        response.success = True
-        response.message = ("world paused" if request.data else "world running") + \
-            f" at sim time {self.runner.t:.3f} s"
-        self.node.get_logger().info(response.message)
-        return response
 
     # ---------------------------------------------------------------------------- running
     def run(self, ok) -> None:
