@@ -3,9 +3,11 @@
 :func:`make_link` builds the plant over a runner (:class:`~marine_sim.autopilot.plant.SimPlant`
 with ``runner=``: the runner steps its own simulator), loads the channel map and opens the
 link on the port of :func:`port_for`: the autopilot's default port moved by its instance
-number as the SITL binaries move theirs (ArduPilot ``-I N``: +10 N, ArduPilot's
-``libraries/SITL/SIM_JSON.cpp`` port 9002 and ``Tools/autotest/sim_vehicle.py``; PX4
-``px4 -i N``: simulator_mavlink's TCP port 4560 + N, ``ROMFS/px4fmu_common/init.d-posix/rcS``).
+number as the SITL binaries move theirs. ArduPilot ``-I N``: every port + 10 N
+(ArduPilot ``libraries/AP_HAL_SITL/SITL_cmdline.cpp``, ``simulator_port_in += _instance * 10``,
+commit a5aa963a77e9), the JSON physics port 9002 at instance 0; PX4 ``px4 -i N``:
+``simulator_tcp_port=$((4560+px4_instance))`` (PX4-Autopilot
+``ROMFS/px4fmu_common/init.d-posix/px4-rc.simulator``, commit c7a09d8ac636).
 """
 from __future__ import annotations
 
