@@ -185,6 +185,11 @@ def test_two_ardupilot_peers_and_a_free_vehicle_advance_in_lockstep(tmp_path):
                 peers[n].receive()
                 peers[n].frame_count += 1
         wr.set_paused(True)
+        # the replies go out before the world counts them and steps `c`: wait for that
+        import time
+        end = time.monotonic() + 30.0
+        while time.monotonic() < end and wr.runners["c"].k < 1000:
+            time.sleep(0.01)
         ka, kb, kc = (wr.runners[n].k for n in ("a", "b", "c"))
         assert ka == kb == kc == 1000            # 1200 frames of 1/1200 s at 1 kHz physics
         assert clock == list(range(10, 1001, 10))

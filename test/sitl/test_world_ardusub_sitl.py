@@ -65,11 +65,11 @@ def test_two_ardusub_instances_fly_one_world_in_lockstep(ardusub, gcs, tmp_path)
         wait(lambda: wr.t >= t0 + 3.0 or errors, 120, "3 s more of world time")
         assert not errors, errors
         wr.set_paused(True)             # hold both autopilots while we read
-        time.sleep(0.2)
+        # the last replies go out before the world steps rov3 up to them: wait for that
+        wait(lambda: wr.runners["rov3"].k == min(wr.runners[n].k for n in ("rov1", "rov2")),
+             30, "rov3 on the linked vehicles' step count")                # one clock
         t1, t2 = (wr.links[n].plant.t for n in ("rov1", "rov2"))
         assert abs(t1 - t2) <= FRAME + 1e-9          # lockstep: at most one frame apart
-        k_free = wr.runners["rov3"].k
-        assert k_free == min(wr.runners[n].k for n in ("rov1", "rov2"))   # one clock
         d = {n: wr.runners[n].sim.state_vector[2] for n in wr.runners}
         assert d["rov2"] - d0["rov2"] > 0.2                         # dove
         # rov1 (disarmed: neutral pulses) rises as the undriven rov3 does, from one depth
