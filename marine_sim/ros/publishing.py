@@ -42,7 +42,8 @@ class Publishers:
         """``name`` / ``hardware_id``: the /diagnostics status's (default "<node>: <vehicle>"
         / the vehicle's name; a world names each vehicle by its entry)."""
         self.node, self.runner, self.recorder, self.backend = node, runner, recorder, backend
-        self.status_name = name or f"{node.get_name()}: {runner.vehicle.name}"
+        # the namespace too: two vehicles' statuses must not read the same in a monitor
+        self.status_name = name or f"{node.get_fully_qualified_name()}: {runner.vehicle.name}"
         self.hardware_id = hardware_id or runner.vehicle.name
         self.tf = tf
         self.autopilot = None      # the autopilot link, whose counters go to /diagnostics
@@ -140,7 +141,6 @@ class Publishers:
                   "rejected_messages": sum(r.rejected.values()),
                   "lockstep_timeouts": r.lockstep_timeouts,
                   "command_wall_timeouts": r.wall_timeouts,
-                  "implausible_speed_reports": r.implausible_speeds,
                   "lockstep_late_replies": r.late_replies, "paused": r.paused}
         if self.autopilot is not None:
             level, msg = autopilot_diagnostics(self.autopilot.status, values, level, msg)

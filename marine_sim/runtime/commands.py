@@ -23,6 +23,8 @@ import numpy as np
 from marine_sim.actuators import inverse
 from marine_sim.actuators.allocation import check_wrench as wrench_problem
 from marine_sim.actuators.modes import UNITS
+from marine_sim.constants import WATER_DENSITY
+from marine_sim.runtime.sink import stale, stale_deadline
 from marine_sim.schema import counted
 
 NO_PULSE = 0.0            # pwm: "no pulse" is the one valid value outside the ESC range
@@ -50,7 +52,7 @@ class CommandLimits:
         return self.lo - MALFORMED_SPAN * w, self.hi + MALFORMED_SPAN * w
 
 
-def thruster_limits(act, mode: str, rho: float = 1025.0, va=None) -> CommandLimits:
+def thruster_limits(act, mode: str, rho: float = WATER_DENSITY, va=None) -> CommandLimits:
     """Per-thruster range of commands in ``mode`` (+-inf where the file sets none); in thrust
     mode the force range at the advance speeds ``va`` (m,) [m/s] (None: at rest), since what a
     propeller can push depends on the water flowing into it."""
@@ -153,15 +155,21 @@ class CommandBuffer:
         self.stamp = np.full(self.values.size, -math.inf)
         self.wall = np.full(self.values.size, -math.inf)
 
-    def set_all(self, values, t: float) -> None:
+    def set_all(self, values, t: float, received: float | None = None) -> None:
+        """Every entry at sim time t; ``received``: when the command reached this process
+        [s, the buffer's clock] if earlier than now (a message that waited in a queue)."""
         self.values[:] = values
         self.stamp[:] = t
-        self.wall[:] = self.clock()
+        self.wall[:] = self._arrival(received)
 
-    def set_one(self, i: int, v: float, t: float) -> None:
+    def set_one(self, i: int, v: float, t: float, received: float | None = None) -> None:
         self.values[i] = v
         self.stamp[i] = t
-        self.wall[i] = self.clock()
+        self.wall[i] = self._arrival(received)
+
+    def _arrival(self, received: float | None) -> float:
+        now = self.clock()
+        return now if received is None else min(now, float(received))
 
     def clear(self) -> None:
         self.values[:] = self.neutral
@@ -171,16 +179,12 @@ class CommandBuffer:
     def wall_stale(self, timeout: float) -> np.ndarray:
         """Mask of the entries that arrived more than ``timeout`` [s] of wall-clock time ago
         (never-set entries included); none when timeout is 0 (never)."""
-        if timeout <= 0:
-            return np.zeros(self.values.size, dtype=bool)
-        return (self.clock() - self.wall) > timeout
+        return stale(self.wall_deadline(timeout), self.clock())
 
     def wall_deadline(self, timeout: float) -> np.ndarray:
         """Per entry the wall-clock time [s] after which :meth:`wall_stale` counts it stale
         (inf for every entry when timeout is 0: never)."""
-        if timeout <= 0:
-            return np.full(self.values.size, math.inf)
-        return self.wall + timeout
+        return stale_deadline(self.wall, timeout)
 
     def age(self, t: float) -> float:
         """Sim seconds since the newest entry (inf = never set)."""
@@ -198,7 +202,7 @@ class CommandBuffer:
                 float(exp.min()) if exp.size else math.inf)
 
 
-def saturated_thrusters(act, commands, mode: str, va, rho: float = 1025.0) -> list:
+def saturated_thrusters(act, commands, mode: str, va, rho: float = WATER_DENSITY) -> list:
     """Names of the thrusters at a limit of what they can give: the steady force of their
     command at advance speed ``va`` (m,) is at either end of the force range of ``mode``."""
     out = []

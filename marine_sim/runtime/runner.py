@@ -28,16 +28,17 @@ import gc
 import math
 import threading
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from fractions import Fraction
 from typing import Callable, Mapping
 
 import numpy as np
 
+from marine_sim.constants import GRAVITY, WATER_DENSITY
 from marine_sim.runtime.commands import check_wrench, saturated_thrusters
 from marine_sim.runtime.intake import CommandIntake
 from marine_sim.runtime.setpoints import setpoints_for_commands
-from marine_sim.runtime.sink import ReportLimits, SimSink
+from marine_sim.runtime.sink import SimSink
 from marine_sim.core.environment import Environment
 from marine_sim.core.restoring import rest_depth
 from marine_sim.core.seabed import Seabed
@@ -73,8 +74,8 @@ class RunnerConfig:
     duration: float = 0.0
     initial_pose: tuple = (0.0, 0.0, math.nan, 0.0, 0.0, 0.0)
     current: tuple = (0.0, 0.0, 0.0)
-    water_density: float = 1025.0
-    gravity: float = 9.81
+    water_density: float = WATER_DENSITY
+    gravity: float = GRAVITY
     seed: int | None = None
     seabed_depth: float = math.inf
     seabed_slope: tuple = (0.0, 0.0)
@@ -106,10 +107,13 @@ class Runner:
         act = vehicle.actuators
         self.act = act
         self.dt = 1.0 / cfg.rate
-        env = Environment(water_density=cfg.water_density, gravity=cfg.gravity,
-                          current_ned=cfg.current,
-                          seabed=Seabed(cfg.seabed_depth, *cfg.seabed_slope,
-                                        friction=cfg.seabed_friction))
+        # the vehicle file's sea (waves, wind, current variation and profile, disturbance,
+        # air density) under the run's water density, gravity, mean current and seabed
+        env = replace(getattr(vehicle, "environment", None) or Environment(),
+                      water_density=cfg.water_density, gravity=cfg.gravity,
+                      current_ned=cfg.current,
+                      seabed=Seabed(cfg.seabed_depth, *cfg.seabed_slope,
+                                    friction=cfg.seabed_friction))
         self.sim = Simulator(vehicle, environment=env, integration_step=cfg.integration_step,
                              seed=cfg.seed)
         if act.n_thrusters:
@@ -139,8 +143,6 @@ class Runner:
         self.wall_timeouts = 0            # sink updates that sent neutral for a wall-stale command
         self.late_replies = 0             # stamped lockstep replies for another period
         self.measured_max_age = 0.5       # s: a hardware speed report older than this is unused
-        self.implausible_speeds = 0       # speed reports beyond what the propeller can turn
-        self._speed_plausible = ReportLimits.of(act).speed
         self.report = self.sink.read()
         self.speed_gap = np.full(act.n_thrusters, math.nan)   # model - measured [rev/s]
         self.applied_thrusters = self.inputs.thrusters.neutral.copy()
@@ -156,20 +158,25 @@ class Runner:
 
     # ------------------------------------------------------------------------ inputs
     def submit_thrusters(self, values, index: int | None = None, source: str = "thrusters",
-                         stamp_ns: int | None = None) -> str | None:
+                         stamp_ns: int | None = None,
+                         received: float | None = None) -> str | None:
         """All thruster commands (or entry ``index``) in the command mode's unit; the problem
-        text (counted) when refused. Counts toward the lockstep reply."""
+        text (counted) when refused. Counts toward the lockstep reply. ``received`` [s, the
+        runner's wall clock]: when the command reached this process, if it waited in a queue
+        (None: now): the wire's command timeout runs from then."""
         return self._arrive(source, stamp_ns,
-                            self.inputs.take_thrusters(values, index, self.t, source))
+                            self.inputs.take_thrusters(values, index, self.t, source, received))
 
     def submit_fins(self, values, index: int | None = None, source: str = "fins",
-                    stamp_ns: int | None = None) -> str | None:
+                    stamp_ns: int | None = None, received: float | None = None) -> str | None:
         """All fin deflections (or entry ``index``) [rad]; as submit_thrusters."""
-        return self._arrive(source, stamp_ns, self.inputs.take_fins(values, index, self.t, source))
+        return self._arrive(source, stamp_ns,
+                            self.inputs.take_fins(values, index, self.t, source, received))
 
-    def submit_wrench(self, tau_frd, source: str = "wrench",
-                      stamp_ns: int | None = None) -> str | None:
-        """Body wrench FRD [N, N m] through the allocator at the current surge speed."""
+    def submit_wrench(self, tau_frd, source: str = "wrench", stamp_ns: int | None = None,
+                      received: float | None = None) -> str | None:
+        """Body wrench FRD [N, N m] through the allocator at the current surge speed;
+        ``received`` as submit_thrusters."""
         tau, problem = check_wrench(tau_frd)
         if problem is not None:
             return self.count_rejected(source, problem)
@@ -177,7 +184,7 @@ class Runner:
             self.late_replies += 1      # a reply for another lockstep period: not applied
             return None
         return self._arrive(source, stamp_ns,
-                            self.inputs.take_wrench(tau, self.t, self._surge, source))
+                            self.inputs.take_wrench(tau, self.t, self._surge, source, received))
 
     def count_rejected(self, source: str, problem: str | None) -> str | None:
         """Count ``problem`` (if any) against input ``source``; returns it."""
@@ -291,13 +298,9 @@ class Runner:
         self.sink.write(sp, self.t)
         rep = self.sink.read()
         self.report = rep
+        # the sink has checked every report (runtime.sink.plausible_report, counted there):
+        # a value beyond what the propeller can turn reads NaN and never reaches the hull
         fresh = np.isfinite(rep.speed) & (rep.age <= self.measured_max_age)
-        # a report beyond what the propeller can turn (a corrupt frame: VESC frames carry no
-        # CRC) is counted and never fed to the hull, whose state it would blow up
-        wild = fresh & (np.abs(np.nan_to_num(rep.speed)) > self._speed_plausible)
-        if wild.any():
-            self.implausible_speeds += int(wild.sum())
-            fresh &= ~wild
         if fresh.any():
             self.speed_gap = np.where(fresh, st.propeller_speed - rep.speed, math.nan)
             self.sim.set_propeller_speeds(rep.speed, fresh)

@@ -16,7 +16,8 @@ Contract (every sink):
 * ``neutral()`` puts neutral/zero on the wire now (stale commands, link loss, shutdown,
   exception); the runner calls it and so does ``close()``.
 * ``read()`` returns what the hardware reported, each value with its age; NaN where a
-  thruster reports nothing.
+  thruster reports nothing, and NaN for a value :func:`plausible_report` refuses (the sink
+  checks and counts it, once: the runner feeds what it reads to the hull unchecked).
 * ``health()`` is a flat ``{key: str}`` dictionary for ``/diagnostics``; ``ok`` is False while
   the link is lost.
 """
@@ -126,6 +127,24 @@ def plausible_report(limits: ReportLimits, i: int, **values) -> dict:
         else:
             out[name] = v if abs(v) <= bound[name] else None
     return out
+
+
+def stale_deadline(arrived, timeout: float):
+    """The one wall-clock stale rule for what may reach a hardware wire, as its deadline: a
+    command or setpoint that arrived at ``arrived`` [s, monotonic; an array or a number] is
+    stale once the clock is past ``arrived + timeout``; never (inf) when timeout <= 0. The
+    command buffer applies it to each command's arrival (the node's command_timeout: the
+    setpoints' ``expires``), the sinks' safety core to the runner's last write (the hardware
+    file's stale_timeout); both compare with :func:`stale`, neither has a copy."""
+    if timeout <= 0:
+        return np.full(np.shape(arrived), math.inf) if np.ndim(arrived) else math.inf
+    return np.asarray(arrived, dtype=float) + timeout if np.ndim(arrived) else arrived + timeout
+
+
+def stale(deadline, now: float):
+    """Whether ``now`` [s, monotonic] is past ``deadline`` (:func:`stale_deadline`); an array
+    of deadlines gives a mask."""
+    return np.asarray(now) > deadline if np.ndim(deadline) else now > deadline
 
 
 class OutputSink(ABC):

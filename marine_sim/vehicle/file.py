@@ -150,7 +150,7 @@ def parse_vehicle(raw: Any, source: str, path: Path | None = None) -> Vehicle:
 
 def _parse_pvs(raw: Mapping[str, Any], source: str) -> tuple[PvsCompatibility, Mapping]:
     """The optional ``pvs_compatibility:`` section: each of Fossen's PythonVehicleSimulator
-    choices (reference/vehicles.md §4) on its own, all false by default (the better model):
+    choices (docs/sources.md, PVS quirks) on its own, all false by default (the better model):
     fin_lift_from_deflection, fin_flow_at_origin (every fin's lift_angle: deflection, flow_at:
     origin), advance_speed_over_ground (every thruster's advance_speed: over_ground),
     cross_flow_end_strips, rigid_body_coriolis_relative, restoring_angles_linear (booleans),
@@ -309,11 +309,14 @@ def _parse_wave_excitation(raw, source: str, surface: bool):
         raise VehicleFileError(source, f"{key}.rao.headings", "must ascend within [0, 2 pi)")
     tables = {}
     for k in ("amplitude", "phase"):
-        arr = schema._array(r[k], f"{key}.rao.{k}", source)
-        if arr.shape != (6, heads.size, freqs.size):
+        try:
+            arr = np.array(r[k], dtype=float)
+        except (TypeError, ValueError):
+            arr = np.zeros(0)
+        if arr.shape != (6, heads.size, freqs.size) or not np.all(np.isfinite(arr)):
             raise VehicleFileError(source, f"{key}.rao.{k}", "must be 6 x headings x "
-                                   f"frequencies = 6 x {heads.size} x {freqs.size}, got "
-                                   f"{list(arr.shape)}")
+                                   f"frequencies = 6 x {heads.size} x {freqs.size} finite "
+                                   f"numbers, got shape {list(arr.shape)}")
         arr.setflags(write=False)
         tables[k] = arr
     return None, ForceRao(freqs, heads, tables["amplitude"], tables["phase"])

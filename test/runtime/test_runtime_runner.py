@@ -201,7 +201,8 @@ def test_setpoints_hold_the_speed_their_command_settles_to(mode, commands):
 
 
 class ReportingSink(SimSink):
-    """Hardware that reports fixed propeller speeds [rev/s], fresh at every read."""
+    """Hardware that reports fixed propeller speeds [rev/s], fresh at every read (NaN: a
+    value the sink withheld, as every sink does with one beyond plausible_report)."""
 
     def __init__(self, names, speeds):
         super().__init__(tuple(names))
@@ -213,13 +214,13 @@ class ReportingSink(SimSink):
         return r
 
 
-def test_a_corrupt_speed_report_is_counted_and_never_reaches_the_hull():
-    """A VESC STATUS frame has no CRC: random ERPM bits read as ~5e6 rev/s. That report is
-    refused (counted); a plausible one on another thruster is taken."""
+def test_fresh_speed_reports_are_taken_and_withheld_ones_are_not():
+    """The hull takes each fresh measured speed and its gap is kept; a thruster whose report
+    is NaN (none, or withheld as implausible by the sink's one check) keeps its own motor
+    state (a corrupt report through a real sink: test_backends_can)."""
     r = runner(duration=0.2, events={"odometry": 1, "sink": 1})
-    r.sink = ReportingSink(r.act.thruster_names, [2 ** 31 / 7 / 60, 10.0, math.nan, 0.0])
+    r.sink = ReportingSink(r.act.thruster_names, [math.nan, 10.0, math.nan, 0.0])
     r.run()
-    assert r.k == 20 and r.implausible_speeds == 20             # one per sink update
     st = r.sim.state
     assert np.all(np.isfinite(st.nu)) and st.propeller_speed[1] == pytest.approx(10.0)
     assert math.isnan(r.speed_gap[0]) and math.isfinite(r.speed_gap[1])
@@ -297,3 +298,29 @@ def test_a_bad_wrench_is_refused_where_it_enters_counted_and_never_applied(vehic
     # the good wrench's allocation is what was applied; the refused ones changed nothing
     assert np.any(r.applied_thrusters != 0.0) and np.all(np.isfinite(r.applied_thrusters))
     assert np.all(np.isfinite(r.sim.state.nu)) and r.sim.state.nu[0] > 0.0
+
+
+def test_a_command_that_waited_in_a_queue_times_out_from_its_arrival():
+    """``received``: a command that reached the process 0.2 s before its callback ran (a node
+    behind real time) is stale on the wire 0.3 s after it arrived, i.e. 0.1 s after the
+    callback; a ``received`` in the future is taken as now."""
+    wall = [10.0]
+    buf = CommandBuffer([0.0, 0.0], clock=lambda: wall[0])
+    buf.set_all([5.0, 5.0], 1.0, received=9.8)
+    assert buf.wall_deadline(0.3).tolist() == pytest.approx([10.1, 10.1])
+    wall[0] = 10.11
+    assert buf.wall_stale(0.3).all()
+    buf.set_one(0, 4.0, 2.0, received=99.0)
+    assert buf.wall[0] == 10.11
+
+
+def test_received_at_reads_the_middlewares_receive_stamp():
+    import time as _t
+
+    from marine_sim.ros.subscriptions import received_at
+
+    before = _t.monotonic()
+    got = received_at({"received_timestamp": _t.time_ns() - 200_000_000})
+    assert before - 0.2 - 0.05 <= got <= _t.monotonic() - 0.2 + 1e-3
+    assert received_at({"received_timestamp": 0}) is None and received_at({}) is None
+    assert received_at({"received_timestamp": _t.time_ns() + 10**9}) <= _t.monotonic()
