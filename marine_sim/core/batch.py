@@ -86,8 +86,8 @@ class SimulatorBatch:
     together: :meth:`advance` is ``sim.advance(dt)`` of each, the integration in one compiled
     call (:func:`rk4_steps_batch_params`), the same numbers bit for bit; the seabed contact,
     which acts after the integration, is each simulator's own. Simulators with a Gauss-Markov
-    current (its draw after each advance is per vehicle) are not batched (:func:`batch_key`
-    None). A state going non-finite is reported by that simulator's own ``advance``, re-run
+    current (its draw after each advance is per vehicle) or a sea field are not batched
+    (:func:`batch_key` None). A state going non-finite is reported by that simulator's own ``advance``, re-run
     from the last finite state: the same error naming the vehicle and the term."""
 
     def __init__(self, sims):
@@ -143,8 +143,10 @@ class SimulatorBatch:
 
 
 def batch_key(sim):
-    """What simulators must share to be batched (None: this one cannot be)."""
-    if sim.environment.current_gauss_markov is not None:
+    """What simulators must share to be batched (None: this one cannot be: a Gauss-Markov
+    current, or a sea field of waves, wind or a varying current, which its own advance
+    evaluates between the integration pieces)."""
+    if sim.environment.current_gauss_markov is not None or sim.sea is not None:
         return None
     a = sim.kernel_args
     return (a.thrusters.shape, a.fins.shape, sim.integration_step)

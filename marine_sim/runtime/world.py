@@ -28,6 +28,7 @@ import time
 from dataclasses import dataclass, field, replace
 from typing import Callable, Mapping
 
+from marine_sim.constants import GRAVITY
 from marine_sim.core.batch import SimulatorBatch, batch_key
 from marine_sim.errors import MarineSimError, NonFiniteStateError
 from marine_sim.runtime.pacing import Pacer
@@ -60,7 +61,7 @@ class WorldConfig:
     command_timeout: float = 0.5
     duration: float = 0.0
     seed: int | None = 0
-    gravity: float = 9.81
+    gravity: float = GRAVITY
     sensors: Mapping[str, Mapping] = field(default_factory=dict)
 
 

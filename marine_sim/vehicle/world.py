@@ -36,6 +36,7 @@ from pathlib import Path
 from typing import Any
 
 from marine_sim import schema
+from marine_sim.constants import WATER_DENSITY
 from marine_sim.errors import WorldFileError
 from marine_sim.vehicle.file import Vehicle, config_dir, load_vehicle
 
@@ -53,7 +54,7 @@ class WorldEnvironment:
     gnss_origin (latitude, longitude [deg], height [m]) of the NED origin, None = each
     vehicle file's own."""
 
-    water_density: float = 1025.0
+    water_density: float = WATER_DENSITY
     current: tuple = (0.0, 0.0, 0.0)
     seabed_depth: float = math.inf
     gnss_origin: tuple | None = None
