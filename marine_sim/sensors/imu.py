@@ -176,10 +176,9 @@ class ImuModel:
     def _true_triads(self, q, nu, nu_dot):
         """Noise-free (specific force, angular velocity) in the sensor axes, lists of floats."""
         f = _specific_force_values(q, nu, nu_dot, self._r, self.gravity)
-        w = nu[3:]
         if self._square:
-            return f, list(w)
-        return self._to_sensor(f), self._to_sensor(w)
+            return f, nu[3:]
+        return self._to_sensor(f), self._to_sensor(nu[3:])
 
     def _to_sensor(self, v) -> list:
         """R_bs^T v: a body-axes vector in the sensor axes."""
