@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import dataclasses
 import math
 import sys
 import time
@@ -14,6 +15,7 @@ import numpy as np
 
 from marine_sim.actuators.modes import MODES, mode_help
 from marine_sim.cli.args import comma_floats
+from marine_sim.constants import DEFAULT_INTEGRATION_STEP, WATER_DENSITY
 from marine_sim.errors import MarineSimError
 from marine_sim.schema import counted
 
@@ -65,7 +67,7 @@ def _register_simulate(sub) -> None:
                    "to a vehicle YAML file")
     p.add_argument("--duration", type=float, default=20.0, help="simulated time [s] (default 20)")
     p.add_argument("--dt", type=float, default=0.1, help="output step [s] (default 0.1)")
-    p.add_argument("--integration-step", type=float, default=1e-3,
+    p.add_argument("--integration-step", type=float, default=DEFAULT_INTEGRATION_STEP,
                    help="RK4 step [s] (default 0.001); each output step is split into equal "
                         "sub-steps no longer than this")
     p.add_argument("--wrench", type=comma_floats(6, "--wrench"), default=None,
@@ -94,7 +96,7 @@ def _register_simulate(sub) -> None:
                         "(default: at rest)")
     p.add_argument("--out", default=None, help="CSV file to write (default: stdout)")
     p.add_argument("--plot", default=None, help="PNG with track, depth, attitude, velocities")
-    p.add_argument("--water-density", type=float, default=1025.0, help="[kg/m^3] (default 1025)")
+    p.add_argument("--water-density", type=float, default=WATER_DENSITY, help="[kg/m^3] (default 1025)")
     p.add_argument("--seabed", type=float, default=math.inf, metavar="DEPTH",
                    help="flat seabed at this depth [m] below the surface (default: none); the "
                         "vehicle stops on it")
@@ -160,9 +162,11 @@ def run_simulate(args) -> int:
     if not args.seabed > 0:
         raise MarineSimError(f"--seabed must be a depth > 0 m, got {args.seabed}")
     veh = load_vehicle(args.vehicle)
-    env = Environment(water_density=args.water_density,
-                      current_ned=tuple(args.current) if args.current is not None else (0, 0, 0),
-                      seabed=Seabed(args.seabed))
+    # the vehicle file's sea (waves, wind, ...) under the flags' density, current and seabed
+    env = dataclasses.replace(
+        veh.environment or Environment(), water_density=args.water_density,
+        current_ned=tuple(args.current) if args.current is not None else (0, 0, 0),
+        seabed=Seabed(args.seabed))
     sim = Simulator(veh, environment=env, integration_step=args.integration_step)
     _start(sim, veh, args)
     suite = (SensorSuite(veh.sensor_config, None, {}, 1.0 / args.dt, args.seed,

@@ -18,6 +18,7 @@ import time
 
 import numpy as np
 
+from marine_sim.constants import WATER_DENSITY
 from marine_sim.runtime.commands import (CommandBuffer, check_command, clamp_command,
                                            fin_limits, neutral_command, thruster_limits)
 from marine_sim.runtime.wrench import WrenchAllocator
@@ -29,7 +30,7 @@ class CommandIntake:
     ``advance_speeds`` (state) -> (m,) [m/s] gives the thrust-mode limits at a noted state
     (None: the limits at rest)."""
 
-    def __init__(self, act, mode: str, rho: float = 1025.0, clock=time.monotonic,
+    def __init__(self, act, mode: str, rho: float = WATER_DENSITY, clock=time.monotonic,
                  advance_speeds=None):
         self.act, self.mode, self.rho = act, mode, rho
         self.thr_limits = thruster_limits(act, mode, rho)     # at rest: what is malformed

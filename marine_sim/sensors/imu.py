@@ -19,6 +19,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from marine_sim.constants import GRAVITY
 from marine_sim.core.kinematics import (canonical_quaternion, quaternion_product,
                                         rotation_matrix, rotation_vector_quaternion)
 from marine_sim.sensors.config import Mount
@@ -89,7 +90,7 @@ class ImuModel:
     """
 
     def __init__(self, mount: Mount, accel: NoiseSpec, gyro: NoiseSpec,
-                 orientation_noise: float, dt: float, rngs, gravity: float = 9.81):
+                 orientation_noise: float, dt: float, rngs, gravity: float = GRAVITY):
         self.mount = mount
         self.gravity = float(gravity)
         self.dt = float(dt)
