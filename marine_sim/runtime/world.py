@@ -28,6 +28,7 @@ import time
 from dataclasses import dataclass, field, replace
 from typing import Callable, Mapping
 
+from marine_sim.constants import GRAVITY
 from marine_sim.core.batch import SimulatorBatch, batch_key
 from marine_sim.errors import MarineSimError, NonFiniteStateError
 from marine_sim.runtime.pacing import Pacer
@@ -60,7 +61,7 @@ class WorldConfig:
     command_timeout: float = 0.5
     duration: float = 0.0
     seed: int | None = 0
-    gravity: float = 9.81
+    gravity: float = GRAVITY
     sensors: Mapping[str, Mapping] = field(default_factory=dict)
 
 
@@ -102,7 +103,8 @@ class WorldRunner:
             if entry.name in sinks:   # the sink's output rate, in physics steps
                 rcfg = replace(rcfg, events={**rcfg.events,
                                              "sink": int(sink_every.get(entry.name, 1))})
-            self.runners[entry.name] = Runner(entry.vehicle, rcfg, sinks.get(entry.name))
+            self.runners[entry.name] = r = Runner(entry.vehicle, rcfg, sinks.get(entry.name))
+            r.real_time_factor = cfg.real_time_factor   # what its diagnostics state; the world paces
         self.dt = 1.0 / cfg.rate
         self._every = {k: int(v) for k, v in cfg.events.items() if k in WORLD_EVENTS and v > 0}
         self.hooks: list = []
@@ -153,7 +155,11 @@ class WorldRunner:
             r.paused = self.paused
 
     def request_reset(self, timeout: float = 5.0) -> bool:
-        """Every vehicle back to its start at the next step boundary; True when done."""
+        """Every vehicle back to its start at the next step boundary; True when done. A world
+        with autopilots is not reset here (False): it restarts with them (each autopilot's
+        restart resets its vehicle)."""
+        if self.links:
+            return False
         self._reset_done.clear()
         self._reset.set()
         return self._reset_done.wait(timeout)
