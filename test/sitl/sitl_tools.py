@@ -95,7 +95,10 @@ class Served:
                 time.sleep(ahead)
 
     def wait_sim_time(self, t: float, timeout: float) -> None:
-        """Block until the vehicle's sim time reaches ``t`` [s] (wall ``timeout`` s)."""
+        """Block until the vehicle's sim time reaches ``t`` [s] (wall ``timeout`` s on a quiet
+        machine, stretched by its load: a slow machine makes the test slow, not failing)."""
+        from support.timing import slack
+        timeout = slack(timeout)
         end = time.monotonic() + timeout
         while self.link.plant.t < t:
             if time.monotonic() > end:
