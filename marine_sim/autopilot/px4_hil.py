@@ -1,5 +1,5 @@
 """PX4 ``simulator_mavlink`` HIL link: TCP server (PX4 connects), MAVLink 2, lockstep
-(protocols.md §1).
+(PX4 src/modules/simulator/simulator_mavlink.cpp, v1.11; docs/sources.md).
 
 Per frame: HIL_SENSOR (always; accel/gyro from the plant's IMU with noise, magnetometer
 [gauss], absolute pressure [hPa] per ``pressure``: "air_equivalent" (default) the air pressure
@@ -71,7 +71,7 @@ class Px4LinkStatus:
     stale_answers: int = 0       # HIL_ACTUATOR_CONTROLS for an older sensor frame
     bad_outputs: int = 0         # non-finite controls
     out_of_range: int = 0        # mapped controls outside the map's range (-> neutral)
-    fill_values: int = 0         # mapped controls at PX4's fill value, never moved (-> neutral)
+    fill_values: int = 0         # mapped controls at PX4's 0 us value (not driven: refused)
     refused_frames: int = 0      # armed frames with every output held neutral (map mismatch)
     mismatch: str = ""           # why the map was refused ("" = it fits)
     unmapped_moving: list = field(default_factory=list)   # outputs PX4 drives, map does not

@@ -15,6 +15,7 @@ import math
 import numpy as np
 
 from marine_sim.campaign.spec import INITIAL_KEYS, CampaignSpec, assign, split_key
+from marine_sim.constants import WATER_DENSITY
 
 
 NON_FINITE = ("NonFiniteStateError: the state became non-finite (likely a drawn coefficient "
@@ -68,17 +69,22 @@ def draw(spec: CampaignSpec, index: int) -> dict:
     return out
 
 
-def build(spec: CampaignSpec, values: dict):
-    """(Vehicle, Environment, initial 12-vector) of one sample's drawn values."""
+def build(spec: CampaignSpec, values: dict, seed: int = 0):
+    """(Vehicle, Environment, initial 12-vector) of one sample's drawn values; ``seed``: the
+    sample's, for the phases of its waves and gusts."""
     from marine_sim.core.environment import Environment
     from marine_sim.core.restoring import rest_depth
-    from marine_sim.vehicle.file import parse_vehicle
+    from marine_sim.core.waves import SeaState
+    from marine_sim.core.wind import Wind
 
-    raw = copy.deepcopy(spec.vehicle_raw)
     env_kw = {"current_ned": [0.0] * 3, "disturbance_ned": [0.0] * 6}
-    init = {}
+    sea = {"waves": {}, "wind": {}}
+    init, drawn = {}, {}
     for name, value in values.items():
-        if name.startswith("env."):
+        if name.startswith(("env.waves.", "env.wind.")):
+            _, part, key = name.split(".")
+            sea[part][key] = value
+        elif name.startswith("env."):
             key = name[4:]
             if key == "water_density":
                 env_kw["water_density"] = value
@@ -88,17 +94,41 @@ def build(spec: CampaignSpec, values: dict):
         elif name.startswith("init."):
             init[name[5:]] = value
         else:
-            assign(raw, split_key(name, spec.source), value)
-    vehicle = parse_vehicle(raw, spec.vehicle)
-    env = Environment(water_density=env_kw.get("water_density", 1025.0),
+            drawn[name] = value
+    vehicle = _vehicle(spec, drawn)
+    env = Environment(water_density=env_kw.get("water_density", WATER_DENSITY),
                       current_ned=tuple(env_kw["current_ned"]),
-                      disturbance_ned=tuple(env_kw["disturbance_ned"]))
+                      disturbance_ned=tuple(env_kw["disturbance_ned"]),
+                      waves=SeaState(**sea["waves"], seed=seed % 2 ** 32) if sea["waves"] else None,
+                      wind=Wind(**sea["wind"], seed=(seed + 1) % 2 ** 32) if sea["wind"] else None)
     x0 = np.zeros(12)
     x0[2] = rest_depth(vehicle.hull, env.gravity, env.water_density)
     for i, key in enumerate(INITIAL_KEYS):
         if key in init:
             x0[i] = init[key]
     return vehicle, env, x0
+
+
+_VEHICLES: dict = {}     # (spec digest, drawn vehicle values) -> Vehicle, the last 64
+_CACHED = 64
+
+
+def _vehicle(spec: CampaignSpec, drawn: dict):
+    """The Vehicle of the spec's vehicle file with the drawn keys set; samples that drew the
+    same values (none drawn, grid or list draws) share one parse (a Vehicle is immutable)."""
+    from marine_sim.vehicle.file import parse_vehicle
+
+    key = (spec.digest, tuple(sorted(drawn.items())))
+    vehicle = _VEHICLES.get(key)
+    if vehicle is None:
+        raw = copy.deepcopy(spec.vehicle_raw)
+        for name, value in drawn.items():
+            assign(raw, split_key(name, spec.source), value)
+        vehicle = parse_vehicle(raw, spec.vehicle)
+        if len(_VEHICLES) >= _CACHED:
+            _VEHICLES.pop(next(iter(_VEHICLES)))
+        _VEHICLES[key] = vehicle
+    return vehicle
 
 
 def start(spec: CampaignSpec, index: int):
@@ -110,7 +140,7 @@ def start(spec: CampaignSpec, index: int):
     values = draw(spec, index)
     row = {"sample": index, "seed": sample_seed(spec.seed, index), **values, "error": ""}
     try:
-        vehicle, env, x0 = build(spec, values)
+        vehicle, env, x0 = build(spec, values, row["seed"])
         sim = Simulator(vehicle, environment=env, integration_step=spec.integration_step)
         sim.reset(position=x0[0:3], euler=x0[3:6], nu=x0[6:12])
     except (MarineSimError, ValueError) as exc:
@@ -127,7 +157,8 @@ def finish(spec: CampaignSpec, row: dict, traj, metrics: dict) -> dict:
         for col, data in (("track_t", traj.t if keep else None),
                           ("track_north", traj.eta[:, 0] if keep else None),
                           ("track_east", traj.eta[:, 1] if keep else None),
-                          ("track_depth", traj.eta[:, 2] if keep else None)):
+                          ("track_depth", traj.eta[:, 2] if keep else None),
+                          ("track_yaw", traj.eta[:, 5] if keep else None)):
             row[col] = [] if data is None else [float(v) for v in data]
     return row
 

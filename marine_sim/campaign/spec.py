@@ -6,14 +6,17 @@ do. Layout (docs/usage.md, "Sweeps")::
     vehicle: uris                  # shipped name, or a path relative to the spec file
     samples: 1000                  # N random draws (per grid point when there are grids)
     seed: 7
-    integration_step: 0.001        # RK4 step [s]; dt: output / control step [s]
+    integration_step: 0.001        # RK4 step [s]
+    dt: 0.1                        # control (and output) step [s]; zigzag default 0.01
     parameters:                    # dotted vehicle-file keys; list entries as key[i]
       damping.linear[0]: {dist: normal, std: 1.5}        # mean: the file's value by default
       added_mass[5]: {dist: uniform, low: 1.2, high: 1.8}
       rigid_body.mass: {dist: list, values: [29, 30, 31]} # one of the values, equally likely
       thrusters[0].limits.speed: {dist: grid, values: [15, 20]}
     identified: [{file: surge.json, dof: surge}]  # `identify --json`: correlated draws
-    environment: {current: [{dist: normal, mean: 0, std: 0.1}, 0, 0], water_density: 1025}
+    environment: {current: [{dist: normal, mean: 0, std: 0.1}, 0, 0], water_density: 1025,
+                  waves: {hs: {dist: uniform, low: 0.5, high: 2}, tp: 6},   # JONSWAP
+                  wind: {speed: {dist: normal, mean: 8, std: 2}, direction: 0}}
     initial: {u: 1.0, z: 2.0}      # x y z roll pitch yaw u v w p q r (NED/FRD; m, rad, m/s)
     scenario: {type: turning_circle, ...}   # see marine_sim.campaign.scenarios
     metrics: [advance, transfer]   # default: every metric of the scenario
@@ -33,9 +36,17 @@ from marine_sim.campaign.checks import SpecError, check_mapping, finite  # noqa:
 DISTRIBUTIONS = {"normal": ("std",), "uniform": ("low", "high"), "list": ("values",),
                  "grid": ("values",)}
 INITIAL_KEYS = ("x", "y", "z", "roll", "pitch", "yaw", "u", "v", "w", "p", "q", "r")
-ENVIRONMENT_KEYS = ("current", "disturbance", "water_density")
+ENVIRONMENT_KEYS = ("current", "disturbance", "water_density", "waves", "wind")
+# the drawable numbers of the sea state and the wind (marine_sim.core.waves.SeaState, a JONSWAP
+# sea whose phases follow the sample's seed; marine_sim.core.wind.Wind with Harris gusts)
+WAVE_DRAWS = ("hs", "tp", "gamma", "direction")
+WIND_DRAWS = ("speed", "direction")
 TOP_KEYS = ("vehicle", "samples", "seed", "integration_step", "dt", "parameters", "identified",
             "environment", "initial", "scenario", "metrics", "trajectories")
+# The control step's default [s]: a zig-zag's reversal comes up to one step late, so its
+# overshoots change with dt (REMUS 100 10/10: up to 20 % from 0.1 s to 0.01 s, <= 4 % from
+# 0.01 s to 0.005 s; docs/usage.md); the open-loop scenarios' commands change only at set times.
+DEFAULT_DT = {"zigzag": 0.01}
 _KEY_PART = re.compile(r"^(?P<name>[A-Za-z_][A-Za-z0-9_]*)(?P<idx>(\[\d+\])*)$")
 
 
@@ -99,7 +110,8 @@ class CampaignSpec:
     @property
     def digest(self) -> str:
         """A hash of everything that decides the numbers (``--resume`` checks it)."""
-        text = json.dumps([self.raw, self.vehicle_raw], sort_keys=True, default=str)
+        text = json.dumps([self.raw, self.vehicle_raw, self.dt, self.integration_step],
+                          sort_keys=True, default=str)
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
@@ -120,7 +132,8 @@ def parse_spec(raw: Any, source: str = "<spec>", base: Path | None = None) -> Ca
     from marine_sim.campaign.scenarios import check_scenario
 
     base = Path(".") if base is None else Path(base)
-    check_mapping(raw, "", source, required=("vehicle", "scenario"), optional=TOP_KEYS)
+    check_mapping(raw, "", source, required=("vehicle", "scenario"),
+                  optional=[k for k in TOP_KEYS if k not in ("vehicle", "scenario")])
     vehicle, vehicle_raw, act = _vehicle(raw["vehicle"], source, base)
     draws = [_param_draw(key, value, vehicle_raw, source)
              for key, value in (_mapping(raw.get("parameters", {}), "parameters",
@@ -142,7 +155,8 @@ def parse_spec(raw: Any, source: str = "<spec>", base: Path | None = None) -> Ca
         seed=_int(raw.get("seed", 0), "seed", source, minimum=0),
         integration_step=_positive(raw.get("integration_step", 1e-3), "integration_step",
                                    source),
-        dt=_positive(raw.get("dt", 0.1), "dt", source), draws=tuple(draws),
+        dt=_positive(raw.get("dt", DEFAULT_DT.get(scenario["type"], 0.1)), "dt", source),
+        draws=tuple(draws),
         correlated=correlated, scenario=scenario, metrics=metrics,
         trajectories=_int(raw.get("trajectories", 0), "trajectories", source, minimum=0),
         raw=raw)
@@ -271,6 +285,13 @@ def _environment(value: Any, source: str) -> list:
     if "water_density" in env:
         draws.append(_draw(env["water_density"], "environment.water_density",
                            "env.water_density", source))
+    for key, fields, required in (("waves", WAVE_DRAWS, ("hs", "tp")),
+                                  ("wind", WIND_DRAWS, ("speed",))):
+        if key in env:
+            sect = check_mapping(env[key], f"environment.{key}", source, required=required,
+                                 optional=[f for f in fields if f not in required])
+            draws += [_draw(sect[f], f"environment.{key}.{f}", f"env.{key}.{f}", source)
+                      for f in fields if f in sect]
     return draws
 
 

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import dataclasses
 import math
 import sys
 import time
@@ -14,7 +15,9 @@ import numpy as np
 
 from marine_sim.actuators.modes import MODES, mode_help
 from marine_sim.cli.args import comma_floats
+from marine_sim.constants import DEFAULT_INTEGRATION_STEP, WATER_DENSITY
 from marine_sim.errors import MarineSimError
+from marine_sim.schema import counted
 
 CSV_HEADER = ["t", "x", "y", "z", "roll", "pitch", "yaw", "u", "v", "w", "p", "q", "r"]
 SENSOR_COLUMNS = {   # --sensors: CSV columns per navigation sensor, in this order
@@ -36,7 +39,7 @@ def build_parser() -> argparse.ArgumentParser:
     _register_vehicles(sub)
     _register_bench(sub)
     for module in ("marine_sim.cli.allocate", "marine_sim.cli.identify",
-                   "marine_sim.cli.hardware", "marine_sim.cli.hil",
+                   "marine_sim.cli.hardware", "marine_sim.cli.hil", "marine_sim.cli.world",
                    "marine_sim.cli.sweep"):
         _register_optional(sub, module)
     return parser
@@ -64,7 +67,7 @@ def _register_simulate(sub) -> None:
                    "to a vehicle YAML file")
     p.add_argument("--duration", type=float, default=20.0, help="simulated time [s] (default 20)")
     p.add_argument("--dt", type=float, default=0.1, help="output step [s] (default 0.1)")
-    p.add_argument("--integration-step", type=float, default=1e-3,
+    p.add_argument("--integration-step", type=float, default=DEFAULT_INTEGRATION_STEP,
                    help="RK4 step [s] (default 0.001); each output step is split into equal "
                         "sub-steps no longer than this")
     p.add_argument("--wrench", type=comma_floats(6, "--wrench"), default=None,
@@ -93,7 +96,7 @@ def _register_simulate(sub) -> None:
                         "(default: at rest)")
     p.add_argument("--out", default=None, help="CSV file to write (default: stdout)")
     p.add_argument("--plot", default=None, help="PNG with track, depth, attitude, velocities")
-    p.add_argument("--water-density", type=float, default=1025.0, help="[kg/m^3] (default 1025)")
+    p.add_argument("--water-density", type=float, default=WATER_DENSITY, help="[kg/m^3] (default 1025)")
     p.add_argument("--seabed", type=float, default=math.inf, metavar="DEPTH",
                    help="flat seabed at this depth [m] below the surface (default: none); the "
                         "vehicle stops on it")
@@ -133,7 +136,8 @@ def run_vehicles(args) -> int:
     for name in shipped_vehicles():
         veh = load_vehicle(name)
         act = veh.actuators
-        print(f"{name:16s} {act.n_thrusters} thrusters, {act.n_fins} fins  {veh.description}")
+        print(f"{name:16s} {counted(act.n_thrusters, 'thruster')}, {counted(act.n_fins, 'fin')}"
+              f"  {veh.description}")
     return 0
 
 
@@ -158,9 +162,11 @@ def run_simulate(args) -> int:
     if not args.seabed > 0:
         raise MarineSimError(f"--seabed must be a depth > 0 m, got {args.seabed}")
     veh = load_vehicle(args.vehicle)
-    env = Environment(water_density=args.water_density,
-                      current_ned=tuple(args.current) if args.current is not None else (0, 0, 0),
-                      seabed=Seabed(args.seabed))
+    # the vehicle file's sea (waves, wind, ...) under the flags' density, current and seabed
+    env = dataclasses.replace(
+        veh.environment or Environment(), water_density=args.water_density,
+        current_ned=tuple(args.current) if args.current is not None else (0, 0, 0),
+        seabed=Seabed(args.seabed))
     sim = Simulator(veh, environment=env, integration_step=args.integration_step)
     _start(sim, veh, args)
     suite = (SensorSuite(veh.sensor_config, None, {}, 1.0 / args.dt, args.seed,
@@ -208,13 +214,21 @@ def _start(sim, veh, args) -> None:
         if args.wrench is not None:
             sim.set_body_wrench(args.wrench)
         if args.thrusters is not None:
-            from marine_sim.runtime.commands import check_command, thruster_limits
+            from marine_sim.runtime.commands import (check_command, clamp_command,
+                                                     thruster_limits)
 
             mode = args.mode or veh.actuators.default_mode
-            _, problem = check_command(args.thrusters, thruster_limits(veh.actuators, mode))
+            limits = thruster_limits(veh.actuators, mode)
+            cmd, problem = check_command(args.thrusters, limits)
             if problem is not None:
                 raise MarineSimError(f"--thrusters: {problem}")
-            sim.set_thruster_commands(args.thrusters, args.mode)
+            cmd, clamped = clamp_command(cmd, limits)
+            if clamped.any():
+                print("simulate: --thrusters clamped to the limits at rest: "
+                      + ", ".join(f"{n} {a:g} -> {c:g} {limits.unit}" for n, a, c, k in
+                                  zip(limits.names, args.thrusters, cmd, clamped) if k),
+                      file=sys.stderr)
+            sim.set_thruster_commands(cmd, args.mode)
         elif args.mode is not None and m:
             sim.set_thruster_commands(np.zeros(m), args.mode)
         if args.fins is not None:

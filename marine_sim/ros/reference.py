@@ -126,7 +126,8 @@ def _keys(keys: Iterable[str]) -> str:
 
 
 def vehicle_file_keys() -> list[str]:
-    from marine_sim.actuators import parse as A
+    from marine_sim.actuators import parse as actuator_keys
+    from marine_sim.core.environment import ENVIRONMENT_KEYS
     from marine_sim.vehicle.file import PVS_HULL_SWITCHES, PVS_PART_SWITCHES, TOP_LEVEL_KEYS
 
     out = ["## Vehicle-file keys", "",
@@ -134,15 +135,16 @@ def vehicle_file_keys() -> list[str]:
            "closest valid one); the hull sections' own keys are in the annotated example of "
            "[vehicles.md](vehicles.md).", "",
            f"* top level: {_keys(TOP_LEVEL_KEYS)}",
-           f"* `thrusters[]`: {_keys(A.THRUSTER_KEYS)}",
-           f"  * `propeller` (non-dimensional): {_keys(A.PROP_ND_KEYS)}",
-           f"  * `propeller` (dimensional): {_keys(A.PROP_DIM_KEYS)}"]
+           f"* `thrusters[]`: {_keys(actuator_keys.THRUSTER_KEYS)}",
+           f"  * `propeller` (non-dimensional): {_keys(actuator_keys.PROP_ND_KEYS)}",
+           f"  * `propeller` (dimensional): {_keys(actuator_keys.PROP_DIM_KEYS)}"]
     out += [f"  * `motor` with `model: {model}`: {_keys(keys)}"
-            for model, keys in A.MOTOR_KEYS.items()]
-    out += [f"  * `limits`: {_keys(A.LIMIT_KEYS)}",
-            f"  * `esc`: {_keys(A.ESC_KEYS)}",
-            f"* `fins[]`: {_keys(A.FIN_KEYS)}",
+            for model, keys in actuator_keys.MOTOR_KEYS.items()]
+    out += [f"  * `limits`: {_keys(actuator_keys.LIMIT_KEYS)}",
+            f"  * `esc`: {_keys(actuator_keys.ESC_KEYS)}",
+            f"* `fins[]`: {_keys(actuator_keys.FIN_KEYS)}",
             "* `sensors`: see *Sensor settings*",
+            f"* `environment` ([environment.md](environment.md)): {_keys(ENVIRONMENT_KEYS)}",
             "* `pvs_compatibility` switches (true/false): "
             + _keys([*PVS_HULL_SWITCHES, *PVS_PART_SWITCHES])
             + "; the actuator ones set, on every part: "
@@ -179,7 +181,7 @@ def _topic_rows(topics) -> list[list[str]]:
 
 
 def topics() -> list[str]:
-    from marine_sim.ros import topics as T
+    from marine_sim.ros import topics as topic_table
 
     head = ["topic", "type", "rate", "QoS", "frame_id", "present", "description"]
     return ["## Topics", "",
@@ -191,14 +193,16 @@ def topics() -> list[str]:
             "time); *present*: always, where the vehicle carries that sensor or has fins, "
             "`clock` = `publish_clock`, `per_thruster` = the allocator's parameter.", "",
             "### `simulator` publishes", ""] \
-        + _table(head, _topic_rows(T.SIMULATOR_TICK + T.SIMULATOR_TF)) \
+        + _table(head, _topic_rows(topic_table.SIMULATOR_TICK + topic_table.SIMULATOR_TF)) \
         + ["", "### `simulator` subscribes", "",
            "Taken at a step boundary; invalid messages are rejected, counted and warned "
            "about, the previous valid command stays until `command_timeout`. With "
            "`autopilot` set the autopilot drives the thrusters and these are ignored.", ""] \
-        + _table(head, _topic_rows(T.SIMULATOR_INPUTS)) \
-        + ["", "### `allocator` publishes", ""] + _table(head, _topic_rows(T.ALLOCATOR_OUTPUTS)) \
-        + ["", "### `allocator` subscribes", ""] + _table(head, _topic_rows(T.ALLOCATOR_INPUTS)) \
+        + _table(head, _topic_rows(topic_table.SIMULATOR_INPUTS)) \
+        + ["", "### `allocator` publishes", ""] \
+        + _table(head, _topic_rows(topic_table.ALLOCATOR_OUTPUTS)) \
+        + ["", "### `allocator` subscribes", ""] \
+        + _table(head, _topic_rows(topic_table.ALLOCATOR_INPUTS)) \
         + [""]
 
 
@@ -209,5 +213,67 @@ def render() -> str:
     return "\n".join(lines).rstrip("\n") + "\n"
 
 
+def _yaml_value(v: Any) -> str:
+    """A default as rcl's YAML parameter parser reads it (floats with a point, quoted '')."""
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, str):
+        return "''" if v == "" else v
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, float):
+        return repr(v) if math.isfinite(v) else ".nan"
+    return "[" + ", ".join(_yaml_value(x) for x in v) + "]"
+
+
+def _yaml_entries(specs, indent: str, commented=lambda s: False) -> list[str]:
+    import textwrap
+
+    out = []
+    for s in specs:
+        text = s.description + (f"; range [{_bound(s.minimum)}, {_bound(s.maximum)}]"
+                                if s.minimum is not None else "") \
+            + (f"; one of: {', '.join(s.choices)}" if s.choices else "") \
+            + ("; may be changed at run time" if s.runtime else "")
+        out += textwrap.wrap(text, 96 - len(indent), initial_indent=indent + "# ",
+                             subsequent_indent=indent + "#   ")
+        off = commented(s)
+        out.append(f"{indent}{'# ' if off else ''}{s.name}: {_yaml_value(s.default)}"
+                   + (f"   # {off}" if off else ""))
+    return out
+
+
+def params_yaml() -> str:
+    """config/ros/params.yaml: every parameter of both nodes at its default, described, as a
+    ROS 2 parameters file (``--params-file``)."""
+    from marine_sim.ros.allocator_node import SPECS as ALLOCATOR_SPECS
+    from marine_sim.ros.params import core_specs, sensor_specs
+
+    def core_off(s):
+        if any(isinstance(x, float) and math.isnan(x) for x in
+               (s.default if isinstance(s.default, list) else [s.default])):
+            return "NaN: not written (the default); give six numbers to set it"
+        return ""
+
+    lines = ["# Parameters of the marine_sim `simulator` and `allocator` nodes, every one at its",
+             "# default (generated by `make reference` from marine_sim/ros/params.py and",
+             "# marine_sim/ros/allocator_node.py; docs/reference.md has the same tables):",
+             "#",
+             "#   .venv/bin/simulator --ros-args --params-file config/ros/params.yaml",
+             "#   ros2 run marine_sim simulator --ros-args --params-file config/ros/params.yaml",
+             "#",
+             "# Copy it and change what you need. A name the node does not have is refused",
+             "# (exit 2, with the nearest name). `/**/simulator` matches the node in any",
+             "# namespace. The sensor settings are commented out: their defaults come from the",
+             "# vehicle file (its `sensors:` section); uncomment one to override the file.",
+             "/**/simulator:", "  ros__parameters:"]
+    lines += _yaml_entries(core_specs(), "    ", core_off)
+    lines += ["", "    # --- sensor settings (default: the vehicle file's; shown: the built-in)"]
+    lines += _yaml_entries(sensor_specs(), "    ", lambda s: "the vehicle file's by default")
+    lines += ["", "/**/allocator:", "  ros__parameters:"]
+    lines += _yaml_entries(ALLOCATOR_SPECS, "    ")
+    return "\n".join(lines) + "\n"
+
+
 if __name__ == "__main__":
-    sys.stdout.write(render())
+    sys.stdout.write(params_yaml() if sys.argv[1:] == ["--params-yaml"] else render())

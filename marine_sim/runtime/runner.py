@@ -28,15 +28,17 @@ import gc
 import math
 import threading
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
+from fractions import Fraction
 from typing import Callable, Mapping
 
 import numpy as np
 
+from marine_sim.constants import GRAVITY, WATER_DENSITY
 from marine_sim.runtime.commands import check_wrench, saturated_thrusters
 from marine_sim.runtime.intake import CommandIntake
 from marine_sim.runtime.setpoints import setpoints_for_commands
-from marine_sim.runtime.sink import ReportLimits, SimSink
+from marine_sim.runtime.sink import SimSink
 from marine_sim.core.environment import Environment
 from marine_sim.core.restoring import rest_depth
 from marine_sim.core.seabed import Seabed
@@ -72,8 +74,8 @@ class RunnerConfig:
     duration: float = 0.0
     initial_pose: tuple = (0.0, 0.0, math.nan, 0.0, 0.0, 0.0)
     current: tuple = (0.0, 0.0, 0.0)
-    water_density: float = 1025.0
-    gravity: float = 9.81
+    water_density: float = WATER_DENSITY
+    gravity: float = GRAVITY
     seed: int | None = None
     seabed_depth: float = math.inf
     seabed_slope: tuple = (0.0, 0.0)
@@ -105,10 +107,13 @@ class Runner:
         act = vehicle.actuators
         self.act = act
         self.dt = 1.0 / cfg.rate
-        env = Environment(water_density=cfg.water_density, gravity=cfg.gravity,
-                          current_ned=cfg.current,
-                          seabed=Seabed(cfg.seabed_depth, *cfg.seabed_slope,
-                                        friction=cfg.seabed_friction))
+        # the vehicle file's sea (waves, wind, current variation and profile, disturbance,
+        # air density) under the run's water density, gravity, mean current and seabed
+        env = replace(getattr(vehicle, "environment", None) or Environment(),
+                      water_density=cfg.water_density, gravity=cfg.gravity,
+                      current_ned=cfg.current,
+                      seabed=Seabed(cfg.seabed_depth, *cfg.seabed_slope,
+                                    friction=cfg.seabed_friction))
         self.sim = Simulator(vehicle, environment=env, integration_step=cfg.integration_step,
                              seed=cfg.seed)
         if act.n_thrusters:
@@ -120,7 +125,8 @@ class Runner:
         self.sim.reset(**self._initial)
         self.sensors = SensorSuite(vehicle.sensor_config, cfg.sensors, cfg.events, cfg.rate,
                                    cfg.seed, cfg.water_density, cfg.gravity)
-        self.inputs = CommandIntake(act, cfg.command_mode, cfg.water_density, clock)
+        self.inputs = CommandIntake(act, cfg.command_mode, cfg.water_density, clock,
+                                    self.sim.advance_speeds)
         self.allocator = self.inputs.allocator
         self.sink = sink if sink is not None else SimSink(act.thruster_names)
         self.gate = LockstepGate(cfg.lockstep_inputs) if cfg.lockstep_every else None
@@ -137,8 +143,6 @@ class Runner:
         self.wall_timeouts = 0            # sink updates that sent neutral for a wall-stale command
         self.late_replies = 0             # stamped lockstep replies for another period
         self.measured_max_age = 0.5       # s: a hardware speed report older than this is unused
-        self.implausible_speeds = 0       # speed reports beyond what the propeller can turn
-        self._speed_plausible = ReportLimits.of(act).speed
         self.report = self.sink.read()
         self.speed_gap = np.full(act.n_thrusters, math.nan)   # model - measured [rev/s]
         self.applied_thrusters = self.inputs.thrusters.neutral.copy()
@@ -150,23 +154,29 @@ class Runner:
         if self.gate is not None:
             self._every["lockstep"] = cfg.lockstep_every
         self._t_start, self._wall_start = 0.0, time.perf_counter()
+        self._ext_k, self._ext_dt = 0, None     # the outside clock's count (external_step)
 
     # ------------------------------------------------------------------------ inputs
     def submit_thrusters(self, values, index: int | None = None, source: str = "thrusters",
-                         stamp_ns: int | None = None) -> str | None:
+                         stamp_ns: int | None = None,
+                         received: float | None = None) -> str | None:
         """All thruster commands (or entry ``index``) in the command mode's unit; the problem
-        text (counted) when refused. Counts toward the lockstep reply."""
+        text (counted) when refused. Counts toward the lockstep reply. ``received`` [s, the
+        runner's wall clock]: when the command reached this process, if it waited in a queue
+        (None: now): the wire's command timeout runs from then."""
         return self._arrive(source, stamp_ns,
-                            self.inputs.take_thrusters(values, index, self.t, source))
+                            self.inputs.take_thrusters(values, index, self.t, source, received))
 
     def submit_fins(self, values, index: int | None = None, source: str = "fins",
-                    stamp_ns: int | None = None) -> str | None:
+                    stamp_ns: int | None = None, received: float | None = None) -> str | None:
         """All fin deflections (or entry ``index``) [rad]; as submit_thrusters."""
-        return self._arrive(source, stamp_ns, self.inputs.take_fins(values, index, self.t, source))
+        return self._arrive(source, stamp_ns,
+                            self.inputs.take_fins(values, index, self.t, source, received))
 
-    def submit_wrench(self, tau_frd, source: str = "wrench",
-                      stamp_ns: int | None = None) -> str | None:
-        """Body wrench FRD [N, N m] through the allocator at the current surge speed."""
+    def submit_wrench(self, tau_frd, source: str = "wrench", stamp_ns: int | None = None,
+                      received: float | None = None) -> str | None:
+        """Body wrench FRD [N, N m] through the allocator at the current surge speed;
+        ``received`` as submit_thrusters."""
         tau, problem = check_wrench(tau_frd)
         if problem is not None:
             return self.count_rejected(source, problem)
@@ -174,7 +184,7 @@ class Runner:
             self.late_replies += 1      # a reply for another lockstep period: not applied
             return None
         return self._arrive(source, stamp_ns,
-                            self.inputs.take_wrench(tau, self.t, self._surge, source))
+                            self.inputs.take_wrench(tau, self.t, self._surge, source, received))
 
     def count_rejected(self, source: str, problem: str | None) -> str | None:
         """Count ``problem`` (if any) against input ``source``; returns it."""
@@ -265,6 +275,7 @@ class Runner:
         samples = self.sensors.sample(due, self.sim, taken) if due else {}
         if "state" in samples:
             self._surge = float(samples["state"].nu[0])
+            self.inputs.note_state(samples["state"])   # sets the thrust limits of what comes in
         if "sink" in due:
             self._update_sink(samples)
         tick = Tick(self.k, self.t, due, samples)
@@ -278,21 +289,18 @@ class Runner:
         model - measured is kept for diagnostics)."""
         st = samples["state"]          # a "sink" event always samples the state
         # the hull keeps its deterministic sim-time command; the wire also times out in wall time
-        cmds, neutralised = self.inputs.for_the_wire(self.applied_thrusters, self.command_timeout)
+        cmds, neutralised, deadline = self.inputs.for_the_wire(self.applied_thrusters,
+                                                               self.command_timeout)
         self.wall_timeouts += neutralised
         sp = setpoints_for_commands(self.act, cmds, self.cfg.command_mode,
                                     self.sim.advance_speeds(st), self.cfg.water_density,
-                                    armed=self.sink.armed)
+                                    armed=self.sink.armed, expires=deadline)
         self.sink.write(sp, self.t)
         rep = self.sink.read()
         self.report = rep
+        # the sink has checked every report (runtime.sink.plausible_report, counted there):
+        # a value beyond what the propeller can turn reads NaN and never reaches the hull
         fresh = np.isfinite(rep.speed) & (rep.age <= self.measured_max_age)
-        # a report beyond what the propeller can turn (a corrupt frame: VESC frames carry no
-        # CRC) is counted and never fed to the hull, whose state it would blow up
-        wild = fresh & (np.abs(np.nan_to_num(rep.speed)) > self._speed_plausible)
-        if wild.any():
-            self.implausible_speeds += int(wild.sum())
-            fresh &= ~wild
         if fresh.any():
             self.speed_gap = np.where(fresh, st.propeller_speed - rep.speed, math.nan)
             self.sim.set_propeller_speeds(rep.speed, fresh)
@@ -307,13 +315,18 @@ class Runner:
 
     def _do_reset(self) -> None:
         done, self._reset_done = self._reset_done, None
+        self.reset_now()
+        done.set()
+
+    def reset_now(self) -> None:
+        """Back to the initial state now (commands cleared, sensors reset; k keeps counting):
+        called at a step boundary only (by :meth:`run`, or by a world between its steps)."""
         self.inputs.clear()
         self.sim.reset(**self._initial)
         self.sensors.reset()
         self._next_expiry = math.inf
         self._apply_commands(force=True)
         self.pacer.rebase_at(self.k)
-        done.set()
 
     def _lockstep_wait(self, first: bool) -> None:
         gate = self.gate
@@ -334,14 +347,34 @@ class Runner:
         self._apply_commands(force=True)
         self.pacer.rebase_at(self.k)
 
-    def run(self, should_continue: Callable[[], bool] = lambda: True) -> None:
-        """Step until :meth:`stop`, ``should_continue()`` is False or ``duration``."""
-        dt, cfg, lockstep = self.dt, self.cfg, self.gate is not None
+    def begin(self) -> None:
+        """Before a run: commands applied, the collector set for a long loop, the rate
+        measured from here."""
         self._t_start, self._wall_start = self.t, time.perf_counter()
         self._apply_commands(force=True)
         gc.collect()
         gc.freeze()                      # long-lived objects out of the collector's way
         gc.set_threshold(20000, 20, 20)  # fewer gen-0 pauses inside the paced loop
+
+    def before_steps(self) -> None:
+        """At a step boundary, before the physics advances: a pending reset, then (outside
+        lockstep, whose commands are taken only at a release) the commands due."""
+        if self._reset_done is not None:
+            self._do_reset()
+        if self.gate is None:
+            self._apply_commands()
+
+    def after_steps(self, n: int) -> Tick:
+        """The physics advanced n steps (by :meth:`run` or by a world stepping several
+        vehicles together): count them and fire the events due now."""
+        self.k += n
+        self.t = self.k * self.dt
+        return self._tick()
+
+    def run(self, should_continue: Callable[[], bool] = lambda: True) -> None:
+        """Step until :meth:`stop`, ``should_continue()`` is False or ``duration``."""
+        dt, cfg, lockstep = self.dt, self.cfg, self.gate is not None
+        self.begin()
         if lockstep:
             self._lockstep_wait(first=True)
         self.pacer.rebase_at(self.k)
@@ -370,24 +403,49 @@ class Runner:
             if cfg.duration > 0 and self.t >= cfg.duration - 1e-12:
                 break
 
-    def follow(self, t: float, taken=None) -> None:
-        """Time driven from outside (an autopilot link stepped ``self.sim`` to sim time t [s]):
-        fire every event whose boundary was crossed since the last call through the same path
-        as :meth:`run` (sensors, sink, hooks), so /clock and the topics follow the autopilot's
-        time; ``taken`` {sensor: sample}: what the autopilot was sent for this instant (its IMU,
-        depth, ...), published as it is, so the autopilot and the topics read the same sample.
-        A t before the current one (the autopilot restarted and reset the vehicle) starts the
-        count again."""
-        k_new = int(math.floor(t * self.cfg.rate + 1e-9))
+    # ------------------------------------------------------------------ an outside clock
+    def external_step(self, dt: float) -> list:
+        """The one entry point of a clock outside the runner (an autopilot frame): advance
+        the physics by exactly ``dt`` [s] with the commands the autopilot set, and count the
+        physics steps it spans. Returns the frame (:meth:`Simulator.advance_frame`). Events
+        fire at :meth:`follow`, once the autopilot's samples for this instant are drawn.
+
+        The step count is integer arithmetic: frames of one length ``dt`` are counted since
+        that length began, at step count k_0, and k = k_0 + floor(frames * dt * rate), with
+        dt * rate a fraction (an autopilot's frame is 1/F s, F whole Hz), so no rounding of
+        float time ever moves an event (a change of frame length, e.g. at an autopilot's
+        start, restarts the count from k_0)."""
+        frame = self.sim.advance_frame(dt)
+        if dt != self._ext_dt:
+            self._ext_dt, self._ext_k0, self._ext_n = dt, self._ext_k, 0
+            r = Fraction(dt).limit_denominator(1_000_000) * \
+                Fraction(self.cfg.rate).limit_denominator(1_000_000)
+            self._ext_num, self._ext_den = r.numerator, r.denominator
+        self._ext_n += 1
+        self._ext_k = self._ext_k0 + self._ext_n * self._ext_num // self._ext_den
+        return frame
+
+    def external_reset(self) -> None:
+        """The outside clock restarted (an autopilot rebooted): back to the start pose at
+        t = 0, sensors reset, the step count from 0."""
+        self.sim.reset(**self._initial)
+        self.sensors.reset()
+        self.k, self.t = 0, 0.0
+        self._ext_k, self._ext_dt = 0, None
+
+    def follow(self, taken=None) -> None:
+        """After :meth:`external_step`: fire every event whose boundary the outside clock
+        crossed since the last call, through the same path as :meth:`run` (sensors, sink,
+        hooks), so /clock and the topics follow the autopilot's time; ``taken`` {sensor:
+        sample}: what the autopilot was sent for this instant (its IMU, depth, ...),
+        published as it is, so the autopilot and the topics read the same sample. Sim time
+        is the simulator's own (the sum of the frames)."""
+        k_new = self._ext_k
+        self.t = self.sim.time
         if k_new == self.k:      # most autopilot frames: no step boundary crossed, no event
-            self.t = t
-            return
-        if k_new < self.k:
-            self.k, self.t = k_new, t
-            self.sensors.reset()
             return
         due = frozenset(n for n, e in self._every.items() if k_new // e > self.k // e)
-        self.k, self.t = k_new, t
+        self.k = k_new
         if due:
             self._fire(due, taken)
 

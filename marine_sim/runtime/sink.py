@@ -16,7 +16,8 @@ Contract (every sink):
 * ``neutral()`` puts neutral/zero on the wire now (stale commands, link loss, shutdown,
   exception); the runner calls it and so does ``close()``.
 * ``read()`` returns what the hardware reported, each value with its age; NaN where a
-  thruster reports nothing.
+  thruster reports nothing, and NaN for a value :func:`plausible_report` refuses (the sink
+  checks and counts it, once: the runner feeds what it reads to the hull unchecked).
 * ``health()`` is a flat ``{key: str}`` dictionary for ``/diagnostics``; ``ok`` is False while
   the link is lost.
 """
@@ -40,7 +41,10 @@ class Setpoints:
     speed; voltage [V] motor terminal voltage; current [A] steady armature current (dc motors,
     else NaN); pwm [us] ESC pulse (ESC neutral when stopped); unit [-1, 1] normalised ESC
     output (what DroneCAN RawCommand / 8191 and PX4/ArduSub mixers speak); duty [-1, 1]
-    voltage / supply voltage. ``armed`` False means every field is neutral.
+    voltage / supply voltage. ``armed`` False means every field is neutral. ``expires`` (m,)
+    or None: per thruster the monotonic wall-clock time [s] (``time.monotonic``) after which
+    its setpoint must be neutral on the wire, whenever the next write comes (the command
+    timeout; inf or None = never).
     """
 
     thrust: np.ndarray
@@ -51,6 +55,7 @@ class Setpoints:
     unit: np.ndarray
     duty: np.ndarray
     armed: bool = False
+    expires: np.ndarray | None = None
 
 
 @dataclass
@@ -122,6 +127,24 @@ def plausible_report(limits: ReportLimits, i: int, **values) -> dict:
         else:
             out[name] = v if abs(v) <= bound[name] else None
     return out
+
+
+def stale_deadline(arrived, timeout: float):
+    """The one wall-clock stale rule for what may reach a hardware wire, as its deadline: a
+    command or setpoint that arrived at ``arrived`` [s, monotonic; an array or a number] is
+    stale once the clock is past ``arrived + timeout``; never (inf) when timeout <= 0. The
+    command buffer applies it to each command's arrival (the node's command_timeout: the
+    setpoints' ``expires``), the sinks' safety core to the runner's last write (the hardware
+    file's stale_timeout); both compare with :func:`stale`, neither has a copy."""
+    if timeout <= 0:
+        return np.full(np.shape(arrived), math.inf) if np.ndim(arrived) else math.inf
+    return np.asarray(arrived, dtype=float) + timeout if np.ndim(arrived) else arrived + timeout
+
+
+def stale(deadline, now: float):
+    """Whether ``now`` [s, monotonic] is past ``deadline`` (:func:`stale_deadline`); an array
+    of deadlines gives a mask."""
+    return np.asarray(now) > deadline if np.ndim(deadline) else now > deadline
 
 
 class OutputSink(ABC):

@@ -1,6 +1,6 @@
 """Real autopilot SITL binaries in the test loop: start, talk to, and always stop them.
 
-The binaries live outside the repository (built as reference/sitl.md describes):
+The binaries live outside the repository (built as docs/sitl-builds.md describes):
 
 * ``MARINE_SIM_ARDUSUB_SITL`` = ``build/sitl/bin/ardusub`` of ArduSub 4.1-dev (+
   ``MARINE_SIM_ARDUSUB_DEFAULTS``, a parameter file: ``sub.parm`` + ``FRAME_CONFIG 2`` +
@@ -21,9 +21,10 @@ Fixtures (reusable by other SITL tests):
 * ``sitl``: ``sitl.start(name, argv, cwd, env=None)`` -> :class:`SitlProcess`; every process
   started through it is killed (its whole process group) when the test ends, pass or fail,
   and at interpreter exit if a test run dies;
-* ``ardusub``: ``ardusub(workdir, speedup=1)`` starts ArduSub (JSON physics on UDP 9002 of
-  127.0.0.1, MAVLink on TCP 5760) from an empty working directory; parametrized over the
-  ArduSub binaries (``ardusub.version``: "4.1" or "new");
+* ``ardusub``: ``ardusub(workdir, speedup=1, instance=0)`` starts ArduSub (JSON physics on
+  UDP 9002 of 127.0.0.1, MAVLink on TCP 5760; instance N: every port + 10 N) from an empty
+  working directory; parametrized over the ArduSub binaries (``ardusub.version``: "4.1" or
+  "new");
 * ``px4``: ``px4(workdir, model="uuv_hippocampus")`` starts PX4 (TCP client of 4560; its GCS
   link sends from UDP 18570 to 14550); ``px4_ca``: the same for the newer PX4, model
   ``gazebo-classic_uuv_bluerov2_heavy`` (airframe 1022);
@@ -54,7 +55,7 @@ def require_env(var: str) -> str:
     value = os.environ.get(var, "")
     if not value:
         pytest.skip(f"{var} is not set: no real SITL binary to run (build one as "
-                    "reference/sitl.md describes, then export {var}=<binary>)".format(var=var))
+                    "docs/sitl-builds.md describes, then export {var}=<binary>)".format(var=var))
     if not os.access(value, os.X_OK):
         pytest.skip(f"{var}={value} is not an executable")
     return value
@@ -102,14 +103,16 @@ ARDUSUB_BINARIES = (("4.1", "MARINE_SIM_ARDUSUB_SITL", "MARINE_SIM_ARDUSUB_DEFAU
 
 
 class ArduSubStarter:
-    """``start(workdir, speedup=1, name="ardusub")`` -> the started :class:`SitlProcess`."""
+    """``start(workdir, speedup=1, name="ardusub", instance=0)`` -> the started
+    :class:`SitlProcess` (instance N: every port + 10 N)."""
 
     def __init__(self, sitl, version, binary, defaults):
         self.sitl, self.version, self.binary, self.defaults = sitl, version, binary, defaults
 
-    def __call__(self, workdir, speedup: float = 1.0, name: str = "ardusub") -> SitlProcess:
+    def __call__(self, workdir, speedup: float = 1.0, name: str = "ardusub",
+                 instance: int = 0) -> SitlProcess:
         argv = [self.binary, "--model", "JSON:127.0.0.1", "--home",
-                "33.810313,-118.393867,0,0", "-I0", "--speedup", f"{speedup:g}"]
+                "33.810313,-118.393867,0,0", f"-I{int(instance)}", "--speedup", f"{speedup:g}"]
         if self.defaults:
             argv += ["--defaults", self.defaults]
         return self.sitl.start(name, argv, workdir)
