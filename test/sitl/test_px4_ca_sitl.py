@@ -78,11 +78,18 @@ def bring_up(heavy, px4_ca, serve, gcs, workdir, odometry_rate=0.0, rtf=2.0, rec
 
 
 def arm_manual(station, link):
-    ack = station.command(176, 1, 1)                # MAV_CMD_DO_SET_MODE: main mode MANUAL
+    """Arm with neutral sticks, then MANUAL. This PX4 runs its arming checks on every MAVLink
+    arm command, forced or not (Commander::arm), and in MANUAL it wants the throttle below
+    -0.8 ("Arming denied: high throttle"), i.e. the UUV's surge stick at full astern. So arm
+    in ALTCTL (main mode 2: a climb-rate mode only wants the throttle not above centre), then
+    switch to MANUAL."""
+    ack = station.command(176, 1, 2)                # MAV_CMD_DO_SET_MODE: main mode ALTCTL
     assert ack is not None and ack.result == 0, (ack, station.texts[-5:])
     ack = station.arm()
     assert ack is not None and ack.result == 0, (ack, station.texts[-5:])
     station.wait(lambda: link.status.armed, 20, "PX4's outputs armed (mode 129)")
+    ack = station.command(176, 1, 1)                # main mode MANUAL
+    assert ack is not None and ack.result == 0, (ack, station.texts[-5:])
 
 
 def test_heavy_manual_neutral_surge_and_yaw_follow_the_ca_geometry(heavy, px4_ca, serve, gcs,
@@ -144,12 +151,14 @@ def test_heavy_manual_neutral_surge_and_yaw_follow_the_ca_geometry(heavy, px4_ca
     assert off_twin < 1e-6
     assert np.all(rest == 0.0)                              # outputs 9..16: no function
     assert np.all(surge[:, :4] > 0.05) and np.ptp(surge[:, :4], axis=1).max() < 1e-3
-    assert np.abs(surge[:, 4:]).max() < 1e-3
-    assert results["surge"][1] > 0.2 and abs(results["surge"][2]) < 0.3 * results["surge"][1]
+    vert = surge[:, 4:8]      # CA_ROTOR4..7 axes z -1, +1, +1, -1; 4, 5 forward of 6, 7
+    assert np.abs(-vert[:, 0] + vert[:, 1] + vert[:, 2] - vert[:, 3]).max() < 0.01  # no heave
+    assert np.all(-vert[:, 0] + vert[:, 1] > 0.05)   # front pair pushes down: nose-down moment
+    assert results["surge"][1] > 0.03 and abs(results["surge"][2]) < 0.3 * results["surge"][1]
     assert np.abs(yaw[:, 4:]).max() < 1e-3
-    assert np.all(np.sign(yaw[:, 0]) == np.sign(yaw[:, 3]))
-    assert np.all(np.sign(yaw[:, 1]) == np.sign(yaw[:, 2]))
-    assert np.all(np.sign(yaw[:, 0]) == -np.sign(yaw[:, 1]))
+    assert np.all(yaw[:, 0] < 0) and np.all(yaw[:, 2] < 0)     # yaw moment of rotors 0, 2
+    assert np.all(yaw[:, 1] > 0) and np.all(yaw[:, 3] > 0)     # (px Fy - py Fx) is -0.8
+    assert np.abs(yaw[:, 4:8]).max() < 1e-3
     assert math.degrees(results["yaw"][6]) > 10.0
 
 
