@@ -103,8 +103,7 @@ ARDUSUB_BINARIES = (("4.1", "MARINE_SIM_ARDUSUB_SITL", "MARINE_SIM_ARDUSUB_DEFAU
 
 
 class ArduSubStarter:
-    """``start(workdir, speedup=1, name="ardusub", instance=0)`` -> the started
-    :class:`SitlProcess` (instance N: every port + 10 N)."""
+    """``start(workdir, speedup=1, name="ardusub", instance=0)`` -> the started SitlProcess."""
 
     def __init__(self, sitl, version, binary, defaults):
         self.sitl, self.version, self.binary, self.defaults = sitl, version, binary, defaults
