@@ -21,6 +21,7 @@ import numpy as np
 import pytest
 
 from peers.px4_peer import Px4Peer
+from support.timing import slack
 
 from marine_sim.autopilot import PlantConfig, SimPlant, load_channel_map
 
@@ -51,7 +52,9 @@ def replay(link, answers, on_frame=None):
     """The recorded answers in order, from the first HIL_SENSOR on (the link waits for it:
     no unanswered boot frame, so answer k is the (k+1)-th physics step);
     ``on_frame(k, phase)`` once answer k has been applied and stepped."""
-    peer = Px4Peer(link.address, boot_frames=0, mav_type=12)
+    # the first step may wait for the physics kernels to compile on a loaded machine: far
+    # longer than the peer's quiet-machine socket timeout
+    peer = Px4Peer(link.address, boot_frames=0, mav_type=12, timeout=slack(30.0))
     s = peer.next_sensor()
     for k, (phase, controls, mode) in enumerate(answers):
         peer.answer(s, armed=bool(mode & 128), controls=controls)
