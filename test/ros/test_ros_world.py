@@ -48,7 +48,11 @@ def world(ros):
 def test_one_clock_and_every_vehicle_stamped_on_it(ros, world):
     p, subs = world
     wait_for(lambda: len(subs["clock"]) >= 5, 20, what="/clock")
-    assert ros.node.count_publishers("/clock") == 1
+    # exactly one publisher: a simulator an earlier test module stopped may stay in the ROS
+    # graph until discovery drops it, so wait for the count to settle (a second /clock
+    # publisher of this world would never go away and fails the wait)
+    wait_for(lambda: ros.node.count_publishers("/clock") == 1, 15,
+             what="one /clock publisher (the world node)")
     clock_ns = {m.clock.sec * 1_000_000_000 + m.clock.nanosec for m in subs["clock"].msgs()}
     # odometry at 50 Hz and /clock at 100 Hz of one counter (500 Hz physics): every stamp is
     # a whole number of 2 ms steps, /clock on its 10 ms grid, odometry on its 20 ms grid,
