@@ -97,21 +97,32 @@ class Vehicle:
         return self.hull.surface is not None
 
 
-def resolve_vehicle_path(name_or_path: str | os.PathLike) -> Path:
+def resolve_data_file(name_or_path: str | os.PathLike, directory: Path, error, missing,
+                      unknown) -> Path:
+    """The path of a data file given as a path (ends in .yaml/.yml, has a separator, or
+    exists) or as the name of a file shipped in ``directory``. Raises ``error(text, "",
+    message)``: ``missing(names)`` for a path that is not a file, ``unknown(names, closest)``
+    for a name that is not shipped (names: the shipped stems; closest: schema.closest's hint)."""
     text = str(name_or_path)
     path = Path(text).expanduser()
     if path.suffix in (".yaml", ".yml") or os.sep in text or path.exists():
         if not path.is_file():
-            names = ", ".join(shipped_vehicles())
-            raise VehicleFileError(text, "", "no such vehicle file; give a path to a YAML "
-                                   f"file or one of the shipped names: {names}")
+            raise error(text, "", missing(sorted(p.stem for p in directory.glob("*.yaml"))))
         return path
-    candidate = config_dir() / f"{text}.yaml"
+    candidate = directory / f"{text}.yaml"
     if not candidate.is_file():
-        names = shipped_vehicles()
-        raise VehicleFileError(text, "", f"unknown vehicle{schema.closest(text, names)}; "
-                               f"shipped vehicles: {', '.join(names)} (or give a path)")
+        names = sorted(p.stem for p in directory.glob("*.yaml"))
+        raise error(text, "", unknown(names, schema.closest(text, names)))
     return candidate
+
+
+def resolve_vehicle_path(name_or_path: str | os.PathLike) -> Path:
+    return resolve_data_file(
+        name_or_path, config_dir(), VehicleFileError,
+        lambda names: "no such vehicle file; give a path to a YAML file or one of the shipped "
+                      f"names: {', '.join(names)}",
+        lambda names, closest: f"unknown vehicle{closest}; shipped vehicles: "
+                               f"{', '.join(names)} (or give a path)")
 
 
 @schema.reading(VehicleFileError)

@@ -38,7 +38,7 @@ from typing import Any
 from marine_sim import schema
 from marine_sim.constants import WATER_DENSITY
 from marine_sim.errors import WorldFileError
-from marine_sim.vehicle.file import Vehicle, config_dir, load_vehicle
+from marine_sim.vehicle.file import Vehicle, config_dir, load_vehicle, resolve_data_file
 
 AUTOPILOT_TYPES = ("ardupilot", "px4")
 _NAME = re.compile(r"^[A-Za-z][A-Za-z0-9_]*$")   # one ROS name token (topic and frame prefix)
@@ -120,18 +120,10 @@ def shipped_worlds() -> list[str]:
 
 
 def resolve_world_path(name_or_path: str | os.PathLike) -> Path:
-    text = str(name_or_path)
-    path = Path(text).expanduser()
-    if path.suffix in (".yaml", ".yml") or os.sep in text or path.exists():
-        if not path.is_file():
-            raise WorldFileError(text, "", "no such world file")
-        return path
-    candidate = worlds_dir() / f"{text}.yaml"
-    if not candidate.is_file():
-        names = shipped_worlds()
-        raise WorldFileError(text, "", f"unknown world{schema.closest(text, names)}; shipped: "
-                             f"{', '.join(names) or 'none'} (or give a path)")
-    return candidate
+    return resolve_data_file(
+        name_or_path, worlds_dir(), WorldFileError, lambda names: "no such world file",
+        lambda names, closest: f"unknown world{closest}; shipped: "
+                               f"{', '.join(names) or 'none'} (or give a path)")
 
 
 def load_world(name_or_path: str | os.PathLike) -> World:
