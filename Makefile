@@ -7,7 +7,7 @@
 #                 per binary; each set one runs every test its binary supports, an unset one's
 #                 tests skip and say so (docs/autopilots.md lists the versions run):
 #                   MARINE_SIM_ARDUSUB_SITL (+ _DEFAULTS)          ArduSub 4.1-dev
-#                   MARINE_SIM_ARDUSUB_SITL_NEW (+ _DEFAULTS_NEW)  a newer ArduSub
+#                   MARINE_SIM_ARDUSUB47_SITL (+ _DEFAULTS)        ArduSub 4.7.0-dev
 #                   MARINE_SIM_PX4_SITL (+ MARINE_SIM_PX4_ROOT)    PX4 v1.11 (HippoCampus)
 #                   MARINE_SIM_PX4_SITL_NEW (+ _ROOT_NEW)          PX4 with control allocation
 #                 e.g. make sitl-test MARINE_SIM_PX4_SITL_NEW=/path/to/bin/px4
@@ -52,7 +52,7 @@ simulate: setup
 test: setup
 	$(BIN)/python -m pytest -q
 
-SITL_VARS := MARINE_SIM_ARDUSUB_SITL MARINE_SIM_ARDUSUB_SITL_NEW MARINE_SIM_PX4_SITL \
+SITL_VARS := MARINE_SIM_ARDUSUB_SITL MARINE_SIM_ARDUSUB47_SITL MARINE_SIM_PX4_SITL \
 	MARINE_SIM_PX4_SITL_NEW
 
 sitl-test: setup

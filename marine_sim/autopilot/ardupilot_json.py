@@ -16,8 +16,13 @@ two newlines it holds).  Units: s, rad/s and m/s^2 in body FRD (specific force: 
 rest), m and m/s in NED; both the Euler angles (older parsers) and the quaternion (newer ones
 prefer it) are sent.
 
-Frame bookkeeping: the same frame_count again is SITL resending after a lost reply (answered
-with the previous state, no step); a smaller one is a restarted SITL (the plant is reset and
+Frame bookkeeping: the same frame_count again is SITL resending after 1 s without a reply
+(SIM_JSON.cpp ``recv_fdm``): answered with the previous state, no step, when the resend came
+after that reply went out (the reply was lost); not answered when it reached our socket
+before the reply went out (the reply was late, not lost, and is on its way: a second copy
+would be parsed as the next frame's state, with the timestamp standing still, and keep
+ArduPilot one reply behind from then on; counted in ``crossed_resends``; the kernel's receive
+stamp of the resend, SIOCGSTAMPNS, against the wall time of our reply). A smaller one is a restarted SITL (the plant is reset and
 the frame counted as its first); a jump forward counts the missed frames but still steps one
 frame.  Anything else (wrong size, unknown magic, frame_rate 0) is counted in
 ``bad_packets`` and ignored: no step, no reply.  Pulses outside the ESC's [pwm_min, pwm_max]
@@ -29,10 +34,16 @@ from __future__ import annotations
 
 import socket
 import struct
+import sys
 import time
 from dataclasses import dataclass
 
 import numpy as np
+
+try:
+    import fcntl
+except ImportError:     # not POSIX: no receive stamps, every resend is answered
+    fcntl = None
 
 from marine_sim.core.dynamics import F_EULER, F_POSITION, F_QUATERNION, F_VELOCITY_NED
 
@@ -44,12 +55,15 @@ STATE_TEMPLATE = ('\n{"timestamp":%.9f,"imu":{"gyro":[%.9g,%.9g,%.9g],'
                   '"velocity":[%.9g,%.9g,%.9g],"attitude":[%.9g,%.9g,%.9g],'
                   '"quaternion":[%.9g,%.9g,%.9g,%.9g]}\n')
 _STATE_BYTES = STATE_TEMPLATE.encode()   # bytes % floats: the same text, no str -> bytes step
+# Linux ioctl: the receive stamp (CLOCK_REALTIME, struct timespec) of the last datagram read
+SIOCGSTAMPNS = 0x8907 if sys.platform.startswith("linux") else None
 
 
 @dataclass
 class JsonLinkStatus:
-    """Counters of one link (frames stepped, rejected packets, SITL restarts, resent and
-    missed frames, thruster samples without a valid pulse) and its state: waiting (no
+    """Counters of one link (frames stepped, rejected packets, SITL restarts, resent frames
+    and those of them that crossed a late reply, missed frames, thruster samples without a
+    valid pulse) and its state: waiting (no
     packet yet), running, paused (autopilot silent), stopped."""
 
     state: str = "waiting"
@@ -57,11 +71,26 @@ class JsonLinkStatus:
     bad_packets: int = 0
     restarts: int = 0
     duplicates: int = 0
+    crossed_resends: int = 0
     missed_frames: int = 0
     no_pulse: int = 0
     frame_rate: int = 0
     last_frame_count: int = -1
     peer: tuple | None = None
+
+
+def _enable_receive_stamps(sock) -> bool:
+    """Make the kernel stamp every datagram this socket receives (the first SIOCGSTAMPNS
+    turns stamping on and fails with ENOENT: nothing was stamped yet); False where the
+    platform has no such ioctl."""
+    if SIOCGSTAMPNS is None or fcntl is None:
+        return False
+    try:
+        fcntl.ioctl(sock.fileno(), SIOCGSTAMPNS, bytes(16))
+    except OSError as e:
+        import errno
+        return e.errno == errno.ENOENT
+    return True
 
 
 def _thruster_table(channels, directions, window) -> list:
@@ -111,6 +140,8 @@ class ArduPilotJsonLink:
         self._pulse_format = {magic: struct.Struct(f"<{(size - 8) // 2}H")
                               for magic, size in PACKET_SIZE.items()}
         self._last_reply = b""
+        self._replied_at = None     # time.time() just before the last reply went out
+        self._stamps = _enable_receive_stamps(self.sock)
         self._last_rx = None
         self._timeout = None    # the socket's (blocking until poll sets one)
 
@@ -177,9 +208,13 @@ class ArduPilotJsonLink:
             st.bad_packets += 1
             return None
         if st.last_frame_count >= 0:
-            if fc == st.last_frame_count:       # SITL resends when our reply was lost
+            if fc == st.last_frame_count:       # SITL resends after 1 s without a reply
                 st.duplicates += 1
-                self.sock.sendto(self._last_reply, addr)
+                if self._resend_crossed_reply():
+                    st.crossed_resends += 1
+                else:
+                    self._replied_at = time.time()
+                    self.sock.sendto(self._last_reply, addr)
                 return None
             if fc < st.last_frame_count:        # a restarted SITL counts from 0 again
                 self.plant.reset()
@@ -201,8 +236,23 @@ class ArduPilotJsonLink:
         self._last_reply = reply = self.state_bytes()
         st.frames += 1     # counted before the reply: a peer that has it sees the count
         st.frame_rate, st.last_frame_count, st.peer, st.state = rate, fc, addr, "running"
+        # stamped before it goes: a peer thread may answer it before sendto returns here
+        self._replied_at = time.time()
         self.sock.sendto(reply, addr)
         return True
+
+    def _resend_crossed_reply(self) -> bool:
+        """The datagram just read (a resent frame) reached our socket before our last reply
+        went out: ArduPilot resent because that reply was late, and it has it now (module
+        docstring). False without a receive stamp: answered, as after a lost reply."""
+        if not self._stamps or self._replied_at is None:
+            return False
+        try:
+            s, ns = struct.unpack("@ll", fcntl.ioctl(self.sock.fileno(), SIOCGSTAMPNS,
+                                                      bytes(16)))
+        except OSError:
+            return False
+        return s + ns * 1e-9 < self._replied_at
 
     def _fins(self, pwm):
         """Fin pulses -> deflections [rad] (trim = 0, linear to +-max each side); a fin whose

@@ -134,6 +134,80 @@ def test_resent_frame_is_answered_without_stepping(running):
     assert r.link.status.duplicates == 1 and r.link.status.frames == 1
 
 
+def test_a_resend_that_crossed_a_late_reply_gets_no_second_copy(vehicle):
+    """SITL resends a frame after 1 s without a reply (SIM_JSON.cpp recv_fdm). When the reply
+    was only late (the resend already waited in the link's socket as the reply went out), a
+    second copy would be read as the next frame's state with the timestamp standing still
+    (the peer's "timestamp step 0.0") and keep SITL one reply behind: not sent. A resend that
+    came after the reply (the reply lost) is answered."""
+    from marine_sim.autopilot.ardupilot_json import SIOCGSTAMPNS, ArduPilotJsonLink
+
+    if SIOCGSTAMPNS is None:
+        pytest.skip("no receive stamps on this platform: every resend is answered")
+    plant = SimPlant(vehicle, seed=3, config=PlantConfig(start_position=(0.0, 0.0, 0.5)))
+    link = ArduPilotJsonLink(plant, load_channel_map("bluerov2_heavy", "ardupilot", vehicle),
+                             port=0)
+    peer = ArduPilotPeer(link.address, timeout=2.0)
+    _wait_for_receive_stamps()
+
+    def step():          # one lockstep frame, the link polled in this thread
+        peer.send(NEUTRAL)
+        assert link.poll(2.0)
+        state = peer.receive()
+        peer.frame_count += 1
+        return state
+    try:
+        peer.send(NEUTRAL)            # frame 0, then SITL's resend of it, both waiting
+        peer.send(NEUTRAL)
+        assert link.poll(2.0) and not link.poll(2.0)
+        assert peer.receive()["timestamp"] == pytest.approx(1 / 1200, abs=1e-9)
+        peer.frame_count = 1
+        states = [step() for _ in range(3)]      # each its own frame's reply, in order
+        assert [s["timestamp"] for s in states] == pytest.approx([2 / 1200, 3 / 1200, 4 / 1200],
+                                                                  abs=1e-9)
+        st = link.status
+        assert (st.frames, st.duplicates, st.crossed_resends) == (4, 1, 1)
+        peer.send(NEUTRAL, frame_count=3)        # frame 3 again, after its reply (lost)
+        assert not link.poll(2.0)
+        again = parse_like_ardupilot(peer.sock.recvfrom(65536)[0].decode().strip())
+        assert again["timestamp"] == states[-1]["timestamp"]
+        assert (st.frames, st.duplicates, st.crossed_resends) == (4, 2, 1)
+    finally:
+        peer.close()
+        link.close()
+
+
+def _wait_for_receive_stamps(timeout=10.0):
+    """Linux turns datagram stamping on for the whole system a moment after the first socket
+    asks (deferred work): until then a stamp reads as "now". Wait for real stamps."""
+    import fcntl
+    import time
+
+    from marine_sim.autopilot.ardupilot_json import SIOCGSTAMPNS
+
+    a, b = socket.socket(socket.AF_INET, socket.SOCK_DGRAM), socket.socket(socket.AF_INET,
+                                                                            socket.SOCK_DGRAM)
+    try:
+        a.bind(("127.0.0.1", 0))
+        try:
+            fcntl.ioctl(a.fileno(), SIOCGSTAMPNS, bytes(16))
+        except OSError:
+            pass
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            sent = time.time()
+            b.sendto(b"x", a.getsockname())
+            time.sleep(0.02)
+            a.recv(16)
+            sec, ns = struct.unpack("@ll", fcntl.ioctl(a.fileno(), SIOCGSTAMPNS, bytes(16)))
+            if sec + ns * 1e-9 < sent + 0.01:       # stamped on arrival, not on the read
+                return
+        pytest.fail("the kernel never stamped a datagram")
+    finally:
+        a.close()
+        b.close()
+
+
 def test_garbage_is_counted_and_never_steps(running):
     r = running()
     rng = np.random.default_rng(7)

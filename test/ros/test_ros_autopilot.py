@@ -46,6 +46,8 @@ def test_node_follows_ardusub_frames(ros):
             except socket.timeout:
                 peer.restart()
         assert state is not None, p.output()
+        # from here a slow reply is the loaded machine, not a node still starting
+        peer.sock.settimeout(slack(5.0))
         d0 = state["position"][2]
         dive = [1500] * 4 + [1700] * 4   # ArduSub: M5..M8 above neutral push the vehicle down
         for _ in range(1200 * 3):        # 3 s of autopilot frames

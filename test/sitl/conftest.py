@@ -4,8 +4,9 @@ The binaries live outside the repository (built as docs/sitl-builds.md describes
 
 * ``MARINE_SIM_ARDUSUB_SITL`` = ``build/sitl/bin/ardusub`` of ArduSub 4.1-dev (+
   ``MARINE_SIM_ARDUSUB_DEFAULTS``, a parameter file: ``sub.parm`` + ``FRAME_CONFIG 2`` +
-  ``ARMING_CHECK 0``); ``MARINE_SIM_ARDUSUB_SITL_NEW`` (+ ``MARINE_SIM_ARDUSUB_DEFAULTS_NEW``)
-  the same for a newer ArduSub: every ``ardusub`` test runs once per binary that is set;
+  ``ARMING_CHECK 0``); ``MARINE_SIM_ARDUSUB47_SITL`` (+ ``MARINE_SIM_ARDUSUB47_DEFAULTS``:
+  that tree's ``sub.parm`` + the same two + ``SERVO8_FUNCTION 40``) the same for ArduSub
+  4.7.0-dev: every ``ardusub`` test runs once per binary that is set;
 * ``MARINE_SIM_PX4_SITL`` = ``build/px4_sitl_default/bin/px4`` of PX4 v1.11 (+
   ``MARINE_SIM_PX4_ROOT``, the source tree holding ``ROMFS/px4fmu_common``): the ``px4``
   fixture; ``MARINE_SIM_PX4_SITL_NEW`` (+ ``MARINE_SIM_PX4_ROOT_NEW``) a PX4 with control
@@ -24,7 +25,7 @@ Fixtures (reusable by other SITL tests):
 * ``ardusub``: ``ardusub(workdir, speedup=1, instance=0)`` starts ArduSub (JSON physics on
   UDP 9002 of 127.0.0.1, MAVLink on TCP 5760; instance N: every port + 10 N) from an empty
   working directory; parametrized over the ArduSub binaries (``ardusub.version``: "4.1" or
-  "new");
+  "4.7");
 * ``px4``: ``px4(workdir, model="uuv_hippocampus")`` starts PX4 (TCP client of 4560; its GCS
   link sends from UDP 18570 to 14550); ``px4_ca``: the same for the newer PX4, model
   ``gazebo-classic_uuv_bluerov2_heavy`` (airframe 1022);
@@ -99,7 +100,7 @@ def sitl(request):
 
 # (id, binary variable, parameter-file variable): one run of every ArduSub test per binary
 ARDUSUB_BINARIES = (("4.1", "MARINE_SIM_ARDUSUB_SITL", "MARINE_SIM_ARDUSUB_DEFAULTS"),
-                    ("new", "MARINE_SIM_ARDUSUB_SITL_NEW", "MARINE_SIM_ARDUSUB_DEFAULTS_NEW"))
+                    ("4.7", "MARINE_SIM_ARDUSUB47_SITL", "MARINE_SIM_ARDUSUB47_DEFAULTS"))
 
 
 class ArduSubStarter:

@@ -1,6 +1,6 @@
 """The real ArduSub SITL (JSON physics) driving the BlueROV2 Heavy through our link.
 
-Needs MARINE_SIM_ARDUSUB_SITL and/or MARINE_SIM_ARDUSUB_SITL_NEW (see conftest.py; every
+Needs MARINE_SIM_ARDUSUB_SITL and/or MARINE_SIM_ARDUSUB47_SITL (see conftest.py; every
 test runs once per binary); `make sitl-test`. ArduSub 4.1-dev with FRAME_CONFIG 2 (vectored
 6DOF) was run; figures in docs/autopilots.md.
 """

@@ -1,6 +1,7 @@
-"""The MAVLink sink against a real ArduSub SITL binary (skipped unless MARINE_SIM_ARDUSUB_SITL
-points at one; docs/sitl-builds.md says how to build it; `make sitl-test` runs these
-in a private network namespace; the ``ardusub`` fixture is conftest.py's).
+"""The MAVLink sink against a real ArduSub SITL binary (once per binary that
+MARINE_SIM_ARDUSUB_SITL / MARINE_SIM_ARDUSUB47_SITL point at, skipped without;
+docs/sitl-builds.md says how to build one; `make sitl-test` runs these in a private network
+namespace; the ``ardusub`` fixture is conftest.py's).
 
 ArduSub runs with a trivial JSON physics (the vehicle never moves: these tests look at what
 the autopilot puts out), its GCS port TCP 5760 is the sink's link, and SERVO_OUTPUT_RAW is the
@@ -19,6 +20,8 @@ import numpy as np
 import pytest
 
 pytest.importorskip("pymavlink")
+
+from support.timing import slack  # noqa: E402
 
 from marine_sim.runtime.setpoints import setpoints_for_commands  # noqa: E402
 from marine_sim.actuators.allocation import allocate  # noqa: E402
@@ -75,10 +78,22 @@ def still_ardusub(ardusub, tmp_path):
         physics.close()
 
 
-def sink_for(output):
+LINK_TIMEOUT = 3.0     # [s wall] the sink's, on a quiet machine
+
+
+def link_timeout() -> float:
+    """The sink's link timeout [s wall]: LINK_TIMEOUT stretched by the load now. ArduSub sends
+    HEARTBEAT at 1 Hz of its own time, and its time runs slower than the wall clock on a
+    loaded machine (lockstep with the still physics, a thread of this process: at load 16-18
+    ArduSub's HEARTBEATs came more than 3 s apart and the sink, rightly for a real vehicle,
+    called the link lost, dropped its arm and put out neutral)."""
+    return slack(LINK_TIMEOUT)
+
+
+def sink_for(output, timeout=None):
     hw = parse_hardware({
         "vehicle": "bluerov2_heavy", "backend": "mavlink", "command_rate": 10,
-        "stale_timeout": 0.5, "link_timeout": 3.0,
+        "stale_timeout": 0.5, "link_timeout": timeout or link_timeout(),
         "mavlink": {"connection": "tcp:127.0.0.1:5760", "output": output},
         "thrusters": [{"name": f"t{k}", "servo": k, "command": "pwm"} for k in range(1, 9)]},
         "sitl-rig.yaml")
@@ -133,7 +148,7 @@ def test_motor_test_spins_exactly_the_asked_output_and_the_disarm_lands(still_ar
             sp = one_thruster(vehicle, name, 1600.0)
             hold(sink, sp, 0.3)
             want = [1600 if k == servo else 1500 for k in range(1, 9)]
-            assert wait_until(lambda: list(sink.servo_reading()[0][:8]) == want, 3.0,
+            assert wait_until(lambda: list(sink.servo_reading()[0][:8]) == want, slack(3.0),
                               step=0.05), (name, sink.servo_reading(), {k: v for k, v in sink.health().items() if not k.startswith(('param', 'servo.'))})
             hold(sink, sp, 0.5)
             assert list(sink.servo_reading()[0][:8]) == want
@@ -147,8 +162,8 @@ def test_motor_test_spins_exactly_the_asked_output_and_the_disarm_lands(still_ar
     again, _v = sink_for("rc_override")
     again.open()
     try:
-        arm_when_ready(again, timeout=20.0)
-        assert wait_until(lambda: again.health()["autopilot_armed"] == "true", 5.0), \
+        arm_when_ready(again, timeout=slack(20.0))
+        assert wait_until(lambda: again.health()["autopilot_armed"] == "true", slack(5.0)), \
             again.health()
     finally:
         again.close()
@@ -176,7 +191,7 @@ def test_manual_control_puts_out_the_allocations_pulses(still_ardusub):
                                    <= 0.1 * np.abs(want)[real] + 2.0))
             hold(sink, sp, 0.5)
             ok = False
-            end = time.monotonic() + 3.0
+            end = time.monotonic() + slack(3.0)
             while not ok and time.monotonic() < end:
                 hold(sink, sp, 0.1)
                 ok = close_enough()
@@ -188,7 +203,7 @@ def test_manual_control_puts_out_the_allocations_pulses(still_ardusub):
 
 
 def test_an_ardusub_stalled_mid_motor_test_is_said_stuck_and_nothing_spins(ardusub, tmp_path):
-    """ArduSub frozen (SIGSTOP) 4 s, longer than the 3 s link timeout, while a motor test
+    """ArduSub frozen (SIGSTOP) 1 s longer than the sink's link timeout, while a motor test
     spins SERVO2: the sink loses the link and stops its tests, so on resume ArduSub times the
     test out and disarms its motors behind its arming state. The sink says so
     (motor_test_lost), stays disarmed and nothing spins; a new ARM is held only if ArduSub's
@@ -200,19 +215,21 @@ def test_an_ardusub_stalled_mid_motor_test_is_said_stuck_and_nothing_spins(ardus
     physics.start()
     try:
         proc = ardusub(tmp_path)
-        sink, vehicle = sink_for("motor_test")
+        timeout = link_timeout()
+        sink, vehicle = sink_for("motor_test", timeout)
         sink.open()
         try:
             arm_when_ready(sink, physics)
             sp = one_thruster(vehicle, "t2", 1600.0)
             hold(sink, sp, 0.5)
-            assert wait_until(lambda: sink.servo_reading()[0][1] == 1600, 3.0, step=0.05)
+            assert wait_until(lambda: sink.servo_reading()[0][1] == 1600, slack(3.0),
+                              step=0.05)
             os.killpg(proc.pid, signal.SIGSTOP)
             try:
-                hold(sink, sp, 4.0)
+                hold(sink, sp, timeout + 1.0)
             finally:
                 os.killpg(proc.pid, signal.SIGCONT)
-            end = time.monotonic() + 20.0
+            end = time.monotonic() + slack(20.0)
             while time.monotonic() < end and not (sink.health()["link"] == "up"
                                                    and sink.motor_test_lost):
                 hold(sink, sp, 0.2)
@@ -220,7 +237,8 @@ def test_an_ardusub_stalled_mid_motor_test_is_said_stuck_and_nothing_spins(ardus
             print(f"\nstalled ArduSub: {h['motor_test_lost'][:120]}...; disarm_reason "
                   f"{h['disarm_reason']}, autopilot armed {h['autopilot_armed']}")
             assert "Reboot it" in h["motor_test_lost"] and not sink.armed
-            assert wait_until(lambda: list(sink.servo_reading()[0][:8]) == [1500] * 8, 5.0)
+            assert wait_until(lambda: list(sink.servo_reading()[0][:8]) == [1500] * 8,
+                              slack(5.0))
             # a new ARM: in one run ArduSub ACKed it and its HEARTBEAT stayed disarmed (the
             # sink refused: "stuck ... reboot it"), in another its HEARTBEAT said armed; what
             # the sink holds is what the HEARTBEAT says, either way

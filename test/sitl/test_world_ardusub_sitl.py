@@ -1,7 +1,8 @@
 """Two real ArduSub SITL instances (-I 0 and -I 1) fly two BlueROV2 Heavy of one world in
 lockstep, beside a third vehicle on the world's clock.
 
-Needs MARINE_SIM_ARDUSUB_SITL (see conftest.py); `make sitl-test`.
+Needs MARINE_SIM_ARDUSUB_SITL and/or MARINE_SIM_ARDUSUB47_SITL (see conftest.py: once per
+binary); `make sitl-test`.
 """
 import threading
 import time
