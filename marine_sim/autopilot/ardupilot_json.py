@@ -22,9 +22,9 @@ after that reply went out (the reply was lost); not answered when it reached our
 before the reply went out (the reply was late, not lost, and is on its way: a second copy
 would be parsed as the next frame's state, with the timestamp standing still, and keep
 ArduPilot one reply behind from then on; counted in ``crossed_resends``; the kernel's receive
-stamp of the resend, SIOCGSTAMPNS, against the wall time of our reply). A smaller one is a restarted SITL (the plant is reset and
-the frame counted as its first); a jump forward counts the missed frames but still steps one
-frame.  Anything else (wrong size, unknown magic, frame_rate 0) is counted in
+stamp of the resend, SIOCGSTAMPNS, against the wall time of our reply). A smaller one is a
+restarted SITL (the plant is reset and the frame counted as its first); a jump forward counts
+the missed frames but still steps one frame.  Anything else (wrong size, unknown magic, frame_rate 0) is counted in
 ``bad_packets`` and ignored: no step, no reply.  Pulses outside the ESC's [pwm_min, pwm_max]
 (ArduSub's 1000 us while it boots, 0 on disabled outputs) mean "no pulse": the thruster gets
 its neutral pulse (undriven) and ``no_pulse`` counts them.  No packet for ``silence_timeout``

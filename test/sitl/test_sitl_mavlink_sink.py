@@ -238,7 +238,7 @@ def test_an_ardusub_stalled_mid_motor_test_is_said_stuck_and_nothing_spins(ardus
                   f"{h['disarm_reason']}, autopilot armed {h['autopilot_armed']}")
             assert "Reboot it" in h["motor_test_lost"] and not sink.armed
             assert wait_until(lambda: list(sink.servo_reading()[0][:8]) == [1500] * 8,
-                              slack(5.0))
+                              slack(5.0)), (sink.servo_reading(), sink.health())
             # a new ARM: in one run ArduSub ACKed it and its HEARTBEAT stayed disarmed (the
             # sink refused: "stuck ... reboot it"), in another its HEARTBEAT said armed; what
             # the sink holds is what the HEARTBEAT says, either way
