@@ -323,16 +323,20 @@ class MavlinkSink(GuardedSink):
     def _lose_motor_test(self, why: str) -> None:
         """The motor-test session ended without our acknowledged DISARM: ArduSub 4.1 then has
         its motors disarmed behind its arming state (a DISARM is refused, an ARM acknowledged
-        without spinning) until it reboots. Said once, plainly; the caller drops our arm (the
+        without spinning) until it reboots; since ArduPilot d5ec5f1dfc (2021-10,
+        ArduSub/motors.cpp ``verify_motor_test``: ``AP::arming().disarm(MOTORTEST)``) the
+        timeout disarms fully. Said once, plainly; the caller drops our arm (the
         link loss and our own DISARM have already)."""
         self._testing = False
         self.counters["motor_test_lost"] += 1
         self.motor_test_lost = (f"motor test ended behind our back: {why}. ArduSub ends a "
-                                "motor test 500 ms after the last one it received and then "
-                                "disarms its motors without clearing its arming state: nothing "
-                                "spins now, a DISARM is refused and a new ARM may be "
-                                "acknowledged without spinning until the autopilot reboots. "
-                                "Reboot it.")
+                                "motor test 500 ms after the last one it received. ArduSub 4.1 "
+                                "and older then disarm their motors without clearing the "
+                                "arming state (HEARTBEAT still armed): nothing spins now, a DISARM "
+                                "is refused and a new ARM may be acknowledged without spinning "
+                                "until the autopilot reboots. Reboot it if its HEARTBEAT still "
+                                "says armed; newer ArduSub (ArduPilot d5ec5f1dfc, 2021-10) "
+                                "disarms fully and can be armed again.")
         self._incident("motor_test_lost", self.motor_test_lost)
 
     def _update_chain(self) -> None:
