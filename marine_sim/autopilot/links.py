@@ -8,6 +8,8 @@ number as the SITL binaries move theirs. ArduPilot ``-I N``: every port + 10 N
 commit a5aa963a77e9), the JSON physics port 9002 at instance 0; PX4 ``px4 -i N``:
 ``simulator_tcp_port=$((4560+px4_instance))`` (PX4-Autopilot
 ``ROMFS/px4fmu_common/init.d-posix/px4-rc.simulator``, commit c7a09d8ac636).
+:func:`ardupilot_ports` lists every port an ArduPilot SITL ``-I N`` uses on 127.0.0.1 (the
+same source: ``_base_port``, ``_rcin_port`` + 10 N), for a caller that starts the binary.
 """
 from __future__ import annotations
 
@@ -23,6 +25,25 @@ def port_for(autopilot: str, instance: int = 0) -> int:
     if autopilot not in DEFAULT_PORT:
         raise ValueError(f"unknown autopilot {autopilot!r}; use one of {', '.join(AUTOPILOTS)}")
     return DEFAULT_PORT[autopilot] + INSTANCE_STRIDE[autopilot] * int(instance)
+
+
+# ArduPilot SITL at instance 0 (SITL_cmdline.cpp, commit a5aa963a77e9): (protocol, port, who
+# binds it): the JSON physics (ours), SERIAL0..2 (MAVLink, TCP servers of SITL's, SERIAL0 the
+# GCS port SITL waits on before it starts), the RC input
+ARDUPILOT_SITL_PORTS = {"json": ("udp", DEFAULT_PORT["ardupilot"], "simulator"),
+                        "mavlink": ("tcp", 5760, "sitl"), "serial1": ("tcp", 5762, "sitl"),
+                        "serial2": ("tcp", 5763, "sitl"), "rc_in": ("udp", 5501, "sitl")}
+
+
+def ardupilot_ports(instance: int = 0) -> dict:
+    """{name: (protocol, port)} of ArduPilot SITL ``-I instance`` on 127.0.0.1 (json = the
+    port of :func:`port_for`); ValueError for an instance whose ports leave 1..65535."""
+    n = int(instance)
+    out = {name: (proto, port + INSTANCE_STRIDE["ardupilot"] * n)
+           for name, (proto, port, _who) in ARDUPILOT_SITL_PORTS.items()}
+    if n < 0 or max(p for _, p in out.values()) > 65535:
+        raise ValueError(f"ArduPilot SITL instance {n}: its ports leave 1..65535")
+    return out
 
 
 @dataclass(frozen=True)

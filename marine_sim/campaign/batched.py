@@ -86,7 +86,12 @@ def _step_together(spec, sims) -> tuple:
 
 def run_chunk(spec: CampaignSpec, indices) -> list:
     """The rows of several samples (one Dask task), stepped together in the per-vehicle batch
-    kernel (the same numbers as one after the other)."""
+    kernel (the same numbers as one after the other); an autopilot scenario's one after
+    the other, each with its SITL (:mod:`marine_sim.campaign.autopilot`)."""
+    from marine_sim.campaign import autopilot
+
+    if autopilot.is_autopilot(spec):
+        return [autopilot.run_sample(spec, int(i)) for i in indices]
     if draws_sea(spec):      # the batch kernel evaluates no waves or wind
         return [run_sample(spec, int(i)) for i in indices]
     _one_kernel_thread_in_a_dask_worker()

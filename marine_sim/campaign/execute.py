@@ -191,6 +191,7 @@ def run_campaign(spec: CampaignSpec, out=None, *, scheduler: str | None = None,
     Client (then ``scheduler``/``workers`` are not used); ``on_chunk(samples_done)`` is called
     after each chunk."""
     from marine_sim.campaign import results
+    from marine_sim.campaign.autopilot_spec import is_autopilot
 
     require_sweep_deps()
     if out is None and not keep_rows:
@@ -203,7 +204,7 @@ def run_campaign(spec: CampaignSpec, out=None, *, scheduler: str | None = None,
     if len(todo) and client is not None:
         _run(client, spec, todo, sink, chunk, progress, state)
     elif len(todo):
-        if scheduler is None:
+        if scheduler is None and not is_autopilot(spec):
             # the first sample here: compiles (or loads) the kernels once into the on-disk
             # cache that the LocalCluster's workers then load, instead of each compiling its own
             from marine_sim.campaign.batched import run_chunk
@@ -265,10 +266,12 @@ def default_chunk(n_todo: int, n_workers: int) -> int:
 def _run(client, spec, todo, sink, chunk, progress, state) -> None:
     from distributed import as_completed
 
+    from marine_sim.campaign.autopilot_spec import is_autopilot
     from marine_sim.campaign.batched import run_chunk
 
     n_workers = max(1, len(client.scheduler_info().get("workers", {})))
-    size = chunk or default_chunk(len(todo), n_workers)
+    # a sample with an autopilot takes a minute: one per task, so a lost worker loses one
+    size = chunk or (1 if is_autopilot(spec) else default_chunk(len(todo), n_workers))
     state.chunk = size
     window = 4 * n_workers
     spec_future = client.scatter(spec, broadcast=True)

@@ -93,6 +93,8 @@ def build(spec: CampaignSpec, values: dict, seed: int = 0):
                 env_kw[f"{field}_ned"][idx] = value
         elif name.startswith("init."):
             init[name[5:]] = value
+        elif name.startswith("ap."):       # the autopilot's parameters, set in the autopilot
+            continue
         else:
             drawn[name] = value
     vehicle = _vehicle(spec, drawn)

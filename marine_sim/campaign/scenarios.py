@@ -90,8 +90,14 @@ _STATE_UNITS = dict(zip(("x", "y", "z", "roll", "pitch", "yaw", "u", "v", "w", "
 def unit_of(name: str) -> str:
     """The unit of a results column: a metric, ``final_*``, ``init.*``, ``env.*``; a vehicle-file
     key is in the vehicle file's SI unit for that entry."""
+    from marine_sim.campaign import autopilot_spec as autopilot
+
     if name in _METRIC_UNITS:
         return _METRIC_UNITS[name]
+    if name in autopilot.UNITS:
+        return autopilot.UNITS[name]
+    if name.startswith(autopilot.PARAM_PREFIX):
+        return "the autopilot parameter's unit"
     for prefix in ("final_", "init."):
         if name.startswith(prefix) and name[len(prefix):] in _STATE_UNITS:
             return _STATE_UNITS[name[len(prefix):]]
@@ -111,12 +117,17 @@ def check_scenario(raw, metrics, source: str, n_thrusters: int, n_fins: int):
     if not isinstance(raw, dict) or "type" not in raw:
         raise SpecError(source, "scenario", f"must be a mapping with a `type` (one of "
                         f"{', '.join(SCENARIOS)}), got {raw!r}")
+    from marine_sim.campaign import autopilot_spec as autopilot
+
     kind = raw["type"]
+    if kind in autopilot.SCENARIOS:        # a real autopilot flies each sample
+        return autopilot.check(raw, metrics, source)
     if kind not in SCENARIOS:
         from marine_sim.schema import closest
 
+        known = list(SCENARIOS) + list(autopilot.SCENARIOS)
         raise SpecError(source, "scenario.type", f"unknown scenario {kind!r}"
-                        f"{closest(str(kind), SCENARIOS)}; one of {', '.join(SCENARIOS)}")
+                        f"{closest(str(kind), known)}; one of {', '.join(known)}")
     extra, names = SCENARIOS[kind]
     defaults = dict(_COMMON, **extra)
     required = [k for k, v in defaults.items() if v is None and k not in ("mode", "length")]

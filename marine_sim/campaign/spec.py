@@ -129,6 +129,7 @@ def load_spec(path) -> CampaignSpec:
 
 def parse_spec(raw: Any, source: str = "<spec>", base: Path | None = None) -> CampaignSpec:
     """Validate an already-parsed spec mapping (``base``: the folder relative paths start in)."""
+    from marine_sim.campaign.autopilot_spec import check_vehicle as check_autopilot_vehicle
     from marine_sim.campaign.scenarios import check_scenario
 
     base = Path(".") if base is None else Path(base)
@@ -140,6 +141,7 @@ def parse_spec(raw: Any, source: str = "<spec>", base: Path | None = None) -> Ca
                                          source)).items()]
     draws += _environment(raw.get("environment", {}), source)
     draws += _initial(raw.get("initial", {}), source)
+    draws += _autopilot_draws(raw["scenario"], source)     # ap.NAME: the autopilot's own
     correlated = tuple(_identified(item, f"identified[{i}]", vehicle_raw, source, base)
                        for i, item in enumerate(_list(raw.get("identified", []), "identified",
                                                       source)))
@@ -149,6 +151,7 @@ def parse_spec(raw: Any, source: str = "<spec>", base: Path | None = None) -> Ca
         raise SpecError(source, dup[0], "drawn twice (in parameters and identified); keep one")
     scenario, metrics = check_scenario(raw["scenario"], raw.get("metrics"), source,
                                        act.n_thrusters, act.n_fins)
+    check_autopilot_vehicle(scenario, vehicle, source)
     return CampaignSpec(
         source=source, vehicle=vehicle, vehicle_raw=vehicle_raw,
         samples=_int(raw.get("samples", 1), "samples", source, minimum=1),
@@ -267,6 +270,17 @@ def _draw(value: Any, where: str, name: str, source: str, default_mean=None) -> 
         raise SpecError(source, f"{where}.values", "must list at least one number")
     return Draw(name, dist, {"values": tuple(finite(v, f"{where}.values[{i}]", source)
                                              for i, v in enumerate(values))})
+
+
+def _autopilot_draws(scenario: Any, source: str) -> list:
+    """An autopilot scenario's parameter draws (``ap.NAME`` columns), in spec order."""
+    from marine_sim.campaign.autopilot_spec import PARAM_PREFIX, is_autopilot
+
+    params = scenario.get("parameters") if is_autopilot(scenario) else None
+    if not isinstance(params, dict):
+        return []         # none, or not a mapping: check_scenario names the key
+    return [_draw(v, f"scenario.parameters.{k}", f"{PARAM_PREFIX}{k}", source)
+            for k, v in params.items()]
 
 
 def _environment(value: Any, source: str) -> list:
