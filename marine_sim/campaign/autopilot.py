@@ -16,6 +16,9 @@ autopilot's frames through ``Runner.external_step``).
   ``hold_window`` s;
 * ``step`` 1 [m] (down; negative: up) at the end of the hold window, then ``step_duration`` 30
   s; ``band`` 0.15: the settling band as a fraction of |step|;
+* ``frame_rate`` 1200 [Hz]: SITL's physics frames per second (``SIM_RATE_HZ``, written to the
+  sample's own parameter file, read after ``MARINE_SIM_ARDUSUB_DEFAULTS``; 1200 is SITL's
+  default, ArduSub's main loop runs at 400 Hz);
 * ``speedup`` 100: SITL's ``--speedup`` (in lockstep the autopilot waits for each physics
   reply, so this only caps its rate); ``timeout`` 900 [s wall] per sample, ``stall_timeout``
   120 [s wall] without a frame: past either the sample's row says so and SITL is killed;
@@ -50,6 +53,7 @@ import math
 import shutil
 import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -130,8 +134,11 @@ def _fly(spec, values, seed, binary, defaults, instance) -> dict:
     workdir = tempfile.mkdtemp(prefix=f"marine_sim_ardusub{instance}_")
     proc = gcs = None
     try:
+        # the sample's own parameter file after the binary's: its physics frame rate
+        own = Path(workdir) / "sample.parm"
+        own.write_text(f"SIM_RATE_HZ {int(round(sc['frame_rate']))}\n")
         proc = ArduSubProcess(binary, instance, workdir, speedup=sc["speedup"],
-                              defaults=[defaults] if defaults else [])
+                              defaults=[f for f in (defaults, own) if f])
         flight = _Flight(sc, params, link, proc, ardupilot_ports(instance)["mavlink"][1])
         gcs = flight.gcs
         return flight.run()

@@ -8,7 +8,7 @@ import re
 SCENARIOS = {
     "ardusub_alt_hold": (
         {"depth": 5.0, "arm_time": 45.0, "hold_settle": 25.0, "hold_window": 10.0,
-         "step": 1.0, "step_duration": 30.0, "band": 0.15, "speedup": 100.0,
+         "step": 1.0, "step_duration": 30.0, "band": 0.15, "speedup": 100.0, "frame_rate": 1200.0,
          "timeout": 900.0, "stall_timeout": 120.0, "parameters": {}},
         ("hold_depth_error", "hold_depth_sigma", "hold_sensed_depth_error",
          "heading_error_max", "heading_error_rms",
