@@ -9,8 +9,9 @@ and the time then:
 * the current: the (Gauss-Markov or speed/direction varying) base current times the depth
   profile's factor, plus the waves' orbital velocity (NED), so damping, cross-flow, lift and
   the propellers' advance speed all see the flow relative to the moving water;
-* the water's acceleration (NED), for the added-mass and Froude-Krylov terms of
-  :func:`marine_sim.core.dynamics.sea_forces`;
+* the water's material acceleration Du/Dt = du/dt + (u . grad) u (NED), for the added-mass
+  and Froude-Krylov terms of :func:`marine_sim.core.dynamics.sea_forces` (the local one alone
+  would pull a body riding the orbits down: :mod:`marine_sim.core.waves`);
 * a surface craft's first-order wave excitation (body FRD): the vehicle file's force RAO, or
   the Froude-Krylov force on its box (:func:`marine_sim.core.waves.box_excitation`);
   the kinematics, elevation and box force through their compiled fast path
@@ -66,7 +67,7 @@ class SeaField:
             self.box = hull.wave_box or default_wave_box(hull)
         self.kinematics_depth = 0.5 * self.box.draft if self.box is not None else 0.0
         self._rao_cache: dict = {}
-        self._out = np.zeros(13)
+        self._out = np.zeros(16)
         b = self.box
         self._box = (np.array([b.length, b.beam, b.draft, b.center_x]) if b is not None
                      else np.zeros(4))
@@ -117,7 +118,7 @@ class SeaField:
             sea_at_fast(c.amplitude, c.omega, c.k, c.direction, c.phase, c.depth, p[0], p[1],
                         p[2] + self.kinematics_depth, t, heading, self._box, self._rho_g, out)
             current = current + out[0:3]
-            acc = out[3:6].copy()
+            acc = out[3:6] + out[13:16]    # the material acceleration Du/Dt
             self.elevation = float(out[6])
             if self.box is not None:
                 wave_wrench = out[7:13].copy()

@@ -20,9 +20,16 @@ Kinematics at a point NED (n, e, d) (d >= 0 below the mean surface; a point abov
 mean-surface values), with phase psi_i = k_i (n cos theta_i + e sin theta_i) - w_i t + phi_i:
   eta = sum a cos psi, horizontal velocity along theta_i a w F_h cos psi, upward velocity
   a w F_v sin psi, F_h = cosh(k (h - d)) / sinh(k h), F_v = sinh(k (h - d)) / sinh(k h)
-  (deep water: both exp(-k d)); accelerations their time derivatives (linear theory: the local
-  acceleration). Chakrabarti, "Hydrodynamics of Offshore Structures" (1987) ch. 3; DNV-RP-C205
-  §3.2.2.
+  (deep water: both exp(-k d)); the local accelerations their time derivatives. Chakrabarti,
+  "Hydrodynamics of Offshore Structures" (1987) ch. 3; DNV-RP-C205 §3.2.2.
+  The force of the water's pressure gradient on a body (Froude-Krylov, and the added mass's
+  share) follows the material acceleration Du/Dt = du/dt + (u . grad) u (Euler's equation;
+  Auton, Hunt & Prud'homme, "The force exerted on a body in inviscid unsteady non-uniform
+  rotational flow", J. Fluid Mech. 197, 1988), so the convective part (u . grad) u =
+  grad(|u|^2 / 2) of the linear field is computed too (:func:`convective_acceleration`). It is
+  second order in the wave steepness, but its mean is what keeps a body that rides the orbits
+  at its mean depth: the local acceleration sampled along the orbit has the mean
+  -sum k a^2 w^2 exp(-2 k d) (downward in deep water), which (u . grad) u cancels.
 
 Surface craft: the first-order excitation is either a force RAO per heading and frequency from
 the vehicle file (:class:`ForceRao`) or, by default, the Froude-Krylov force of the incident
@@ -237,6 +244,31 @@ def kinematics(c: WaveComponents, position, t: float) -> tuple[np.ndarray, np.nd
     return vel, acc
 
 
+def velocity_gradient(c: WaveComponents, position, t: float) -> np.ndarray:
+    """G[i, j] = d u_i / d x_j (NED, 3 x 3) [1/s] of the linear field at ``position`` NED [m],
+    time t [s] (dF_h/dd = -k F_v, dF_v/dd = -k F_h; above the mean surface: its values)."""
+    d = max(float(position[2]), 0.0)
+    psi = phases(c, float(position[0]), float(position[1]), t)
+    fh, fv = _profiles(c, d)
+    cos_p, sin_p = np.cos(psi), np.sin(psi)
+    awk = c.amplitude * c.omega * c.k
+    ct, st = np.cos(c.direction), np.sin(c.direction)
+    hh = -awk * fh * sin_p           # d u_h / d(along-wave distance)
+    hd = -awk * fv * cos_p           # d u_h / d d  (= d u_down / d(along-wave distance))
+    g = np.empty((3, 3))
+    g[0, 0], g[0, 1], g[0, 2] = np.sum(hh * ct * ct), np.sum(hh * ct * st), np.sum(hd * ct)
+    g[1, 0], g[1, 1], g[1, 2] = g[0, 1], np.sum(hh * st * st), np.sum(hd * st)
+    g[2, 0], g[2, 1], g[2, 2] = g[0, 2], g[1, 2], np.sum(awk * fh * sin_p)
+    return g
+
+
+def convective_acceleration(c: WaveComponents, position, t: float) -> np.ndarray:
+    """(u . grad) u (NED) [m/s^2] at ``position`` NED [m], time t [s]: the part of the
+    material acceleration Du/Dt that the local one leaves out (module docstring)."""
+    vel, _ = kinematics(c, position, t)
+    return velocity_gradient(c, position, t) @ vel
+
+
 @dataclass(frozen=True)
 class WaveBox:
     """The wall-sided box a surface craft's default wave excitation integrates over: length
@@ -364,9 +396,11 @@ def sea_at_fast(amplitude, omega, k, direction, phase, water_depth, north, east,
     """Fast path of :func:`kinematics` at (north, east, depth) [m] (depth clamped at 0),
     :func:`elevation` at (north, east) and, when box[0] > 0 (box = (L, B, T, x_c) [m]),
     :func:`box_excitation` at ``heading`` [rad] with rho g = ``rho_g``, at time t [s], into
-    out (13,): velocity NED (3), acceleration NED (3), eta, the box wrench (6)."""
-    for j in range(13):
+    out (16,): velocity NED (3), local acceleration NED (3), eta, the box wrench (6), the
+    convective acceleration (u . grad) u NED (3) (:func:`convective_acceleration`)."""
+    for j in range(16):
         out[j] = 0.0
+    g00 = g01 = g02 = g11 = g12 = g22 = 0.0
     d = depth if depth > 0.0 else 0.0
     finite = water_depth < 1e300
     dd = d if d < water_depth else water_depth
@@ -397,6 +431,15 @@ def sea_at_fast(amplitude, omega, k, direction, phase, water_depth, north, east,
         out[3] += duh * ct
         out[4] += duh * st
         out[5] += aww * fv * c
+        awk = aw * ki
+        hh = -awk * fh * s
+        hd = -awk * fv * c
+        g00 += hh * ct * ct
+        g01 += hh * ct * st
+        g11 += hh * st * st
+        g02 += hd * ct
+        g12 += hd * st
+        g22 += awk * fh * s
         if box[0] > 0.0:
             rel = direction[i] - heading
             kx, ky = ki * math.cos(rel), ki * math.sin(rel)
@@ -410,3 +453,7 @@ def sea_at_fast(amplitude, omega, k, direction, phase, water_depth, north, east,
     out[9] = -area
     out[10] = -first_y
     out[11] = first_x
+    u0, u1, u2 = out[0], out[1], out[2]     # the gradient is symmetric (irrotational flow)
+    out[13] = g00 * u0 + g01 * u1 + g02 * u2
+    out[14] = g01 * u0 + g11 * u1 + g12 * u2
+    out[15] = g02 * u0 + g12 * u1 + g22 * u2

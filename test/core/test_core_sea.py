@@ -47,6 +47,39 @@ def test_neutrally_buoyant_body_moves_with_the_water():
         assert np.allclose(over_ground - (st.current_ned - start), 0.0, atol=0.003)
 
 
+def fluid_particle():
+    """A neutrally buoyant body, CG = CB, isotropic added mass, no damping: with the water's
+    material acceleration it is a fluid particle, (m + A) v_dot = (rho V + A) Du/Dt."""
+    raw = copy.deepcopy(dict(neutral_sphere().raw))
+    raw["added_mass"] = [10.0, 10.0, 10.0, 0.1, 0.1, 0.1]
+    return parse_vehicle(raw, "fluid particle")
+
+
+def test_a_body_riding_the_orbits_keeps_its_mean_depth_and_drifts_as_stokes():
+    # Airy particle paths (deep water): no mean vertical drift, the Stokes drift w k a^2 e^{-2kd}
+    # along the waves. The local acceleration du/dt alone, sampled along the orbit, has the mean
+    # -k a^2 w^2 e^{-2kd} (down): 0.033 m/s^2 here, metres in a few periods. The update is
+    # 1 ms: the field's hold over an update drifts by O(update) (4 cm in 15 s at 10 ms).
+    a, tp, d = 0.5, 5.0, 2.0
+    w = 2 * math.pi / tp
+    k = w * w / G
+    sim = Simulator(fluid_particle(), Environment(
+        waves=SeaState(hs=2 * a, tp=tp, spectrum="regular"), wave_update_period=0.001))
+    sim.reset(position=(0, 0, d))
+    sim.set_state(nu=[*sim.state.current_ned, 0, 0, 0])   # heading north, with the water
+    per_period = int(round(tp / 0.05))
+    rows = []
+    for _ in range(4 * per_period):
+        sim.advance(0.05)
+        rows.append(sim.state.position.copy())
+    rows = np.array(rows)
+    first, last = rows[:per_period].mean(axis=0), rows[-per_period:].mean(axis=0)
+    assert abs(last[2] - first[2]) < 0.01
+    stokes = w * k * a * a * math.exp(-2 * k * (first[2]))
+    assert (last[0] - first[0]) / (3 * tp) == pytest.approx(stokes, rel=0.05)
+    assert abs(last[1] - first[1]) < 1e-6
+
+
 def rov_in_waves(depth, duration=18.0):
     veh = load_vehicle("bluerov2_heavy")
     sea = SeaState(hs=1.0, tp=6.0, spectrum="regular")

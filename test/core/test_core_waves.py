@@ -207,7 +207,7 @@ def test_fast_path_equals_the_numpy_functions(depth):
     c = W.realise(W.SeaState(hs=1.0, tp=4.0, components=40, directions=3, spreading=2.0,
                              direction=0.5, seed=9), depth, G)
     box = W.WaveBox(length=2.0, beam=0.4, draft=0.2, center_x=-0.2)
-    out = np.zeros(13)
+    out = np.zeros(16)
     for (n, e, d, t, heading) in [(0.0, 0.0, 0.0, 0.0, 0.0), (3.0, -2.0, 1.5, 7.3, 2.0),
                                   (-5.0, 1.0, -0.3, 2.0, -1.0)]:
         W.sea_at_fast(c.amplitude, c.omega, c.k, c.direction, c.phase, c.depth, n, e, d, t,
@@ -217,5 +217,38 @@ def test_fast_path_equals_the_numpy_functions(depth):
         assert np.allclose(out[0:3], vel, rtol=1e-10, atol=1e-12)
         assert np.allclose(out[3:6], acc, rtol=1e-10, atol=1e-12)
         assert out[6] == pytest.approx(W.elevation(c, n, e, t), abs=1e-12)
+        assert np.allclose(out[13:16], W.convective_acceleration(c, (n, e, d), t), rtol=1e-10,
+                           atol=1e-12)
         assert np.allclose(out[7:13], W.box_excitation(c, box, 1025.0, G, n, e, heading, t),
                            rtol=1e-9, atol=1e-6)
+
+
+@pytest.mark.parametrize("depth", [math.inf, 12.0])
+def test_convective_acceleration_is_the_gradient_of_half_the_speed_squared(depth):
+    # irrotational flow: (u . grad) u = grad(|u|^2 / 2), by central differences of the velocity
+    c = W.realise(W.SeaState(hs=1.5, tp=5.0, components=30, directions=3, spreading=2.0,
+                             direction=0.7, seed=3), depth, G)
+    for p, t in [((1.0, -2.0, 1.5), 3.1), ((-4.0, 0.5, 4.0), 11.0)]:
+        h = 1e-5
+        grad = np.zeros(3)
+        for j in range(3):
+            dp = np.zeros(3)
+            dp[j] = h
+            up = W.kinematics(c, np.add(p, dp), t)[0]
+            dn = W.kinematics(c, np.subtract(p, dp), t)[0]
+            grad[j] = (up @ up - dn @ dn) / (4.0 * h)
+        assert np.allclose(W.convective_acceleration(c, p, t), grad, rtol=1e-6, atol=1e-9)
+        g = W.velocity_gradient(c, p, t)
+        assert np.allclose(g, g.T, atol=1e-12) and abs(np.trace(g)) < 1e-12
+
+
+def test_convective_acceleration_of_a_regular_deep_wave():
+    # |u| = a w e^{-kd} at every instant: (u . grad) u = (0, 0, -k a^2 w^2 e^{-2kd}) (NED, up)
+    a, tp, d = 0.5, 5.0, 2.0
+    c = W.realise(W.SeaState(hs=2 * a, tp=tp, spectrum="regular", direction=0.4), math.inf, G)
+    w = 2 * math.pi / tp
+    k = w * w / G
+    for t in (0.0, 1.3, 2.9):
+        conv = W.convective_acceleration(c, (3.0, 1.0, d), t)
+        assert np.allclose(conv, [0.0, 0.0, -k * a * a * w * w * math.exp(-2 * k * d)],
+                           atol=1e-14)
