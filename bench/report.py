@@ -33,6 +33,9 @@ BENCHES = [
     ("ros", "ROS node real-time factor beside the ROS-free runner; step jitter; command latency",
      [PY, "bench/bench_ros.py"], (["--seconds", "30", "--repeats", "3"],
                                   ["--seconds", "20", "--repeats", "2"])),
+    ("serialise", "the per-tick topics' CDR fast path beside rclpy's serialize_message and "
+     "publish of the same messages",
+     [PY, "bench/bench_ros_serialise.py"], ([], ["--quick"])),
     ("autopilot", "autopilot links' lockstep frames/s beside a trivial physics; node vs CLI",
      [PY, "bench/bench_autopilot.py"], (["--frames", "20000"], ["--frames", "8000"])),
     ("can", "CAN sinks: setpoints -> frame on the wire beside a pre-encoded send",
@@ -53,6 +56,7 @@ BENCHES = [
 README_QUOTES = {
     "rk4": ("vehicle          states", "uris ", "inside the kernel", "one parameter set per vehicle"),
     "ros": ("real_time_factor 0   : node", "real_time_factor 1", "cmd_wrench -> odom"),
+    "serialise": ("per simulated second", "at real_time_factor 60"),
     "autopilot": ("frames/s =",),
     "can": ("sink     write", "baseline send->wire  p50", "goal <= 1 ms"),
     "mavlink": ("rc_override", "motor_test", "->  peer", "-> peer"),

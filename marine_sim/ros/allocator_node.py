@@ -20,10 +20,7 @@ the previous command stays in force.
 from __future__ import annotations
 
 import math
-import signal
 import sys
-import threading
-import time
 
 import numpy as np
 
@@ -31,6 +28,7 @@ from marine_sim.actuators.allocation import check_wrench
 from marine_sim.actuators.modes import mode_help
 from marine_sim.frames import frd_to_flu
 from marine_sim.ros import params
+from marine_sim.ros.throttle import ThrottledWarnings, steady_clock
 
 SPECS = [
     params.Spec("vehicle", "uris", "vehicle file: a shipped name (config/<name>.yaml) or a path"),
@@ -47,6 +45,7 @@ SPECS = [
     params.Spec("diagnostics_rate", 1.0, "/diagnostics publication rate [Hz, wall clock]: "
                 "allocations, saturation, rejected wrenches", 0.01, 100.0),
 ]
+WARN_PERIOD = 2.0              # s (wall) between warnings of a rejected cmd_wrench, per kind
 SATURATION_WARN_PERIOD = 2.0   # s (wall) between warnings of a saturating cmd_wrench
 
 
@@ -107,7 +106,7 @@ class AllocatorNode:
         self.speed = 0.0
         self.rejected = 0
         self.allocations = 0
-        self._last_warn = {}
+        self._rejections = ThrottledWarnings(node.get_logger(), WARN_PERIOD)
         self._diag = create_publishers(node, [t for t in ALLOCATOR_OUTPUTS
                                               if t.key == "diagnostics"], set())["diagnostics"]
         self._diag_timer = node.create_timer(1.0 / v["diagnostics_rate"], self._diagnostics)
@@ -117,15 +116,18 @@ class AllocatorNode:
                                f" [{', '.join(act.thruster_names)}] of `{veh.name}` in "
                                f"{v['command_mode']} mode")
 
+    def stop(self) -> None:
+        """Nothing to stop: the node publishes only in answer to a cmd_wrench (the spin loop
+        ends on the stop flag)."""
+
+    def close(self) -> None:
+        self.node.destroy_node()
+
     def _warn(self, kind, text):
-        """Count a rejected cmd_wrench; warn at most every 2 s per kind of problem."""
+        """Count a rejected cmd_wrench; warn at most every WARN_PERIOD per kind of problem."""
         self.rejected += 1
-        now = time.monotonic()
-        if now - self._last_warn.get(kind, -math.inf) > 2.0:
-            self._last_warn[kind] = now
-            self.node.get_logger().warning(
-                f"{self.sub.topic_name}: rejected message ({text}); keeping the previous "
-                f"command [{self.rejected} rejected so far]")
+        self._rejections.warn(kind, f"{self.sub.topic_name}: rejected message ({text}); "
+                              f"keeping the previous command [{self.rejected} rejected so far]")
 
     def _warn_saturation(self, frame_id: str) -> None:
         """A wrench beyond what the actuators give: say so (throttled), in the wrench's own
@@ -133,10 +135,6 @@ class AllocatorNode:
         a = self.alloc.last
         if a is None or not np.any(a.saturated):
             return
-        now = time.monotonic()
-        if now - self._last_warn.get("saturated", -math.inf) <= SATURATION_WARN_PERIOD:
-            return
-        self._last_warn["saturated"] = now
         sat = self.alloc.saturation()["allocation_saturated"]
         frd = frame_id.endswith("_frd") or (frame_id == "" and not self.frames.enu)
         un = a.unachieved if frd else np.concatenate(
@@ -146,7 +144,8 @@ class AllocatorNode:
             f"{self.sub.topic_name}: saturated: {sat} at a limit, {100 * a.scale:.0f} % of the "
             f"wanted wrench given; not achieved [{', '.join(f'{x:.3g}' for x in un)}] "
             f"(N, N m in {'FRD' if frd else 'FLU'}) [{self.alloc.saturated_count} saturated "
-            "so far]")
+            "so far]", throttle_duration_sec=SATURATION_WARN_PERIOD,
+            throttle_time_source_type=steady_clock())
 
     def _diagnostics(self):
         from marine_sim.ros.messages import diagnostics
@@ -186,51 +185,13 @@ class AllocatorNode:
             self.fin_pub.publish(self._Array(data=[float(x) for x in fins]))
 
 
-_STOP = threading.Event()     # set by SIGINT/SIGTERM at any moment, start-up included
-
-
-def _on_signal(signum, frame) -> None:
-    _STOP.set()
-
-
 def main(args=None) -> int:
     """Console script ``allocator``: exit 0 on SIGINT/SIGTERM (at any moment, start-up
-    included), 2 on invalid parameters. Our own signal handling, as the simulator's: a flag the
-    spin loop checks every 0.1 s (rclpy's handler could leave the process waiting in shutdown,
-    seen as a 10 s hang on SIGTERM under test)."""
-    signal.signal(signal.SIGINT, _on_signal)
-    signal.signal(signal.SIGTERM, _on_signal)
-    import rclpy
-    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-    from rclpy.signals import SignalHandlerOptions
+    included), 2 on invalid parameters (:func:`marine_sim.ros.node_main.node_main`)."""
+    from marine_sim.ros.node_main import node_main, spin_until_stopped
 
-    from marine_sim.errors import MarineSimError
-
-    if not params.init_ros(rclpy, args if args is not None else sys.argv, SignalHandlerOptions.NO,
-                    "allocator"):
-        return 2
-    try:
-        if _STOP.is_set():
-            return 0
-        try:
-            a = AllocatorNode()
-        except (params.ParameterError, MarineSimError, ValueError) as e:
-            if _STOP.is_set():
-                return 0
-            print(f"allocator: {e}\nallocator: refusing to start", file=sys.stderr, flush=True)
-            return 2
-        executor = SingleThreadedExecutor()
-        executor.add_node(a.node)
-        try:
-            while not _STOP.is_set():
-                executor.spin_once(timeout_sec=0.1)
-        except (KeyboardInterrupt, ExternalShutdownException):
-            pass
-        executor.shutdown(timeout_sec=2.0)
-        a.node.destroy_node()
-    finally:
-        rclpy.try_shutdown()
-    return 0
+    return node_main("allocator", AllocatorNode,
+                     lambda a, stop: spin_until_stopped([a.node], stop), args)
 
 
 if __name__ == "__main__":

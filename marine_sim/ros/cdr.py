@@ -5,8 +5,9 @@ bytes. The layout walk follows the message object (its field types from rosidl's
 
 The same walk also finds where each primitive field lies: :class:`CdrTemplate` keeps one
 message's bytes and rewrites only the fields that change (``struct.pack_into``), which is how
-the node publishes its per-tick topics without building and converting a message object for
-each one (rclpy publishes ``bytes`` as they are)."""
+the node's fast path (:mod:`marine_sim.ros.serialise`) publishes its per-tick topics without
+building and converting a message object for each one (rclpy publishes ``bytes`` as they
+are)."""
 from __future__ import annotations
 
 import re

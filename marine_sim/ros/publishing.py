@@ -3,18 +3,19 @@
 At each runner :class:`~marine_sim.runtime.runner.Tick` it publishes /clock, odom + /tf +
 thrusters/state (+ fins/state), imu/data, pressure + depth and /diagnostics as they are due,
 and writes each to the MCAP recorder (except the repeated t = 0 outputs of a lockstep start).
-The per-tick topics go out as CDR bytes packed in place (:mod:`marine_sim.ros.wire`: the same
-bytes as their message objects, without rclpy's per-field conversion); /diagnostics (1 Hz,
-strings) and the navigation sensors' topics as message objects.
+The per-tick topics go out as CDR bytes packed in place (the fast path,
+:mod:`marine_sim.ros.serialise`: rclpy's bytes of the same messages, without its per-field
+conversion); /diagnostics (1 Hz, strings) and the navigation sensors' topics as message
+objects (:mod:`marine_sim.ros.messages`).
 """
 from __future__ import annotations
 
 import math
 
-from marine_sim.ros.messages import NavPacker, Packer, diagnostics
+from marine_sim.ros.messages import NavPacker, diagnostics, stamp_ns
 from marine_sim.ros.recorder import type_name_of
+from marine_sim.ros.serialise import FastPacker
 from marine_sim.ros.topics import SIMULATOR_TICK, create_publishers
-from marine_sim.ros.wire import WirePacker
 
 
 def autopilot_diagnostics(status, values: dict, level: int, msg: str):
@@ -48,7 +49,7 @@ class Publishers:
         self.tf = tf
         self.autopilot = None      # the autopilot link, whose counters go to /diagnostics
         sim = runner.sim
-        self.packer = WirePacker(Packer(frames, sim.thruster_names, sim.fin_names), tf)
+        self.packer = FastPacker(frames, sim.thruster_names, sim.fin_names, tf=tf is not None)
         self.nav = NavPacker(frames, runner.sensors.present, runner.sensors.dvl)
         present = {*self.nav.present, *(["fins"] if sim.fin_names else []),
                    *(["clock"] if publish_clock else [])}
@@ -103,13 +104,13 @@ class Publishers:
             out.append(("diagnostics", self.diagnostics(t, s["state"])))
         self._nav(t, due, s, out)
         rec = None if tick.repeat else self.recorder
-        tns = int(round(t * 1e9))
+        tns = stamp_ns(t)
         send = self._send
         for key, msg in out:
             send[key](msg)
             if rec is None:
                 continue
-            if isinstance(msg, bytes):      # already zero-padded CDR (wire.WirePacker)
+            if isinstance(msg, bytes):      # zero-padded CDR (the fast path)
                 rec.write_cdr(self.topic[key], self.type[key], msg, tns)
             else:
                 rec.write(self.topic[key], msg, tns)

@@ -12,7 +12,6 @@ command timeout are the runner's.
 """
 from __future__ import annotations
 
-import signal
 import sys
 import threading
 from dataclasses import replace
@@ -44,10 +43,12 @@ class SimulatorNode:
         from std_srvs.srv import SetBool, Trigger
 
         from marine_sim.frames import frame_prefix_for, frame_set
-        from marine_sim.ros import links
         from marine_sim.ros import params as P
+        from marine_sim.ros.autopilot_link import make_autopilot_link
+        from marine_sim.ros.backend import make_sink, on_arm
         from marine_sim.ros.subscriptions import CommandSubscriptions
         from marine_sim.ros.publishing import Publishers
+        from marine_sim.ros.tf import make_tf
         from marine_sim.runtime.runner import Runner
         from marine_sim.vehicle.file import load_vehicle
 
@@ -73,7 +74,7 @@ class SimulatorNode:
         self.cfg, self.vehicle = cfg, veh
         self.frames = frame_set(cfg.frame_convention,
                                 frame_prefix_for(cfg.frame_prefix, node.get_namespace()))
-        sink, sink_every = links.make_sink(node, cfg, veh)
+        sink, sink_every = make_sink(node, cfg, veh)
         rcfg = P.runner_config(cfg)
         if sink is not None:
             rcfg = replace(rcfg, events={**rcfg.events, "sink": sink_every})
@@ -84,8 +85,8 @@ class SimulatorNode:
                 "vehicle": veh.name, "vehicle_file": veh.source, "rate": cfg.rate,
                 "frame_convention": cfg.frame_convention, "command_mode": cfg.command_mode,
                 "seed": cfg.seed})
-        self.link = links.make_autopilot_link(self.runner, cfg, veh)
-        self.tf, self.description = links.make_tf(node, self.frames, veh, self.recorder)
+        self.link = make_autopilot_link(self.runner, cfg, veh)
+        self.tf, self.description = make_tf(node, self.frames, veh, self.recorder)
         self.outputs = Publishers(node, self.runner, self.frames, cfg.sensor_qos,
                                   cfg.publish_clock, self.recorder, cfg.backend, self.tf)
         self.outputs.autopilot = self.link
@@ -95,7 +96,7 @@ class SimulatorNode:
                     node.create_service(SetBool, "pause", self._on_pause)]
         if cfg.backend != "sim":
             self.srv.append(node.create_service(
-                SetBool, "arm", lambda q, a: links.on_arm(node, self.runner, q, a)))
+                SetBool, "arm", lambda q, a: on_arm(node, self.runner, q, a)))
         node.add_on_set_parameters_callback(self._on_set_parameters)
         self._log_start()
 
@@ -196,7 +197,7 @@ class SimulatorNode:
         if self.link is None:
             self.runner.run(ok)
             return
-        from marine_sim.ros.links import serve_autopilot
+        from marine_sim.ros.autopilot_link import serve_autopilot
 
         serve_autopilot(self.node, self.runner, self.link, self.cfg, ok)
 
@@ -219,55 +220,20 @@ class SimulatorNode:
             pass
 
 
-_STOP = threading.Event()     # set by SIGINT/SIGTERM at any moment, start-up included
-_NODE: list = []              # the node once built, so a signal stops its physics loop
-
-
-def _on_signal(signum, frame) -> None:
-    _STOP.set()
-    for sim in _NODE:
-        sim.stop()
-
-
 def main(args=None) -> int:
     """Console script ``simulator``: exit 0 on SIGINT/SIGTERM (at any moment, start-up
     included) or after ``duration``, 2 on invalid parameters, vehicle or hardware file, 1 if
-    the physics fails (e.g. non-finite state). Outputs go neutral on every exit path."""
-    signal.signal(signal.SIGINT, _on_signal)
-    signal.signal(signal.SIGTERM, _on_signal)
-    import rclpy
-    from rclpy.signals import SignalHandlerOptions
+    the physics fails (e.g. non-finite state). Outputs go neutral on every exit path
+    (:func:`marine_sim.ros.node_main.node_main`)."""
+    from marine_sim.ros.node_main import node_main
 
-    argv = args if args is not None else sys.argv
-    from marine_sim.ros.params import init_ros
-
-    if not init_ros(rclpy, argv, SignalHandlerOptions.NO, "simulator"):
-        return 2
-    sim = None
-    try:
-        if _STOP.is_set():
-            return 0
-        from marine_sim.errors import MarineSimError
-        from marine_sim.ros import params as P
-        try:
-            sim = SimulatorNode()
-        except (P.ParameterError, MarineSimError, ValueError) as e:
-            if _STOP.is_set():
-                return 0
-            print(f"simulator: {e}\nsimulator: refusing to start (see the parameter "
-                  "descriptions: `ros2 param describe /simulator <name>`)", file=sys.stderr,
-                  flush=True)
-            return 2
-        _NODE.append(sim)
-        return 0 if _STOP.is_set() else _spin_and_run(sim)
-    finally:
-        if sim is not None:
-            sim.close()
-        rclpy.try_shutdown()
+    return node_main("simulator", SimulatorNode, _spin_and_run, args, hint=(
+        " (see the parameter descriptions: `ros2 param describe /simulator <name>`)"))
 
 
-def _spin_and_run(sim) -> int:
-    """Callbacks in an executor thread, the physics here; an exception in either stops both."""
+def _spin_and_run(sim, _stop) -> int:
+    """Callbacks in an executor thread, the physics here (until :meth:`SimulatorNode.stop`,
+    which a signal calls); an exception in either stops both: 1 for the physics."""
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 
     executor = SingleThreadedExecutor()

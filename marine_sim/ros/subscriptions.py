@@ -6,10 +6,11 @@ previous valid command stays until it times out. Every received message is recor
 """
 from __future__ import annotations
 
-import math
 import time
 
 from marine_sim.actuators.allocation import check_wrench as wrench_problem
+from marine_sim.ros.messages import stamp_ns
+from marine_sim.ros.throttle import ThrottledWarnings
 
 WARN_PERIOD = 2.0        # s (wall) between repeated warnings for the same topic and problem
 
@@ -37,7 +38,7 @@ class CommandSubscriptions:
 
         self.node, self.runner, self.frames, self.cfg = node, runner, frames, cfg
         self.vehicle, self.recorder = vehicle, recorder
-        self._last_warn: dict = {}
+        self._warnings = ThrottledWarnings(node.get_logger(), WARN_PERIOD)
         self._clock_warned = self._tf_warned = False
         # another node that takes this cmd_wrench and publishes this thrusters/cmd (the
         # allocator node): while one runs, the built-in path refuses cmd_wrench (two command
@@ -78,7 +79,7 @@ class CommandSubscriptions:
 
         def callback(msg, info):
             if self.recorder is not None:
-                self.recorder.write(topic, msg, int(round(self.runner.t * 1e9)))
+                self.recorder.write(topic, msg, stamp_ns(self.runner.t))
             problem = fn(msg, source, received_at(info))
             if problem is not None:
                 self._warn(topic, problem, problem.split(" ", 1)[0])
@@ -111,13 +112,9 @@ class CommandSubscriptions:
 
     def _warn(self, topic: str, reason: str, kind: str = "") -> None:
         """Throttled (per topic and kind of problem) warning; the runner counts each one."""
-        now = time.monotonic()
-        if now - self._last_warn.get((topic, kind), -math.inf) >= WARN_PERIOD:
-            self._last_warn[(topic, kind)] = now
-            n = sum(self.runner.rejected.values())
-            self.node.get_logger().warning(
-                f"{topic}: rejected message ({reason}); keeping the previous valid command "
-                f"until it times out [{n} rejected so far]")
+        n = sum(self.runner.rejected.values())
+        self._warnings.warn((topic, kind), f"{topic}: rejected message ({reason}); keeping the "
+                            f"previous valid command until it times out [{n} rejected so far]")
 
     def _check_graph(self):
         """Warn about command topics for thrusters/fins this vehicle does not have, and about

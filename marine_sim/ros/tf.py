@@ -14,6 +14,8 @@ the venv; a ROS 2 install has its own.  :func:`available` tells whether it impor
 the node runs without TF (the robot description needs only std_msgs).
 
 Frame conversions are ``marine_sim.frames``' (through the FrameSet and robot_description).
+:func:`make_tf` is what a simulator node (or a world's vehicle node) plugs in: both
+publishers, their first messages, and their topics in the recording.
 """
 from __future__ import annotations
 
@@ -64,8 +66,8 @@ class TfBroadcaster:
     """``/tf`` (world -> body) and ``/tf_static`` (body -> parts) of one vehicle.
 
     Raises ImportError when ``tf2_msgs`` is missing (check :func:`available` first).  The
-    dynamic message is preallocated: :meth:`transform_msg` only fills its fields, so calling it
-    at the odometry rate costs two small frame conversions and the field writes.
+    world -> body transform is packed at the odometry rate by the fast path
+    (``FastPacker.pack_tf``, :mod:`marine_sim.ros.serialise`) and published here.
     """
 
     def __init__(self, node, frames: FrameSet, vehicle, *, tf_topic: str = TF_TOPIC,
@@ -79,10 +81,6 @@ class TfBroadcaster:
                                           qos_profile(_T["tf"].qos))
         self._static_pub = node.create_publisher(msg_class(_T["tf_static"].type), static_topic,
                                                  qos_profile(_T["tf_static"].qos))
-        self._dynamic = TransformStamped()
-        self._dynamic.header.frame_id = frames.world
-        self._dynamic.child_frame_id = frames.body
-        self._msg = TFMessage(transforms=[self._dynamic])
         self._new_tfmessage, self._new_transform = TFMessage, TransformStamped
 
     def static_msg(self, t: float = 0.0):
@@ -103,16 +101,8 @@ class TfBroadcaster:
         """Publish the static transforms once (transient local: late subscribers get them)."""
         self._static_pub.publish(self.static_msg(t))
 
-    def transform_msg(self, t: float, position_ned, quaternion_ned_frd):
-        """The world -> body TFMessage at sim time ``t`` [s] of a pose in the core frames
-        (position [m] NED, attitude (w, x, y, z) body FRD -> NED).  Returns the preallocated
-        message: publish it before the next call."""
-        self._dynamic.header.stamp = stamp(t)
-        _set_transform(self._dynamic, self._frames.world_pos_out(position_ned),
-                       self._frames.quat_out(quaternion_ned_frd))
-        return self._msg
-
     def publish(self, msg) -> None:
+        """Publish /tf's TFMessage (or its CDR bytes)."""
         self._pub.publish(msg)
 
     @property
@@ -124,10 +114,6 @@ class TfBroadcaster:
     def static_publisher(self):
         """The /tf_static publisher (transient local)."""
         return self._static_pub
-
-    def update(self, t: float, position_ned, quaternion_ned_frd) -> None:
-        """transform_msg + publish: what the simulator calls at the odometry rate."""
-        self._pub.publish(self.transform_msg(t, position_ned, quaternion_ned_frd))
 
 
 class WorldTfPublisher:
@@ -151,3 +137,25 @@ class WorldTfPublisher:
         self._pub = node.create_publisher(msg_class(_T["tf_static"].type), topic,
                                           qos_profile(_T["tf_static"].qos))
         self._pub.publish(self.msg)
+
+
+def make_tf(node, frames, vehicle, recorder):
+    """(/tf broadcaster or None, robot_description publisher); without tf2_msgs the node
+    runs without TF and says so once."""
+    description = RobotDescriptionPublisher(node, frames, vehicle)
+    if recorder is not None:    # latched like the topic: a replay hands it to late joiners
+        dp = description.publisher
+        recorder.add_topic(dp.topic_name, dp.msg_type, dp.qos_profile)
+        recorder.write(dp.topic_name, dp.msg_type(data=description.urdf), 0)
+    if not available():
+        node.get_logger().warning(
+            "tf2_msgs is not importable: no /tf or /tf_static (in this repository `bash "
+            "tools/build_ros_messages.sh .venv` builds it; a ROS 2 install has it)")
+        return None, description
+    tf = TfBroadcaster(node, frames, vehicle)
+    tf.publish_static(0.0)
+    if recorder is not None:
+        for p in (tf.publisher, tf.static_publisher):
+            recorder.add_topic(p.topic_name, p.msg_type, p.qos_profile)
+        recorder.write(tf.static_publisher.topic_name, tf.static_msg(0.0), 0)
+    return tf, description

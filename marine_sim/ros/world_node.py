@@ -73,9 +73,10 @@ class WorldParts:
         from std_srvs.srv import SetBool, Trigger
 
         from marine_sim.frames import frame_set
-        from marine_sim.ros import links
+        from marine_sim.ros.backend import on_arm
         from marine_sim.ros.publishing import Publishers
         from marine_sim.ros.subscriptions import CommandSubscriptions
+        from marine_sim.ros.tf import make_tf
         from marine_sim.ros.topics import SIMULATOR_TICK, by_key, msg_class
 
         cfg, node = self.cfg, self.node
@@ -93,7 +94,7 @@ class WorldParts:
             self.nodes.append(vnode)
             frames = frame_set(cfg.frame_convention, f"{name}/", origin=entry.start[:3])
             vcfg = replace(cfg, command_mode=entry.mode)
-            tf, _description = links.make_tf(vnode, frames, entry.vehicle, self.recorder)
+            tf, _description = make_tf(vnode, frames, entry.vehicle, self.recorder)
             out = Publishers(vnode, r, frames, cfg.sensor_qos, False, self.recorder,
                              "sim" if entry.hardware is None else "hardware", tf,
                              name=f"{name}: {entry.vehicle.name}", hardware_id=name)
@@ -105,14 +106,18 @@ class WorldParts:
                          vnode.create_service(SetBool, "pause", self.on_pause)]
             if entry.hardware is not None:
                 self.srv.append(vnode.create_service(
-                    SetBool, "arm", lambda q, a, vnode=vnode, r=r: links.on_arm(vnode, r, q, a)))
+                    SetBool, "arm", lambda q, a, vnode=vnode, r=r: on_arm(vnode, r, q, a)))
             self.frames[name], self.outputs[name], self.tf[name] = frames, out, tf
         self.srv += [node.create_service(Trigger, "reset", self.on_reset),
                      node.create_service(SetBool, "pause", self.on_pause)]
         self._publish_world_tf()
         if cfg.publish_clock:
+            from marine_sim.ros.recorder import type_name_of
+            from marine_sim.ros.serialise import FastClock
+
             clock = by_key(SIMULATOR_TICK)["clock"]
             Clock = msg_class(clock.type)
+            self._clock, self._clock_type = FastClock(), type_name_of(Clock)
             self._clock_pub = node.create_publisher(Clock, clock.name, 10)
             if self.recorder is not None:
                 self.recorder.add_topic(self._clock_pub.topic_name, Clock,
@@ -137,14 +142,15 @@ class WorldParts:
             self.recorder.write(ros_tf.TF_STATIC_TOPIC, self.world_tf.msg, 0)
 
     def _on_clock(self, tick) -> None:
-        from marine_sim.ros.messages import stamp
+        from marine_sim.ros.messages import stamp_ns
 
         if "clock" not in tick.due:
             return
-        msg = self._clock_pub.msg_type(clock=stamp(tick.t))
-        self._clock_pub.publish(msg)
+        data = self._clock.pack(tick.t)
+        self._clock_pub.publish(data)
         if self.recorder is not None:
-            self.recorder.write(self._clock_pub.topic_name, msg, int(round(tick.t * 1e9)))
+            self.recorder.write_cdr(self._clock_pub.topic_name, self._clock_type, data,
+                                    stamp_ns(tick.t))
 
     # ---------------------------------------------------------------------------- running
     def run(self, ok) -> None:

@@ -50,22 +50,21 @@ def test_the_topic_frames_are_the_ones_the_packers_stamp():
     frame_id (and child frame) of the message the node's packer fills."""
     pytest.importorskip("sensor_msgs")
     from marine_sim.frames import frame_set
-    from marine_sim.ros.messages import NavPacker, Packer
+    from marine_sim.ros.messages import NavPacker
+    from marine_sim.ros.serialise import FastPacker
     from marine_sim.ros.topics import SIMULATOR_TICK
 
-    attr = {"odom": "odom", "imu": "imu", "pressure": "pressure", "depth": "depth",
-            "thrusters": "thrusters", "fins": "fins", "dvl": "dvl",
-            "dvl_altitude": "dvl_altitude", "altimeter": "range", "gnss": "fix",
-            "gnss_velocity": "gnss_velocity", "magnetometer": "mag"}
+    nav_attr = {"dvl": "dvl", "dvl_altitude": "dvl_altitude", "altimeter": "range",
+                "gnss": "fix", "gnss_velocity": "gnss_velocity", "magnetometer": "mag"}
     for convention in ("enu", "ned"):
         ids = reference.frame_ids(convention)
         frames = frame_set(convention)
-        packers = (Packer(frames), NavPacker(frames, ()))
+        fast, nav = FastPacker(frames).prototypes, NavPacker(frames, ())
         for t in SIMULATOR_TICK:
-            if t.key not in attr:           # /clock, /diagnostics: no header frame
+            if t.key in ("clock", "diagnostics"):       # no header frame
                 assert not t.frame, t.key
                 continue
-            msg = next(getattr(p, attr[t.key]) for p in packers if hasattr(p, attr[t.key]))
+            msg = fast[t.key] if t.key in fast else getattr(nav, nav_attr[t.key])
             stamped = msg.header.frame_id
             if getattr(msg, "child_frame_id", ""):
                 stamped += f", child {msg.child_frame_id}"

@@ -223,19 +223,21 @@ def test_static_transforms_match_the_mounts(dds, rov, convention):
 @pytest.mark.parametrize("convention", ["enu", "ned"])
 def test_dynamic_transform_is_the_given_pose(dds, rov, convention):
     from marine_sim.core.kinematics import euler_to_quaternion
+    from marine_sim.ros.serialise import FastPacker
     from support.ros_tools import wait_for
 
     tf = _need_tf()
     pub_node, sub_node = dds
     topic = f"/test_{convention}/dyn/tf"
-    broadcaster = tf.TfBroadcaster(pub_node, frame_set(convention, "v/"), rov, tf_topic=topic,
+    frames = frame_set(convention, "v/")
+    broadcaster = tf.TfBroadcaster(pub_node, frames, rov, tf_topic=topic,
                                    static_topic=f"/test_{convention}/dyn/tf_static")
     sub, got = _subscribe(sub_node, topic, latched=False)
     try:
         wait_for(lambda: pub_node.count_subscribers(topic) > 0, 10.0, what="tf subscriber")
         n, e, d, yaw, pitch, roll = 3.0, -2.0, 5.0, 0.7, 0.2, -0.1
         q_ned_frd = euler_to_quaternion(roll, pitch, yaw)
-        msg = broadcaster.transform_msg(101.25, [n, e, d], q_ned_frd)
+        msg = FastPacker(frames, tf=True).pack_tf(101.25, [n, e, d], q_ned_frd)   # CDR bytes
         # a subscriber matched on our side may not be matched on the writer's yet: republish
         wait_for(lambda: (broadcaster.publish(msg), len(got))[1], 10.0,
                  what=f"a TFMessage on {topic}")

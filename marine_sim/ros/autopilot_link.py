@@ -1,50 +1,12 @@
-"""What the simulator node plugs into its runner: a hardware sink, an autopilot link, TF.
+"""The simulator node's autopilot in the loop: the PX4 or ArduPilot link that drives its
+runner (``autopilot:=px4|ardupilot``), served until shutdown, its state changes in the log.
 
-Each factory validates its part of the configuration once and raises
+:func:`make_autopilot_link` validates the link's parameters once and raises
 :class:`~marine_sim.ros.params.ParameterError` (exit 2) with the parameter named.
 """
 from __future__ import annotations
 
 import time
-
-
-def make_sink(node, cfg, vehicle):
-    """(sink, its update period in physics steps) for backend can | mavlink, else (None, 0).
-    The sink is opened here and starts disarmed."""
-    if cfg.backend == "sim":
-        return None, 0
-    from marine_sim.backends import make_sink as backend_sink
-    from marine_sim.backends.hardware import load_hardware
-    from marine_sim.errors import MarineSimError
-    from marine_sim.ros.params import ParameterError
-    from marine_sim.schema import counted
-
-    try:
-        hw = load_hardware(cfg.hardware)
-        if hw.backend != cfg.backend:
-            raise MarineSimError(f"{hw.source}: backend is {hw.backend}, the node's `backend` "
-                                 f"is {cfg.backend}")
-        sink = backend_sink(hw, vehicle)
-    except (OSError, MarineSimError, ValueError) as e:
-        raise ParameterError([f"`hardware` = {cfg.hardware!r}: {e}"]) from None
-    sink.open()
-    node.get_logger().info(
-        f"backend {cfg.backend}: {hw.source}, {counted(len(hw.thrusters), 'thruster')} at "
-        f"{hw.command_rate:g} Hz; DISARMED until the `arm` service is called")
-    return sink, max(1, round(cfg.rate / hw.command_rate))
-
-
-def on_arm(node, runner, request, response):
-    """std_srvs/SetBool `arm`: arm (True) or disarm the sink; logged with the wall time."""
-    sink = runner.sink
-    sink.arm(bool(request.data))
-    state = "ARMED" if sink.armed else "DISARMED"
-    response.success = sink.armed == bool(request.data)
-    response.message = (f"{state} via service `arm` at {time.strftime('%H:%M:%S')} wall, sim "
-                        f"time {runner.t:.3f} s"
-                        + ("" if response.success else f"; {sink.health()}"))
-    node.get_logger().warning(response.message)
-    return response
 
 
 def make_autopilot_link(runner, cfg, vehicle):
@@ -126,27 +88,3 @@ class _StateWatch:
                 self.log.info(f"autopilot {self.name}: {state} at sim time {t:.3f} s")
             self.state, self.said = state, now
         return False
-
-
-def make_tf(node, frames, vehicle, recorder):
-    """(/tf broadcaster or None, robot_description publisher); without tf2_msgs the node
-    runs without TF and says so once."""
-    from marine_sim.ros import tf as ros_tf
-
-    description = ros_tf.RobotDescriptionPublisher(node, frames, vehicle)
-    if recorder is not None:    # latched like the topic: a replay hands it to late joiners
-        dp = description.publisher
-        recorder.add_topic(dp.topic_name, dp.msg_type, dp.qos_profile)
-        recorder.write(dp.topic_name, dp.msg_type(data=description.urdf), 0)
-    if not ros_tf.available():
-        node.get_logger().warning(
-            "tf2_msgs is not importable: no /tf or /tf_static (in this repository `bash "
-            "tools/build_ros_messages.sh .venv` builds it; a ROS 2 install has it)")
-        return None, description
-    tf = ros_tf.TfBroadcaster(node, frames, vehicle)
-    tf.publish_static(0.0)
-    if recorder is not None:
-        for p in (tf.publisher, tf.static_publisher):
-            recorder.add_topic(p.topic_name, p.msg_type, p.qos_profile)
-        recorder.write(tf.static_publisher.topic_name, tf.static_msg(0.0), 0)
-    return tf, description
