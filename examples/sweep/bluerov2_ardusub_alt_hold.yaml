@@ -19,10 +19,13 @@ scenario:
   depth: 5.0               # [m] ALT_HOLD target below the boot depth
   step: 1.0                # [m] then 1 m deeper
   arm_time: 45.0           # [s] EKF on GPS from about 40 s
-  hold_settle: 25.0
+  hold_settle: 15.0         # [s] to dive from the surface to 5 m
   hold_window: 10.0
-  step_duration: 30.0
+  step_duration: 20.0
+  frame_rate: 400           # [Hz] SIM_RATE_HZ (SITL's default 1200): a third of the lockstep
+                            # round trips, which a loaded machine makes the cost of a sample
   speedup: 100
+  timeout: 3600             # [s wall] per sample (a loaded machine: see docs/usage.md)
   parameters:              # the autopilot's gains, drawn per sample (PARAM_SET before arming)
     PSC_POSZ_P: {dist: uniform, low: 2.0, high: 4.0}     # sub.parm: 3
     ATC_ANG_YAW_P: {dist: uniform, low: 3.0, high: 6.0}  # ArduPilot default 4.5

@@ -189,6 +189,9 @@ class _Flight:
                     self.trace.append((plant.t, float(x[2]), float(plant.euler()[2])))
                     self._next_trace += TRACE_PERIOD
                 if plant.t >= next_turn:
+                    if time.monotonic() > self.deadline:
+                        self._fail("SitlTimeout", f"the sample ran past its {sc['timeout']:g} s "
+                                   "wall")
                     self.gcs.drain()
                     self._turn()
                     if on_turn is not None:
@@ -203,8 +206,6 @@ class _Flight:
             if now - last_frame > sc["stall_timeout"]:
                 self._fail("SitlTimeout", f"no frame from ardusub for {sc['stall_timeout']:g} s "
                            "wall")
-        if time.monotonic() > self.deadline:
-            self._fail("SitlTimeout", f"the sample ran past its {self.sc['timeout']:g} s wall")
 
     def _turn(self) -> None:
         """Every ground-station turn: a heartbeat each second of sim time, neutral sticks

@@ -328,7 +328,11 @@ def run_local(spec: CampaignSpec, indices=None, chunk: int = 0) -> list:
     from marine_sim.campaign.batched import run_chunk
     from marine_sim.campaign.sample import run_sample
 
+    from marine_sim.campaign.autopilot_spec import is_autopilot
+
     indices = list(range(spec.total) if indices is None else indices)
+    if is_autopilot(spec):          # one SITL after the other, whatever the chunk
+        return run_chunk(spec, indices)
     if chunk:
         return [row for part in chunks(indices, chunk) for row in run_chunk(spec, part)]
     return [run_sample(spec, i) for i in indices]

@@ -195,15 +195,21 @@ def test_a_sitl_that_dies_gives_a_failure_row_and_the_campaign_goes_on(tmp_path,
     monkeypatch.delenv("MARINE_SIM_ARDUSUB_DEFAULTS", raising=False)
     monkeypatch.setenv("MARINE_SIM_SITL_LOCK_DIR", str(tmp_path / "locks"))
     monkeypatch.setattr(autopilot, "_SLOT", None)
+    from marine_sim.campaign.execute import run_local
+    from marine_sim.campaign.results import read_rows, summary, write_rows
+
     spec = spec_of(samples=2)
-    rows = [autopilot.run_sample(spec, i) for i in range(2)]
+    rows = run_local(spec)                     # the campaign's path: batched.run_chunk
     assert [r["sample"] for r in rows] == [0, 1]
     for r in rows:
         assert r["error"].startswith("SitlDied: ") and "code 3" in r["error"], r["error"]
         assert math.isnan(r["hold_depth_error"]) and r["wall_s"] > 0
-    from marine_sim.campaign.results import summary
-
-    assert summary(spec, rows)[""]["failed"] == 2
+        assert r["ap.ATC_ANG_YAW_P"] == 4.5    # the draws are in the row all the same
+    write_rows(tmp_path / "out", spec, rows)   # the results dataset takes the failure rows
+    back = read_rows(tmp_path / "out", spec)
+    assert [(r["sample"], r["error"], r["ap.PSC_POSZ_P"]) for r in back] == \
+        [(r["sample"], r["error"], r["ap.PSC_POSZ_P"]) for r in rows]
+    assert summary(spec, tmp_path / "out")[""]["failed"] == 2
 
 
 STALL = """

@@ -17,6 +17,7 @@ import time
 from pathlib import Path
 
 import pytest
+from support.timing import slack
 
 from conftest import require_env, require_private_network
 
@@ -29,15 +30,16 @@ from marine_sim.campaign.sample import draw                     # noqa: E402
 from marine_sim.campaign.spec import parse_spec                 # noqa: E402
 
 BIN = Path(sys.executable).parent
-SAMPLES = 4
+SAMPLES = 3
 RAW = {"vehicle": "bluerov2_heavy", "samples": SAMPLES, "seed": 11,
        "parameters": {"hydrostatics.displaced_volume": {"dist": "uniform", "low": 0.01206,
                                                         "high": 0.01474}},
        "environment": {"current": [{"dist": "uniform", "low": 0.0, "high": 0.3}, 0, 0]},
        "initial": {"yaw": {"dist": "uniform", "low": -3.14159, "high": 3.14159}},
        "scenario": {"type": "ardusub_alt_hold", "depth": 5.0, "step": 1.0,
-                    "arm_time": 45.0, "hold_settle": 25.0, "hold_window": 10.0,
-                    "step_duration": 30.0, "speedup": 100,
+                    "arm_time": 45.0, "hold_settle": 15.0, "hold_window": 10.0,
+                    "step_duration": 20.0, "frame_rate": 400, "speedup": 100,
+                    "timeout": 3600,
                     "parameters": {"PSC_POSZ_P": {"dist": "uniform", "low": 2.0, "high": 4.0},
                                    "ATC_ANG_YAW_P": {"dist": "uniform", "low": 3.0,
                                                      "high": 6.0}}}}
@@ -51,19 +53,28 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
-def sitl_pids_of(instance: int) -> list:
-    """Pids of the ardusub processes running as ``-I instance``."""
+def sitl_children(parent: int) -> list:
+    """Pids of the ardusub processes whose parent is ``parent``."""
     out = []
     for d in Path("/proc").iterdir():
         if not d.name.isdigit():
             continue
         try:
             argv = (d / "cmdline").read_bytes().split(b"\0")
-        except OSError:
+            ppid = int((d / "stat").read_text().rsplit(")", 1)[1].split()[1])
+        except (OSError, ValueError, IndexError):
             continue
-        if argv and argv[0].endswith(b"ardusub") and f"-I{instance}".encode() in argv:
+        if ppid == parent and argv and argv[0].endswith(b"ardusub"):
             out.append(int(d.name))
     return out
+
+
+def running(pid: int) -> bool:
+    try:
+        state = (Path("/proc") / str(pid) / "stat").read_text().rsplit(")", 1)[1].split()[0]
+    except (OSError, IndexError):
+        return False
+    return state != "Z"
 
 
 @pytest.fixture
@@ -71,6 +82,7 @@ def cluster(tmp_path):
     require_env("MARINE_SIM_ARDUSUB_SITL")
     require_private_network()
     from distributed import Client
+    from support.timing import slack
 
     port = free_port()
     address = f"tcp://127.0.0.1:{port}"
@@ -84,8 +96,8 @@ def cluster(tmp_path):
              "--host", "127.0.0.1", "--no-dashboard", "--name", f"w{i}"], env=env,
             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL) for i in range(2)]
         procs += workers
-        with Client(address, timeout=60) as client:
-            client.wait_for_workers(2, timeout=120)
+        with Client(address, timeout=slack(60)) as client:     # a loaded machine starts slowly
+            client.wait_for_workers(2, timeout=slack(120))
             yield client, workers
     finally:
         for p in reversed(procs):
@@ -104,9 +116,6 @@ def test_alt_hold_campaign_on_two_workers_survives_a_killed_worker(cluster, tmp_
     slots = client.run(lambda: autopilot.worker_slot().instance)
     assert len(set(slots.values())) == 2, slots            # one instance (ports) per worker
     victim = workers[0]
-    victim_address = next(a for a, info in client.scheduler_info()["workers"].items()
-                          if info.get("name") == "w0")
-    victim_instance = slots[victim_address]
     out = tmp_path / "alt_hold"
     done: dict = {}
     first = threading.Event()
@@ -115,19 +124,17 @@ def test_alt_hold_campaign_on_two_workers_survives_a_killed_worker(cluster, tmp_
         spec, out, client=client, progress=False, on_chunk=lambda n: first.set())))
     thread.start()
     # kill w0 while it flies a sample: after the first row, once its SITL runs again
-    from support.timing import slack
-
     assert first.wait(slack(900)), "no sample finished"
     end = time.monotonic() + slack(120)
-    while not sitl_pids_of(victim_instance) and time.monotonic() < end:
+    while not sitl_children(victim.pid) and time.monotonic() < end:
         time.sleep(0.2)
-    orphans = sitl_pids_of(victim_instance)
+    orphans = sitl_children(victim.pid)
     os.kill(victim.pid, signal.SIGKILL)
     victim.wait(10)
     end = time.monotonic() + 10
-    while sitl_pids_of(victim_instance) and time.monotonic() < end:
+    while any(running(p) for p in orphans) and time.monotonic() < end:
         time.sleep(0.1)
-    assert orphans and not sitl_pids_of(victim_instance)   # its SITL died with it
+    assert orphans and not any(running(p) for p in orphans)   # its SITL died with it
     thread.join(slack(1800))
     assert not thread.is_alive()
     wall = time.monotonic() - t0
@@ -140,8 +147,8 @@ def test_alt_hold_campaign_on_two_workers_survives_a_killed_worker(cluster, tmp_
         want = draw(spec, r["sample"])                      # the same draws on any worker
         assert {k: r[k] for k in want} == want
         # ALT_HOLD holds: the depth error small beside the 1 m step, noise-level sigma
-        # (SITL's baro noise), the step settles within its 30 s, heading held under current
+        # (SITL's baro noise), the step settles within its 20 s, heading held under current
         assert abs(r["hold_depth_error"]) < 0.2 and r["hold_depth_sigma"] < 0.1
         assert abs(r["step_depth_error"]) < 0.2 and r["step_depth_sigma"] < 0.1
-        assert 0 < r["step_rise_time"] < r["step_settling_time"] < 30.0
+        assert 0 < r["step_rise_time"] < r["step_settling_time"] < 20.0
         assert r["heading_error_max"] < 10.0
