@@ -94,17 +94,20 @@ def run_sample(spec, index: int) -> dict:
     process has no binary."""
     from marine_sim.autopilot.sitl import ardusub_binary
     from marine_sim.campaign.sample import draw, sample_seed
+    from marine_sim.errors import MarineSimError
 
-    binary, defaults = ardusub_binary()          # one line when missing: the campaign stops
+    # the worker's own problems stop the campaign in one line: no binary, no free instance
+    binary, defaults = ardusub_binary()
+    instance = worker_slot().instance
     values = draw(spec, index)
     row = {"sample": index, "seed": sample_seed(spec.seed, index), **values, "error": ""}
     t0 = time.monotonic()
     metrics: dict = {}
     try:
-        metrics = _fly(spec, values, row["seed"], binary, defaults, worker_slot().instance)
+        metrics = _fly(spec, values, row["seed"], binary, defaults, instance)
     except SampleFailed as exc:
         row["error"] = f"{exc.kind}: {exc}"
-    except (OSError, ValueError) as exc:
+    except (MarineSimError, OSError, ValueError) as exc:   # e.g. a drawn vehicle file invalid
         row["error"] = f"{type(exc).__name__}: {exc}"
     metrics["wall_s"] = time.monotonic() - t0
     row.update({m: float(metrics.get(m, math.nan)) for m in spec.metrics})

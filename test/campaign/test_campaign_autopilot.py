@@ -246,3 +246,15 @@ def test_a_stalled_sitl_times_out_into_a_row_and_is_killed(tmp_path, monkeypatch
     assert len(seen) == 1 and not seen[0].alive()          # killed at the end of the sample
     with pytest.raises(ProcessLookupError):
         os.killpg(seen[0].pid, 0)
+
+
+def test_a_draw_that_makes_no_valid_vehicle_is_a_row_not_a_stopped_campaign(tmp_path,
+                                                                            monkeypatch):
+    monkeypatch.setenv(BINARY_VAR, fake_sitl(tmp_path, "import sys; sys.exit(3)\n"))
+    monkeypatch.delenv("MARINE_SIM_ARDUSUB_DEFAULTS", raising=False)
+    monkeypatch.setenv("MARINE_SIM_SITL_LOCK_DIR", str(tmp_path / "locks"))
+    monkeypatch.setattr(autopilot, "_SLOT", None)
+    spec = spec_of(parameters={"hydrostatics.displaced_volume": -0.01})
+    row = autopilot.run_sample(spec, 0)
+    assert row["error"].startswith("VehicleFileError: ") and "displaced_volume" in row["error"]
+    assert math.isnan(row["step_depth_error"])
