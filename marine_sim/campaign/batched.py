@@ -17,20 +17,21 @@ import numpy as np
 
 from marine_sim.campaign.closed_loop import CLOSED_LOOP, controller
 from marine_sim.campaign.open_loop import command, metrics
-from marine_sim.campaign.sample import NON_FINITE, finish, run_sample, start
+from marine_sim.campaign.sample import NON_FINITE, finish, run_sample, start_states
 from marine_sim.campaign.spec import CampaignSpec
 
 
 def run_batch(spec: CampaignSpec, indices) -> list:
     """The result rows of ``indices`` (an open-loop scenario), in that order."""
-    rows, sims = zip(*(start(spec, i) for i in indices))
-    live = [k for k, sim in enumerate(sims) if sim is not None]
+    rows, starts = start_states(spec, indices)
+    live = [k for k, st in enumerate(starts) if st is not None]
     trajs, ctrl = ({}, None)
     if live:
-        trajs, ctrl = _step_together(spec, [sims[k] for k in live])
+        trajs, ctrl = _step_together(spec, [starts[k] for k in live])
+    position = {k: j for j, k in enumerate(live)}
     out = []
     for k, row in enumerate(rows):
-        j = live.index(k) if k in live else None
+        j = position.get(k)
         traj = trajs.get(j) if j is not None else None
         if j is not None and traj is None:
             row["error"] = NON_FINITE
@@ -48,22 +49,24 @@ def _metrics(spec, traj, ctrl, j) -> dict:
     return out
 
 
-def _step_together(spec, sims) -> tuple:
-    """({position in sims: Trajectory} of the samples that stayed finite, the closed-loop
-    controller or None)."""
+def _step_together(spec, starts) -> tuple:
+    """({position in starts: Trajectory} of the samples that stayed finite, the closed-loop
+    controller or None); ``starts``: (Vehicle, Environment, kernel state) per sample."""
     from marine_sim.campaign.scenarios import Trajectory
     from marine_sim.core.batch import pack_batch, rk4_steps_batch_params
+    from marine_sim.core.dynamics import N_RIGID, N_WRENCH
     from marine_sim.core.kinematics import quaternion_to_euler
 
     sc, dt = spec.scenario, spec.dt
-    args = pack_batch([s.vehicle for s in sims], [s.environment for s in sims], sc["mode"])
-    xs = np.ascontiguousarray([s.state_vector for s in sims])
-    us = np.zeros((len(sims), sims[0].input_vector.size))
-    ok = np.ones(len(sims), dtype=np.bool_)
-    alive = np.ones(len(sims), dtype=bool)
+    vehicles, envs, x0s = zip(*starts)
+    args = pack_batch(vehicles, envs, sc["mode"])
+    xs = np.ascontiguousarray(x0s)
+    us = np.zeros((len(xs), N_WRENCH + xs.shape[1] - N_RIGID))
+    ok = np.ones(len(xs), dtype=np.bool_)
+    alive = np.ones(len(xs), dtype=bool)
     n = int(round(sc["duration"] / dt))
     t = np.round(np.arange(n + 1) * dt, 9)
-    states = np.empty((n + 1, len(sims), 13))
+    states = np.empty((n + 1, len(xs), 13))
     states[0] = xs[:, :13]
     sub = max(1, math.ceil(dt / spec.integration_step - 1e-9))   # as Simulator.advance
     ctrl = controller(sc, dt, xs[:, :13]) if sc["type"] in CLOSED_LOOP else None
@@ -91,6 +94,15 @@ def run_chunk(spec: CampaignSpec, indices) -> list:
         return [run_sample(spec, int(i)) for i in indices]
     _one_kernel_thread_in_a_dask_worker()
     return run_batch(spec, [int(i) for i in indices])
+
+
+def run_chunk_table(spec: CampaignSpec, indices):
+    """:func:`run_chunk`'s rows as a pyarrow Table (:func:`marine_sim.campaign.results.to_table`,
+    sorted by sample): what a campaign's task returns, so that the client receives a few
+    column buffers per chunk and never builds a Python object per row."""
+    from marine_sim.campaign.results import to_table
+
+    return to_table(spec, run_chunk(spec, indices))
 
 
 def draws_sea(spec: CampaignSpec) -> bool:

@@ -235,15 +235,17 @@ class _Sink:
         self._rows: list = []
         self.out = out
 
-    def add(self, rows, state) -> None:
+    def add(self, rows, state) -> int:
+        n = rows.num_rows if hasattr(rows, "num_rows") else len(rows)   # a Table or a list
         if self.writer is not None:
             self.writer.add(rows)
         else:
-            self._rows.extend(rows)
-        state.done += len(rows)
-        state.ran += len(rows)
+            self._rows.extend(rows.to_pylist() if hasattr(rows, "num_rows") else rows)
+        state.done += n
+        state.ran += n
         if state.on_chunk is not None:
             state.on_chunk(state.done)
+        return n
 
     def flush(self) -> None:
         if self.writer is not None:
@@ -265,7 +267,7 @@ def default_chunk(n_todo: int, n_workers: int) -> int:
 def _run(client, spec, todo, sink, chunk, progress, state) -> None:
     from distributed import as_completed
 
-    from marine_sim.campaign.batched import run_chunk
+    from marine_sim.campaign.batched import run_chunk_table
 
     n_workers = max(1, len(client.scheduler_info().get("workers", {})))
     size = chunk or default_chunk(len(todo), n_workers)
@@ -281,7 +283,7 @@ def _run(client, spec, todo, sink, chunk, progress, state) -> None:
         if start is None:
             return False
         part = todo[start:start + size].tolist()
-        queue.add(client.submit(run_chunk, spec_future, part, pure=False,
+        queue.add(client.submit(run_chunk_table, spec_future, part, pure=False,
                                 key=f"sweep-{spec.digest}-{run_id}-{part[0]}"))
         return True
 
@@ -291,10 +293,9 @@ def _run(client, spec, todo, sink, chunk, progress, state) -> None:
     bar = _bar(spec.total, state.done, progress)
     try:
         for future in queue:
-            rows = future.result()
+            table = future.result()
             del future                   # released: the scheduler forgets the finished chunk
-            sink.add(rows, state)
-            bar.update(len(rows))
+            bar.update(sink.add(table, state))
             submit()
             state.peak = max(state.peak, queue.count())
     except KeyboardInterrupt:

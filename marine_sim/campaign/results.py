@@ -107,30 +107,38 @@ class ResultsWriter:
         self.path, self.spec = Path(path), spec
         self.flush_rows, self.flush_s = max(1, int(flush_rows)), flush_s
         self._next = prepare(self.path, fresh)
-        self._buf: list = []
+        self._buf: list = []          # pyarrow Tables not yet written
+        self._waiting = 0             # their rows
         self._last = time.monotonic()
         self.written = 0
         self.write_s: collections.deque = collections.deque(maxlen=1000)
 
     def add(self, rows) -> None:
-        self._buf.extend(rows)
-        if len(self._buf) >= self.flush_rows or time.monotonic() - self._last >= self.flush_s:
+        """Buffer ``rows``: a list of row dicts, or a pyarrow Table of :func:`to_table`'s
+        columns (what a campaign's chunk returns: no Python object per row here)."""
+        table = rows if hasattr(rows, "num_rows") else to_table(self.spec, list(rows))
+        self._buf.append(table)
+        self._waiting += table.num_rows
+        if self._waiting >= self.flush_rows or time.monotonic() - self._last >= self.flush_s:
             self.flush()
 
     def flush(self) -> None:
-        if not self._buf:
+        if not self._waiting:
+            self._buf = []
             return
+        import pyarrow as pa
         import pyarrow.parquet as pq
 
         t0 = time.perf_counter()
         name = PART.format(self._next)
         tmp = self.path / f".{name}.tmp"
-        pq.write_table(to_table(self.spec, self._buf), tmp)
+        table = pa.concat_tables(self._buf)
+        pq.write_table(table.sort_by("sample"), tmp)
         os.replace(tmp, self.path / name)
         self.write_s.append(time.perf_counter() - t0)
         self._next += 1
-        self.written += len(self._buf)
-        self._buf = []
+        self.written += self._waiting
+        self._buf, self._waiting = [], 0
         self._last = time.monotonic()
 
 

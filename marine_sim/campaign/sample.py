@@ -41,11 +41,12 @@ def grid_point(spec: CampaignSpec, index: int) -> dict:
     return out
 
 
-def draw(spec: CampaignSpec, index: int) -> dict:
-    """The drawn value of every draw of sample ``index``, by column name, in spec order."""
+def draw(spec: CampaignSpec, index: int, seed: int | None = None) -> dict:
+    """The drawn value of every draw of sample ``index``, by column name, in spec order
+    (``seed``: its :func:`sample_seed`, when the caller has it already)."""
     if not 0 <= index < spec.total:
         raise IndexError(f"sample {index} is outside the campaign's {spec.total}")
-    rng = np.random.default_rng(sample_seed(spec.seed, index))
+    rng = np.random.default_rng(sample_seed(spec.seed, index) if seed is None else seed)
     grid = grid_point(spec, index)
     out = {}
     for d in spec.draws:
@@ -137,8 +138,7 @@ def start(spec: CampaignSpec, index: int):
     from marine_sim.core.simulator import Simulator
     from marine_sim.errors import MarineSimError
 
-    values = draw(spec, index)
-    row = {"sample": index, "seed": sample_seed(spec.seed, index), **values, "error": ""}
+    row, values = _drawn_row(spec, index)
     try:
         vehicle, env, x0 = build(spec, values, row["seed"])
         sim = Simulator(vehicle, environment=env, integration_step=spec.integration_step)
@@ -147,6 +147,44 @@ def start(spec: CampaignSpec, index: int):
         row["error"] = f"{type(exc).__name__}: {exc}"
         return row, None
     return row, sim
+
+
+def _drawn_row(spec: CampaignSpec, index: int) -> tuple:
+    """(the row with sample, seed and the drawn values, error '', {column: drawn value})."""
+    seed = sample_seed(spec.seed, index)
+    values = draw(spec, index, seed)
+    return {"sample": index, "seed": seed, **values, "error": ""}, values
+
+
+def start_states(spec: CampaignSpec, indices) -> tuple:
+    """What :func:`start` gives each sample, for the batch kernel and without a Simulator
+    per sample: (rows, starts), starts[k] the sample's (Vehicle, Environment, kernel state x
+    of its reset Simulator) or None with rows[k]'s ``error`` set. One Simulator per distinct
+    vehicle and water density (a Vehicle is immutable; samples that drew no vehicle key share
+    one) makes the checks its constructor makes; the state is its reset's
+    (:func:`marine_sim.core.simulator.initial_state`: the same checks of the drawn pose)."""
+    from marine_sim.core.simulator import Simulator, initial_state
+    from marine_sim.errors import MarineSimError
+
+    checked: dict = {}        # (id(vehicle), rho, g) -> its Simulator (keeps the vehicle alive)
+    rows, starts = [], []
+    for index in indices:
+        row, values = _drawn_row(spec, index)
+        rows.append(row)
+        try:
+            vehicle, env, x0 = build(spec, values, row["seed"])
+            key = (id(vehicle), env.water_density, env.gravity)
+            if key not in checked:
+                checked[key] = Simulator(vehicle, environment=env,
+                                         integration_step=spec.integration_step)
+            act = vehicle.actuators
+            x = initial_state(x0[0:3], x0[3:6], x0[6:12], act.n_thrusters + act.n_fins)
+        except (MarineSimError, ValueError) as exc:
+            row["error"] = f"{type(exc).__name__}: {exc}"
+            starts.append(None)
+            continue
+        starts.append((vehicle, env, x))
+    return rows, starts
 
 
 def finish(spec: CampaignSpec, row: dict, traj, metrics: dict) -> dict:

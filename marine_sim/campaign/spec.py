@@ -23,6 +23,7 @@ do. Layout (docs/usage.md, "Sweeps")::
 """
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import math
@@ -107,7 +108,7 @@ class CampaignSpec:
         """Samples in the campaign: ``samples`` per grid point."""
         return self.samples * self.grid_size
 
-    @property
+    @functools.cached_property      # (set in the instance dict: works on a frozen dataclass)
     def digest(self) -> str:
         """A hash of everything that decides the numbers (``--resume`` checks it)."""
         text = json.dumps([self.raw, self.vehicle_raw, self.dt, self.integration_step],

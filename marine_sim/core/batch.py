@@ -41,9 +41,18 @@ def pack_batch(vehicles, environments, mode: str | None = None) -> BatchArgs:
     if not vehicles or len(vehicles) != len(environments):
         raise ValueError(f"need one environment per vehicle, got {len(vehicles)} vehicles and "
                          f"{len(environments)} environments")
-    packed = [pack_hull(v.hull, e) for v, e in zip(vehicles, environments)]
-    thr = [np.asarray(v.actuators.thr_table, dtype=float) for v in vehicles]
-    fin = [np.asarray(v.actuators.fin_table, dtype=float) for v in vehicles]
+    hulls, tables = {}, {}   # vehicles shared by several rows (a Vehicle is immutable) pack once
+    packed, thr, fin = [], [], []
+    for v, e in zip(vehicles, environments):
+        key = (id(v), e.water_density, e.gravity)
+        if key not in hulls:
+            hulls[key] = pack_hull(v.hull, e)
+        if id(v) not in tables:
+            tables[id(v)] = (np.asarray(v.actuators.thr_table, dtype=float),
+                             np.asarray(v.actuators.fin_table, dtype=float))
+        packed.append(hulls[key])
+        thr.append(tables[id(v)][0])
+        fin.append(tables[id(v)][1])
     for i, (t, f) in enumerate(zip(thr, fin)):
         if t.shape != thr[0].shape or f.shape != fin[0].shape:
             raise ValueError(f"vehicle {i} ({vehicles[i].name}) has thruster/fin tables "

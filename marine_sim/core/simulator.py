@@ -159,14 +159,7 @@ class Simulator:
     def reset(self, position=None, euler=None, nu=None, actuator_state=None) -> VehicleState:
         """Back to t = 0 at the given pose/velocity (NED/FRD; default: at rest at the origin,
         level, heading north) with actuators at rest and all commands zero."""
-        x = np.zeros_like(self._x)
-        x[X_POSITION] = _vec(position, 3, "position")
-        e = _vec(euler, 3, "euler")
-        x[X_QUATERNION] = euler_to_quaternion(e[0], e[1], e[2])
-        x[X_NU] = _vec(nu, 6, "nu")
-        if actuator_state is not None:
-            x[N_RIGID:] = _vec(actuator_state, self._m + self._k, "actuator_state")
-        self._x = x
+        self._x = initial_state(position, euler, nu, self._m + self._k, actuator_state)
         self._u[:] = 0.0
         self._t = 0.0
         self._current = self.environment.current.copy()
@@ -408,6 +401,21 @@ def _fast_finite_list(values: list) -> bool:
         if type(v) is not float and type(v) is not int or not math.isfinite(v):
             return False
     return True
+
+
+def initial_state(position=None, euler=None, nu=None, n_actuators: int = 0,
+                  actuator_state=None) -> np.ndarray:
+    """The kernel state x of a reset: position (3) NED [m], ZYX euler (3) [rad], nu (6) FRD
+    [m/s, rad/s] (None: zeros), then the ``n_actuators`` actuator states (None: at rest);
+    ValueError naming the part that has the wrong size or is not finite."""
+    x = np.zeros(N_RIGID + n_actuators)
+    x[X_POSITION] = _vec(position, 3, "position")
+    e = _vec(euler, 3, "euler")
+    x[X_QUATERNION] = euler_to_quaternion(e[0], e[1], e[2])
+    x[X_NU] = _vec(nu, 6, "nu")
+    if actuator_state is not None:
+        x[N_RIGID:] = _vec(actuator_state, n_actuators, "actuator_state")
+    return x
 
 
 def _vec(value, n: int, what: str) -> np.ndarray:
