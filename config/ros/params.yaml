@@ -61,6 +61,49 @@
     water_density: 1025.0
     # gravitational acceleration [m/s^2]; range [9.7, 9.9]
     gravity: 9.81
+    # where the waves, wind and current variation come from: vehicle (the vehicle file's
+    #   `environment:` section; none without one) | parameters (the waves_*, wind_* and
+    #   current_* parameters below); one of: vehicle, parameters
+    sea: vehicle
+    # sea:=parameters: wave spectrum: none | jonswap | pierson_moskowitz (DNV-RP-C205 3.5.5)
+    #   | regular (one Airy wave); one of: none, jonswap, pierson_moskowitz, regular
+    waves_spectrum: none
+    # significant wave height Hs [m] (regular: the wave height H); range [0.01, 30]
+    waves_hs: 1.0
+    # peak period Tp [s] (regular: the period); range [0.5, 40]
+    waves_tp: 8.0
+    # JONSWAP peak enhancement gamma [-]; range [1, 10]
+    waves_gamma: 3.3
+    # direction the waves travel towards [rad, clockwise from north]; range [-6.28319,
+    #   6.28319]
+    waves_direction: 0.0
+    # cos^n directional spreading exponent n; 0 = long-crested; range [0, 100]
+    waves_spreading: 0.0
+    # directions of a spread sea (with waves_spreading > 0); range [1, 72]
+    waves_directions: 9
+    # frequencies the spectrum is realised with; range [1, 2000]
+    waves_components: 100
+    # seed of the wave phases and frequencies (the same seed, the same sea); range [0,
+    #   2147483647]
+    waves_seed: 0
+    # sea:=parameters: mean wind speed U10 [m/s]; 0 = no wind (loads on a craft whose
+    #   vehicle file gives wind_loads); range [0, 80]
+    wind_speed: 0.0
+    # direction the wind blows FROM [rad, clockwise from north]; range [-6.28319, 6.28319]
+    wind_direction: 0.0
+    # gust spectrum: harris (Harris 1971) | none; one of: harris, none
+    wind_gusts: harris
+    # seed of the gusts' phases and frequencies; range [0, 2147483647]
+    wind_seed: 0
+    # sea:=parameters: time constant [s] of the current's speed and direction Gauss-Markov
+    #   variation about `current`; 0 = constant; range [0, 1e+06]
+    current_time_constant: 0.0
+    # stationary sigma of the current speed [m/s]; range [0, 5]
+    current_speed_sigma: 0.05
+    # stationary sigma of the current direction [rad]; range [0, 3.2]
+    current_direction_sigma: 0.1
+    # upper bound of the current speed [m/s] (reflected); range [0.01, 20]
+    current_speed_max: 3.0
     # noise seed (>= 0: deterministic sensor noise; -1: random); range [-1, 2147483647]
     seed: -1
     # where thruster setpoints go besides this node's physics: sim (nowhere) | can (DroneCAN

@@ -5,9 +5,10 @@ set; :func:`rk4_steps_batch_params` gives each vehicle its own hull matrices and
 environment (density, current, disturbance) and thruster and fin tables, stacked along a
 leading axis by :func:`pack_batch`. Row i runs exactly the arithmetic of
 ``rk4_steps(xs[i], us[i], *simulator_i.kernel_args, h, n)``, so a batch reproduces the
-one-vehicle :class:`~marine_sim.core.simulator.Simulator` bit for bit (without its seabed
-contact and Gauss-Markov current, which the batch does not model; an environment with waves,
-wind or a varying current is refused).
+one-vehicle :class:`~marine_sim.core.simulator.Simulator` bit for bit (:func:`pack_batch`
+without its seabed contact and Gauss-Markov current, which it does not model, and refusing an
+environment with waves, wind or a varying current; :class:`SimulatorBatch` with the seabed and
+the sea fields of its simulators).
 """
 from __future__ import annotations
 
@@ -85,10 +86,14 @@ class SimulatorBatch:
     """Several :class:`~marine_sim.core.simulator.Simulator` of one actuator layout advanced
     together: :meth:`advance` is ``sim.advance(dt)`` of each, the integration in one compiled
     call (:func:`rk4_steps_batch_params`), the same numbers bit for bit; the seabed contact,
-    which acts after the integration, is each simulator's own. Simulators with a Gauss-Markov
-    current (its draw after each advance is per vehicle) or a sea field are not batched
-    (:func:`batch_key` None). A state going non-finite is reported by that simulator's own ``advance``, re-run
-    from the last finite state: the same error naming the vehicle and the term."""
+    which acts after the integration, is each simulator's own. Simulators with a sea field
+    (waves, wind, a varying current) are advanced as their own ``advance`` does: pieces of
+    at most the update period, each simulator's field evaluated at its vehicle before each
+    piece (its own random walk), the pieces integrated together. Simulators with a
+    Gauss-Markov current (its draw after each advance is per vehicle) are not batched
+    (:func:`batch_key` None). A state going non-finite is reported by that simulator's own
+    ``advance``, re-run from the last finite state (calm), or by its own error report for the
+    piece that failed (sea): the same error naming the vehicle and the term."""
 
     def __init__(self, sims):
         self.sims = list(sims)
@@ -113,6 +118,8 @@ class SimulatorBatch:
 
     def advance(self, dt: float) -> None:
         """Advance every simulator by dt [s] (ceil(dt/h) RK4 sub-steps each)."""
+        if not (dt > 0 and math.isfinite(dt)):
+            raise ValueError(f"step dt must be > 0 s, got {dt}")
         n = max(1, math.ceil(dt / self.h - 1e-9))
         xs, us, evs, sims = self._xs, self._us, self._evs, self.sims
         modes = sims[0]._modes
@@ -122,6 +129,8 @@ class SimulatorBatch:
             xs[i] = s._x
             us[i] = s._u
             evs[i] = s._ev
+        if sims[0].sea is not None:
+            return self._advance_sea(dt)
         self._ok[:] = True
         rk4_steps_batch_serial(xs, us, self._mats, self._hv, evs, self._thr, self._fin, modes,
                                dt / n, n, self._ok)
@@ -135,6 +144,38 @@ class SimulatorBatch:
                 s._seabed_contact(dt)
             s._t += dt
 
+    def _advance_sea(self, dt: float) -> None:
+        """:meth:`Simulator._advance_sea <marine_sim.core.simulator.Simulator>` of every
+        simulator, piece by piece, the integration of each piece in one call."""
+        xs, us, evs, sims = self._xs, self._us, self._evs, self.sims
+        pieces = max(1, math.ceil(dt / sims[0].environment.wave_update_period - 1e-9))
+        h = dt / pieces
+        n = max(1, math.ceil(h / self.h - 1e-9))
+        t0 = [s._t for s in sims]
+        for k in range(pieces):
+            for i, s in enumerate(sims):
+                if k > 0 or not s._sea_fresh:
+                    s.sea.update(t0[i] + k * h, s._x, s._ev, s._current)
+                evs[i] = s._ev
+            before = xs.copy()
+            self._ok[:] = True
+            rk4_steps_batch_serial(xs, us, self._mats, self._hv, evs, self._thr, self._fin,
+                                   sims[0]._modes, h / n, n, self._ok)
+            for i, s in enumerate(sims):
+                if not self._ok[i]:
+                    self.failed = i
+                    s._t = t0[i] + k * h
+                    s._raise_non_finite(before[i].copy(), h)
+                s._x[:] = xs[i]
+                if s._seabed is not None:
+                    s._seabed_contact(h)
+                    xs[i] = s._x
+                s.sea.advance_current(h)
+        for i, s in enumerate(sims):
+            s._t = t0[i] + dt
+            s.sea.update(s._t, s._x, s._ev, s._current)
+            s._sea_fresh = True
+
     def _one_by_one(self, dt: float) -> None:
         for i, s in enumerate(self.sims):
             self.failed = i
@@ -144,9 +185,10 @@ class SimulatorBatch:
 
 def batch_key(sim):
     """What simulators must share to be batched (None: this one cannot be: a Gauss-Markov
-    current, or a sea field of waves, wind or a varying current, which its own advance
-    evaluates between the integration pieces)."""
-    if sim.environment.current_gauss_markov is not None or sim.sea is not None:
+    current, whose draw after each advance is its own); simulators with a sea field batch
+    with those of the same update period."""
+    if sim.environment.current_gauss_markov is not None:
         return None
     a = sim.kernel_args
-    return (a.thrusters.shape, a.fins.shape, sim.integration_step)
+    sea = sim.environment.wave_update_period if sim.sea is not None else None
+    return (a.thrusters.shape, a.fins.shape, sim.integration_step, sea)

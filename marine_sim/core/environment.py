@@ -76,6 +76,18 @@ class CurrentVariation:
 
 
 @dataclass(frozen=True)
+class SeaOverride:
+    """The sea a run gives (the node's ``sea:=parameters``) in place of the vehicle file's:
+    ``waves`` (:class:`~marine_sim.core.waves.SeaState`), ``wind``
+    (:class:`~marine_sim.core.wind.Wind`), ``current_variation`` (:class:`CurrentVariation`),
+    each None for none."""
+
+    waves: SeaState | None = None
+    wind: Wind | None = None
+    current_variation: CurrentVariation | None = None
+
+
+@dataclass(frozen=True)
 class Environment:
     """Water density [kg/m^3], gravity [m/s^2], current in NED [m/s] and a constant NED
     disturbance (force N,E,D [N]; moment about N,E,D [N m]) applied at the body origin;

@@ -11,7 +11,7 @@ import math
 import numpy as np
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import PoseWithCovarianceStamped
+from geometry_msgs.msg import PointStamped, PoseWithCovarianceStamped
 from nav_msgs.msg import Odometry
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import FluidPressure, Imu, JointState
@@ -54,6 +54,8 @@ class Packer:
         self.fins = JointState()
         self.fins.name = list(fin_names)
         self.clock = Clock()
+        self.wave = PointStamped()
+        self.wave.header.frame_id = frames.world
         self._odom_cov = None
         self._imu_var = None
         self._depth_var = None
@@ -109,6 +111,16 @@ class Packer:
             cov[2, 2] = s.depth_variance
             m.pose.covariance = cov.ravel()
             self._depth_var = s.depth_variance
+        return m
+
+    def pack_wave(self, t: float, position_ned, elevation: float) -> PointStamped:
+        """The sea surface above the vehicle: its horizontal position ``position_ned`` [m] at
+        the wave ``elevation`` eta [m, up] (NED z = -eta), as a point in the world frame
+        (ENU z = eta)."""
+        m = self.wave
+        m.header.stamp = stamp(t)
+        p = self.frames.world_pos_out((position_ned[0], position_ned[1], -elevation))
+        _set_vec(m.point, p)
         return m
 
     def pack_thrusters(self, t: float, propeller_speed_rev_s, thrust) -> JointState:

@@ -98,6 +98,7 @@ def core_specs() -> list[Spec]:
              0.0, 1000.0),
         Spec("water_density", WATER_DENSITY, "water density [kg/m^3]", 900.0, 1100.0),
         Spec("gravity", GRAVITY, "gravitational acceleration [m/s^2]", 9.7, 9.9),
+        *sea_specs(),
         Spec("seed", -1, "noise seed (>= 0: deterministic sensor noise; -1: random)", -1,
              2 ** 31 - 1),
         Spec("backend", "sim", "where thruster setpoints go besides this node's physics: sim "
@@ -146,6 +147,104 @@ def core_specs() -> list[Spec]:
         Spec("sensor_qos", "sensor_data", "QoS of imu/data, pressure, depth: sensor_data (best "
              "effort) | reliable", choices=("sensor_data", "reliable")),
     ]
+
+
+#: The sea parameters (used with ``sea:=parameters``): name -> the group it belongs to; a
+#: group's parameters other than its switch act only when the switch is on.
+SEA_GROUPS = {"waves": "waves_spectrum", "wind": "wind_speed",
+              "current": "current_time_constant"}
+
+
+def sea_specs() -> list[Spec]:
+    """The node's sea state (docs/environment.md): waves, wind, the current's variation."""
+    return [
+        Spec("sea", "vehicle", "where the waves, wind and current variation come from: "
+             "vehicle (the vehicle file's `environment:` section; none without one) | "
+             "parameters (the waves_*, wind_* and current_* parameters below)",
+             choices=("vehicle", "parameters")),
+        Spec("waves_spectrum", "none", "sea:=parameters: wave spectrum: none | jonswap | "
+             "pierson_moskowitz (DNV-RP-C205 3.5.5) | regular (one Airy wave)",
+             choices=("none", "jonswap", "pierson_moskowitz", "regular")),
+        Spec("waves_hs", 1.0, "significant wave height Hs [m] (regular: the wave height H)",
+             0.01, 30.0),
+        Spec("waves_tp", 8.0, "peak period Tp [s] (regular: the period)", 0.5, 40.0),
+        Spec("waves_gamma", 3.3, "JONSWAP peak enhancement gamma [-]", 1.0, 10.0),
+        Spec("waves_direction", 0.0, "direction the waves travel towards [rad, clockwise "
+             "from north]", -math.tau, math.tau),
+        Spec("waves_spreading", 0.0, "cos^n directional spreading exponent n; 0 = "
+             "long-crested", 0.0, 100.0),
+        Spec("waves_directions", 9, "directions of a spread sea (with waves_spreading > 0)",
+             1, 72),
+        Spec("waves_components", 100, "frequencies the spectrum is realised with", 1, 2000),
+        Spec("waves_seed", 0, "seed of the wave phases and frequencies (the same seed, the "
+             "same sea)", 0, 2 ** 31 - 1),
+        Spec("wind_speed", 0.0, "sea:=parameters: mean wind speed U10 [m/s]; 0 = no wind "
+             "(loads on a craft whose vehicle file gives wind_loads)", 0.0, 80.0),
+        Spec("wind_direction", 0.0, "direction the wind blows FROM [rad, clockwise from "
+             "north]", -math.tau, math.tau),
+        Spec("wind_gusts", "harris", "gust spectrum: harris (Harris 1971) | none",
+             choices=("harris", "none")),
+        Spec("wind_seed", 0, "seed of the gusts' phases and frequencies", 0, 2 ** 31 - 1),
+        Spec("current_time_constant", 0.0, "sea:=parameters: time constant [s] of the "
+             "current's speed and direction Gauss-Markov variation about `current`; 0 = "
+             "constant", 0.0, 1e6),
+        Spec("current_speed_sigma", 0.05, "stationary sigma of the current speed [m/s]",
+             0.0, 5.0),
+        Spec("current_direction_sigma", 0.1, "stationary sigma of the current direction "
+             "[rad]", 0.0, 3.2),
+        Spec("current_speed_max", 3.0, "upper bound of the current speed [m/s] (reflected)",
+             0.01, 20.0),
+    ]
+
+
+def sea_override(v: Mapping[str, Any], problems: list[str]):
+    """The :class:`~marine_sim.core.environment.SeaOverride` of checked values ``v`` (None
+    with ``sea:=vehicle``); a sea parameter given where it cannot act is a problem."""
+    from marine_sim.core.environment import CurrentVariation, SeaOverride
+    from marine_sim.core.waves import SeaState
+    from marine_sim.core.wind import Wind
+
+    defaults = {s.name: s.default for s in sea_specs()}
+    on = {"waves": v["waves_spectrum"] != "none", "wind": v["wind_speed"] > 0,
+          "current": v["current_time_constant"] > 0}
+    for name, default in defaults.items():
+        group = name.partition("_")[0]
+        if name == "sea" or group not in SEA_GROUPS or v[name] == default:
+            continue
+        if v["sea"] != "parameters":
+            problems.append(f"`{name}` is set but `sea` is {v['sea']}: set sea:=parameters "
+                            "for the node's parameters to give the sea")
+        elif name != SEA_GROUPS[group] and not on[group]:
+            problems.append(f"`{name}` is set but `{SEA_GROUPS[group]}` leaves the {group} "
+                            "off")
+    if v["sea"] != "parameters":
+        return None
+    if v["world"]:
+        problems.append("`sea` parameters and a `world` exclude each other: the world file's "
+                        "environment section gives its sea")
+    waves = wind = variation = None
+    try:
+        if on["waves"]:
+            spread = v["waves_spreading"] > 0
+            waves = SeaState(hs=v["waves_hs"], tp=v["waves_tp"], spectrum=v["waves_spectrum"],
+                             gamma=v["waves_gamma"], direction=v["waves_direction"],
+                             spreading=v["waves_spreading"] if spread else None,
+                             components=v["waves_components"],
+                             directions=v["waves_directions"] if spread else 1,
+                             seed=v["waves_seed"])
+        if on["wind"]:
+            wind = Wind(speed=v["wind_speed"], direction=v["wind_direction"],
+                        gusts=None if v["wind_gusts"] == "none" else v["wind_gusts"],
+                        seed=v["wind_seed"])
+        if on["current"]:
+            variation = CurrentVariation(
+                time_constant=v["current_time_constant"], speed_sigma=v["current_speed_sigma"],
+                direction_sigma=v["current_direction_sigma"],
+                speed_limits=(0.0, v["current_speed_max"]))
+    except ValueError as e:
+        problems.append(f"the sea parameters: {e}")
+        return None
+    return SeaOverride(waves=waves, wind=wind, current_variation=variation)
 
 
 def sensor_specs(defaults: Mapping[str, Mapping[str, float]] | None = None) -> list[Spec]:
@@ -236,7 +335,8 @@ class NodeConfig(make_dataclass("NodeParameters",
     by ``substeps``), then what :func:`validate` derives: ``substeps`` RK4 steps per physics
     step; ``clock_every``, ``diagnostics_every``, ``lockstep_every`` [physics steps] (1 when
     lockstep is off); ``sensors`` {sensor: {key: value}} and ``sensor_every`` {sensor: steps}
-    from the ``<sensor>.<key>`` parameters."""
+    from the ``<sensor>.<key>`` parameters; ``sea_override`` the
+    :class:`~marine_sim.core.environment.SeaOverride` of ``sea:=parameters`` (else None)."""
 
     substeps: int
     clock_every: int
@@ -244,6 +344,7 @@ class NodeConfig(make_dataclass("NodeParameters",
     lockstep_every: int
     sensors: Mapping[str, Mapping[str, float]]
     sensor_every: Mapping[str, int]
+    sea_override: Any = None
 
     @property
     def dt(self) -> float:
@@ -321,6 +422,7 @@ def validate(values: Mapping[str, Any], specs: list[Spec] | None = None) -> Node
     from marine_sim.ros.recorder import check_record_path   # ROS-free; creates nothing
     if (record_problem := check_record_path(v["record"])) is not None:
         problems.append(record_problem)
+    sea = sea_override(v, problems)
     if problems:
         raise ParameterError(problems)
     sensors = {sensor: {f.key: v[f"{sensor}.{f.key}"] for f in sensor_fields}
@@ -332,7 +434,7 @@ def validate(values: Mapping[str, Any], specs: list[Spec] | None = None) -> Node
     return NodeConfig(
         **{f.name: v[f.name] for f in fields(NodeConfig) if f.name in v},
         substeps=substeps, clock_every=clock_every, diagnostics_every=diag_every,
-        lockstep_every=lock_every, sensors=sensors, sensor_every=every)
+        lockstep_every=lock_every, sensors=sensors, sensor_every=every, sea_override=sea)
 
 
 # ------------------------------------------------------------------------------- rclpy side
@@ -402,6 +504,7 @@ def runner_config(cfg: NodeConfig):
         "lockstep_every": cfg.lockstep_every if cfg.lockstep else 0,
         "seed": None if cfg.seed < 0 else cfg.seed,
         "seabed_depth": cfg.seabed_depth if cfg.seabed_depth > 0 else math.inf,
+        "sea": cfg.sea_override,
     }
     return RunnerConfig(**{f.name: translated[f.name] if f.name in translated
                            else getattr(cfg, f.name) for f in fields(RunnerConfig)})

@@ -51,7 +51,8 @@ class Publishers:
         self.packer = WirePacker(Packer(frames, sim.thruster_names, sim.fin_names), tf)
         self.nav = NavPacker(frames, runner.sensors.present, runner.sensors.dvl)
         present = {*self.nav.present, *(["fins"] if sim.fin_names else []),
-                   *(["clock"] if publish_clock else [])}
+                   *(["clock"] if publish_clock else []),
+                   *(["waves"] if sim.environment.waves is not None else [])}
         pub = create_publishers(node, SIMULATOR_TICK, present, sensor_qos=sensor_qos)
         self.pub = pub
         self.topic = {k: p.topic_name for k, p in pub.items()}
@@ -94,6 +95,9 @@ class Publishers:
             out.append(("thrusters", pk.pack_thrusters(t, st.propeller_speed, st.thrust)))
             if "fins" in self.pub:
                 out.append(("fins", pk.pack_fins(t, st.fin_angle)))
+            if "wave_elevation" in self.pub:
+                out.append(("wave_elevation", pk.slow.pack_wave(t, st.position,
+                                                                 self.runner.sim.wave_elevation)))
         if "imu" in due:
             out.append(("imu", pk.pack_imu(t, s["imu"])))
         if "depth" in due:

@@ -8,7 +8,8 @@ when a node is built.  ``frame`` is the header's ``frame_id`` as a template over
 ``{dvl}`` = ``frames.link("dvl")`` ...); test/ros/test_reference.py checks it against the
 message packers.  ``rate`` names the parameter that sets how often it is published ("" =
 once, or on receipt); ``when`` the condition for it to exist ("" = always): a sensor the
-vehicle carries, ``fins`` (the vehicle has fins), ``clock`` (``publish_clock``),
+vehicle carries, ``fins`` (the vehicle has fins), ``clock`` (``publish_clock``), ``waves``
+(the run's sea has waves),
 ``per_thruster`` (allocator parameter).  A ``{name}`` in a topic name is one topic per
 thruster or fin, in vehicle-file order.
 """
@@ -63,6 +64,10 @@ SIMULATOR_TICK = (
           "per fin: position = deflection [rad]", "odometry.rate", when="fins"),
     Topic("clock", "/clock", "rosgraph_msgs/Clock", "default", "sim time", "clock_rate",
           when="clock"),
+    Topic("wave_elevation", "wave_elevation", "geometry_msgs/PointStamped", "default",
+          "the sea surface above the vehicle: its horizontal position and the wave elevation "
+          "η (z = η [m] in odom, −η in odom_ned), the same sample as odom", "odometry.rate",
+          "{world}", "waves"),
     Topic("dvl", "dvl/twist", "geometry_msgs/TwistWithCovarianceStamped", "sensor",
           "bottom-track velocity", "dvl.rate", "{dvl}", "dvl"),
     Topic("dvl_altitude", "dvl/altitude", "sensor_msgs/Range", "sensor",

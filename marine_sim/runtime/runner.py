@@ -39,7 +39,7 @@ from marine_sim.runtime.commands import check_wrench, saturated_thrusters
 from marine_sim.runtime.intake import CommandIntake
 from marine_sim.runtime.setpoints import setpoints_for_commands
 from marine_sim.runtime.sink import SimSink
-from marine_sim.core.environment import Environment
+from marine_sim.core.environment import Environment, SeaOverride
 from marine_sim.core.restoring import rest_depth
 from marine_sim.core.seabed import Seabed
 from marine_sim.core.simulator import Simulator
@@ -60,7 +60,9 @@ class RunnerConfig:
     :func:`~marine_sim.core.restoring.rest_depth`); current (N, E, D) [m/s]; seed (None =
     random); seabed_depth [m] (NED z of the seabed at the origin, inf = none), seabed_slope
     (dz/dnorth, dz/deast), seabed_friction [1/s] (:class:`~marine_sim.core.seabed.Seabed`);
-    sensors {sensor: {key: value}} (marine_sim.sensors.config fields)."""
+    sensors {sensor: {key: value}} (marine_sim.sensors.config fields); sea (None = the vehicle
+    file's waves, wind and current variation, else a
+    :class:`~marine_sim.core.environment.SeaOverride` in their place)."""
 
     rate: float
     integration_step: float
@@ -81,6 +83,7 @@ class RunnerConfig:
     seabed_slope: tuple = (0.0, 0.0)
     seabed_friction: float = 1.0
     sensors: Mapping[str, Mapping[str, float]] = field(default_factory=dict)
+    sea: SeaOverride | None = None
 
 
 @dataclass
@@ -114,6 +117,9 @@ class Runner:
                       current_ned=cfg.current,
                       seabed=Seabed(cfg.seabed_depth, *cfg.seabed_slope,
                                     friction=cfg.seabed_friction))
+        if cfg.sea is not None:
+            env = replace(env, waves=cfg.sea.waves, wind=cfg.sea.wind,
+                          current_variation=cfg.sea.current_variation)
         self.sim = Simulator(vehicle, environment=env, integration_step=cfg.integration_step,
                              seed=cfg.seed)
         if act.n_thrusters:

@@ -183,3 +183,37 @@ def test_batch_refuses_a_sea_it_cannot_evaluate():
     veh = load_vehicle("otter")
     with pytest.raises(ValueError, match="waves, wind or a varying current"):
         pack_batch([veh, veh], [Environment(), OTTER_SEA])
+
+
+def test_simulator_batch_in_waves_and_wind_equals_the_vehicles_alone_bit_for_bit():
+    from marine_sim.core.batch import SimulatorBatch
+    from marine_sim.core.seabed import Seabed
+
+    veh = load_vehicle("otter")
+    envs = [OTTER_SEA,
+            Environment(waves=SeaState(hs=0.8, tp=4.0, spreading=2.0, directions=3, seed=2),
+                        current_ned=(0.3, 0.1, 0.0), seabed=Seabed(30.0),
+                        current_variation=CurrentVariation(time_constant=20.0,
+                                                           speed_sigma=0.1)),
+            Environment(wind=Wind(speed=6.0, direction=1.0, seed=8))]
+
+    def sims():
+        out = []
+        for i, env in enumerate(envs):
+            s = Simulator(veh, env, seed=i)
+            s.reset(position=(i, -i, 0.0))
+            s.set_body_wrench([30.0 * (i + 1), 0, 0, 0, 0, 5.0])
+            out.append(s)
+        return out
+
+    alone, together = sims(), sims()
+    batch = SimulatorBatch(together)
+    for _ in range(40):
+        batch.advance(0.05)          # five sea updates a step
+        for s in alone:
+            s.advance(0.05)
+    for a, b in zip(alone, together):
+        assert np.array_equal(a.state_vector, b.state_vector) and a.time == b.time
+        assert a.wave_elevation == b.wave_elevation
+        assert np.array_equal(a.state.current_ned, b.state.current_ned)
+    assert np.abs(together[0].state.position[2]).max() > 0.0   # they did move in the sea

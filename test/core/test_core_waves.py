@@ -1,6 +1,8 @@
 """Wave spectra, their realisation, dispersion, Airy kinematics and the box excitation, checked
 against closed forms, independent quadratures and (when installed) mhkit."""
+import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -43,17 +45,43 @@ def test_jonswap_peak_enhancement_and_variance():
         assert m0 == pytest.approx(hs * hs / 16.0, rel=0.02)
 
 
-def test_spectra_against_mhkit():
+MHKIT_DATA = Path(__file__).resolve().parents[1] / "data" / "waves" / "mhkit_spectra.json"
+
+
+def check_against_mhkit(f, cases, pierson_moskowitz, jonswap):
+    """Ours (per rad/s, times 2 pi: per Hz) against mhkit's S(f) [m^2/Hz] for each case."""
+    for case, pm, js in zip(cases, pierson_moskowitz, jonswap):
+        hs, tp, gamma = case
+        ours_pm = 2 * math.pi * W.pierson_moskowitz(2 * math.pi * f, hs, tp)
+        assert np.allclose(ours_pm, pm, rtol=1e-6, atol=1e-9 * hs * hs), case
+        ours_j = 2 * math.pi * W.jonswap(2 * math.pi * f, hs, tp, gamma)
+        # mhkit normalises its JONSWAP to Hs exactly, DNV by A_gamma = 1 - 0.287 ln gamma:
+        # the two differ by that normalisation's error, ~1 % (0 for gamma = 1)
+        scale = np.trapezoid(js, f) / np.trapezoid(ours_j, f)
+        assert abs(scale - 1.0) < 0.03, case
+        assert np.allclose(ours_j * scale, js, rtol=1e-6, atol=1e-9 * hs * hs), case
+
+
+def test_spectra_against_mhkit_reference_data():
+    # written by tools/mhkit_spectra.py with mhkit (its version is in the file)
+    ref = json.loads(MHKIT_DATA.read_text())
+    f = np.array(ref["frequencies_hz"])
+    cases = [(c["hs"], c["tp"], c["gamma"]) for c in ref["cases"]]
+    assert len(cases) >= 4 and {g for _, _, g in cases} >= {1.0, 3.3}
+    check_against_mhkit(f, cases, [np.array(c["pierson_moskowitz"]) for c in ref["cases"]],
+                        [np.array(c["jonswap"]) for c in ref["cases"]])
+
+
+def test_spectra_against_mhkit_live():
     resource = pytest.importorskip("mhkit.wave.resource")
-    hs, tp = 1.5, 6.0
     f = np.linspace(0.05, 1.0, 96)
-    ours_pm = 2 * math.pi * W.pierson_moskowitz(2 * math.pi * f, hs, tp)   # per Hz
-    theirs_pm = np.asarray(resource.pierson_moskowitz_spectrum(f, tp, hs)).ravel()
-    assert np.allclose(ours_pm, theirs_pm, rtol=1e-6, atol=1e-9)
-    ours_j = 2 * math.pi * W.jonswap(2 * math.pi * f, hs, tp, 3.3)
-    theirs_j = np.asarray(resource.jonswap_spectrum(f, tp, hs, gamma=3.3)).ravel()
-    # mhkit normalises its JONSWAP to Hs exactly, DNV by A_gamma: equal within that ~1 %
-    assert np.allclose(ours_j, theirs_j, rtol=0.03, atol=1e-6)
+    cases = [(1.5, 6.0, 3.3), (2.5, 9.0, 1.0)]
+    check_against_mhkit(
+        f, cases,
+        [np.asarray(resource.pierson_moskowitz_spectrum(f, tp, hs)).ravel()
+         for hs, tp, _ in cases],
+        [np.asarray(resource.jonswap_spectrum(f, tp, hs, gamma=g)).ravel()
+         for hs, tp, g in cases])
 
 
 def test_realisation_statistics_match_the_spectrum():

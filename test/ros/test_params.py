@@ -110,7 +110,7 @@ def test_every_runner_setting_is_the_parameter_of_its_name():
                "duration": 7.0, "initial_pose": [1.0, 2.0, 3.0, 0.1, 0.2, 0.3],
                "current": [0.1, 0.2, 0.3], "water_density": 1000.0, "gravity": 9.8, "seed": 4,
                "seabed_depth": 30.0, "seabed_slope": [0.1, 0.2], "seabed_friction": 2.0,
-               "imu.rate": 80.0}
+               "imu.rate": 80.0, "sea": "parameters", "waves_spectrum": "regular"}
     rc = P.runner_config(P.validate(changed))
     default = RunnerConfig(rate=1.0, integration_step=1.0)
     same = [f.name for f in fields(RunnerConfig) if getattr(rc, f.name) == getattr(default, f.name)]
@@ -118,3 +118,41 @@ def test_every_runner_setting_is_the_parameter_of_its_name():
     assert (rc.integration_step, rc.lockstep_every, rc.lockstep_inputs) == \
         (0.00125, 10, ("fins/cmd", "a"))
     assert rc.sensors["imu"]["rate"] == 80.0 and rc.events["imu"] == 5
+
+
+def test_sea_parameters_build_the_runner_sea_and_are_refused_where_they_cannot_act():
+    import math
+
+    from marine_sim.core.simulator import Simulator  # noqa: F401 (the runner builds one)
+    from marine_sim.runtime.runner import Runner
+    from marine_sim.vehicle.file import load_vehicle
+
+    assert P.runner_config(P.validate({})).sea is None          # the vehicle file's sea
+    cfg = P.validate({"sea": "parameters", "waves_spectrum": "jonswap", "waves_hs": 1.5,
+                      "waves_tp": 6.0, "waves_spreading": 4.0, "waves_directions": 5,
+                      "waves_seed": 3, "wind_speed": 7.0, "wind_gusts": "none",
+                      "current_time_constant": 300.0, "current": [0.2, 0.0, 0.0]})
+    sea = P.runner_config(cfg).sea
+    assert (sea.waves.hs, sea.waves.tp, sea.waves.spreading, sea.waves.directions,
+            sea.waves.seed) == (1.5, 6.0, 4.0, 5, 3)
+    assert sea.wind.speed == 7.0 and sea.wind.gusts is None
+    assert sea.current_variation.time_constant == 300.0
+    env = Runner(load_vehicle("otter"), P.runner_config(cfg)).sim.environment
+    assert env.waves == sea.waves and env.wind == sea.wind
+    assert env.current_variation == sea.current_variation and env.current[0] == 0.2
+    # long-crested by default: one direction whatever waves_directions says
+    one = P.validate({"sea": "parameters", "waves_spectrum": "regular"}).sea_override
+    assert one.waves.directions == 1 and one.waves.spreading is None and one.wind is None
+    for values, message in [
+            ({"waves_hs": 2.0}, "`waves_hs` is set but `sea` is vehicle"),
+            ({"wind_speed": 5.0}, "`wind_speed` is set but `sea` is vehicle"),
+            ({"sea": "parameters", "waves_tp": 3.0},
+             "`waves_tp` is set but `waves_spectrum` leaves the waves off"),
+            ({"sea": "parameters", "current_speed_sigma": 0.2},
+             "`current_speed_sigma` is set but `current_time_constant` leaves"),
+            ({"sea": "parameters", "waves_spectrum": "bretschneider"}, "must be one of"),
+            ({"sea": "parameters", "waves_spectrum": "jonswap", "waves_hs": math.nan},
+             "`waves_hs` must be finite"),
+            ({"sea": "parameters", "world": "fleet"}, "exclude each other")]:
+        with pytest.raises(P.ParameterError, match=message.replace("`", ".")):
+            P.validate(values)

@@ -56,7 +56,8 @@ def test_the_topic_frames_are_the_ones_the_packers_stamp():
     attr = {"odom": "odom", "imu": "imu", "pressure": "pressure", "depth": "depth",
             "thrusters": "thrusters", "fins": "fins", "dvl": "dvl",
             "dvl_altitude": "dvl_altitude", "altimeter": "range", "gnss": "fix",
-            "gnss_velocity": "gnss_velocity", "magnetometer": "mag"}
+            "gnss_velocity": "gnss_velocity", "magnetometer": "mag",
+            "wave_elevation": "wave"}
     for convention in ("enu", "ned"):
         ids = reference.frame_ids(convention)
         frames = frame_set(convention)
