@@ -55,7 +55,8 @@ def test_the_topic_frames_are_the_ones_the_packers_stamp():
     from marine_sim.ros.topics import SIMULATOR_TICK
 
     nav_attr = {"dvl": "dvl", "dvl_altitude": "dvl_altitude", "altimeter": "range",
-                "gnss": "fix", "gnss_velocity": "gnss_velocity", "magnetometer": "mag"}
+                "gnss": "fix", "gnss_velocity": "gnss_velocity", "magnetometer": "mag",
+                "wave_elevation": "wave"}
     for convention in ("enu", "ned"):
         ids = reference.frame_ids(convention)
         frames = frame_set(convention)
