@@ -66,7 +66,8 @@ def node_main(prog: str, build, spin, args=None, hint: str = "") -> int:
 
 
 def spin_until_stopped(nodes, stop) -> int:
-    """Spin ``nodes`` (rclpy nodes) in this thread until ``stop`` is set; 0."""
+    """Spin ``nodes`` (rclpy nodes) in this thread until ``stop`` is set (checked every
+    SPIN_PERIOD) or rclpy shuts down; 0. An exception in a callback propagates."""
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 
     executor = SingleThreadedExecutor()
@@ -77,5 +78,6 @@ def spin_until_stopped(nodes, stop) -> int:
             executor.spin_once(timeout_sec=SPIN_PERIOD)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    executor.shutdown(timeout_sec=2.0)
+    finally:
+        executor.shutdown(timeout_sec=2.0)
     return 0

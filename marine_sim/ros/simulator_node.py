@@ -231,21 +231,17 @@ def main(args=None) -> int:
         " (see the parameter descriptions: `ros2 param describe /simulator <name>`)"))
 
 
-def _spin_and_run(sim, _stop) -> int:
+def _spin_and_run(sim, stop) -> int:
     """Callbacks in an executor thread, the physics here (until :meth:`SimulatorNode.stop`,
-    which a signal calls); an exception in either stops both: 1 for the physics."""
-    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    which a signal calls, or ``duration``); an exception in either stops both: 1 for the
+    physics."""
+    from marine_sim.ros.node_main import spin_until_stopped
 
-    executor = SingleThreadedExecutor()
-    executor.add_node(sim.node)
-    for vnode in (sim.world.nodes if getattr(sim, "world", None) is not None else ()):
-        executor.add_node(vnode)       # a world's vehicle nodes: their commands and services
+    nodes = [sim.node] + (sim.world.nodes if getattr(sim, "world", None) is not None else [])
 
     def spin():
         try:
-            executor.spin()
-        except (ExternalShutdownException, KeyboardInterrupt):
-            pass
+            spin_until_stopped(nodes, stop)    # a world's vehicle nodes: commands, services
         except Exception as e:  # noqa: BLE001 - a callback failed: stop, outputs to neutral
             print(f"simulator: callback failed, stopping: {type(e).__name__}: {e}",
                   file=sys.stderr, flush=True)
@@ -259,8 +255,8 @@ def _spin_and_run(sim, _stop) -> int:
         print(f"simulator: {type(e).__name__}: {e}", file=sys.stderr, flush=True)
         code = 1
     sim.stop()
-    executor.shutdown(timeout_sec=2.0)
-    th.join(2.0)
+    stop.set()
+    th.join(4.0)
     return code
 
 
