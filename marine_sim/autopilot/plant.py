@@ -18,8 +18,9 @@ noise stream:
 * ``pressure_pa()``, ``magnetic_field_gauss()``, ``gnss_sample()``, ``t``, ``state`` (the
   core VehicleState);
 * ``taken``: {sensor: sample} drawn since the last step (a read-only view: the IMU's
-  ImuSample is built when first read), for :meth:`marine_sim.runtime.runner.Runner.follow` to
-  publish the very samples the autopilot got.
+  ImuSample is built when first read), for
+  :meth:`marine_sim.runtime.runner.Runner.after_external_step` to publish the very samples
+  the autopilot got.
 
 The IMU is the suite's :class:`~marine_sim.sensors.imu.ImuModel`, re-discretised for the
 autopilot's frame (``set_sample_period``) with a noise floor (``noise_floor``, per-sample std:
@@ -181,7 +182,7 @@ class SimPlant:
         """{sensor: sample} drawn since the last step (module docstring), read-only; the
         IMU's ImuSample is built when it is first read (:meth:`ImuModel.finish`): a frame
         nobody publishes never builds it, and the noise streams are the same either way."""
-        return _Taken(self)
+        return _StepSamples(self)
 
     def _built(self) -> dict:
         if self._pending.pop("imu", None):      # one C call: built once, from any thread
@@ -283,7 +284,7 @@ def _esc_pulse_map(thruster) -> tuple:
     return float(esc.pwm_min), float(esc.neutral), float(esc.pwm_max), float(esc.deadband)
 
 
-class _Taken(MappingABC):
+class _StepSamples(MappingABC):
     """:attr:`SimPlant.taken`: the plant's samples of this step, the IMU's built on first
     read (``len``, ``in`` and ``keys`` do not build it)."""
 

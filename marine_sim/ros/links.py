@@ -74,7 +74,7 @@ def serve_autopilot(node, runner, link, cfg, ok) -> None:
         "thrusters (the command topics are ignored); time follows its frames")
     watch = _StateWatch(node.get_logger(), link, cfg.autopilot)
     link.serve(duration=cfg.duration or None, should_stop=_stop_check(runner, watch, ok),
-               on_frame=lambda _link: runner.follow(plant.taken))
+               on_frame=lambda _link: runner.after_external_step(plant.taken))
 
 
 STOP_CHECK_PERIOD = 0.01   # [s wall] between checks of rclpy's context and the link's state

@@ -26,7 +26,6 @@ from __future__ import annotations
 
 import gc
 import math
-import threading
 import time
 from dataclasses import dataclass, field, replace
 from fractions import Fraction
@@ -43,7 +42,7 @@ from marine_sim.core.environment import Environment
 from marine_sim.core.restoring import rest_depth
 from marine_sim.core.seabed import Seabed
 from marine_sim.core.simulator import Simulator
-from marine_sim.runtime.pacing import LockstepGate, Pacer
+from marine_sim.runtime.pacing import LockstepGate, PacedLoop
 from marine_sim.sensors.suite import NAV_SENSORS, SensorSuite
 
 START_REPEAT = 0.5      # s (wall) between repeats of the t = 0 outputs while waiting to start
@@ -96,17 +95,17 @@ class Tick:
     repeat: bool = False
 
 
-class Runner:
+class Runner(PacedLoop):
     """One vehicle: ``Runner(vehicle, cfg, sink=None)``; ``add_hook(f)``; ``run()``.
 
     ``clock`` () -> s is the wall clock that times commands out on a sink's wire (monotonic;
     pacing keeps its own)."""
 
     def __init__(self, vehicle, cfg: RunnerConfig, sink=None, clock=time.monotonic):
+        super().__init__(1.0 / cfg.rate, cfg.real_time_factor)
         self.vehicle, self.cfg = vehicle, cfg
         act = vehicle.actuators
         self.act = act
-        self.dt = 1.0 / cfg.rate
         # the vehicle file's sea (waves, wind, current variation and profile, disturbance,
         # air density) under the run's water density, gravity, mean current and seabed
         env = replace(getattr(vehicle, "environment", None) or Environment(),
@@ -130,15 +129,9 @@ class Runner:
         self.allocator = self.inputs.allocator
         self.sink = sink if sink is not None else SimSink(act.thruster_names)
         self.gate = LockstepGate(cfg.lockstep_inputs) if cfg.lockstep_every else None
-        self.pacer = Pacer(self.dt)
         self.hooks: list = []
         self._next_expiry = math.inf
-        self.real_time_factor = cfg.real_time_factor
         self.command_timeout = cfg.command_timeout
-        self.k, self.t = 0, 0.0
-        self.paused = False
-        self._stop = False
-        self._reset_done: threading.Event | None = None
         self.lockstep_timeouts = 0
         self.wall_timeouts = 0            # sink updates that sent neutral for a wall-stale command
         self.late_replies = 0             # stamped lockstep replies for another period
@@ -153,7 +146,6 @@ class Runner:
                        if e > 0 and (n not in NAV_SENSORS or n in self.sensors.present)}
         if self.gate is not None:
             self._every["lockstep"] = cfg.lockstep_every
-        self._t_start, self._wall_start = 0.0, time.perf_counter()
         self._ext_k, self._ext_dt = 0, None     # the outside clock's count (external_step)
 
     # ------------------------------------------------------------------------ inputs
@@ -214,25 +206,6 @@ class Runner:
     def add_hook(self, hook: Callable[[Tick], None]) -> None:
         self.hooks.append(hook)
 
-    def set_paused(self, paused: bool) -> None:
-        self.paused = bool(paused)
-        self._wake()
-
-    def request_reset(self, timeout: float = 5.0) -> bool:
-        """Back to the initial state at the next step boundary; True when done."""
-        done = threading.Event()
-        self._reset_done = done
-        self._wake()
-        return done.wait(timeout)
-
-    def stop(self) -> None:
-        self._stop = True
-        self._wake()
-
-    @property
-    def stopped(self) -> bool:
-        return self._stop
-
     @property
     def start_pose(self) -> tuple:
         """(position NED [m], euler roll, pitch, yaw [rad]) the vehicle starts and resets at."""
@@ -241,10 +214,6 @@ class Runner:
     def _wake(self):
         if self.gate is not None:
             self.gate.wake()
-
-    def achieved_rtf(self) -> float:
-        w = time.perf_counter() - self._wall_start
-        return (self.t - self._t_start) / w if w > 0 else 0.0
 
     # ------------------------------------------------------------------------ stepping
     def _apply_commands(self, force: bool = False) -> None:
@@ -265,11 +234,12 @@ class Runner:
             n = min(n, max(1, math.ceil((self._next_expiry - self.t) * self.cfg.rate - 1e-9)))
         return max(1, n)
 
-    def _tick(self) -> Tick:
+    def _run_due_events(self) -> Tick:
+        """Run the events whose period divides the step count now (:meth:`_run_events`)."""
         k = self.k
-        return self._fire(frozenset(n for n, e in self._every.items() if k % e == 0))
+        return self._run_events(frozenset(n for n, e in self._every.items() if k % e == 0))
 
-    def _fire(self, due, taken=None) -> Tick:
+    def _run_events(self, due, taken=None) -> Tick:
         """The one event path: sample the due sensors (``taken``: samples already drawn at
         this instant), update the sink, call the hooks."""
         samples = self.sensors.sample(due, self.sim, taken) if due else {}
@@ -313,10 +283,8 @@ class Runner:
         return saturated_thrusters(self.act, self.applied_thrusters, self.cfg.command_mode,
                                    self.sim.advance_speeds(state), self.cfg.water_density)
 
-    def _do_reset(self) -> None:
-        done, self._reset_done = self._reset_done, None
+    def _reset_now(self) -> None:
         self.reset_now()
-        done.set()
 
     def reset_now(self) -> None:
         """Back to the initial state now (commands cleared, sensors reset; k keeps counting):
@@ -333,7 +301,7 @@ class Runner:
         t_ns = int(round(self.t * 1e9))
         if first:
             gate.begin(t_ns)
-            tick = self._tick()
+            tick = self._run_due_events()
             tick.repeat = True   # the same samples again: repeats draw no noise
             while not gate.wait(START_REPEAT, lambda: self._stop):
                 if self._stop:
@@ -350,7 +318,7 @@ class Runner:
     def begin(self) -> None:
         """Before a run: commands applied, the collector set for a long loop, the rate
         measured from here."""
-        self._t_start, self._wall_start = self.t, time.perf_counter()
+        self._mark_start()
         self._apply_commands(force=True)
         gc.collect()
         gc.freeze()                      # long-lived objects out of the collector's way
@@ -360,7 +328,7 @@ class Runner:
         """At a step boundary, before the physics advances: a pending reset, then (outside
         lockstep, whose commands are taken only at a release) the commands due."""
         if self._reset_done is not None:
-            self._do_reset()
+            self._take_reset()
         if self.gate is None:
             self._apply_commands()
 
@@ -369,46 +337,39 @@ class Runner:
         vehicles together): count them and fire the events due now."""
         self.k += n
         self.t = self.k * self.dt
-        return self._tick()
+        return self._run_due_events()
 
     def run(self, should_continue: Callable[[], bool] = lambda: True) -> None:
         """Step until :meth:`stop`, ``should_continue()`` is False or ``duration``."""
-        dt, cfg, lockstep = self.dt, self.cfg, self.gate is not None
         self.begin()
-        if lockstep:
+        if self.gate is not None:
             self._lockstep_wait(first=True)
-        self.pacer.rebase_at(self.k)
-        while should_continue() and not self._stop:
-            if self._reset_done is not None:
-                self._do_reset()
-            if self.paused:
-                time.sleep(0.02)
-                self.pacer.rebase_at(self.k)
-                continue
-            rtf = self.real_time_factor
-            fine = self.pacer.fine(rtf)
-            n = 1 if fine else self._steps_to_next_event()
-            if rtf > 0:
-                self.pacer.hold(self.k, rtf, fine)
-            if not lockstep:
-                self._apply_commands()
-            self.sim.advance(n * dt)
-            self.k += n
-            self.t = self.k * dt
-            if lockstep and self.k % cfg.lockstep_every == 0:
-                self.gate.begin(int(round(self.t * 1e9)))
-            self._tick()
-            if lockstep and self.k % cfg.lockstep_every == 0:
-                self._lockstep_wait(first=False)
-            if cfg.duration > 0 and self.t >= cfg.duration - 1e-12:
-                break
+        self._paced_loop(should_continue, self._loop_step)
+
+    def _loop_step(self, fine: bool) -> bool:
+        """One pass of :meth:`run`: one physics step (``fine``) or up to the next event, its
+        events, a lockstep boundary's wait; True once ``duration`` is reached."""
+        cfg, lockstep = self.cfg, self.gate is not None
+        n = 1 if fine else self._steps_to_next_event()
+        if not lockstep:
+            self._apply_commands()
+        self.sim.advance(n * self.dt)
+        self.k += n
+        self.t = self.k * self.dt
+        if lockstep and self.k % cfg.lockstep_every == 0:
+            self.gate.begin(int(round(self.t * 1e9)))
+        self._run_due_events()
+        if lockstep and self.k % cfg.lockstep_every == 0:
+            self._lockstep_wait(first=False)
+        return cfg.duration > 0 and self.t >= cfg.duration - 1e-12
 
     # ------------------------------------------------------------------ an outside clock
     def external_step(self, dt: float) -> list:
         """The one entry point of a clock outside the runner (an autopilot frame): advance
         the physics by exactly ``dt`` [s] with the commands the autopilot set, and count the
         physics steps it spans. Returns the frame (:meth:`Simulator.advance_frame`). Events
-        fire at :meth:`follow`, once the autopilot's samples for this instant are drawn.
+        fire at :meth:`after_external_step`, once the autopilot's samples for this instant
+        are drawn.
 
         The step count is integer arithmetic: frames of one length ``dt`` are counted since
         that length began, at step count k_0, and k = k_0 + floor(frames * dt * rate), with
@@ -433,7 +394,7 @@ class Runner:
         self.k, self.t = 0, 0.0
         self._ext_k, self._ext_dt = 0, None
 
-    def follow(self, taken=None) -> None:
+    def after_external_step(self, taken=None) -> None:
         """After :meth:`external_step`: fire every event whose boundary the outside clock
         crossed since the last call, through the same path as :meth:`run` (sensors, sink,
         hooks), so /clock and the topics follow the autopilot's time; ``taken`` {sensor:
@@ -447,7 +408,7 @@ class Runner:
         due = frozenset(n for n, e in self._every.items() if k_new // e > self.k // e)
         self.k = k_new
         if due:
-            self._fire(due, taken)
+            self._run_events(due, taken)
 
     def close(self) -> None:
         """Neutral on the sink's wire, then release it."""

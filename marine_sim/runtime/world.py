@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import math
 import select
-import threading
 import time
 from dataclasses import dataclass, field, replace
 from typing import Callable, Mapping
@@ -31,7 +30,7 @@ from typing import Callable, Mapping
 from marine_sim.constants import GRAVITY
 from marine_sim.core.batch import SimulatorBatch, batch_key
 from marine_sim.errors import MarineSimError, NonFiniteStateError
-from marine_sim.runtime.pacing import Pacer
+from marine_sim.runtime.pacing import PAUSE_POLL, PacedLoop
 from marine_sim.runtime.runner import Runner, RunnerConfig, Tick
 
 WORLD_EVENTS = ("clock",)     # events the world fires once, not per vehicle
@@ -88,13 +87,16 @@ def runner_config(world, entry, cfg: WorldConfig) -> RunnerConfig:
         seabed_depth=env.seabed_depth, sensors=sensors)
 
 
-class WorldRunner:
+class WorldRunner(PacedLoop):
     """``WorldRunner(world, cfg, sinks={name: sink}, sink_every={name: steps})``;
     ``runners[name]``; ``add_hook(f)`` (world events); ``run()``."""
+
+    fine_pacing = False     # always up to the next event of any vehicle
 
     def __init__(self, world, cfg: WorldConfig | None = None, sinks: Mapping | None = None,
                  sink_every: Mapping | None = None):
         cfg = cfg or WorldConfig()
+        super().__init__(1.0 / cfg.rate, cfg.real_time_factor)
         self.world, self.cfg = world, cfg
         sinks, sink_every = sinks or {}, sink_every or {}
         self.runners: dict[str, Runner] = {}
@@ -105,17 +107,9 @@ class WorldRunner:
                                              "sink": int(sink_every.get(entry.name, 1))})
             self.runners[entry.name] = r = Runner(entry.vehicle, rcfg, sinks.get(entry.name))
             r.real_time_factor = cfg.real_time_factor   # what its diagnostics state; the world paces
-        self.dt = 1.0 / cfg.rate
         self._every = {k: int(v) for k, v in cfg.events.items() if k in WORLD_EVENTS and v > 0}
         self.hooks: list = []
         self.links: dict = {}          # name -> autopilot link (attach_link)
-        self.pacer = Pacer(self.dt)
-        self.real_time_factor = cfg.real_time_factor
-        self.k, self.t = 0, 0.0
-        self.paused = False
-        self._stop = False
-        self._reset = threading.Event()
-        self._reset_done = threading.Event()
         self._groups: list = []
         self._regroup()
 
@@ -150,7 +144,7 @@ class WorldRunner:
 
     # ------------------------------------------------------------------------ control
     def set_paused(self, paused: bool) -> None:
-        self.paused = bool(paused)
+        super().set_paused(paused)
         for r in self.runners.values():
             r.paused = self.paused
 
@@ -160,22 +154,12 @@ class WorldRunner:
         restart resets its vehicle)."""
         if self.links:
             return False
-        self._reset_done.clear()
-        self._reset.set()
-        return self._reset_done.wait(timeout)
+        return super().request_reset(timeout)
 
     def stop(self) -> None:
-        self._stop = True
+        super().stop()
         for r in self.runners.values():
             r.stop()
-
-    @property
-    def stopped(self) -> bool:
-        return self._stop
-
-    def achieved_rtf(self) -> float:
-        w = time.perf_counter() - self._wall_start
-        return (self.t - self._t_start) / w if w > 0 else 0.0
 
     # ------------------------------------------------------------------------ stepping
     def _advance(self, names_steppers, n: int) -> None:
@@ -237,36 +221,27 @@ class WorldRunner:
         self.t = self.k * self.dt
         self._world_tick()
 
-    def _do_reset(self) -> None:
+    def _reset_now(self) -> None:
         for r in self.runners.values():
             r.reset_now()
-        self._reset.clear()
         self.pacer.rebase_at(self.k)
-        self._reset_done.set()
 
     def run(self, should_continue: Callable[[], bool] = lambda: True) -> None:
         """Step every vehicle until :meth:`stop`, ``should_continue()`` is False or
         ``duration``; with autopilot links, in lockstep with them (module docstring)."""
         for r in self.runners.values():
             r.begin()
-        self._t_start, self._wall_start = self.t, time.perf_counter()
+        self._mark_start()
         if self.links:
             return self._run_linked(should_continue)
-        self.pacer.rebase_at(self.k)
+        self._paced_loop(should_continue, self._loop_step)
+
+    def _loop_step(self, _fine: bool) -> bool:
+        """One pass of :meth:`run` (no links): every vehicle to the next event; True once
+        ``duration`` is reached."""
+        self._step_free()
         duration = self.cfg.duration
-        while should_continue() and not self._stop:
-            if self._reset.is_set():
-                self._do_reset()
-            if self.paused:
-                time.sleep(0.02)
-                self.pacer.rebase_at(self.k)
-                continue
-            rtf = self.real_time_factor
-            if rtf > 0:
-                self.pacer.hold(self.k, rtf, False)
-            self._step_free()
-            if duration > 0 and self.t >= duration - 1e-12:
-                break
+        return duration > 0 and self.t >= duration - 1e-12
 
     def _run_linked(self, should_continue) -> None:
         links = self.links
@@ -289,7 +264,7 @@ class WorldRunner:
                 if len(pending) < len(links):
                     continue
             if self.paused:        # the autopilots wait for their answers
-                time.sleep(0.02)
+                time.sleep(PAUSE_POLL)
                 continue
             behind = min(links[n].plant.t for n in pending)
             for name in list(pending):
@@ -299,7 +274,7 @@ class WorldRunner:
                         link.answer(pending.pop(name))
                     except NonFiniteStateError as e:
                         self._fail(name, str(e))
-                    self.runners[name].follow(link.plant.taken)
+                    self.runners[name].after_external_step(link.plant.taken)
             k_world = min(self.runners[n].k for n in links)
             while self.k < k_world:
                 self._step_free(k_world)

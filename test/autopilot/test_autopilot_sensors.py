@@ -36,7 +36,7 @@ def serve(link, runner):
     stop = threading.Event()
     th = threading.Thread(target=link.serve, kwargs=dict(
         should_stop=stop.is_set,
-        on_frame=lambda _l: runner.follow(link.plant.taken)), daemon=True)
+        on_frame=lambda _l: runner.after_external_step(link.plant.taken)), daemon=True)
     th.start()
     return stop, th
 

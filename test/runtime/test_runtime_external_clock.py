@@ -24,7 +24,7 @@ def test_frames_of_1_over_f_seconds_count_whole_physics_steps_exactly():
     plant = SimPlant(r.vehicle, runner=r)
     for i in range(1, 12001):            # 10 s of ArduSub's 1200 Hz frames
         plant.step(1.0 / 1200, neutral, "pwm")
-        r.follow(plant.taken)
+        r.after_external_step(plant.taken)
         assert r.k == i * 1000 // 1200   # floor(frames * dt * rate), never a float round
     assert r.k == 10000 and math.isclose(r.t, 10.0, abs_tol=1e-9)
     assert ticks == list(range(20, 10001, 20))      # every odometry boundary once
@@ -36,11 +36,11 @@ def test_a_changed_frame_length_counts_on_from_where_it_changed():
     plant = SimPlant(r.vehicle, runner=r)
     for _ in range(3):
         plant.step(1.0 / 400, [1500.0] * 8, "pwm")   # 2.5 physics steps each
-        r.follow()
+        r.after_external_step()
     assert r.k == 7                                 # floor(7.5)
     for _ in range(4):
         plant.step(1.0 / 250, [1500.0] * 8, "pwm")   # 4 steps each, from 7.5 -> 7 + 16
-        r.follow()
+        r.after_external_step()
     assert r.k == 23
 
 
@@ -49,7 +49,7 @@ def test_an_autopilot_restart_resets_the_runner_to_its_start_pose():
     plant = SimPlant(r.vehicle, runner=r)
     for _ in range(100):
         plant.step(1.0 / 1200, [1700.0] * 8, "pwm")
-        r.follow()
+        r.after_external_step()
     assert r.k > 0
     plant.reset()
     assert r.k == 0 and r.t == 0.0 and plant.t == 0.0
