@@ -110,7 +110,7 @@ def module_graph() -> dict:
 
 
 def test_no_cycle_between_modules_inside_a_package():
-    """Within a package too (hardware.py and mavlink_wire.py once imported each other)."""
+    """Within a package too (two modules of one package importing each other)."""
     graph = module_graph()
     state: dict = {}
     cycles = []

@@ -1,5 +1,5 @@
-"""MAVLink wire shaping without I/O (no pymavlink, no sockets): RC_CHANNELS_OVERRIDE values and
-ArduSub's pilot-input chain, forward and inverse. (The pulse of a wire fraction is the vehicle
+"""ArduSub's pilot-input chain without I/O (no pymavlink, no sockets), forward and inverse,
+and the RC_CHANNELS_OVERRIDE values. (The pulse of a wire fraction is the vehicle
 file's ESC map, :meth:`marine_sim.actuators.parts.Esc.pulse`: the one map the hull uses.)
 
 ArduSub's chain from a MANUAL_CONTROL message to the motor pulses (ArduSub 4.1,

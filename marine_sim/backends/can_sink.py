@@ -133,9 +133,10 @@ class CanSink(GuardedSink):
         self.codec = codec or make_codec(hw)
         self.protocol = self.codec.protocol
         self._by_esc = {ch.index: k for k, ch in enumerate(self.channels)}
-        self._counts = np.array([self.codec.counts_per_unit(k)
+        self._counts_per_unit = np.array([self.codec.counts_per_unit(k)
                                  for k in range(len(self.channels))])
-        self.wire = np.zeros(len(self.channels), dtype=np.int64)   # last values on the wire
+        # the codec's integer counts last sent, per channel (fraction x counts_per_unit)
+        self.counts = np.zeros(len(self.channels), dtype=np.int64)
         self._bus = None
         self._bad_lines = 0          # the bus's malformed-line count already counted
 
@@ -151,11 +152,11 @@ class CanSink(GuardedSink):
 
     def _frames(self, fractions, now: float) -> list:
         if fractions is None:
-            self.wire[:] = 0
+            self.counts[:] = 0
             return list(self.codec.neutral())      # pre-encoded by the codec, not via encode()
-        wire = np.rint(fractions * self._counts).astype(np.int64)
-        frames = list(self.codec.encode(wire.tolist()))
-        self.wire = wire
+        counts = np.rint(fractions * self._counts_per_unit).astype(np.int64)
+        frames = list(self.codec.encode(counts.tolist()))
+        self.counts = counts
         return frames
 
     def _periodic(self, now: float) -> list:

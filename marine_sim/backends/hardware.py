@@ -105,7 +105,7 @@ THRUSTER_KEYS = ("name", "index", "servo", "reversed", "command", "max_magnitude
                  "pole_pairs", "full_scale") + ESC_WINDOW_KEYS
 CAN_KEYS = ("interface", "channel", "bitrate", "protocol", "node_id")
 MAVLINK_OUTPUTS = ("motor_test", "rc_override", "manual_control")
-# FRAME_CONFIG values whose mixer factors marine_sim knows (mavlink_wire.ARDUSUB_FRAMES)
+# FRAME_CONFIG values whose mixer factors marine_sim knows (ardusub_pilot.ARDUSUB_FRAMES)
 ARDUSUB_FRAME_NAMES = ("vectored_6dof",)
 BACKENDS = ("can", "mavlink")
 CAN_PROTOCOLS = ("dronecan", "vesc")

@@ -12,7 +12,7 @@ from pymavlink import mavutil
 from pymavlink.dialects.v20 import ardupilotmega as mav2
 
 from marine_sim.backends.hardware import MavlinkLink
-from marine_sim.backends.mavlink_wire import rc_override_channels
+from marine_sim.backends.ardusub_pilot import rc_override_channels
 
 MAX_FRAMES_PER_DRAIN = 1000    # bounded: a flood cannot starve the output
 MOTOR_TEST_TIMEOUT_S = 0.5     # the autopilot stops the motor by itself if we die

@@ -29,7 +29,7 @@ SERVO_OUTPUT_RAW numbers it):
   would overwrite RC 1-10: the failsafe parameters are read and shown in health().
 * ``manual_control``: through ArduSub's own mixer (stabilisation and failsafes stay in
   charge). The pulses the simulated hull's allocation asks for are solved into sticks by
-  inverting ArduSub's pilot chain (:class:`~marine_sim.backends.mavlink_wire.PilotChain`) with
+  inverting ArduSub's pilot chain (:class:`~marine_sim.backends.ardusub_pilot.PilotChain`) with
   the gains read from the autopilot (PARAM_REQUEST_READ): until they are read, arming is
   refused and the sticks are neutral; what the mixer cannot produce is in health().
 
@@ -46,7 +46,7 @@ import time
 import numpy as np
 from pymavlink.dialects.v20 import ardupilotmega as mav2
 
-from marine_sim.backends import mavlink_wire as wire
+from marine_sim.backends import ardusub_pilot as pilot
 from marine_sim.backends.hardware import HardwareConfig
 from marine_sim.backends.mavlink_io import open_connection, output_messages, receive
 from marine_sim.backends.sink_core import LOG, GuardedSink
@@ -94,10 +94,10 @@ class MavlinkSink(GuardedSink):
         self._sent = self._neutral_pulses.copy()
         self._next_hb, self._was_up, self._param_t = 0.0, False, -math.inf
         self.params: dict = {}
-        self._wanted_params = wire.FAILSAFE_PARAMS + (
-            wire.GAIN_PARAMS + tuple(f"MOT_{s}_DIRECTION" for s in self.servos)
+        self._wanted_params = pilot.FAILSAFE_PARAMS + (
+            pilot.GAIN_PARAMS + tuple(f"MOT_{s}_DIRECTION" for s in self.servos)
             if self.link.output == "manual_control" else ())
-        self.chain: wire.PilotChain | None = None
+        self.chain: pilot.PilotChain | None = None
         self.mixer_error_us = 0.0
         self.disarm_ack = ""        # its answer to our last DISARM (at close or arm(False))
         self._testing = False       # motor tests sent since our last acknowledged DISARM
@@ -135,10 +135,10 @@ class MavlinkSink(GuardedSink):
         if out == "manual_control":
             sticks = NEUTRAL_STICKS
             if fractions is not None and self.chain is not None:
-                wanted = wire.ardusub_outputs(pulses)
+                wanted = pilot.ardusub_outputs(pulses)
                 sticks, self.mixer_error_us = self.chain.sticks_for_outputs(wanted)
                 # the target of the inversion: within 10 % (+2 us) of the largest pulse asked
-                if self.mixer_error_us > 0.1 * wire.ARDUSUB_SCALE_US * np.max(np.abs(wanted)) + 2:
+                if self.mixer_error_us > 0.1 * pilot.ARDUSUB_SCALE_US * np.max(np.abs(wanted)) + 2:
                     self.counters["mixer_shortfalls"] += 1
             return output_messages(conn.mav, self.link, self.servos, sticks)
         if out == "motor_test":
@@ -338,7 +338,7 @@ class MavlinkSink(GuardedSink):
     def _update_chain(self) -> None:
         if self.link.output == "manual_control" and self.chain is None \
                 and all(p in self.params for p in self._wanted_params):
-            self.chain = wire.PilotChain.from_params(self.link.frame, self.servos, self.params)
+            self.chain = pilot.PilotChain.from_params(self.link.frame, self.servos, self.params)
 
     # ------------------------------------------------------------------ commands
     def _command_msg(self, mav, command: int, p1: float, p2: float = 0.0):

@@ -15,13 +15,10 @@ neutral) on it, its periodic frames, and read what comes back. Everything else i
   counted in ``command_timeouts``), whatever the real-time factor and whenever the next write
   comes. The output thread wakes at the stale, link and command deadlines, so neutral is not
   late by a refresh period.
-* **link loss** closes the link and reopens it with one back-off (``BACKOFF_FIRST`` doubling
-  to ``BACKOFF_MAX``); where the far end has arming (an autopilot) our arm is dropped too:
-  it may have disarmed in a failsafe, so re-arming is explicit.
-* **an outage** runs from the link leaving "up" to the link being up again, which takes both
-  the far end heard within ``link_timeout`` and a frame that actually went out since the last
-  (re)open: ``link_losses`` counts it once, one WARN says why it began, one INFO line when it
-  ends says how long it lasted and how many sends and opens failed meanwhile.
+* **link loss** closes the link and reopens it with one back-off; where the far end has arming
+  (an autopilot) our arm is dropped too: it may have disarmed in a failsafe, so re-arming is
+  explicit. The link's states, the back-off and **an outage** (counted once, one WARN when it
+  begins, one INFO when it ends) are :class:`~marine_sim.backends.link_monitor.LinkMonitor`'s.
 * **write errors**: counted, neutral sent where the link still takes it, then the link is
   reopened at once (no device settling wait on a reopen); the first one of an outage is its
   WARN, the rest are counted.
@@ -41,12 +38,12 @@ neutral) on it, its periodic frames, and read what comes back. Everything else i
   whatever the adapter adds).
 
 Threads: **output** (setpoints -> guard -> adapter frame, at once on a write and refreshed
-every 1/command_rate on an absolute schedule) and **receive** (the adapter's ``_receive``).
-Both are daemons and survive any exception.
+every 1/command_rate on an absolute schedule:
+:class:`~marine_sim.backends.output_schedule.OutputSchedule`) and **receive** (the adapter's
+``_receive``). Both are daemons and survive any exception.
 """
 from __future__ import annotations
 
-import logging
 import math
 import threading
 import time
@@ -56,14 +53,11 @@ import numpy as np
 
 from marine_sim.runtime.sink import (OutputSink, ReportLimits, Setpoints, ThrusterReport,
                                        plausible_report, stale, stale_deadline)
+from marine_sim.backends.link_monitor import LOG, LinkMonitor
+from marine_sim.backends.output_schedule import OutputSchedule
 from marine_sim.backends.shaping import describe, limit_fractions, wire_fractions
 
-LOG = logging.getLogger("marine_sim.backends")
-
 CLOSE_NEUTRAL_REPEATS = 5
-FRESH_MIN_GAP = 0.5            # [periods] between two cycles triggered by new setpoints
-REFRESH_AFTER_FRESH = 1.5      # [periods] from a fresh send to the next refresh
-BACKOFF_FIRST, BACKOFF_MAX = 0.1, 2.0   # [s] reopen back-off, every sink
 HEALTH_KEYS = ("ok", "link", "protocol", "armed", "neutral_reason", "disarm_reason",
                "arm_failure", "silent", "implausible", "conflict", "close_neutral", "alive",
                "last_error")
@@ -97,30 +91,38 @@ class GuardedSink(OutputSink):
         self._prev = np.zeros(len(self.channels))
         self._last_cycle = -math.inf
         self.counters: Counter = Counter()
-        self.last_error = ""
+        self.monitor = LinkMonitor(hw.link_timeout, self.counters, lambda: self.protocol)
         self.neutral_reason = "disarmed"
         self.disarm_reason, self.arm_failure = "start", ""
-        self._incidents: set = set()
         self.conflicts: dict = {}               # another node on our bus / id: key -> text
         self._implausible: set = set()          # slots whose last report held a wild value
-        self._outage_since: float | None = None  # monotonic start of the outage in progress
-        self._outage_failed = Counter()         # sends / opens failed during it
-        self._sent_since_open = False           # a frame went out since the last (re)open
         self.last_sent = -math.inf              # monotonic time of the last frame that went out
         self.close_neutral_sent = 0             # closing neutral frames that went out
         self._report = ThrusterReport.empty(self.m)
         self._seen = np.full(self.m, -math.inf)
         self.fractions = np.zeros(len(self.channels))   # last fractions on the wire
-        self.link_open = False
-        self._generation = 0                    # +1 on every open and close of the link
-        self._opened_at = -math.inf
-        self._reopen_at = 0.0
-        self._backoff = BACKOFF_FIRST
-        self.link_state = "closed"
         self._stop = threading.Event()          # the output thread
         self._stop_rx = threading.Event()       # the receive thread (runs on through close)
         self._open_error: Exception | None = None
         self._threads: list[threading.Thread] = []
+
+    # ------------------------------------------------------------------ the link's state
+    @property
+    def link_state(self) -> str:
+        """closed | no link | waiting | reconnecting | up | lost (LinkMonitor)."""
+        return self.monitor.state
+
+    @property
+    def link_open(self) -> bool:
+        return self.monitor.open
+
+    @property
+    def last_error(self) -> str:
+        return self.monitor.last_error
+
+    @last_error.setter
+    def last_error(self, text: str) -> None:
+        self.monitor.last_error = text
 
     # ------------------------------------------------------------------ adapter hooks
     def _open_link(self, reopen: bool) -> None:
@@ -279,7 +281,7 @@ class GuardedSink(OutputSink):
             t.join(timeout=2.0)
         self._threads = []
         self._drop_link()
-        self.link_state = "closed"
+        self.monitor.state = "closed"
 
     # ------------------------------------------------------------------ reports (adapters)
     def _merge(self, slot: int, now: float, speed=math.nan, current=math.nan,
@@ -311,13 +313,9 @@ class GuardedSink(OutputSink):
             self._seen[slot] = now
 
     def _incident(self, key: str, text: str, log: bool = True) -> None:
-        """``text`` is the last error; logged once (WARN) until the link is up again, and not
-        at all when ``log`` is False (it belongs to an outage whose WARN has been given)."""
-        self.last_error = text
-        if key not in self._incidents:
-            self._incidents.add(key)
-            if log:
-                LOG.warning("%s sink: %s", self.protocol, text)
+        """``text`` is the last error, logged once until the link is up again
+        (:meth:`LinkMonitor.incident`)."""
+        self.monitor.incident(key, text, log)
 
     def _conflict(self, key: str, text: str) -> None:
         """Another node on our bus or with our identity: logged once for the sink's life as
@@ -331,11 +329,10 @@ class GuardedSink(OutputSink):
 
     # ------------------------------------------------------------------ output thread
     def _output_loop(self) -> None:
-        next_refresh = time.monotonic()
-        last_fresh_cycle = -math.inf
+        schedule = OutputSchedule(self.period, time.monotonic())
         while not self._stop.is_set():
             with self._cond:
-                fresh = self._wait_for_cycle(next_refresh, last_fresh_cycle)
+                fresh = self._wait_for_cycle(schedule)
                 sp, sp_t = self._latest, self._latest_t
             start = time.monotonic()
             if self._stop.is_set():
@@ -351,35 +348,23 @@ class GuardedSink(OutputSink):
                 self._incident("exception", f"output: {describe(exc)}")
                 self._prev[:] = 0.0
                 self._send_neutral(time.monotonic())
-            if fresh:
-                last_fresh_cycle = now = time.monotonic()
-                next_refresh = now + REFRESH_AFTER_FRESH * self.period
-            elif start >= next_refresh:
-                # an absolute schedule, so the time a cycle takes (or waits for the CPU) does
-                # not lower the rate the far end sees; re-based, not caught up in a burst,
-                # once it is a whole period behind
-                next_refresh = (next_refresh + self.period if start - next_refresh < self.period
-                                else start + self.period)
-            # else a forced neutral() or a deadline before the refresh was due: schedule stands
+            schedule.cycle_done(start, fresh, time.monotonic())
 
-    def _wait_for_cycle(self, next_refresh: float, last_fresh_cycle: float) -> bool:
+    def _wait_for_cycle(self, schedule: OutputSchedule) -> bool:
         """Block (holding the condition) until a cycle is due; True if new setpoints are.
-        Also due: the moment the setpoints go stale or the link would time out, so neutral
-        goes out then and not a refresh period later."""
+        Also due while driving: the moment the setpoints go stale, the link would time out
+        or a command expires, so neutral goes out then and not a refresh period later."""
         while not self._stop.is_set():
             now = time.monotonic()
             if self._force:
                 self._force = self._fresh = False
                 return False
-            due = next_refresh
-            if self._fresh:
-                due = min(due, last_fresh_cycle + FRESH_MIN_GAP * self.period)
+            deadlines = ()
             if self.armed and self.neutral_reason == "none":
-                for deadline in (stale_deadline(self._latest_t, self.hw.stale_timeout),
-                                 self._last_heard() + self.hw.link_timeout,
-                                 self._command_deadline()):
-                    if deadline > self._last_cycle:
-                        due = min(due, deadline + 1e-4)
+                deadlines = (stale_deadline(self._latest_t, self.hw.stale_timeout),
+                             self._last_heard() + self.hw.link_timeout,
+                             self._command_deadline())
+            due = schedule.due(self._fresh, deadlines, self._last_cycle)
             if now >= due:
                 fresh, self._fresh = self._fresh, False
                 return fresh
@@ -400,7 +385,7 @@ class GuardedSink(OutputSink):
         dt, self._last_cycle = now - self._last_cycle, now
         if not self.link_open:
             self.neutral_reason = f"link {self.link_state}"
-            if now >= self._reopen_at:
+            if now >= self.monitor.reopen_at:
                 self._try_open(now, reopen=True)
             return
         if self.link_state == "lost":
@@ -437,8 +422,8 @@ class GuardedSink(OutputSink):
             self.fractions = self._prev.copy()
             self._update_link(time.monotonic())     # a frame went out: the link may be up now
         if self.link_state == "lost":
-            self._drop_link(reopen_in=self._backoff)
-            self._backoff = min(max(BACKOFF_FIRST, 2 * self._backoff), BACKOFF_MAX)
+            self._drop_link(reopen_in=self.monitor.backoff)
+            self.monitor.grow_backoff()
 
     def _count_clipped(self, f: np.ndarray) -> None:
         """Count, per thruster, an output cycle whose setpoint asks more than the channel's
@@ -447,8 +432,8 @@ class GuardedSink(OutputSink):
         for k in over:
             name = self.channels[k].name
             self.counters[f"clipped_{name}"] += 1
-            if f"clipped_{name}" not in self._incidents:
-                self._incidents.add(f"clipped_{name}")
+            if f"clipped_{name}" not in self.monitor.incidents:
+                self.monitor.incidents.add(f"clipped_{name}")
                 LOG.info("%s sink: %s clipped: the setpoint asks %.3f of full scale, "
                          "max_magnitude %g", self.protocol, name, abs(f[k]), self._max_mag[k])
 
@@ -484,7 +469,7 @@ class GuardedSink(OutputSink):
             text = f"write error: {describe(exc)}"
         else:
             self.last_sent = time.monotonic()
-            self._sent_since_open = True
+            self.monitor.sent()
             return True
         if not neutral:
             try:
@@ -493,62 +478,25 @@ class GuardedSink(OutputSink):
                 self.last_sent = time.monotonic()
             except Exception:  # noqa: BLE001 -- the link takes nothing: nothing more to do
                 pass
-        if self._outage_since is not None:
-            self._outage_failed["sends"] += 1
-            self._incident("tx", text, log=False)
+        self.monitor.write_failed(text)
         self._lose_link(text)
-        self._backoff = 0.0             # a write error is not the far end gone: reopen now
+        self.monitor.reopen_at_once()
         return False
 
     def _update_link(self, now: float) -> None:
-        """Up while the far end was heard within link_timeout, once a frame has gone out
-        since the last (re)open; lost when it falls silent (a fresh open gets link_timeout
-        for the far end to answer)."""
-        if now - self._last_heard() <= self.hw.link_timeout:
-            if self.link_state != "up" and self._sent_since_open:
-                self._backoff = BACKOFF_FIRST
-                self._incidents.clear()
-                self._end_outage(now)
-                self.link_state = "up"
-        elif now - self._opened_at <= self.hw.link_timeout \
-                and self.link_state in ("waiting", "reconnecting"):
-            pass                   # just opened: give the far end link_timeout to answer
-        elif self.link_state != "lost":
-            self._lose_link("silent: nothing heard for link_timeout")
+        """Up or lost by what was heard and sent (:meth:`LinkMonitor.update`)."""
+        why = self.monitor.update(now, self._last_heard())
+        if why:
+            self._lose_link(why)
 
     def _lose_link(self, why: str) -> None:
-        """The link is lost (or never came up): neutral, reopen. The first loss of an outage
-        is counted (``link_losses``, when the link was up) and is its one WARN. Either
-        thread may call it (a write error, a read error)."""
+        """The link is lost (or never came up): neutral, reopen (:meth:`LinkMonitor.lose`);
+        where the far end has arming, our arm is dropped. Either thread may call it (a write
+        error, a read error)."""
         with self._state:
-            self._lose_link_locked(why)
-
-    def _lose_link_locked(self, why: str) -> None:
-        if self._outage_since is None:
-            self._outage_since = time.monotonic()
-            self._outage_failed.clear()
-            if self.link_state == "up":
-                self.counters["link_losses"] += 1
-                self._incident("link", f"link lost ({why}): neutral, reopening")
-            else:
-                self._incident("link", f"link not up ({why}): neutral, retrying")
-        else:
-            self.last_error = f"link down ({why})"
-        self.link_state = "lost"
-        self._sent_since_open = False
-        if self.far_end_arming:
-            with self._state:
-                if self.armed:
-                    self.armed, self.disarm_reason = False, "link lost"
-
-    def _end_outage(self, now: float) -> None:
-        if self._outage_since is None:
-            return
-        failed, self._outage_failed = self._outage_failed, Counter()
-        LOG.info("%s sink: link up again after %.3f s (%d more sends and %d opens failed "
-                 "meanwhile)", self.protocol, now - self._outage_since, failed["sends"],
-                 failed["opens"])
-        self._outage_since = None
+            self.monitor.lose(why, time.monotonic())
+            if self.far_end_arming and self.armed:
+                self.armed, self.disarm_reason = False, "link lost"
 
     # ------------------------------------------------------------------ link handling
     def _try_open(self, now: float, reopen: bool) -> bool:
@@ -556,32 +504,19 @@ class GuardedSink(OutputSink):
             self._open_link(reopen)
         except Exception as exc:  # noqa: BLE001 -- OSError, CanError, ImportError, ...
             self._open_error = exc
-            self.counters["open_errors"] += 1
-            if self._outage_since is not None:
-                self._outage_failed["opens"] += 1
-            self._incident("open", f"open: {describe(exc)}", log=self._outage_since is None)
-            self.link_state = "no link"
-            self._reopen_at = now + self._backoff
-            self._backoff = min(max(BACKOFF_FIRST, 2 * self._backoff), BACKOFF_MAX)
+            self.monitor.open_failed(now, describe(exc))
             return False
-        self.counters["opens"] += 1
-        self._opened_at = time.monotonic()
-        self._generation += 1
-        self._sent_since_open = False
-        self.link_open = True
-        self.link_state = "reconnecting" if self.counters["opens"] > 1 else "waiting"
+        self.monitor.opened(time.monotonic())
         return True
 
     def _drop_link(self, reopen_in: float | None = None) -> None:
-        if self.link_open:
-            self.link_open = False
-            self._generation += 1
+        if self.monitor.closing():
             try:
                 self._close_link()
             except Exception as exc:  # noqa: BLE001
                 self.last_error = f"close: {describe(exc)}"
         if reopen_in is not None:
-            self._reopen_at = time.monotonic() + reopen_in
+            self.monitor.reopen_at = time.monotonic() + reopen_in
 
     # ------------------------------------------------------------------ receive thread
     def _receive_loop(self) -> None:
@@ -589,15 +524,15 @@ class GuardedSink(OutputSink):
             if not self.link_open:
                 self._stop_rx.wait(0.01)
                 continue
-            generation = self._generation
+            generation = self.monitor.generation
             try:
                 self._receive(0.05)
             except Exception as exc:  # noqa: BLE001 -- closed under us, adapter gone, ...
-                if self.link_open and generation == self._generation:   # not a closed one
+                if self.link_open and generation == self.monitor.generation:   # not a closed one
                     self.counters["rx_errors"] += 1
                     if self.read_error_loses_link:
                         self._lose_link(f"read error: {describe(exc)}")
                     else:
                         self._incident("rx", f"receive: {describe(exc)}",
-                                       log=self._outage_since is None)
+                                       log=not self.monitor.in_outage)
                 self._stop_rx.wait(0.01)
