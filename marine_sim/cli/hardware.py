@@ -28,7 +28,6 @@
 """
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import math
 import signal
@@ -37,6 +36,7 @@ import threading
 import time
 
 
+from marine_sim.cli.entry import module_main
 from marine_sim.errors import MarineSimError
 
 TELEMETRY_PERIOD = 0.5   # [s]
@@ -496,16 +496,7 @@ def _where(hw) -> str:
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m marine_sim.cli.hardware")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    sub.required = True
-    register(sub)
-    args = parser.parse_args(argv)
-    try:
-        return args.func(args)
-    except MarineSimError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 1
+    return module_main(register, "python -m marine_sim.cli.hardware", argv)
 
 
 if __name__ == "__main__":

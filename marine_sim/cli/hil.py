@@ -3,12 +3,12 @@ print one status line a second (link state, frames/s, sim time, real-time factor
 heading).  ``register(sub)`` adds the command to an argparse sub-parser set."""
 from __future__ import annotations
 
-import argparse
 import math
 import sys
 import time
 
 from marine_sim.cli.args import comma_floats
+from marine_sim.cli.entry import module_main
 from marine_sim.errors import MarineSimError
 
 
@@ -75,7 +75,7 @@ def run(args) -> int:
         stop = threading.Event()
         th = threading.Thread(target=link.serve, kwargs=dict(
             duration=args.duration, should_stop=stop.is_set,
-            on_frame=lambda _link: runner.follow(plant.taken)), daemon=True)
+            on_frame=lambda _link: runner.after_external_step(plant.taken)), daemon=True)
         th.start()
         try:
             while th.is_alive():
@@ -120,10 +120,7 @@ class StatusLine:
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m marine_sim.cli.hil")
-    register(parser.add_subparsers(dest="command", required=True))
-    args = parser.parse_args(["hil"] + list(sys.argv[1:] if argv is None else argv))
-    return args.func(args)
+    return module_main(register, "python -m marine_sim.cli.hil", argv, command="hil")
 
 
 if __name__ == "__main__":

@@ -15,6 +15,7 @@ import numpy as np
 
 from marine_sim.actuators.modes import MODES, mode_help
 from marine_sim.cli.args import comma_floats
+from marine_sim.cli.entry import run_command
 from marine_sim.constants import DEFAULT_INTEGRATION_STEP, WATER_DENSITY
 from marine_sim.errors import MarineSimError
 from marine_sim.schema import counted
@@ -33,7 +34,7 @@ def build_parser() -> argparse.ArgumentParser:
         prog="marine-sim",
         description="6-DOF marine vehicle simulator (Fossen's model). World frame NED, body "
                     "frame FRD (x forward, y starboard, z down); SI units; angles in rad.")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    sub = parser.add_subparsers(dest="subcommand", metavar="COMMAND")
     sub.required = True
     _register_simulate(sub)
     _register_vehicles(sub)
@@ -271,15 +272,7 @@ def _sensor_values(name: str, sample) -> list:
 
 
 def main(argv=None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    try:
-        return int(args.func(args) or 0)
-    except MarineSimError as exc:
-        print(f"marine-sim {args.command}: error: {exc}", file=sys.stderr)
-        return 2
-    except BrokenPipeError:  # e.g. `marine-sim simulate uris | head`
-        return 0
+    return run_command(build_parser().parse_args(argv))
 
 
 if __name__ == "__main__":

@@ -13,6 +13,7 @@ import sys
 import threading
 import time
 
+from marine_sim.cli.entry import module_main
 from marine_sim.errors import MarineSimError
 
 
@@ -155,12 +156,7 @@ def _csv_hook(writer, name):
 
 
 def main(argv=None) -> int:
-    import argparse
-
-    parser = argparse.ArgumentParser(prog="python -m marine_sim.cli.world")
-    register(parser.add_subparsers(dest="command", required=True))
-    args = parser.parse_args(["world"] + list(sys.argv[1:] if argv is None else argv))
-    return args.func(args)
+    return module_main(register, "python -m marine_sim.cli.world", argv, command="world")
 
 
 if __name__ == "__main__":
