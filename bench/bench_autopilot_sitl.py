@@ -21,7 +21,7 @@ import time
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "test", "sitl"))
 sys.path.insert(0, os.path.dirname(__file__))
 from bench_autopilot import FloorJson, TrivialJson, px4_trivial_server  # noqa: E402
-from sitl_tools import Gcs, SitlProcess  # noqa: E402
+from sitl_tools import Gcs, SitlProcess, ardusub_argv, px4_argv  # noqa: E402
 
 from marine_sim.autopilot import PlantConfig, SimPlant, load_channel_map  # noqa: E402
 from marine_sim.autopilot.ardupilot_json import ArduPilotJsonLink  # noqa: E402
@@ -32,9 +32,8 @@ from marine_sim.vehicle.file import load_vehicle  # noqa: E402
 def ardusub_rate(physics, seconds, workdir):
     """Frames/s of the real ArduSub against ``physics`` ("ours" | "trivial" | "floor": the
     trivial physics plus one physics step, bench_autopilot.FloorJson)."""
-    binary = os.environ["MARINE_SIM_ARDUSUB_SITL"]
-    argv = [binary, "--model", "JSON:127.0.0.1", "--home", "33.810313,-118.393867,0,0", "-I0",
-            "--speedup", "100", "--defaults", os.environ["MARINE_SIM_ARDUSUB_DEFAULTS"]]
+    argv = ardusub_argv(os.environ["MARINE_SIM_ARDUSUB_SITL"], speedup=100,
+                        defaults=os.environ["MARINE_SIM_ARDUSUB_DEFAULTS"])
     count = [0]
     stop = threading.Event()
     if physics == "ours":
@@ -85,10 +84,8 @@ def ardusub_rate(physics, seconds, workdir):
 
 
 def px4_rate(physics, seconds, workdir):
-    binary = os.environ["MARINE_SIM_PX4_SITL"]
-    root = os.environ.get("MARINE_SIM_PX4_ROOT")
-    argv = [binary, "-d", os.path.join(root, "ROMFS", "px4fmu_common"), "-s",
-            "etc/init.d-posix/rcS", "-w", workdir]
+    argv = px4_argv(os.environ["MARINE_SIM_PX4_SITL"], os.environ.get("MARINE_SIM_PX4_ROOT"),
+                    workdir)
     count = [0]
     stop = threading.Event()
     if physics == "ours":

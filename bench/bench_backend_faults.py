@@ -46,6 +46,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "test"))
 from peers.mavlink_peer import ArduSubPeer  # noqa: E402
 from support.slcan_rig import SlcanRig, garbage  # noqa: E402
+from support.timing import wait_until  # noqa: E402
 
 from marine_sim.runtime.setpoints import setpoints_for_commands  # noqa: E402
 from marine_sim.backends import make_sink  # noqa: E402
@@ -247,10 +248,7 @@ def logged(fn):
 
 
 def wait(cond, timeout):
-    end = time.monotonic() + timeout
-    while not cond() and time.monotonic() < end:
-        time.sleep(0.002)
-    return cond()
+    return wait_until(cond, timeout, step=0.002)
 
 
 def slcan_garbage(n_lines):

@@ -32,7 +32,10 @@ sys.path.insert(0, str(ROOT))
 from marine_sim.cli.bench import machine_line  # noqa: E402
 
 
-def in_process(params: list[str], seconds: float):
+def in_process(params: list[str], seconds: float, before_run=None):
+    """(sim s, wall s, step-period errors [s]) of the real SimulatorNode in this process with
+    ``params`` for ``seconds`` of sim time; ``before_run(sim)`` once its executor spins (e.g.
+    to wait for a subscriber), not timed."""
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
 
@@ -47,6 +50,8 @@ def in_process(params: list[str], seconds: float):
     ex.add_node(sim.node)
     th = threading.Thread(target=lambda: _spin(ex), daemon=True)
     th.start()
+    if before_run is not None:
+        before_run(sim)
     w0 = time.perf_counter()
     sim.run()
     wall = time.perf_counter() - w0

@@ -20,7 +20,6 @@ import random
 import subprocess
 import sys
 import tempfile
-import threading
 import time
 from pathlib import Path
 
@@ -40,37 +39,42 @@ def world_file(n: int, directory: str) -> str:
     return path
 
 
+def world_config(seconds: float):
+    """The benchmark's world: 1 kHz physics as fast as possible, /clock at 100 Hz."""
+    from marine_sim.runtime.world import WorldConfig
+
+    return WorldConfig(rate=1000.0, real_time_factor=0.0, duration=seconds, seed=1,
+                       events={"clock": 10, "diagnostics": 1000})
+
+
+def timed_run(runner):
+    """(sim s, wall s) of ``runner.run()`` (a Runner or a WorldRunner), then closed."""
+    w0 = time.perf_counter()
+    runner.run()
+    wall = time.perf_counter() - w0
+    runner.close()
+    return runner.t, wall
+
+
 def ros_free_world(path: str, seconds: float):
-    from marine_sim.runtime.world import WorldConfig, WorldRunner
+    from marine_sim.runtime.world import WorldRunner
     from marine_sim.vehicle.world import load_world
 
-    wr = WorldRunner(load_world(path), WorldConfig(rate=1000.0, real_time_factor=0.0,
-                                                   duration=seconds, seed=1,
-                                                   events={"clock": 10, "diagnostics": 1000}))
-    w0 = time.perf_counter()
-    wr.run()
-    wall = time.perf_counter() - w0
-    wr.close()
-    return wr.t, wall
+    return timed_run(WorldRunner(load_world(path), world_config(seconds)))
 
 
 def one_runner(path: str, seconds: float):
+    """The world's first vehicle alone, configured as the world configures it."""
     from dataclasses import replace
 
     from marine_sim.runtime.runner import Runner
-    from marine_sim.runtime.world import WorldConfig, runner_config
+    from marine_sim.runtime.world import runner_config
     from marine_sim.vehicle.world import load_world
 
     world = load_world(path)
-    cfg = WorldConfig(rate=1000.0, real_time_factor=0.0, seed=1,
-                      events={"clock": 10, "diagnostics": 1000})
-    rcfg = replace(runner_config(world, world.vehicles[0], cfg), duration=seconds)
-    r = Runner(world.vehicles[0].vehicle, rcfg)
-    w0 = time.perf_counter()
-    r.run()
-    wall = time.perf_counter() - w0
-    r.close()
-    return r.t, wall
+    entry = world.vehicles[0]
+    rcfg = replace(runner_config(world, entry, world_config(seconds)), duration=seconds)
+    return timed_run(Runner(entry.vehicle, rcfg))
 
 
 def world_node(path: str, seconds: float):
@@ -103,36 +107,19 @@ except BaseException:
 def node_with_consumer(seconds: float):
     """(sim s, wall s) of the in-process node (uris, 1 kHz, rtf 0) with a consumer process
     subscribed to odom and imu/data, started after discovery matched both subscriptions."""
-    import rclpy
-    from rclpy.executors import SingleThreadedExecutor
+    from bench_ros import in_process
 
-    from marine_sim.ros.simulator_node import SimulatorNode
-
-    consumer = subprocess.Popen([sys.executable, "-c", CONSUMER], stdout=subprocess.PIPE,
-                                text=True)
-    try:
-        consumer.stdout.readline()
-        ctx = rclpy.Context()
-        args = ["bench", "--ros-args"] + sum((["-p", p] for p in (
-            "rate:=1000.0", "seed:=1", "real_time_factor:=0.0", f"duration:={seconds}")), [])
-        rclpy.init(args=args, context=ctx)
-        sim = SimulatorNode(context=ctx)
-        ex = SingleThreadedExecutor(context=ctx)
-        ex.add_node(sim.node)
-        th = threading.Thread(target=ex.spin, daemon=True)
-        th.start()
+    def subscribed(sim):
         end = time.monotonic() + 30
         while (sim.node.count_subscribers("/odom") < 1
                or sim.node.count_subscribers("/imu/data") < 1) and time.monotonic() < end:
             time.sleep(0.05)
-        w0 = time.perf_counter()
-        sim.run()
-        wall = time.perf_counter() - w0
-        t = sim.runner.t
-        sim.stop()
-        ex.shutdown(timeout_sec=2)
-        sim.close()
-        ctx.try_shutdown()
+    consumer = subprocess.Popen([sys.executable, "-c", CONSUMER], stdout=subprocess.PIPE,
+                                text=True)
+    try:
+        consumer.stdout.readline()
+        t, wall, _ = in_process(["rate:=1000.0", "seed:=1", "real_time_factor:=0.0"], seconds,
+                                before_run=subscribed)
         return t, wall
     finally:
         consumer.terminate()

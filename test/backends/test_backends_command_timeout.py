@@ -17,7 +17,7 @@ import uuid
 import can
 import pytest
 
-from support.timing import slack  # noqa: E402
+from support.timing import slack, wait_until  # noqa: E402
 
 from marine_sim.backends import make_sink  # noqa: E402
 from marine_sim.backends.esc_sim import esc_sim_for_hardware  # noqa: E402
@@ -29,13 +29,8 @@ RATE = 50.0           # [Hz] the sink's output rate: one period is 20 ms
 TIMEOUT = 0.3         # [s] the runner's command_timeout
 
 
-def wait_for(cond, timeout, step=0.0005):
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        if cond():
-            return True
-        time.sleep(step)
-    return cond()
+def wait_for(cond, timeout):
+    return wait_until(cond, timeout, step=0.0005)     # a fine step: the delay is measured
 
 
 @pytest.mark.parametrize("rtf", [0.84, 0.1])

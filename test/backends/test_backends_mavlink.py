@@ -16,6 +16,7 @@ import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mav2
 
 from peers.mavlink_peer import ArduSubPeer, ardusub_rig_file  # noqa: E402
+from support.timing import wait_until  # noqa: E402
 
 from marine_sim.runtime.sink import Setpoints  # noqa: E402
 from marine_sim.backends.hardware import (HardwareConfig, MavlinkLink, ThrusterChannel,  # noqa: E402
@@ -67,12 +68,7 @@ def setpoints(pwm=PWM):
 
 
 def wait_for(cond, timeout):
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        if cond():
-            return True
-        time.sleep(0.005)
-    return cond()
+    return wait_until(cond, timeout, step=0.005)
 
 
 def stream(sink, seconds, sp=None):

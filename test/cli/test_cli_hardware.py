@@ -5,6 +5,7 @@ one pty, DroneCAN ESCs that speak like real ones (test/peers/dronecan_esc_peer.p
 process on the other; a signal must leave neutral last, a pulled adapter a plain failure."""
 from __future__ import annotations
 
+import contextlib
 import signal
 import subprocess
 import sys
@@ -23,14 +24,7 @@ from marine_sim.backends.hardware import load_hardware  # noqa: E402
 from marine_sim.errors import MarineSimError  # noqa: E402
 from marine_sim.vehicle.file import load_vehicle  # noqa: E402
 from support.slcan_pty import SLCAN_STATUS_RATE, PtyWire  # noqa: E402
-from support.timing import slack  # noqa: E402
-
-
-def wait_until(cond, timeout):
-    end = time.monotonic() + timeout
-    while not cond() and time.monotonic() < end:
-        time.sleep(0.01)
-    return cond()
+from support.timing import slack, wait_until  # noqa: E402
 
 
 def start_thruster_test(wire, duration=30):
@@ -39,6 +33,26 @@ def start_thruster_test(wire, duration=30):
            str(duration), "--arm", "--interface", "slcan", "--channel", wire.paths[0]]
     # one pipe: an unread stderr pipe could fill and stop the process
     return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+
+
+@contextlib.contextmanager
+def spinning_thruster_test():
+    """thruster-test on one end of a fresh slcan pty wire, every ESC of the rig on the other,
+    read until the ESC reports t2 turning: (wire, peer, proc, lines) with ``lines`` what the
+    CLI printed so far; the process killed, the peer and the wire closed on the way out."""
+    wire = PtyWire()
+    peer = DroneCanEscPeer(wire.paths[1], range(8), status_rate=SLCAN_STATUS_RATE).start()
+    proc = start_thruster_test(wire)
+    lines = []
+    try:
+        assert wait_spinning(proc, lines), "".join(lines)
+        yield wire, peer, proc, lines
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+        peer.stop()
+        wire.close()
 
 
 def wait_spinning(proc, lines, timeout=20.0):
@@ -63,12 +77,7 @@ def test_thruster_test_subprocess_over_slcan_pty(stop_signal):
     last and exits 128 + the signal (130 / 143, as a shell expects; it was 0)."""
     hw = load_hardware("bluerov2_heavy_dronecan")
     act = load_vehicle(hw.vehicle).actuators
-    wire = PtyWire()
-    peer = DroneCanEscPeer(wire.paths[1], range(8), status_rate=SLCAN_STATUS_RATE).start()
-    proc = start_thruster_test(wire)
-    lines = []
-    try:
-        assert wait_spinning(proc, lines), "".join(lines)
+    with spinning_thruster_test() as (_wire, peer, proc, lines):
         sp = setpoints_for_commands(act, [0, 10, 0, 0, 0, 0, 0, 0], "thrust")
         _t, source, cmd = peer.commands_since(0.0, hw.can.node_id)[-1]
         duty = sp.voltage[1] / act.thrusters[1].esc.supply_voltage
@@ -81,12 +90,6 @@ def test_thruster_test_subprocess_over_slcan_pty(stop_signal):
         assert f"stopped by {signal.Signals(stop_signal).name}" in out
         # the process is gone, so nothing can follow what the ESC got last
         assert wait_until(lambda: peer.commands[-1][2][1] == 0, 5.0), peer.commands[-1]
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
-        peer.stop()
-        wire.close()
 
 
 def test_thruster_test_with_its_adapter_unplugged_fails_saying_what_went_out():
@@ -94,12 +97,7 @@ def test_thruster_test_with_its_adapter_unplugged_fails_saying_what_went_out():
     EIO and "link lost", printed "stopped: neutral sent" and exited 0. Now it stops driving
     at once, exits 1, and says what went out (how long it drove) and what did not (none of
     the closing neutral frames: the ESC holds its last command until its own timeout)."""
-    wire = PtyWire()
-    peer = DroneCanEscPeer(wire.paths[1], range(8), status_rate=SLCAN_STATUS_RATE).start()
-    proc = start_thruster_test(wire)
-    lines = []
-    try:
-        assert wait_spinning(proc, lines), "".join(lines)
+    with spinning_thruster_test() as (wire, _peer, proc, lines):
         wire.unplug(0)
         t_unplug = time.monotonic()
         out, _ = proc.communicate(timeout=slack(30.0))
@@ -113,12 +111,6 @@ def test_thruster_test_with_its_adapter_unplugged_fails_saying_what_went_out():
         assert "thruster-test FAILED: the link was lost 1 time(s) while driving" in out, text
         assert "none of the 5 closing neutral frames could be written: the ESC" in out, text
         assert time.monotonic() - t_unplug < slack(10.0)       # it stopped by itself
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
-        peer.stop()
-        wire.close()
 
 
 def test_thruster_test_refuses_without_arm(capsys):

@@ -48,7 +48,7 @@ from pathlib import Path
 
 import pytest
 
-from sitl_tools import Gcs, Served, SitlProcess  # noqa: F401  (Gcs: for the tests)
+from sitl_tools import Gcs, Served, SitlProcess, ardusub_argv, px4_argv  # noqa: F401  (Gcs: tests)
 
 
 def require_env(var: str) -> str:
@@ -110,11 +110,8 @@ class ArduSubStarter:
 
     def __call__(self, workdir, speedup: float = 1.0, name: str = "ardusub",
                  instance: int = 0) -> SitlProcess:
-        argv = [self.binary, "--model", "JSON:127.0.0.1", "--home",
-                "33.810313,-118.393867,0,0", f"-I{int(instance)}", "--speedup", f"{speedup:g}"]
-        if self.defaults:
-            argv += ["--defaults", self.defaults]
-        return self.sitl.start(name, argv, workdir)
+        return self.sitl.start(name, ardusub_argv(self.binary, instance, speedup,
+                                                  self.defaults), workdir)
 
 
 @pytest.fixture(params=ARDUSUB_BINARIES, ids=[b[0] for b in ARDUSUB_BINARIES])
@@ -135,8 +132,8 @@ def _px4_starter(sitl, binary_var, root_var, default_model):
 
     def start(workdir, model: str = default_model, name: str = "px4") -> SitlProcess:
         Path(workdir).mkdir(parents=True, exist_ok=True)
-        argv = [binary, "-d", romfs, "-s", "etc/init.d-posix/rcS", "-w", workdir]
-        return sitl.start(name, argv, workdir, env={"PX4_SIM_MODEL": model})
+        return sitl.start(name, px4_argv(binary, root, workdir), workdir,
+                          env={"PX4_SIM_MODEL": model})
     return start
 
 

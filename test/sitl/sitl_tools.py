@@ -1,6 +1,8 @@
-"""Real SITL processes and their peers for test/sitl (fixtures in conftest.py):
-:class:`SitlProcess` (own process group, always killed), :class:`Served` (a link serving in a
-thread), :class:`Gcs` (a pymavlink ground station)."""
+"""Real SITL processes and their peers for test/sitl (fixtures in conftest.py) and
+bench/bench_autopilot_sitl.py: :class:`SitlProcess` (own process group, always killed), the
+binaries' command lines (:func:`ardusub_argv`, :func:`px4_argv`), :class:`Served` (a link
+serving in a thread), :class:`Gcs` (a pymavlink ground station), and a PX4 brought up on our
+HIL link (:func:`px4_bring_up`) and restarted (:func:`restart_px4`)."""
 from __future__ import annotations
 
 import atexit
@@ -62,6 +64,21 @@ class SitlProcess:
 def _sweep() -> None:
     for p in list(_LIVE):
         p.stop(grace=1.0)
+
+
+def ardusub_argv(binary, instance: int = 0, speedup: float = 1.0, defaults: str = "") -> list:
+    """ArduSub SITL with JSON physics on UDP 9002 + 10 N of 127.0.0.1 (instance N), MAVLink on
+    TCP 5760 + 10 N, ``speedup`` times the wall clock, ``defaults`` a parameter file."""
+    argv = [binary, "--model", "JSON:127.0.0.1", "--home", "33.810313,-118.393867,0,0",
+            f"-I{int(instance)}", "--speedup", f"{speedup:g}"]
+    return argv + (["--defaults", defaults] if defaults else [])
+
+
+def px4_argv(binary, root, workdir) -> list:
+    """PX4 SITL from the tree ``root`` (its ROMFS/px4fmu_common start-up scripts), working
+    directory ``workdir``; the model is the environment's PX4_SIM_MODEL."""
+    romfs = Path(root) / "ROMFS" / "px4fmu_common"
+    return [binary, "-d", romfs, "-s", "etc/init.d-posix/rcS", "-w", workdir]
 
 
 class Served:
@@ -227,11 +244,9 @@ class Gcs:
         return bool(hb and hb.base_mode & 128)
 
     def wait(self, predicate, timeout, what) -> None:
-        end = time.monotonic() + timeout
-        while not predicate():
-            if time.monotonic() > end:
-                raise AssertionError(f"timed out waiting for {what}; texts {self.texts[-8:]}")
-            time.sleep(0.05)
+        from support.timing import wait_until
+        if not wait_until(predicate, timeout, step=0.05):
+            raise AssertionError(f"timed out waiting for {what}; texts {self.texts[-8:]}")
 
     def close(self) -> None:
         self._stop.set()
@@ -241,3 +256,60 @@ class Gcs:
             self.m.close()
         except OSError:
             pass
+
+
+def px4_bring_up(vehicle, map_name: str, start_px4, serve, gcs, workdir, start, sticks,
+                 heartbeat_timeout: float, odometry_rate: float = 0.0, rtf: float = 2.0,
+                 before_serve=None):
+    """Our PX4 HIL link over ``vehicle`` (at ``start`` NED [m], the shipped ``map_name`` map,
+    TCP 4560) served at ``rtf`` x real time (so a GCS's wall-clock sticks keep up), PX4 started
+    in ``workdir`` (``start_px4``: the conftest fixture), a GCS holding ``sticks`` once PX4
+    sent its first HEARTBEAT. ``before_serve(link)``: called before the link serves (a
+    recorder wrapping it). Returns (link, served, proc, station)."""
+    from marine_sim.autopilot import PlantConfig, SimPlant, load_channel_map
+    from marine_sim.autopilot.px4_hil import Px4HilLink
+
+    plant = SimPlant(vehicle, seed=4, config=PlantConfig(start_position=start))
+    link = Px4HilLink(plant, load_channel_map(map_name, "px4", vehicle), port=4560,
+                      odometry_rate=odometry_rate)
+    if before_serve is not None:
+        before_serve(link)
+    served = serve(link, real_time_factor=rtf)
+    proc = start_px4(workdir)
+    station = gcs(Gcs.px4)
+    station.sticks(*sticks)
+    station.wait_heartbeat(heartbeat_timeout)
+    return link, served, proc, station
+
+
+def restart_px4(link, served, proc, station, start_px4, workdir, timeout: float) -> int:
+    """PX4 killed (its GCS closed first) and started again in ``workdir``: waits for the link
+    to see the new connection and for 1 s of the new sim time (``timeout`` s each). Returns
+    the frames the link had answered before."""
+    answered = link.status.answered
+    station.close()
+    proc.stop()
+    start_px4(workdir, name="px4b")
+    end = time.monotonic() + timeout
+    while link.status.restarts < 1:
+        assert time.monotonic() < end, "PX4 did not reconnect"
+        time.sleep(0.05)
+    served.wait_sim_time(1.0, timeout=timeout)
+    return answered
+
+
+def local_position_errors(station, link, count: int = 20, timeout: float = 20.0) -> list:
+    """Up to ``count`` fresh LOCAL_POSITION_NED of PX4 (polled at 10 Hz for at most
+    ``timeout`` wall s), each as |PX4's estimate - the true position| (N, E, D) [m]."""
+    import numpy as np
+
+    errors = []
+    end = time.monotonic() + timeout
+    while len(errors) < count and time.monotonic() < end:
+        lp = station.last.get("LOCAL_POSITION_NED")
+        if lp is not None:
+            x = link.plant.sim.state_vector
+            errors.append(np.abs([lp.x - x[0], lp.y - x[1], lp.z - x[2]]))
+            station.last.pop("LOCAL_POSITION_NED", None)
+        time.sleep(0.1)
+    return errors

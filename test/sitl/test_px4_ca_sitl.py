@@ -22,10 +22,9 @@ import time
 import numpy as np
 import pytest
 
-from sitl_tools import Gcs
+from sitl_tools import local_position_errors, px4_bring_up, restart_px4
 
-from marine_sim.autopilot import PlantConfig, SimPlant, load_channel_map
-from marine_sim.autopilot.px4_hil import Px4HilLink
+from marine_sim.autopilot import PlantConfig, SimPlant
 from marine_sim.vehicle.file import load_vehicle
 
 START = (0.0, 0.0, 3.0)
@@ -64,16 +63,15 @@ class Recorder:
 
 
 def bring_up(heavy, px4_ca, serve, gcs, workdir, odometry_rate=0.0, rtf=2.0, record=False):
-    plant = SimPlant(heavy, seed=4, config=PlantConfig(start_position=START))
-    link = Px4HilLink(plant, load_channel_map("bluerov2_heavy", "px4", heavy), port=4560,
-                      odometry_rate=odometry_rate)
-    rec = Recorder(link) if record else None
-    served = serve(link, real_time_factor=rtf)
-    proc = px4_ca(workdir)
-    station = gcs(Gcs.px4)
-    station.sticks(*NEUTRAL)
-    station.wait_heartbeat(120)
-    return link, served, proc, station, rec
+    recorders = []
+
+    def recording(link):
+        if record:
+            recorders.append(Recorder(link))
+    link, served, proc, station = px4_bring_up(heavy, "bluerov2_heavy", px4_ca, serve, gcs,
+                                               workdir, START, NEUTRAL, 120, odometry_rate, rtf,
+                                               before_serve=recording)
+    return link, served, proc, station, (recorders[0] if recorders else None)
 
 
 def arm_manual(station, link):
@@ -173,15 +171,7 @@ def test_ekf2_fuses_the_odometry_stream_on_its_defaults(heavy, px4_ca, serve, gc
     arm_manual(station, link)
     station.sticks(0, 0, 1000, 0)
     served.wait_sim_time(link.plant.t + 6.0, timeout=60)
-    errors = []
-    end = time.monotonic() + 20
-    while len(errors) < 20 and time.monotonic() < end:
-        lp = station.last.get("LOCAL_POSITION_NED")
-        if lp is not None:
-            x = link.plant.sim.state_vector
-            errors.append(np.abs([lp.x - x[0], lp.y - x[1], lp.z - x[2]]))
-            station.last.pop("LOCAL_POSITION_NED", None)
-        time.sleep(0.1)
+    errors = local_position_errors(station, link)
     x = link.plant.sim.state_vector
     station.sticks(*NEUTRAL)
     station.disarm()
@@ -201,15 +191,7 @@ def test_restarted_px4_reconnects_and_resets(heavy, px4_ca, serve, gcs, tmp_path
     link, served, proc, station, _ = bring_up(heavy, px4_ca, serve, gcs, tmp_path / "px4",
                                               rtf=0)
     served.wait_sim_time(3.0, timeout=120)
-    answered = link.status.answered
-    station.close()
-    proc.stop()
-    px4_ca(tmp_path / "px4b", name="px4b")
-    end = time.monotonic() + 90
-    while link.status.restarts < 1:
-        assert time.monotonic() < end, "PX4 did not reconnect"
-        time.sleep(0.05)
-    served.wait_sim_time(1.0, timeout=90)
+    answered = restart_px4(link, served, proc, station, px4_ca, tmp_path / "px4b", timeout=90)
     st = link.status
     print(f"\nPX4 CA restart: restarts {st.restarts}, answered {answered} -> {st.answered}, "
           f"unanswered {st.unanswered}, t {link.plant.t:.3f} s")

@@ -10,10 +10,8 @@ import time
 import numpy as np
 import pytest
 
-from sitl_tools import Gcs
+from sitl_tools import Gcs, local_position_errors, px4_bring_up, restart_px4
 
-from marine_sim.autopilot import PlantConfig, SimPlant, load_channel_map
-from marine_sim.autopilot.px4_hil import Px4HilLink
 from marine_sim.core.dynamics import X_NU
 from marine_sim.vehicle.file import load_vehicle
 
@@ -27,15 +25,9 @@ def vehicle():
 
 
 def bring_up(vehicle, px4, serve, gcs, workdir, odometry_rate=0.0, rtf=2.0):
-    plant = SimPlant(vehicle, seed=4, config=PlantConfig(start_position=START))
-    link = Px4HilLink(plant, load_channel_map("hippocampus", "px4", vehicle), port=4560,
-                      odometry_rate=odometry_rate)
-    served = serve(link, real_time_factor=rtf)
-    proc = px4(workdir)
-    station = gcs(Gcs.px4)
-    station.sticks(0, 0, 0, 0)                      # PX4 v1.11 MANUAL: z 0 = no thrust
-    station.wait_heartbeat(90)
-    return link, served, proc, station
+    # PX4 v1.11 MANUAL: z 0 = no thrust
+    return px4_bring_up(vehicle, "hippocampus", px4, serve, gcs, workdir, START, (0, 0, 0, 0),
+                        90, odometry_rate, rtf)
 
 
 def arm_manual(station, link):
@@ -121,15 +113,7 @@ def test_ekf2_local_position_from_the_odometry_stream(vehicle, px4, serve, gcs, 
     arm_manual(station, link)
     station.sticks(0, 0, 1000, 0)
     served.wait_sim_time(link.plant.t + 8.0, timeout=60)
-    errors = []
-    end = time.monotonic() + 20
-    while len(errors) < 20 and time.monotonic() < end:
-        lp = station.last.get("LOCAL_POSITION_NED")
-        if lp is not None:
-            x = link.plant.sim.state_vector
-            errors.append(np.abs([lp.x - x[0], lp.y - x[1], lp.z - x[2]]))
-            station.last.pop("LOCAL_POSITION_NED", None)
-        time.sleep(0.1)
+    errors = local_position_errors(station, link)
     assert errors, f"no LOCAL_POSITION_NED from PX4; texts {station.texts[-8:]}"
     err = np.array(errors)
     print(f"\nPX4 EKF2 with ODOMETRY: {len(err)} LOCAL_POSITION_NED, |error| median "
@@ -146,15 +130,7 @@ def test_restarted_px4_reconnects_and_resets(vehicle, px4, serve, gcs, tmp_path)
     to 0), 50 unanswered boot frames again, lockstep again."""
     link, served, proc, station = bring_up(vehicle, px4, serve, gcs, tmp_path / "px4", rtf=0)
     served.wait_sim_time(3.0, timeout=60)
-    answered = link.status.answered
-    station.close()
-    proc.stop()
-    px4(tmp_path / "px4b", name="px4b")
-    end = time.monotonic() + 60
-    while link.status.restarts < 1:
-        assert time.monotonic() < end, "PX4 did not reconnect"
-        time.sleep(0.05)
-    served.wait_sim_time(1.0, timeout=60)
+    answered = restart_px4(link, served, proc, station, px4, tmp_path / "px4b", timeout=60)
     st = link.status
     print(f"\nPX4 restart: restarts {st.restarts}, answered {answered} -> {st.answered}, "
           f"unanswered {st.unanswered}, t {link.plant.t:.3f} s")
@@ -166,14 +142,9 @@ def test_a_map_for_another_airframe_is_refused_and_never_dives(px4, serve, gcs, 
     4..7) against this v1.11 HippoCampus PX4, armed with neutral sticks. Its fills (index 4 =
     -1, 5..7 = -3) drive nothing; after 1 s armed the link refuses the map; the buoyant Heavy
     rises slowly as it would undriven, it does not dive (it went to 104 m before)."""
-    heavy = load_vehicle("bluerov2_heavy")
-    plant = SimPlant(heavy, seed=4, config=PlantConfig(start_position=START))
-    link = Px4HilLink(plant, load_channel_map("bluerov2_heavy", "px4", heavy), port=4560)
-    served = serve(link, real_time_factor=2.0)
-    px4(tmp_path / "px4")
-    station = gcs(Gcs.px4)
-    station.sticks(0, 0, 0, 0)
-    station.wait_heartbeat(90)
+    link, served, _proc, station = px4_bring_up(load_vehicle("bluerov2_heavy"),
+                                                "bluerov2_heavy", px4, serve, gcs,
+                                                tmp_path / "px4", START, (0, 0, 0, 0), 90)
     served.wait_sim_time(8.0, timeout=60)
     arm_manual(station, link)
     t_arm = link.plant.t

@@ -20,6 +20,8 @@ import pytest
 
 pytest.importorskip("pymavlink")
 
+from support.timing import wait_until  # noqa: E402
+
 from marine_sim.runtime.setpoints import setpoints_for_commands  # noqa: E402
 from marine_sim.actuators.allocation import allocate  # noqa: E402
 from marine_sim.backends.hardware import parse_hardware  # noqa: E402
@@ -84,15 +86,6 @@ def sink_for(output):
         "sitl-rig.yaml")
     vehicle = load_vehicle("bluerov2_heavy")
     return MavlinkSink(hw, vehicle), vehicle
-
-
-def wait_until(cond, timeout, step=0.1):
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        if cond():
-            return True
-        time.sleep(step)
-    return cond()
 
 
 def arm_when_ready(sink, physics=None, timeout=60.0):

@@ -4,11 +4,11 @@ lockstep, beside a third vehicle on the world's clock.
 Needs MARINE_SIM_ARDUSUB_SITL (see conftest.py); `make sitl-test`.
 """
 import threading
-import time
 
 import pytest
 
 from sitl_tools import Gcs
+from support.timing import wait_until
 
 from marine_sim.autopilot.links import attach_world_links, port_for
 from marine_sim.runtime.world import WorldConfig, WorldRunner
@@ -19,11 +19,7 @@ FRAME = 1.0 / 1200                   # ArduSub SITL's SIM_RATE_HZ default
 
 
 def wait(pred, timeout, what):
-    end = time.monotonic() + timeout
-    while not pred():
-        if time.monotonic() > end:
-            raise AssertionError(f"timed out waiting for {what}")
-        time.sleep(0.05)
+    assert wait_until(pred, timeout, step=0.05), f"timed out waiting for {what}"
 
 
 def test_two_ardusub_instances_fly_one_world_in_lockstep(ardusub, gcs, tmp_path):

@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import dataclasses
 import threading
-import time
 
 import can
 from dronecan import transport
@@ -17,16 +16,15 @@ from marine_sim.backends.hardware import load_hardware
 from marine_sim.vehicle.file import load_vehicle
 from peers.dronecan_esc_peer import FULL_SCALE, STATUS, DroneCanEscPeer
 from support.slcan_pty import SLCAN_STATUS_RATE, PtyWire
+from support import timing
 from support.timing import time_factor_now
 
 THRUSTS = [-20.0, -10.0, -4.0, 2.0, 4.0, 10.0, 15.0, 20.0]
 
 
 def wait_until(cond, timeout, what=""):
-    end = time.monotonic() + timeout
-    while not cond():
-        assert time.monotonic() < end, f"timed out waiting for {what}"
-        time.sleep(0.01)
+    """:func:`support.timing.wait_until`, failing the test naming ``what``."""
+    assert timing.wait_until(cond, timeout), f"timed out waiting for {what}"
 
 
 def expected_cmd(act, hw, sp):

@@ -44,6 +44,18 @@ def time_factor_now() -> float:
     return min(MAX_TIME_FACTOR, max(TIME_FACTOR, _load_factor()))
 
 
+def wait_until(cond, timeout: float, step: float = 0.01) -> bool:
+    """Poll ``cond()`` every ``step`` s until it is true (True) or ``timeout`` wall seconds
+    have passed (its last value). The timeout is taken as given: stretch it with
+    :func:`slack` where a slow machine would otherwise fail the test."""
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if cond():
+            return True
+        time.sleep(step)
+    return bool(cond())
+
+
 def slack(base: float) -> float:
     """A scheduling allowance [s] of ``base`` on a quiet machine, stretched by the load now."""
     return base * time_factor_now()
