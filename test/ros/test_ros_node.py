@@ -224,8 +224,9 @@ def _wait_at_rest(subs):
 def _live_then_timed_out(msgs, source, timeout=0.5):
     """The thruster commands of the diagnostics ``msgs`` from the first one where ``source``'s
     command is younger than ``timeout`` [s sim]: (those while it is, those once it is
-    older), leaving out the step either side of the boundary (commands are applied at a step
-    boundary)."""
+    older), leaving out the steps either side of each boundary (commands are applied at a step
+    boundary: a command taken while the physics stepped, or between the step and its
+    diagnostics, is a step or less old and not applied yet)."""
     live, old = [], []
     for m in msgs:
         v = diag_values(m)
@@ -233,7 +234,7 @@ def _live_then_timed_out(msgs, source, timeout=0.5):
         if age == "never":
             continue
         cmds = [float(x) for x in v["thruster_commands"].split()]
-        if float(age) < timeout - 0.01:
+        if 0.01 < float(age) < timeout - 0.01:
             live.append(cmds)
         elif float(age) > timeout + 0.01 and live:
             old.append(cmds)
