@@ -252,14 +252,31 @@ def test_an_ardusub_stalled_mid_motor_test_is_said_stuck_and_nothing_spins(ardus
         physics.close()
 
 
-def test_thruster_test_reaches_a_bare_sitl_with_connection(still_ardusub, capsys):
-    """The shipped motor-test file (udpin:...:14550) with --connection tcp:127.0.0.1:5760."""
+def test_thruster_test_reaches_a_bare_sitl_with_connection(still_ardusub, capsys, monkeypatch,
+                                                            tmp_path):
+    """The shipped motor-test file (udpin:...:14550) with --connection tcp:127.0.0.1:5760.
+    Its wall-clock waits (the file's link_timeout, the command's LINK_WAIT, the sink's
+    acknowledgement waits) are stretched by the load, as link_timeout() says why: on a loaded
+    machine the SITL answers late in wall time, not wrongly."""
+    import yaml
+
+    from marine_sim.backends import mavlink_sink
+    from marine_sim.backends.hardware import resolve_hardware_path
+    from marine_sim.cli import hardware as cli_hardware
     from marine_sim.cli.main import main
 
+    shipped = resolve_hardware_path("bluerov2_heavy_ardusub")
+    raw = yaml.safe_load(shipped.read_text())
+    raw["link_timeout"] = slack(float(raw["link_timeout"]))
+    rig = tmp_path / shipped.name
+    rig.write_text(yaml.safe_dump(raw))
+    for module, name in ((cli_hardware, "LINK_WAIT"), (mavlink_sink, "ARM_ACK_TIMEOUT_S"),
+                         (mavlink_sink, "DISARM_ACK_TIMEOUT_S")):
+        monkeypatch.setattr(module, name, slack(getattr(module, name)))
     deadline = time.monotonic() + 60
     while still_ardusub.frames < 5 * 1200 and time.monotonic() < deadline:
         time.sleep(0.1)                # ArduSub refuses motor tests in its first seconds
-    assert main(["thruster-test", "bluerov2_heavy_ardusub", "--thruster", "t3", "--pwm",
+    assert main(["thruster-test", str(rig), "--thruster", "t3", "--pwm",
                  "1600", "--duration", "1", "--arm",
                  "--connection", "tcp:127.0.0.1:5760"]) == 0, capsys.readouterr().err
     out = capsys.readouterr().out
