@@ -273,9 +273,18 @@ def test_thruster_test_reaches_a_bare_sitl_with_connection(still_ardusub, capsys
     for module, name in ((cli_hardware, "LINK_WAIT"), (mavlink_sink, "ARM_ACK_TIMEOUT_S"),
                          (mavlink_sink, "DISARM_ACK_TIMEOUT_S")):
         monkeypatch.setattr(module, name, slack(getattr(module, name)))
-    deadline = time.monotonic() + 60
-    while still_ardusub.frames < 5 * 1200 and time.monotonic() < deadline:
-        time.sleep(0.1)                # ArduSub refuses motor tests in its first seconds
+    # SITL runs (sends servo packets) only once a client is on TCP 5760: a ground station
+    # there for its boot (ArduSub refuses motor tests in its first seconds, and 4.7.0-dev
+    # answers no ARM while it boots), closed before the command connects
+    from sitl_tools import Gcs
+    station = Gcs.ardusub()
+    try:
+        deadline = time.monotonic() + slack(60.0)
+        while still_ardusub.frames < 5 * 1200 and time.monotonic() < deadline:
+            time.sleep(0.1)
+        assert still_ardusub.frames >= 5 * 1200, still_ardusub.frames
+    finally:
+        station.close()
     assert main(["thruster-test", str(rig), "--thruster", "t3", "--pwm",
                  "1600", "--duration", "1", "--arm",
                  "--connection", "tcp:127.0.0.1:5760"]) == 0, capsys.readouterr().err
