@@ -3,7 +3,7 @@ test module): the BlueROV2 Heavy served by ArduPilotJsonLink on UDP 9002, the bi
 as the ``ardusub`` fixture does, a pymavlink GCS on TCP 5760; boot, MANUAL, arm with neutral
 sticks, 2 s dive (z = 200), 2 s forward (x = +500), neutral, disarm.
 
-    source /work/sitl/ENV
+    # MARINE_SIM_ARDUSUB47_SITL / _DEFAULTS set as docs/sitl-builds.md says; as root:
     unshare -n bash -c 'ip link set lo up && .venv/bin/python test/sitl/record_ardusub_trace.py \
         "$MARINE_SIM_ARDUSUB47_SITL" "$MARINE_SIM_ARDUSUB47_DEFAULTS" test/data/traces/X.jsonl.gz'
 
