@@ -369,7 +369,12 @@ def test_every_example_spec_validates_and_its_first_sample_runs(path, tmp_path):
         (tmp_path / "examples" / "sweep").mkdir(parents=True)
         path = tmp_path / "examples" / "sweep" / path.name
         path.write_text(yaml.safe_dump(raw))
-    row = run_sample(load_spec(path), 0)
+    spec = load_spec(path)
+    from marine_sim.campaign.autopilot_spec import is_autopilot
+
+    if is_autopilot(spec):      # its sample flies a real SITL: test/sitl/test_campaign_ardusub_sitl.py
+        return
+    row = run_sample(spec, 0)
     assert row["error"] == "" and all(math.isfinite(row[m]) for m in load_spec(path).metrics
                                       if not m.startswith("imo_"))
 
