@@ -47,10 +47,12 @@ class NavPacker:
 
     def __init__(self, frames: FrameSet, present, dvl=None):
         """``dvl``: the DvlModel (its altitude window and beam angle label dvl/altitude)."""
-        from geometry_msgs.msg import TwistWithCovarianceStamped
+        from geometry_msgs.msg import PointStamped, TwistWithCovarianceStamped
         from sensor_msgs.msg import MagneticField, NavSatFix, NavSatStatus, Range
 
         self.frames, self.present = frames, frozenset(present)
+        self.wave = PointStamped()
+        self.wave.header.frame_id = frames.world
         self._status = NavSatStatus
         self.dvl = TwistWithCovarianceStamped()
         self.dvl.header.frame_id = frames.link("dvl")
@@ -89,6 +91,16 @@ class NavPacker:
         a.range = float(s.altitude) if s.valid and math.isfinite(s.altitude) else math.inf
         a.variance = float(s.altitude_variance)
         return m, a
+
+    def pack_wave(self, t: float, position_ned, elevation: float):
+        """The sea surface above the vehicle: its horizontal position ``position_ned`` [m] at
+        the wave ``elevation`` eta [m, up] (NED z = -eta), as a geometry_msgs/PointStamped in
+        the world frame (ENU z = eta)."""
+        m = self.wave
+        m.header.stamp = stamp(t)
+        _set_vec(m.point, self.frames.world_pos_out((position_ned[0], position_ned[1],
+                                                     -elevation)))
+        return m
 
     def pack_range(self, t: float, s):
         """RangeSample -> sensor_msgs/Range (+-inf out of range, REP-117)."""
