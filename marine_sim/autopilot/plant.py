@@ -35,7 +35,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping as MappingABC
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Mapping
 
 import numpy as np
@@ -59,7 +59,9 @@ class PlantConfig:
     the file's noise is raised; ``gnss_period`` [s] between GNSS fixes (None: the vehicle
     file's gnss rate); ``sensors`` {sensor: {key: value}} over the vehicle file's sensor
     settings (the ROS node passes its sensor parameters, so the autopilot reads what its
-    topics show; None = the file's). The magnetic field is ``sensors.magnetometer``'s."""
+    topics show; None = the file's). The magnetic field is ``sensors.magnetometer``'s.
+    ``environment``: the sea (waves, wind, current) the plant runs in, under ``water_density``
+    and ``gravity``; None = calm water."""
 
     start_position: tuple = (0.0, 0.0, 0.5)
     integration_step: float = DEFAULT_INTEGRATION_STEP
@@ -69,6 +71,7 @@ class PlantConfig:
     noise_floor: tuple = (0.02, 0.002)
     gnss_period: float | None = None
     sensors: Mapping[str, Mapping[str, float]] | None = None
+    environment: Environment | None = None
 
 
 class SimPlant:
@@ -81,7 +84,8 @@ class SimPlant:
         self.runner = runner
         sensors = None
         if runner is None:
-            env = Environment(water_density=cfg.water_density, gravity=cfg.gravity)
+            env = replace(cfg.environment or Environment(), water_density=cfg.water_density,
+                          gravity=cfg.gravity)
             self.sim = Simulator(self.vehicle, env, integration_step=cfg.integration_step,
                                  seed=seed)
             self._advance = self.sim.advance_frame

@@ -129,3 +129,19 @@ def test_imu_sample_is_finished_once_in_order_whether_or_not_taken_is_read():
     every = run(1)
     assert [g for g in every if g[0] % 3 == 0] == run(3)
     assert len({g[3][0] for g in every}) > 1          # orientation noise is on
+
+
+def test_the_plant_runs_in_its_configured_sea():
+    from marine_sim.core.environment import Environment
+    from marine_sim.core.waves import SeaState
+    from marine_sim.vehicle.file import load_vehicle
+
+    sea = SeaState(hs=0.6, tp=5.0, spectrum="regular")
+    plant = SimPlant(load_vehicle("bluerov2_heavy"), seed=1, config=PlantConfig(
+        start_position=(0.0, 0.0, 2.0), water_density=1000.0,
+        environment=Environment(waves=sea)))
+    env = plant.sim.environment
+    assert env.waves == sea and env.water_density == 1000.0
+    assert plant.sim.sea is not None
+    calm = SimPlant(load_vehicle("bluerov2_heavy"), seed=1).sim
+    assert calm.environment.waves is None and calm.sea is None
