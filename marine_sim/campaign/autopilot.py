@@ -10,7 +10,9 @@ autopilot's frames through ``Runner.external_step``).
   surface (its own baro model, from the position we send; measured: with the vehicle floating
   at 0.13 m the estimate read 0.06-0.24 m);
 * ``arm_time`` 45: when the ground station arms (forced) and selects ALT_HOLD (ArduSub's EKF
-  takes its GPS from about 40 s on);
+  takes its GPS from about 40 s on); until armed the vehicle is held at its start pose (a
+  launch cradle: ArduSub re-zeroes its depth while disarmed whenever it reads above its zero,
+  ``Sub::read_barometer``, and a heavy vehicle sinking through the boot would move the zero);
 * ``hold_settle`` 25, ``hold_window`` 10: after ALT_HOLD engages, the depth target is sent and
   the vehicle given ``hold_settle`` s to reach it; the hold metrics cover the next
   ``hold_window`` s;
@@ -35,9 +37,10 @@ sensor's (SITL's baro model takes 1024 kg/m^3 x 9.80665 m/s^2 per metre, ArduSub
 9800 Pa per metre x ``BARO_SPEC_GRAV``, so at ``BARO_SPEC_GRAV`` 1 the vehicle sits at 9800 /
 (1024 x 9.80665) = 0.9759 of the target depth); ``heading_error_max`` / ``heading_error_rms`` [deg]: heading minus the heading at
 ALT_HOLD engagement (which ALT_HOLD holds with sticks neutral), from the depth target on to the
-end; after the step: ``step_overshoot`` [m], ``step_rise_time`` [s] (10-90 %),
-``step_settling_time`` [s] (until the depth stays within band |step| of the new target; nan
-if it never does), ``step_depth_error`` [m] mean error and ``step_depth_sigma`` [m] over the
+end; after the step, between the response's own levels (the hold window's mean depth and the
+last ``hold_window`` s's): ``step_overshoot`` [m] beyond the final level, ``step_rise_time``
+[s] (10-90 %), ``step_settling_time`` [s] (until the depth stays within band x the change of
+the final level; nan if it never does), ``step_depth_error`` [m] mean error and ``step_depth_sigma`` [m] over the
 last ``hold_window`` s; ``wall_s`` [s] the sample's wall time.
 
 A sample whose SITL exits, stalls, times out, or refuses a parameter, arming or the mode gets
@@ -174,6 +177,11 @@ class _Flight:
             raise SampleFailed("SitlTimeout", str(exc)) from None
         self.trace: list = []           # (t, depth, yaw)
         self._next_trace = 0.0
+        # held at the start pose until armed (a launch cradle): ArduSub zeroes its depth
+        # while disarmed, so a heavy vehicle sinking through the boot would move the zero
+        # (measured: 1.1 m for one 10 % light on buoyancy)
+        x = self.plant.sim.state_vector
+        self._hold = (x[0:3].copy(), x[3:7].copy())
 
     def _fail(self, kind, what):
         raise SampleFailed(kind, f"{what} at sim t {self.plant.t:.2f} s"
@@ -187,6 +195,9 @@ class _Flight:
         while plant.t < t_end - 1e-9:
             if link.poll(0.2):
                 last_frame = time.monotonic()
+                if self._hold is not None:
+                    plant.sim.set_state(position=self._hold[0], quaternion=self._hold[1],
+                                        nu=np.zeros(6))
                 if plant.t >= self._next_trace - 1e-9:
                     x = plant.sim.state_vector
                     self.trace.append((plant.t, float(x[2]), float(plant.euler()[2])))
@@ -249,6 +260,7 @@ class _Flight:
         self._advance_to(sc["arm_time"])
         self._until(lambda: gcs.mode == ALT_HOLD, lambda: gcs.set_mode(ALT_HOLD), "ALT_HOLD")
         self._until(lambda: gcs.armed, gcs.arm, "arming")
+        self._hold = None               # released: ALT_HOLD flies it from here
         t_hold = self.plant.t
         psi_hold = self.plant.euler()[2]
         target = sc["depth"]
@@ -286,8 +298,11 @@ def metrics(trace: np.ndarray, sc: dict, t_hold: float, psi_hold: float, target:
     after = t >= t_hold - 1e-9
     err_psi = np.degrees(np.abs(wrap(psi[after] - psi_hold)))
     step = t >= t_step - 1e-9
-    resp = step_response(t[step], z[step], t_step, target, target2, sc["band"])
     last = t >= t[-1] - w + 1e-9
+    # the response between its own levels (the hold window's mean depth, the last window's):
+    # a steady offset from the target (the depth sensor's, below) is step_depth_error's
+    level0, level1 = float(np.mean(z[hold])), float(np.mean(z[last]))
+    resp = step_response(t[step], z[step], t_step, level0, level1, sc["band"])
     sensed = np.zeros((0, 2)) if sensed is None else np.asarray(sensed, dtype=float)
     in_hold = (sensed[:, 0] >= t_step - w - 1e-9) & (sensed[:, 0] < t_step - 1e-9)
     return {"hold_depth_error": float(np.mean(z[hold]) - target),

@@ -161,22 +161,22 @@ def test_a_worker_without_the_binary_fails_the_campaign_in_one_line(monkeypatch)
 
 
 def test_metrics_of_a_first_order_depth_response_match_its_closed_form():
-    """Depth z = target + step (1 - exp(-(t - t_s) / tau)) after the step, constant before;
-    heading a constant offset: rise time tau ln 9, settling time tau ln(1 / band), no
-    overshoot, the offsets back exactly."""
+    """Depth z = target + step (1 - exp(-(t - t_s) / tau)) after the step, the target before;
+    heading a constant offset: rise time tau ln 9, settling time tau ln(1 / band) (to 1e-4
+    relative: the final level is the last window's mean), no overshoot, the offsets back."""
     sc = dict(autopilot.SCENARIOS["ardusub_alt_hold"][0], hold_window=10.0, band=0.1)
     tau, t_hold, t_step, target, step = 2.0, 45.0, 80.0, 5.2, 1.0
     t = np.round(np.arange(0, 110 + 1e-9, 0.001), 9)
-    z = np.where(t < t_step, target + 0.03, target + step * (1 - np.exp(-(t - t_step) / tau)))
+    z = np.where(t < t_step, target, target + step * (1 - np.exp(-(t - t_step) / tau)))
     psi = np.where(t < t_hold, 0.0, 1.0 + math.radians(2.0))
     m = autopilot.metrics(np.column_stack([t, z, psi]), sc, t_hold, 1.0, target, t_step,
                           target + step)
-    assert m["hold_depth_error"] == pytest.approx(0.03, abs=1e-12)
+    assert m["hold_depth_error"] == pytest.approx(0.0, abs=1e-12)
     assert m["hold_depth_sigma"] == pytest.approx(0.0, abs=1e-12)
     assert m["heading_error_max"] == pytest.approx(2.0, abs=1e-9)
     assert m["heading_error_rms"] == pytest.approx(2.0, abs=1e-9)
-    assert m["step_rise_time"] == pytest.approx(tau * math.log(9), abs=2e-3)
-    assert m["step_settling_time"] == pytest.approx(tau * math.log(10), abs=2e-3)
+    assert m["step_rise_time"] == pytest.approx(tau * math.log(9), abs=3e-3)
+    assert m["step_settling_time"] == pytest.approx(tau * math.log(10), abs=3e-3)
     assert m["step_overshoot"] == pytest.approx(0.0, abs=1e-12)
     expect = -step * np.mean(np.exp(-(t[t >= 100.0 + 1e-9] - t_step) / tau))
     assert m["step_depth_error"] == pytest.approx(expect, rel=1e-9)

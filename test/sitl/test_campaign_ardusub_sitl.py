@@ -146,9 +146,14 @@ def test_alt_hold_campaign_on_two_workers_survives_a_killed_worker(cluster, tmp_
         assert r["error"] == "", r["error"]
         want = draw(spec, r["sample"])                      # the same draws on any worker
         assert {k: r[k] for k in want} == want
-        # ALT_HOLD holds: the depth error small beside the 1 m step, noise-level sigma
-        # (SITL's baro noise), the step settles within its 20 s, heading held under current
-        assert abs(r["hold_depth_error"]) < 0.2 and r["hold_depth_sigma"] < 0.1
-        assert abs(r["step_depth_error"]) < 0.2 and r["step_depth_sigma"] < 0.1
+        # ALT_HOLD holds its own depth estimate near the target, with noise-level sigma
+        # (SITL's baro noise); the true depth moves by the closed form of the step: SITL's
+        # baro takes 1024 kg/m^3 x 9.80665 m/s^2 per metre, ArduSub reads 9800 Pa per metre
+        # (BARO_SPEC_GRAV 1), so 1 m on its gauge is 0.9759 m; the step settles within its
+        # 20 s; the heading is held under the current
+        assert abs(r["hold_sensed_depth_error"]) < 0.25 and r["hold_depth_sigma"] < 0.1
+        assert abs(r["hold_depth_error"]) < 0.5 and r["step_depth_sigma"] < 0.1
+        moved = 1.0 + r["step_depth_error"] - r["hold_depth_error"]
+        assert moved == pytest.approx(9800 / (1024 * 9.80665), abs=0.15)
         assert 0 < r["step_rise_time"] < r["step_settling_time"] < 20.0
         assert r["heading_error_max"] < 10.0
