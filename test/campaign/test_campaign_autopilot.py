@@ -177,7 +177,8 @@ def test_metrics_of_a_first_order_depth_response_match_its_closed_form():
     assert m["heading_error_rms"] == pytest.approx(2.0, abs=1e-9)
     assert m["step_rise_time"] == pytest.approx(tau * math.log(9), abs=3e-3)
     assert m["step_settling_time"] == pytest.approx(tau * math.log(10), abs=3e-3)
-    assert m["step_overshoot"] == pytest.approx(0.0, abs=1e-12)
+    # none beyond the final level but the tail's own last 1e-5 m (the level is its mean)
+    assert m["step_overshoot"] == pytest.approx(0.0, abs=1e-4)
     expect = -step * np.mean(np.exp(-(t[t >= 100.0 + 1e-9] - t_step) / tau))
     assert m["step_depth_error"] == pytest.approx(expect, rel=1e-9)
 
