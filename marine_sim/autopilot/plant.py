@@ -18,8 +18,9 @@ noise stream:
 * ``pressure_pa()``, ``magnetic_field_gauss()``, ``gnss_sample()``, ``t``, ``state`` (the
   core VehicleState);
 * ``taken``: {sensor: sample} drawn since the last step (a read-only view: the IMU's
-  ImuSample is built when first read), for :meth:`marine_sim.runtime.runner.Runner.follow` to
-  publish the very samples the autopilot got.
+  ImuSample is built when first read), for
+  :meth:`marine_sim.runtime.runner.Runner.after_external_step` to publish the very samples
+  the autopilot got.
 
 The IMU is the suite's :class:`~marine_sim.sensors.imu.ImuModel`, re-discretised for the
 autopilot's frame (``set_sample_period``) with a noise floor (``noise_floor``, per-sample std:
@@ -35,7 +36,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping as MappingABC
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Mapping
 
 import numpy as np
@@ -59,7 +60,9 @@ class PlantConfig:
     the file's noise is raised; ``gnss_period`` [s] between GNSS fixes (None: the vehicle
     file's gnss rate); ``sensors`` {sensor: {key: value}} over the vehicle file's sensor
     settings (the ROS node passes its sensor parameters, so the autopilot reads what its
-    topics show; None = the file's). The magnetic field is ``sensors.magnetometer``'s."""
+    topics show; None = the file's). The magnetic field is ``sensors.magnetometer``'s.
+    ``environment``: the sea (waves, wind, current) the plant runs in, under ``water_density``
+    and ``gravity``; None = calm water."""
 
     start_position: tuple = (0.0, 0.0, 0.5)
     integration_step: float = DEFAULT_INTEGRATION_STEP
@@ -69,6 +72,7 @@ class PlantConfig:
     noise_floor: tuple = (0.02, 0.002)
     gnss_period: float | None = None
     sensors: Mapping[str, Mapping[str, float]] | None = None
+    environment: Environment | None = None
 
 
 class SimPlant:
@@ -81,7 +85,8 @@ class SimPlant:
         self.runner = runner
         sensors = None
         if runner is None:
-            env = Environment(water_density=cfg.water_density, gravity=cfg.gravity)
+            env = replace(cfg.environment or Environment(), water_density=cfg.water_density,
+                          gravity=cfg.gravity)
             self.sim = Simulator(self.vehicle, env, integration_step=cfg.integration_step,
                                  seed=seed)
             self._advance = self.sim.advance_frame
@@ -181,7 +186,7 @@ class SimPlant:
         """{sensor: sample} drawn since the last step (module docstring), read-only; the
         IMU's ImuSample is built when it is first read (:meth:`ImuModel.finish`): a frame
         nobody publishes never builds it, and the noise streams are the same either way."""
-        return _Taken(self)
+        return _StepSamples(self)
 
     def _built(self) -> dict:
         if self._pending.pop("imu", None):      # one C call: built once, from any thread
@@ -283,7 +288,7 @@ def _esc_pulse_map(thruster) -> tuple:
     return float(esc.pwm_min), float(esc.neutral), float(esc.pwm_max), float(esc.deadband)
 
 
-class _Taken(MappingABC):
+class _StepSamples(MappingABC):
     """:attr:`SimPlant.taken`: the plant's samples of this step, the IMU's built on first
     read (``len``, ``in`` and ``keys`` do not build it)."""
 

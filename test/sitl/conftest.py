@@ -4,8 +4,9 @@ The binaries live outside the repository (built as docs/sitl-builds.md describes
 
 * ``MARINE_SIM_ARDUSUB_SITL`` = ``build/sitl/bin/ardusub`` of ArduSub 4.1-dev (+
   ``MARINE_SIM_ARDUSUB_DEFAULTS``, a parameter file: ``sub.parm`` + ``FRAME_CONFIG 2`` +
-  ``ARMING_CHECK 0``); ``MARINE_SIM_ARDUSUB_SITL_NEW`` (+ ``MARINE_SIM_ARDUSUB_DEFAULTS_NEW``)
-  the same for a newer ArduSub: every ``ardusub`` test runs once per binary that is set;
+  ``ARMING_CHECK 0``); ``MARINE_SIM_ARDUSUB47_SITL`` (+ ``MARINE_SIM_ARDUSUB47_DEFAULTS``:
+  that tree's ``sub.parm`` + the same two + ``SERVO8_FUNCTION 40``) the same for ArduSub
+  4.7.0-dev: every ``ardusub`` test runs once per binary that is set;
 * ``MARINE_SIM_PX4_SITL`` = ``build/px4_sitl_default/bin/px4`` of PX4 v1.11 (+
   ``MARINE_SIM_PX4_ROOT``, the source tree holding ``ROMFS/px4fmu_common``): the ``px4``
   fixture; ``MARINE_SIM_PX4_SITL_NEW`` (+ ``MARINE_SIM_PX4_ROOT_NEW``) a PX4 with control
@@ -24,7 +25,7 @@ Fixtures (reusable by other SITL tests):
 * ``ardusub``: ``ardusub(workdir, speedup=1, instance=0)`` starts ArduSub (JSON physics on
   UDP 9002 of 127.0.0.1, MAVLink on TCP 5760; instance N: every port + 10 N) from an empty
   working directory; parametrized over the ArduSub binaries (``ardusub.version``: "4.1" or
-  "new");
+  "4.7");
 * ``px4``: ``px4(workdir, model="uuv_hippocampus")`` starts PX4 (TCP client of 4560; its GCS
   link sends from UDP 18570 to 14550); ``px4_ca``: the same for the newer PX4, model
   ``gazebo-classic_uuv_bluerov2_heavy`` (airframe 1022);
@@ -48,7 +49,7 @@ from pathlib import Path
 
 import pytest
 
-from sitl_tools import Gcs, Served, SitlProcess  # noqa: F401  (Gcs: for the tests)
+from sitl_tools import Gcs, Served, SitlProcess, ardusub_argv, px4_argv  # noqa: F401  (Gcs: tests)
 
 
 def require_env(var: str) -> str:
@@ -99,7 +100,7 @@ def sitl(request):
 
 # (id, binary variable, parameter-file variable): one run of every ArduSub test per binary
 ARDUSUB_BINARIES = (("4.1", "MARINE_SIM_ARDUSUB_SITL", "MARINE_SIM_ARDUSUB_DEFAULTS"),
-                    ("new", "MARINE_SIM_ARDUSUB_SITL_NEW", "MARINE_SIM_ARDUSUB_DEFAULTS_NEW"))
+                    ("4.7", "MARINE_SIM_ARDUSUB47_SITL", "MARINE_SIM_ARDUSUB47_DEFAULTS"))
 
 
 class ArduSubStarter:
@@ -110,11 +111,8 @@ class ArduSubStarter:
 
     def __call__(self, workdir, speedup: float = 1.0, name: str = "ardusub",
                  instance: int = 0) -> SitlProcess:
-        argv = [self.binary, "--model", "JSON:127.0.0.1", "--home",
-                "33.810313,-118.393867,0,0", f"-I{int(instance)}", "--speedup", f"{speedup:g}"]
-        if self.defaults:
-            argv += ["--defaults", self.defaults]
-        return self.sitl.start(name, argv, workdir)
+        return self.sitl.start(name, ardusub_argv(self.binary, instance, speedup,
+                                                  self.defaults), workdir)
 
 
 @pytest.fixture(params=ARDUSUB_BINARIES, ids=[b[0] for b in ARDUSUB_BINARIES])
@@ -135,8 +133,8 @@ def _px4_starter(sitl, binary_var, root_var, default_model):
 
     def start(workdir, model: str = default_model, name: str = "px4") -> SitlProcess:
         Path(workdir).mkdir(parents=True, exist_ok=True)
-        argv = [binary, "-d", romfs, "-s", "etc/init.d-posix/rcS", "-w", workdir]
-        return sitl.start(name, argv, workdir, env={"PX4_SIM_MODEL": model})
+        return sitl.start(name, px4_argv(binary, root, workdir), workdir,
+                          env={"PX4_SIM_MODEL": model})
     return start
 
 
