@@ -24,6 +24,8 @@ import re
 import socket
 import struct
 
+from support.timing import slack
+
 MAGIC_16, MAGIC_32 = 18458, 29569
 _NUM = r"[ \t\n\r\f\v]*([+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?)"
 _ATOF = re.compile(_NUM)
@@ -69,11 +71,17 @@ def parse_like_ardupilot(text: str) -> dict:
 
 
 class ArduPilotPeer:
-    """Plays ArduPilot's side over real UDP on 127.0.0.1."""
+    """Plays ArduPilot's side over real UDP on 127.0.0.1. ``timeout`` [s] for each reply;
+    ``first_timeout`` [s] for the first one (default: 30 s on a quiet machine, stretched by the
+    load), which may wait for the link's physics kernels to compile (seconds of CPU); a
+    timeout a test sets on ``sock`` itself is kept."""
 
     def __init__(self, link_address, frame_rate: int = 1200, channels: int = 16,
-                 timeout: float = 2.0):
+                 timeout: float = 2.0, first_timeout: float | None = None):
         self.link = link_address
+        self.timeout = timeout
+        self.first_timeout = max(timeout, slack(30.0) if first_timeout is None
+                                 else first_timeout)
         self.frame_rate, self.channels = frame_rate, channels
         self.frame_count = 0
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
@@ -107,7 +115,14 @@ class ArduPilotPeer:
 
     def receive(self) -> dict:
         """One reply, parsed as ArduPilot does; checks the timestamp step like SITL."""
-        data, _ = self.sock.recvfrom(65536)
+        if self.accepted or self.sock.gettimeout() != self.timeout:
+            data, _ = self.sock.recvfrom(65536)
+        else:
+            self.sock.settimeout(self.first_timeout)
+            try:
+                data, _ = self.sock.recvfrom(65536)
+            finally:
+                self.sock.settimeout(self.timeout)
         text = data.decode("ascii")
         if text.count("\n") != 2 or not (text.startswith("\n") and text.endswith("\n")):
             raise ParseError(f"reply must be one line framed by newlines: {text[:40]!r}")

@@ -17,10 +17,22 @@ import time
 
 from pymavlink.dialects.v20 import common as mavlink
 
+from support.timing import slack
+
 
 class Px4Peer:
+    """``timeout`` [s]: for the connection and each HIL_SENSOR; ``first_timeout`` [s] for
+    those until the first one after our first answer (default: 30 s on a quiet machine,
+    stretched by the load): the link's first physics step may wait for its kernels to
+    compile (seconds of CPU); a timeout a test sets on ``sock`` itself is kept."""
+
     def __init__(self, address, boot_frames: int = 50, timeout: float = 2.0, driven: int = 4,
-                 mav_type: int = 0):
+                 mav_type: int = 0, first_timeout: float | None = None):
+        self.timeout = timeout
+        self.first_timeout = max(timeout, slack(30.0) if first_timeout is None
+                                 else first_timeout)
+        self.answered = 0
+        self.warm = False        # a HIL_SENSOR came after an answer: the link has stepped
         end = time.monotonic() + timeout
         while True:
             try:
@@ -53,9 +65,17 @@ class Px4Peer:
                 m = self.pending.pop(0)
                 if m.get_type() == "HIL_SENSOR":
                     self.sensors_seen += 1
+                    self.warm = self.warm or self.answered > 0
                     return m
                 self.other.append(m)
-            data = self.sock.recv(65536)
+            if self.warm or self.sock.gettimeout() != self.timeout:
+                data = self.sock.recv(65536)
+            else:
+                self.sock.settimeout(self.first_timeout)
+                try:
+                    data = self.sock.recv(65536)
+                finally:
+                    self.sock.settimeout(self.timeout)
             if not data:
                 raise ConnectionError("simulator closed the link")
             self.pending.extend(self.mav.parse_buffer(data) or [])
@@ -72,6 +92,7 @@ class Px4Peer:
         """HIL_ACTUATOR_CONTROLS for ``sensor``: ``controls`` (16 values) as given, or built
         from ``outputs``."""
         values = self.controls(outputs, armed) if controls is None else list(controls)
+        self.answered += 1
         self.send(self.mav.hil_actuator_controls_encode(sensor.time_usec, values,
                                                         129 if armed else 1, 1))
 
