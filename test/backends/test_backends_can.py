@@ -656,16 +656,20 @@ def test_our_dronecan_node_status_at_1_hz_says_healthy_once_the_escs_answer():
     try:
         rig.wait_link()
         t_up = time.monotonic()
-        time.sleep(3.2 * time_factor_now())
+        end = t_up + slack(5.0)          # three at 1 Hz: the third at 2 s on a quiet machine
+        while len(node_status(t_up)) < 3:
+            assert time.monotonic() < end, node_status(t_up)
+            time.sleep(0.05)
         status = node_status(t_up)
-        assert len(status) >= 2 and all(p.health == 0 for _t, p in status)
+        assert all(p.health == 0 for _t, p in status)
+        # one period after the last (never early); late by at most the scheduling slack
         gaps = np.diff([t for t, _p in node_status()])
-        assert np.all(gaps > 0.8) and np.all(gaps < 2.0), gaps
+        assert np.all(gaps > 0.8) and np.all(gaps < 1.0 + slack(1.0)), gaps
         uptime = [p.uptime_sec for _t, p in node_status()]
         assert uptime == sorted(uptime) and uptime[-1] >= 2
         rig.sim.replying = False                   # the ESCs fall silent
         t_lost = time.monotonic() + rig.hw.link_timeout
-        end = time.monotonic() + 10.0
+        end = time.monotonic() + slack(10.0)
         while not any(p.health == 1 for _t, p in node_status(t_lost)):
             assert time.monotonic() < end, node_status(t_lost)
             time.sleep(0.05)
