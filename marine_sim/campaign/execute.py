@@ -191,6 +191,7 @@ def run_campaign(spec: CampaignSpec, out=None, *, scheduler: str | None = None,
     Client (then ``scheduler``/``workers`` are not used); ``on_chunk(samples_done)`` is called
     after each chunk."""
     from marine_sim.campaign import results
+    from marine_sim.campaign.autopilot_spec import is_autopilot
 
     require_sweep_deps()
     if out is None and not keep_rows:
@@ -203,7 +204,7 @@ def run_campaign(spec: CampaignSpec, out=None, *, scheduler: str | None = None,
     if len(todo) and client is not None:
         _run(client, spec, todo, sink, chunk, progress, state)
     elif len(todo):
-        if scheduler is None:
+        if scheduler is None and not is_autopilot(spec):
             # the first sample here: compiles (or loads) the kernels once into the on-disk
             # cache that the LocalCluster's workers then load, instead of each compiling its own
             from marine_sim.campaign.batched import run_chunk
@@ -235,15 +236,17 @@ class _Sink:
         self._rows: list = []
         self.out = out
 
-    def add(self, rows, state) -> None:
+    def add(self, rows, state) -> int:
+        n = rows.num_rows if hasattr(rows, "num_rows") else len(rows)   # a Table or a list
         if self.writer is not None:
             self.writer.add(rows)
         else:
-            self._rows.extend(rows)
-        state.done += len(rows)
-        state.ran += len(rows)
+            self._rows.extend(rows.to_pylist() if hasattr(rows, "num_rows") else rows)
+        state.done += n
+        state.ran += n
         if state.on_chunk is not None:
             state.on_chunk(state.done)
+        return n
 
     def flush(self) -> None:
         if self.writer is not None:
@@ -265,10 +268,12 @@ def default_chunk(n_todo: int, n_workers: int) -> int:
 def _run(client, spec, todo, sink, chunk, progress, state) -> None:
     from distributed import as_completed
 
-    from marine_sim.campaign.batched import run_chunk
+    from marine_sim.campaign.autopilot_spec import is_autopilot
+    from marine_sim.campaign.batched import run_chunk_table
 
     n_workers = max(1, len(client.scheduler_info().get("workers", {})))
-    size = chunk or default_chunk(len(todo), n_workers)
+    # a sample with an autopilot takes a minute: one per task, so a lost worker loses one
+    size = chunk or (1 if is_autopilot(spec) else default_chunk(len(todo), n_workers))
     state.chunk = size
     window = 4 * n_workers
     spec_future = client.scatter(spec, broadcast=True)
@@ -281,7 +286,7 @@ def _run(client, spec, todo, sink, chunk, progress, state) -> None:
         if start is None:
             return False
         part = todo[start:start + size].tolist()
-        queue.add(client.submit(run_chunk, spec_future, part, pure=False,
+        queue.add(client.submit(run_chunk_table, spec_future, part, pure=False,
                                 key=f"sweep-{spec.digest}-{run_id}-{part[0]}"))
         return True
 
@@ -291,10 +296,9 @@ def _run(client, spec, todo, sink, chunk, progress, state) -> None:
     bar = _bar(spec.total, state.done, progress)
     try:
         for future in queue:
-            rows = future.result()
+            table = future.result()
             del future                   # released: the scheduler forgets the finished chunk
-            sink.add(rows, state)
-            bar.update(len(rows))
+            bar.update(sink.add(table, state))
             submit()
             state.peak = max(state.peak, queue.count())
     except KeyboardInterrupt:
@@ -325,7 +329,11 @@ def run_local(spec: CampaignSpec, indices=None, chunk: int = 0) -> list:
     from marine_sim.campaign.batched import run_chunk
     from marine_sim.campaign.sample import run_sample
 
+    from marine_sim.campaign.autopilot_spec import is_autopilot
+
     indices = list(range(spec.total) if indices is None else indices)
+    if is_autopilot(spec):          # one SITL after the other, whatever the chunk
+        return run_chunk(spec, indices)
     if chunk:
         return [row for part in chunks(indices, chunk) for row in run_chunk(spec, part)]
     return [run_sample(spec, i) for i in indices]
