@@ -17,7 +17,7 @@ import uuid
 import can
 import pytest
 
-from support.timing import slack, wait_until  # noqa: E402
+from support.timing import LatenessProbe, slack, time_factor_now, wait_until  # noqa: E402
 
 from marine_sim.backends import make_sink  # noqa: E402
 from marine_sim.backends.esc_sim import esc_sim_for_hardware  # noqa: E402
@@ -26,7 +26,7 @@ from marine_sim.runtime.runner import Runner, RunnerConfig  # noqa: E402
 from marine_sim.vehicle.file import load_vehicle  # noqa: E402
 
 RATE = 50.0           # [Hz] the sink's output rate: one period is 20 ms
-TIMEOUT = 0.3         # [s] the runner's command_timeout
+TIMEOUT = 0.3         # [s] the runner's command_timeout on a quiet machine
 
 
 def wait_for(cond, timeout):
@@ -35,6 +35,8 @@ def wait_for(cond, timeout):
 
 @pytest.mark.parametrize("rtf", [0.84, 0.1])
 def test_neutral_on_the_wire_one_period_after_the_command_timeout(rtf):
+    # stretched by the load: the driven command must reach the wire before its timeout ends it
+    timeout = TIMEOUT * time_factor_now()
     channel = f"timeout-{uuid.uuid4().hex}"
     hw = parse_hardware({"vehicle": "bluerov2_heavy", "backend": "can", "command_rate": RATE,
                          # stale_timeout far above the command timeout: a runner stalled by
@@ -49,7 +51,7 @@ def test_neutral_on_the_wire_one_period_after_the_command_timeout(rtf):
     sink.open(strict=True)
     # physics 100 Hz, the sink updated every 2 steps: 20 ms of sim time, 20 ms / rtf of wall
     runner = Runner(vehicle, RunnerConfig(rate=100.0, integration_step=0.01,
-                                          command_timeout=TIMEOUT, real_time_factor=rtf,
+                                          command_timeout=timeout, real_time_factor=rtf,
                                           events={"sink": 2}), sink)
     thread = threading.Thread(target=runner.run, daemon=True)
     try:
@@ -58,20 +60,22 @@ def test_neutral_on_the_wire_one_period_after_the_command_timeout(rtf):
         assert sink.armed
         thread.start()
         assert wait_for(lambda: runner.k > 10, slack(5.0))          # running, sink updated
-        assert runner.submit_thrusters([10.0] * 8) is None
-        arrived = float(runner.inputs.thrusters.wall.max())     # the intake's wall stamp
-        values = lambda: [sim.last_values.get(i, 0) for i in range(8)]  # noqa: E731
-        assert wait_for(lambda: all(v != 0 for v in values()), TIMEOUT), values()   # driven
-        assert wait_for(lambda: all(v == 0 for v in values()), TIMEOUT + slack(1.0))
-        neutral_at = time.monotonic()
+        with LatenessProbe() as probe:     # how late a thread of this machine wakes, now
+            assert runner.submit_thrusters([10.0] * 8) is None
+            arrived = float(runner.inputs.thrusters.wall.max())     # the intake's wall stamp
+            values = lambda: [sim.last_values.get(i, 0) for i in range(8)]  # noqa: E731
+            assert wait_for(lambda: all(v != 0 for v in values()), timeout), values()  # driven
+            assert wait_for(lambda: all(v == 0 for v in values()), timeout + slack(1.0))
+            neutral_at = time.monotonic()
         delay = neutral_at - arrived
         print(f"\nrtf {rtf}: neutral on the wire {1e3 * delay:.1f} ms after the command "
-              f"(timeout {1e3 * TIMEOUT:.0f} ms, period {1e3 / RATE:.0f} ms)")
-        assert delay <= TIMEOUT + 1.0 / RATE + slack(0.01)
+              f"(timeout {1e3 * timeout:.0f} ms, period {1e3 / RATE:.0f} ms, threads woke up "
+              f"to {1e3 * probe.worst:.1f} ms late)")
+        assert delay <= timeout + 1.0 / RATE + probe.allowance(0.01)
         if rtf <= 0.5:
-            # the hull's own (sim-time) timeout is 3 s of wall time away: only the wall
+            # the hull's own (sim-time) timeout is 10 x as far in wall time: only the wall
             # deadline the setpoints carry can have stopped the thrusters, and not before it
-            assert delay >= TIMEOUT
+            assert delay >= timeout
             assert int(sink.health().get("command_timeouts", "0")) == 8
         # (at 0.84 a runner catching up after a stall may run sim time faster than the wall
         # clock for a moment, so the hull's timeout may come first: earlier is safe)

@@ -59,3 +59,35 @@ def wait_until(cond, timeout: float, step: float = 0.01) -> bool:
 def slack(base: float) -> float:
     """A scheduling allowance [s] of ``base`` on a quiet machine, stretched by the load now."""
     return base * time_factor_now()
+
+
+class LatenessProbe:
+    """What the machine can do now, measured beside the code under test: a thread sleeping
+    ``period`` [s] again and again records how late it woke (``worst`` [s], the largest). A
+    deadline asserted in wall time may be missed by as much, by any thread of this machine, so
+    a test allows ``allowance(base)``: ``slack(base)`` or the measured lateness, the larger.
+    Use as a context manager around the part of the test whose timing is asserted."""
+
+    def __init__(self, period: float = 0.005):
+        import threading
+
+        self.period, self.worst = period, 0.0
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, name="lateness-probe", daemon=True)
+
+    def _run(self):
+        while not self._stop.is_set():
+            t0 = time.monotonic()
+            time.sleep(self.period)
+            self.worst = max(self.worst, time.monotonic() - t0 - self.period)
+
+    def __enter__(self):
+        self._thread.start()
+        return self
+
+    def __exit__(self, *exc):
+        self._stop.set()
+        self._thread.join()
+
+    def allowance(self, base: float) -> float:
+        return max(slack(base), self.worst)
