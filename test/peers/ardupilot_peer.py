@@ -178,8 +178,6 @@ class RunningLink:
         self.thread = threading.Thread(target=self.link.serve,
                                        kwargs=dict(should_stop=self.stop.is_set), daemon=True)
         self.thread.start()
-        from support.timing import slack
-
         # the first frame may compile the dynamics (seconds on a loaded machine)
         self.peer = ArduPilotPeer(self.link.address, frame_rate=frame_rate, channels=channels,
                                   timeout=slack(5.0))
