@@ -23,7 +23,7 @@ from marine_sim.backends.hardware import load_hardware  # noqa: E402
 from marine_sim.vehicle.file import load_vehicle  # noqa: E402
 from peers.dronecan_esc_peer import FULL_SCALE  # noqa: E402
 from support.slcan_rig import THRUSTS, SlcanRig, garbage, wait_until  # noqa: E402
-from support.timing import slack, time_factor_now  # noqa: E402
+from support.timing import LatenessProbe, slack, time_factor_now  # noqa: E402
 
 LOG_NAME = "marine_sim.backends"
 
@@ -45,7 +45,8 @@ def test_garbage_on_the_slcan_line_costs_only_itself(rig, caplog):
     rig.arm_and_drive()
     lines, malformed = garbage(rng, 3000)
     t0 = time.monotonic()
-    with caplog.at_level(logging.WARNING, logger=LOG_NAME):
+    with caplog.at_level(logging.WARNING, logger=LOG_NAME), \
+            LatenessProbe() as probe:   # how late a thread of this machine wakes, meanwhile
         for k in range(0, len(lines), 20):          # ~2,000 lines/s: a CAN bus carries 8,000
             rig.peer.write_raw(lines[k:k + 20])
             assert rig.sink.health()["link"] == "up", rig.sink.health()
@@ -57,7 +58,7 @@ def test_garbage_on_the_slcan_line_costs_only_itself(rig, caplog):
     cmds = rig.ours(t0)
     assert rig.driven(cmds), [rig.values(c) for c in cmds if rig.values(c) != rig.want][:3]
     gaps = [b[0] - a[0] for a, b in zip(cmds, cmds[1:])]
-    bound = 2.0 / rig.hw.command_rate + slack(0.05)
+    bound = 2.0 / rig.hw.command_rate + probe.allowance(0.05)
     assert cmds[-1][0] > t1 - bound and max(gaps) <= bound, (max(gaps), bound)
     assert not [r for r in caplog.records if r.levelno >= logging.WARNING], caplog.text
     rig.peer.replying = False                            # now count: nothing more comes
