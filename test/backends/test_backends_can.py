@@ -81,8 +81,10 @@ def raw_commands(frames, node_id):
 
 
 def vesc_commands(frames, controllers):
-    """(time, [value per controller]) per cycle: one SET_* frame per controller, in order."""
-    out, cycle = [], {}
+    """(time, [value per controller]) per cycle: one SET_* frame per controller, in order. A
+    window that opens mid-cycle drops that first, partial cycle (its earlier frames fell before
+    the window); a later partial cycle is kept, its missing controllers None."""
+    out, cycle, first = [], {}, True
     for t, m in frames:
         command, controller = m.arbitration_id >> 8, m.arbitration_id & 0xFF
         if not m.is_extended_id or m.is_remote_frame or len(m.data) != 4:
@@ -91,8 +93,9 @@ def vesc_commands(frames, controllers):
             continue
         cycle[controller] = (command, struct.unpack(">i", bytes(m.data))[0])
         if controller == controllers[-1]:
-            out.append((t, [cycle.get(c, (None, None))[1] for c in controllers]))
-            cycle = {}
+            if not (first and len(cycle) < len(controllers)):
+                out.append((t, [cycle.get(c, (None, None))[1] for c in controllers]))
+            cycle, first = {}, False
     return out
 
 
