@@ -22,7 +22,14 @@ def test_wave_elevation_topic_is_the_closed_form_of_a_regular_wave(ros):
     waves = ros.subscribe(PointStamped, "wave_elevation")
     odom = ros.subscribe(Odometry, "odom")
     try:
-        wait_for(lambda: len(waves) >= 50 or not p.alive(), 120, what="wave_elevation")
+        def sim_span():        # [s] of sim time the received messages cover
+            msgs = waves.msgs()
+            stamp = lambda m: m.header.stamp.sec + m.header.stamp.nanosec * 1e-9  # noqa: E731
+            return stamp(msgs[-1]) - stamp(msgs[0]) if len(msgs) > 1 else 0.0
+
+        # a whole wave period (the first messages may fall in a trough when discovery is late)
+        wait_for(lambda: (len(waves) >= 50 and sim_span() >= 1.25 * TP) or not p.alive(), 120,
+                 what="a wave period on wave_elevation")
         w = 2 * math.pi / TP
         k = w * w / 9.81                           # deep water: no seabed
         checked, crest = 0, 0.0
