@@ -8,56 +8,27 @@ boot's 0 us frames and the neutral 1500 us leave the Heavy undriven, and the rec
 forms of ArduSub/joystick.cpp through the vectored-6DOF mixer: forward x = +500 at JS_GAIN 0.5
 -> 1500 -+ 0.4 * 0.5 * 500 on SERVO1..4, and the dive (z = 200) equal pulses above 1500 on the
 four verticals, and the vehicle goes north and down."""
-import gzip
-import json
-import socket
-import struct
-import threading
-from pathlib import Path
-
 import numpy as np
 import pytest
 
-from marine_sim.autopilot import PlantConfig, SimPlant, load_channel_map
-from marine_sim.autopilot.ardupilot_json import MAGIC_16, ArduPilotJsonLink
-from marine_sim.vehicle.file import load_vehicle
+from marine_sim.autopilot.ardupilot_json import MAGIC_16
+from support.ardupilot_trace import neutral_twin_positions, phase_displacement, read_records, \
+    replay_servo_packets
 
-TRACE = Path(__file__).resolve().parents[1] / "data" / "traces" / \
-    "ardusub47_boot_arm_manual.jsonl.gz"
-START = (0.0, 0.0, 5.0)      # the recording's plant (record_ardusub_trace.py), seed 1
+TRACE = "ardusub47_boot_arm_manual.jsonl.gz"
+START = (0.0, 0.0, 5.0)      # the recording's plant (record_ardusub_trace.py)
+SEED = 1
 GAIN = 0.5                   # JS_GAIN_DEFAULT of that tree's sub.parm defaults
-
-
-def records():
-    with gzip.open(TRACE, "rt") as f:
-        return [json.loads(line) for line in f]
 
 
 @pytest.fixture(scope="module")
 def replayed():
-    """Every recorded packet replayed; (records, [(record, our reply now)])."""
-    recs = records()
-    vehicle = load_vehicle("bluerov2_heavy")
-    plant = SimPlant(vehicle, seed=1, config=PlantConfig(start_position=START))
-    link = ArduPilotJsonLink(plant, load_channel_map("bluerov2_heavy", "ardupilot", vehicle),
-                             port=0)
-    stop = threading.Event()
-    th = threading.Thread(target=link.serve, kwargs=dict(should_stop=stop.is_set), daemon=True)
-    th.start()
-    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    sock.settimeout(5.0)
-    out = []
-    try:
-        for rec in (r for r in recs if "pwm" in r):
-            sock.sendto(struct.pack("<HHI16H", rec["magic"], rec["rate"], rec["fc"],
-                                    *rec["pwm"]), link.address)
-            out.append((rec, json.loads(sock.recv(4096).decode())))
-    finally:
-        stop.set()
-        th.join(3)
-        link.close()
-        sock.close()
-    return recs, out, link
+    """Every recorded packet replayed; (records, [(record, our reply now)], link)."""
+    recs = read_records(TRACE)
+    servo = [r for r in recs if "pwm" in r]
+    link, replies = replay_servo_packets(
+        ((r["magic"], r["rate"], r["fc"], r["pwm"]) for r in servo), seed=SEED, start=START)
+    return recs, list(zip(servo, replies)), link
 
 
 def test_the_replies_are_what_the_link_sent_the_real_binary(replayed):
@@ -90,18 +61,16 @@ def test_boot_frames_leave_it_undriven_and_the_sticks_give_the_closed_forms(repl
     driven = next(k for k, (rec, _) in enumerate(out) if rec["pwm"][:8] not in ([0] * 8,
                                                                                    [1500] * 8))
     assert driven > zero[-1] + 1200          # over 1 s of 1500 before the sticks move it
-    vehicle = load_vehicle("bluerov2_heavy")
-    twin = SimPlant(vehicle, seed=1, config=PlantConfig(start_position=START))
-    neutral = twin.pwm_window[:, 1].copy()
-    for _ in range(driven):                  # the same frames with neutral pulses
-        twin.step(1.0 / 1200, neutral, "pwm")
-    assert np.abs(np.subtract(out[driven - 1][1]["position"],
-                              twin.sim.state_vector[:3])).max() < 1e-7
+    twin = neutral_twin_positions(seed=SEED, start=START, frames=driven,
+                                  at=(driven - 1,))       # the same frames, neutral pulses
+    assert np.abs(np.subtract(out[driven - 1][1]["position"], twin[driven - 1])).max() < 1e-7
+
+    pwms, positions = [rec["pwm"] for rec, _ in out], [reply["position"] for _, reply in out]
 
     def phase(pwm8):
-        ks = [k for k, (rec, _) in enumerate(out) if rec["pwm"][:8] == pwm8]
-        assert len(ks) > 600, (pwm8, len(ks))             # held for over 0.5 s
-        return np.subtract(out[ks[-1]][1]["position"], out[ks[0]][1]["position"])
+        held, moved = phase_displacement(pwms, positions, pwm8)
+        assert held > 600, (pwm8, held)                  # held for over 0.5 s
+        return moved
     d = 0.4 * GAIN * 500
     forward = phase([1500 - d, 1500 - d, 1500 + d, 1500 + d] + [1500] * 4)
     assert forward[0] > 0.05 and abs(forward[1]) < 0.2 * forward[0]      # north
