@@ -1,8 +1,8 @@
 """Lockstep frames/s with the REAL autopilot binaries: each link beside a trivial physics
 that speaks the same protocol (a constant state), against the same binary, one after the
-other in this process (issue 16 §4: link >= 0.8 x trivial).
+other in this process (the aim: link >= 0.8 x trivial).
 
-    source /work/sitl/env.sh   # MARINE_SIM_ARDUSUB_SITL (+ _DEFAULTS), MARINE_SIM_PX4_SITL (+ _ROOT)
+    # MARINE_SIM_ARDUSUB_SITL (+ _DEFAULTS), MARINE_SIM_PX4_SITL (+ _ROOT): docs/sitl-builds.md
     unshare -n bash -c 'ip link set lo up && .venv/bin/python bench/bench_autopilot_sitl.py'
 
 ArduSub (BlueROV2 Heavy, 1200 Hz, --speedup 100 so SITL never waits for the wall clock):
@@ -21,11 +21,12 @@ import time
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "test", "sitl"))
 sys.path.insert(0, os.path.dirname(__file__))
 from bench_autopilot import FloorJson, TrivialJson, px4_trivial_server  # noqa: E402
-from sitl_tools import Gcs, SitlProcess, ardusub_argv, px4_argv  # noqa: E402
+from sitl_tools import Gcs, px4_argv  # noqa: E402
 
 from marine_sim.autopilot import PlantConfig, SimPlant, load_channel_map  # noqa: E402
 from marine_sim.autopilot.ardupilot_json import ArduPilotJsonLink  # noqa: E402
 from marine_sim.autopilot.px4_hil import Px4HilLink  # noqa: E402
+from marine_sim.autopilot.sitl import SitlProcess, ardusub_argv  # noqa: E402
 from marine_sim.vehicle.file import load_vehicle  # noqa: E402
 
 
@@ -33,7 +34,7 @@ def ardusub_rate(physics, seconds, workdir):
     """Frames/s of the real ArduSub against ``physics`` ("ours" | "trivial" | "floor": the
     trivial physics plus one physics step, bench_autopilot.FloorJson)."""
     argv = ardusub_argv(os.environ["MARINE_SIM_ARDUSUB_SITL"], speedup=100,
-                        defaults=os.environ["MARINE_SIM_ARDUSUB_DEFAULTS"])
+                        defaults=(os.environ["MARINE_SIM_ARDUSUB_DEFAULTS"],))
     count = [0]
     stop = threading.Event()
     if physics == "ours":

@@ -1,5 +1,5 @@
-"""A real ArduSub SITL binary started by the simulator itself (one per campaign sample), its
-instance slot, and a poll-driven MAVLink ground station for it.
+"""Real SITL binaries started by the simulator itself (ArduSub, one per campaign sample; the
+SITL tests' ArduSub and PX4), ArduSub's instance slot, and a poll-driven MAVLink ground station.
 
 * :func:`ardusub_binary`: the binary from ``MARINE_SIM_ARDUSUB_SITL`` (and the parameter file
   from ``MARINE_SIM_ARDUSUB_DEFAULTS``, optional), or one line saying what is missing;
@@ -8,11 +8,13 @@ instance slot, and a poll-driven MAVLink ground station for it.
   of ``-I N`` (:func:`marine_sim.autopilot.links.ardupilot_ports`) free on 127.0.0.1 when it is
   claimed. The kernel drops the lock when the holder dies, so a killed worker's slot is free
   again at once;
-* :class:`ArduSubProcess`: ``ardusub --model JSON:127.0.0.1 -I N --speedup S --defaults ...``
-  in its own process group, in its own working directory (its eeprom.bin is per sample), and
-  set to receive SIGKILL when the thread that started it dies (Linux ``PR_SET_PDEATHSIG``): a
-  SIGKILLed worker leaves no SITL behind. :meth:`ArduSubProcess.stop` kills the group (SIGTERM,
-  SIGKILL after a grace period); an ``atexit`` sweep stops any still running;
+* :class:`SitlProcess`: any SITL binary (ArduSub, PX4) in its own process group, in its own
+  working directory, and set to receive SIGKILL when the thread that started it dies (Linux
+  ``PR_SET_PDEATHSIG``): a SIGKILLed worker or test run leaves no SITL behind.
+  :meth:`SitlProcess.stop` kills the group (SIGTERM, SIGKILL after a grace period); an
+  ``atexit`` sweep stops any still running. :class:`ArduSubProcess` is one of
+  :func:`ardusub_argv`, ``ardusub --model JSON:127.0.0.1 -I N --speedup S --defaults ...``
+  (its eeprom.bin is per working directory, so per sample);
 * :class:`Gcs`: pymavlink on SITL's SERIAL0 (TCP 5760 + 10 N), driven by the caller's loop
   (:meth:`Gcs.drain` reads what has arrived, never blocks), so a sample runs in one thread:
   the JSON link's frames and the ground station's messages interleave on sim time.
@@ -141,24 +143,30 @@ def _die_with_parent() -> None:        # in the child, before exec
         os._exit(1)
 
 
-class ArduSubProcess:
-    """One ArduSub SITL: ``ArduSubProcess(binary, instance, workdir, speedup, defaults)``
-    (``defaults``: parameter files, joined with commas as ``--defaults`` takes them);
-    output to ``workdir/ardusub.log``."""
+def ardusub_argv(binary, instance: int = 0, speedup: float = 1.0, defaults=()) -> list:
+    """ArduSub SITL's command line: JSON physics from 127.0.0.1 (UDP 9002 + 10 N for instance
+    N, :func:`marine_sim.autopilot.links.ardupilot_ports`), the SITL home :data:`HOME`,
+    ``speedup`` times the wall clock, ``defaults`` parameter files (empty names dropped; joined
+    with commas as ``--defaults`` takes them)."""
+    argv = [str(binary), "--model", "JSON:127.0.0.1", "--home", HOME, f"-I{int(instance)}",
+            "--speedup", f"{float(speedup):g}"]
+    files = [str(f) for f in defaults if f]
+    return argv + (["--defaults", ",".join(files)] if files else [])
 
-    def __init__(self, binary: str, instance: int, workdir, speedup: float = 1.0,
-                 defaults=()):
-        self.workdir = Path(workdir)
+
+class SitlProcess:
+    """One SITL binary: ``SitlProcess(name, argv, cwd, env=None)`` runs ``argv`` in ``cwd``
+    (created) with this process's environment plus ``env``, output to ``cwd/<name>.log``, in
+    its own process group, set to die with the thread that started it (module docstring)."""
+
+    def __init__(self, name: str, argv, cwd, env=None):
+        self.name, self.workdir = name, Path(cwd)
         self.workdir.mkdir(parents=True, exist_ok=True)
-        self.log = self.workdir / "ardusub.log"
-        argv = [str(binary), "--model", "JSON:127.0.0.1", "--home", HOME, f"-I{int(instance)}",
-                "--speedup", f"{float(speedup):g}"]
-        files = [str(f) for f in defaults if f]
-        if files:
-            argv += ["--defaults", ",".join(files)]
-        self.argv = argv
+        self.log = self.workdir / f"{name}.log"
+        self.argv = [str(a) for a in argv]
         with open(self.log, "wb") as log:
-            self.proc = subprocess.Popen(argv, cwd=self.workdir, stdin=subprocess.DEVNULL,
+            self.proc = subprocess.Popen(self.argv, cwd=self.workdir, stdin=subprocess.DEVNULL,
+                                         env=None if env is None else {**os.environ, **env},
                                          stdout=log, stderr=subprocess.STDOUT,
                                          start_new_session=True, preexec_fn=_die_with_parent)
         _LIVE.add(self)
@@ -193,12 +201,22 @@ class ArduSubProcess:
             pass
         _LIVE.discard(self)
 
-    def tail(self, n: int = 5) -> str:
+    def tail(self, n: int = 5, sep: str = " | ") -> str:
+        """The last ``n`` non-blank lines of its output, joined with ``sep``."""
         try:
             lines = self.log.read_text(errors="replace").splitlines()
         except OSError:
             return ""
-        return " | ".join(line.strip() for line in lines[-n:] if line.strip())
+        return sep.join(line.strip() for line in lines[-n:] if line.strip())
+
+
+class ArduSubProcess(SitlProcess):
+    """One ArduSub SITL: ``ArduSubProcess(binary, instance, workdir, speedup, defaults)``
+    (:func:`ardusub_argv`); output to ``workdir/ardusub.log``."""
+
+    def __init__(self, binary: str, instance: int, workdir, speedup: float = 1.0,
+                 defaults=()):
+        super().__init__("ardusub", ardusub_argv(binary, instance, speedup, defaults), workdir)
 
 
 @atexit.register
@@ -218,6 +236,23 @@ POSITION_ONLY = 0b110111111000
 MAV_FRAME_GLOBAL_RELATIVE_ALT_INT = 6
 
 
+def mavlink_connect(url: str, timeout: float = 30.0, alive=None):
+    """A pymavlink connection as a ground station (system 255, component 190) to ``url``
+    (``tcp:127.0.0.1:P`` or ``udpin:127.0.0.1:P``), retried every 0.1 s while SITL starts, for up
+    to ``timeout`` s wall or until ``alive()`` says the binary exited: MarineSimError then."""
+    from pymavlink import mavutil
+
+    end = time.monotonic() + timeout
+    while True:
+        try:
+            return mavutil.mavlink_connection(url, source_system=255, source_component=190,
+                                              autoreconnect=False, retries=0)
+        except OSError as exc:
+            if time.monotonic() > end or (alive is not None and not alive()):
+                raise MarineSimError(f"no MAVLink on {url} ({exc})") from None
+            time.sleep(0.1)
+
+
 class Gcs:
     """A ground station on SITL's SERIAL0 driven by the caller (module docstring):
     ``Gcs(port, timeout)`` connects (retrying while SITL starts, up to ``timeout`` s wall);
@@ -225,19 +260,7 @@ class Gcs:
     ``params`` {name: value} from PARAM_VALUE, ``texts`` (STATUSTEXT)."""
 
     def __init__(self, port: int, timeout: float = 30.0, alive=None):
-        from pymavlink import mavutil
-
-        end = time.monotonic() + timeout
-        while True:
-            try:
-                self.m = mavutil.mavlink_connection(f"tcp:127.0.0.1:{int(port)}",
-                                                    source_system=255, source_component=190,
-                                                    autoreconnect=False, retries=0)
-                break
-            except OSError as exc:
-                if time.monotonic() > end or (alive is not None and not alive()):
-                    raise MarineSimError(f"no MAVLink on TCP 127.0.0.1:{port} ({exc})") from None
-                time.sleep(0.1)
+        self.m = mavlink_connect(f"tcp:127.0.0.1:{int(port)}", timeout, alive)
         self.heartbeat = None
         self.params: dict = {}
         self.texts: list = []

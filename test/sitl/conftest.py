@@ -36,7 +36,8 @@ Fixtures (reusable by other SITL tests):
   ground station: HEARTBEAT 1 Hz, MANUAL_CONTROL from ``sticks``, ``command``, ``arm``,
   ``disarm``, ``stream`` for setpoints), closed when the test ends.
 
-The classes live in ``sitl_tools.py`` (importable from the tests). Order that works: serve the
+The classes live in ``sitl_tools.py`` (importable from the tests), the process and ArduSub's
+command line in ``marine_sim.autopilot.sitl``. Order that works: serve the
 physics link first (ArduSub waits for a GCS on TCP 5760 before it sends a servo packet, then
 needs an answer on UDP 9002 every frame; PX4 connects to TCP 4560 itself), then start the
 binary, then connect the GCS. A MAVLink-sink test needs the same: an ArduPilotJsonLink served
@@ -49,7 +50,9 @@ from pathlib import Path
 
 import pytest
 
-from sitl_tools import Gcs, Served, SitlProcess, ardusub_argv, px4_argv  # noqa: F401  (Gcs: tests)
+from sitl_tools import Gcs, Served, px4_argv  # noqa: F401  (Gcs: tests)
+
+from marine_sim.autopilot.sitl import SitlProcess, ardusub_argv
 
 
 def require_env(var: str) -> str:
@@ -88,7 +91,7 @@ class SitlRegistry:
 
     def stop_all(self) -> None:
         for p in reversed(self.started):
-            p.stop()
+            p.stop(grace=3.0)
 
 
 @pytest.fixture
@@ -112,7 +115,7 @@ class ArduSubStarter:
     def __call__(self, workdir, speedup: float = 1.0, name: str = "ardusub",
                  instance: int = 0) -> SitlProcess:
         return self.sitl.start(name, ardusub_argv(self.binary, instance, speedup,
-                                                  self.defaults), workdir)
+                                                  (self.defaults,)), workdir)
 
 
 @pytest.fixture(params=ARDUSUB_BINARIES, ids=[b[0] for b in ARDUSUB_BINARIES])

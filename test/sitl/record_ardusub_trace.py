@@ -27,10 +27,11 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 sys.path[:0] = [str(HERE), str(HERE.parent)]
 
-from sitl_tools import Gcs, Served, SitlProcess  # noqa: E402
+from sitl_tools import Gcs, Served  # noqa: E402
 
 from marine_sim.autopilot import PlantConfig, SimPlant, load_channel_map  # noqa: E402
 from marine_sim.autopilot.ardupilot_json import ArduPilotJsonLink  # noqa: E402
+from marine_sim.autopilot.sitl import SitlProcess, ardusub_argv  # noqa: E402
 from marine_sim.vehicle.file import load_vehicle  # noqa: E402
 
 MANUAL = 19
@@ -63,9 +64,7 @@ def main(binary: str, defaults: str, out: str) -> int:
 
     served = Served(link, on_frame)
     work = Path(tempfile.mkdtemp(prefix="ardusub-trace-"))
-    proc = SitlProcess("ardusub", [binary, "--model", "JSON:127.0.0.1", "--home",
-                                   "33.810313,-118.393867,0,0", "-I0", "--speedup", "1",
-                                   "--defaults", defaults], work)
+    proc = SitlProcess("ardusub", ardusub_argv(binary, 0, 1.0, (defaults,)), work)
     event("sitl started", argv_tail="--model JSON:127.0.0.1 -I0 --speedup 1 --defaults")
     gcs = Gcs.ardusub()
     try:

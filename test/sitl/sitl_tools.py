@@ -1,77 +1,18 @@
 """Real SITL processes and their peers for test/sitl (fixtures in conftest.py) and
-bench/bench_autopilot_sitl.py: :class:`SitlProcess` (own process group, always killed), the
-binaries' command lines (:func:`ardusub_argv`, :func:`px4_argv`), :class:`Served` (a link
-serving in a thread), :class:`Gcs` (a pymavlink ground station), and a PX4 brought up on our
-HIL link (:func:`px4_bring_up`) and restarted (:func:`restart_px4`)."""
+bench/bench_autopilot_sitl.py: the process and ArduSub's command line are the package's
+(:class:`marine_sim.autopilot.sitl.SitlProcess`: own process group, always killed;
+:func:`~marine_sim.autopilot.sitl.ardusub_argv`); here PX4's command line
+(:func:`px4_argv`), :class:`Served` (a link serving in a thread), :class:`Gcs` (a threaded
+pymavlink ground station), and a PX4 brought up on our HIL link (:func:`px4_bring_up`) and
+restarted (:func:`restart_px4`)."""
 from __future__ import annotations
 
-import atexit
-import os
-import signal
-import subprocess
 import threading
 import time
 from pathlib import Path
 
-_LIVE: set = set()      # every SitlProcess not yet stopped (for the atexit sweep)
-
-
-class SitlProcess:
-    """One SITL process in its own process group, output to ``log``."""
-
-    def __init__(self, name: str, argv, cwd, env=None):
-        self.name, self.cwd = name, Path(cwd)
-        self.cwd.mkdir(parents=True, exist_ok=True)
-        self.log = self.cwd / f"{name}.log"
-        self._log = open(self.log, "wb")
-        self.proc = subprocess.Popen([str(a) for a in argv], cwd=self.cwd,
-                                     env={**os.environ, **(env or {})}, stdin=subprocess.DEVNULL,
-                                     stdout=self._log, stderr=subprocess.STDOUT,
-                                     start_new_session=True)
-        _LIVE.add(self)
-
-    @property
-    def pid(self) -> int:
-        return self.proc.pid
-
-    def alive(self) -> bool:
-        return self.proc.poll() is None
-
-    def stop(self, grace: float = 3.0) -> None:
-        """SIGTERM to its process group, SIGKILL after ``grace`` s; idempotent."""
-        if self.alive():
-            for sig, wait in ((signal.SIGTERM, grace), (signal.SIGKILL, 5.0)):
-                try:
-                    os.killpg(self.proc.pid, sig)
-                except ProcessLookupError:
-                    break
-                try:
-                    self.proc.wait(wait)
-                    break
-                except subprocess.TimeoutExpired:
-                    continue
-        _LIVE.discard(self)
-        self._log.close()
-
-    def tail(self, n: int = 30) -> str:
-        try:
-            return "\n".join(self.log.read_text(errors="replace").splitlines()[-n:])
-        except OSError:
-            return ""
-
-
-@atexit.register
-def _sweep() -> None:
-    for p in list(_LIVE):
-        p.stop(grace=1.0)
-
-
-def ardusub_argv(binary, instance: int = 0, speedup: float = 1.0, defaults: str = "") -> list:
-    """ArduSub SITL with JSON physics on UDP 9002 + 10 N of 127.0.0.1 (instance N), MAVLink on
-    TCP 5760 + 10 N, ``speedup`` times the wall clock, ``defaults`` a parameter file."""
-    argv = [binary, "--model", "JSON:127.0.0.1", "--home", "33.810313,-118.393867,0,0",
-            f"-I{int(instance)}", "--speedup", f"{speedup:g}"]
-    return argv + (["--defaults", defaults] if defaults else [])
+from marine_sim.autopilot.links import ardupilot_ports
+from marine_sim.autopilot.sitl import ARM_FORCE, MAV_CMD_COMPONENT_ARM_DISARM, mavlink_connect
 
 
 def px4_argv(binary, root, workdir) -> list:
@@ -139,16 +80,7 @@ class Gcs:
 
     def __init__(self, url: str, rate: float = 20.0, timeout: float = 60.0, autopilot=3):
         from pymavlink import mavutil
-        end = time.monotonic() + timeout
-        while True:
-            try:
-                self.m = mavutil.mavlink_connection(url, source_system=255, source_component=190,
-                                                    autoreconnect=False)
-                break
-            except OSError:
-                if time.monotonic() > end:
-                    raise
-                time.sleep(0.5)
+        self.m = mavlink_connect(url, timeout)
         self.mavutil, self.rate, self.gcs_autopilot = mavutil, rate, autopilot
         self.sticks_xyzr = None
         self.stream = None          # callable(mav) sent with every stick message (setpoints)
@@ -162,7 +94,8 @@ class Gcs:
 
     @classmethod
     def ardusub(cls, timeout=60.0) -> "Gcs":
-        return cls("tcp:127.0.0.1:5760", rate=20.0, timeout=timeout)
+        return cls(f"tcp:127.0.0.1:{ardupilot_ports(0)['mavlink'][1]}", rate=20.0,
+                   timeout=timeout)
 
     @classmethod
     def px4(cls, timeout=60.0) -> "Gcs":
@@ -234,10 +167,10 @@ class Gcs:
         return None
 
     def arm(self, force=True):
-        return self.command(400, 1, 21196 if force else 0)
+        return self.command(MAV_CMD_COMPONENT_ARM_DISARM, 1, ARM_FORCE if force else 0)
 
     def disarm(self, force=True):
-        return self.command(400, 0, 21196 if force else 0)
+        return self.command(MAV_CMD_COMPONENT_ARM_DISARM, 0, ARM_FORCE if force else 0)
 
     def armed(self) -> bool:
         hb = self.heartbeat
@@ -288,7 +221,7 @@ def restart_px4(link, served, proc, station, start_px4, workdir, timeout: float)
     the frames the link had answered before."""
     answered = link.status.answered
     station.close()
-    proc.stop()
+    proc.stop(grace=3.0)
     start_px4(workdir, name="px4b")
     end = time.monotonic() + timeout
     while link.status.restarts < 1:
