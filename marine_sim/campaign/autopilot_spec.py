@@ -31,7 +31,8 @@ def is_autopilot(spec_or_scenario) -> bool:
 
 def check(raw, metrics, source: str):
     """(scenario mapping with defaults, metric names) or SpecError naming the key."""
-    from marine_sim.campaign.checks import SpecError, check_mapping, finite
+    from marine_sim.campaign.checks import (SpecError, check_mapping, finite, metric_names,
+                                            positive)
 
     kind = raw["type"]
     defaults, names = SCENARIOS[kind]
@@ -41,9 +42,7 @@ def check(raw, metrics, source: str):
         where = f"scenario.{key}"
         if key in ("type", "parameters"):
             continue
-        out[key] = finite(value, where, source)
-        if key != "step" and out[key] <= 0 and key != "arm_time":
-            raise SpecError(source, where, f"must be > 0, got {value!r}")
+        out[key] = (finite if key in ("step", "arm_time") else positive)(value, where, source)
         if key == "arm_time" and out[key] < 1.0:
             raise SpecError(source, where, f"must be >= 1 s (the ground station needs the "
                             f"autopilot's first heartbeat), got {value!r}")
@@ -61,15 +60,7 @@ def check(raw, metrics, source: str):
                             "name (capitals, digits and _, at most 16 characters)")
     if metrics is None:
         return out, names
-    if not isinstance(metrics, list) or not metrics:
-        raise SpecError(source, "metrics", "must be a non-empty list of metric names")
-    for i, m in enumerate(metrics):
-        if m not in names:
-            from marine_sim.schema import closest
-
-            raise SpecError(source, f"metrics[{i}]", f"{m!r} is not a metric of {kind}"
-                            f"{closest(str(m), names)}; valid: {', '.join(names)}")
-    return out, tuple(metrics)
+    return out, metric_names(metrics, names, kind, source)
 
 
 def check_vehicle(scenario: dict, vehicle: str, source: str) -> None:

@@ -22,3 +22,25 @@ def finite(value, key, source) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
         raise SpecError(source, key, f"must be a finite number, got {value!r}")
     return float(value)
+
+
+def positive(value, key, source) -> float:
+    """A finite number > 0 (SpecError naming ``key`` otherwise)."""
+    v = finite(value, key, source)
+    if v <= 0:
+        raise SpecError(source, key, f"must be > 0, got {value!r}")
+    return v
+
+
+def metric_names(metrics, valid, kind: str, source) -> tuple:
+    """The metric names a spec asks for (``metrics``: a non-empty list, each one of ``valid``,
+    the metrics of scenario ``kind``) as a tuple; SpecError naming the first that is not."""
+    if not isinstance(metrics, list) or not metrics:
+        raise SpecError(source, "metrics", "must be a non-empty list of metric names")
+    for i, m in enumerate(metrics):
+        if m not in valid:
+            from marine_sim.schema import closest
+
+            raise SpecError(source, f"metrics[{i}]", f"{m!r} is not a metric of {kind}"
+                            f"{closest(str(m), valid)}; valid: {', '.join(valid)}")
+    return tuple(metrics)

@@ -112,7 +112,8 @@ def unit_of(name: str) -> str:
 
 def check_scenario(raw, metrics, source: str, n_thrusters: int, n_fins: int):
     """(scenario mapping with defaults filled in, metric names) or SpecError naming the key."""
-    from marine_sim.campaign.checks import SpecError, check_mapping, finite
+    from marine_sim.campaign.checks import (SpecError, check_mapping, finite, metric_names,
+                                            positive)
 
     if not isinstance(raw, dict) or "type" not in raw:
         raise SpecError(source, "scenario", f"must be a mapping with a `type` (one of "
@@ -146,10 +147,8 @@ def check_scenario(raw, metrics, source: str, n_thrusters: int, n_fins: int):
             if value not in MODES:
                 raise SpecError(source, where, f"must be one of {', '.join(MODES)}")
         elif key not in ("type", "mode") and value is not None:
-            out[key] = finite(value, where, source)
-            if key in ("duration", "kp", "window", "stop_speed", "band", "radius") and \
-                    out[key] <= 0:
-                raise SpecError(source, where, f"must be > 0, got {value!r}")
+            out[key] = (positive if key in ("duration", "kp", "window", "stop_speed", "band",
+                                            "radius") else finite)(value, where, source)
     if out["approach_time"] >= out["duration"] or out.get("turn_time", 0) >= \
             out["duration"] - out["approach_time"]:
         raise SpecError(source, "scenario.duration", "must be longer than approach_time "
@@ -158,15 +157,7 @@ def check_scenario(raw, metrics, source: str, n_thrusters: int, n_fins: int):
     if metrics is None:   # the scenario's own (IMO ones with a length); final state on request
         own = tuple(n for n in names if out.get("length") is not None or not n.startswith("imo_"))
         return out, own or FINAL
-    if not isinstance(metrics, list) or not metrics:
-        raise SpecError(source, "metrics", "must be a non-empty list of metric names")
-    for i, m in enumerate(metrics):
-        if m not in valid:
-            from marine_sim.schema import closest
-
-            raise SpecError(source, f"metrics[{i}]", f"{m!r} is not a metric of {kind}"
-                            f"{closest(str(m), valid)}; valid: {', '.join(valid)}")
-    return out, tuple(metrics)
+    return out, metric_names(metrics, valid, kind, source)
 
 
 def _input(value, where, source, m, k):

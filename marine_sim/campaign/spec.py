@@ -32,7 +32,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from marine_sim.campaign.checks import SpecError, check_mapping, finite  # noqa: F401 (SpecError: public)
+from marine_sim.campaign.checks import (  # noqa: F401 (SpecError: public)
+    SpecError, check_mapping, finite, positive)
 
 DISTRIBUTIONS = {"normal": ("std",), "uniform": ("low", "high"), "list": ("values",),
                  "grid": ("values",)}
@@ -157,9 +158,9 @@ def parse_spec(raw: Any, source: str = "<spec>", base: Path | None = None) -> Ca
         source=source, vehicle=vehicle, vehicle_raw=vehicle_raw,
         samples=_int(raw.get("samples", 1), "samples", source, minimum=1),
         seed=_int(raw.get("seed", 0), "seed", source, minimum=0),
-        integration_step=_positive(raw.get("integration_step", 1e-3), "integration_step",
+        integration_step=positive(raw.get("integration_step", 1e-3), "integration_step",
                                    source),
-        dt=_positive(raw.get("dt", DEFAULT_DT.get(scenario["type"], 0.1)), "dt", source),
+        dt=positive(raw.get("dt", DEFAULT_DT.get(scenario["type"], 0.1)), "dt", source),
         draws=tuple(draws),
         correlated=correlated, scenario=scenario, metrics=metrics,
         trajectories=_int(raw.get("trajectories", 0), "trajectories", source, minimum=0),
@@ -394,13 +395,6 @@ def _list(value, key, source) -> list:
     if not isinstance(value, list):
         raise SpecError(source, key, f"must be a list, got {value!r}")
     return value
-
-
-def _positive(value, key, source) -> float:
-    v = finite(value, key, source)
-    if v <= 0:
-        raise SpecError(source, key, f"must be > 0, got {v}")
-    return v
 
 
 def _int(value, key, source, minimum=0) -> int:
