@@ -88,23 +88,28 @@ TWO_PI = 2.0 * math.pi
 
 
 # ----------------------------------------------------------------------------- propeller
+@jit(inline=True)
+def four_quadrant(tab, i, n, va, rho, c_f, cv_f, c_r, cv_r):
+    """The propeller law of the module docstring for one coefficient: rho (C n|n| + C_V |n| Va)
+    with (C, C_V) from columns (c_f, cv_f) of thruster i for n >= 0 and (c_r, cv_r) for n < 0;
+    n [rev/s], va [m/s], rho [kg/m^3]. K_T gives thrust [N], K_Q shaft torque [N m]."""
+    an = abs(n)
+    if n >= 0.0:
+        return rho * (tab[i, c_f] * n * an + tab[i, cv_f] * an * va)
+    return rho * (tab[i, c_r] * n * an + tab[i, cv_r] * an * va)
+
+
 @jit
 def propeller_thrust(tab, i, n, va, rho):
     """Propeller thrust T [N] at speed n [rev/s] and advance speed va [m/s] (before the thrust
     deduction): rho D^4 K_T(J0) n|n| written as rho (CT n|n| + CTV |n| Va); any quadrant."""
-    an = abs(n)
-    if n >= 0.0:
-        return rho * (tab[i, T_CT_F] * n * an + tab[i, T_CTV_F] * an * va)
-    return rho * (tab[i, T_CT_R] * n * an + tab[i, T_CTV_R] * an * va)
+    return four_quadrant(tab, i, n, va, rho, T_CT_F, T_CTV_F, T_CT_R, T_CTV_R)
 
 
 @jit
 def propeller_torque(tab, i, n, va, rho):
     """Propeller shaft torque Q [N m] = rho D^5 K_Q(J0) n|n| (signed like n|n| where K_Q > 0)."""
-    an = abs(n)
-    if n >= 0.0:
-        return rho * (tab[i, T_CQ_F] * n * an + tab[i, T_CQV_F] * an * va)
-    return rho * (tab[i, T_CQ_R] * n * an + tab[i, T_CQV_R] * an * va)
+    return four_quadrant(tab, i, n, va, rho, T_CQ_F, T_CQV_F, T_CQ_R, T_CQV_R)
 
 
 @jit
