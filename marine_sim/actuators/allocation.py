@@ -122,10 +122,10 @@ def fin_columns(act: ActuatorSet, nu_r, rho: float = WATER_DENSITY, h: float = 1
     nu_r = np.asarray(nu_r, dtype=float)
     cols = np.zeros((6, act.n_fins))
     for j in range(act.n_fins):
-        p, m_ = np.zeros(6), np.zeros(6)
-        fin_force(ftab, j, h, nu_r, float(rho), p)
-        fin_force(ftab, j, -h, nu_r, float(rho), m_)
-        cols[:, j] = (p - m_) / (2.0 * h)
+        pm = np.zeros((2, 6))           # the wrench at +h, at -h
+        fin_force(ftab, j, h, nu_r, float(rho), pm, 0)
+        fin_force(ftab, j, -h, nu_r, float(rho), pm, 1)
+        cols[:, j] = (pm[0] - pm[1]) / (2.0 * h)
     return cols
 
 

@@ -24,6 +24,7 @@ from __future__ import annotations
 import math
 
 from marine_sim.actuators.layout import FIN_LAYOUT, LIFT_DEFLECTION, LIFT_EFFECTIVE  # noqa: F401
+from marine_sim.actuators.point_force import add_point_force
 from marine_sim.jit import jit
 
 # Column offsets, computed from the declared layout (numba reads them as constants).
@@ -46,8 +47,9 @@ def lift_coefficient(cla, stall, alpha):
 
 
 @jit
-def fin_force(ftab, j, delta, nu_r, rho, out6):
-    """Adds fin j's lift + drag wrench (FRD) at deflection delta [rad] into out6."""
+def fin_force(ftab, j, delta, nu_r, rho, out, row):
+    """Adds fin j's lift + drag wrench (FRD, N and N m) at deflection delta [rad] into
+    out[row, :6]; nu_r (6,) the body velocity relative to the water, rho [kg/m^3]."""
     rx = ftab[j, F_POS]
     ry = ftab[j, F_POS + 1]
     rz = ftab[j, F_POS + 2]
@@ -100,12 +102,7 @@ def fin_force(ftab, j, delta, nu_r, rho, out6):
     fx = q * (cl * lx + cdr * ex)
     fy = q * (cl * ly + cdr * ey)
     fz = q * (cl * lz + cdr * ez)
-    out6[0] += fx
-    out6[1] += fy
-    out6[2] += fz
-    out6[3] += ry * fz - rz * fy
-    out6[4] += rz * fx - rx * fz
-    out6[5] += rx * fy - ry * fx
+    add_point_force(out, row, fx, fy, fz, rx, ry, rz)
 
 
 @jit

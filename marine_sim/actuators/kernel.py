@@ -375,12 +375,10 @@ def actuator_rates(thr_table, fin_table, modes, x, x0, u, u0, work, nur, nug, ds
         work[dst, 3] += f * (ry * dz - rz * dy) + rq * dx
         work[dst, 4] += f * (rz * dx - rx * dz) + rq * dy
         work[dst, 5] += f * (rx * dy - ry * dx) + rq * dz
-    if fin_table.shape[0] > 0:
-        tau_out = work[dst]
-        for j in range(fin_table.shape[0]):
-            delta = x[x0 + m + j]
-            xdot[x0 + m + j] = fin_rate(fin_table, j, delta, u[u0 + m + j])
-            fin_force(fin_table, j, delta, nu_r, rho, tau_out)
+    for j in range(fin_table.shape[0]):
+        delta = x[x0 + m + j]
+        xdot[x0 + m + j] = fin_rate(fin_table, j, delta, u[u0 + m + j])
+        fin_force(fin_table, j, delta, nu_r, rho, work, dst)
 
 
 @jit

@@ -27,6 +27,7 @@ import numpy as np
 
 from marine_sim.actuators.kernel import actuator_rates
 from marine_sim.actuators.layout import TableLayout
+from marine_sim.actuators.point_force import add_point_force
 from marine_sim.jit import jit, prange
 from marine_sim.core.hydrodynamics import cross_flow_drag, damping_force, hull_lift_drag
 from marine_sim.core.kinematics import (quaternion_rate, quaternion_to_euler_into,
@@ -190,17 +191,11 @@ def sea_forces(matrices, hull, env, work):
     f0 = m_d * (work[W_ROT, 0] * a0 + work[W_ROT + 1, 0] * a1 + work[W_ROT + 2, 0] * v2)
     f1 = m_d * (work[W_ROT, 1] * a0 + work[W_ROT + 1, 1] * a1 + work[W_ROT + 2, 1] * v2)
     f2 = m_d * (work[W_ROT, 2] * a0 + work[W_ROT + 1, 2] * a1 + work[W_ROT + 2, 2] * v2)
-    bx, by, bz = hull[HV_RB], hull[HV_RB + 1], hull[HV_RB + 2]
     for i in range(6):
         work[ROW_WAVES, i] = (matrices[MAT_MA, i, 0] * ab0 + matrices[MAT_MA, i, 1] * ab1
                               + matrices[MAT_MA, i, 2] * ab2 + env[EV_WAVE_WRENCH + i])
         work[ROW_WIND, i] = env[EV_WIND_WRENCH + i]
-    work[ROW_WAVES, 0] += f0
-    work[ROW_WAVES, 1] += f1
-    work[ROW_WAVES, 2] += f2
-    work[ROW_WAVES, 3] += by * f2 - bz * f1
-    work[ROW_WAVES, 4] += bz * f0 - bx * f2
-    work[ROW_WAVES, 5] += bx * f1 - by * f0
+    add_point_force(work, ROW_WAVES, f0, f1, f2, hull[HV_RB], hull[HV_RB + 1], hull[HV_RB + 2])
 
 
 @jit

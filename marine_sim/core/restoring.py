@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import math
 
+from marine_sim.actuators.point_force import add_point_force
 from marine_sim.constants import GRAVITY, WATER_DENSITY
 from marine_sim.jit import jit
 
@@ -73,13 +74,7 @@ def payload_force(mass_g, hull, rp0, work, rot0, dst):
     fx = mass_g * work[rot0 + 2, 0]
     fy = mass_g * work[rot0 + 2, 1]
     fz = mass_g * work[rot0 + 2, 2]
-    rx, ry, rz = hull[rp0], hull[rp0 + 1], hull[rp0 + 2]
-    work[dst, 0] += fx
-    work[dst, 1] += fy
-    work[dst, 2] += fz
-    work[dst, 3] += ry * fz - rz * fy
-    work[dst, 4] += rz * fx - rx * fz
-    work[dst, 5] += rx * fy - ry * fx
+    add_point_force(work, dst, fx, fy, fz, hull[rp0], hull[rp0 + 1], hull[rp0 + 2])
 
 
 REST_MARGIN = 1.0   # m below the depth where a not positively buoyant hull is fully submerged

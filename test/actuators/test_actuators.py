@@ -272,9 +272,9 @@ FIN = {"name": "rudder", "position": [-0.8, 0.0, 0.0], "axis": [0, 0, -1], "area
 
 
 def _fin_wrench(act, delta, nu):
-    out = np.zeros(6)
-    fin_force(act.fin_table, 0, delta, np.asarray(nu, float), RHO, out)
-    return out
+    out = np.zeros((1, 6))
+    fin_force(act.fin_table, 0, delta, np.asarray(nu, float), RHO, out, 0)
+    return out[0]
 
 
 def test_fin_lift_and_drag_in_straight_flow():
