@@ -82,7 +82,7 @@ def test_shipped_remus_reproduces_pvs_to_millimetres(pvs_track):
 
 
 def test_the_default_model_is_not_pvs(pvs_track):
-    # the starting point: tens of metres apart after 200 s (7 % in turn rate)
+    # the shipped (physically better) model: tens of metres from PVS after 200 s (7 % in turn rate)
     assert deviation(run_step_input(*remus()), pvs_track) > 50.0
 
 

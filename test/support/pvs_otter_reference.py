@@ -17,7 +17,7 @@ import math
 
 import numpy as np
 
-from support.pvs_reference import coriolis, euler_rate, skew
+from support.pvs_reference import coriolis, cross_flow_drag, euler_rate, rzyx, skew
 
 RHO, G, RHO_GNC = 1025.0, 9.81, 1026.0
 L, BEAM, M_HULL, M_P = 2.0, 1.08, 55.0, 25.0
@@ -76,24 +76,7 @@ N_MIN = -math.sqrt(0.5 * 13.6 * G / K_NEG)
 
 
 def cross_flow(nu):
-    dx = L / 20
-    y = n = 0.0
-    for i in range(21):
-        x = -L / 2 + i * dx
-        ucf = abs(nu[1] + x * nu[5]) * (nu[1] + x * nu[5])
-        y -= 0.5 * RHO_GNC * P["draft"] * P["cd"] * ucf * dx
-        n -= 0.5 * RHO_GNC * P["draft"] * P["cd"] * x * ucf * dx
-    return np.array([0.0, y, 0.0, 0.0, 0.0, n])
-
-
-def rzyx(phi, theta, psi):
-    cphi, sphi, cth, sth, cpsi, spsi = (math.cos(phi), math.sin(phi), math.cos(theta),
-                                        math.sin(theta), math.cos(psi), math.sin(psi))
-    return np.array([[cpsi * cth, -spsi * cphi + cpsi * sth * sphi,
-                      spsi * sphi + cpsi * cphi * sth],
-                     [spsi * cth, cpsi * cphi + sphi * sth * spsi,
-                      -cpsi * sphi + sth * spsi * cphi],
-                     [-sth, cth * sphi, cth * cphi]])
+    return cross_flow_drag(nu, L, RHO_GNC, P["draft"], P["cd"])
 
 
 def derivative(x, n_c):

@@ -92,27 +92,40 @@ def lift_drag(nu):
                      math.sin(alpha) * -fd + math.cos(alpha) * -fl, 0.0, 0.0, 0.0])
 
 
-def cross_flow(nu):
-    dx = L / 20
+def cross_flow_drag(nu, length, rho, height, cd):
+    """PVS gnc.crossFlowDrag: sway force and yaw moment of 21 strips of length/20 from -L/2 to
+    +L/2, each 0.5 rho height cd |v + x r| (v + x r) wide dx."""
+    dx = length / 20
     y = n = 0.0
     for i in range(21):
-        x = -L / 2 + i * dx
+        x = -length / 2 + i * dx
         ucf = abs(nu[1] + x * nu[5]) * (nu[1] + x * nu[5])
-        y -= 0.5 * RHO * DIAM * HOERNER_CD * ucf * dx
-        n -= 0.5 * RHO * DIAM * HOERNER_CD * x * ucf * dx
+        y -= 0.5 * rho * height * cd * ucf * dx
+        n -= 0.5 * rho * height * cd * x * ucf * dx
     return np.array([0.0, y, 0.0, 0.0, 0.0, n])
+
+
+def cross_flow(nu):
+    return cross_flow_drag(nu, L, RHO, DIAM, HOERNER_CD)
+
+
+def rzyx(phi, theta, psi):
+    """PVS gnc.Rzyx: body -> NED rotation of zyx Euler angles."""
+    cphi, sphi, cth, sth, cpsi, spsi = (math.cos(phi), math.sin(phi), math.cos(theta),
+                                        math.sin(theta), math.cos(psi), math.sin(psi))
+    return np.array([[cpsi * cth, -spsi * cphi + cpsi * sth * sphi,
+                      spsi * sphi + cpsi * cphi * sth],
+                     [spsi * cth, cpsi * cphi + sphi * sth * spsi,
+                      -cpsi * sphi + sth * spsi * cphi],
+                     [-sth, cth * sphi, cth * cphi]])
 
 
 def euler_rate(phi, theta, psi, nu):
     """eta_dot = J(eta) nu (zyx)."""
-    cphi, sphi, cth, sth, cpsi, spsi = (math.cos(phi), math.sin(phi), math.cos(theta),
-                                        math.sin(theta), math.cos(psi), math.sin(psi))
-    r = np.array([[cpsi * cth, -spsi * cphi + cpsi * sth * sphi, spsi * sphi + cpsi * cphi * sth],
-                  [spsi * cth, cpsi * cphi + sphi * sth * spsi, -cpsi * sphi + sth * spsi * cphi],
-                  [-sth, cth * sphi, cth * cphi]])
+    cphi, sphi, cth, sth = math.cos(phi), math.sin(phi), math.cos(theta), math.sin(theta)
     t = np.array([[1, sphi * sth / cth, cphi * sth / cth], [0, cphi, -sphi],
                   [0, sphi / cth, cphi / cth]])
-    return np.concatenate([r @ nu[:3], t @ nu[3:]])
+    return np.concatenate([rzyx(phi, theta, psi) @ nu[:3], t @ nu[3:]])
 
 
 def derivative(x, cmd):
