@@ -30,6 +30,15 @@ from marine_sim.autopilot.sitl import SitlProcess, ardusub_argv  # noqa: E402
 from marine_sim.vehicle.file import load_vehicle  # noqa: E402
 
 
+def frames_per_second(count, settle, seconds):
+    """Frames/s over ``seconds`` of wall time after ``settle`` s more; ``count[0]``: the frames
+    answered so far (the serving thread counts)."""
+    time.sleep(settle)
+    c0, t0 = count[0], time.perf_counter()
+    time.sleep(seconds)
+    return (count[0] - c0) / (time.perf_counter() - t0)
+
+
 def ardusub_rate(physics, seconds, workdir):
     """Frames/s of the real ArduSub against ``physics`` ("ours" | "trivial" | "floor": the
     trivial physics plus one physics step, bench_autopilot.FloorJson)."""
@@ -72,10 +81,7 @@ def ardusub_rate(physics, seconds, workdir):
     gcs = Gcs.ardusub()
     try:
         gcs.wait_heartbeat(60)
-        time.sleep(5.0)
-        c0, t0 = count[0], time.perf_counter()
-        time.sleep(seconds)
-        return (count[0] - c0) / (time.perf_counter() - t0)
+        return frames_per_second(count, 5.0, seconds)
     finally:
         gcs.close()
         proc.stop()
@@ -113,10 +119,7 @@ def px4_rate(physics, seconds, workdir):
             if time.monotonic() > end:
                 raise RuntimeError(f"PX4 did not run: {proc.tail()}")
             time.sleep(0.05)
-        time.sleep(2.0)
-        c0, t0 = count[0], time.perf_counter()
-        time.sleep(seconds)
-        return (count[0] - c0) / (time.perf_counter() - t0)
+        return frames_per_second(count, 2.0, seconds)
     finally:
         proc.stop()
         stop.set()
