@@ -1,7 +1,7 @@
 """Lockstep frames/s of the autopilot links with BlueROV2 Heavy (8 dc-motor T200 models),
 peers on 127.0.0.1 in the same process, beside a trivial physics that speaks the same
 protocol (a constant state: the cost of the protocol and the peer alone) and the bare
-Simulator.advance loop.  Goal (issue 16): each link >= 0.8 of its trivial physics' rate.
+Simulator.advance loop.  Goal: each link >= 0.8 of its trivial physics' rate.
 
     .venv/bin/python bench/bench_autopilot.py [--frames N]
 

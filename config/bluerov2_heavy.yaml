@@ -37,7 +37,8 @@ damping:
 # Geometry: clydemcqueen/bluerov2_gz models/bluerov2_heavy/model.sdf, in FRD; numbering
 # = ArduSub motor numbers M1..M8 of the Vectored_6DOF frame (FRAME_CONFIG 2). "direction" is
 # where a positive (PWM > 1500) command pushes the vehicle; signs of B reproduce the ArduSub
-# factors of §5.1 (checked in test/actuators/test_actuators_vehicles.py).
+# motor factors of AP_Motors6DOF.cpp, Vectored_6DOF (docs/sources.md; checked in
+# test/actuators/test_actuators_vehicles.py).
 # spin: CW prop -> +1, CCW prop -> -1 (right/left-handed about the thrust direction): OUR
 # reading of the "CW/CCW" labels (not stated in the sources); it only sets the sign of the
 # small reaction torques, which cancel in pairs.
@@ -55,7 +56,7 @@ damping:
 #    zone (1.08 V and 1.12 V), so the ESC itself has none.
 #  - inertia J = 5e-5 kg m^2 (rotor + propeller + entrained water): ASSUMED, not measured;
 #    current limit 30 A (Blue Robotics Basic ESC rating): ASSUMED; voltage limit 20 V (the data
-#    range); speed limits 3931 / 3783 rpm (max at 20 V, §6.2).
+#    range); speed limits 3931 / 3783 rpm (max at 20 V).
 #  - ESC: 1100-1900 us, 1500 neutral (Blue Robotics Basic ESC), supply 16 V (4S pack, the 16 V
 #    data).
 thrusters:

@@ -74,7 +74,7 @@ lift_drag:                          # hull as a low-aspect-ratio wing (PVS force
 # J_max = 0.6632, so K_T = 0.4566 - 0.41737 J0 and K_Q = 0.0700 - 0.058504 J0 for n > 0; for
 # n <= 0 PVS keeps only the J0 = 0 terms. Wake fraction 0.056 (V_a = 0.944 U), thrust
 # deduction 0.1. Va uses the speed THROUGH THE WATER (PVS uses speed over ground: quirk 7,
-# not copied). Roll reaction torque: PVS applies +K_prop/10 (quirk 6, kept as the named
+# not copied). Roll reaction torque: PVS applies +K_prop/10 (remus100.py; kept as the named
 # reaction_torque_scale 0.1; spin -1 gives that sign). Lag T_n = 1.0 s (remus100.py:129),
 # n_max = 1525 rpm = 25.4167 rev/s. The position on the x axis is our choice (tail cone).
 thrusters:

@@ -27,8 +27,9 @@ Schema (every key optional; body frame FRD, metres and radians)::
 The ``*_FIELDS`` tables are the single list of sensor settings: the ROS node declares one
 parameter per entry (``imu.accel_noise_density`` ...) whose default is the vehicle file's value,
 else the built-in default below.  Built-in IMU defaults are the ADIS16448 set used by
-uuv_simulator (reference ros_conventions.md §4.3), *with noise on*; the depth meter defaults are a
-Bar30-class (MS5837-30BA) sensor: 0.2 mbar = 20 Pa resolution.  Navigation-sensor defaults: a
+uuv_simulator (uuv_sensor_ros_plugins ``urdf/imu_snippets.xacro`` and ``Common.hh``), *with
+noise on* (uuv_simulator multiplies every draw by a ``noise_amplitude`` that defaults to 0);
+the depth meter defaults are a Bar30-class (MS5837-30BA) sensor: 0.2 mbar = 20 Pa resolution.  Navigation-sensor defaults: a
 Water Linked DVL A50 (docs.waterlinked.com: 0.05-50 m, 22.5 deg beams), a Blue Robotics Ping2
 echo sounder (bluerobotics.com Ping technical guide: 100 m, 25 deg beam), a u-blox M8-class GNSS
 (NEO-M8 datasheet: 2.5 m CEP, 0.05 m/s) at the geodetic origin 0 N 0 E, and the WMM-2025 field
