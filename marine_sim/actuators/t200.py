@@ -12,8 +12,9 @@ from __future__ import annotations
 import numpy as np
 
 from marine_sim.actuators.parts import Esc
+from marine_sim.constants import STANDARD_GRAVITY
 
-KGF = 9.80665
+KGF = STANDARD_GRAVITY     # N per kgf (the data are in kgf)
 # the ESC the data was taken with (Blue Robotics Basic ESC): the same ESC map as every thruster's
 DATA_ESC = Esc(pwm_min=1100.0, pwm_max=1900.0, neutral=1500.0)
 # pwm, 12 V: kgf, A, rpm, 16 V: kgf, A, rpm

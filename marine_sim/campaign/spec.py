@@ -34,6 +34,7 @@ from typing import Any
 
 from marine_sim.campaign.checks import (  # noqa: F401 (SpecError: public)
     SpecError, check_mapping, finite, positive)
+from marine_sim.constants import DEFAULT_INTEGRATION_STEP
 
 DISTRIBUTIONS = {"normal": ("std",), "uniform": ("low", "high"), "list": ("values",),
                  "grid": ("values",)}
@@ -158,7 +159,8 @@ def parse_spec(raw: Any, source: str = "<spec>", base: Path | None = None) -> Ca
         source=source, vehicle=vehicle, vehicle_raw=vehicle_raw,
         samples=_int(raw.get("samples", 1), "samples", source, minimum=1),
         seed=_int(raw.get("seed", 0), "seed", source, minimum=0),
-        integration_step=positive(raw.get("integration_step", 1e-3), "integration_step",
+        integration_step=positive(raw.get("integration_step", DEFAULT_INTEGRATION_STEP),
+                                   "integration_step",
                                    source),
         dt=positive(raw.get("dt", DEFAULT_DT.get(scenario["type"], 0.1)), "dt", source),
         draws=tuple(draws),

@@ -43,7 +43,7 @@ def register(subparsers) -> argparse.ArgumentParser:
                         "with fins, else none), none (keep the wanted direction) or SNAME "
                         "letters, e.g. X (default auto)")
     p.add_argument("--no-fins", action="store_true", help="thrusters only")
-    p.add_argument("--water-density", type=float, default=WATER_DENSITY, help="[kg/m^3] (default 1025)")
+    p.add_argument("--water-density", type=float, default=WATER_DENSITY, help=f"[kg/m^3] (default {WATER_DENSITY:g})")
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
     p.set_defaults(func=run)
     return p

@@ -26,6 +26,7 @@ from datetime import datetime, timezone
 import numpy as np
 
 from marine_sim.actuators import ActuatorSet
+from marine_sim.constants import DEFAULT_INTEGRATION_STEP
 from marine_sim.jit import JIT_ENABLED
 from marine_sim.core.dynamics import X_NU, rk4_steps, rk4_steps_batch
 from marine_sim.core.reference import reference_rk4_step
@@ -167,7 +168,7 @@ def _batch_params_rate(veh, seconds, h, batch):
 
 def run(seconds: float = 1.0, batch: int = 1000) -> dict:
     """Print and return the figures (steps/s); everything runs in this process."""
-    h = 1e-3
+    h = DEFAULT_INTEGRATION_STEP
     results = {}
     print(machine_line())
     print(f"marine-sim bench: RK4 steps/s, h = {h} s, one step per call from Python, numba "

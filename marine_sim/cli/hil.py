@@ -9,6 +9,7 @@ import time
 
 from marine_sim.cli.args import comma_floats
 from marine_sim.cli.entry import module_main
+from marine_sim.constants import DEFAULT_INTEGRATION_STEP
 from marine_sim.errors import MarineSimError
 
 
@@ -57,7 +58,7 @@ def run(args) -> int:
     vehicle = load_vehicle(args.vehicle)
     # the same ROS-free runner as the node: its simulator (seabed, current), its start at
     # rest, and time that follows the autopilot's frames
-    runner = Runner(vehicle, RunnerConfig(rate=1000.0, integration_step=1e-3,
+    runner = Runner(vehicle, RunnerConfig(rate=1000.0, integration_step=DEFAULT_INTEGRATION_STEP,
                                           real_time_factor=0.0, seed=args.seed,
                                           seabed_depth=args.seabed,
                                           current=tuple(args.current)))

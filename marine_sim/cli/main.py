@@ -97,7 +97,7 @@ def _register_simulate(sub) -> None:
                         "(default: at rest)")
     p.add_argument("--out", default=None, help="CSV file to write (default: stdout)")
     p.add_argument("--plot", default=None, help="PNG with track, depth, attitude, velocities")
-    p.add_argument("--water-density", type=float, default=WATER_DENSITY, help="[kg/m^3] (default 1025)")
+    p.add_argument("--water-density", type=float, default=WATER_DENSITY, help=f"[kg/m^3] (default {WATER_DENSITY:g})")
     p.add_argument("--seabed", type=float, default=math.inf, metavar="DEPTH",
                    help="flat seabed at this depth [m] below the surface (default: none); the "
                         "vehicle stops on it")

@@ -270,7 +270,7 @@ def reference_cross_flow(cross_flow, nu_r, rho, end_strips=False):
     return out
 
 
-def reference_surface_restoring(hull, heave, roll, pitch, gravity=9.81, rho=1025.0,
+def reference_surface_restoring(hull, heave, roll, pitch, gravity=GRAVITY, rho=WATER_DENSITY,
                                 angles_linear=False):
     """Hydrostatic restoring (6,) [N, N m] of a surface craft ``heave`` [m] below its
     equilibrium draft (NED z of the body origin), heeled by ``roll`` and trimmed by ``pitch``

@@ -46,6 +46,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from marine_sim.constants import GRAVITY
 from marine_sim.jit import jit
 
 SPECTRA = ("jonswap", "pierson_moskowitz", "regular")
@@ -171,7 +172,7 @@ class WaveComponents:
         return float(0.5 * np.sum(self.amplitude ** 2))
 
 
-def realise(sea: SeaState, depth: float = math.inf, gravity: float = 9.81) -> WaveComponents:
+def realise(sea: SeaState, depth: float = math.inf, gravity: float = GRAVITY) -> WaveComponents:
     """The seeded components of ``sea`` in water ``depth`` [m] (module docstring)."""
     rng = np.random.default_rng(sea.seed)
     wp = sea.peak_frequency
