@@ -221,40 +221,39 @@ class Simulator:
 
     def advance(self, dt: float) -> None:
         """As :meth:`step` without building the state snapshot (the fast path)."""
-        if not (dt > 0 and math.isfinite(dt)):
-            raise ValueError(f"step dt must be > 0 s, got {dt}")
+        _check_step(dt)
         if self.sea is not None:
             self._advance_sea(dt)
             return
-        n = max(1, math.ceil(dt / self.integration_step - 1e-9))
+        self._integrate(dt)
+        self._t += dt
+
+    def _integrate(self, h: float) -> None:
+        """h [s] of RK4 sub-steps (ceil(h / integration_step) of them) from the time now, then
+        seabed contact and the Gauss-Markov current over h; time itself is the caller's."""
+        n = self._substeps(h)
         before = self._x.copy()
         if not rk4_steps(self._x, self._u, self._mats, self._hv, self._ev, self._thr,
-                         self._fin, self._modes, dt / n, n):
-            self._raise_non_finite(before, dt)
+                         self._fin, self._modes, h / n, n):
+            self._raise_non_finite(before, h)
         if self._seabed is not None:
-            self._seabed_contact(dt)
-        self._t += dt
-        self._step_gauss_markov(dt)
+            self._seabed_contact(h)
+        self._step_gauss_markov(h)
+
+    def _substeps(self, dt: float) -> int:
+        return max(1, math.ceil(dt / self.integration_step - 1e-9))
 
     def _advance_sea(self, dt: float) -> None:
         """:meth:`advance` in a time-varying environment: pieces of at most the update
         period, the field evaluated at the vehicle before each (module docstring)."""
         pieces = max(1, math.ceil(dt / self.environment.wave_update_period - 1e-9))
         h = dt / pieces
-        n = max(1, math.ceil(h / self.integration_step - 1e-9))
         t0 = self._t
         for i in range(pieces):
-            t = t0 + i * h
+            self._t = t = t0 + i * h
             if i > 0 or not self._sea_fresh:   # (the last advance's closing update is t0's)
                 self.sea.update(t, self._x, self._ev, self._current)
-            before = self._x.copy()
-            if not rk4_steps(self._x, self._u, self._mats, self._hv, self._ev, self._thr,
-                             self._fin, self._modes, h / n, n):
-                self._t = t
-                self._raise_non_finite(before, h)
-            if self._seabed is not None:
-                self._seabed_contact(h)
-            self._step_gauss_markov(h)
+            self._integrate(h)
             self.sea.advance_current(h)
         self._t = t0 + dt
         self.sea.update(self._t, self._x, self._ev, self._current)
@@ -282,9 +281,8 @@ class Simulator:
                 or self.sea is not None):
             self.advance(dt)
             return self.frame()
-        if not (dt > 0 and math.isfinite(dt)):
-            raise ValueError(f"step dt must be > 0 s, got {dt}")
-        n = max(1, math.ceil(dt / self.integration_step - 1e-9))
+        _check_step(dt)
+        n = self._substeps(dt)
         if not rk4_steps_frame(self._x, self._u, self._mats, self._hv, self._ev, self._thr,
                                self._fin, self._modes, dt / n, n, self._before, self._frame):
             self._raise_non_finite(self._before.copy(), dt)
@@ -389,6 +387,11 @@ class Simulator:
         raise NonFiniteStateError(
             f"vehicle `{self.vehicle.name}`: state became non-finite ({', '.join(bad_entries)}) "
             f"between t = {self._t:.6f} s and t = {self._t + dt:.6f} s; {culprit}")
+
+
+def _check_step(dt: float) -> None:
+    if not (dt > 0 and math.isfinite(dt)):
+        raise ValueError(f"step dt must be > 0 s, got {dt}")
 
 
 def _fast_finite_list(values: list) -> bool:
