@@ -43,7 +43,7 @@ class SimulatorNode:
         from std_srvs.srv import SetBool, Trigger
 
         from marine_sim.frames import frame_prefix_for, frame_set
-        from marine_sim.ros import params as P
+        from marine_sim.ros import params
         from marine_sim.ros.autopilot_link import make_autopilot_link
         from marine_sim.ros.backend import make_sink, on_arm
         from marine_sim.ros.subscriptions import CommandSubscriptions
@@ -53,29 +53,29 @@ class SimulatorNode:
         from marine_sim.vehicle.file import load_vehicle
 
         node = self.node
-        specs = P.core_specs()
-        values = P.declare(node, specs)
+        specs = params.core_specs()
+        values = params.declare(node, specs)
         if values["world"]:
             return self._build_world(values, specs)
         self.world = None
         try:
             veh = load_vehicle(values["vehicle"])
         except (OSError, ValueError) as e:   # VehicleFileError is a ValueError
-            raise P.ParameterError([f"`vehicle` = {values['vehicle']!r}: {e}"]) from None
-        sspecs = P.sensor_specs(veh.sensor_config.values)
-        values.update(P.declare(node, sspecs))
-        P.check_given(node, [s.name for s in specs + sspecs])
-        cfg = P.validate(values, specs + sspecs)
+            raise params.ParameterError([f"`vehicle` = {values['vehicle']!r}: {e}"]) from None
+        sspecs = params.sensor_specs(veh.sensor_config.values)
+        values.update(params.declare(node, sspecs))
+        params.check_given(node, [s.name for s in specs + sspecs])
+        cfg = params.validate(values, specs + sspecs)
         if veh.actuators.n_thrusters:
             try:
                 veh.actuators.mode_code(cfg.command_mode)
             except ValueError as e:
-                raise P.ParameterError([f"`command_mode`: {e}"]) from None
+                raise params.ParameterError([f"`command_mode`: {e}"]) from None
         self.cfg, self.vehicle = cfg, veh
         self.frames = frame_set(cfg.frame_convention,
                                 frame_prefix_for(cfg.frame_prefix, node.get_namespace()))
         sink, sink_every = make_sink(node, cfg, veh)
-        rcfg = P.runner_config(cfg)
+        rcfg = params.runner_config(cfg)
         if sink is not None:
             rcfg = replace(rcfg, events={**rcfg.events, "sink": sink_every})
         self.runner = Runner(veh, rcfg, sink)
@@ -102,13 +102,13 @@ class SimulatorNode:
 
     def _build_world(self, values, specs):
         """``world`` set: every vehicle of the world file (:mod:`marine_sim.ros.world_node`)."""
-        from marine_sim.ros import params as P
+        from marine_sim.ros import params
         from marine_sim.ros.world_node import WorldParts
 
-        sspecs = P.sensor_specs()
-        values.update(P.declare(self.node, sspecs))
-        P.check_given(self.node, [s.name for s in specs + sspecs])
-        self.cfg = P.validate(values, specs + sspecs)
+        sspecs = params.sensor_specs()
+        values.update(params.declare(self.node, sspecs))
+        params.check_given(self.node, [s.name for s in specs + sspecs])
+        self.cfg = params.validate(values, specs + sspecs)
         self.world = WorldParts(self.node, self.cfg, self.context,
                                 services=(self._on_reset, self._on_pause))
         self.runner, self.link = self.world.runner, None
@@ -165,13 +165,13 @@ class SimulatorNode:
     def _on_set_parameters(self, plist):
         from rcl_interfaces.msg import SetParametersResult
 
-        from marine_sim.ros import params as P
+        from marine_sim.ros import params
 
-        specs = {s.name: s for s in P.core_specs()}
+        specs = {s.name: s for s in params.core_specs()}
         for p in plist:
             s = specs.get(p.name)
             if s is not None and s.runtime:
-                problems = P.runtime_problems(s, p.value, self.cfg.backend)
+                problems = params.runtime_problems(s, p.value, self.cfg.backend)
                 if problems:
                     return SetParametersResult(successful=False, reason="; ".join(problems))
         for p in plist:

@@ -31,7 +31,7 @@ class WorldParts:
         from marine_sim.autopilot.links import attach_world_links
         from marine_sim.backends.world_sinks import open_world_sinks
         from marine_sim.errors import MarineSimError
-        from marine_sim.ros import params as P
+        from marine_sim.ros import params
         from marine_sim.runtime.world import WorldConfig, WorldRunner
         from marine_sim.vehicle.world import load_world
 
@@ -42,16 +42,16 @@ class WorldParts:
         try:
             world = load_world(cfg.world)
         except (OSError, MarineSimError, ValueError) as e:
-            raise P.ParameterError([f"`world` = {cfg.world!r}: {e}"]) from None
+            raise params.ParameterError([f"`world` = {cfg.world!r}: {e}"]) from None
         if cfg.lockstep or cfg.autopilot != "none" or cfg.backend != "sim":
-            raise P.ParameterError([
+            raise params.ParameterError([
                 "`world` sets each vehicle's autopilot and hardware in the world file: leave "
                 "`lockstep`, `autopilot` and `backend` at their defaults"])
         self.world = world
         try:
             sinks, rates = open_world_sinks(world)
         except (OSError, MarineSimError, ValueError) as e:
-            raise P.ParameterError([str(e)]) from None
+            raise params.ParameterError([str(e)]) from None
         events = {"diagnostics": cfg.diagnostics_every}
         if cfg.publish_clock:
             events["clock"] = cfg.clock_every
