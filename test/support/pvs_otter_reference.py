@@ -17,7 +17,7 @@ import math
 
 import numpy as np
 
-from support.pvs_reference import coriolis, cross_flow_drag, euler_rate, rzyx, skew
+from support.pvs_reference import coriolis, cross_flow_drag, euler_rate, rk4_track, rzyx, skew
 
 RHO, G, RHO_GNC = 1025.0, 9.81, 1026.0
 L, BEAM, M_HULL, M_P = 2.0, 1.08, 55.0, 25.0
@@ -112,20 +112,4 @@ def step_input(t):
 
 def simulate(duration=200.0, h=0.02, every=50):
     """(t, eta (k, 6), nu (k, 6)) every ``every`` RK4 steps from rest at z = 0, level."""
-    x = np.zeros(14)
-    out_t, out_eta, out_nu = [], [], []
-    steps = int(round(duration / h))
-    for k in range(steps + 1):
-        if k % every == 0:
-            out_t.append(k * h)
-            out_eta.append(x[:6].copy())
-            out_nu.append(x[6:12].copy())
-        if k == steps:
-            break
-        cmd = step_input(k * h)
-        k1 = derivative(x, cmd)
-        k2 = derivative(x + 0.5 * h * k1, cmd)
-        k3 = derivative(x + 0.5 * h * k2, cmd)
-        k4 = derivative(x + h * k3, cmd)
-        x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-    return np.array(out_t), np.array(out_eta), np.array(out_nu)
+    return rk4_track(derivative, step_input, np.zeros(14), duration, h, every)

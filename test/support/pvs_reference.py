@@ -172,10 +172,9 @@ def step_input(t):
             math.radians(-5.0) if t < 50.0 else 0.0, 1525.0)
 
 
-def simulate(duration=200.0, h=0.02, start_depth=0.0, every=50):
-    """(t, eta (k, 6), nu (k, 6)) every ``every`` steps of RK4 from rest at the origin."""
-    x = np.zeros(15)
-    x[2] = start_depth
+def rk4_track(derivative, step_input, x, duration, h, every):
+    """(t, eta (k, 6), nu (k, 6)) every ``every`` classical RK4 steps of ``h`` [s] from state
+    ``x`` (eta, nu, actuator states), the input ``step_input(t)`` held over each step."""
     out_t, out_eta, out_nu = [], [], []
     steps = int(round(duration / h))
     for k in range(steps + 1):
@@ -193,3 +192,10 @@ def simulate(duration=200.0, h=0.02, start_depth=0.0, every=50):
         k4 = derivative(x + h * k3, cmd)
         x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
     return np.array(out_t), np.array(out_eta), np.array(out_nu)
+
+
+def simulate(duration=200.0, h=0.02, start_depth=0.0, every=50):
+    """(t, eta (k, 6), nu (k, 6)) every ``every`` steps of RK4 from rest at the origin."""
+    x = np.zeros(15)
+    x[2] = start_depth
+    return rk4_track(derivative, step_input, x, duration, h, every)
