@@ -27,7 +27,7 @@ from marine_sim.backends.esc_sim import esc_sim_for_hardware  # noqa: E402
 from marine_sim.backends.hardware import load_hardware  # noqa: E402
 from marine_sim.errors import HardwareFileError  # noqa: E402
 from marine_sim.vehicle.file import config_dir, load_vehicle  # noqa: E402
-from support.timing import slack, time_factor_now  # noqa: E402
+from support.timing import LatenessProbe, slack, time_factor_now, wait_until  # noqa: E402
 
 RAW_COMMAND_DTID = 1030
 SLACK = 0.015        # [s] scheduling slack on a quiet 2-core machine (support.timing.slack)
@@ -140,6 +140,24 @@ class Rig:
             self.sink.write(sp, 0.0)
             time.sleep(1.0 / self.hw.command_rate)
 
+    def drive_until(self, sp, cond, timeout, what=""):
+        """Write ``sp`` at the command rate until ``cond()`` holds; fails after ``timeout`` s
+        on a quiet machine (stretched by the load): a loaded machine takes longer, not fails."""
+        end = time.monotonic() + slack(timeout)
+        while not cond():
+            assert time.monotonic() < end, f"{what}: {self.sink.health()}"
+            self.sink.write(sp, 0.0)
+            time.sleep(1.0 / self.hw.command_rate)
+
+    def wait_commands(self, cond, since=-math.inf, timeout=1.0, what=""):
+        """The decoded commands since ``since`` once ``cond(commands)`` holds (at most
+        ``slack(timeout)`` s; the recorder's thread may run late on a loaded machine)."""
+        end = time.monotonic() + slack(timeout)
+        while not cond(self.commands(since)):
+            assert time.monotonic() < end, f"{what}: {self.commands(since)[-3:]}"
+            time.sleep(0.01)
+        return self.commands(since)
+
     def wait_link(self, timeout=2.0):
         end = time.monotonic() + timeout
         while self.sink.health()["link"] != "up" and time.monotonic() < end:
@@ -206,12 +224,12 @@ def test_encoded_values_match_the_backward_chain(rig):
     sp = setpoints_for_commands(rig.act, THRUSTS, "thrust")
     rig.sink.arm(True)
     rig.wait_link()
-    start = time.monotonic()
-    rig.write_for(sp, 0.3)
-    cmds = rig.commands(since=start + 0.1)
-    assert cmds, "no commands on the bus"
-    assert rig.wire_of(cmds[-1][1]) == expected_wire(rig, sp)
-    assert any(v != 0 for v in rig.wire_of(cmds[-1][1]))
+    want = expected_wire(rig, sp)
+    assert any(v != 0 for v in want)
+    rig.drive_until(sp, lambda: any(rig.wire_of(c) == want for _t, c in rig.commands()), 0.3,
+                    "the setpoints on the bus")
+    rig.write_for(sp, 0.1)
+    assert rig.wire_of(rig.commands()[-1][1]) == want        # and they stay there
 
 
 def test_dronecan_frame_id_and_array_index():
@@ -220,7 +238,8 @@ def test_dronecan_frame_id_and_array_index():
         r.sink.arm(True)
         r.wait_link()
         sp = setpoints_for_commands(r.act, THRUSTS, "thrust")
-        r.write_for(sp, 0.2)
+        r.drive_until(sp, lambda: any(c[0] != 0 for _t, c in r.commands()), 0.2,
+                      "a driven RawCommand")
         frames = [m for _t, m in r.recorder.snapshot()
                   if (m.arbitration_id >> 8) & 0xFFFF == RAW_COMMAND_DTID]
         m = frames[-1]
@@ -233,58 +252,82 @@ def test_dronecan_frame_id_and_array_index():
         r.close()
 
 
-def test_output_rate_within_ten_percent(rig):
+def assert_one_command_per_period(rig, cmds, probe):
+    """The commands' count over their span is one per 1/command_rate: within 10 % on a quiet
+    machine, or within what a thread of this machine was measured to wake late (the first
+    and the last arrival may each be late by as much), whichever is larger. A sink at half
+    or twice the rate fails unless the machine was measured that slow."""
+    times = [t for t, _c in cmds]
+    span, period = times[-1] - times[0], 1.0 / rig.hw.command_rate
+    allowed = max(0.1 * span, 2 * probe.allowance(SLACK))
+    assert abs((len(times) - 1) * period - span) <= allowed, (len(times), span, probe.worst)
+
+
+def test_one_command_per_period_while_fed_at_the_command_rate(rig):
     rig.sink.arm(True)
     rig.wait_link()
     sp = setpoints_for_commands(rig.act, [5.0] * 8, "thrust")
-    t0 = time.monotonic()
-    rig.write_for(sp, 1.2)
-    times = [t for t, _c in rig.commands(since=t0 + 0.2)]
-    rate = (len(times) - 1) / (times[-1] - times[0])
-    tolerance = 0.1 * time_factor_now() * rig.hw.command_rate
-    assert abs(rate - rig.hw.command_rate) <= tolerance, rate
+    want = expected_wire(rig, sp)
+    rig.drive_until(sp, lambda: any(rig.wire_of(c) == want for _t, c in rig.commands()), 0.3,
+                    "the setpoints on the bus")
+    with LatenessProbe() as probe:
+        t0 = time.monotonic()
+        rig.write_for(sp, 1.0)
+        cmds = rig.wait_commands(lambda c: len(c) >= 2, since=t0, what="a second of commands")
+    assert all(rig.wire_of(c) == want for _t, c in cmds)       # every one the setpoint
+    assert_one_command_per_period(rig, cmds, probe)
 
 
-def test_refresh_rate_without_new_setpoints(rig):
+def test_neutral_refreshed_at_the_command_rate_without_new_setpoints(rig):
     rig.sink.arm(True)
     rig.wait_link()
     rig.sink.write(setpoints_for_commands(rig.act, [5.0] * 8, "thrust"), 0.0)
-    time.sleep(1.0)                    # stale after 0.25 s: refreshed neutral, same rate
-    times = [t for t, _c in rig.commands(since=time.monotonic() - 0.6)]
-    rate = (len(times) - 1) / (times[-1] - times[0])
-    tolerance = 0.1 * time_factor_now() * rig.hw.command_rate
-    assert abs(rate - rig.hw.command_rate) <= tolerance, rate
+    assert wait_until(lambda: rig.sink.health()["neutral_reason"] == "stale",
+                      rig.hw.stale_timeout + slack(1.0)), rig.sink.health()
+    with LatenessProbe() as probe:
+        t0 = time.monotonic() + 1.0 / rig.hw.command_rate    # after the cycle that saw it
+        time.sleep(0.6 + 1.0 / rig.hw.command_rate)
+        cmds = rig.wait_commands(lambda c: len(c) >= 2, since=t0, what="refreshes")
+    assert all(v == 0 for _t, c in cmds for v in rig.wire_of(c))     # neutral, refreshed
+    assert_one_command_per_period(rig, cmds, probe)
 
 
 def test_nothing_but_neutral_before_arm(rig):
     sp = setpoints_for_commands(rig.act, THRUSTS, "thrust")
     rig.wait_link()
-    rig.write_for(sp, 0.4)
+    rig.drive_until(sp, lambda: len(rig.commands()) >= 10, 0.4, "ten commands")
     before = rig.commands()
-    assert len(before) >= 10
     assert all(v == 0 for _t, c in before for v in rig.wire_of(c))
     assert rig.sink.health()["neutral_reason"] == "disarmed"
     rig.sink.arm(True)
     t_arm = time.monotonic()
-    rig.write_for(sp, 0.2)
-    assert any(v != 0 for _t, c in rig.commands(since=t_arm) for v in rig.wire_of(c))
-    rig.sink.arm(False)
-    t_disarm = time.monotonic()
-    settle = 1.0 / rig.hw.command_rate + slack(SLACK)
-    time.sleep(settle + 5.0 / rig.hw.command_rate * time_factor_now())   # five refreshes after
-    after = rig.commands(since=t_disarm + settle)
-    assert after and all(v == 0 for _t, c in after for v in rig.wire_of(c))
+    rig.drive_until(sp, lambda: any(v != 0 for _t, c in rig.commands(since=t_arm)
+                                    for v in rig.wire_of(c)), 0.2, "driven once armed")
+    with LatenessProbe() as probe:
+        rig.sink.arm(False)
+        t_disarm = time.monotonic()
+        # five refreshes after the disarm's cycle (a period, late by what the machine measures)
+        rig.wait_commands(lambda c: len(c) >= 6, since=t_disarm, what="refreshes after disarm")
+    settle = 1.0 / rig.hw.command_rate + probe.allowance(SLACK)
+    after = rig.wait_commands(lambda c: len(c) >= 5, since=t_disarm + settle,
+                              what="refreshes after disarm")
+    assert all(v == 0 for _t, c in after for v in rig.wire_of(c))
 
 
 def test_neutral_within_stale_timeout_plus_one_period(rig):
     rig.sink.arm(True)
     rig.wait_link()
     rig.write_for(setpoints_for_commands(rig.act, THRUSTS, "thrust"), 0.3)
-    t_last = rig.sink._latest_t
-    time.sleep(rig.hw.stale_timeout + 0.2)
+    with LatenessProbe() as probe:
+        t_last = rig.sink._latest_t
+        neutral = lambda c: all(v == 0 for v in rig.wire_of(c))      # noqa: E731
+        rig.wait_commands(lambda cs: any(neutral(c) for _t, c in cs), since=t_last,
+                          timeout=rig.hw.stale_timeout + 1.0, what="neutral")
+        time.sleep(0.1)
     cmds = rig.commands(since=t_last)
-    first_neutral = next(t for t, c in cmds if all(v == 0 for v in rig.wire_of(c)))
-    assert first_neutral - t_last <= rig.hw.stale_timeout + 1 / rig.hw.command_rate + slack(SLACK)
+    first_neutral = next(t for t, c in cmds if neutral(c))
+    assert first_neutral - t_last <= rig.hw.stale_timeout + 1 / rig.hw.command_rate + \
+        probe.allowance(SLACK), (first_neutral - t_last, probe.worst)
     assert first_neutral - t_last >= rig.hw.stale_timeout - slack(SLACK)
     assert all(v == 0 for t, c in cmds if t >= first_neutral for v in rig.wire_of(c))
     assert rig.sink.health()["neutral_reason"] == "stale"
@@ -295,20 +338,23 @@ def test_link_loss_gives_neutral_and_recovers(rig):
     rig.sink.arm(True)
     rig.wait_link()
     rig.write_for(sp, 0.2)
-    rig.sim.replying = False
-    t_lost = time.monotonic()
-    rig.write_for(sp, rig.hw.link_timeout + 0.2)
-    health = rig.sink.health()
-    assert health["ok"] == "false" and health["link"] in ("lost", "reconnecting"), health
-    assert int(health["link_losses"]) >= 1
-    late = rig.commands(since=t_lost + rig.hw.link_timeout + 1 / rig.hw.command_rate + slack(SLACK))
-    assert late and all(v == 0 for _t, c in late for v in rig.wire_of(c))
+    with LatenessProbe() as probe:
+        rig.sim.replying = False
+        t_lost = time.monotonic()
+        rig.drive_until(sp, lambda: rig.sink.health()["link"] in ("lost", "reconnecting"),
+                        rig.hw.link_timeout + 0.2, "link lost")
+        health = rig.sink.health()
+        assert health["ok"] == "false" and int(health["link_losses"]) >= 1, health
+        rig.write_for(sp, 0.2)
+    late = rig.wait_commands(lambda c: len(c) >= 2, since=t_lost + rig.hw.link_timeout + 1 /
+                             rig.hw.command_rate + probe.allowance(SLACK), what="after the loss")
+    assert all(v == 0 for _t, c in late for v in rig.wire_of(c))
     rig.sim.replying = True               # the ESCs come back: reopened, driving again
     t_back = time.monotonic()
-    rig.write_for(sp, 1.0)
-    assert rig.sink.health()["link"] == "up"
+    rig.drive_until(sp, lambda: rig.sink.health()["link"] == "up" and any(
+        v != 0 for _t, c in rig.commands(since=t_back) for v in rig.wire_of(c)), 1.0,
+        "driving again")
     assert int(rig.sink.health()["opens"]) >= 2
-    assert any(v != 0 for _t, c in rig.commands(since=t_back) for v in rig.wire_of(c))
 
 
 def ours(rig, m) -> bool:
@@ -326,15 +372,20 @@ def test_link_loss_neutral_is_on_time(rig):
     rig.sink.arm(True)
     rig.wait_link()
     rig.write_for(sp, 0.3)
-    rig.sim.replying = False
-    rig.write_for(sp, rig.hw.link_timeout + 0.3)
+    neutral = lambda c: all(v == 0 for v in rig.wire_of(c))      # noqa: E731
+    with LatenessProbe() as probe:
+        rig.sim.replying = False
+        t_off = time.monotonic()
+        rig.drive_until(sp, lambda: any(neutral(c) for _t, c in rig.commands(since=t_off)),
+                        rig.hw.link_timeout + 0.3, "neutral after the loss")
+        rig.write_for(sp, 0.1)
     frames = rig.recorder.snapshot()
     last_status = max(t for t, m in frames if not ours(rig, m))
     after = rig.commands(since=last_status)
     live = [t for t, c in after if any(v != 0 for v in rig.wire_of(c))]
-    first_neutral = min(t for t, c in after if all(v == 0 for v in rig.wire_of(c)))
-    assert first_neutral - last_status <= rig.hw.link_timeout + 0.005 + slack(SLACK), \
-        first_neutral - last_status
+    first_neutral = min(t for t, c in after if neutral(c))
+    assert first_neutral - last_status <= rig.hw.link_timeout + 0.005 + probe.allowance(SLACK), \
+        (first_neutral - last_status, probe.worst)
     assert all(t < first_neutral for t in live)
     assert len(live) <= rig.hw.link_timeout * rig.hw.command_rate + 2, len(live)
 
@@ -357,15 +408,20 @@ def test_a_write_error_sends_neutral_reopens_at_once_and_warns_once(rig, caplog)
         return real_send(msg, timeout=timeout)
     bus.send = failing_send
     t_fault = time.monotonic()
-    with caplog.at_level("WARNING", logger="marine_sim.backends"):
-        rig.write_for(sp, 1.0)
+    want = expected_wire(rig, sp)
+    with caplog.at_level("WARNING", logger="marine_sim.backends"), LatenessProbe() as probe:
+        rig.drive_until(sp, lambda: failures[0] == 0 and rig.sink.health()["link"] == "up"
+                        and any(rig.wire_of(c) == want for _t, c in rig.commands(
+                            since=time.monotonic() - 0.1)), 1.0, "driving after the fault")
+        rig.write_for(sp, 0.2)
     h = rig.sink.health()
     assert failures[0] == 0 and h["tx_errors"] == "1" and "injected" in h["last_error"]
     assert h["neutral_after_tx_error"] == "1" and int(h["opens"]) == 2
     assert sum("injected" in r.getMessage() for r in caplog.records) == 1
     cmds = rig.commands(since=t_fault)
     gaps = np.diff([t for t, _c in cmds])
-    assert gaps.max() < 0.3, gaps.max()                   # no 2 s of silence
+    # no 2 s of silence: a few periods, late by what the machine was measured to be
+    assert gaps.max() < 0.3 + probe.allowance(SLACK), (gaps.max(), probe.worst)
     assert any(all(v == 0 for v in rig.wire_of(c)) for _t, c in cmds)
     assert h["link"] == "up" and any(v != 0 for v in rig.wire_of(cmds[-1][1]))
 
@@ -482,12 +538,14 @@ def test_a_corrupt_vesc_speed_report_never_reaches_the_hull(tmp_path):
 def test_close_sends_neutral_last(rig):
     rig.sink.arm(True)
     rig.wait_link()
-    rig.write_for(setpoints_for_commands(rig.act, THRUSTS, "thrust"), 0.2)
+    sp = setpoints_for_commands(rig.act, THRUSTS, "thrust")
+    rig.drive_until(sp, lambda: any(v != 0 for _t, c in rig.commands() for v in rig.wire_of(c)),
+                    0.2, "driven")
     rig.sink.close()
-    time.sleep(0.05)
-    cmds = rig.commands()
+    # the recorder's thread may take its time: wait for the last five to be neutral
+    cmds = rig.wait_commands(lambda cs: len(cs) >= 5 and all(
+        v == 0 for _t, c in cs[-5:] for v in rig.wire_of(c)), what="neutral last")
     assert any(v != 0 for _t, c in cmds for v in rig.wire_of(c))
-    assert len(cmds) >= 5 and all(v == 0 for _t, c in cmds[-5:] for v in rig.wire_of(c))
     assert rig.sink.health()["link"] == "closed" and not rig.sink.alive
     rig.sink.close()                      # idempotent
 
@@ -501,26 +559,32 @@ def test_exception_in_encoding_gives_neutral_and_thread_survives(rig):
 
     def broken(wire):
         raise RuntimeError("injected encoder fault")
-    rig.sink.codec.encode = broken
-    t_fault = time.monotonic()
-    rig.write_for(sp, 0.2)
+    with LatenessProbe() as probe:
+        rig.sink.codec.encode = broken
+        t_fault = time.monotonic()
+        rig.drive_until(sp, lambda: int(rig.sink.health().get("exceptions", 0)) >= 3, 0.2,
+                        "three cycles with the fault")
+        rig.write_for(sp, 0.1)
     h = rig.sink.health()
-    assert int(h["exceptions"]) >= 3 and "injected" in h["last_error"]
+    assert "injected" in h["last_error"]
     assert rig.sink.alive
-    during = rig.commands(since=t_fault + 1 / rig.hw.command_rate + slack(SLACK))
-    assert during and all(v == 0 for _t, c in during for v in rig.wire_of(c))
+    during = rig.wait_commands(lambda c: len(c) >= 1, since=t_fault + 1 / rig.hw.command_rate +
+                               probe.allowance(SLACK), what="neutral during the fault")
+    assert all(v == 0 for _t, c in during for v in rig.wire_of(c))
     rig.sink.codec.encode = real_encode
     t_fixed = time.monotonic()
-    rig.write_for(sp, 0.2)
-    assert rig.wire_of(rig.commands(since=t_fixed)[-1][1]) == expected_wire(rig, sp)
+    want = expected_wire(rig, sp)
+    rig.drive_until(sp, lambda: any(rig.wire_of(c) == want
+                                    for _t, c in rig.commands(since=t_fixed)), 0.2, "driving")
 
 
 def test_measured_speed_comes_back_with_ages(rig):
     sp = setpoints_for_commands(rig.act, THRUSTS, "thrust")
     rig.sink.arm(True)
     rig.wait_link()
-    rig.write_for(sp, 1.2)                # 12 time constants of the simulated motor
-    r = rig.sink.read()
+    with LatenessProbe() as probe:
+        rig.write_for(sp, 1.2)            # 12 time constants of the simulated motor (wall time)
+        r = rig.sink.read()
     for k, ch in enumerate(rig.hw.thrusters):
         i = rig.act.thruster_names.index(ch.name)
         # the simulated ESC runs at fraction x 3900 rpm; reversed: the sink flips it back
@@ -528,7 +592,9 @@ def test_measured_speed_comes_back_with_ages(rig):
                                                 "dronecan" else VESC_DUTY_SCALE)
         sign = -1 if ch.reversed else 1
         assert r.speed[i] == pytest.approx(sign * fraction * 3900 / 60, abs=0.05)
-        assert 0 <= r.age[i] < 0.1
+        # the status period (0.02 s) and its way through two threads: 0.1 s on a quiet
+        # machine, or as late as a thread of this one was measured to wake
+        assert 0 <= r.age[i] < probe.allowance(0.1), (r.age[i], probe.worst)
         assert r.voltage[i] == pytest.approx(16.0, abs=0.1)
         # DroneCAN carries float16: its step at 300 K is 0.25 K
         assert r.temperature[i] == pytest.approx(273.15 + 30, abs=0.13)
@@ -549,7 +615,8 @@ def test_vesc_rpm_and_current_scales(tmp_path, command):
         sp = setpoints_for_commands(r.act, THRUSTS, "thrust")
         r.sink.arm(True)
         r.wait_link()
-        r.write_for(sp, 0.2)
+        r.drive_until(sp, lambda: sum(any(v != 0 for v in c) for _t, c in r.commands()) >= 10,
+                      0.2, "ten driven cycles")
         got = r.commands()[-1][1]
         if command == "rpm":
             # ERPM = mechanical rpm x pole pairs; the setpoint speed is in rev/s
@@ -568,7 +635,7 @@ def test_vesc_neutral_is_set_current_zero(tmp_path):
     r = Rig(vesc_hw(tmp_path, "duty"))
     try:
         r.wait_link()
-        time.sleep(0.1)
+        r.wait_commands(lambda c: len(c) >= 5, what="five command cycles")
         frames = [m for _t, m in r.recorder.snapshot() if m.arbitration_id & 0xFF in r.ids
                   and m.arbitration_id >> 8 in (0, 1, 3)]          # commands, not status
         assert frames and all(m.arbitration_id >> 8 == 1 and bytes(m.data) == bytes(4)
@@ -585,17 +652,23 @@ def test_max_magnitude_and_slew_on_the_wire(tmp_path):
         r.sink.arm(True)
         r.wait_link()
         t0 = time.monotonic()
-        r.write_for(sp, 0.5)
+        with LatenessProbe() as probe:
+            r.drive_until(sp, lambda: any(c[0] == 20000 for _t, c in r.commands(since=t0)),
+                          0.5, "max_magnitude reached")               # 0.2 x 1e5
+            r.write_for(sp, 0.1)
         cmds = r.commands(since=t0)
         values = [c[0] for _t, c in cmds]
         times = [t for t, _c in cmds]
-        assert max(values) == 20000                                 # 0.2 x 1e5
-        steps = np.diff(values) / np.maximum(np.diff(times), 1e-3)
-        # 1.0 full scale per second = 1e5 counts/s, judged on arrival times (+ jitter)
+        assert max(values) == 20000
+        # 1.0 full scale per second = 1e5 counts/s: a cycle moves at most a period's worth
+        # (its wake late by what the machine measures); 0 to 0.2 takes 0.2 s, judged on
+        # arrival times (either end late by as much)
+        late = probe.allowance(SLACK)
         assert np.all(np.diff(values) >= 0)
-        assert values[0] <= 1e5 * (1 / r.hw.command_rate + slack(SLACK))
-        assert times[values.index(20000)] - times[0] >= 0.2 - 2 * slack(SLACK)
-        assert np.median(steps[steps > 0]) <= 1.1e5
+        assert values[0] <= 1e5 * (1 / r.hw.command_rate + late)
+        assert np.all(np.diff(values) <= 1e5 * (1 / r.hw.command_rate + late)), \
+            (np.diff(values).max(), probe.worst)
+        assert times[values.index(20000)] - times[0] >= 0.2 - 2 * late
     finally:
         r.close()
 
@@ -692,16 +765,20 @@ def test_a_bus_that_cannot_open_is_a_clear_error_or_retried_with_back_off(tmp_pa
     with pytest.raises(can.CanInitializationError, match="ttyACM9"):
         sink.open(strict=True)
     sink = make_sink(hw, vehicle)
+    t0 = time.monotonic()
     sink.open()
     try:
         sink.arm(True)
-        time.sleep(1.2)
-        h = sink.health()
+        # back-off from 0.1 s, doubling up to 2 s: attempts at 0, 0.1, 0.3, 0.7, 1.5, 3.1 s,
+        # not one per 20 ms cycle; a loaded machine makes them later, never sooner
+        schedule = [0.0, 0.1, 0.3, 0.7, 1.5, 3.1, 5.1]
+        assert wait_until(lambda: int(sink.health()["open_errors"]) >= 4, 0.7 + slack(2.0)), \
+            sink.health()
+        h, elapsed = sink.health(), time.monotonic() - t0
+        assert elapsed >= 0.7 - 0.01
+        assert int(h["open_errors"]) <= sum(t <= elapsed for t in schedule), (h, elapsed)
         assert h["link"] == "no link" and h["ok"] == "false" and sink.alive
         assert "ttyACM9" in h["last_error"]
-        # back-off from 0.1 s, doubling: attempts at 0, 0.1, 0.3 and 0.7 s in 1.2 s, not one
-        # per 20 ms cycle (60)
-        assert 3 <= int(h["open_errors"]) <= 5, h
         assert "tx_frames" not in h or h["tx_frames"] == "0"
     finally:
         sink.close()

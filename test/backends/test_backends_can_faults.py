@@ -135,11 +135,15 @@ def test_one_outage_is_one_link_loss_and_one_warn(rig, caplog):
     back: one link loss counted (it counted one outage twice), one WARN, neutral from
     link_timeout after the last status until the link is up again, then driving."""
     rig.arm_and_drive()
-    with caplog.at_level(logging.INFO, logger=LOG_NAME):
+    with caplog.at_level(logging.INFO, logger=LOG_NAME), LatenessProbe() as probe:
         rig.peer.replying = False
         t_off = time.monotonic()
         time.sleep(3 * rig.hw.link_timeout)
-        during = rig.ours(t_off + rig.hw.link_timeout + 1.0 / rig.hw.command_rate + slack(0.015))
+        # neutral from a period after the link timeout (late by what the machine measures)
+        # until the ESCs answer again: frames of the outage, each neutral
+        since = t_off + rig.hw.link_timeout + 1.0 / rig.hw.command_rate + probe.allowance(0.015)
+        wait_until(lambda: rig.ours(since), slack(2.0), "frames during the outage")
+        during = rig.ours(since)
         rig.peer.replying = True
         wait_until(lambda: rig.sink.health()["link"] == "up", slack(5.0), "link up again")
         wait_until(lambda: rig.driven(rig.ours(time.monotonic() - 0.1)[-1:]), slack(2.0),
@@ -243,11 +247,12 @@ def test_clipped_setpoints_are_counted_per_thruster():
         sink.arm(True)
         sp = setpoints_for_commands(vehicle.actuators, THRUSTS, "thrust")
         assert sp.voltage[7] / vehicle.actuators.thrusters[7].esc.supply_voltage > 0.3
-        for _ in range(10):
+        end = time.monotonic() + slack(1.0)         # ten cycles on a quiet machine, 0.2 s
+        while int(sink.health().get("clipped_t8", 0)) < 5:
+            assert time.monotonic() < end, sink.health()
             sink.write(sp, 0.0)
             time.sleep(1.0 / hw.command_rate)
         h = sink.health()
-        assert int(h["clipped_t8"]) >= 5, h
         assert not [k for k in h if k.startswith("clipped_") and k != "clipped_t8"], h
         assert esc.last_values[7] == round(0.3 * FULL_SCALE)
     finally:

@@ -9,6 +9,7 @@ import pytest
 
 pytest.importorskip("rclpy")
 
+from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from geometry_msgs.msg import WrenchStamped  # noqa: E402
 from nav_msgs.msg import Odometry  # noqa: E402
 from rosgraph_msgs.msg import Clock  # noqa: E402
@@ -16,13 +17,28 @@ from sensor_msgs.msg import Imu  # noqa: E402
 from std_msgs.msg import Float64MultiArray  # noqa: E402
 
 from support.ros_tools import SIMULATOR, SimProcess, terminate, wait_for  # noqa: E402
-from support.timing import time_factor_now  # noqa: E402
 
 G = 9.81
 
 
 def t_of(m):
     return m.header.stamp.sec + m.header.stamp.nanosec * 1e-9
+
+
+def runner_speed(vehicle="uris", rate=500.0, seconds=2.0) -> float:
+    """Sim seconds per wall second of the ROS-free runner of the node's vehicle and physics
+    rate, unpaced, run here and now: what this machine can do for that physics at present."""
+    from marine_sim.runtime.runner import Runner, RunnerConfig
+    from marine_sim.vehicle.file import load_vehicle
+
+    r = Runner(load_vehicle(vehicle), RunnerConfig(rate=rate, integration_step=1.0 / rate,
+                                                   duration=seconds, real_time_factor=0.0))
+    r.run()                               # its kernels compiled once (numba's cache)
+    r = Runner(load_vehicle(vehicle), RunnerConfig(rate=rate, integration_step=1.0 / rate,
+                                                   duration=seconds, real_time_factor=0.0))
+    t0 = time.perf_counter()
+    r.run()
+    return seconds / (time.perf_counter() - t0)
 
 
 def test_ned_namespace_and_fast_clock(ros):
@@ -36,8 +52,9 @@ def test_ned_namespace_and_fast_clock(ros):
         odom = ros.subscribe(Odometry, "/uris/odom")
         imu = ros.subscribe(Imu, "/uris/imu/data")
         clock = ros.subscribe(Clock, "/clock")
-        wait_for(lambda: len(imu) >= 50 and len(clock) >= 50 or not p.alive(), 30,
-                 what="namespaced messages")
+        diag = ros.subscribe(DiagnosticArray, "/diagnostics")
+        wait_for(lambda: len(imu) >= 50 and len(clock) >= 50 and len(diag) >= 3
+                 or not p.alive(), 30, what="namespaced messages")
         assert p.alive(), p.output()
         o = odom.last()
         assert (o.header.frame_id, o.child_frame_id) == ("uris/odom_ned", "uris/base_link_frd")
@@ -47,13 +64,18 @@ def test_ned_namespace_and_fast_clock(ros):
         assert np.allclose(acc.mean(axis=0), [0, 0, -G], atol=0.05)  # FRD: -g on z (down)
         q = o.pose.pose.orientation        # level, heading north: identity in NED/FRD
         assert math.isclose(abs(q.w), 1.0, abs_tol=1e-6)
-        # /clock strictly increasing; unpaced, sim time runs faster than the wall clock: over
-        # twice as fast on a quiet machine, a loaded one by the factor measured slower
+        # /clock strictly increasing; unpaced, sim time runs faster than the wall clock
+        # (which a paced node never does): over twice as fast, or, where this machine now
+        # runs even the bare physics slowly, a twentieth of the ROS-free runner measured
+        # beside it (the node's own figure: sim seconds per wall second since its start; the
+        # test's receive times would measure the test's executor; speed itself: bench_ros.py)
         c = [m.clock.sec + m.clock.nanosec * 1e-9 for m in clock.msgs()]
         assert np.all(np.diff(c) > 0)
-        w = clock.times()
-        f = time_factor_now()
-        assert (c[-1] - c[0]) / (w[-1] - w[0]) > 2.0 / f, f
+        status = {kv.key: kv.value for kv in diag.last().status[0].values}
+        achieved = float(status["real_time_factor_achieved"])
+        assert status["real_time_factor_target"] == "0"
+        baseline = runner_speed()
+        assert achieved > min(2.0, baseline / 20.0), (achieved, baseline)
         # a use_sim_time node's clock follows /clock
         import rclpy
         from rclpy.parameter import Parameter

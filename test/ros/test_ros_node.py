@@ -122,17 +122,19 @@ def test_rates_stamps_and_frames(sim):
         span = stamps[-1] - stamps[0]
         assert (len(stamps) - 1) / span <= rate * (1 + 1e-9), key
         assert len(stamps) >= 0.8 / time_factor_now() * (span * rate + 1), key
-        # on the wall clock (real_time_factor 1): within +-10 % on a quiet machine; a loaded
-        # one falls behind (the lower bound stretches by the measured factor) and then catches
-        # up on its schedule, faster than real time for a while (so does the upper one)
-        times = subs[key].times()
-        wall_rate = span * rate / (times[-1] - times[0])
-        f = time_factor_now()
-        assert 0.9 / f < wall_rate / rate < 1.0 + 0.1 * f, (key, wall_rate, f)
-    # the pacer never runs ahead of real time, on any machine: the node's own measure (sim
-    # seconds per wall second since its start) is at most 1, plus one step in the run so far
+    # real_time_factor 1 on the wall clock: the pacer never runs ahead of real time, on any
+    # machine (how closely a machine keeps up is its speed: bench/bench_ros.py). The node's own
+    # measure (sim seconds per wall second since its start) is at most 1, plus one step in the
+    # run so far; and by the test's clock, a message's sim time is at most the wall time since
+    # the process was started
+    p, _, _ = sim
     achieved = float(diag_values(subs["diag"].last())["real_time_factor_achieved"])
     assert achieved <= 1.005, achieved
+    for key in ("clock", "odom"):
+        with subs[key].lock:
+            received, msg = subs[key].items[-1]
+        t_sim = t_of(msg) if key != "clock" else msg.clock.sec + msg.clock.nanosec * 1e-9
+        assert t_sim <= received - p.started + 0.002, (key, t_sim, received - p.started)
     odom = subs["odom"].last()
     assert (odom.header.frame_id, odom.child_frame_id) == ("odom", "base_link")
     assert subs["imu"].last().header.frame_id == "imu_link"

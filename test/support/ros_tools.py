@@ -179,6 +179,7 @@ class SimProcess:
         # faulthandler: a node that hangs on stop dumps every thread's stack (SIGABRT) first
         env = dict(os.environ, PYTHONUNBUFFERED="1", RCUTILS_LOGGING_BUFFERED_STREAM="0",
                    PYTHONFAULTHANDLER="1")
+        self.started = time.monotonic()      # [s] before the process exists: its sim time
         self.proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                                      env=env, cwd=str(ROOT), text=True)
         LIVE.append(self)
