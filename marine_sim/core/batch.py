@@ -66,9 +66,17 @@ def pack_batch(vehicles, environments, mode: str | None = None) -> BatchArgs:
     return BatchArgs(np.ascontiguousarray([p[0] for p in packed]),
                      np.ascontiguousarray([p[1] for p in packed]),
                      np.ascontiguousarray([pack_environment(e) for e in environments]),
-                     np.ascontiguousarray(thr).reshape(len(vehicles), *thr[0].shape),
-                     np.ascontiguousarray(fin).reshape(len(vehicles), *fin[0].shape),
+                     _read_only(np.ascontiguousarray(thr).reshape(len(vehicles), *thr[0].shape)),
+                     _read_only(np.ascontiguousarray(fin).reshape(len(vehicles), *fin[0].shape)),
                      modes)
+
+
+def _read_only(tables: np.ndarray) -> np.ndarray:
+    """The stacked actuator tables read-only, as each vehicle's own are: the kernels then
+    see one array type for a row and for a single Simulator's table, and numba compiles the
+    RK4 chain once for both, not a second time for writable tables."""
+    tables.setflags(write=False)
+    return tables
 
 
 @jit(parallel=True)
@@ -114,10 +122,10 @@ class SimulatorBatch:
         args = [s.kernel_args for s in self.sims]
         self._mats = np.ascontiguousarray([a.hull_matrices for a in args])
         self._hv = np.ascontiguousarray([a.hull_values for a in args])
-        self._thr = np.ascontiguousarray([a.thrusters for a in args]).reshape(
-            len(self.sims), *s0.kernel_args.thrusters.shape)
-        self._fin = np.ascontiguousarray([a.fins for a in args]).reshape(
-            len(self.sims), *s0.kernel_args.fins.shape)
+        self._thr = _read_only(np.ascontiguousarray([a.thrusters for a in args]).reshape(
+            len(self.sims), *s0.kernel_args.thrusters.shape))
+        self._fin = _read_only(np.ascontiguousarray([a.fins for a in args]).reshape(
+            len(self.sims), *s0.kernel_args.fins.shape))
         self._xs = np.ascontiguousarray([s.state_vector for s in self.sims])
         self._us = np.ascontiguousarray([s.input_vector for s in self.sims])
         self._evs = np.ascontiguousarray([a.environment for a in args])

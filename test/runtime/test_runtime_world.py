@@ -10,6 +10,7 @@ from marine_sim.runtime.runner import Runner
 from marine_sim.runtime.sink import SimSink
 from marine_sim.runtime.world import WorldConfig, WorldRunner, WorldVehicleError, runner_config
 from marine_sim.vehicle.world import load_world
+from support.timing import slack
 
 FLEET = "fleet"
 THRUST = {"rov1": [10.0, -10.0, 5.0, 0.0, 3.0, 3.0, -3.0, -3.0], "rov2": [0.0] * 8}
@@ -172,12 +173,15 @@ def test_two_ardupilot_peers_and_a_free_vehicle_advance_in_lockstep(tmp_path):
             peers["a"].sock.settimeout(0.3)
             peers["a"].receive()
         assert wr.t == 0.0 and wr.runners["c"].k == 0
-        peers["a"].sock.settimeout(10.0)
-        peers["b"].sock.settimeout(10.0)
+        # frame 0 is the world's first step: with a cold numba cache its kernels compile
+        # then (a minute or more on a loaded machine); later frames are a step each
+        peers["a"].sock.settimeout(slack(120.0))
+        peers["b"].sock.settimeout(slack(120.0))
         peers["b"].send(neutral)
         for n in ("a", "b"):                 # both answered for frame 0
             assert peers[n].receive()["timestamp"] == pytest.approx(1 / 1200, abs=1e-9)
             peers[n].frame_count += 1
+            peers[n].sock.settimeout(slack(10.0))
         for i in range(1, 1200):
             for n in ("a", "b"):
                 peers[n].send(neutral if n == "a" else [1600] * 8)
