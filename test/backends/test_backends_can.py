@@ -25,6 +25,7 @@ from marine_sim.runtime.setpoints import setpoints_for_commands  # noqa: E402
 from marine_sim.backends import make_sink  # noqa: E402
 from marine_sim.backends.esc_sim import esc_sim_for_hardware  # noqa: E402
 from marine_sim.backends.hardware import load_hardware  # noqa: E402
+from marine_sim.backends.output_schedule import FRESH_MIN_GAP, REFRESH_AFTER_FRESH  # noqa: E402
 from marine_sim.errors import HardwareFileError  # noqa: E402
 from marine_sim.vehicle.file import config_dir, load_vehicle  # noqa: E402
 from support.timing import LatenessProbe, slack, time_factor_now, wait_until  # noqa: E402
@@ -135,10 +136,13 @@ class Rig:
         return cmd
 
     def write_for(self, sp, seconds):
-        end = time.monotonic() + seconds
+        """Write ``sp`` every 1/command_rate for ``seconds``; the times of the writes."""
+        end, times = time.monotonic() + seconds, []
         while time.monotonic() < end:
+            times.append(time.monotonic())
             self.sink.write(sp, 0.0)
             time.sleep(1.0 / self.hw.command_rate)
+        return times
 
     def drive_until(self, sp, cond, timeout, what=""):
         """Write ``sp`` at the command rate until ``cond()`` holds; fails after ``timeout`` s
@@ -253,29 +257,52 @@ def test_dronecan_frame_id_and_array_index():
 
 
 def assert_one_command_per_period(rig, cmds, probe):
-    """The commands' count over their span is one per 1/command_rate: within 10 % on a quiet
-    machine, or within what a thread of this machine was measured to wake late (the first
-    and the last arrival may each be late by as much), whichever is larger. A sink at half
-    or twice the rate fails unless the machine was measured that slow."""
+    """Refreshes on their absolute schedule: the commands' count over their span is one per
+    1/command_rate, within 10 % on a quiet machine, or within what a thread of this machine
+    was measured to wake late (the first and the last arrival may each be late by as much),
+    whichever is larger. A sink at half or twice the rate fails unless the machine was
+    measured that slow."""
     times = [t for t, _c in cmds]
     span, period = times[-1] - times[0], 1.0 / rig.hw.command_rate
     allowed = max(0.1 * span, 2 * probe.allowance(SLACK))
     assert abs((len(times) - 1) * period - span) <= allowed, (len(times), span, probe.worst)
 
 
-def test_one_command_per_period_while_fed_at_the_command_rate(rig):
+def test_one_command_per_setpoint_written_at_the_command_rate(rig):
+    """Fed a new setpoint every 1/command_rate, the sink sends each at once, in order, and
+    refreshes only where the next one is 1.5 periods late (a refresh is sent at least that
+    long after the write it repeats, and before the next write's command arrives: counted
+    from the test's own times, so a loaded machine changes the count allowed, not the
+    rule). Every setpoint reaches the wire where no thread of the machine was measured to
+    wake half a period late (a later one may replace one the sink had not yet sent)."""
     rig.sink.arm(True)
     rig.wait_link()
-    sp = setpoints_for_commands(rig.act, [5.0] * 8, "thrust")
-    want = expected_wire(rig, sp)
-    rig.drive_until(sp, lambda: any(rig.wire_of(c) == want for _t, c in rig.commands()), 0.3,
-                    "the setpoints on the bus")
+    sps = [setpoints_for_commands(rig.act, [2.0 + 0.3 * k] * 8, "thrust") for k in range(50)]
+    wanted = [tuple(expected_wire(rig, sp)) for sp in sps]
+    assert len(set(wanted)) == len(wanted)
+    rig.drive_until(sps[0], lambda: any(tuple(rig.wire_of(c)) == wanted[0]
+                                        for _t, c in rig.commands()), 0.3, "the first setpoint")
+    period = 1.0 / rig.hw.command_rate
+    writes = []
     with LatenessProbe() as probe:
-        t0 = time.monotonic()
-        rig.write_for(sp, 1.0)
-        cmds = rig.wait_commands(lambda c: len(c) >= 2, since=t0, what="a second of commands")
-    assert all(rig.wire_of(c) == want for _t, c in cmds)       # every one the setpoint
-    assert_one_command_per_period(rig, cmds, probe)
+        for sp in sps[1:]:
+            writes.append(time.monotonic())
+            rig.sink.write(sp, 0.0)
+            time.sleep(period)
+        rig.wait_commands(lambda cs: any(tuple(rig.wire_of(c)) == wanted[-1] for _t, c in cs),
+                          since=writes[-1], what="the last setpoint")
+    cmds = [(t, wanted.index(tuple(rig.wire_of(c)))) for t, c in rig.commands(since=writes[0])]
+    ks = [k for _t, k in cmds if k >= 1]              # a written one, nothing else ...
+    assert ks == sorted(ks) and ks[-1] == len(sps) - 1, ks          # ... in order
+    first = {k: t for t, k in reversed(cmds)}           # the first arrival of each
+    for k in sorted(set(ks))[:-1]:
+        nxt = min(j for j in first if j > k)
+        refreshes = ks.count(k) - 1
+        allowed = math.ceil(max(0.0, first[nxt] - writes[k - 1] - REFRESH_AFTER_FRESH *
+                                period) / period)
+        assert refreshes <= allowed, (k, refreshes, allowed)
+    if probe.worst < FRESH_MIN_GAP * period:
+        assert sorted(set(ks)) == list(range(1, len(sps))), (sorted(set(ks)), probe.worst)
 
 
 def test_neutral_refreshed_at_the_command_rate_without_new_setpoints(rig):

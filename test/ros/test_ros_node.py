@@ -344,6 +344,7 @@ def test_bad_input_rejected_node_survives(ros, sim):
         one.publish(Float64(data=math.inf))
         bogus.publish(Float64(data=1.0))                                  # unknown thruster
         assert proc.alive()
+    t_barrage = time.monotonic()
     _publish_for(subs, 1.2, barrage, period=0.03)
     # every diagnostics message while the valid command was live shows it, none a bad one
     wait_for(lambda: _live_then_timed_out(subs["diag"].msgs(), "wrench")[0], 5,
@@ -366,8 +367,12 @@ def test_bad_input_rejected_node_survives(ros, sim):
     out = wait_for(lambda: all(w in proc.output() for w in warnings) and proc.output(), 10,
                    what="every warning: " + " | ".join(w for w in warnings
                                                        if w not in proc.output()))
-    # throttled: 40 bad wrenches of each kind were sent, a few warnings printed
-    assert out.count("/cmd_wrench: rejected message (non-finite") <= 2
+    # throttled: 40 bad wrenches of each kind were sent (more where a loaded node's sim time
+    # ran slow), one warning printed per WARN_PERIOD of wall time they took
+    from marine_sim.ros.subscriptions import WARN_PERIOD
+
+    periods = math.ceil((time.monotonic() - t_barrage) / WARN_PERIOD)
+    assert 1 <= out.count("/cmd_wrench: rejected message (non-finite") <= 1 + periods, periods
     assert proc.alive()
 
 
