@@ -276,7 +276,10 @@ def _run(client, spec, todo, sink, chunk, progress, state) -> None:
     size = chunk or (1 if is_autopilot(spec) else default_chunk(len(todo), n_workers))
     state.chunk = size
     window = 4 * n_workers
-    spec_future = client.scatter(spec, broadcast=True)
+    # the spec travels inside every task (a few kB), not as scattered data: the scheduler
+    # cannot recompute scattered data, and its active memory manager (ReduceReplicas, on by
+    # default) soon leaves one replica of a broadcast; a worker killed while it holds that one
+    # takes it with it and every task still to run is cancelled ("already forgotten")
     run_id = uuid.uuid4().hex[:8]      # keys unique per run: never another run's result
     starts = iter(range(0, len(todo), size))
     queue = as_completed(loop=client.loop)
@@ -286,7 +289,7 @@ def _run(client, spec, todo, sink, chunk, progress, state) -> None:
         if start is None:
             return False
         part = todo[start:start + size].tolist()
-        queue.add(client.submit(run_chunk_table, spec_future, part, pure=False,
+        queue.add(client.submit(run_chunk_table, spec, part, pure=False,
                                 key=f"sweep-{spec.digest}-{run_id}-{part[0]}"))
         return True
 

@@ -181,6 +181,41 @@ def test_a_worker_killed_mid_campaign_loses_no_sample(cluster):
     assert [rows[i] for i in check] == run_local(spec, check)
 
 
+def test_no_task_needs_data_the_scheduler_cannot_recompute(cluster):
+    """A task that needs scattered data (no run_spec: the scheduler cannot recompute it)
+    is cancelled once the worker holding its last replica dies, and the active memory
+    manager (on by default) soon leaves a broadcast one replica; so no campaign task may
+    depend on such data. Checked on the scheduler as each task starts."""
+    _, client, _ = cluster
+    spec = make_spec(seed=9)
+    prefix = f"sweep-{spec.digest}-"
+    name = f"deps-{prefix}{time.monotonic_ns()}"
+
+    def install(dask_scheduler):
+        from distributed.diagnostics.plugin import SchedulerPlugin
+
+        class Deps(SchedulerPlugin):
+            def __init__(self):
+                self.name, self.started, self.unrecomputable = name, 0, []
+
+            def transition(self, key, start, finish, *args, **kwargs):
+                if finish == "processing" and str(key).startswith(prefix):
+                    self.started += 1
+                    ts = dask_scheduler.tasks[key]
+                    self.unrecomputable += [str(d.key) for d in ts.dependencies
+                                            if d.run_spec is None]
+
+        dask_scheduler.add_plugin(Deps())
+
+    client.run_on_scheduler(install)
+    rows = run_campaign(spec, chunk=3, client=client, progress=False)
+    assert [r["sample"] for r in rows] == list(range(12))
+    started, unrecomputable = client.run_on_scheduler(
+        lambda dask_scheduler: (dask_scheduler.plugins[name].started,
+                                dask_scheduler.plugins[name].unrecomputable))
+    assert started >= 4 and unrecomputable == []
+
+
 def test_an_interrupted_sweep_keeps_its_rows_and_resumes(cluster, tmp_path):
     address, client, _ = cluster
     raw = dict(RAW, samples=100, integration_step=0.002,
