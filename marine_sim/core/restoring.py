@@ -85,20 +85,34 @@ def payload_force(mass_g, hull, rp0, work, rot0, dst):
 REST_MARGIN = 1.0   # m below the depth where a not positively buoyant hull is fully submerged
 
 
+def launch_depth(hull, gravity: float = GRAVITY, rho: float = WATER_DENSITY) -> float:
+    """Depth [m] of the body origin (NED z) of the vehicle, level, launched at the surface.
+
+    A positively buoyant vehicle at its floating equilibrium (submerged fraction 1/2 +
+    z_cb/height = W/B, see :func:`restoring_submerged`); a not positively buoyant one held
+    (tether, crane, hand) where its hull is just fully submerged (z_cb = height/2), the pose a
+    neutral one floats at. Surface craft, and a hull without a ``height`` (no free surface): 0.
+    """
+    if hull.surface is not None or not hull.height:
+        return 0.0
+    w, b = hull.weight_and_buoyancy(gravity, rho)
+    z_b = float(hull.center_of_buoyancy[2])
+    if b > w:
+        return hull.height * (w / b - 0.5) - z_b
+    return 0.5 * hull.height - z_b
+
+
 def rest_depth(hull, gravity: float = GRAVITY, rho: float = WATER_DENSITY) -> float:
     """Depth [m] of the body origin (NED z) where the vehicle, level, can start at rest.
 
     Surface craft: 0 (the equilibrium draft). Submerged with a ``height``: a positively
-    buoyant vehicle at its floating equilibrium (submerged fraction 1/2 + z_cb/height = W/B,
-    see :func:`restoring_submerged`); otherwise REST_MARGIN below the depth where the hull is
-    just fully submerged (z_cb = height/2). Without a height (no free surface) REST_MARGIN.
+    buoyant vehicle at its floating equilibrium, :func:`launch_depth`; otherwise REST_MARGIN
+    below the depth where the hull is just fully submerged (z_cb = height/2). Without a
+    height (no free surface) REST_MARGIN.
     """
     if hull.surface is not None:
         return 0.0
-    w, b = hull.weight_and_buoyancy(gravity, rho)
-    z_b = float(hull.center_of_buoyancy[2])
     if not hull.height:
         return REST_MARGIN
-    if b > w:
-        return hull.height * (w / b - 0.5) - z_b
-    return 0.5 * hull.height - z_b + REST_MARGIN
+    w, b = hull.weight_and_buoyancy(gravity, rho)
+    return launch_depth(hull, gravity, rho) + (0.0 if b > w else REST_MARGIN)

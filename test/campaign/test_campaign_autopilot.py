@@ -58,6 +58,28 @@ def test_the_spec_draws_the_autopilot_parameters_beside_vehicle_and_current():
     assert draw(spec, 3) == draw(spec_of(samples=9), 3)      # a function of (seed, index)
 
 
+def test_every_sample_is_launched_at_the_surface_where_ardusub_zeroes_its_depth():
+    """A light draw floats at its equilibrium (submerged fraction 1/2 + z_cb/height = W/B), a
+    heavy one is held with its hull just fully submerged (z_cb = height/2), not 1 m deeper
+    where a free simulation rests it: ArduSub zeroes its depth where it boots. A spec's own
+    initial z is kept."""
+    g, rho = 9.80665, 1025.0
+    for volume in (0.01206, 0.01474):                  # 10 % heavy, 10 % light
+        spec = spec_of(parameters={"hydrostatics.displaced_volume": volume},
+                       environment={"water_density": rho})
+        values = draw(spec, 0)
+        hull = build(spec, values, 0)[0].hull
+        w, b = hull.weight_and_buoyancy(g, rho)
+        z_b, h = float(hull.center_of_buoyancy[2]), hull.height
+        z = autopilot._runner(spec, values, 0).start_pose[0][2]
+        if b > w:
+            assert 0.5 + (z + z_b) / h == pytest.approx(w / b)
+        else:
+            assert volume == 0.01206 and z == pytest.approx(0.5 * h - z_b)
+    spec = spec_of(initial={"z": 2.5})
+    assert autopilot._runner(spec, draw(spec, 0), 0).start_pose[0][2] == 2.5
+
+
 @pytest.mark.parametrize("over, key", [
     ({"depht": 5.0}, "scenario.depht"),
     ({"step": 0}, "scenario.step"),

@@ -10,7 +10,7 @@ from marine_sim.runtime.sink import SimSink, ThrusterReport
 from marine_sim.runtime.commands import (CommandBuffer, check_command, clamp_command,
                                            neutral_command, saturated_thrusters,
                                            thruster_limits)
-from marine_sim.core.restoring import rest_depth
+from marine_sim.core.restoring import launch_depth, rest_depth
 from marine_sim.runtime.pacing import LockstepGate
 from marine_sim.runtime.runner import Runner, RunnerConfig
 from marine_sim.vehicle.file import load_vehicle, shipped_vehicles
@@ -275,12 +275,15 @@ def test_every_shipped_submerged_vehicle_has_a_free_surface_and_starts_at_rest()
 def test_rest_depth_closed_forms():
     uris = load_vehicle("uris").hull      # W = B: 1 m below fully submerged
     assert rest_depth(uris, G, RHO) == pytest.approx(0.35 / 2 + 0.03 + 1.0)
+    assert launch_depth(uris, G, RHO) == pytest.approx(0.35 / 2 + 0.03)   # held just awash
     rov = load_vehicle("bluerov2_heavy").hull     # positively buoyant: floats
     w, b = rov.weight_and_buoyancy(G, RHO)
     assert b > w
     z = rest_depth(rov, G, RHO)
     assert 0.5 + (z + rov.center_of_buoyancy[2]) / rov.height == pytest.approx(w / b)
+    assert launch_depth(rov, G, RHO) == z
     assert rest_depth(load_vehicle("otter").hull, G, RHO) == 0.0
+    assert launch_depth(load_vehicle("otter").hull, G, RHO) == 0.0
 
 
 @pytest.mark.parametrize("vehicle", ["uris", "otter"])
