@@ -17,6 +17,8 @@ noise stream:
   noise on, as lists of floats; ``kinematics()``: true position NED, velocity NED, quaternion body->NED, rates;
 * ``pressure_pa()``, ``magnetic_field_gauss()``, ``gnss_sample()``, ``t``, ``state`` (the
   core VehicleState);
+* ``hold()`` / ``release()``: a cradle: each step ends at rest at the held pose, and the
+  sensors read a body at rest;
 * ``taken``: {sensor: sample} drawn since the last step (a read-only view: the IMU's
   ImuSample is built when first read), for
   :meth:`marine_sim.runtime.runner.Runner.after_external_step` to publish the very samples
@@ -119,6 +121,7 @@ class SimPlant:
         self.sample_period = 0.0
         self._taken: dict = {}
         self._pending: dict = {}   # "imu": True while the IMU's sample is not yet built
+        self._held = None          # (position, quaternion) while held (hold)
         self.set_sample_period(sample_period)
         self.reset()
 
@@ -176,10 +179,38 @@ class SimPlant:
         if fin_cmd is not None and self.n_fins:
             self.sim.set_fin_commands(fin_cmd)
         self._frame = self._advance(dt)   # physics + what the sensors read, one call
+        if self._held is not None:
+            self._frame = self._held_frame()
         self._xv = None
         self._st = None
         self._taken = {}
         self._pending.clear()
+
+    def hold(self, position=None, quaternion=None) -> None:
+        """A cradle (a launch tether, a stand) from the next step on: every step still
+        advances time and the actuators, then puts the body back at rest at ``position`` NED
+        [m] and ``quaternion`` (w, x, y, z body->NED; None: the pose now), and the frame the
+        sensors read has zero velocity and acceleration, as a held body's IMU reads it (the
+        cradle's reaction balances weight, buoyancy and thrust; without that an IMU would
+        read the free body's acceleration at a pose that never moves). :meth:`release` ends
+        it."""
+        x = self.sim.state_vector
+        self._held = (np.array(x[0:3] if position is None else position, dtype=float),
+                      np.array(x[3:7] if quaternion is None else quaternion, dtype=float))
+
+    def release(self) -> None:
+        """End :meth:`hold`: the next step is free again."""
+        self._held = None
+
+    @property
+    def held(self) -> bool:
+        return self._held is not None
+
+    def _held_frame(self) -> list:
+        self.sim.set_state(position=self._held[0], quaternion=self._held[1], nu=np.zeros(6))
+        f = self.sim.frame()
+        f[F_NU_DOT] = [0.0] * 6
+        return f
 
     @property
     def taken(self) -> Mapping:

@@ -184,10 +184,9 @@ class _Flight:
         self.trace: list = []           # (t, depth, yaw)
         self._next_trace = 0.0
         # held at the start pose until armed (a launch cradle): ArduSub zeroes its depth
-        # while disarmed, so a heavy vehicle sinking through the boot would move the zero
-        # (measured: 1.1 m for one 10 % light on buoyancy)
-        x = self.plant.sim.state_vector
-        self._hold = (x[0:3].copy(), x[3:7].copy())
+        # while disarmed, so a heavy vehicle sinking through the boot would move the zero;
+        # its IMU reads a body at rest meanwhile, as the EKF's boot expects
+        self.plant.hold()
 
     def _fail(self, kind, what):
         raise SampleFailed(kind, f"{what} at sim t {self.plant.t:.2f} s"
@@ -201,9 +200,6 @@ class _Flight:
         while plant.t < t_end - 1e-9:
             if link.poll(0.2):
                 last_frame = time.monotonic()
-                if self._hold is not None:
-                    plant.sim.set_state(position=self._hold[0], quaternion=self._hold[1],
-                                        nu=np.zeros(6))
                 if plant.t >= self._next_trace - 1e-9:
                     x = plant.sim.state_vector
                     self.trace.append((plant.t, float(x[2]), float(plant.euler()[2])))
@@ -266,7 +262,7 @@ class _Flight:
         self._advance_to(sc["arm_time"])
         self._until(lambda: gcs.mode == ALT_HOLD, lambda: gcs.set_mode(ALT_HOLD), "ALT_HOLD")
         self._until(lambda: gcs.armed, gcs.arm, "arming")
-        self._hold = None               # released: ALT_HOLD flies it from here
+        self.plant.release()            # ALT_HOLD flies it from here
         t_hold = self.plant.t
         psi_hold = self.plant.euler()[2]
         target = sc["depth"]

@@ -108,6 +108,30 @@ def test_imu_reads_the_dynamics_nu_dot_not_a_finite_difference():
     assert abs(st.nu_dot[:3]).max() > 0.01                    # it is accelerating
 
 
+def test_a_held_plant_stays_at_rest_and_its_imu_reads_a_body_at_rest():
+    """hold(): time and thrust go on, the pose stays, and the IMU reads the specific force of
+    a body at rest, -R^T g = (0, 0, -g) FRD when level, not the free body's acceleration;
+    release(): the thrust accelerates it again."""
+    from marine_sim.core.dynamics import F_NU, F_NU_DOT, F_POSITION
+
+    g = 9.80665
+    plant = SimPlant(load_vehicle("bluerov2_heavy"), seed=3, config=PlantConfig(
+        start_position=(0, 0, 3.0), gravity=g), sample_period=1 / 400)
+    plant.hold()
+    forces = []
+    for _ in range(200):
+        plant.step(1 / 400, [1700] * 4 + [1500] * 4, "pwm")
+        forces.append(plant.imu_sample()[0])
+        assert plant.frame[F_POSITION] == pytest.approx([0, 0, 3.0], abs=1e-12)
+        assert plant.frame[F_NU] == [0.0] * 6 and plant.frame[F_NU_DOT] == [0.0] * 6
+    assert plant.t == pytest.approx(0.5)
+    assert np.mean(forces, axis=0) == pytest.approx([0, 0, -g], abs=0.05)
+    plant.release()
+    for _ in range(40):
+        plant.step(1 / 400, [1700] * 4 + [1500] * 4, "pwm")
+    assert np.abs(plant.frame[F_NU_DOT]).max() > 0.01 and np.abs(plant.frame[F_NU]).max() > 0
+
+
 def test_imu_sample_is_finished_once_in_order_whether_or_not_taken_is_read():
     """The plant sends the IMU triads first and builds the ImuSample (orientation noise)
     after the reply: whether the runner reads ``taken`` every frame, sometimes or never,
