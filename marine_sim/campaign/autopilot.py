@@ -11,8 +11,11 @@ autopilot's frames through ``Runner.external_step``).
   at 0.13 m the estimate read 0.06-0.24 m);
 * ``arm_time`` 45: when the ground station arms (forced) and selects ALT_HOLD (ArduSub's EKF
   takes its GPS from about 40 s on); until armed the vehicle is held at its start pose (a
-  launch cradle: ArduSub re-zeroes its depth while disarmed whenever it reads above its zero,
-  ``Sub::read_barometer``, and a heavy vehicle sinking through the boot would move the zero);
+  launch cradle, :meth:`~marine_sim.autopilot.plant.SimPlant.hold`: ArduSub re-zeroes its
+  depth while disarmed whenever it reads above its zero, ``Sub::read_barometer``, and a heavy
+  vehicle sinking through the boot would move the zero; its IMU reads a body at rest). The
+  start pose is at the surface unless the spec sets ``initial.z``: floating, or a heavy hull
+  held just awash (:func:`marine_sim.core.restoring.launch_depth`), where ArduSub zeroes;
 * ``hold_settle`` 25, ``hold_window`` 10: after ALT_HOLD engages, the depth target is sent and
   the vehicle given ``hold_settle`` s to reach it; the hold metrics cover the next
   ``hold_window`` s;
