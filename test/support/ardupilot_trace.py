@@ -19,6 +19,8 @@ from marine_sim.autopilot import PlantConfig, SimPlant, load_channel_map
 from marine_sim.autopilot.ardupilot_json import ArduPilotJsonLink
 from marine_sim.vehicle.file import load_vehicle
 
+from support.timing import slack
+
 TRACES = Path(__file__).resolve().parents[1] / "data" / "traces"
 VEHICLE = "bluerov2_heavy"
 FRAME_S = 1.0 / 1200
@@ -48,12 +50,15 @@ def replay_servo_packets(packets: Iterable[tuple[int, int, int, Sequence[int]]],
     th = threading.Thread(target=link.serve, kwargs=dict(should_stop=stop.is_set), daemon=True)
     th.start()
     sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    sock.settimeout(5.0)
+    # the first reply may wait for the physics kernels to compile (seconds of CPU, more on a
+    # loaded machine); later ones only for a step
+    sock.settimeout(slack(30.0))
     replies = []
     try:
         for magic, rate, count, pwm in packets:
             sock.sendto(struct.pack("<HHI16H", magic, rate, count, *pwm), link.address)
             replies.append(json.loads(sock.recv(4096).decode()))
+            sock.settimeout(slack(5.0))
     finally:
         stop.set()
         th.join(3)
