@@ -11,8 +11,11 @@ autopilot's frames through ``Runner.external_step``).
   at 0.13 m the estimate read 0.06-0.24 m);
 * ``arm_time`` 45: when the ground station arms (forced) and selects ALT_HOLD (ArduSub's EKF
   takes its GPS from about 40 s on); until armed the vehicle is held at its start pose (a
-  launch cradle: ArduSub re-zeroes its depth while disarmed whenever it reads above its zero,
-  ``Sub::read_barometer``, and a heavy vehicle sinking through the boot would move the zero);
+  launch cradle, :meth:`~marine_sim.autopilot.plant.SimPlant.hold`: ArduSub re-zeroes its
+  depth while disarmed whenever it reads above its zero, ``Sub::read_barometer``, and a heavy
+  vehicle sinking through the boot would move the zero; its IMU reads a body at rest). The
+  start pose is at the surface unless the spec sets ``initial.z``: floating, or a heavy hull
+  held just awash (:func:`marine_sim.core.restoring.launch_depth`), where ArduSub zeroes;
 * ``hold_settle`` 25, ``hold_window`` 10: after ALT_HOLD engages, the depth target is sent and
   the vehicle given ``hold_settle`` s to reach it; the hold metrics cover the next
   ``hold_window`` s;
@@ -119,9 +122,15 @@ def run_sample(spec, index: int) -> dict:
 
 def _runner(spec, values, seed):
     from marine_sim.campaign.sample import build
+    from marine_sim.core.restoring import launch_depth
     from marine_sim.runtime.runner import Runner, RunnerConfig
 
     vehicle, env, x0 = build(spec, values, seed)
+    if "init.z" not in values:
+        # launched at the surface, where ArduSub zeroes its depth at boot: a heavy vehicle
+        # held with its hull just awash (build's rest depth, 1 m deeper, would zero the gauge
+        # there and every depth target with it)
+        x0[2] = launch_depth(vehicle.hull, env.gravity, env.water_density)
     cfg = RunnerConfig(rate=1000.0, integration_step=spec.integration_step,
                        real_time_factor=0.0, seed=seed % 2 ** 32,
                        current=tuple(env.current_ned), water_density=env.water_density,
@@ -178,10 +187,9 @@ class _Flight:
         self.trace: list = []           # (t, depth, yaw)
         self._next_trace = 0.0
         # held at the start pose until armed (a launch cradle): ArduSub zeroes its depth
-        # while disarmed, so a heavy vehicle sinking through the boot would move the zero
-        # (measured: 1.1 m for one 10 % light on buoyancy)
-        x = self.plant.sim.state_vector
-        self._hold = (x[0:3].copy(), x[3:7].copy())
+        # while disarmed, so a heavy vehicle sinking through the boot would move the zero;
+        # its IMU reads a body at rest meanwhile, as the EKF's boot expects
+        self.plant.hold()
 
     def _fail(self, kind, what):
         raise SampleFailed(kind, f"{what} at sim t {self.plant.t:.2f} s"
@@ -195,9 +203,6 @@ class _Flight:
         while plant.t < t_end - 1e-9:
             if link.poll(0.2):
                 last_frame = time.monotonic()
-                if self._hold is not None:
-                    plant.sim.set_state(position=self._hold[0], quaternion=self._hold[1],
-                                        nu=np.zeros(6))
                 if plant.t >= self._next_trace - 1e-9:
                     x = plant.sim.state_vector
                     self.trace.append((plant.t, float(x[2]), float(plant.euler()[2])))
@@ -260,7 +265,7 @@ class _Flight:
         self._advance_to(sc["arm_time"])
         self._until(lambda: gcs.mode == ALT_HOLD, lambda: gcs.set_mode(ALT_HOLD), "ALT_HOLD")
         self._until(lambda: gcs.armed, gcs.arm, "arming")
-        self._hold = None               # released: ALT_HOLD flies it from here
+        self.plant.release()            # ALT_HOLD flies it from here
         t_hold = self.plant.t
         psi_hold = self.plant.euler()[2]
         target = sc["depth"]
