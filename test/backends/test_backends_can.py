@@ -163,7 +163,7 @@ class Rig:
         return self.commands(since)
 
     def wait_link(self, timeout=2.0):
-        end = time.monotonic() + timeout
+        end = time.monotonic() + slack(timeout)
         while self.sink.health()["link"] != "up" and time.monotonic() < end:
             time.sleep(0.01)
         assert self.sink.health()["link"] == "up", self.sink.health()
@@ -257,15 +257,20 @@ def test_dronecan_frame_id_and_array_index():
 
 
 def assert_one_command_per_period(rig, cmds, probe):
-    """Refreshes on their absolute schedule: the commands' count over their span is one per
-    1/command_rate, within 10 % on a quiet machine, or within what a thread of this machine
-    was measured to wake late (the first and the last arrival may each be late by as much),
-    whichever is larger. A sink at half or twice the rate fails unless the machine was
-    measured that slow."""
+    """Refreshes on their absolute schedule: never two periods' worth in one (no catching up
+    in a burst), no gap longer than a period and the wake and the arrival late by what a
+    thread of this machine was measured to be; and where no wake was a period late (none
+    re-based the schedule), one per period over the span, within 10 % or the lateness of
+    its two ends. A sink at half or twice the rate fails unless the machine was measured
+    that slow."""
     times = [t for t, _c in cmds]
     span, period = times[-1] - times[0], 1.0 / rig.hw.command_rate
-    allowed = max(0.1 * span, 2 * probe.allowance(SLACK))
-    assert abs((len(times) - 1) * period - span) <= allowed, (len(times), span, probe.worst)
+    late = probe.allowance(SLACK)
+    assert (len(times) - 1) * period <= span + late + period, (len(times), span, probe.worst)
+    assert max(np.diff(times)) <= period + 2 * late, (max(np.diff(times)), probe.worst)
+    if probe.worst < period:
+        allowed = max(0.1 * span, 2 * late)
+        assert abs((len(times) - 1) * period - span) <= allowed, (len(times), span, probe.worst)
 
 
 def test_one_command_per_setpoint_written_at_the_command_rate(rig):
@@ -609,16 +614,22 @@ def test_measured_speed_comes_back_with_ages(rig):
     sp = setpoints_for_commands(rig.act, THRUSTS, "thrust")
     rig.sink.arm(True)
     rig.wait_link()
-    with LatenessProbe() as probe:
-        rig.write_for(sp, 1.2)            # 12 time constants of the simulated motor (wall time)
-        r = rig.sink.read()
+    # the simulated ESC runs at fraction x 3900 rpm; reversed: the sink flips it back
+    speeds = {}
     for k, ch in enumerate(rig.hw.thrusters):
-        i = rig.act.thruster_names.index(ch.name)
-        # the simulated ESC runs at fraction x 3900 rpm; reversed: the sink flips it back
         fraction = expected_wire(rig, sp)[k] / (RAW_FULL_SCALE if rig.hw.can.protocol ==
                                                 "dronecan" else VESC_DUTY_SCALE)
-        sign = -1 if ch.reversed else 1
-        assert r.speed[i] == pytest.approx(sign * fraction * 3900 / 60, abs=0.05)
+        speeds[rig.act.thruster_names.index(ch.name)] = \
+            (-1 if ch.reversed else 1) * fraction * 3900 / 60
+    with LatenessProbe() as probe:
+        # 12 time constants of the simulated motor on a quiet machine (1.2 s); on a loaded
+        # one the command reaches it later, so until every speed has come back
+        rig.write_for(sp, 1.2)
+        rig.drive_until(sp, lambda: all(abs(rig.sink.read().speed[i] - n) <= 0.05
+                                        for i, n in speeds.items()), 1.0, "the speeds")
+        r = rig.sink.read()
+    for i in speeds:
+        assert r.speed[i] == pytest.approx(speeds[i], abs=0.05)
         # the status period (0.02 s) and its way through two threads: 0.1 s on a quiet
         # machine, or as late as a thread of this one was measured to wake
         assert 0 <= r.age[i] < probe.allowance(0.1), (r.age[i], probe.worst)
@@ -651,8 +662,9 @@ def test_vesc_rpm_and_current_scales(tmp_path, command):
         else:
             want = [round(i_a * 1000) for i_a in sp.current]
         assert got == pytest.approx(want, abs=1)
-        ids = {m.arbitration_id >> 8 for _t, m in r.recorder.snapshot()[-40:]
-               if m.arbitration_id >> 8 in (0, 1, 3)}
+        driven = [t for t, c in r.commands() if any(v != 0 for v in c)]
+        ids = {m.arbitration_id >> 8 for t, m in r.recorder.snapshot()
+               if driven[0] <= t <= driven[-1] and m.arbitration_id >> 8 in (0, 1, 3)}
         assert ids == {3 if command == "rpm" else 1}          # SET_RPM / SET_CURRENT
     finally:
         r.close()
