@@ -1,8 +1,8 @@
 """Lockstep frames/s with the REAL autopilot binaries: each link beside a trivial physics
 that speaks the same protocol (a constant state), against the same binary, one after the
-other in this process (issue 16 §4: link >= 0.8 x trivial).
+other in this process (the aim: link >= 0.8 x trivial).
 
-    source /work/sitl/env.sh   # MARINE_SIM_ARDUSUB_SITL (+ _DEFAULTS), MARINE_SIM_PX4_SITL (+ _ROOT)
+    # MARINE_SIM_ARDUSUB_SITL (+ _DEFAULTS), MARINE_SIM_PX4_SITL (+ _ROOT): docs/sitl-builds.md
     unshare -n bash -c 'ip link set lo up && .venv/bin/python bench/bench_autopilot_sitl.py'
 
 ArduSub (BlueROV2 Heavy, 1200 Hz, --speedup 100 so SITL never waits for the wall clock):
@@ -21,19 +21,29 @@ import time
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "test", "sitl"))
 sys.path.insert(0, os.path.dirname(__file__))
 from bench_autopilot import FloorJson, TrivialJson, px4_trivial_server  # noqa: E402
-from sitl_tools import Gcs, SitlProcess, ardusub_argv, px4_argv  # noqa: E402
+from sitl_tools import Gcs, px4_argv  # noqa: E402
 
 from marine_sim.autopilot import PlantConfig, SimPlant, load_channel_map  # noqa: E402
 from marine_sim.autopilot.ardupilot_json import ArduPilotJsonLink  # noqa: E402
 from marine_sim.autopilot.px4_hil import Px4HilLink  # noqa: E402
+from marine_sim.autopilot.sitl import SitlProcess, ardusub_argv  # noqa: E402
 from marine_sim.vehicle.file import load_vehicle  # noqa: E402
+
+
+def frames_per_second(count, settle, seconds):
+    """Frames/s over ``seconds`` of wall time after ``settle`` s more; ``count[0]``: the frames
+    answered so far (the serving thread counts)."""
+    time.sleep(settle)
+    c0, t0 = count[0], time.perf_counter()
+    time.sleep(seconds)
+    return (count[0] - c0) / (time.perf_counter() - t0)
 
 
 def ardusub_rate(physics, seconds, workdir):
     """Frames/s of the real ArduSub against ``physics`` ("ours" | "trivial" | "floor": the
     trivial physics plus one physics step, bench_autopilot.FloorJson)."""
     argv = ardusub_argv(os.environ["MARINE_SIM_ARDUSUB_SITL"], speedup=100,
-                        defaults=os.environ["MARINE_SIM_ARDUSUB_DEFAULTS"])
+                        defaults=(os.environ["MARINE_SIM_ARDUSUB_DEFAULTS"],))
     count = [0]
     stop = threading.Event()
     if physics == "ours":
@@ -71,10 +81,7 @@ def ardusub_rate(physics, seconds, workdir):
     gcs = Gcs.ardusub()
     try:
         gcs.wait_heartbeat(60)
-        time.sleep(5.0)
-        c0, t0 = count[0], time.perf_counter()
-        time.sleep(seconds)
-        return (count[0] - c0) / (time.perf_counter() - t0)
+        return frames_per_second(count, 5.0, seconds)
     finally:
         gcs.close()
         proc.stop()
@@ -112,10 +119,7 @@ def px4_rate(physics, seconds, workdir):
             if time.monotonic() > end:
                 raise RuntimeError(f"PX4 did not run: {proc.tail()}")
             time.sleep(0.05)
-        time.sleep(2.0)
-        c0, t0 = count[0], time.perf_counter()
-        time.sleep(seconds)
-        return (count[0] - c0) / (time.perf_counter() - t0)
+        return frames_per_second(count, 2.0, seconds)
     finally:
         proc.stop()
         stop.set()

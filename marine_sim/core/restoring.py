@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import math
 
+from marine_sim.actuators.point_force import add_point_force
 from marine_sim.constants import GRAVITY, WATER_DENSITY
 from marine_sim.jit import jit
 
@@ -73,32 +74,40 @@ def payload_force(mass_g, hull, rp0, work, rot0, dst):
     fx = mass_g * work[rot0 + 2, 0]
     fy = mass_g * work[rot0 + 2, 1]
     fz = mass_g * work[rot0 + 2, 2]
-    rx, ry, rz = hull[rp0], hull[rp0 + 1], hull[rp0 + 2]
-    work[dst, 0] += fx
-    work[dst, 1] += fy
-    work[dst, 2] += fz
-    work[dst, 3] += ry * fz - rz * fy
-    work[dst, 4] += rz * fx - rx * fz
-    work[dst, 5] += rx * fy - ry * fx
+    add_point_force(work, dst, fx, fy, fz, hull[rp0], hull[rp0 + 1], hull[rp0 + 2])
 
 
 REST_MARGIN = 1.0   # m below the depth where a not positively buoyant hull is fully submerged
+
+
+def launch_depth(hull, gravity: float = GRAVITY, rho: float = WATER_DENSITY) -> float:
+    """Depth [m] of the body origin (NED z) of the vehicle, level, launched at the surface.
+
+    A positively buoyant vehicle at its floating equilibrium (submerged fraction 1/2 +
+    z_cb/height = W/B, see :func:`restoring_submerged`); a not positively buoyant one held
+    (tether, crane, hand) where its hull is just fully submerged (z_cb = height/2), the pose a
+    neutral one floats at. Surface craft, and a hull without a ``height`` (no free surface): 0.
+    """
+    if hull.surface is not None or not hull.height:
+        return 0.0
+    w, b = hull.weight_and_buoyancy(gravity, rho)
+    z_b = float(hull.center_of_buoyancy[2])
+    if b > w:
+        return hull.height * (w / b - 0.5) - z_b
+    return 0.5 * hull.height - z_b
 
 
 def rest_depth(hull, gravity: float = GRAVITY, rho: float = WATER_DENSITY) -> float:
     """Depth [m] of the body origin (NED z) where the vehicle, level, can start at rest.
 
     Surface craft: 0 (the equilibrium draft). Submerged with a ``height``: a positively
-    buoyant vehicle at its floating equilibrium (submerged fraction 1/2 + z_cb/height = W/B,
-    see :func:`restoring_submerged`); otherwise REST_MARGIN below the depth where the hull is
-    just fully submerged (z_cb = height/2). Without a height (no free surface) REST_MARGIN.
+    buoyant vehicle at its floating equilibrium, :func:`launch_depth`; otherwise REST_MARGIN
+    below the depth where the hull is just fully submerged (z_cb = height/2). Without a
+    height (no free surface) REST_MARGIN.
     """
     if hull.surface is not None:
         return 0.0
-    w, b = hull.weight_and_buoyancy(gravity, rho)
-    z_b = float(hull.center_of_buoyancy[2])
     if not hull.height:
         return REST_MARGIN
-    if b > w:
-        return hull.height * (w / b - 0.5) - z_b
-    return 0.5 * hull.height - z_b + REST_MARGIN
+    w, b = hull.weight_and_buoyancy(gravity, rho)
+    return launch_depth(hull, gravity, rho) + (0.0 if b > w else REST_MARGIN)
