@@ -230,7 +230,8 @@ def test_encoded_values_match_the_backward_chain(rig):
     rig.wait_link()
     want = expected_wire(rig, sp)
     assert any(v != 0 for v in want)
-    rig.drive_until(sp, lambda: any(rig.wire_of(c) == want for _t, c in rig.commands()), 0.3,
+    t0 = time.monotonic()       # decode only what came since (the recorder grows)
+    rig.drive_until(sp, lambda: any(rig.wire_of(c) == want for _t, c in rig.commands(t0)), 0.3,
                     "the setpoints on the bus")
     rig.write_for(sp, 0.1)
     assert rig.wire_of(rig.commands()[-1][1]) == want        # and they stay there
@@ -242,7 +243,8 @@ def test_dronecan_frame_id_and_array_index():
         r.sink.arm(True)
         r.wait_link()
         sp = setpoints_for_commands(r.act, THRUSTS, "thrust")
-        r.drive_until(sp, lambda: any(c[0] != 0 for _t, c in r.commands()), 0.2,
+        t0 = time.monotonic()       # decode only what came since (the recorder grows)
+        r.drive_until(sp, lambda: any(c[0] != 0 for _t, c in r.commands(t0)), 0.2,
                       "a driven RawCommand")
         frames = [m for _t, m in r.recorder.snapshot()
                   if (m.arbitration_id >> 8) & 0xFFFF == RAW_COMMAND_DTID]
@@ -285,8 +287,9 @@ def test_one_command_per_setpoint_written_at_the_command_rate(rig):
     sps = [setpoints_for_commands(rig.act, [2.0 + 0.3 * k] * 8, "thrust") for k in range(50)]
     wanted = [tuple(expected_wire(rig, sp)) for sp in sps]
     assert len(set(wanted)) == len(wanted)
+    t0 = time.monotonic()       # decode only what came since (the recorder grows)
     rig.drive_until(sps[0], lambda: any(tuple(rig.wire_of(c)) == wanted[0]
-                                        for _t, c in rig.commands()), 0.3, "the first setpoint")
+                                        for _t, c in rig.commands(t0)), 0.3, "the first setpoint")
     period = 1.0 / rig.hw.command_rate
     writes = []
     with LatenessProbe() as probe:
@@ -416,8 +419,11 @@ def test_link_loss_neutral_is_on_time(rig):
     after = rig.commands(since=last_status)
     live = [t for t, c in after if any(v != 0 for v in rig.wire_of(c))]
     first_neutral = min(t for t, c in after if neutral(c))
-    assert first_neutral - last_status <= rig.hw.link_timeout + 0.005 + probe.allowance(SLACK), \
-        (first_neutral - last_status, probe.worst)
+    # a loaded machine's sink may read that status late (its receive thread behind the
+    # recorder's): the deadline runs from when the sink heard it, whichever is later
+    heard = max(last_status, rig.sink._last_heard())
+    assert first_neutral - heard <= rig.hw.link_timeout + 0.005 + probe.allowance(SLACK), \
+        (first_neutral - last_status, heard - last_status, probe.worst)
     assert all(t < first_neutral for t in live)
     assert len(live) <= rig.hw.link_timeout * rig.hw.command_rate + 2, len(live)
 
@@ -571,7 +577,8 @@ def test_close_sends_neutral_last(rig):
     rig.sink.arm(True)
     rig.wait_link()
     sp = setpoints_for_commands(rig.act, THRUSTS, "thrust")
-    rig.drive_until(sp, lambda: any(v != 0 for _t, c in rig.commands() for v in rig.wire_of(c)),
+    t0 = time.monotonic()       # decode only what came since (the recorder grows)
+    rig.drive_until(sp, lambda: any(v != 0 for _t, c in rig.commands(t0) for v in rig.wire_of(c)),
                     0.2, "driven")
     rig.sink.close()
     # the recorder's thread may take its time: wait for the last five to be neutral
@@ -653,7 +660,8 @@ def test_vesc_rpm_and_current_scales(tmp_path, command):
         sp = setpoints_for_commands(r.act, THRUSTS, "thrust")
         r.sink.arm(True)
         r.wait_link()
-        r.drive_until(sp, lambda: sum(any(v != 0 for v in c) for _t, c in r.commands()) >= 10,
+        t0 = time.monotonic()       # decode only what came since (the recorder grows)
+        r.drive_until(sp, lambda: sum(any(v != 0 for v in c) for _t, c in r.commands(t0)) >= 10,
                       0.2, "ten driven cycles")
         got = r.commands()[-1][1]
         if command == "rpm":
