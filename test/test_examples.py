@@ -5,13 +5,14 @@ import re
 import subprocess
 import sys
 from pathlib import Path
+from support.timing import slack
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
 def test_identify_surge_example_recovers_the_vehicle_file_within_3_sigma(tmp_path):
     proc = subprocess.run([sys.executable, str(ROOT / "examples" / "identify_surge.py"),
-                           "--out", str(tmp_path)], capture_output=True, text=True, timeout=300)
+                           "--out", str(tmp_path)], capture_output=True, text=True, timeout=slack(300.0))
     assert proc.returncode == 0, proc.stderr
     assert (tmp_path / "uris_surge.csv").stat().st_size > 10_000
     rows = [line for line in proc.stdout.splitlines()
@@ -26,7 +27,7 @@ def test_romeo_heave_example_prints_the_seeds_table():
     """examples/romeo_heave.py: the eta model's row within the lecture's sigma of the file, the
     standard model's k_w inflated (the recovery itself is tested in test/identification/test_identification_romeo.py)."""
     proc = subprocess.run([sys.executable, str(ROOT / "examples" / "romeo_heave.py")],
-                          capture_output=True, text=True, timeout=300)
+                          capture_output=True, text=True, timeout=slack(300.0))
     assert proc.returncode == 0, proc.stderr
     rows = {line.split()[0]: line for line in proc.stdout.splitlines() if line.split()}
     num = r"([+-]?\d+\.\d+)"

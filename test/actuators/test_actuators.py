@@ -15,6 +15,7 @@ from marine_sim.actuators.steady_kernel import pwm_for_unit
 from marine_sim.actuators import inverse as inv
 from marine_sim.actuators import parse_actuators
 from marine_sim.errors import VehicleFileError
+from support.timing import slack
 
 RHO = 1025.0
 SRC = "test_vehicle.yaml"
@@ -459,6 +460,6 @@ def test_jit_and_python_paths_agree():
     env = dict(os.environ, MARINE_SIM_NO_JIT="1")
     root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
     out = subprocess.run([sys.executable, "-c", code], env=env, cwd=root, capture_output=True,
-                         text=True, timeout=120)
+                         text=True, timeout=slack(120.0))
     assert out.returncode == 0, out.stderr
     np.testing.assert_allclose(np.array(json.loads(out.stdout)), jitted, rtol=1e-12, atol=1e-12)

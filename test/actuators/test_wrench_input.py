@@ -13,6 +13,7 @@ import pytest
 
 from marine_sim.actuators.allocation import MAX_WRENCH, allocate, check_wrench
 from marine_sim.vehicle.file import load_vehicle
+from support.timing import slack
 
 
 def test_check_wrench_accepts_the_bound_and_refuses_beyond():
@@ -38,7 +39,7 @@ def test_allocate_refuses_a_huge_wrench_without_numpy_warnings():
 def test_allocate_cli_exits_2_with_a_clear_message():
     exe = os.path.join(os.path.dirname(sys.executable), "marine-sim")
     p = subprocess.run([exe, "allocate", "remus100", "--wrench", "1e308,0,0,0,0,0"],
-                       capture_output=True, text=True, timeout=60)
+                       capture_output=True, text=True, timeout=slack(60.0))
     assert p.returncode == 2, p.stdout + p.stderr
     assert "--wrench" in p.stderr and "beyond" in p.stderr and "1e+06" in p.stderr
     assert "RuntimeWarning" not in p.stderr and p.stdout == ""

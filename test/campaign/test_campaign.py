@@ -16,6 +16,7 @@ import yaml
 from marine_sim.campaign import manoeuvres
 from marine_sim.campaign.sample import draw, run_sample, sample_seed
 from marine_sim.campaign.spec import SpecError, parse_spec
+from support.timing import slack
 
 CLI = [str(Path(sys.executable).with_name("marine-sim"))]
 URIS_M_SURGE = 30.0 + 5.2112      # m + X_udot [kg] (config/uris.yaml)
@@ -72,7 +73,7 @@ def test_sweep_cli_reports_the_bad_key_and_exits_2(tmp_path):
     path.write_text(yaml.safe_dump({"vehicle": "uris", "seeed": 1,
                                     "scenario": {"type": "stopping", "duration": 5}}))
     proc = subprocess.run(CLI + ["sweep", str(path), "--out", str(tmp_path / "r.parquet")],
-                          capture_output=True, text=True, timeout=120)
+                          capture_output=True, text=True, timeout=slack(120.0))
     assert proc.returncode == 2
     assert f"{path}: seeed: unknown key (did you mean `seed`?)" in proc.stderr
     assert proc.stderr.count("scenario") == 1          # each valid key listed once
@@ -291,7 +292,7 @@ def test_linear_surge_steady_speed_spread_matches_the_propagated_damping():
 def test_zero_spread_equals_marine_sim_simulate_bit_for_bit(tmp_path):
     out = tmp_path / "run.csv"
     subprocess.run(CLI + ["simulate", "uris", "--duration", "8", "--dt", "0.1", "--wrench",
-                          "10,0,2,0,0,0.3", "--out", str(out)], check=True, timeout=120,
+                          "10,0,2,0,0,0.3", "--out", str(out)], check=True, timeout=slack(120.0),
                    capture_output=True)
     rows = list(csv.reader(out.open()))
     last = dict(zip(rows[0], (float(v) for v in rows[-1])))

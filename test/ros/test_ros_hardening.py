@@ -15,6 +15,7 @@ from rosgraph_msgs.msg import Clock  # noqa: E402
 from std_msgs.msg import Float64MultiArray  # noqa: E402
 
 from support.ros_tools import SIMULATOR, SimProcess, wait_for  # noqa: E402
+from support.timing import slack  # noqa: E402
 
 
 def diag_values(msg):
@@ -43,7 +44,7 @@ def test_signal_during_start_up_exits_cleanly(ros_domain_id, signum, delay):
     wait_until_catching_sigterm(proc.pid)
     time.sleep(delay)            # the moment of the signal (after main() began) is the variable
     proc.send_signal(signum)
-    out, _ = proc.communicate(timeout=60)
+    out, _ = proc.communicate(timeout=slack(60.0))
     assert proc.returncode == 0, out
     assert "Traceback" not in out and "KeyboardInterrupt" not in out, out
 

@@ -14,6 +14,7 @@ from pathlib import Path
 import pytest
 
 from marine_sim.ros import params as P
+from support.timing import slack
 
 ROOT = Path(__file__).resolve().parents[2]
 PARAMS = ROOT / "config" / "ros" / "params.yaml"
@@ -70,7 +71,8 @@ def bin_dir():
 
 def test_a_misspelt_parameter_stops_the_simulator(ros_domain_id, bin_dir):
     r = subprocess.run([str(bin_dir / "simulator"), "--ros-args", "-p",
-                        "vehicel:=bluerov2_heavy"], capture_output=True, text=True, timeout=60)
+                        "vehicel:=bluerov2_heavy"], capture_output=True, text=True,
+                       timeout=slack(60.0))
     assert r.returncode == 2, r.stdout + r.stderr
     assert "unknown parameter `vehicel` (did you mean `vehicle`?)" in r.stderr
     assert "Traceback" not in r.stderr and "refusing to start" in r.stderr
@@ -78,7 +80,7 @@ def test_a_misspelt_parameter_stops_the_simulator(ros_domain_id, bin_dir):
 
 def test_a_misspelt_parameter_stops_the_allocator(ros_domain_id, bin_dir):
     r = subprocess.run([str(bin_dir / "allocator"), "--ros-args", "-p", "comand_mode:=pwm"],
-                       capture_output=True, text=True, timeout=60)
+                       capture_output=True, text=True, timeout=slack(60.0))
     assert r.returncode == 2, r.stdout + r.stderr
     assert "unknown parameter `comand_mode` (did you mean `command_mode`?)" in r.stderr
 
@@ -86,7 +88,7 @@ def test_a_misspelt_parameter_stops_the_allocator(ros_domain_id, bin_dir):
 def test_a_vehicle_file_as_params_file_is_named(ros_domain_id, bin_dir):
     r = subprocess.run([str(bin_dir / "simulator"), "--ros-args", "--params-file",
                         str(ROOT / "config" / "bluerov2_heavy.yaml")],
-                       capture_output=True, text=True, timeout=60)
+                       capture_output=True, text=True, timeout=slack(60.0))
     assert r.returncode == 2, r.stdout + r.stderr
     assert "is a vehicle file" in r.stderr and "-p vehicle:=" in r.stderr
     assert "Traceback" not in r.stderr and "Failed to parse" not in r.stderr
@@ -96,7 +98,7 @@ def test_rcl_refusing_the_arguments_is_one_line(ros_domain_id, bin_dir, tmp_path
     bad = tmp_path / "bad.yaml"     # a parameters file rcl cannot take (a mixed list)
     bad.write_text("/**/simulator:\n  ros__parameters:\n    rate: [1, \"a\"]\n")
     r = subprocess.run([str(bin_dir / "simulator"), "--ros-args", "--params-file", str(bad)],
-                       capture_output=True, text=True, timeout=60)
+                       capture_output=True, text=True, timeout=slack(60.0))
     assert r.returncode == 2, r.stdout + r.stderr
     assert "refused by rcl" in r.stderr and "Traceback" not in r.stderr
 
@@ -105,7 +107,7 @@ def test_an_unknown_entry_in_a_params_file_stops_the_node(ros_domain_id, bin_dir
     f = tmp_path / "p.yaml"
     f.write_text(PARAMS.read_text().replace("    rate: 500.0\n", "    rat: 250.0\n"))
     r = subprocess.run([str(bin_dir / "simulator"), "--ros-args", "--params-file", str(f)],
-                       capture_output=True, text=True, timeout=60)
+                       capture_output=True, text=True, timeout=slack(60.0))
     assert r.returncode == 2, r.stdout + r.stderr
     assert "unknown parameter `rat` (did you mean `rate`?)" in r.stderr
 

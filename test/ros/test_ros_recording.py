@@ -26,6 +26,7 @@ from marine_sim.ros import params as P  # noqa: E402
 from marine_sim.ros.recorder import McapRecorder, check_record_path, read_messages  # noqa: E402
 
 from support.ros_tools import SIMULATOR, TIME_FACTOR, SimProcess, wait_for  # noqa: E402
+from support.timing import slack  # noqa: E402
 
 LOSS_BOUND_S = 1.0       # the stated bound: at most this much (wall clock) is lost in a crash
 CLOCK_RATE = 100.0       # /clock default rate [Hz, sim time]
@@ -189,7 +190,7 @@ def test_node_refuses_a_bad_record_path(ros_domain_id, tmp_path, make, needle):
     path = make(tmp_path)
     before = sorted(os.listdir(tmp_path))
     r = subprocess.run([str(SIMULATOR), "--ros-args", "-p", f"record:={path}"],
-                       capture_output=True, text=True, timeout=60)
+                       capture_output=True, text=True, timeout=slack(60.0))
     assert r.returncode == 2, r.stderr
     assert "Traceback" not in r.stderr, r.stderr
     assert r.stderr.count("`record`") == 1 and needle in r.stderr, r.stderr
