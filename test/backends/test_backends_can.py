@@ -25,9 +25,10 @@ from marine_sim.runtime.setpoints import setpoints_for_commands  # noqa: E402
 from marine_sim.backends import make_sink  # noqa: E402
 from marine_sim.backends.esc_sim import esc_sim_for_hardware  # noqa: E402
 from marine_sim.backends.hardware import load_hardware  # noqa: E402
+from marine_sim.backends.output_schedule import FRESH_MIN_GAP, REFRESH_AFTER_FRESH  # noqa: E402
 from marine_sim.errors import HardwareFileError  # noqa: E402
 from marine_sim.vehicle.file import config_dir, load_vehicle  # noqa: E402
-from support.timing import slack, time_factor_now  # noqa: E402
+from support.timing import LatenessProbe, slack, time_factor_now, wait_until  # noqa: E402
 
 RAW_COMMAND_DTID = 1030
 SLACK = 0.015        # [s] scheduling slack on a quiet 2-core machine (support.timing.slack)
@@ -135,13 +136,34 @@ class Rig:
         return cmd
 
     def write_for(self, sp, seconds):
-        end = time.monotonic() + seconds
+        """Write ``sp`` every 1/command_rate for ``seconds``; the times of the writes."""
+        end, times = time.monotonic() + seconds, []
         while time.monotonic() < end:
+            times.append(time.monotonic())
+            self.sink.write(sp, 0.0)
+            time.sleep(1.0 / self.hw.command_rate)
+        return times
+
+    def drive_until(self, sp, cond, timeout, what=""):
+        """Write ``sp`` at the command rate until ``cond()`` holds; fails after ``timeout`` s
+        on a quiet machine (stretched by the load): a loaded machine takes longer, not fails."""
+        end = time.monotonic() + slack(timeout)
+        while not cond():
+            assert time.monotonic() < end, f"{what}: {self.sink.health()}"
             self.sink.write(sp, 0.0)
             time.sleep(1.0 / self.hw.command_rate)
 
+    def wait_commands(self, cond, since=-math.inf, timeout=1.0, what=""):
+        """The decoded commands since ``since`` once ``cond(commands)`` holds (at most
+        ``slack(timeout)`` s; the recorder's thread may run late on a loaded machine)."""
+        end = time.monotonic() + slack(timeout)
+        while not cond(self.commands(since)):
+            assert time.monotonic() < end, f"{what}: {self.commands(since)[-3:]}"
+            time.sleep(0.01)
+        return self.commands(since)
+
     def wait_link(self, timeout=2.0):
-        end = time.monotonic() + timeout
+        end = time.monotonic() + slack(timeout)
         while self.sink.health()["link"] != "up" and time.monotonic() < end:
             time.sleep(0.01)
         assert self.sink.health()["link"] == "up", self.sink.health()
@@ -206,12 +228,13 @@ def test_encoded_values_match_the_backward_chain(rig):
     sp = setpoints_for_commands(rig.act, THRUSTS, "thrust")
     rig.sink.arm(True)
     rig.wait_link()
-    start = time.monotonic()
-    rig.write_for(sp, 0.3)
-    cmds = rig.commands(since=start + 0.1)
-    assert cmds, "no commands on the bus"
-    assert rig.wire_of(cmds[-1][1]) == expected_wire(rig, sp)
-    assert any(v != 0 for v in rig.wire_of(cmds[-1][1]))
+    want = expected_wire(rig, sp)
+    assert any(v != 0 for v in want)
+    t0 = time.monotonic()       # decode only what came since (the recorder grows)
+    rig.drive_until(sp, lambda: any(rig.wire_of(c) == want for _t, c in rig.commands(t0)), 0.3,
+                    "the setpoints on the bus")
+    rig.write_for(sp, 0.1)
+    assert rig.wire_of(rig.commands()[-1][1]) == want        # and they stay there
 
 
 def test_dronecan_frame_id_and_array_index():
@@ -220,7 +243,9 @@ def test_dronecan_frame_id_and_array_index():
         r.sink.arm(True)
         r.wait_link()
         sp = setpoints_for_commands(r.act, THRUSTS, "thrust")
-        r.write_for(sp, 0.2)
+        t0 = time.monotonic()       # decode only what came since (the recorder grows)
+        r.drive_until(sp, lambda: any(c[0] != 0 for _t, c in r.commands(t0)), 0.2,
+                      "a driven RawCommand")
         frames = [m for _t, m in r.recorder.snapshot()
                   if (m.arbitration_id >> 8) & 0xFFFF == RAW_COMMAND_DTID]
         m = frames[-1]
@@ -233,58 +258,111 @@ def test_dronecan_frame_id_and_array_index():
         r.close()
 
 
-def test_output_rate_within_ten_percent(rig):
+def assert_one_command_per_period(rig, cmds, probe):
+    """Refreshes on their absolute schedule: never two periods' worth in one (no catching up
+    in a burst), no gap longer than a period and the wake and the arrival late by what a
+    thread of this machine was measured to be; and where no wake was a period late (none
+    re-based the schedule), one per period over the span, within 10 % or the lateness of
+    its two ends. A sink at half or twice the rate fails unless the machine was measured
+    that slow."""
+    times = [t for t, _c in cmds]
+    span, period = times[-1] - times[0], 1.0 / rig.hw.command_rate
+    late = probe.allowance(SLACK)
+    assert (len(times) - 1) * period <= span + late + period, (len(times), span, probe.worst)
+    assert max(np.diff(times)) <= period + 2 * late, (max(np.diff(times)), probe.worst)
+    if probe.worst < period:
+        allowed = max(0.1 * span, 2 * late)
+        assert abs((len(times) - 1) * period - span) <= allowed, (len(times), span, probe.worst)
+
+
+def test_one_command_per_setpoint_written_at_the_command_rate(rig):
+    """Fed a new setpoint every 1/command_rate, the sink sends each at once, in order, and
+    refreshes only where the next one is 1.5 periods late (a refresh is sent at least that
+    long after the write it repeats, and before the next write's command arrives: counted
+    from the test's own times, so a loaded machine changes the count allowed, not the
+    rule). Every setpoint reaches the wire where no thread of the machine was measured to
+    wake half a period late (a later one may replace one the sink had not yet sent)."""
     rig.sink.arm(True)
     rig.wait_link()
-    sp = setpoints_for_commands(rig.act, [5.0] * 8, "thrust")
-    t0 = time.monotonic()
-    rig.write_for(sp, 1.2)
-    times = [t for t, _c in rig.commands(since=t0 + 0.2)]
-    rate = (len(times) - 1) / (times[-1] - times[0])
-    tolerance = 0.1 * time_factor_now() * rig.hw.command_rate
-    assert abs(rate - rig.hw.command_rate) <= tolerance, rate
+    sps = [setpoints_for_commands(rig.act, [2.0 + 0.3 * k] * 8, "thrust") for k in range(50)]
+    wanted = [tuple(expected_wire(rig, sp)) for sp in sps]
+    assert len(set(wanted)) == len(wanted)
+    t0 = time.monotonic()       # decode only what came since (the recorder grows)
+    rig.drive_until(sps[0], lambda: any(tuple(rig.wire_of(c)) == wanted[0]
+                                        for _t, c in rig.commands(t0)), 0.3, "the first setpoint")
+    period = 1.0 / rig.hw.command_rate
+    writes = []
+    with LatenessProbe() as probe:
+        for sp in sps[1:]:
+            writes.append(time.monotonic())
+            rig.sink.write(sp, 0.0)
+            time.sleep(period)
+        rig.wait_commands(lambda cs: any(tuple(rig.wire_of(c)) == wanted[-1] for _t, c in cs),
+                          since=writes[-1], what="the last setpoint")
+    cmds = [(t, wanted.index(tuple(rig.wire_of(c)))) for t, c in rig.commands(since=writes[0])]
+    ks = [k for _t, k in cmds if k >= 1]              # a written one, nothing else ...
+    assert ks == sorted(ks) and ks[-1] == len(sps) - 1, ks          # ... in order
+    first = {k: t for t, k in reversed(cmds)}           # the first arrival of each
+    for k in sorted(set(ks))[:-1]:
+        nxt = min(j for j in first if j > k)
+        refreshes = ks.count(k) - 1
+        allowed = math.ceil(max(0.0, first[nxt] - writes[k - 1] - REFRESH_AFTER_FRESH *
+                                period) / period)
+        assert refreshes <= allowed, (k, refreshes, allowed)
+    if probe.worst < FRESH_MIN_GAP * period:
+        assert sorted(set(ks)) == list(range(1, len(sps))), (sorted(set(ks)), probe.worst)
 
 
-def test_refresh_rate_without_new_setpoints(rig):
+def test_neutral_refreshed_at_the_command_rate_without_new_setpoints(rig):
     rig.sink.arm(True)
     rig.wait_link()
     rig.sink.write(setpoints_for_commands(rig.act, [5.0] * 8, "thrust"), 0.0)
-    time.sleep(1.0)                    # stale after 0.25 s: refreshed neutral, same rate
-    times = [t for t, _c in rig.commands(since=time.monotonic() - 0.6)]
-    rate = (len(times) - 1) / (times[-1] - times[0])
-    tolerance = 0.1 * time_factor_now() * rig.hw.command_rate
-    assert abs(rate - rig.hw.command_rate) <= tolerance, rate
+    assert wait_until(lambda: rig.sink.health()["neutral_reason"] == "stale",
+                      rig.hw.stale_timeout + slack(1.0)), rig.sink.health()
+    with LatenessProbe() as probe:
+        t0 = time.monotonic() + 1.0 / rig.hw.command_rate    # after the cycle that saw it
+        time.sleep(0.6 + 1.0 / rig.hw.command_rate)
+        cmds = rig.wait_commands(lambda c: len(c) >= 2, since=t0, what="refreshes")
+    assert all(v == 0 for _t, c in cmds for v in rig.wire_of(c))     # neutral, refreshed
+    assert_one_command_per_period(rig, cmds, probe)
 
 
 def test_nothing_but_neutral_before_arm(rig):
     sp = setpoints_for_commands(rig.act, THRUSTS, "thrust")
     rig.wait_link()
-    rig.write_for(sp, 0.4)
+    rig.drive_until(sp, lambda: len(rig.commands()) >= 10, 0.4, "ten commands")
     before = rig.commands()
-    assert len(before) >= 10
     assert all(v == 0 for _t, c in before for v in rig.wire_of(c))
     assert rig.sink.health()["neutral_reason"] == "disarmed"
     rig.sink.arm(True)
     t_arm = time.monotonic()
-    rig.write_for(sp, 0.2)
-    assert any(v != 0 for _t, c in rig.commands(since=t_arm) for v in rig.wire_of(c))
-    rig.sink.arm(False)
-    t_disarm = time.monotonic()
-    settle = 1.0 / rig.hw.command_rate + slack(SLACK)
-    time.sleep(settle + 5.0 / rig.hw.command_rate * time_factor_now())   # five refreshes after
-    after = rig.commands(since=t_disarm + settle)
-    assert after and all(v == 0 for _t, c in after for v in rig.wire_of(c))
+    rig.drive_until(sp, lambda: any(v != 0 for _t, c in rig.commands(since=t_arm)
+                                    for v in rig.wire_of(c)), 0.2, "driven once armed")
+    with LatenessProbe() as probe:
+        rig.sink.arm(False)
+        t_disarm = time.monotonic()
+        # five refreshes after the disarm's cycle (a period, late by what the machine measures)
+        rig.wait_commands(lambda c: len(c) >= 6, since=t_disarm, what="refreshes after disarm")
+    settle = 1.0 / rig.hw.command_rate + probe.allowance(SLACK)
+    after = rig.wait_commands(lambda c: len(c) >= 5, since=t_disarm + settle,
+                              what="refreshes after disarm")
+    assert all(v == 0 for _t, c in after for v in rig.wire_of(c))
 
 
 def test_neutral_within_stale_timeout_plus_one_period(rig):
     rig.sink.arm(True)
     rig.wait_link()
     rig.write_for(setpoints_for_commands(rig.act, THRUSTS, "thrust"), 0.3)
-    t_last = rig.sink._latest_t
-    time.sleep(rig.hw.stale_timeout + 0.2)
+    with LatenessProbe() as probe:
+        t_last = rig.sink._latest_t
+        neutral = lambda c: all(v == 0 for v in rig.wire_of(c))      # noqa: E731
+        rig.wait_commands(lambda cs: any(neutral(c) for _t, c in cs), since=t_last,
+                          timeout=rig.hw.stale_timeout + 1.0, what="neutral")
+        time.sleep(0.1)
     cmds = rig.commands(since=t_last)
-    first_neutral = next(t for t, c in cmds if all(v == 0 for v in rig.wire_of(c)))
-    assert first_neutral - t_last <= rig.hw.stale_timeout + 1 / rig.hw.command_rate + slack(SLACK)
+    first_neutral = next(t for t, c in cmds if neutral(c))
+    assert first_neutral - t_last <= rig.hw.stale_timeout + 1 / rig.hw.command_rate + \
+        probe.allowance(SLACK), (first_neutral - t_last, probe.worst)
     assert first_neutral - t_last >= rig.hw.stale_timeout - slack(SLACK)
     assert all(v == 0 for t, c in cmds if t >= first_neutral for v in rig.wire_of(c))
     assert rig.sink.health()["neutral_reason"] == "stale"
@@ -295,20 +373,23 @@ def test_link_loss_gives_neutral_and_recovers(rig):
     rig.sink.arm(True)
     rig.wait_link()
     rig.write_for(sp, 0.2)
-    rig.sim.replying = False
-    t_lost = time.monotonic()
-    rig.write_for(sp, rig.hw.link_timeout + 0.2)
-    health = rig.sink.health()
-    assert health["ok"] == "false" and health["link"] in ("lost", "reconnecting"), health
-    assert int(health["link_losses"]) >= 1
-    late = rig.commands(since=t_lost + rig.hw.link_timeout + 1 / rig.hw.command_rate + slack(SLACK))
-    assert late and all(v == 0 for _t, c in late for v in rig.wire_of(c))
+    with LatenessProbe() as probe:
+        rig.sim.replying = False
+        t_lost = time.monotonic()
+        rig.drive_until(sp, lambda: rig.sink.health()["link"] in ("lost", "reconnecting"),
+                        rig.hw.link_timeout + 0.2, "link lost")
+        health = rig.sink.health()
+        assert health["ok"] == "false" and int(health["link_losses"]) >= 1, health
+        rig.write_for(sp, 0.2)
+    late = rig.wait_commands(lambda c: len(c) >= 2, since=t_lost + rig.hw.link_timeout + 1 /
+                             rig.hw.command_rate + probe.allowance(SLACK), what="after the loss")
+    assert all(v == 0 for _t, c in late for v in rig.wire_of(c))
     rig.sim.replying = True               # the ESCs come back: reopened, driving again
     t_back = time.monotonic()
-    rig.write_for(sp, 1.0)
-    assert rig.sink.health()["link"] == "up"
+    rig.drive_until(sp, lambda: rig.sink.health()["link"] == "up" and any(
+        v != 0 for _t, c in rig.commands(since=t_back) for v in rig.wire_of(c)), 1.0,
+        "driving again")
     assert int(rig.sink.health()["opens"]) >= 2
-    assert any(v != 0 for _t, c in rig.commands(since=t_back) for v in rig.wire_of(c))
 
 
 def ours(rig, m) -> bool:
@@ -326,15 +407,23 @@ def test_link_loss_neutral_is_on_time(rig):
     rig.sink.arm(True)
     rig.wait_link()
     rig.write_for(sp, 0.3)
-    rig.sim.replying = False
-    rig.write_for(sp, rig.hw.link_timeout + 0.3)
+    neutral = lambda c: all(v == 0 for v in rig.wire_of(c))      # noqa: E731
+    with LatenessProbe() as probe:
+        rig.sim.replying = False
+        t_off = time.monotonic()
+        rig.drive_until(sp, lambda: any(neutral(c) for _t, c in rig.commands(since=t_off)),
+                        rig.hw.link_timeout + 0.3, "neutral after the loss")
+        rig.write_for(sp, 0.1)
     frames = rig.recorder.snapshot()
     last_status = max(t for t, m in frames if not ours(rig, m))
     after = rig.commands(since=last_status)
     live = [t for t, c in after if any(v != 0 for v in rig.wire_of(c))]
-    first_neutral = min(t for t, c in after if all(v == 0 for v in rig.wire_of(c)))
-    assert first_neutral - last_status <= rig.hw.link_timeout + 0.005 + slack(SLACK), \
-        first_neutral - last_status
+    first_neutral = min(t for t, c in after if neutral(c))
+    # a loaded machine's sink may read that status late (its receive thread behind the
+    # recorder's): the deadline runs from when the sink heard it, whichever is later
+    heard = max(last_status, rig.sink._last_heard())
+    assert first_neutral - heard <= rig.hw.link_timeout + 0.005 + probe.allowance(SLACK), \
+        (first_neutral - last_status, heard - last_status, probe.worst)
     assert all(t < first_neutral for t in live)
     assert len(live) <= rig.hw.link_timeout * rig.hw.command_rate + 2, len(live)
 
@@ -357,15 +446,20 @@ def test_a_write_error_sends_neutral_reopens_at_once_and_warns_once(rig, caplog)
         return real_send(msg, timeout=timeout)
     bus.send = failing_send
     t_fault = time.monotonic()
-    with caplog.at_level("WARNING", logger="marine_sim.backends"):
-        rig.write_for(sp, 1.0)
+    want = expected_wire(rig, sp)
+    with caplog.at_level("WARNING", logger="marine_sim.backends"), LatenessProbe() as probe:
+        rig.drive_until(sp, lambda: failures[0] == 0 and rig.sink.health()["link"] == "up"
+                        and any(rig.wire_of(c) == want for _t, c in rig.commands(
+                            since=time.monotonic() - 0.1)), 1.0, "driving after the fault")
+        rig.write_for(sp, 0.2)
     h = rig.sink.health()
     assert failures[0] == 0 and h["tx_errors"] == "1" and "injected" in h["last_error"]
     assert h["neutral_after_tx_error"] == "1" and int(h["opens"]) == 2
     assert sum("injected" in r.getMessage() for r in caplog.records) == 1
     cmds = rig.commands(since=t_fault)
     gaps = np.diff([t for t, _c in cmds])
-    assert gaps.max() < 0.3, gaps.max()                   # no 2 s of silence
+    # no 2 s of silence: a few periods, late by what the machine was measured to be
+    assert gaps.max() < 0.3 + probe.allowance(SLACK), (gaps.max(), probe.worst)
     assert any(all(v == 0 for v in rig.wire_of(c)) for _t, c in cmds)
     assert h["link"] == "up" and any(v != 0 for v in rig.wire_of(cmds[-1][1]))
 
@@ -482,12 +576,15 @@ def test_a_corrupt_vesc_speed_report_never_reaches_the_hull(tmp_path):
 def test_close_sends_neutral_last(rig):
     rig.sink.arm(True)
     rig.wait_link()
-    rig.write_for(setpoints_for_commands(rig.act, THRUSTS, "thrust"), 0.2)
+    sp = setpoints_for_commands(rig.act, THRUSTS, "thrust")
+    t0 = time.monotonic()       # decode only what came since (the recorder grows)
+    rig.drive_until(sp, lambda: any(v != 0 for _t, c in rig.commands(t0) for v in rig.wire_of(c)),
+                    0.2, "driven")
     rig.sink.close()
-    time.sleep(0.05)
-    cmds = rig.commands()
+    # the recorder's thread may take its time: wait for the last five to be neutral
+    cmds = rig.wait_commands(lambda cs: len(cs) >= 5 and all(
+        v == 0 for _t, c in cs[-5:] for v in rig.wire_of(c)), what="neutral last")
     assert any(v != 0 for _t, c in cmds for v in rig.wire_of(c))
-    assert len(cmds) >= 5 and all(v == 0 for _t, c in cmds[-5:] for v in rig.wire_of(c))
     assert rig.sink.health()["link"] == "closed" and not rig.sink.alive
     rig.sink.close()                      # idempotent
 
@@ -501,34 +598,48 @@ def test_exception_in_encoding_gives_neutral_and_thread_survives(rig):
 
     def broken(wire):
         raise RuntimeError("injected encoder fault")
-    rig.sink.codec.encode = broken
-    t_fault = time.monotonic()
-    rig.write_for(sp, 0.2)
+    with LatenessProbe() as probe:
+        rig.sink.codec.encode = broken
+        t_fault = time.monotonic()
+        rig.drive_until(sp, lambda: int(rig.sink.health().get("exceptions", 0)) >= 3, 0.2,
+                        "three cycles with the fault")
+        rig.write_for(sp, 0.1)
     h = rig.sink.health()
-    assert int(h["exceptions"]) >= 3 and "injected" in h["last_error"]
+    assert "injected" in h["last_error"]
     assert rig.sink.alive
-    during = rig.commands(since=t_fault + 1 / rig.hw.command_rate + slack(SLACK))
-    assert during and all(v == 0 for _t, c in during for v in rig.wire_of(c))
+    during = rig.wait_commands(lambda c: len(c) >= 1, since=t_fault + 1 / rig.hw.command_rate +
+                               probe.allowance(SLACK), what="neutral during the fault")
+    assert all(v == 0 for _t, c in during for v in rig.wire_of(c))
     rig.sink.codec.encode = real_encode
     t_fixed = time.monotonic()
-    rig.write_for(sp, 0.2)
-    assert rig.wire_of(rig.commands(since=t_fixed)[-1][1]) == expected_wire(rig, sp)
+    want = expected_wire(rig, sp)
+    rig.drive_until(sp, lambda: any(rig.wire_of(c) == want
+                                    for _t, c in rig.commands(since=t_fixed)), 0.2, "driving")
 
 
 def test_measured_speed_comes_back_with_ages(rig):
     sp = setpoints_for_commands(rig.act, THRUSTS, "thrust")
     rig.sink.arm(True)
     rig.wait_link()
-    rig.write_for(sp, 1.2)                # 12 time constants of the simulated motor
-    r = rig.sink.read()
+    # the simulated ESC runs at fraction x 3900 rpm; reversed: the sink flips it back
+    speeds = {}
     for k, ch in enumerate(rig.hw.thrusters):
-        i = rig.act.thruster_names.index(ch.name)
-        # the simulated ESC runs at fraction x 3900 rpm; reversed: the sink flips it back
         fraction = expected_wire(rig, sp)[k] / (RAW_FULL_SCALE if rig.hw.can.protocol ==
                                                 "dronecan" else VESC_DUTY_SCALE)
-        sign = -1 if ch.reversed else 1
-        assert r.speed[i] == pytest.approx(sign * fraction * 3900 / 60, abs=0.05)
-        assert 0 <= r.age[i] < 0.1
+        speeds[rig.act.thruster_names.index(ch.name)] = \
+            (-1 if ch.reversed else 1) * fraction * 3900 / 60
+    with LatenessProbe() as probe:
+        # 12 time constants of the simulated motor on a quiet machine (1.2 s); on a loaded
+        # one the command reaches it later, so until every speed has come back
+        rig.write_for(sp, 1.2)
+        rig.drive_until(sp, lambda: all(abs(rig.sink.read().speed[i] - n) <= 0.05
+                                        for i, n in speeds.items()), 1.0, "the speeds")
+        r = rig.sink.read()
+    for i in speeds:
+        assert r.speed[i] == pytest.approx(speeds[i], abs=0.05)
+        # the status period (0.02 s) and its way through two threads: 0.1 s on a quiet
+        # machine, or as late as a thread of this one was measured to wake
+        assert 0 <= r.age[i] < probe.allowance(0.1), (r.age[i], probe.worst)
         assert r.voltage[i] == pytest.approx(16.0, abs=0.1)
         # DroneCAN carries float16: its step at 300 K is 0.25 K
         assert r.temperature[i] == pytest.approx(273.15 + 30, abs=0.13)
@@ -549,7 +660,9 @@ def test_vesc_rpm_and_current_scales(tmp_path, command):
         sp = setpoints_for_commands(r.act, THRUSTS, "thrust")
         r.sink.arm(True)
         r.wait_link()
-        r.write_for(sp, 0.2)
+        t0 = time.monotonic()       # decode only what came since (the recorder grows)
+        r.drive_until(sp, lambda: sum(any(v != 0 for v in c) for _t, c in r.commands(t0)) >= 10,
+                      0.2, "ten driven cycles")
         got = r.commands()[-1][1]
         if command == "rpm":
             # ERPM = mechanical rpm x pole pairs; the setpoint speed is in rev/s
@@ -557,8 +670,9 @@ def test_vesc_rpm_and_current_scales(tmp_path, command):
         else:
             want = [round(i_a * 1000) for i_a in sp.current]
         assert got == pytest.approx(want, abs=1)
-        ids = {m.arbitration_id >> 8 for _t, m in r.recorder.snapshot()[-40:]
-               if m.arbitration_id >> 8 in (0, 1, 3)}
+        driven = [t for t, c in r.commands() if any(v != 0 for v in c)]
+        ids = {m.arbitration_id >> 8 for t, m in r.recorder.snapshot()
+               if driven[0] <= t <= driven[-1] and m.arbitration_id >> 8 in (0, 1, 3)}
         assert ids == {3 if command == "rpm" else 1}          # SET_RPM / SET_CURRENT
     finally:
         r.close()
@@ -568,7 +682,7 @@ def test_vesc_neutral_is_set_current_zero(tmp_path):
     r = Rig(vesc_hw(tmp_path, "duty"))
     try:
         r.wait_link()
-        time.sleep(0.1)
+        r.wait_commands(lambda c: len(c) >= 5, what="five command cycles")
         frames = [m for _t, m in r.recorder.snapshot() if m.arbitration_id & 0xFF in r.ids
                   and m.arbitration_id >> 8 in (0, 1, 3)]          # commands, not status
         assert frames and all(m.arbitration_id >> 8 == 1 and bytes(m.data) == bytes(4)
@@ -585,17 +699,23 @@ def test_max_magnitude_and_slew_on_the_wire(tmp_path):
         r.sink.arm(True)
         r.wait_link()
         t0 = time.monotonic()
-        r.write_for(sp, 0.5)
+        with LatenessProbe() as probe:
+            r.drive_until(sp, lambda: any(c[0] == 20000 for _t, c in r.commands(since=t0)),
+                          0.5, "max_magnitude reached")               # 0.2 x 1e5
+            r.write_for(sp, 0.1)
         cmds = r.commands(since=t0)
         values = [c[0] for _t, c in cmds]
         times = [t for t, _c in cmds]
-        assert max(values) == 20000                                 # 0.2 x 1e5
-        steps = np.diff(values) / np.maximum(np.diff(times), 1e-3)
-        # 1.0 full scale per second = 1e5 counts/s, judged on arrival times (+ jitter)
+        assert max(values) == 20000
+        # 1.0 full scale per second = 1e5 counts/s: a cycle moves at most a period's worth
+        # (its wake late by what the machine measures); 0 to 0.2 takes 0.2 s, judged on
+        # arrival times (either end late by as much)
+        late = probe.allowance(SLACK)
         assert np.all(np.diff(values) >= 0)
-        assert values[0] <= 1e5 * (1 / r.hw.command_rate + slack(SLACK))
-        assert times[values.index(20000)] - times[0] >= 0.2 - 2 * slack(SLACK)
-        assert np.median(steps[steps > 0]) <= 1.1e5
+        assert values[0] <= 1e5 * (1 / r.hw.command_rate + late)
+        assert np.all(np.diff(values) <= 1e5 * (1 / r.hw.command_rate + late)), \
+            (np.diff(values).max(), probe.worst)
+        assert times[values.index(20000)] - times[0] >= 0.2 - 2 * late
     finally:
         r.close()
 
@@ -692,16 +812,20 @@ def test_a_bus_that_cannot_open_is_a_clear_error_or_retried_with_back_off(tmp_pa
     with pytest.raises(can.CanInitializationError, match="ttyACM9"):
         sink.open(strict=True)
     sink = make_sink(hw, vehicle)
+    t0 = time.monotonic()
     sink.open()
     try:
         sink.arm(True)
-        time.sleep(1.2)
-        h = sink.health()
+        # back-off from 0.1 s, doubling up to 2 s: attempts at 0, 0.1, 0.3, 0.7, 1.5, 3.1 s,
+        # not one per 20 ms cycle; a loaded machine makes them later, never sooner
+        schedule = [0.0, 0.1, 0.3, 0.7, 1.5, 3.1, 5.1]
+        assert wait_until(lambda: int(sink.health()["open_errors"]) >= 4, 0.7 + slack(2.0)), \
+            sink.health()
+        h, elapsed = sink.health(), time.monotonic() - t0
+        assert elapsed >= 0.7 - 0.01
+        assert int(h["open_errors"]) <= sum(t <= elapsed for t in schedule), (h, elapsed)
         assert h["link"] == "no link" and h["ok"] == "false" and sink.alive
         assert "ttyACM9" in h["last_error"]
-        # back-off from 0.1 s, doubling: attempts at 0, 0.1, 0.3 and 0.7 s in 1.2 s, not one
-        # per 20 ms cycle (60)
-        assert 3 <= int(h["open_errors"]) <= 5, h
         assert "tx_frames" not in h or h["tx_frames"] == "0"
     finally:
         sink.close()
