@@ -115,7 +115,6 @@ def test_alt_hold_campaign_on_two_workers_survives_a_killed_worker(cluster, tmp_
     spec = parse_spec(RAW, "alt_hold.yaml")
     slots = client.run(lambda: autopilot.worker_slot().instance)
     assert len(set(slots.values())) == 2, slots            # one instance (ports) per worker
-    victim = workers[0]
     out = tmp_path / "alt_hold"
     done: dict = {}
     first = threading.Event()
@@ -123,11 +122,16 @@ def test_alt_hold_campaign_on_two_workers_survives_a_killed_worker(cluster, tmp_
     thread = threading.Thread(target=lambda: done.update(rows=run_campaign(
         spec, out, client=client, progress=False, on_chunk=lambda n: first.set())))
     thread.start()
-    # kill w0 while it flies a sample: after the first row, once its SITL runs again
+    # kill a worker while it flies a sample, after the first row: whichever worker runs a
+    # SITL then (after one of three samples is done, another is in flight for a minute or
+    # more; which worker flies it is Dask's choice, so the victim is picked when it does)
     assert first.wait(slack(900)), "no sample finished"
     end = time.monotonic() + slack(120)
-    while not sitl_children(victim.pid) and time.monotonic() < end:
+    victim = None
+    while victim is None and time.monotonic() < end:
+        victim = next((w for w in workers if sitl_children(w.pid)), None)
         time.sleep(0.2)
+    assert victim is not None, "no worker flew a sample after the first row"
     orphans = sitl_children(victim.pid)
     os.kill(victim.pid, signal.SIGKILL)
     victim.wait(10)
@@ -149,11 +153,13 @@ def test_alt_hold_campaign_on_two_workers_survives_a_killed_worker(cluster, tmp_
         # ALT_HOLD holds its own depth estimate near the target, with noise-level sigma
         # (SITL's baro noise); the true depth moves by the closed form of the step: SITL's
         # baro takes 1024 kg/m^3 x 9.80665 m/s^2 per metre, ArduSub reads 9800 Pa per metre
-        # (BARO_SPEC_GRAV 1), so 1 m on its gauge is 0.9759 m; the step settles within its
-        # 20 s; the heading is held under the current
+        # (BARO_SPEC_GRAV 1), so 1 m on its gauge is 0.9759 m; the heading is held under the
+        # current
         assert abs(r["hold_sensed_depth_error"]) < 0.25 and r["hold_depth_sigma"] < 0.1
         assert abs(r["hold_depth_error"]) < 0.5 and r["step_depth_sigma"] < 0.1
         moved = 1.0 + r["step_depth_error"] - r["hold_depth_error"]
         assert moved == pytest.approx(9800 / (1024 * 9.80665), abs=0.15)
-        assert 0 < r["step_rise_time"] < r["step_settling_time"] < 20.0
+        # rise is 10-90 % and settling is from the step into the 15 % band, so neither
+        # bounds the other: each is positive and within the step's 20 s
+        assert 0 < r["step_rise_time"] < 20.0 and 0 < r["step_settling_time"] < 20.0
         assert r["heading_error_max"] < 10.0
