@@ -452,7 +452,7 @@ def test_jit_and_python_paths_agree():
     if JIT_ENABLED:
         py = _eval_all(K.actuator_derivative.py_func, act, state, nu)
         np.testing.assert_allclose(py, jitted, rtol=1e-12, atol=1e-12)
-    code = ("import numpy as np, json, sys; sys.path.insert(0, 'test/actuators');"
+    code = ("import numpy as np, json, sys; sys.path[:0] = ['test/actuators', 'test'];"
             "import test_actuators as T; from marine_sim.actuators import kernel as K;"
             "from marine_sim.jit import JIT_ENABLED; assert not JIT_ENABLED;"
             "a, s, nu = T._random_case(3);"
