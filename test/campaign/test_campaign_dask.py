@@ -26,6 +26,7 @@ from marine_sim.campaign.execute import (check_scheduler, client_for,  # noqa: E
                                          run_campaign, run_local)
 from marine_sim.campaign.spec import parse_spec                      # noqa: E402
 from marine_sim.errors import MarineSimError                         # noqa: E402
+from support.timing import slack                                        # noqa: E402
 
 BIN = Path(sys.executable).parent
 RAW = {"vehicle": "uris", "samples": 12, "seed": 4, "integration_step": 0.005,
@@ -90,6 +91,31 @@ def stop(procs):
             p.wait()
 
 
+class StderrPump:
+    """Reads a process's stderr in a thread as it comes; ``progress(total)``: the largest
+    ``done/total`` count the sweep's progress bar has printed so far (0 before any)."""
+
+    def __init__(self, proc):
+        self.proc, self.buf = proc, bytearray()
+        self.thread = threading.Thread(target=self._pump, daemon=True)
+        self.thread.start()
+
+    def _pump(self):
+        for part in iter(lambda: self.proc.stderr.read1(4096), b""):
+            self.buf.extend(part)
+
+    def progress(self, total: int) -> int:
+        import re
+
+        return max((int(n) for n in re.findall(rb"\| *(\d+)/%d" % total, bytes(self.buf))),
+                   default=0)
+
+    def join(self) -> str:
+        """All of stderr (after the process exited), as text."""
+        self.thread.join(timeout=slack(30))
+        return bytes(self.buf).decode(errors="replace")
+
+
 @pytest.fixture(scope="module")
 def cluster():
     """A `dask scheduler` and two `dask worker` processes (no nanny: a killed worker stays
@@ -108,8 +134,8 @@ def cluster():
              "--host", "127.0.0.1", "--no-dashboard", "--name", f"w{i}"],
             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL) for i in range(2)]
         procs += workers
-        with Client(address, timeout=60) as client:
-            client.wait_for_workers(2, timeout=60)
+        with Client(address, timeout=slack(60)) as client:
+            client.wait_for_workers(2, timeout=slack(60))
             yield address, client, workers
     finally:
         stop(procs)
@@ -165,10 +191,10 @@ def test_a_worker_killed_mid_campaign_loses_no_sample(cluster):
         spec, chunk=1, client=client, progress=False,
         on_chunk=lambda n: n >= 4 and received.set())))
     thread.start()
-    received.wait(timeout=120)
+    received.wait(timeout=slack(120))
     os.kill(workers[0].pid, signal.SIGKILL)
     workers[0].wait(timeout=10)
-    thread.join(timeout=180)
+    thread.join(timeout=slack(180))
     assert not thread.is_alive()
     assert received.is_set()
     assert len(client.scheduler_info()["workers"]) == 1
@@ -227,14 +253,17 @@ def test_an_interrupted_sweep_keeps_its_rows_and_resumes(cluster, tmp_path):
            address, "--chunk", "1"]
     spec = parse_spec(yaml.safe_load(path.read_text()), str(path))
     runs = computed(client, spec)
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    err = StderrPump(proc)
     try:
-        deadline = time.monotonic() + 120
-        while runs() < 5 and time.monotonic() < deadline and proc.poll() is None:
+        # interrupted once the scheduler has 5 results and the sweep has received one
+        deadline = time.monotonic() + slack(120)
+        while ((runs() < 5 or err.progress(100) < 1) and time.monotonic() < deadline
+               and proc.poll() is None):
             time.sleep(0.05)
-        time.sleep(0.3)         # the scheduler has them: give the sweep time to receive some
         proc.send_signal(signal.SIGINT)
-        _, err = proc.communicate(timeout=60)
+        proc.wait(timeout=slack(60))
+        err = err.join()
     finally:
         stop([proc])
     assert proc.returncode == 130, err
@@ -242,7 +271,7 @@ def test_an_interrupted_sweep_keeps_its_rows_and_resumes(cluster, tmp_path):
     kept = results.read_rows(out, spec)
     assert 1 <= len(kept) < 100        # what the sweep had received when interrupted
     resumed = subprocess.run(cmd + ["--resume", "--no-progress"], capture_output=True,
-                             text=True, timeout=180)
+                             text=True, timeout=slack(180))
     assert resumed.returncode == 0, resumed.stderr
     rows = results.read_rows(out, spec)
     assert [r["sample"] for r in rows] == list(range(100))
@@ -288,7 +317,6 @@ def test_a_malformed_scheduler_address_is_one_line_naming_it(address, words):
 
 
 def test_sweep_on_a_closed_port_fails_in_one_line_with_exit_2(tmp_path):
-    from support.timing import slack
 
     path = tmp_path / "spec.yaml"
     path.write_text(yaml.safe_dump(RAW))
@@ -297,7 +325,7 @@ def test_sweep_on_a_closed_port_fails_in_one_line_with_exit_2(tmp_path):
     proc = subprocess.run([str(BIN / "marine-sim"), "sweep", str(path), "--out",
                            str(tmp_path / "r.parquet"), "--scheduler",
                            f"tcp://127.0.0.1:{port}"], capture_output=True, text=True,
-                          timeout=120)
+                          timeout=slack(120))
     assert proc.returncode == 2
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1, proc.stderr
@@ -318,27 +346,16 @@ def test_ctrl_c_on_the_local_cluster_is_quiet_and_keeps_the_rows(tmp_path):
     proc = subprocess.Popen([str(BIN / "marine-sim"), "sweep", str(path), "--out", str(out),
                              "--workers", "1", "--chunk", "1"], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, start_new_session=True)
-    err = bytearray()
-
-    def pump():
-        for part in iter(lambda: proc.stderr.read1(4096), b""):
-            err.extend(part)
-
-    reader = threading.Thread(target=pump)
-    reader.start()
+    err = StderrPump(proc)
     try:
-        deadline = time.monotonic() + 180
-        while time.monotonic() < deadline and proc.poll() is None:
-            seen = [int(n) for n in re.findall(rb"\| *(\d+)/200", bytes(err))]
-            if seen and max(seen) >= 3:
-                break
+        deadline = time.monotonic() + slack(180)
+        while time.monotonic() < deadline and proc.poll() is None and err.progress(200) < 3:
             time.sleep(0.05)
         os.killpg(proc.pid, signal.SIGINT)
-        proc.wait(timeout=60)
-        reader.join(timeout=30)
+        proc.wait(timeout=slack(60))
+        text = err.join()
     finally:
         stop([proc])
-    text = bytes(err).decode(errors="replace")
     assert proc.returncode == 130, text
     lines = [ln for ln in re.split(r"[\r\n]+", text) if ln.strip() and "sweep:" not in ln[:7]]
     assert lines == [] or all("interrupted" in ln for ln in lines), text
