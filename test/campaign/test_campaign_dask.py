@@ -253,17 +253,14 @@ def test_an_interrupted_sweep_keeps_its_rows_and_resumes(cluster, tmp_path):
            address, "--chunk", "1"]
     spec = parse_spec(yaml.safe_load(path.read_text()), str(path))
     runs = computed(client, spec)
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-    err = StderrPump(proc)
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
-        # interrupted once the scheduler has 5 results and the sweep has received one
         deadline = time.monotonic() + slack(120)
-        while ((runs() < 5 or err.progress(100) < 1) and time.monotonic() < deadline
-               and proc.poll() is None):
+        while runs() < 5 and time.monotonic() < deadline and proc.poll() is None:
             time.sleep(0.05)
+        time.sleep(slack(0.3))  # the scheduler has them: give the sweep time to receive some
         proc.send_signal(signal.SIGINT)
-        proc.wait(timeout=slack(60))
-        err = err.join()
+        _, err = proc.communicate(timeout=slack(60))
     finally:
         stop([proc])
     assert proc.returncode == 130, err
