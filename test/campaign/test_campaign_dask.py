@@ -91,6 +91,13 @@ def stop(procs):
             p.wait()
 
 
+def sigint_default():
+    """In the child: SIGINT at its default, as a terminal's foreground job has it (a pytest
+    started in the background of a non-interactive shell ignores SIGINT, and its children
+    would inherit that)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 class StderrPump:
     """Reads a process's stderr in a thread as it comes; ``progress(total)``: the largest
     ``done/total`` count the sweep's progress bar has printed so far (0 before any)."""
@@ -253,7 +260,8 @@ def test_an_interrupted_sweep_keeps_its_rows_and_resumes(cluster, tmp_path):
            address, "--chunk", "1"]
     spec = parse_spec(yaml.safe_load(path.read_text()), str(path))
     runs = computed(client, spec)
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=sigint_default)
     try:
         deadline = time.monotonic() + slack(120)
         while runs() < 5 and time.monotonic() < deadline and proc.poll() is None:
@@ -342,7 +350,8 @@ def test_ctrl_c_on_the_local_cluster_is_quiet_and_keeps_the_rows(tmp_path):
     out = tmp_path / "r.parquet"
     proc = subprocess.Popen([str(BIN / "marine-sim"), "sweep", str(path), "--out", str(out),
                              "--workers", "1", "--chunk", "1"], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, start_new_session=True)
+                            stderr=subprocess.PIPE, start_new_session=True,
+                            preexec_fn=sigint_default)
     err = StderrPump(proc)
     try:
         deadline = time.monotonic() + slack(180)
