@@ -156,16 +156,12 @@ class Rig:
     def wait_commands(self, cond, since=-math.inf, timeout=1.0, what=""):
         """The decoded commands since ``since`` once ``cond(commands)`` holds (at most
         ``slack(timeout)`` s; the recorder's thread may run late on a loaded machine)."""
-        end = time.monotonic() + slack(timeout)
-        while not cond(self.commands(since)):
-            assert time.monotonic() < end, f"{what}: {self.commands(since)[-3:]}"
-            time.sleep(0.01)
+        assert wait_until(lambda: cond(self.commands(since)), slack(timeout)), \
+            f"{what}: {self.commands(since)[-3:]}"
         return self.commands(since)
 
     def wait_link(self, timeout=2.0):
-        end = time.monotonic() + slack(timeout)
-        while self.sink.health()["link"] != "up" and time.monotonic() < end:
-            time.sleep(0.01)
+        wait_until(lambda: self.sink.health()["link"] == "up", slack(timeout))
         assert self.sink.health()["link"] == "up", self.sink.health()
 
     def close(self):
