@@ -14,7 +14,7 @@ from geometry_msgs.msg import WrenchStamped  # noqa: E402
 from rosgraph_msgs.msg import Clock  # noqa: E402
 from std_msgs.msg import Float64MultiArray  # noqa: E402
 
-from support.ros_tools import SIMULATOR, SimProcess, wait_for  # noqa: E402
+from support.ros_tools import SIMULATOR, SimProcess, publish_until, wait_for  # noqa: E402
 from support.timing import slack  # noqa: E402
 
 
@@ -58,6 +58,10 @@ def test_pwm_past_the_esc_range_is_clamped_garbage_refused_and_saturation_report
     try:
         wait_for(lambda: len(diag) >= 1 or not p.alive(), 60, what="diagnostics")
         wait_for(lambda: pub.get_subscription_count() > 0, 10, what="command subscription")
+        # neutral until the node shows it took one: the counts below are exact
+        publish_until(lambda: pub.publish(Float64MultiArray(data=[1500.0] * 8)),
+                      lambda: diag_values(diag.last())["command_age_thrusters"] != "never",
+                      what="the node to take a neutral command")
         # 1 and 2800 us: no command at all (farther outside than the range is wide), refused
         for bad in (1.0, 2800.0):
             pub.publish(Float64MultiArray(data=[bad] + [1500.0] * 7))
@@ -82,9 +86,9 @@ def test_pwm_past_the_esc_range_is_clamped_garbage_refused_and_saturation_report
         m.header.frame_id = "base_link"
         m.wrench.force.x = 1.0
         wait_for(lambda: wpub.get_subscription_count() > 0, 10, what="cmd_wrench subscription")
-        wpub.publish(m)
-        wait_for(lambda: diag_values(diag.last())["command_age_wrench"] != "never", 10,
-                 what="the wrench command's age")
+        publish_until(lambda: wpub.publish(m),
+                      lambda: diag_values(diag.last())["command_age_wrench"] != "never",
+                      what="the wrench command's age")
     finally:
         ros.unsubscribe_all()
         assert p.stop() == 0, p.output()

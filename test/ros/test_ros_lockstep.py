@@ -22,7 +22,7 @@ from nav_msgs.msg import Odometry  # noqa: E402
 from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
 from std_msgs.msg import Float64  # noqa: E402
 
-from support.ros_tools import SimProcess, wait_for  # noqa: E402
+from support.ros_tools import SimProcess, publish_until, wait_for  # noqa: E402
 from support.timing import time_factor_now  # noqa: E402
 
 RELIABLE = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
@@ -132,6 +132,9 @@ def test_time_waits_for_the_controller_and_surplus_replies_buy_no_steps(ros):
                 m.header.frame_id = "base_link"
                 m.wrench.force.x = 5.0
                 pub.publish(m)
+            if k == 0:     # the first reply again until heard: a repeat buys no step (below)
+                publish_until(lambda: pub.publish(m), lambda: t_of(odom.last()) >= 0.02 - 1e-9,
+                              what="period 1")
             wait_for(lambda: t_of(odom.last()) >= 0.02 * (k + 1) - 1e-9, 10,
                      what=f"period {k + 1}")
         time.sleep(1.0)           # no reply for the sixth period: time must hold

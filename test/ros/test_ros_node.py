@@ -22,7 +22,7 @@ from std_msgs.msg import Float64, Float64MultiArray  # noqa: E402
 from std_srvs.srv import SetBool, Trigger  # noqa: E402
 
 from support.ros_tools import SimProcess, wait_for  # noqa: E402
-from support.timing import slack, time_factor_now  # noqa: E402
+from support.timing import slack, time_factor_now, wait_until  # noqa: E402
 
 G, RHO, P_ATM = 9.81, 1025.0, 101325.0
 
@@ -99,9 +99,22 @@ def test_the_node_creates_exactly_the_topics_of_the_reference_table(ros, sim):
     def publishers():
         return of(ros.node.get_publisher_names_and_types_by_node("simulator", "/"))
 
-    wait_for(lambda: publishers() >= pubs, 10, what="the simulator's publishers")
-    assert publishers() == pubs
-    assert of(ros.node.get_subscriber_names_and_types_by_node("simulator", "/")) == subs
+    def subscribers():
+        return of(ros.node.get_subscriber_names_and_types_by_node("simulator", "/"))
+
+    def simulators():
+        return ros.node.get_node_names_and_namespaces().count(("simulator", "/"))
+
+    # The graph lookup by node name takes the first node of that name. A simulator an earlier
+    # test stopped stays in the graph until its DDS lease (20 s) runs out when its goodbye was
+    # lost on a loaded machine, and is found with none of its topics: wait that out.
+    wait_until(lambda: simulators() == 1 and publishers() == pubs and subscribers() == subs,
+               slack(30.0))
+    assert simulators() == 1, ros.node.get_node_names_and_namespaces()
+    assert publishers() == pubs, ("missing", sorted(pubs - publishers()),
+                                  "extra", sorted(publishers() - pubs))
+    assert subscribers() == subs, ("missing", sorted(subs - subscribers()),
+                                   "extra", sorted(subscribers() - subs))
 
 
 def test_rates_stamps_and_frames(sim):

@@ -38,6 +38,18 @@ def wait_for(pred, timeout=10.0, period=0.02, what="condition"):
                          f"{factor:.2f}{spin})")
 
 
+def publish_until(publish, cond, timeout=10.0, period=0.1, what="the node to take the message"):
+    """Call ``publish`` every ``period`` s until ``cond()`` is true (its value), for messages the
+    test may repeat. A publisher that counts the node's subscription can still lose its first
+    messages: DDS matches the two ends separately, and the node's volatile reader drops data
+    from a writer it has not matched yet and never asks for it again. A test that counts exact
+    receipts first makes the node show it hears the publisher, then counts."""
+    def again():
+        publish()
+        return cond()
+    return wait_for(again, timeout, period, what)
+
+
 class Collector:
     """Stores (wall receive time, message) of one topic."""
 
