@@ -15,3 +15,6 @@ STANDARD_GRAVITY = 9.80665  # m/s^2, kgf -> N (ISO 80000-3)
 # The RK4 step of a Simulator, the CLI and the autopilot plant unless a run sets its own (the
 # ROS node's default is one step per physics period, 1/rate: its parameter's documented 0).
 DEFAULT_INTEGRATION_STEP = 1e-3   # s
+# [Hz] the physics rate of a world (WorldConfig, ``marine-sim world``); the simulator node's is
+# its ``rate`` parameter (500 Hz default)
+DEFAULT_WORLD_RATE = 1000.0

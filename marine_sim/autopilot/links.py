@@ -18,6 +18,13 @@ from dataclasses import dataclass
 AUTOPILOTS = ("px4", "ardupilot")
 DEFAULT_PORT = {"px4": 4560, "ardupilot": 9002}
 INSTANCE_STRIDE = {"px4": 1, "ardupilot": 10}
+# [Hz] the step count of a runner that an autopilot clocks on its own (``marine-sim hil``, the
+# campaign's autopilot scenarios). The physics follows the autopilot's frames
+# (Runner.external_step); this rate only sets the steps the runner's events are counted in. An
+# event of period T fires at the first frame where the frames' sum reaches a multiple of T,
+# exactly, at any rate of which T is a whole number of steps: the node's 500 Hz default puts
+# every event whose rate divides 500 Hz on the same frames.
+AUTOPILOT_RUNNER_RATE = 1000.0
 
 
 def port_for(autopilot: str, instance: int = 0) -> int:

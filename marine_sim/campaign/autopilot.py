@@ -122,6 +122,7 @@ def run_sample(spec, index: int) -> dict:
 
 def _runner(spec, values, seed):
     from marine_sim.campaign.sample import build
+    from marine_sim.autopilot.links import AUTOPILOT_RUNNER_RATE
     from marine_sim.core.restoring import launch_depth
     from marine_sim.runtime.runner import Runner, RunnerConfig
 
@@ -131,7 +132,7 @@ def _runner(spec, values, seed):
         # held with its hull just awash (build's rest depth, 1 m deeper, would zero the gauge
         # there and every depth target with it)
         x0[2] = launch_depth(vehicle.hull, env.gravity, env.water_density)
-    cfg = RunnerConfig(rate=1000.0, integration_step=spec.integration_step,
+    cfg = RunnerConfig(rate=AUTOPILOT_RUNNER_RATE, integration_step=spec.integration_step,
                        real_time_factor=0.0, seed=seed % 2 ** 32,
                        current=tuple(env.current_ned), water_density=env.water_density,
                        initial_pose=tuple(float(v) for v in x0[:6]))

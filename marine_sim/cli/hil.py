@@ -49,7 +49,7 @@ def register(sub) -> None:
 def run(args) -> int:
     import threading
 
-    from marine_sim.autopilot.links import LinkOptions, make_link
+    from marine_sim.autopilot.links import AUTOPILOT_RUNNER_RATE, LinkOptions, make_link
     from marine_sim.runtime.runner import Runner, RunnerConfig
     from marine_sim.vehicle.file import load_vehicle
 
@@ -58,7 +58,8 @@ def run(args) -> int:
     vehicle = load_vehicle(args.vehicle)
     # the same ROS-free runner as the node: its simulator (seabed, current), its start at
     # rest, and time that follows the autopilot's frames
-    runner = Runner(vehicle, RunnerConfig(rate=1000.0, integration_step=DEFAULT_INTEGRATION_STEP,
+    runner = Runner(vehicle, RunnerConfig(rate=AUTOPILOT_RUNNER_RATE,
+                                          integration_step=DEFAULT_INTEGRATION_STEP,
                                           real_time_factor=0.0, seed=args.seed,
                                           seabed_depth=args.seabed,
                                           current=tuple(args.current)))

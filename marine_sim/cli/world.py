@@ -14,6 +14,7 @@ import threading
 import time
 
 from marine_sim.cli.entry import module_main
+from marine_sim.constants import DEFAULT_WORLD_RATE
 from marine_sim.errors import MarineSimError
 
 
@@ -23,7 +24,8 @@ def register(sub) -> None:
     p.add_argument("world", help="shipped world name (config/worlds/<name>.yaml) or a path")
     p.add_argument("--duration", type=float, default=0.0,
                    help="stop after this sim time [s] (default 0: until Ctrl-C)")
-    p.add_argument("--rate", type=float, default=1000.0, help="physics rate [Hz] (default 1000)")
+    p.add_argument("--rate", type=float, default=DEFAULT_WORLD_RATE,
+                   help="physics rate [Hz] (default %(default)g)")
     p.add_argument("--real-time-factor", type=float, default=1.0,
                    help="sim seconds per wall second (0 = as fast as possible; default 1)")
     p.add_argument("--seed", type=int, default=0, help="noise seed (vehicle i: seed + i)")

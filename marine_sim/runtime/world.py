@@ -27,7 +27,7 @@ import time
 from dataclasses import dataclass, field, replace
 from typing import Callable, Mapping
 
-from marine_sim.constants import GRAVITY
+from marine_sim.constants import DEFAULT_WORLD_RATE, GRAVITY
 from marine_sim.core.batch import SimulatorBatch, batch_key
 from marine_sim.errors import MarineSimError, NonFiniteStateError
 from marine_sim.runtime.pacing import PAUSE_POLL, PacedLoop
@@ -53,7 +53,7 @@ class WorldConfig:
     seed (vehicle i draws from seed + i; None = random); gravity [m/s^2]; sensors
     {vehicle name: {sensor: {key: value}}} over each vehicle file's settings."""
 
-    rate: float = 1000.0
+    rate: float = DEFAULT_WORLD_RATE
     integration_step: float | None = None
     real_time_factor: float = 1.0
     events: Mapping[str, int] = field(default_factory=dict)

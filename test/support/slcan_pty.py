@@ -10,11 +10,14 @@ import tty
 
 BRIDGE = r"""
 import os, select, sys
-a, b, max_queued = int(sys.argv[1]), int(sys.argv[2]), int(sys.argv[3])
+a, b, max_queued, parent = (int(v) for v in sys.argv[1:5])
 pending = {a: bytearray(), b: bytearray()}              # bytes waiting to go out on fd
 while True:
-    ready, can_write, _ = select.select([a, b, 0], [fd for fd in pending if pending[fd]], [])
-    if 0 in ready:                                      # stdin closed: the test is done
+    ready, can_write, _ = select.select([a, b, 0], [fd for fd in pending if pending[fd]], [],
+                                        0.5)
+    # stdin closed: the test is done. A killed test process may leave a forked child holding
+    # the pipe open, so its death is also seen by the parent pid changing
+    if 0 in ready or os.getppid() != parent:
         break
     for fd in ready:
         try:
@@ -56,7 +59,8 @@ class PtyWire:
             self.slaves.append(slave)
         self.paths = [os.ttyname(s) for s in self.slaves]
         self.bridge = subprocess.Popen(
-            [sys.executable, "-c", BRIDGE, *map(str, self.masters), str(self.MAX_QUEUED)],
+            [sys.executable, "-c", BRIDGE, *map(str, self.masters), str(self.MAX_QUEUED),
+             str(os.getpid())],
             stdin=subprocess.PIPE, pass_fds=self.masters)
 
     def unplug(self, side: int = 0):
