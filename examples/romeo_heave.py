@@ -11,7 +11,7 @@
    (marine_sim.identification, integral method on the depth) and the five are pooled.
 
 Printed: the pooled k_w, k_w|w|, eta and the weight each model reads, against the lecture's table
-(reference/vehicles.md §7.3) and the simulated truth.
+(Indiveri 2004, pp. 73-77) and the simulated truth.
 
     .venv/bin/python examples/romeo_heave.py [--seed N] [--json]
 """
