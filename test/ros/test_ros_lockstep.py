@@ -7,8 +7,6 @@ taken in only at that release, so surplus messages never buy steps.
 """
 import importlib.util
 import math
-import subprocess
-import sys
 import time
 
 import numpy as np
@@ -22,8 +20,8 @@ from nav_msgs.msg import Odometry  # noqa: E402
 from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
 from std_msgs.msg import Float64  # noqa: E402
 
+from support.mission_run import run_mission  # noqa: E402
 from support.ros_tools import SimProcess, publish_until, wait_for  # noqa: E402
-from support.timing import time_factor_now  # noqa: E402
 
 RELIABLE = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
 
@@ -39,12 +37,9 @@ def t_of(msg):
     return msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
 
 
-def test_mission_twice_gives_bit_identical_odometry(ros_domain_id, tmp_path):
+def test_mission_twice_gives_bit_identical_odometry(mission, tmp_path):
     runs = []
-    for i in range(2):
-        out = tmp_path / f"run{i}"
-        r = subprocess.run([sys.executable, "-m", "marine_sim.ros.mission", "--out", str(out)],
-                           capture_output=True, text=True, timeout=180 * time_factor_now())
+    for r, out in (mission, (run_mission(tmp_path), tmp_path)):   # the shared run, then one more
         assert r.returncode == 0, r.stdout + r.stderr
         runs.append(odom_records(out / "mission.mcap"))
     assert len(runs[0]) > 2000

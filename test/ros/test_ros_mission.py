@@ -7,18 +7,13 @@ clock that runs at 0.1x real time (a machine far slower than any test machine), 
 fixed 120 s limit cut the mission at 18 of 50 s and exited 0.
 """
 import math
-import subprocess
-import sys
 
 import numpy as np
 import pytest
 
 from marine_sim.ros import mission as M
 
-from support.timing import time_factor_now
-
-# a mission takes about 10 s wall on a quiet 2-core machine: its guard stretches with the load
-QUIET_MISSION_S = 120.0
+from support.mission_run import run_mission
 
 
 class FakeClock:
@@ -90,11 +85,8 @@ def test_the_thrust_plot_names_each_thruster():
 
 
 # ------------------------------------------------------------------------------ the job
-def test_mission_flies_every_phase_and_leaves_a_bag_and_a_plot(ros_domain_id, tmp_path):
-    pytest.importorskip("rclpy")
-    r = subprocess.run([sys.executable, "-m", "marine_sim.ros.mission", "--out", str(tmp_path)],
-                       capture_output=True, text=True,
-                       timeout=QUIET_MISSION_S * time_factor_now())
+def test_mission_flies_every_phase_and_leaves_a_bag_and_a_plot(mission):
+    r, tmp_path = mission
     assert r.returncode == 0, r.stdout + r.stderr
     assert r.stdout.count(": met") == len(M.TARGETS) and "NOT MET" not in r.stdout
     assert "depth reached" in r.stdout and "final pose" in r.stdout
@@ -112,10 +104,7 @@ def test_a_mission_cut_short_fails_loudly(ros_domain_id, tmp_path):
     """A controller answering every 3 s wall (a stuck machine) with --stall 1: the mission
     stops with exit 1 and says why, instead of a summary and exit 0."""
     pytest.importorskip("rclpy")
-    r = subprocess.run([sys.executable, "-m", "marine_sim.ros.mission", "--out", str(tmp_path),
-                        "--stall", "1", "--slowdown", "3"],
-                       capture_output=True, text=True,
-                       timeout=QUIET_MISSION_S * time_factor_now())
+    r = run_mission(tmp_path, "--stall", "1", "--slowdown", "3")
     assert r.returncode == 1, r.stdout + r.stderr
     assert "mission: FAILED, cut short: sim time stopped at" in r.stderr, r.stderr
 
@@ -124,10 +113,7 @@ def test_a_missed_phase_target_fails_naming_it(ros_domain_id, tmp_path):
     """A seabed at 1.5 m: the dive to 2 m cannot be flown; the mission stops after the dive
     phase (15 s sim) with exit 1 naming it."""
     pytest.importorskip("rclpy")
-    r = subprocess.run([sys.executable, "-m", "marine_sim.ros.mission", "--out", str(tmp_path),
-                        "--sim-param", "seabed_depth:=1.5"],
-                       capture_output=True, text=True,
-                       timeout=QUIET_MISSION_S * time_factor_now())
+    r = run_mission(tmp_path, "--sim-param", "seabed_depth:=1.5")
     assert r.returncode == 1, r.stdout + r.stderr
     assert "mission: FAILED: dive 2 m" in r.stderr and "NOT MET" in r.stderr, r.stderr
     assert "sim time 15.0 s" in r.stdout          # stopped at the end of the dive
