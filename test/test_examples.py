@@ -12,7 +12,8 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def test_identify_surge_example_recovers_the_vehicle_file_within_3_sigma(tmp_path):
     proc = subprocess.run([sys.executable, str(ROOT / "examples" / "identify_surge.py"),
-                           "--out", str(tmp_path)], capture_output=True, text=True, timeout=slack(300.0))
+                           "--out", str(tmp_path)], capture_output=True, text=True,
+                          timeout=slack(300.0))
     assert proc.returncode == 0, proc.stderr
     assert (tmp_path / "uris_surge.csv").stat().st_size > 10_000
     rows = [line for line in proc.stdout.splitlines()

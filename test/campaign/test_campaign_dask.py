@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 import os
+import re
 import signal
 import socket
 import subprocess
@@ -26,7 +27,7 @@ from marine_sim.campaign.execute import (check_scheduler, client_for,  # noqa: E
                                          run_campaign, run_local)
 from marine_sim.campaign.spec import parse_spec                      # noqa: E402
 from marine_sim.errors import MarineSimError                         # noqa: E402
-from support.timing import slack                                        # noqa: E402
+from support.timing import slack, wait_until                            # noqa: E402
 
 BIN = Path(sys.executable).parent
 RAW = {"vehicle": "uris", "samples": 12, "seed": 4, "integration_step": 0.005,
@@ -112,8 +113,6 @@ class StderrPump:
             self.buf.extend(part)
 
     def progress(self, total: int) -> int:
-        import re
-
         return max((int(n) for n in re.findall(rb"\| *(\d+)/%d" % total, bytes(self.buf))),
                    default=0)
 
@@ -263,9 +262,7 @@ def test_an_interrupted_sweep_keeps_its_rows_and_resumes(cluster, tmp_path):
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             preexec_fn=sigint_default)
     try:
-        deadline = time.monotonic() + slack(120)
-        while runs() < 5 and time.monotonic() < deadline and proc.poll() is None:
-            time.sleep(0.05)
+        wait_until(lambda: runs() >= 5 or proc.poll() is not None, slack(120), step=0.05)
         time.sleep(slack(0.3))  # the scheduler has them: give the sweep time to receive some
         proc.send_signal(signal.SIGINT)
         _, err = proc.communicate(timeout=slack(60))
@@ -322,7 +319,6 @@ def test_a_malformed_scheduler_address_is_one_line_naming_it(address, words):
 
 
 def test_sweep_on_a_closed_port_fails_in_one_line_with_exit_2(tmp_path):
-
     path = tmp_path / "spec.yaml"
     path.write_text(yaml.safe_dump(RAW))
     port = free_port()                 # nothing listens there
@@ -341,8 +337,6 @@ def test_sweep_on_a_closed_port_fails_in_one_line_with_exit_2(tmp_path):
 def test_ctrl_c_on_the_local_cluster_is_quiet_and_keeps_the_rows(tmp_path):
     """SIGINT to the sweep's whole process group (as a terminal's Ctrl-C): exit 130, one
     message (no worker tracebacks, no scheduler log), the received rows on disk."""
-    import re
-
     raw = dict(RAW, samples=200, integration_step=0.002,
                scenario=dict(RAW["scenario"], duration=40.0))
     path = tmp_path / "spec.yaml"
@@ -354,9 +348,8 @@ def test_ctrl_c_on_the_local_cluster_is_quiet_and_keeps_the_rows(tmp_path):
                             preexec_fn=sigint_default)
     err = StderrPump(proc)
     try:
-        deadline = time.monotonic() + slack(180)
-        while time.monotonic() < deadline and proc.poll() is None and err.progress(200) < 3:
-            time.sleep(0.05)
+        wait_until(lambda: proc.poll() is not None or err.progress(200) >= 3, slack(180),
+                   step=0.05)
         os.killpg(proc.pid, signal.SIGINT)
         proc.wait(timeout=slack(60))
         text = err.join()
