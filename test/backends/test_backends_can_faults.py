@@ -163,7 +163,6 @@ def test_a_broken_sensor_is_withheld_flagged_and_the_thruster_stays_driven(rig):
     (the chosen behaviour: stopping a vehicle for a sensor fault is not safer)."""
     rig.arm_and_drive()
     rig.peer.reported = dict(current=99.0, voltage=99.0, rpm=99999, temperature=500.0)
-    t0 = time.monotonic()
     wait_until(lambda: int(rig.sink.health().get("implausible_temperature", 0)) >= 8,
                slack(2.0), "implausible reports")
     r, h = rig.sink.read(), rig.sink.health()
@@ -172,7 +171,7 @@ def test_a_broken_sensor_is_withheld_flagged_and_the_thruster_stays_driven(rig):
     assert set(h["implausible"].split(",")) == set(rig.act.thruster_names)
     for field in ("speed", "current", "voltage", "temperature"):
         assert int(h[f"implausible_{field}"]) >= 8
-    assert rig.driven(rig.ours(t0)[-5:])
+    assert rig.driven(rig.next_commands(5))         # still driven, with the sensor flagged
     rig.peer.reported = {}
     wait_until(lambda: rig.sink.health()["implausible"] == "", slack(2.0), "plausible again")
     assert rig.sink.health()["ok"] == "true"

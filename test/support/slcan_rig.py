@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import dataclasses
 import threading
+import time
 
 import can
 from dronecan import transport
@@ -17,7 +18,7 @@ from marine_sim.vehicle.file import load_vehicle
 from peers.dronecan_esc_peer import FULL_SCALE, STATUS, DroneCanEscPeer
 from support.slcan_pty import SLCAN_STATUS_RATE, PtyWire
 from support import timing
-from support.timing import time_factor_now
+from support.timing import slack, time_factor_now
 
 THRUSTS = [-20.0, -10.0, -4.0, 2.0, 4.0, 10.0, 15.0, 20.0]
 
@@ -94,6 +95,14 @@ class SlcanRig:
 
     def ours(self, t0):
         return self.peer.commands_since(t0, self.hw.can.node_id)
+
+    def next_commands(self, n, timeout=None):
+        """The next ``n`` of our RawCommands to reach the ESCs from now (waiting for them:
+        the wire of a loaded machine may not have carried one yet)."""
+        t0 = time.monotonic()
+        wait_until(lambda: len(self.ours(t0)) >= n, timeout or slack(2.0),
+                   f"{n} commands at the ESCs")
+        return self.ours(t0)[:n]
 
     def close(self):
         from marine_sim.backends import can_sink
