@@ -6,7 +6,9 @@ first-order motor model per ESC (rpm -> target with time constant ``time_constan
 command fraction x ``max_rpm``; released after ``command_timeout`` without commands, as a VESC
 does) and broadcasts Status frames at ``status_rate`` whether or not it is commanded, like
 real ESCs. The current is a crude |fraction|^2 x ``max_current`` (demo telemetry, not a motor
-model). Set ``replying = False`` to simulate a dead link.
+model). Set ``replying = False`` to simulate a dead link; ``steps`` counts the status periods
+it has gone through (two more after the change and its last Status is on the bus), and
+``last_status`` is when its last Status went out [monotonic s].
 
 ``python -m marine_sim.backends.esc_sim HARDWARE.yaml [--interface I --channel C]`` runs one
 for every thruster of a hardware file until Ctrl-C.
@@ -49,6 +51,8 @@ class EscSim:
         self.supply_voltage, self.max_current = supply_voltage, max_current
         self.command_timeout = command_timeout
         self.replying = True
+        self.steps = 0                 # status periods gone through, replying or not
+        self.last_status = -math.inf
         self.commands = 0              # command transfers decoded
         self.rejected = 0              # frames that looked like commands but did not decode
         self.last_values: dict[int, int] = {}   # esc id -> last raw wire value received
@@ -90,6 +94,7 @@ class EscSim:
             now = time.monotonic()
             if now >= next_tick:
                 self._step(now - last, now)
+                self.steps += 1
                 last, next_tick = now, next_tick + self.period
                 if next_tick < now:
                     next_tick = now + self.period
@@ -180,6 +185,7 @@ class EscSim:
                 self.bus.send(msg, timeout=0.01)
             except can.CanError:
                 return
+        self.last_status = time.monotonic()
 
 
 def esc_sim_for_hardware(hw, bus: can.BusABC, **kwargs) -> EscSim:

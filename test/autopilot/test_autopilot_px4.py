@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from peers.px4_peer import Px4Peer  # noqa: E402
+from support.timing import slack  # noqa: E402
 
 from marine_sim.autopilot import PlantConfig, SimPlant, load_channel_map  # noqa: E402
 from marine_sim.core.kinematics import rotation_matrix  # noqa: E402
@@ -189,7 +190,8 @@ def test_garbage_bytes_do_not_crash_or_step(serving):
     assert link.status.bad_packets > 0
     time.sleep(0.5)                            # (the frame count is checked exactly below)
     assert link.status.frames == frames        # garbage never answers a frame
-    peer.sock.settimeout(1.0)
+    # the link parses ~330 kB of garbage in Python first: a loaded machine takes longer
+    peer.sock.settimeout(slack(5.0))
     # a corrupt stream resynchronises once a garbage frame's claimed length has passed
     # (MAVLink 2 frames are at most 280 bytes)
     peer.sock.sendall(bytes(2000))

@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from peers.px4_peer import Px4Peer  # noqa: E402
+from support.timing import slack  # noqa: E402
 
 from marine_sim.autopilot import PlantConfig, SimPlant, load_channel_map  # noqa: E402
 from marine_sim.autopilot.ardupilot_json import ArduPilotJsonLink  # noqa: E402
@@ -71,7 +72,7 @@ def test_ardusub_and_the_topics_read_the_same_imu_sample():
                              port=0)
     stop, th = serve(link, runner)
     sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    sock.settimeout(5.0)
+    sock.settimeout(slack(30.0))        # the first frame may compile the kernels
     import struct
     replies = []
     for k in range(200):

@@ -160,6 +160,14 @@ class Rig:
             f"{what}: {self.commands(since)[-3:]}"
         return self.commands(since)
 
+    def silence(self) -> float:
+        """The ESCs fall silent; returns once their last Status is on the bus, with when it
+        went out [monotonic s]."""
+        steps = self.sim.steps
+        self.sim.replying = False
+        assert wait_until(lambda: self.sim.steps >= steps + 2, slack(2.0)), "ESCs silent"
+        return self.sim.last_status
+
     def wait_link(self, timeout=2.0):
         wait_until(lambda: self.sink.health()["link"] == "up", slack(timeout))
         assert self.sink.health()["link"] == "up", self.sink.health()
@@ -370,8 +378,7 @@ def test_link_loss_gives_neutral_and_recovers(rig):
     rig.wait_link()
     rig.write_for(sp, 0.2)
     with LatenessProbe() as probe:
-        rig.sim.replying = False
-        t_lost = time.monotonic()
+        t_lost = rig.silence()
         rig.drive_until(sp, lambda: rig.sink.health()["link"] in ("lost", "reconnecting"),
                         rig.hw.link_timeout + 0.2, "link lost")
         health = rig.sink.health()
@@ -421,7 +428,10 @@ def test_link_loss_neutral_is_on_time(rig):
     assert first_neutral - heard <= rig.hw.link_timeout + 0.005 + probe.allowance(SLACK), \
         (first_neutral - last_status, heard - last_status, probe.worst)
     assert all(t < first_neutral for t in live)
-    assert len(live) <= rig.hw.link_timeout * rig.hw.command_rate + 2, len(live)
+    # frames of thrust after the last status: what the (possibly late) deadline allows
+    allowed = (heard - last_status + rig.hw.link_timeout + probe.allowance(SLACK)) \
+        * rig.hw.command_rate + 2
+    assert len(live) <= allowed, (len(live), allowed)
 
 
 def test_a_write_error_sends_neutral_reopens_at_once_and_warns_once(rig, caplog):
@@ -499,8 +509,7 @@ def test_implausible_reports_are_withheld_and_counted(rig):
     """A status on the bus with 99 A, 99 V, 999 K on a 30 A / 16 V T200 is no measurement:
     withheld (NaN, not the last plausible value beside a fresh age), counted per field, the
     thruster named under ``implausible``; a plausible status after it is taken."""
-    rig.sim.replying = False
-    time.sleep(slack(0.05))                      # its last frames are in
+    rig.silence()
     ch = rig.hw.thrusters[0]
     i = rig.sink.slots[0]
     bus = can.Bus(interface="virtual", channel=rig.hw.can.channel)
@@ -508,7 +517,9 @@ def test_implausible_reports_are_withheld_and_counted(rig):
         for m in status_frames(rig, ch.index, 600.0, 99.0, 99.0, 999.0):
             bus.send(m)
         end = time.monotonic() + slack(1.0)
-        while rig.sink.health().get("implausible_temperature") != "1":
+        # a VESC status is three frames, each taken on its own: wait for the last of them
+        fields = ("implausible_current", "implausible_voltage", "implausible_temperature")
+        while any(rig.sink.health().get(k) != "1" for k in fields):
             assert time.monotonic() < end, rig.sink.health()
             time.sleep(0.005)
         r, h = rig.sink.read(), rig.sink.health()
@@ -519,10 +530,10 @@ def test_implausible_reports_are_withheld_and_counted(rig):
         assert h["implausible"] == ch.name and h["ok"] == "false"
         for m in status_frames(rig, ch.index, 600.0, 12.0, 15.8, 310.0):
             bus.send(m)
-        end = time.monotonic() + slack(1.0)
-        while math.isnan(rig.sink.read().temperature[i]):
-            assert time.monotonic() < end, rig.sink.health()
-            time.sleep(0.005)
+        def measured():
+            r = rig.sink.read()
+            return all(math.isfinite(v[i]) for v in (r.current, r.voltage, r.temperature))
+        assert wait_until(measured, slack(1.0), 0.005), rig.sink.health()
         r = rig.sink.read()
         assert (r.current[i], r.voltage[i], r.temperature[i]) == pytest.approx(
             (12.0, 15.8, 310.0), abs=0.13)          # float16 on DroneCAN
@@ -776,14 +787,16 @@ def test_our_dronecan_node_status_at_1_hz_says_healthy_once_the_escs_answer():
         rig.wait_link()
         t_up = time.monotonic()
         end = t_up + slack(5.0)          # three at 1 Hz: the third at 2 s on a quiet machine
-        while len(node_status(t_up)) < 3:
-            assert time.monotonic() < end, node_status(t_up)
-            time.sleep(0.05)
+        with LatenessProbe() as probe:   # the recorder's stamps are late by as much
+            while len(node_status(t_up)) < 3:
+                assert time.monotonic() < end, node_status(t_up)
+                time.sleep(0.05)
         status = node_status(t_up)
         assert all(p.health == 0 for _t, p in status)
         # one period after the last (never early); late by at most the scheduling slack
         gaps = np.diff([t for t, _p in node_status()])
-        assert np.all(gaps > 0.8) and np.all(gaps < 1.0 + slack(1.0)), gaps
+        assert np.all(gaps > 1.0 - probe.allowance(0.2)) and \
+            np.all(gaps < 1.0 + slack(1.0)), (gaps, probe.worst)
         uptime = [p.uptime_sec for _t, p in node_status()]
         assert uptime == sorted(uptime) and uptime[-1] >= 2
         rig.sim.replying = False                   # the ESCs fall silent

@@ -61,15 +61,14 @@ def test_garbage_on_the_slcan_line_costs_only_itself(rig, caplog):
     bound = 2.0 / rig.hw.command_rate + probe.allowance(0.05)
     assert cmds[-1][0] > t1 - bound and max(gaps) <= bound, (max(gaps), bound)
     assert not [r for r in caplog.records if r.levelno >= logging.WARNING], caplog.text
-    rig.peer.replying = False                            # now count: nothing more comes
-    sent = lambda: rig.peer.frames_sent + rig.peer.raw_lines          # noqa: E731
-    wait_until(lambda: int(rig.sink.health()["rx_frames"]) >= sent(), slack(1.0),
+    rig.silence()                                        # now count: nothing more comes
+    sent = rig.peer.frames_sent + rig.peer.raw_lines
+    wait_until(lambda: int(rig.sink.health()["rx_frames"]) >= sent, slack(1.0),
                "every frame at the sink")
-    time.sleep(slack(0.05))
     h = rig.sink.health()
     kinds = sum(int(h.get(f"rx_{k}", 0)) for k in ("status", "node", "partial", "unknown",
                                                     "malformed", "command", "conflict"))
-    assert int(h["rx_frames"]) == sent() == kinds, (h, sent())
+    assert int(h["rx_frames"]) == sent == kinds, (h, sent)
     assert int(h["rx_malformed"]) == malformed, (h["rx_malformed"], malformed)
     assert h.get("rx_errors", "0") == "0"
 
@@ -136,8 +135,7 @@ def test_one_outage_is_one_link_loss_and_one_warn(rig, caplog):
     link_timeout after the last status until the link is up again, then driving."""
     rig.arm_and_drive()
     with caplog.at_level(logging.INFO, logger=LOG_NAME), LatenessProbe() as probe:
-        rig.peer.replying = False
-        t_off = time.monotonic()
+        t_off = rig.silence()                            # the last Status went out
         time.sleep(3 * rig.hw.link_timeout)
         # neutral from a period after the link timeout (late by what the machine measures)
         # until the ESCs answer again: frames of the outage, each neutral
@@ -184,7 +182,9 @@ def test_a_node_status_claiming_our_node_id_is_an_error_once(rig, caplog):
     with caplog.at_level(logging.WARNING, logger=LOG_NAME):
         rig.peer.extra_node_ids = [rig.hw.can.node_id]
         wait_until(lambda: rig.sink.health()["conflict"], slack(3.0), "the conflict")
-        time.sleep(2.2)                                  # two more of its NodeStatus
+        seen = int(rig.sink.health()["rx_conflict"])
+        wait_until(lambda: int(rig.sink.health()["rx_conflict"]) >= seen + 2, slack(4.0),
+                   "two more of its NodeStatus")
     errors = [r for r in caplog.records if r.levelno >= logging.ERROR]
     assert len(errors) == 1 and f"our node id {rig.hw.can.node_id}" in errors[0].getMessage()
     assert rig.sink.health()["ok"] == "false"
@@ -211,7 +211,13 @@ def test_two_sinks_with_one_node_id_on_one_bus_each_say_so_once(caplog):
                 s.open(strict=True)
             wait_until(lambda: [len(s.conflicts) for s in sinks] == [2, 2, 1], slack(3.0),
                        "the conflicts")
-            time.sleep(1.2)                      # a NodeStatus of each and many commands more
+
+            def heard():           # frames of the other parties: RawCommand and NodeStatus
+                return [int(s.health().get("rx_conflict", 0)) + int(s.health().get(
+                    "rx_command", 0)) for s in sinks]
+            before = heard()
+            wait_until(lambda: all(b >= a + 50 for a, b in zip(before, heard())), slack(4.0),
+                       "about a second more of the others' frames")
         errors = [r.getMessage() for r in caplog.records if r.levelno >= logging.ERROR]
         assert len(errors) == 5, errors
         assert sum("uses our node id 100" in e for e in errors) == 2, errors
@@ -247,13 +253,14 @@ def test_clipped_setpoints_are_counted_per_thruster():
         sp = setpoints_for_commands(vehicle.actuators, THRUSTS, "thrust")
         assert sp.voltage[7] / vehicle.actuators.thrusters[7].esc.supply_voltage > 0.3
         end = time.monotonic() + slack(1.0)         # ten cycles on a quiet machine, 0.2 s
-        while int(sink.health().get("clipped_t8", 0)) < 5:
-            assert time.monotonic() < end, sink.health()
+        # counted at the sink, and the clipped value at the ESC (its thread may be behind)
+        while int(sink.health().get("clipped_t8", 0)) < 5 or \
+                esc.last_values.get(7) != round(0.3 * FULL_SCALE):
+            assert time.monotonic() < end, (sink.health(), esc.last_values)
             sink.write(sp, 0.0)
             time.sleep(1.0 / hw.command_rate)
         h = sink.health()
         assert not [k for k in h if k.startswith("clipped_") and k != "clipped_t8"], h
-        assert esc.last_values[7] == round(0.3 * FULL_SCALE)
     finally:
         sink.close()
         esc.stop()

@@ -176,11 +176,15 @@ def test_garbage_frames_never_reach_the_outputs(protocol, tmp_path):
         check_counts(h, N_FRAMES, malformed)
 
         rig.sink.arm(True)
-        rig.write_for(sp, 0.1)
-        t1 = time.monotonic()
-        h = flood(rig, frames, sp)                               # armed: exactly the setpoints
-        armed = rig.commands(since=t1)
         want = expected_wire(rig, sp)
+        t_arm = time.monotonic()
+        # from the first driven command on (the recorder keeps the bus's order: the neutral
+        # ones before it were sent before the arm, however late they were recorded)
+        rig.drive_until(sp, lambda: any(rig.wire_of(c) == want
+                                        for _t, c in rig.commands(since=t_arm)), 1.0, "driven")
+        t1 = next(t for t, c in rig.commands(since=t_arm) if rig.wire_of(c) == want)
+        h = flood(rig, frames, sp)                               # armed: exactly the setpoints
+        armed = [(t, c) for t, c in rig.commands(since=t_arm) if t >= t1]
         bad = [(round(t - t1, 3), rig.wire_of(c)) for t, c in armed if rig.wire_of(c) != want]
         assert armed and not bad, f"{len(bad)} of {len(armed)}: {bad[:3]}, want {want}; {h}"
         check_counts(h, 2 * N_FRAMES, 2 * malformed)

@@ -2,8 +2,10 @@
 
 Expected values come from the protocol (ArduSub neutral 1500 us, the mirror of a reversed
 thruster about it, DO_MOTOR_TEST parameter meanings, ArduSub's MANUAL_CONTROL -> RC law), not
-from the code under test. Timing bounds carry a scheduling allowance (SLACK) because the
-machine is shared.
+from the code under test. The machine is shared: the sink's timeouts stretch with its load
+(:func:`timeouts`), each latency bound carries the lateness measured beside it
+(``LatenessProbe.allowance(SLACK)``), and what the peer must have received is waited for
+(:func:`stream_until`), never assumed after a fixed time.
 """
 from __future__ import annotations
 
@@ -16,7 +18,7 @@ import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mav2
 
 from peers.mavlink_peer import ArduSubPeer, ardusub_rig_file  # noqa: E402
-from support.timing import wait_until  # noqa: E402
+from support.timing import LatenessProbe, slack, time_factor_now, wait_until  # noqa: E402
 
 from marine_sim.runtime.sink import Setpoints  # noqa: E402
 from marine_sim.backends.hardware import (HardwareConfig, MavlinkLink, ThrusterChannel,  # noqa: E402
@@ -26,7 +28,7 @@ from marine_sim.backends.shaping import limit_fractions, wire_fractions  # noqa:
 from marine_sim.errors import MarineSimError  # noqa: E402
 from marine_sim.vehicle.file import load_vehicle  # noqa: E402
 
-RATE, STALE, LINK = 50.0, 0.2, 0.4
+RATE, STALE, LINK = 50.0, 0.2, 0.4       # [Hz, s, s] on a quiet machine (see timeouts())
 SLACK = 0.08
 PWM = np.array([1600.0, 1400.0, 1700.0, 1520.0, 1550.0, 1450.0, 1800.0, 1200.0])
 COMMANDED_TCP = [1600.0, 1400.0, 1650.0, 1350.0, 1550.0, 1450.0, 1700.0, 1300.0]
@@ -53,13 +55,21 @@ def make_sink(peer, vehicle, output, **link):
     # manual_control: a motor's direction is ArduSub's MOT_n_DIRECTION, not ours to mirror
     channels = tuple(ThrusterChannel(f"t{k}", k, reversed=k in REVERSED
                                      and output != "manual_control") for k in range(1, 9))
-    hw = HardwareConfig("test-rig.yaml", "bluerov2_heavy", "mavlink", RATE, STALE, LINK, channels,
+    hw = HardwareConfig("test-rig.yaml", "bluerov2_heavy", "mavlink", RATE, *timeouts(),
+                        channels,
                         mavlink=MavlinkLink(f"udpout:127.0.0.1:{peer.port}", output=output,
                                             heartbeat_rate=link.pop("heartbeat_rate", 5.0), **link))
     sink = MavlinkSink(hw, vehicle)
     sink.open()
-    wait_for(lambda: sink.health()["link"] == "up", 2.0)
+    assert wait_for(lambda: sink.health()["link"] == "up", slack(2.0)), sink.health()
     return sink
+
+
+def timeouts():
+    """(stale, link timeout) [s]: STALE and LINK stretched by the machine's load now, because
+    the peer's heartbeats and the test's writes run on this machine too (1 when quiet)."""
+    f = time_factor_now()
+    return STALE * f, LINK * f
 
 
 def setpoints(pwm=PWM):
@@ -74,6 +84,16 @@ def wait_for(cond, timeout):
 def stream(sink, seconds, sp=None):
     end = time.monotonic() + seconds
     while time.monotonic() < end:
+        sink.write(sp or setpoints(), 0.0)
+        time.sleep(1.0 / RATE)
+
+
+def stream_until(sink, cond, timeout=2.0, sp=None, what=""):
+    """Write ``sp`` at RATE until ``cond()`` holds: the peer's thread may be behind on a loaded
+    machine, so a test waits for what must arrive (at most ``slack(timeout)`` s)."""
+    end = time.monotonic() + slack(timeout)
+    while not cond():
+        assert time.monotonic() < end, f"{what}: {sink.health()}"
         sink.write(sp or setpoints(), 0.0)
         time.sleep(1.0 / RATE)
 
@@ -175,11 +195,13 @@ def test_heartbeat_carries_our_ids(peer, vehicle):
 def test_nothing_but_neutral_before_arm(peer, vehicle, output):
     sink = make_sink(peer, vehicle, output)
     try:
-        stream(sink, 0.3)
+        if output == "rc_override":                             # neutral is actively held
+            stream_until(sink, lambda: len(wire_pulses(peer, output, -1)) >= 10,
+                         what="ten neutral overrides")
+        else:
+            stream(sink, 0.3)
         assert all_neutral(wire_pulses(peer, output, -1))
         assert peer.servo[:8] == [1500] * 8 and not peer.armed
-        if output == "rc_override":
-            assert len(wire_pulses(peer, output, -1)) >= 10     # neutral is actively held
     finally:
         sink.close()
 
@@ -191,21 +213,25 @@ def test_arm_then_setpoints_reach_the_outputs(peer, vehicle, output):
         sink.arm(True)
         assert sink.armed and peer.armed and sink.health()["ack.400"] == "MAV_RESULT_ACCEPTED"
         t0 = time.monotonic()
-        stream(sink, 0.3)
         want = expected_wire(PWM)
-        last = {}
-        for _t, f in wire_pulses(peer, output, t0):
-            last.update(f)
-        assert [last[ch] for ch in range(1, 9)] == want
-        assert peer.servo[:8] == want
+
+        def arrived():
+            last = {}
+            for _t, f in wire_pulses(peer, output, t0):
+                last.update(f)
+            return [last.get(ch) for ch in range(1, 9)] == want and peer.servo[:8] == want
+        with LatenessProbe() as probe:      # the read-back's age is late by as much
+            stream_until(sink, arrived, what="the setpoints at the outputs")
+            assert wait_for(lambda: all(out == sent for sent, out, _a
+                                        in sink.servo_outputs().values()), slack(5.0))
+            rep = sink.servo_outputs()
         if output == "motor_test":
             mt = [m for _t, m in peer.messages("COMMAND_LONG", t0) if m.command == 209]
             assert {(m.param2, m.param4, m.param5, m.param6) for m in mt} == {(1, 0.5, 0, 2)}
             assert sink.health().get("motor_test_denied", "0") == "0"
-        assert wait_for(lambda: all(out == sent for sent, out, _a in sink.servo_outputs().values()), 5.0)
-        rep = sink.servo_outputs()
         assert [rep[f"t{k}"][1] for k in range(1, 9)] == want
-        assert all(age < 0.2 for _s, _o, age in rep.values())      # 20 Hz read-back
+        # SERVO_OUTPUT_RAW is asked for at 10 Hz: no older than one period, and how late
+        assert all(age < 0.1 + probe.allowance(0.1) for _s, _o, age in rep.values()), rep
     finally:
         sink.close()
 
@@ -230,13 +256,23 @@ def test_stale_setpoints_go_neutral(peer, vehicle, output):
     sink = make_sink(peer, vehicle, output)
     try:
         sink.arm(True)
-        stream(sink, 0.2)
-        t_last = time.monotonic()
-        time.sleep(STALE + 0.3)
+        stream_until(sink, lambda: peer.servo[:8] == expected_wire(PWM), what="driven")
+        with LatenessProbe() as probe:
+            sink.write(setpoints(), 0.0)
+            t_last = time.monotonic()
+
+            def live(f):
+                return not all(v == 1500 for v in f.values())
+
+            def held():                                 # neutral frames after the last live
+                frames = wire_pulses(peer, output, t_last)
+                last = max((t for t, f in frames if live(f)), default=t_last)
+                return len([t for t, f in frames if t > last]) >= 5
+            assert wait_for(held, sink.hw.stale_timeout + slack(2.0)), "neutral held"
         frames = wire_pulses(peer, output, t_last)
-        last_live = max(t for t, f in frames if not all(v == 1500 for v in f.values()))
-        assert last_live - t_last <= STALE + 1.0 / RATE + SLACK
-        assert len([t for t, _f in frames if t > last_live]) >= 5        # neutral is held
+        last_live = max((t for t, f in frames if live(f)), default=t_last)
+        assert last_live - t_last <= sink.hw.stale_timeout + 1.0 / RATE + \
+            probe.allowance(SLACK), (last_live - t_last, probe.worst)
         assert peer.servo[:8] == [1500] * 8 and sink.armed       # stale is not a disarm
     finally:
         sink.close()
@@ -247,11 +283,14 @@ def test_link_loss_neutral_then_disarmed_until_rearmed(peer, vehicle):
     try:
         sink.arm(True)
         stream(sink, 0.2)
-        peer.heartbeat_enabled = False
-        t_off = time.monotonic()
-        assert wait_for(lambda: sink.health()["link"] == "lost", LINK + 0.5)
-        t_lost = time.monotonic()
-        assert t_lost - t_off <= LINK + 1.0 / RATE + SLACK
+        link = sink.hw.link_timeout
+        with LatenessProbe() as probe:
+            peer.heartbeat_enabled = False
+            t_off = time.monotonic()
+            assert wait_for(lambda: sink.health()["link"] == "lost", link + slack(0.5))
+            t_lost = time.monotonic()
+        assert t_lost - t_off <= link + 1.0 / RATE + probe.allowance(SLACK), \
+            (t_lost - t_off, probe.worst)
         h = sink.health()
         assert h["ok"] == "false" and h["armed"] == "false" and h["disarm_reason"] == "link lost"
         stream(sink, 0.3)                                            # fresh setpoints keep coming
@@ -263,9 +302,7 @@ def test_link_loss_neutral_then_disarmed_until_rearmed(peer, vehicle):
         assert sink.health()["ok"] == "true" and not sink.armed
         assert all_neutral(wire_pulses(peer, "rc_override", t_back))
         sink.arm(True)
-        t_arm = time.monotonic()
-        stream(sink, 0.2)
-        assert peer.servo[:8] == expected_wire(PWM) and wire_pulses(peer, "rc_override", t_arm)
+        stream_until(sink, lambda: peer.servo[:8] == expected_wire(PWM), what="driven again")
         assert int(sink.health()["link_losses"]) == 1
     finally:
         sink.close()
@@ -302,14 +339,15 @@ def test_exception_in_send_path_neutral_counted_thread_alive(peer, vehicle):
                 raise RuntimeError("injected send failure")
             return real_send(msg, *a, **k)
         conn.mav.send = failing_send
-        stream(sink, 0.3)
+        stream_until(sink, lambda: failures[0] == 0 and not sink.armed, what="the failure")
         h = sink.health()
         assert failures[0] == 0 and int(h["tx_errors"]) >= 1 and "injected" in h["last_error"]
         assert sink.alive and not sink.armed and h["disarm_reason"] == "link lost"
         t1 = time.monotonic()
-        stream(sink, 0.2)
+        stream_until(sink, lambda: len(wire_pulses(peer, "rc_override", t1)) >= 5,
+                     what="five frames after it")
         frames = wire_pulses(peer, "rc_override", t1)
-        assert len(frames) >= 5 and all_neutral(frames) and peer.servo[:8] == [1500] * 8
+        assert all_neutral(frames) and peer.servo[:8] == [1500] * 8
     finally:
         sink.close()
 
@@ -363,6 +401,15 @@ def drive(sink, sp, seconds=0.4):
         time.sleep(0.02)
 
 
+def drive_until(sink, sp, cond, timeout=2.0):
+    """Write ``sp`` every 20 ms until ``cond()`` holds or ``slack(timeout)`` s have passed
+    (the test then asserts what it waited for, with the values it got)."""
+    end = time.monotonic() + slack(timeout)
+    while not cond() and time.monotonic() < end:
+        sink.write(sp, 0.0)
+        time.sleep(0.02)
+
+
 # wrenches whose allocation ArduSub's mixer can follow: X, Y, Z (MANUAL_CONTROL has no roll or
 # pitch axis; for a yaw moment the allocation also uses the verticals' propeller reaction
 # torque, which the mixer's yaw cannot: that shortfall is reported, see below)
@@ -385,10 +432,16 @@ def test_manual_control_gives_the_pulses_the_allocation_asks_for(vehicle, params
         assert wait_for(lambda: sink.chain is not None, 3.0), sink.health()
         sink.arm(True)
         assert sink.armed, sink.health()
-        drive(sink, sp)
         want = np.array(sp.pwm) - 1500
-        got = np.array(peer.servo[:8], float) - 1500
         real = np.abs(sp.thrust) > 0.1          # below: inside the T200's dead zone either way
+
+        def followed():
+            got = np.array(peer.servo[:8], float) - 1500
+            return np.all(np.abs(got - want)[real] <= 0.1 * np.abs(want)[real] + 2.0) and \
+                np.all(np.abs(got[~real]) <= 25.0)
+        drive(sink, sp, 0.2)
+        drive_until(sink, sp, followed)
+        got = np.array(peer.servo[:8], float) - 1500
         assert np.all(np.abs(got - want)[real] <= 0.1 * np.abs(want)[real] + 2.0), (got, want)
         assert np.all(np.abs(got[~real]) <= 25.0), (got, want)
         # the sink's own forward model of the chain predicts what the autopilot put out
@@ -425,7 +478,8 @@ def test_manual_control_says_what_the_mixer_cannot_produce(peer, vehicle, wrench
     try:
         assert wait_for(lambda: sink.chain is not None, 3.0)
         sink.arm(True)
-        drive(sink, allocated_setpoints(vehicle, wrench, dof_mask=None), 0.3)
+        drive_until(sink, allocated_setpoints(vehicle, wrench, dof_mask=None),
+                    lambda: int(sink.health().get("mixer_shortfalls", 0)) >= 1)
         h = sink.health()
         assert float(h["mixer_error_us"]) > 20 and int(h["mixer_shortfalls"]) >= 1, h
     finally:
@@ -435,16 +489,20 @@ def test_manual_control_says_what_the_mixer_cannot_produce(peer, vehicle, wrench
 def test_manual_control_sticks_are_neutral_while_disarmed(peer, vehicle):
     sink = make_sink(peer, vehicle, "manual_control")
     try:
-        drive(sink, allocated_setpoints(vehicle, WRENCHES[0]), 0.3)
+        sp = allocated_setpoints(vehicle, WRENCHES[0])
+        drive_until(sink, sp, lambda: len(sticks_since(peer)) >= 5)
         assert len(sticks_since(peer)) >= 5 and set(sticks_since(peer)) == {(0, 0, 500, 0)}
-        assert wait_for(lambda: sink.chain is not None, 3.0)
+        assert wait_for(lambda: sink.chain is not None, slack(3.0))
         sink.arm(True)
-        drive(sink, allocated_setpoints(vehicle, WRENCHES[0]), 0.3)
+        drive_until(sink, sp, lambda: sticks_since(peer)[-1] != (0, 0, 500, 0))
         assert sticks_since(peer)[-1] != (0, 0, 500, 0)
-        sink.arm(False)
-        t0 = time.monotonic()
-        drive(sink, allocated_setpoints(vehicle, WRENCHES[0]), 0.3)
-        assert set(sticks_since(peer, t0 + 0.05)) == {(0, 0, 500, 0)} and not peer.armed
+        with LatenessProbe() as probe:   # a stick built before the disarm arrives this late
+            sink.arm(False)
+            t0 = time.monotonic()
+            drive(sink, sp, 0.3)
+        settle = 1.0 / RATE + probe.allowance(SLACK)
+        drive_until(sink, sp, lambda: len(sticks_since(peer, t0 + settle)) >= 3)
+        assert set(sticks_since(peer, t0 + settle)) == {(0, 0, 500, 0)} and not peer.armed
     finally:
         sink.close()
 
@@ -471,13 +529,13 @@ def test_close_waits_for_the_disarm_ack_on_tcp(vehicle):
     for _ in range(5):
         peer = ArduSubPeer(transport="tcp").start()
         channels = tuple(ThrusterChannel(f"t{k}", k) for k in range(1, 9))
-        hw = HardwareConfig("rig.yaml", "bluerov2_heavy", "mavlink", RATE, STALE, LINK,
+        hw = HardwareConfig("rig.yaml", "bluerov2_heavy", "mavlink", RATE, *timeouts(),
                             channels, mavlink=MavlinkLink(f"tcp:127.0.0.1:{peer.port}",
                                                           output="motor_test"))
         sink = MavlinkSink(hw, vehicle)
         sink.open()
         try:
-            assert wait_for(lambda: sink.health()["link"] == "up", 3.0)
+            assert wait_for(lambda: sink.health()["link"] == "up", slack(3.0))
             sink.arm(True)
             stream(sink, 0.2)
             sink.close()
@@ -493,19 +551,20 @@ def test_tcp_link_reopens_after_the_autopilot_restarts(vehicle):
     first = ArduSubPeer(transport="tcp").start()
     port = first.port
     channels = tuple(ThrusterChannel(f"t{k}", k) for k in range(1, 9))
-    hw = HardwareConfig("rig.yaml", "bluerov2_heavy", "mavlink", RATE, STALE, LINK, channels,
+    hw = HardwareConfig("rig.yaml", "bluerov2_heavy", "mavlink", RATE, *timeouts(), channels,
                         mavlink=MavlinkLink(f"tcp:127.0.0.1:{port}", output="rc_override",
                                             heartbeat_rate=5.0))
     sink = MavlinkSink(hw, vehicle)
     sink.open()
     second = None
     try:
-        assert wait_for(lambda: sink.health()["link"] == "up", 3.0)
+        assert wait_for(lambda: sink.health()["link"] == "up", slack(3.0))
         sink.arm(True)
-        stream(sink, 0.2, setpoints(COMMANDED_TCP))
-        assert first.servo[:8] == COMMANDED_TCP
+        stream_until(sink, lambda: first.servo[:8] == COMMANDED_TCP, sp=setpoints(COMMANDED_TCP),
+                     what="driven")
         first.stop()                                   # the autopilot goes away
-        assert wait_for(lambda: sink.health()["link"] == "lost", LINK + 0.5)
+        assert wait_for(lambda: sink.health()["link"] == "lost",
+                        hw.link_timeout + slack(0.5))
         assert not sink.armed
         second = ArduSubPeer(transport="tcp", port=port).start()
         assert wait_for(lambda: sink.health()["link"] == "up", 10.0)

@@ -17,6 +17,7 @@ import numpy as np
 
 from peers.mavlink_peer import ArduSubPeer  # noqa: E402
 from test_backends_mavlink import wait_for  # noqa: E402
+from support.timing import slack, time_factor_now, wait_until  # noqa: E402
 from pymavlink.dialects.v20 import ardupilotmega as mav2  # noqa: E402
 
 from marine_sim.runtime.sink import Setpoints  # noqa: E402
@@ -87,12 +88,29 @@ def garbage(rng, i):
 _FRAMES = _frames(random.Random(7))
 
 
+def drained(sink, sent):
+    """Wait until the sink has counted the ``sent`` datagrams, or counted nothing more for
+    20 ms (its socket is read empty; a datagram the kernel dropped never counts): pacing on
+    what the receiver took, not on a fixed sleep a loaded machine may not keep up with."""
+    last = [-1, time.monotonic()]
+
+    def caught_up():
+        n = int(sink.health().get("rx_malformed", 0))
+        if n >= sent:
+            return True
+        if n != last[0]:
+            last[:] = [n, time.monotonic()]
+        return time.monotonic() - last[1] > 0.02
+    wait_until(caught_up, slack(2.0), 0.002)
+
+
 def test_fuzzed_datagrams_never_crash_are_counted_and_stay_safe():
     rng = random.Random(20261215)
     vehicle = load_vehicle("bluerov2_heavy")
     peer = ArduSubPeer().start()
     channels = tuple(ThrusterChannel(f"t{k}", k) for k in range(1, 9))
-    hw = HardwareConfig("fuzz.yaml", "bluerov2_heavy", "mavlink", 50.0, 0.3, 1.5, channels,
+    f = time_factor_now()        # the garbage and the peer share this machine with the sink
+    hw = HardwareConfig("fuzz.yaml", "bluerov2_heavy", "mavlink", 50.0, 0.3 * f, 1.5 * f, channels,
                         mavlink=MavlinkLink(f"udpout:127.0.0.1:{peer.port}", output="rc_override",
                                             heartbeat_rate=5.0))
     sink = MavlinkSink(hw, vehicle)
@@ -102,7 +120,7 @@ def test_fuzzed_datagrams_never_crash_are_counted_and_stay_safe():
     sp = Setpoints(z, z, z, z, pwm, (pwm - 1500) / 400, z, armed=True)
     fuzzer = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     try:
-        end = time.monotonic() + 2
+        end = time.monotonic() + slack(2.0)
         while sink.local_address() is None or sink.health()["link"] != "up":
             assert time.monotonic() < end
             time.sleep(0.01)
@@ -118,13 +136,14 @@ def test_fuzzed_datagrams_never_crash_are_counted_and_stay_safe():
                 sent += 1
                 if i % 100 == 99:                   # pace: stay inside the socket buffer
                     sink.write(sp, 0.0)
-                    time.sleep(0.004)
+                    drained(sink, sent)
+            assert wait_for(lambda: peer.messages("RC_CHANNELS_OVERRIDE", t0), slack(2.0)), phase
             frames = [[getattr(m, f"chan{c}_raw") for c in range(1, 9)]
                       for _t, m in peer.messages("RC_CHANNELS_OVERRIDE", t0)]
-            assert frames, phase
             allowed = [[1500] * 8] if phase == "disarmed" else [[1500] * 8, COMMANDED]
             assert all(f in allowed for f in frames), phase
             assert sink.alive
+        drained(sink, sent)
         h = sink.health()
         assert sent == 2 * N_PER_PHASE
         # every datagram is corrupt and counts at least once, unless the kernel dropped it

@@ -249,7 +249,7 @@ def test_no_task_needs_data_the_scheduler_cannot_recompute(cluster):
 
 
 def test_an_interrupted_sweep_keeps_its_rows_and_resumes(cluster, tmp_path):
-    address, client, _ = cluster
+    address, _client, _ = cluster
     raw = dict(RAW, samples=100, integration_step=0.002,
                scenario=dict(RAW["scenario"], duration=40.0))
     path = tmp_path / "spec.yaml"
@@ -258,14 +258,16 @@ def test_an_interrupted_sweep_keeps_its_rows_and_resumes(cluster, tmp_path):
     cmd = [str(BIN / "marine-sim"), "sweep", str(path), "--out", str(out), "--scheduler",
            address, "--chunk", "1"]
     spec = parse_spec(yaml.safe_load(path.read_text()), str(path))
-    runs = computed(client, spec)
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
                             preexec_fn=sigint_default)
+    pump = StderrPump(proc)
     try:
-        wait_until(lambda: runs() >= 5 or proc.poll() is not None, slack(120), step=0.05)
-        time.sleep(slack(0.3))  # the scheduler has them: give the sweep time to receive some
+        # interrupted once the sweep itself has received a row (its progress bar says so)
+        wait_until(lambda: pump.progress(100) >= 1 or proc.poll() is not None, slack(120),
+                   step=0.05)
         proc.send_signal(signal.SIGINT)
-        _, err = proc.communicate(timeout=slack(60))
+        proc.wait(timeout=slack(60))
+        err = pump.join()
     finally:
         stop([proc])
     assert proc.returncode == 130, err

@@ -16,7 +16,10 @@ interface; it shares no code with marine_sim. Like an ESC node it:
 * ``write_raw(lines)``: bytes straight onto its serial line, between its own frames (garbage:
   bad slcan lines, lying DLCs, bytes that are not ASCII), counted in ``raw_lines``.
 
-``frames_sent`` counts the CAN frames it put on the wire (what a receiver must account for).
+``frames_sent`` counts the CAN frames it put on the wire (what a receiver must account for),
+``slots`` the status periods it has gone through (replying or not: two more after a change of
+``replying`` or ``reported`` and every Status sent before the change is on the wire), and
+``last_send`` is when its last frame went out [monotonic s].
 """
 from __future__ import annotations
 
@@ -59,6 +62,8 @@ class DroneCanEscPeer:
         self.reported: dict = {}
         self.commands: list = []
         self.frames_sent = 0
+        self.slots = 0
+        self.last_send = -math.inf
         self.raw_lines = 0
         self.errors: list = []
         self._last_command = -math.inf
@@ -119,6 +124,7 @@ class DroneCanEscPeer:
                                 uptime_sec=int(now - self._started), health=0, mode=0),
                                 node, self._tid, NODE_STATUS_PRIORITY)
                     self._send(frames)
+                self.slots += 1
 
     def _take(self, msg: can.Message, now: float) -> None:
         cid = msg.arbitration_id
@@ -166,6 +172,7 @@ class DroneCanEscPeer:
                     # a timeout: a wire nobody reads (unplugged) must not hang the peer
                     self.bus.send(m, timeout=0.2)
                     self.frames_sent += 1
+                    self.last_send = time.monotonic()
                 except Exception as exc:  # noqa: BLE001 -- adapter gone
                     self.errors.append(repr(exc))
                     return

@@ -15,6 +15,7 @@ from pymavlink import mavutil
 from pymavlink.dialects.v20 import ardupilotmega as mav2
 
 from peers.mavlink_peer import ArduSubPeer  # noqa: E402
+from support.timing import slack, wait_until  # noqa: E402
 
 # the real binaries' recordings (test/data/traces/README.md)
 TRACES = Path(__file__).resolve().parents[1] / "data" / "traces"
@@ -85,6 +86,7 @@ def test_manual_control_pulses_match_the_real_ardusub(peer_gcs):
     assert gcs.command(400, 1, 21196) == 0
     for sticks, pulses in recorded.items():
         gcs.sticks(*sticks)
+        wait_until(lambda: peer.servo[:8] == pulses, slack(1.0))   # its thread may be behind
         assert peer.servo[:8] == pulses, sticks
     assert gcs.command(400, 0, 21196) == 0 and peer.servo[:8] == [1500] * 8
 
@@ -110,11 +112,14 @@ def test_motor_test_indices_acks_and_stuck_disarm_match_the_real_ardusub(peer_gc
     assert by_index[1] == [1600, 1600] + [1500] * 6
     assert by_index[7] == [1600, 1600] + [1500] * 5 + [1600] == by_index[8]
     assert [1600, 1600, 1500, 1500, 1500, 1500, 1500, 1600] in servo
-    texts, end = [], time.monotonic() + 0.7           # refresh stopped: the 500 ms timeout
+    # refresh stopped: the 500 ms timeout; its text, then a while more to see it said once
+    texts, end = [], time.monotonic() + 0.5 + slack(1.0)
     while time.monotonic() < end:
         msg = gcs.conn.recv_match(type="STATUSTEXT", blocking=True, timeout=0.05)
         if msg is not None:
             texts.append(msg.text)
+            end = min(end, time.monotonic() + 0.3)
+    wait_until(lambda: peer.servo[:8] == [1500] * 8 and not peer.armed, slack(1.0))
     assert peer.servo[:8] == [1500] * 8 and not peer.armed
     stopped = next(r["t_wall"] for r in records if r.get("event") == "motor_test refresh stopped")
     said = [r["text"] for r in records if r.get("event") == "statustext" and r["t_wall"] > stopped]

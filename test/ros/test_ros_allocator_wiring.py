@@ -56,6 +56,7 @@ def test_the_allocator_reports_saturation(ros):
         assert int(v["allocation_saturated_count"]) >= 1
         unachieved = [float(x) for x in v["allocation_unachieved"].split()]
         assert unachieved[0] > 50.0 and np.allclose(unachieved[1:], 0.0, atol=1e-6)
+        wait_for(lambda: cmds.last() is not None, 10, what="the allocator's thruster commands")
         assert np.all(np.array(cmds.last().data[:2]) < 21.0)
     finally:
         ros.unsubscribe_all()

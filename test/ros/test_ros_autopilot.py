@@ -59,8 +59,11 @@ def test_node_follows_ardusub_frames(ros):
                       f"{t_of(odom.last()) if odom.msgs() else None}, {len(odom)} msgs)")
         last = odom.last()
         assert abs(t_of(last) - t_peer) < 0.03               # ROS time follows the frames
-        c = clock.last().clock
-        assert abs(c.sec + c.nanosec * 1e-9 - t_peer) < 0.03
+        # /clock is another subscription with its own backlog (at 100 Hz): wait for it too
+        clock_t = lambda: clock.last().clock.sec + clock.last().clock.nanosec * 1e-9  # noqa: E731
+        wait_for(lambda: clock.msgs() and clock_t() >= t_peer - 0.03, 10,
+                 what=f"/clock at the autopilot's time {t_peer}")
+        assert abs(clock_t() - t_peer) < 0.03
         assert state["position"][2] > d0 + 0.2                # the autopilot made it dive
         assert abs(-last.pose.pose.position.z - state["position"][2]) < 0.05   # same vehicle
         # the autopilot goes silent (1 s): the node says the physics paused, and when it is back

@@ -16,7 +16,8 @@ from rosgraph_msgs.msg import Clock  # noqa: E402
 from sensor_msgs.msg import Imu  # noqa: E402
 from std_msgs.msg import Float64MultiArray  # noqa: E402
 
-from support.ros_tools import SIMULATOR, SimProcess, terminate, wait_for  # noqa: E402
+from support.ros_tools import (SIMULATOR, SimProcess, publish_until, terminate,  # noqa: E402
+                               wait_for)
 
 G = 9.81
 
@@ -106,8 +107,17 @@ def test_lockstep_waits_for_commands(ros):
         assert p.alive(), p.output()
         assert t_of(odom.last()) == 0.0      # time waits for the controller before it starts
         wait_for(lambda: pub.get_subscription_count() > 0, 10, what="command subscription")
-        pub.publish(Float64MultiArray(data=[0.0, 0.0, 0.0, 0.0]))   # first command: lock in
-        time.sleep(0.5)
+        # first command: lock in; again until heard (DDS may drop a new writer's first data)
+        publish_until(lambda: pub.publish(Float64MultiArray(data=[0.0, 0.0, 0.0, 0.0])),
+                      lambda: t_of(odom.last()) >= 0.02 - 1e-9, what="period 1 released")
+        seen = [t_of(odom.last()), time.monotonic()]
+
+        def settled():      # no odometry of a later time for 0.3 s (a repeat's period)
+            t = t_of(odom.last())
+            if t != seen[0]:
+                seen[:] = [t, time.monotonic()]
+            return time.monotonic() - seen[1] >= 0.3
+        wait_for(settled, 10, what="the periods the repeats released")
         t_locked = t_of(odom.last())
         time.sleep(1.0)     # waiting (10 s timeout): sim time must not advance
         assert t_of(odom.last()) == t_locked

@@ -61,7 +61,6 @@ def sim(ros, tmp_path_factory):
 
 
 def test_topic_types(ros, sim):
-    types = dict(ros.node.get_topic_names_and_types())
     expected = {"/odom": "nav_msgs/msg/Odometry", "/imu/data": "sensor_msgs/msg/Imu",
                 "/pressure": "sensor_msgs/msg/FluidPressure",
                 "/depth": "geometry_msgs/msg/PoseWithCovarianceStamped",
@@ -70,9 +69,18 @@ def test_topic_types(ros, sim):
                 "/clock": "rosgraph_msgs/msg/Clock",
                 "/cmd_wrench": "geometry_msgs/msg/WrenchStamped",
                 "/thrusters/cmd": "std_msgs/msg/Float64MultiArray"}
+
+    def graph():            # discovery of every endpoint takes its time on a loaded machine
+        types = dict(ros.node.get_topic_names_and_types())
+        return types if expected.keys() <= types.keys() else None
+    types = wait_for(graph, 30, what="every topic in the graph")
     for topic, typ in expected.items():
         assert typ in types.get(topic, []), (topic, types.get(topic))
-    services = dict(ros.node.get_service_names_and_types())
+
+    def served():
+        services = dict(ros.node.get_service_names_and_types())
+        return services if {"/reset", "/pause"} <= services.keys() else None
+    services = wait_for(served, 30, what="the services")
     assert "std_srvs/srv/Trigger" in services["/reset"]
     assert "std_srvs/srv/SetBool" in services["/pause"]
 

@@ -96,6 +96,14 @@ class SlcanRig:
     def ours(self, t0):
         return self.peer.commands_since(t0, self.hw.can.node_id)
 
+    def silence(self) -> float:
+        """The ESCs fall silent; returns once every Status they sent before is on the wire,
+        with when the last of it went out [monotonic s]."""
+        slots = self.peer.slots
+        self.peer.replying = False
+        wait_until(lambda: self.peer.slots >= slots + 2, slack(2.0), "the ESCs silent")
+        return self.peer.last_send
+
     def next_commands(self, n, timeout=None):
         """The next ``n`` of our RawCommands to reach the ESCs from now (waiting for them:
         the wire of a loaded machine may not have carried one yet)."""
