@@ -4,8 +4,10 @@
 * **refresh**: every ``period`` (1 / command_rate) on an absolute schedule, so the time a cycle
   takes (or waits for the CPU) does not lower the rate the far end sees; re-based, not caught
   up in a burst, once it is a whole period behind;
-* **fresh setpoints** go out at once, but at most every ``FRESH_MIN_GAP`` periods, and the next
-  refresh comes ``REFRESH_AFTER_FRESH`` periods after a fresh cycle;
+* **fresh setpoints** go out at once, but at most every ``FRESH_MIN_GAP`` periods (from the
+  start of one fresh cycle to the next: the time a cycle takes is not added to the gap, else
+  writes at the most the gap allows would each wait a whole gap), and the next refresh comes
+  ``REFRESH_AFTER_FRESH`` periods after a fresh cycle;
 * **deadlines** (the setpoints going stale, the link timing out, a command expiring) wake a
   cycle just after them (``DEADLINE_MARGIN``), so neutral is not late by a refresh period; a
   deadline no later than the last cycle has been served.
@@ -43,7 +45,7 @@ class OutputSchedule:
         A forced cycle or a deadline's before the refresh was due leaves the schedule as it
         stands."""
         if fresh:
-            self.last_fresh_cycle = now
+            self.last_fresh_cycle = start
             self.next_refresh = now + REFRESH_AFTER_FRESH * self.period
         elif start >= self.next_refresh:
             self.next_refresh = (self.next_refresh + self.period

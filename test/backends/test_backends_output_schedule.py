@@ -35,7 +35,8 @@ def test_fresh_setpoints_go_at_once_but_at_most_every_half_period():
     s.cycle_done(0.0, fresh=False, now=0.0)
     assert s.due(fresh=True) == -math.inf                  # nothing fresh went yet: at once
     s.cycle_done(0.005, fresh=True, now=0.006)
-    assert s.due(fresh=True) == pytest.approx(0.006 + FRESH_MIN_GAP * P)
+    # the gap runs from the fresh cycle's start: a cycle that takes long does not stretch it
+    assert s.due(fresh=True) == pytest.approx(0.005 + FRESH_MIN_GAP * P)
     assert s.due(fresh=False) == pytest.approx(0.006 + REFRESH_AFTER_FRESH * P)
 
 
