@@ -26,6 +26,9 @@ from support.slcan_rig import THRUSTS, SlcanRig, garbage, wait_until  # noqa: E4
 from support.timing import LatenessProbe, slack, time_factor_now  # noqa: E402
 
 LOG_NAME = "marine_sim.backends"
+# a frame between the sink and the peer is scheduled three times (the sink's thread, the pty
+# bridge process, the peer's thread), each late by up to what the machine's lateness is
+WIRE_HOPS = 3
 
 
 @pytest.fixture
@@ -58,7 +61,7 @@ def test_garbage_on_the_slcan_line_costs_only_itself(rig, caplog):
     cmds = rig.ours(t0)
     assert rig.driven(cmds), [rig.values(c) for c in cmds if rig.values(c) != rig.want][:3]
     gaps = [b[0] - a[0] for a, b in zip(cmds, cmds[1:])]
-    bound = 2.0 / rig.hw.command_rate + probe.allowance(0.05)
+    bound = 2.0 / rig.hw.command_rate + WIRE_HOPS * probe.allowance(0.05)
     assert cmds[-1][0] > t1 - bound and max(gaps) <= bound, (max(gaps), bound)
     assert not [r for r in caplog.records if r.levelno >= logging.WARNING], caplog.text
     rig.silence()                                        # now count: nothing more comes
@@ -126,7 +129,7 @@ def test_persistent_write_errors_one_warn_and_up_only_after_a_frame_went_out(
     assert h["link_losses"] == "1" and 1 <= int(h["tx_errors"]) <= fail["failed"], h
     cmds = rig.ours(t0 - 0.2)
     gap = max(b[0] - a[0] for a, b in zip(cmds, cmds[1:]))
-    assert gap <= 0.3 + 2.0 / rig.hw.command_rate + slack(0.05), gap
+    assert gap <= 0.3 + 2.0 / rig.hw.command_rate + WIRE_HOPS * slack(0.05), gap
 
 
 def test_one_outage_is_one_link_loss_and_one_warn(rig, caplog):
@@ -139,7 +142,8 @@ def test_one_outage_is_one_link_loss_and_one_warn(rig, caplog):
         time.sleep(3 * rig.hw.link_timeout)
         # neutral from a period after the link timeout (late by what the machine measures)
         # until the ESCs answer again: frames of the outage, each neutral
-        since = t_off + rig.hw.link_timeout + 1.0 / rig.hw.command_rate + probe.allowance(0.015)
+        since = t_off + rig.hw.link_timeout + 1.0 / rig.hw.command_rate + \
+            WIRE_HOPS * probe.allowance(0.015)
         wait_until(lambda: rig.ours(since), slack(2.0), "frames during the outage")
         during = rig.ours(since)
         rig.peer.replying = True
