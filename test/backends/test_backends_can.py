@@ -516,12 +516,13 @@ def test_implausible_reports_are_withheld_and_counted(rig):
     try:
         for m in status_frames(rig, ch.index, 600.0, 99.0, 99.0, 999.0):
             bus.send(m)
-        end = time.monotonic() + slack(1.0)
         # a VESC status is three frames, each taken on its own: wait for the last of them
         fields = ("implausible_current", "implausible_voltage", "implausible_temperature")
-        while any(rig.sink.health().get(k) != "1" for k in fields):
-            assert time.monotonic() < end, rig.sink.health()
-            time.sleep(0.005)
+
+        def counted():
+            h = rig.sink.health()
+            return all(h.get(k) == "1" for k in fields)
+        assert wait_until(counted, slack(1.0), 0.005), rig.sink.health()
         r, h = rig.sink.read(), rig.sink.health()
         assert r.speed[i] == pytest.approx(600.0 / 60.0)
         assert math.isnan(r.current[i]) and math.isnan(r.voltage[i]) and \
@@ -530,6 +531,7 @@ def test_implausible_reports_are_withheld_and_counted(rig):
         assert h["implausible"] == ch.name and h["ok"] == "false"
         for m in status_frames(rig, ch.index, 600.0, 12.0, 15.8, 310.0):
             bus.send(m)
+
         def measured():
             r = rig.sink.read()
             return all(math.isfinite(v[i]) for v in (r.current, r.voltage, r.temperature))

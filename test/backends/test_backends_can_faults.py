@@ -217,8 +217,8 @@ def test_two_sinks_with_one_node_id_on_one_bus_each_say_so_once(caplog):
                        "the conflicts")
 
             def heard():           # frames of the other parties: RawCommand and NodeStatus
-                return [int(s.health().get("rx_conflict", 0)) + int(s.health().get(
-                    "rx_command", 0)) for s in sinks]
+                return [int(h.get("rx_conflict", 0)) + int(h.get("rx_command", 0))
+                        for h in (s.health() for s in sinks)]
             before = heard()
             wait_until(lambda: all(b >= a + 50 for a, b in zip(before, heard())), slack(4.0),
                        "about a second more of the others' frames")

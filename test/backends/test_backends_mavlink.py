@@ -88,14 +88,17 @@ def stream(sink, seconds, sp=None):
         time.sleep(1.0 / RATE)
 
 
-def stream_until(sink, cond, timeout=2.0, sp=None, what=""):
-    """Write ``sp`` at RATE until ``cond()`` holds: the peer's thread may be behind on a loaded
-    machine, so a test waits for what must arrive (at most ``slack(timeout)`` s)."""
+def stream_until(sink, cond, timeout=2.0, sp=None) -> bool:
+    """Write ``sp`` at RATE until ``cond()`` holds (True) or ``slack(timeout)`` s have passed
+    (False): the peer's thread may be behind on a loaded machine, so a test waits for what
+    must arrive, then asserts it with the values it got."""
     end = time.monotonic() + slack(timeout)
     while not cond():
-        assert time.monotonic() < end, f"{what}: {sink.health()}"
+        if time.monotonic() >= end:
+            return False
         sink.write(sp or setpoints(), 0.0)
         time.sleep(1.0 / RATE)
+    return True
 
 
 def wire_pulses(peer, output, since):
@@ -196,8 +199,8 @@ def test_nothing_but_neutral_before_arm(peer, vehicle, output):
     sink = make_sink(peer, vehicle, output)
     try:
         if output == "rc_override":                             # neutral is actively held
-            stream_until(sink, lambda: len(wire_pulses(peer, output, -1)) >= 10,
-                         what="ten neutral overrides")
+            assert stream_until(sink, lambda: len(wire_pulses(peer, output, -1)) >= 10), \
+                f"ten neutral overrides: {sink.health()}"
         else:
             stream(sink, 0.3)
         assert all_neutral(wire_pulses(peer, output, -1))
@@ -221,7 +224,8 @@ def test_arm_then_setpoints_reach_the_outputs(peer, vehicle, output):
                 last.update(f)
             return [last.get(ch) for ch in range(1, 9)] == want and peer.servo[:8] == want
         with LatenessProbe() as probe:      # the read-back's age is late by as much
-            stream_until(sink, arrived, what="the setpoints at the outputs")
+            assert stream_until(sink, arrived), \
+                f"the setpoints at the outputs: {sink.health()}"
             assert wait_for(lambda: all(out == sent for sent, out, _a
                                         in sink.servo_outputs().values()), slack(5.0))
             rep = sink.servo_outputs()
@@ -256,7 +260,8 @@ def test_stale_setpoints_go_neutral(peer, vehicle, output):
     sink = make_sink(peer, vehicle, output)
     try:
         sink.arm(True)
-        stream_until(sink, lambda: peer.servo[:8] == expected_wire(PWM), what="driven")
+        assert stream_until(sink, lambda: peer.servo[:8] == expected_wire(PWM)), \
+            f"driven: {sink.health()}"
         with LatenessProbe() as probe:
             sink.write(setpoints(), 0.0)
             t_last = time.monotonic()
@@ -302,7 +307,8 @@ def test_link_loss_neutral_then_disarmed_until_rearmed(peer, vehicle):
         assert sink.health()["ok"] == "true" and not sink.armed
         assert all_neutral(wire_pulses(peer, "rc_override", t_back))
         sink.arm(True)
-        stream_until(sink, lambda: peer.servo[:8] == expected_wire(PWM), what="driven again")
+        assert stream_until(sink, lambda: peer.servo[:8] == expected_wire(PWM)), \
+            f"driven again: {sink.health()}"
         assert int(sink.health()["link_losses"]) == 1
     finally:
         sink.close()
@@ -339,13 +345,14 @@ def test_exception_in_send_path_neutral_counted_thread_alive(peer, vehicle):
                 raise RuntimeError("injected send failure")
             return real_send(msg, *a, **k)
         conn.mav.send = failing_send
-        stream_until(sink, lambda: failures[0] == 0 and not sink.armed, what="the failure")
+        assert stream_until(sink, lambda: failures[0] == 0 and not sink.armed), \
+            f"the failure: {sink.health()}"
         h = sink.health()
         assert failures[0] == 0 and int(h["tx_errors"]) >= 1 and "injected" in h["last_error"]
         assert sink.alive and not sink.armed and h["disarm_reason"] == "link lost"
         t1 = time.monotonic()
-        stream_until(sink, lambda: len(wire_pulses(peer, "rc_override", t1)) >= 5,
-                     what="five frames after it")
+        assert stream_until(sink, lambda: len(wire_pulses(peer, "rc_override", t1)) >= 5), \
+            f"five frames after it: {sink.health()}"
         frames = wire_pulses(peer, "rc_override", t1)
         assert all_neutral(frames) and peer.servo[:8] == [1500] * 8
     finally:
@@ -394,22 +401,6 @@ def allocated_setpoints(vehicle, wrench, dof_mask="XYZN"):
     return setpoints_for_commands(act, allocate(act, wrench, dof_mask=dof_mask).thrust, "thrust")
 
 
-def drive(sink, sp, seconds=0.4):
-    end = time.monotonic() + seconds
-    while time.monotonic() < end:
-        sink.write(sp, 0.0)
-        time.sleep(0.02)
-
-
-def drive_until(sink, sp, cond, timeout=2.0):
-    """Write ``sp`` every 20 ms until ``cond()`` holds or ``slack(timeout)`` s have passed
-    (the test then asserts what it waited for, with the values it got)."""
-    end = time.monotonic() + slack(timeout)
-    while not cond() and time.monotonic() < end:
-        sink.write(sp, 0.0)
-        time.sleep(0.02)
-
-
 # wrenches whose allocation ArduSub's mixer can follow: X, Y, Z (MANUAL_CONTROL has no roll or
 # pitch axis; for a yaw moment the allocation also uses the verticals' propeller reaction
 # torque, which the mixer's yaw cannot: that shortfall is reported, see below)
@@ -439,8 +430,8 @@ def test_manual_control_gives_the_pulses_the_allocation_asks_for(vehicle, params
             got = np.array(peer.servo[:8], float) - 1500
             return np.all(np.abs(got - want)[real] <= 0.1 * np.abs(want)[real] + 2.0) and \
                 np.all(np.abs(got[~real]) <= 25.0)
-        drive(sink, sp, 0.2)
-        drive_until(sink, sp, followed)
+        stream(sink, 0.2, sp)
+        stream_until(sink, followed, sp=sp)
         got = np.array(peer.servo[:8], float) - 1500
         assert np.all(np.abs(got - want)[real] <= 0.1 * np.abs(want)[real] + 2.0), (got, want)
         assert np.all(np.abs(got[~real]) <= 25.0), (got, want)
@@ -463,7 +454,7 @@ def test_manual_control_refuses_to_arm_before_the_gains_are_read(vehicle):
         sink.arm(True)
         h = sink.health()
         assert not sink.armed and "JS_THR_GAIN" in h["arm_failure"] and h["ok"] == "false"
-        drive(sink, allocated_setpoints(vehicle, WRENCHES[0]), 0.2)
+        stream(sink, 0.2, allocated_setpoints(vehicle, WRENCHES[0]))
         assert set(sticks_since(peer)) == {(0, 0, 500, 0)} and not peer.armed
     finally:
         sink.close()
@@ -478,8 +469,8 @@ def test_manual_control_says_what_the_mixer_cannot_produce(peer, vehicle, wrench
     try:
         assert wait_for(lambda: sink.chain is not None, 3.0)
         sink.arm(True)
-        drive_until(sink, allocated_setpoints(vehicle, wrench, dof_mask=None),
-                    lambda: int(sink.health().get("mixer_shortfalls", 0)) >= 1)
+        stream_until(sink, lambda: int(sink.health().get("mixer_shortfalls", 0)) >= 1,
+                     sp=allocated_setpoints(vehicle, wrench, dof_mask=None))
         h = sink.health()
         assert float(h["mixer_error_us"]) > 20 and int(h["mixer_shortfalls"]) >= 1, h
     finally:
@@ -490,18 +481,18 @@ def test_manual_control_sticks_are_neutral_while_disarmed(peer, vehicle):
     sink = make_sink(peer, vehicle, "manual_control")
     try:
         sp = allocated_setpoints(vehicle, WRENCHES[0])
-        drive_until(sink, sp, lambda: len(sticks_since(peer)) >= 5)
+        stream_until(sink, lambda: len(sticks_since(peer)) >= 5, sp=sp)
         assert len(sticks_since(peer)) >= 5 and set(sticks_since(peer)) == {(0, 0, 500, 0)}
         assert wait_for(lambda: sink.chain is not None, slack(3.0))
         sink.arm(True)
-        drive_until(sink, sp, lambda: sticks_since(peer)[-1] != (0, 0, 500, 0))
+        stream_until(sink, lambda: sticks_since(peer)[-1] != (0, 0, 500, 0), sp=sp)
         assert sticks_since(peer)[-1] != (0, 0, 500, 0)
         with LatenessProbe() as probe:   # a stick built before the disarm arrives this late
             sink.arm(False)
             t0 = time.monotonic()
-            drive(sink, sp, 0.3)
+            stream(sink, 0.3, sp)
         settle = 1.0 / RATE + probe.allowance(SLACK)
-        drive_until(sink, sp, lambda: len(sticks_since(peer, t0 + settle)) >= 3)
+        stream_until(sink, lambda: len(sticks_since(peer, t0 + settle)) >= 3, sp=sp)
         assert set(sticks_since(peer, t0 + settle)) == {(0, 0, 500, 0)} and not peer.armed
     finally:
         sink.close()
@@ -560,8 +551,8 @@ def test_tcp_link_reopens_after_the_autopilot_restarts(vehicle):
     try:
         assert wait_for(lambda: sink.health()["link"] == "up", slack(3.0))
         sink.arm(True)
-        stream_until(sink, lambda: first.servo[:8] == COMMANDED_TCP, sp=setpoints(COMMANDED_TCP),
-                     what="driven")
+        assert stream_until(sink, lambda: first.servo[:8] == COMMANDED_TCP,
+                            sp=setpoints(COMMANDED_TCP)), f"driven: {sink.health()}"
         first.stop()                                   # the autopilot goes away
         assert wait_for(lambda: sink.health()["link"] == "lost",
                         hw.link_timeout + slack(0.5))

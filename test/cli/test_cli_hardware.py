@@ -155,7 +155,8 @@ def test_hardware_check_lists_escs_and_sends_nothing(capsys):
         parser = argparse.ArgumentParser()
         register(parser.add_subparsers(dest="command"))
         args = parser.parse_args(["hardware-check", "bluerov2_heavy_dronecan", "--listen",
-                                  f"{slack(1.2):.2f}", "--interface", "virtual", "--channel", channel])
+                                  f"{slack(1.2):.2f}", "--interface", "virtual", "--channel",
+                                  channel])
         assert args.func(args) == 0
         out = capsys.readouterr().out
         for i in range(8):

@@ -60,7 +60,9 @@ def test_node_follows_ardusub_frames(ros):
         last = odom.last()
         assert abs(t_of(last) - t_peer) < 0.03               # ROS time follows the frames
         # /clock is another subscription with its own backlog (at 100 Hz): wait for it too
-        clock_t = lambda: clock.last().clock.sec + clock.last().clock.nanosec * 1e-9  # noqa: E731
+        def clock_t():             # one message's sec and nanosec, not two messages'
+            c = clock.last().clock
+            return c.sec + c.nanosec * 1e-9
         wait_for(lambda: clock.msgs() and clock_t() >= t_peer - 0.03, 10,
                  what=f"/clock at the autopilot's time {t_peer}")
         assert abs(clock_t() - t_peer) < 0.03
